@@ -1,0 +1,101 @@
+"""Sessions: tests, nest, lint, smoke, reproduce, bench, brian2.
+
+Every session installs the package from ``environment/constraints.txt`` (exact pins;
+``torch==2.13.0`` CPU). ``nox -s tests nest smoke`` is the test command (what ``.ci/run``
+calls); ``nox -s reproduce`` regenerates every figure and result.
+"""
+
+from __future__ import annotations
+
+import os
+
+import nox
+
+PYTHON = "3.11"
+CONSTRAINTS = "environment/constraints.txt"
+KERNEL = "tigrillo"
+
+nox.options.sessions = ["lint", "tests", "nest", "smoke"]
+nox.options.reuse_existing_virtualenvs = True
+nox.options.error_on_missing_interpreters = True
+
+# Benchmarks and tests pin their thread counts; keep BLAS from oversubscribing 2 cores.
+THREAD_ENV = {"OMP_NUM_THREADS": "2", "MKL_NUM_THREADS": "2", "MUJOCO_GL": "egl",
+              "PYTHONHASHSEED": "0", "MPLBACKEND": "Agg"}
+
+
+def install(session: nox.Session, *extras: str) -> None:
+    """The package (editable, so paths resolve to this checkout) with ``extras``, pinned."""
+    spec = f".[{','.join(extras)}]" if extras else "."
+    session.install("-c", CONSTRAINTS, "-e", spec)
+
+
+def register_kernel(session: nox.Session) -> None:
+    """The Jupyter kernel papermill runs the notebooks in: this session's interpreter."""
+    session.run("python", "-m", "ipykernel", "install", "--sys-prefix", "--name", KERNEL,
+                "--display-name", "Python (tigrillo)", silent=True)
+
+
+@nox.session(python=PYTHON)
+def tests(session: nox.Session) -> None:
+    """Unit and integration tests (not the NEST or Brian2 comparisons)."""
+    install(session, "test")
+    session.run("pytest", "-m", "not nest and not brian2", *session.posargs, env=THREAD_ENV)
+
+
+@nox.session(python=PYTHON)
+def nest(session: nox.Session) -> None:
+    """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI)."""
+    install(session, "test", "nest")
+    session.run("pytest", "-m", "nest", *session.posargs, env=THREAD_ENV)
+
+
+@nox.session(python=PYTHON)
+def lint(session: nox.Session) -> None:
+    """ruff over the package, tests, notebooks and this file."""
+    session.install("-c", CONSTRAINTS, "ruff")
+    session.run("ruff", "check", "tigrillo_lib", "tests", "notebooks", "noxfile.py")
+
+
+@nox.session(python=PYTHON)
+def smoke(session: nox.Session) -> None:
+    """Every notebook at small size (``smoke=True``) into a scratch folder; fails on any cell."""
+    install(session, "notebooks")
+    register_kernel(session)
+    out = os.path.join(session.create_tmp(), "smoke-out")
+    session.run("python", "-m", "tigrillo_lib.reproduce", "--smoke", "--out", out,
+                "--kernel", KERNEL, *session.posargs, env=THREAD_ENV)
+
+
+@nox.session(python=PYTHON)
+def reproduce(session: nox.Session) -> None:
+    """Every notebook at full size: writes figures/ and data/results/ (and SUMMARY.md).
+
+    ``nox -s reproduce -- 02 05`` runs a subset; ``nox -s reproduce -- --force`` recomputes.
+    """
+    install(session, "notebooks")
+    register_kernel(session)
+    session.run("python", "-m", "tigrillo_lib.reproduce", "--kernel", KERNEL, *session.posargs,
+                env=THREAD_ENV)
+
+
+@nox.session(python=PYTHON)
+def bench(session: nox.Session) -> None:
+    """Speed benchmarks, printed: ``nox -s bench -- body snn`` (no name: all)."""
+    install(session, "nest")
+    env = dict(THREAD_ENV)
+    brian2_python = os.path.join(session.virtualenv.location, "..", "brian2", "bin", "python")
+    if os.path.exists(brian2_python):
+        env["TIGRILLO_BRIAN2_PYTHON"] = os.path.abspath(brian2_python)
+    session.run("python", "-m", "tigrillo_lib.bench", *session.posargs, env=env)
+
+
+@nox.session(python=PYTHON)
+def brian2(session: nox.Session) -> None:
+    """Brian2 2.9.0 (needs numpy<2.4) in its own environment, for the reservoir benchmark.
+
+    Run it once before ``nox -s bench`` to include Brian2 in the side-by-side figures.
+    """
+    install(session, "test")
+    session.install("-c", CONSTRAINTS, "brian2==2.9.0")
+    session.run("python", "-c", "import brian2; print('brian2', brian2.__version__)")

@@ -1,0 +1,76 @@
+"""The plumbing: atomic writes, the result cache, notebook selection, the summary."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tigrillo_lib import cache, io, reproduce, summary
+
+
+def test_write_json_is_atomic_and_leaves_no_temp(tmp_path):
+    target = tmp_path / "sub" / "r.json"
+    io.write_json(target, {"b": 1, "a": [1.5, 2]})
+    assert json.loads(target.read_text()) == {"a": [1.5, 2], "b": 1}
+    assert [p.name for p in target.parent.iterdir()] == ["r.json"]
+
+
+def test_failed_write_keeps_old_file(tmp_path):
+    target = tmp_path / "r.txt"
+    target.write_text("old")
+
+    def boom(p):
+        p.write_text("half")
+        raise RuntimeError("interrupted")
+
+    with pytest.raises(RuntimeError):
+        io.write_atomic(target, boom)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["r.txt"]
+
+
+def test_cached_computes_once_per_config(tmp_path, monkeypatch):
+    monkeypatch.setattr(cache.paths, "RESULTS", tmp_path)
+    monkeypatch.delenv("TIGRILLO_FORCE", raising=False)
+    calls = []
+
+    def compute(x):
+        calls.append(x)
+        return {"x": x}
+
+    assert cache.cached("t", {"x": 1}, lambda: compute(1)) == {"x": 1}
+    assert cache.cached("t", {"x": 1}, lambda: compute(1)) == {"x": 1}
+    assert cache.cached("t", {"x": 2}, lambda: compute(2)) == {"x": 2}
+    assert calls == [1, 2]
+    monkeypatch.setenv("TIGRILLO_FORCE", "1")
+    cache.cached("t", {"x": 1}, lambda: compute(1))
+    assert calls == [1, 2, 1]
+
+
+def test_config_hash_depends_on_values_not_key_order():
+    assert cache.config_hash({"a": 1, "b": 2}) == cache.config_hash({"b": 2, "a": 1})
+    assert cache.config_hash({"a": 1}) != cache.config_hash({"a": 2})
+    assert len(cache.code_version()) == 16
+
+
+def test_cached_rejects_bad_names():
+    with pytest.raises(ValueError, match="cache name"):
+        cache.cached("../x", {}, dict)
+
+
+def test_select_notebooks_by_number_and_name():
+    available = reproduce.discover()
+    if not available:
+        pytest.skip("no notebooks yet")
+    first = available[0]
+    assert reproduce.select([first.stem[:2]]) == [first]
+    assert reproduce.select([first.name]) == [first]
+    with pytest.raises(ValueError, match="unknown notebook"):
+        reproduce.select(["99_nope"])
+
+
+def test_summary_lists_every_scalar(tmp_path):
+    io.write_json(tmp_path / "01_sim.json", {"stand": {"height_m": 0.123456, "ok": True}})
+    text = summary.render(tmp_path)
+    assert "## 01_sim" in text and "`stand.height_m` | 0.1235" in text and "`stand.ok` | True" in text

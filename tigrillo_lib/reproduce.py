@@ -1,0 +1,147 @@
+"""Execute the notebooks: the engine behind ``nox -s reproduce`` and ``nox -s smoke``.
+
+``python -m tigrillo_lib.reproduce [NAMES ...] [--force] [--smoke] [--out DIR]``
+
+- Full mode (default) runs every notebook in ``notebooks/`` (or those named: ``01``,
+  ``01_simulation`` or ``01_simulation.py``) with ``smoke=False``, writing figures to
+  ``figures/``, metrics to ``data/results/`` and the executed notebooks to
+  ``data/results/notebooks/``. A notebook whose source, library code and parameters are
+  unchanged since its last successful run is skipped (its stamp in
+  ``data/results/.stamps/``); library functions cache their heavy results too
+  (:mod:`tigrillo_lib.cache`). ``--force`` re-executes and recomputes everything.
+- Smoke mode (``--smoke``) runs every notebook at small size into a scratch folder and
+  never skips, so CI sees every cell run.
+
+A notebook failing does not stop the others; the exit status is non-zero if any failed.
+At the end it writes ``data/results/SUMMARY.md`` (full mode) and prints the total time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import paths
+from .cache import code_version
+from .io import atomic_path, write_json
+
+NOTEBOOKS = paths.ROOT / "notebooks"
+KERNEL = "tigrillo"
+
+
+def discover() -> list[Path]:
+    """The project's notebooks, ``NN_name.py`` in ``notebooks/``, in section order."""
+    return sorted(p for p in NOTEBOOKS.glob("[0-9][0-9]_*.py"))
+
+
+def select(names: list[str]) -> list[Path]:
+    """Notebooks matching ``names`` (number, stem or file name); all when empty."""
+    available = discover()
+    if not names:
+        return available
+    chosen = []
+    for name in names:
+        stem = Path(name).stem
+        hits = [p for p in available if p.stem == stem or p.stem.split("_", 1)[0] == stem]
+        if not hits:
+            allowed = ", ".join(p.stem for p in available)
+            raise ValueError(f"unknown notebook {name!r}; allowed: {allowed} (or their numbers)")
+        chosen.extend(h for h in hits if h not in chosen)
+    return chosen
+
+
+def stamp_of(notebook: Path, parameters: dict) -> str:
+    """What a notebook's outputs depend on: its text, the library code and its parameters."""
+    h = hashlib.sha256()
+    h.update(notebook.read_bytes())
+    h.update(code_version().encode())
+    h.update(json.dumps(parameters, sort_keys=True).encode())
+    return h.hexdigest()[:20]
+
+
+def execute(notebook: Path, output: Path, parameters: dict, kernel: str) -> None:
+    """Convert a py:percent notebook and execute it with papermill into ``output``."""
+    import jupytext
+    import papermill
+
+    nb = jupytext.read(notebook)
+    with tempfile.TemporaryDirectory() as tmpdir, atomic_path(output) as out:
+        src = Path(tmpdir) / notebook.with_suffix(".ipynb").name
+        jupytext.write(nb, src, fmt="ipynb")
+        papermill.execute_notebook(
+            str(src), str(out), parameters=parameters, kernel_name=kernel,
+            cwd=str(paths.ROOT), progress_bar=False, log_output=False,
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tigrillo_lib.reproduce", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", help="notebooks to run (default: all)")
+    parser.add_argument("--force", action="store_true", help="re-execute and recompute caches")
+    parser.add_argument("--smoke", action="store_true", help="small runs into a scratch folder")
+    parser.add_argument("--out", type=Path, default=None, help="scratch folder for --smoke")
+    parser.add_argument("--kernel", default=KERNEL, help=f"Jupyter kernel (default {KERNEL})")
+    args = parser.parse_args(argv)
+    try:
+        notebooks = select(args.names)
+    except ValueError as err:
+        parser.error(str(err))
+
+    if args.smoke:
+        out = (args.out or paths.ROOT / ".nox" / "smoke-out").resolve()
+        figures, results = out / "figures", out / "results"
+        os.environ["TIGRILLO_RESULTS"] = str(results)  # caches go to scratch too
+        executed_dir = out / "notebooks"
+    else:
+        figures, results = paths.FIGURES, paths.RESULTS
+        executed_dir = results / "notebooks"
+    if args.force:
+        os.environ["TIGRILLO_FORCE"] = "1"  # inherited by the kernels
+
+    t_start = time.perf_counter()
+    failed, timings = [], {}
+    for nb in notebooks:
+        params = {"smoke": bool(args.smoke), "figures_dir": str(figures),
+                  "results_dir": str(results)}
+        stamp_file = results / ".stamps" / f"{nb.stem}.json"
+        stamp = stamp_of(nb, {k: v for k, v in params.items() if k == "smoke"})
+        output = executed_dir / f"{nb.stem}.ipynb"
+        if (not args.smoke and not args.force and stamp_file.exists() and output.exists()
+                and json.loads(stamp_file.read_text()).get("stamp") == stamp):
+            print(f"[reproduce] {nb.name}: unchanged, skipped (use --force to rerun)", flush=True)
+            continue
+        print(f"[reproduce] {nb.name}: running ({'smoke' if args.smoke else 'full'})", flush=True)
+        t0 = time.perf_counter()
+        try:
+            execute(nb, output, params, args.kernel)
+        except Exception as err:  # report and go on with the other notebooks
+            failed.append(nb.name)
+            print(f"[reproduce] {nb.name}: FAILED after {time.perf_counter() - t0:.0f} s: "
+                  f"{type(err).__name__}: {str(err)[-2000:]}", flush=True)
+            continue
+        timings[nb.stem] = round(time.perf_counter() - t0, 1)
+        print(f"[reproduce] {nb.name}: done in {timings[nb.stem]:.0f} s", flush=True)
+        if not args.smoke:
+            write_json(stamp_file, {"stamp": stamp, "seconds": timings[nb.stem]})
+
+    if not args.smoke:
+        from .summary import write_summary
+
+        print(f"[reproduce] summary: {write_summary(results)}")
+    total = time.perf_counter() - t_start
+    print(f"[reproduce] {len(notebooks) - len(failed)}/{len(notebooks)} notebooks ok, "
+          f"total {total / 60:.1f} min ({total:.0f} s)", flush=True)
+    if failed:
+        print(f"[reproduce] failed: {', '.join(failed)}", flush=True)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
