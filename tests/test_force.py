@@ -1,0 +1,291 @@
+"""Tests of tigrillo_lib.force: batched RLS, divergence checks, readout files, mixing schedule."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from tigrillo_lib import force
+from tigrillo_lib.force import MixingSchedule, RLSConfig, init_rls, rls_step
+
+
+def _linear_problem(T=400, N=30, M=4, seed=1, scale=10.0, noise=0.1):
+    g = torch.Generator().manual_seed(seed)
+    X = scale * torch.randn(T, N, generator=g, dtype=torch.float64) - 20.0  # mV-like, offset
+    w_true = torch.randn(N, M, generator=g, dtype=torch.float64)
+    F = X @ w_true + noise * torch.randn(T, M, generator=g, dtype=torch.float64)
+    return X, F
+
+
+def _run(state, X, F, learn=True):
+    ys = []
+    for t in range(X.shape[0]):
+        state, y, _ = rls_step(state, X[t : t + 1].expand(state.w.shape[0], -1),
+                               F[t : t + 1].expand(state.w.shape[0], -1), learn)
+        ys.append(y)
+    return state, torch.stack(ys, 1)
+
+
+@pytest.mark.parametrize("alpha", [10.0, 50.0])
+def test_rls_equals_ridge_about_initial_weights(alpha):
+    X, F = _linear_problem()
+    cfg = RLSConfig(alpha=alpha)
+    s0 = init_rls(cfg, n_inputs=X.shape[1], n_outputs=4, seeds=[3])
+    s, _ = _run(s0, X, F)
+    w0 = s0.w[0]
+    A = alpha * torch.eye(X.shape[1], dtype=torch.float64) + X.T @ X
+    w_ridge = torch.linalg.solve(A, alpha * w0 + X.T @ F)
+    assert torch.allclose(s.w[0], w_ridge, rtol=0, atol=1e-8 * w_ridge.abs().max())
+    assert torch.allclose(s.P[0], torch.linalg.inv(A), rtol=1e-7, atol=1e-12)
+    # the recursion never saw the ridge solution: the initial weights really were different
+    assert (s0.w[0] - w_ridge).abs().max() > 0.1
+
+
+def test_error_is_taken_before_the_update():
+    X, F = _linear_problem(T=5)
+    s0 = init_rls(RLSConfig(), X.shape[1], 4, seeds=[0])
+    s1, y, e = rls_step(s0, X[:1], F[:1])
+    assert torch.allclose(y, X[:1] @ s0.w[0])
+    assert torch.allclose(e, X[:1] @ s0.w[0] - F[:1])
+    assert not torch.allclose(s1.w, s0.w)
+
+
+def test_p_stays_symmetric_positive_definite_over_many_updates():
+    g = torch.Generator().manual_seed(5)
+    N = 40
+    # correlated inputs of monitor-potential size: a hard case for the rank-1 downdate
+    mix = torch.randn(N, 6, generator=g, dtype=torch.float64)
+    s = init_rls(RLSConfig(alpha=10.0), N, 4, seeds=[0, 1])
+    for _ in range(3000):
+        x = (torch.randn(2, 6, generator=g, dtype=torch.float64) @ mix.T) * 15.0 - 30.0
+        x = x + 0.01 * torch.randn(2, N, generator=g, dtype=torch.float64)
+        s, _, _ = rls_step(s, x, torch.zeros(2, 4, dtype=torch.float64))
+    assert torch.equal(s.P, s.P.transpose(1, 2))  # exactly symmetric
+    eig = torch.linalg.eigvalsh(s.P)
+    assert eig.min() > 0
+    assert not force.check_divergence(s).any
+
+
+def test_batched_learners_equal_single_ones():
+    X, F = _linear_problem(T=120, N=25)
+    cfg = RLSConfig(alpha=50.0)
+    g = torch.Generator().manual_seed(9)
+    Xb = X.unsqueeze(0) + torch.randn(3, *X.shape, generator=g, dtype=torch.float64)
+    seeds = [11, 12, 13]
+    sb = init_rls(cfg, 25, 4, seeds=seeds)
+    for t in range(X.shape[0]):
+        sb, _, _ = rls_step(sb, Xb[:, t], F[t].expand(3, -1))
+    for b, seed in enumerate(seeds):
+        s1 = init_rls(cfg, 25, 4, seeds=[seed])
+        for t in range(X.shape[0]):
+            s1, _, _ = rls_step(s1, Xb[b, t : t + 1], F[t : t + 1])
+        assert torch.allclose(sb.w[b], s1.w[0], rtol=0, atol=1e-12)
+        assert torch.allclose(sb.P[b], s1.P[0], rtol=0, atol=1e-15)
+
+
+def test_learn_mask_freezes_masked_learners_exactly():
+    X, F = _linear_problem(T=30, N=10)
+    s0 = init_rls(RLSConfig(), 10, 4, seeds=[0, 1, 2])
+    mask = torch.tensor([True, False, True])
+    s, y = _run(s0, X, F, learn=mask)
+    assert torch.equal(s.w[1], s0.w[1]) and torch.equal(s.P[1], s0.P[1])
+    assert not torch.equal(s.w[0], s0.w[0]) and not torch.equal(s.w[2], s0.w[2])
+    sf, _ = _run(s0, X, F, learn=False)
+    assert torch.equal(sf.w, s0.w) and torch.equal(sf.P, s0.P)
+    st, _ = _run(s0, X, F, learn=True)
+    assert torch.equal(st.w[0], s.w[0])
+
+
+def test_rls_step_is_pure():
+    X, F = _linear_problem(T=2, N=8)
+    s0 = init_rls(RLSConfig(), 8, 4, seeds=[0])
+    w_copy, P_copy = s0.w.clone(), s0.P.clone()
+    rls_step(s0, X[:1], F[:1])
+    assert torch.equal(s0.w, w_copy) and torch.equal(s0.P, P_copy)
+
+
+def test_init_weights_seeded_and_scaled():
+    cfg = RLSConfig(w_init_scale=0.1)
+    a = init_rls(cfg, 300, 4, seeds=[0, 1])
+    b = init_rls(cfg, 300, 4, seeds=[1])
+    assert torch.equal(a.w[1], b.w[0])
+    assert not torch.equal(a.w[0], a.w[1])
+    assert abs(float(a.w.std()) - 0.1) < 0.01
+    assert torch.equal(a.P[0], torch.eye(300, dtype=torch.float64) / 50.0)
+    c = init_rls(cfg, 10, 4, seeds=5, n_learners=3)
+    assert torch.equal(c.w[0], init_rls(cfg, 10, 4, seeds=[5]).w[0])
+    assert init_rls(RLSConfig(dtype="float32"), 10, 4).P.dtype == torch.float32
+
+
+def test_readout_matches_matrix_product():
+    s = init_rls(RLSConfig(), 12, 4, seeds=[0, 1])
+    x = torch.randn(2, 12, dtype=torch.float64)
+    y = force.readout(s.w, x)
+    assert torch.allclose(y[1], x[1] @ s.w[1])
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"alpha": 0.0}, "alpha"), ({"alpha": float("nan")}, "alpha"),
+     ({"w_init_scale": -1.0}, "w_init_scale"), ({"dtype": "float16"}, "dtype")],
+)
+def test_rls_config_validation(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        RLSConfig(**kwargs)
+
+
+def test_init_rls_bad_input():
+    with pytest.raises(ValueError, match="n_inputs"):
+        init_rls(RLSConfig(), 0, 4)
+    with pytest.raises(ValueError, match="seeds"):
+        init_rls(RLSConfig(), 5, 4, seeds=[0, 1], n_learners=3)
+
+
+def test_divergence_detection_names_learners_and_reasons():
+    s = init_rls(RLSConfig(), 6, 4, seeds=[0, 1, 2, 3])
+    w = s.w.clone()
+    w[1, 2, 0] = float("nan")
+    P = s.P.clone()
+    P[2, 0, 0] = -1.0
+    y = torch.zeros(4, 4, dtype=torch.float64)
+    y[3, 1] = 1e4
+    rep = force.check_divergence(force.RLSState(w, P), y=y, max_abs_readout=360.0)
+    assert rep.indices() == [1, 2, 3]
+    assert rep.diverged.tolist() == [False, True, True, True]
+    assert any("NaN" in r for r in rep.reasons[1])
+    assert any("positive definite" in r for r in rep.reasons[2])
+    assert any("readout" in r and "1e+04" in r for r in rep.reasons[3])
+    assert not force.check_divergence(s, y=torch.zeros(4, 4)).any
+    y[0, 0] = float("inf")
+    assert "readout is inf" in force.check_divergence(s, y=y).reasons[0]
+
+
+def test_save_load_round_trip(tmp_path):
+    X, F = _linear_problem(T=20, N=16)
+    cfg = RLSConfig(alpha=10.0)
+    s = init_rls(cfg, 16, 4, seeds=[4, 5])
+    s, _ = _run(s, X, F)
+    npz, js = force.save_readout(tmp_path / "walk", s, cfg, seeds=[4, 5], include_p=True,
+                                 extra={"gait": "walking"})
+    assert npz.exists() and js.exists()
+    meta = json.loads(js.read_text())
+    assert meta["n_inputs"] == 16 and meta["seeds"] == [4, 5] and meta["extra"]["gait"] == "walking"
+    got = force.load_readout(tmp_path / "walk.npz", n_inputs=16, n_outputs=4, n_learners=2)
+    assert torch.equal(got.w, s.w) and torch.equal(got.P, s.P)
+    assert got.config == cfg
+    # weights only
+    force.save_readout(tmp_path / "w_only", s.w, cfg, seeds=[4, 5])
+    assert force.load_readout(tmp_path / "w_only").P is None
+    # no pickles inside
+    with np.load(npz, allow_pickle=False) as d:
+        assert sorted(d.files) == ["P", "w"]
+
+
+def test_load_size_mismatch_and_bad_files(tmp_path):
+    cfg = RLSConfig()
+    s = init_rls(cfg, 300, 4, seeds=[0])
+    force.save_readout(tmp_path / "r", s, cfg, seeds=[0])
+    with pytest.raises(ValueError, match="n_inputs = 300, expected 600"):
+        force.load_readout(tmp_path / "r", n_inputs=600)
+    with pytest.raises(ValueError, match="n_outputs"):
+        force.load_readout(tmp_path / "r", n_outputs=2)
+    with pytest.raises(FileNotFoundError, match="missing"):
+        force.load_readout(tmp_path / "nothing")
+    (tmp_path / "r.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        force.load_readout(tmp_path / "r")
+    (tmp_path / "r.json").write_text(json.dumps({"format_version": 1}))
+    with pytest.raises(ValueError, match="lacks the field"):
+        force.load_readout(tmp_path / "r")
+    force.save_readout(tmp_path / "r", s, cfg, seeds=[0])
+    (tmp_path / "r.npz").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="cannot be read"):
+        force.load_readout(tmp_path / "r")
+
+
+# ---- mixing schedule -----------------------------------------------------------------------
+
+
+def test_schedule_boundaries_by_time():
+    sch = MixingSchedule()  # 40 s open loop, 40 s ramp to 0.95, 30 s test
+    eps = 1e-6
+    assert sch.phase_name(0.0) == "open_loop" and sch.mixing(0.0) == 0.0 and sch.learning(0.0)
+    assert sch.phase_name(40 - eps) == "open_loop" and sch.mixing(40 - eps) == 0.0
+    assert sch.phase_name(40.0) == "mixing" and sch.mixing(40.0) == 0.0 and sch.learning(40.0)
+    assert sch.mixing(40 + 1e-3) == pytest.approx(0.95 * 1e-3 / 40)
+    assert sch.mixing(60.0) == pytest.approx(0.475)
+    assert sch.phase_name(80 - eps) == "mixing" and sch.learning(80 - eps)
+    assert sch.mixing(80 - eps) == pytest.approx(0.95, abs=1e-6) and sch.mixing(80 - eps) < 0.95
+    assert sch.phase_name(80.0) == "closed_loop" and sch.mixing(80.0) == 1.0
+    assert sch.learning(80.0) is False
+    assert sch.phase_name(500.0) == "closed_loop"
+    assert sch.total_s == 110.0 and sch.total_steps == 5500
+
+
+def test_schedule_vectorised_and_steps_agree():
+    sch = MixingSchedule()
+    t = sch.times_s()
+    F, learn, names = sch.mixing(t), sch.learning(t), sch.phase_name(t)
+    assert F.shape == t.shape and learn.dtype == bool and names.shape == t.shape
+    steps = [sch.at_step(k) for k in range(sch.total_steps)]
+    F_steps = np.array([s[0] for s in steps])
+    assert np.allclose(F, F_steps, rtol=0, atol=1e-12)  # the ramp: rounding apart
+    assert np.array_equal(F == 0, F_steps == 0) and np.array_equal(F == 1, F_steps == 1)
+    assert np.array_equal(learn, [s[1] for s in steps])
+    assert names[1999] == "open_loop" and names[2000] == "mixing"
+    assert names[3999] == "mixing" and names[4000] == "closed_loop"
+    assert sch.at_step(2000) == (0.0, True)
+    assert sch.at_step(3999) == (pytest.approx(0.95 * 1999 / 2000), True)
+    assert sch.at_step(4000) == (1.0, False)
+    assert np.all(np.diff(F[2000:4000]) > 0)  # strictly rising ramp
+    assert learn.sum() == 4000
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"open_loop_s": -1.0}, "open_loop_s"), ({"f_max": 1.5}, "f_max"),
+     ({"dt_s": 0.0}, "dt_s"), ({"ramp_s": 40.01}, "ramp_s"),
+     ({"teacher_noise_var_deg2": float("inf")}, "teacher_noise_var_deg2")],
+)
+def test_schedule_validation(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        MixingSchedule(**kwargs)
+
+
+def test_schedule_rejects_negative_time():
+    with pytest.raises(ValueError, match="time"):
+        MixingSchedule().mixing(np.array([1.0, -0.5]))
+    with pytest.raises(ValueError, match="step"):
+        MixingSchedule().at_step(-1)
+
+
+def test_teacher_noise_and_motor_command():
+    sch = MixingSchedule()
+    target = torch.full((4000, 4), 10.0, dtype=torch.float64)
+    f = sch.teacher(target, torch.Generator().manual_seed(0))
+    f2 = sch.teacher(target, torch.Generator().manual_seed(0))
+    assert torch.equal(f, f2)
+    assert float((f - target).var()) == pytest.approx(2.0, rel=0.05)  # N(0, 2 deg^2)
+    r = torch.full((3, 4), 30.0, dtype=torch.float64)
+    te = torch.full((3, 4), 10.0, dtype=torch.float64)
+    assert torch.allclose(force.motor_command(0.0, r, te), te)
+    assert torch.allclose(force.motor_command(1.0, r, te), r)
+    u = force.motor_command(torch.tensor([0.0, 0.5, 0.95]), r, te)
+    assert torch.allclose(u[:, 0], torch.tensor([10.0, 20.0, 29.0], dtype=torch.float64))
+
+
+def test_inplace_step_gives_the_same_numbers():
+    X, F = _linear_problem(T=50, N=20)
+    s0 = init_rls(RLSConfig(), 20, 4, seeds=[0, 1])
+    sp, _ = _run(s0, X, F, learn=torch.tensor([True, False]))
+    si = force.RLSState(s0.w.clone(), s0.P.clone())
+    for t in range(50):
+        out, _, _ = rls_step(si, X[t : t + 1].expand(2, -1), F[t : t + 1].expand(2, -1),
+                             torch.tensor([True, False]), inplace=True)
+        assert out.P is si.P and out.w is si.w
+    assert torch.allclose(si.w, sp.w, rtol=0, atol=1e-14)
+    assert torch.equal(si.P, si.P.transpose(1, 2))
+    assert torch.equal(si.w[1], s0.w[1])
