@@ -1,0 +1,155 @@
+"""Tests of tigrillo_lib.sensors: the streamed Butterworth, per-leg maps, impulse noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.signal
+import torch
+
+from tigrillo_lib.sensors import SensorConfig, SensorPath, SensorState
+
+
+def _stream(path, state, knees, learning=False):
+    out = []
+    for t in range(knees.shape[0]):
+        state, v = path.step(state, knees[t], learning)
+        out.append(v)
+    return state, torch.stack(out)
+
+
+def test_filter_design_is_the_spec_butterworth():
+    path = SensorPath()
+    b, a = scipy.signal.butter(3, 3.0, fs=50.0)
+    assert np.allclose(path.b, b) and np.allclose(path.a, a)
+    assert path.dc_gain == pytest.approx(1.0, abs=1e-12)
+
+
+def test_step_response_equals_lfilter_and_settles_to_dc_gain():
+    path = SensorPath()
+    T, B = 200, 2
+    knee = torch.full((T, B, 4), 5.0 + 25.0, dtype=torch.float64)  # x = 1 for every channel
+    _, v = _stream(path, path.init_state(B), knee)
+    # undo the leg maps to get the filter output back
+    y = (v - path._shift) / path._gain
+    ref = scipy.signal.lfilter(path.b, path.a, np.ones(T))
+    assert np.allclose(y[:, 0, 0].numpy(), ref, rtol=0, atol=1e-13)
+    assert np.allclose(y[:, 1, 3].numpy(), ref, rtol=0, atol=1e-13)
+    assert ref[0] < 0.01  # a real transient, not an identity
+    assert y[-1].numpy() == pytest.approx(np.ones((B, 4)) * path.dc_gain, abs=1e-9)
+
+
+def test_stream_equals_lfilter_on_a_random_signal_per_channel():
+    path = SensorPath()
+    rng = np.random.default_rng(0)
+    knee = rng.normal(30.0, 10.0, size=(300, 3, 4))
+    _, v = _stream(path, path.init_state(3), torch.from_numpy(knee))
+    y = ((v - path._shift) / path._gain).numpy()
+    ref = scipy.signal.lfilter(path.b, path.a, (knee - 5.0) / 25.0, axis=0)
+    assert np.allclose(y, ref, rtol=0, atol=1e-12)
+
+
+def test_affine_maps_per_leg():
+    path = SensorPath()
+    x = torch.tensor([[0.0, 1.0, 0.5, -1.0]], dtype=torch.float64)
+    got = path.leg_map(x)
+    want = torch.tensor([[(0.0 - 0.2) * 3, (1.0 - 0.2) * 3, 0.5 * 2, -1.0 * 2]], dtype=torch.float64)
+    assert torch.allclose(got, want, rtol=0, atol=1e-15)
+    assert torch.allclose(path.normalise(torch.tensor([5.0, 30.0, 55.0, -20.0])),
+                          torch.tensor([0.0, 1.0, 2.0, -1.0], dtype=torch.float64))
+
+
+def test_steady_state_start_has_no_transient():
+    path = SensorPath()
+    knee = torch.full((50, 2, 4), 33.807, dtype=torch.float64)
+    _, v = _stream(path, path.init_state(2, knee_deg=33.807), knee)
+    x = (33.807 - 5.0) / 25.0
+    want = path.leg_map(torch.full((1, 4), x, dtype=torch.float64))
+    assert torch.allclose(v, want.expand_as(v), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="knee_deg"):
+        path.init_state(2, knee_deg=torch.zeros(3, 4))
+
+
+def test_impulse_noise_only_when_learning_at_rate_one_percent():
+    path = SensorPath()
+    T, B = 5000, 8
+    knee = torch.full((T, B, 4), 20.0, dtype=torch.float64)
+    s0 = path.init_state(B, seed=1, knee_deg=20.0)
+    _, clean = _stream(path, s0, knee, learning=False)
+    assert torch.allclose(clean, clean[0].expand_as(clean), rtol=0, atol=1e-12)  # no noise
+    _, noisy = _stream(path, s0, knee, learning=True)
+    d = (noisy - clean).abs()
+    hits = d > 1e-9
+    rate = hits.double().mean().item()
+    n = T * B * 4
+    assert abs(rate - 0.01) < 4 * np.sqrt(0.01 * 0.99 / n)  # within 4 sigma of 0.01
+    assert d.max() < 0.5 + 6 * 0.05  # uniform +-0.5 plus a small Gaussian
+    assert d[hits].mean().item() == pytest.approx(0.25, abs=0.03)  # mean |U(-0.5, 0.5)|
+
+
+def test_noise_mask_and_determinism():
+    path = SensorPath()
+    T, B = 3000, 2
+    knee = torch.full((T, B, 4), 20.0, dtype=torch.float64)
+    s0 = path.init_state(B, seed=3, knee_deg=20.0)
+    _, clean = _stream(path, s0, knee)
+    _, masked = _stream(path, s0, knee, learning=torch.tensor([False, True]))
+    assert torch.equal(masked[:, 0], clean[:, 0])
+    assert (masked[:, 1] != clean[:, 1]).any()
+    s_a, a = _stream(path, s0, knee, learning=True)
+    s_b, b = _stream(path, s0, knee, learning=True)
+    assert torch.equal(a, b) and torch.equal(s_a.rng, s_b.rng)
+    _, c = _stream(path, path.init_state(B, seed=4, knee_deg=20.0), knee, learning=True)
+    assert not torch.equal(a, c)
+
+
+def test_step_is_pure_and_state_resumes():
+    path = SensorPath()
+    rng = np.random.default_rng(1)
+    knee = torch.from_numpy(rng.normal(30.0, 5.0, size=(400, 2, 4)))
+    s0 = path.init_state(2, seed=0)
+    z0, r0 = s0.z.clone(), s0.rng.clone()
+    _, full = _stream(path, s0, knee, learning=True)
+    assert torch.equal(s0.z, z0) and torch.equal(s0.rng, r0)
+    s_half, first = _stream(path, s0, knee[:200], learning=True)
+    saved = SensorState(*(t.clone() for t in s_half))  # plain tensors: torch.save-able
+    _, second = _stream(path, saved, knee[200:], learning=True)
+    assert torch.equal(torch.cat([first, second]), full)
+
+
+def test_authors_sliding_window_difference_as_documented():
+    """The numbers in the sensors module docstring: a 15-sample window re-filtered from zero."""
+    b, a = SensorPath().b, SensorPath().a
+    assert scipy.signal.lfilter(b, a, np.ones(15))[-1] == pytest.approx(1.073, abs=5e-4)
+    fs, f = 50.0, 1.44
+    t = np.arange(3000) / fs
+    x = np.sin(2 * np.pi * f * t)
+    causal = scipy.signal.lfilter(b, a, x)
+    window = np.array([scipy.signal.lfilter(b, a, x[k - 14 : k + 1])[-1] for k in range(14, 3000)])
+
+    def amp_lag(y, tt):
+        z = 2 * np.mean(y * np.exp(-2j * np.pi * f * tt))
+        return abs(z), (-np.degrees(np.angle(z)) - 90.0) % 360.0  # sin has phase -90 deg
+
+    ac, lc = amp_lag(causal[1000:], t[1000:])
+    aw, lw = amp_lag(window[1000 - 14 :], t[1000:])
+    assert ac == pytest.approx(0.995, abs=5e-3) and lc == pytest.approx(56.9, abs=0.5)
+    assert aw == pytest.approx(0.970, abs=5e-3) and lw == pytest.approx(61.5, abs=0.5)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"cutoff_hz": 30.0}, "cutoff_hz"), ({"filter_order": 0}, "filter_order"),
+     ({"impulse_prob": 1.5}, "impulse_prob"), ({"knee_scale_deg": 0.0}, "knee_scale_deg"),
+     ({"impulse_gauss_sd": -0.1}, "impulse_gauss_sd"), ({"dtype": "int8"}, "dtype")],
+)
+def test_config_validation(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        SensorConfig(**kwargs)
+
+
+def test_init_state_validation():
+    with pytest.raises(ValueError, match="n_learners"):
+        SensorPath().init_state(0)
+    with pytest.raises(ValueError, match="seed"):
+        SensorPath().init_state(1, seed=-1)

@@ -1,0 +1,212 @@
+"""The sensor path: knee angles (degrees) -> the DC values driving the four sensor populations.
+
+SPEC §4 (the authors' code), every 20 ms loop step, for each of the four knees [FL, FR, HL, HR]:
+
+1. ``x = (angle_deg - 5) / 25``;
+2. a causal low-pass Butterworth filter, order 3, cut-off 3 Hz at 50 Hz sampling, streamed
+   one sample at a time with an explicit per-channel state;
+3. front legs ``(x - 0.2) * 3``, hind legs ``x * 2``;
+4. during learning only, impulse noise: each channel, with probability 0.01 per step, gets a
+   value uniform in [-0.5, 0.5] plus a small Gaussian (SD 0.05, our choice: "small" in SPEC);
+5. the result is the DC value of the sensor population (the reservoir converts it to a current,
+   0.04 nA per unit, in its own config).
+
+The filter is designed once with ``scipy.signal.butter`` and streamed in the transposed direct
+form II of ``scipy.signal.lfilter``, written as a state-space step ``z' = z A^T + k b_z``,
+``y = b_0 k + z_0``, so a streamed run equals ``lfilter`` on the whole signal (to rounding;
+tested). Because the filter is linear with unit DC gain, it runs on the raw knee angle ``k``
+and the normalisation ``(y - 5) / 25`` is folded into the per-leg map after it (one fused op):
+that is exactly the SPEC's order (normalise, then filter), since filtering ``(k - 5) / 25`` from
+state ``z_x`` equals ``(filter(k) - 5) / 25`` from state ``z = 25 z_x + 5 zi`` (``zi`` the
+steady state for a unit input). So ``SensorState.z[B, 4, order]`` is lfilter's ``zi`` for the
+knee-angle signal, in degrees; a "zero" start (``init_state`` without ``knee_deg``) is the
+normalised signal's zero state, as lfilter's default. This keeps the step to a handful of torch
+ops (it sits on the 20 ms loop's hot path).
+
+Difference from the authors' filtering. Their loop re-filtered a sliding window of the last 15
+raw samples every step and kept the window's last output. Read as ``lfilter`` from a zero state
+over the window (our reading), that is a 15-tap FIR truncation of the Butterworth impulse
+response: its DC gain is ``sum(h[:15]) = 1.073`` (the window ends near the step response's 8.4 %
+overshoot), so a constant knee angle comes out 7.3 % too large; at the 1.44 Hz gait frequency
+it passes 0.970 of the amplitude with 61.5 deg of lag, against 0.995 and 56.9 deg for the causal
+filter (``tests/test_sensors.py`` recomputes these numbers). Our causal filter has unit DC gain
+and no window edge; it is the SPEC's choice.
+
+Noise comes from a ``torch.Generator`` whose state is part of ``SensorState``, so ``step`` is a
+pure function of its arguments and a saved state resumes the same noise stream. The noise
+stream is one per batch: learner b's noise depends on the seed and on B.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import scipy.signal
+import torch
+
+__all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS"]
+
+#: One sensor per knee, leg order [FL, FR, HL, HR].
+N_SENSORS = 4
+_DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Numbers of the sensor path (SPEC §4; all from the authors' code unless marked)."""
+
+    knee_offset_deg: float = 5.0
+    knee_scale_deg: float = 25.0
+    filter_order: int = 3
+    cutoff_hz: float = 3.0
+    sample_hz: float = 50.0  # one sample per 20 ms loop step
+    front_shift: float = 0.2  # front legs: (x - front_shift) * front_gain
+    front_gain: float = 3.0
+    hind_gain: float = 2.0  # hind legs: x * hind_gain
+    impulse_prob: float = 0.01  # per channel and step, during learning only
+    impulse_half_width: float = 0.5  # the impulse is uniform in [-w, w] ...
+    impulse_gauss_sd: float = 0.05  # ... plus N(0, sd^2) (choice: "small Gaussian")
+    dtype: str = "float64"
+
+    def __post_init__(self):
+        def check(name, ok, allowed):
+            if not ok:
+                raise ValueError(f"SensorConfig.{name} must be {allowed}, got {getattr(self, name)!r}")
+
+        def finite(name):
+            v = getattr(self, name)
+            return isinstance(v, int | float) and math.isfinite(v)
+
+        check("knee_scale_deg", finite("knee_scale_deg") and self.knee_scale_deg != 0,
+              "a finite non-zero number")
+        for name in ("knee_offset_deg", "front_shift", "front_gain", "hind_gain"):
+            check(name, finite(name), "a finite number")
+        check("filter_order", isinstance(self.filter_order, int) and 1 <= self.filter_order <= 8,
+              "an int in [1, 8]")
+        check("sample_hz", finite("sample_hz") and self.sample_hz > 0, "a finite number > 0")
+        check("cutoff_hz", finite("cutoff_hz") and 0 < self.cutoff_hz < self.sample_hz / 2,
+              f"in (0, sample_hz / 2 = {self.sample_hz / 2})")
+        check("impulse_prob", finite("impulse_prob") and 0 <= self.impulse_prob <= 1, "in [0, 1]")
+        check("impulse_half_width", finite("impulse_half_width") and self.impulse_half_width >= 0,
+              "a finite number >= 0")
+        check("impulse_gauss_sd", finite("impulse_gauss_sd") and self.impulse_gauss_sd >= 0,
+              "a finite number >= 0")
+        check("dtype", self.dtype in _DTYPES, f"one of {sorted(_DTYPES)}")
+
+    def butter(self) -> tuple[np.ndarray, np.ndarray]:
+        """The filter's ``(b, a)`` from ``scipy.signal.butter`` (low-pass, digital)."""
+        b, a = scipy.signal.butter(self.filter_order, self.cutoff_hz, btype="low", fs=self.sample_hz)
+        return b, a
+
+
+class SensorState(NamedTuple):
+    """Filter state ``z[B, 4, order]`` (lfilter's zi per channel) and the noise RNG state."""
+
+    z: torch.Tensor
+    rng: torch.Tensor  # torch.Generator state (uint8), see torch.Generator.get_state
+
+
+class SensorPath:
+    """The sensor path for B learners; holds only constants (the state is explicit).
+
+    ``init_state(B, seed)`` -> SensorState; ``step(state, knee_deg[B, 4], learning)`` ->
+    ``(state, values[B, 4])``. ``learning`` is a bool for all learners or a bool mask ``[B]``;
+    noise is drawn only when some learner learns and added only where it does.
+    """
+
+    def __init__(self, config: SensorConfig | None = None):
+        self.config = cfg = config or SensorConfig()
+        self.dtype = _DTYPES[cfg.dtype]
+        b, a = cfg.butter()
+        self.b, self.a = b, a
+        n = cfg.filter_order
+        A = np.zeros((n, n))
+        A[:, 0] = -a[1:]
+        A[np.arange(n - 1), np.arange(1, n)] = 1.0
+        self._AT = torch.tensor(A.T, dtype=self.dtype)
+        self._bz = torch.tensor(b[1:] - a[1:] * b[0], dtype=self.dtype)
+        self._b0 = float(b[0])
+        self._zi = torch.tensor(scipy.signal.lfilter_zi(b, a), dtype=self.dtype)
+        front = np.array([1.0, 1.0, 0.0, 0.0])
+        gain = front * cfg.front_gain + (1 - front) * cfg.hind_gain
+        shift = -front * cfg.front_shift * cfg.front_gain
+        self._gain = torch.tensor(gain, dtype=self.dtype)
+        self._shift = torch.tensor(shift, dtype=self.dtype)
+        # the normalisation folded into the leg map: v = y_knee * out_gain + out_shift
+        off, scale = cfg.knee_offset_deg, cfg.knee_scale_deg
+        self._out_gain = torch.tensor(gain / scale, dtype=self.dtype)
+        self._out_shift = torch.tensor(shift - gain * off / scale, dtype=self.dtype)
+        self._gen = torch.Generator()
+
+    # -- pieces, each usable alone ----------------------------------------------------------
+    def normalise(self, knee_deg: torch.Tensor) -> torch.Tensor:
+        """``x = (angle - knee_offset_deg) / knee_scale_deg``."""
+        return (knee_deg.to(self.dtype) - self.config.knee_offset_deg) / self.config.knee_scale_deg
+
+    def leg_map(self, x: torch.Tensor) -> torch.Tensor:
+        """Front legs ``(x - front_shift) * front_gain``, hind legs ``x * hind_gain``."""
+        return torch.addcmul(self._shift, x, self._gain)
+
+    @property
+    def dc_gain(self) -> float:
+        """The filter's gain at 0 Hz (1 for a Butterworth low-pass)."""
+        return float(np.sum(self.b) / np.sum(self.a))
+
+    # -- state -------------------------------------------------------------------------------
+    def init_state(
+        self, n_learners: int, seed: int = 0, knee_deg: torch.Tensor | float | None = None
+    ) -> SensorState:
+        """A fresh state: a zero filter state, or, given ``knee_deg`` (a number, ``[4]`` or
+        ``[B, 4]``), the steady state for that constant input (no start-up transient)."""
+        if not isinstance(n_learners, int) or n_learners < 1:
+            raise ValueError(f"n_learners must be an int >= 1, got {n_learners!r}")
+        if not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        shape = (n_learners, N_SENSORS)
+        # state in knee-angle units: the steady state for a constant angle (the offset itself
+        # for the normalised signal's zero state)
+        k = self.config.knee_offset_deg if knee_deg is None else knee_deg
+        k = torch.as_tensor(k, dtype=self.dtype)
+        try:
+            k = torch.broadcast_to(k, shape)
+        except RuntimeError as exc:
+            raise ValueError(
+                f"knee_deg must be a number, [4] or [{n_learners}, 4], got {tuple(k.shape)}"
+            ) from exc
+        z = k.unsqueeze(-1) * self._zi
+        rng = torch.Generator().manual_seed(seed).get_state()
+        return SensorState(z=z.contiguous(), rng=rng)
+
+    # -- the step ----------------------------------------------------------------------------
+    def filter_step(self, z: torch.Tensor, k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One sample of the low-pass for every channel: ``(z_new, y)``; k ``[B, 4]``."""
+        y = torch.add(z[..., 0], k, alpha=self._b0)
+        z_new = torch.addcmul(z @ self._AT, k.unsqueeze(-1), self._bz)
+        return z_new, y
+
+    def step(
+        self, state: SensorState, knee_deg: torch.Tensor, learning: bool | torch.Tensor = False
+    ) -> tuple[SensorState, torch.Tensor]:
+        """Knee angles ``[B, 4]`` (degrees; tensor or array) -> ``(new_state, values[B, 4])``. Pure.
+
+        ``values = leg_map(normalise(lowpass(knee)))`` plus, where learning, impulse noise.
+        """
+        z, y = self.filter_step(state.z, torch.as_tensor(knee_deg, dtype=self.dtype))
+        v = torch.addcmul(self._out_shift, y, self._out_gain)
+        if learning is False:
+            return SensorState(z=z, rng=state.rng), v
+        cfg = self.config
+        g = self._gen
+        g.set_state(state.rng)
+        u = torch.rand((2, *v.shape), generator=g, dtype=self.dtype)
+        amp = torch.randn(v.shape, generator=g, dtype=self.dtype)
+        fire = u[0] < cfg.impulse_prob
+        if learning is not True:
+            fire &= learning.reshape(-1, 1)
+        w = cfg.impulse_half_width
+        # U(-w, w) + N(0, sd^2) where an impulse fires; in-place on fresh temporaries only
+        amp.mul_(cfg.impulse_gauss_sd).add_(u[1], alpha=2.0 * w).sub_(w).mul_(fire)
+        return SensorState(z=z, rng=g.get_state()), v.add_(amp)
