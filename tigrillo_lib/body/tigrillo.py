@@ -322,7 +322,7 @@ class Physics(mujoco.Physics):
         target = np.radians(np.asarray(angles_deg, dtype=float).reshape(len(LEGS)))
         np.clip(target, self._hip_ctrl_lo, self._hip_ctrl_hi, out=target)
         self.data.ctrl[:] = target  # actuators are HIP_ACTUATORS, in leg order (tested)
-        return np.degrees(target)
+        return np.degrees(target, out=target)
 
     def foot_forces(self) -> np.ndarray:
         """Normal contact force on each foot (N, from the touch sensors; 0 in the air)."""
@@ -378,13 +378,12 @@ class Physics(mujoco.Physics):
         ``physics.step`` through dm_control.
         """
         qpos, qvel = self.data.qpos, self.data.qvel
-        if not (np.isfinite(qpos).all() and np.isfinite(qvel).all()):
-            raise control.PhysicsError(f"Tigrillo diverged at t={self.data.time:.3f} s: "
-                                       "non-finite qpos/qvel")
-        vmax = float(np.abs(qvel).max())
-        if vmax > _MAX_QVEL:
-            raise control.PhysicsError(f"Tigrillo diverged at t={self.data.time:.3f} s: "
-                                       f"|qvel| = {vmax:.3g} > {_MAX_QVEL:g}")
+        # One reduction each (this runs every control step): NaN and inf propagate into them.
+        speed2 = float(np.dot(qvel, qvel))
+        if not (math.isfinite(float(qpos.sum())) and speed2 < _MAX_QVEL**2):
+            bad = "non-finite qpos/qvel" if not (np.isfinite(qpos).all() and np.isfinite(
+                qvel).all()) else f"|qvel| = {math.sqrt(speed2):.3g} > {_MAX_QVEL:g}"
+            raise control.PhysicsError(f"Tigrillo diverged at t={self.data.time:.3f} s: {bad}")
         z = float(self.data.xpos[self._torso_id, 2])
         if z < _MIN_TORSO_Z_M:
             raise control.PhysicsError(f"Tigrillo sank through the floor at "
@@ -420,11 +419,18 @@ def physics_from_variant(variant: BodyVariant | Mapping[str, Any] | None = None,
 # Tasks.
 
 
+_COS_UPRIGHT = math.cos(math.radians(UPRIGHT_DEG))
+
+
+def _at_least(x: float, bound: float, margin: float) -> float:
+    """``rewards.tolerance``: 1 at ``x >= bound``, linear down to 0 at ``bound - margin``."""
+    return rewards.tolerance(x, bounds=(bound, float("inf")), margin=margin, sigmoid="linear",
+                             value_at_margin=0.0)
+
+
 def _upright_reward(physics: Physics) -> float:
     """1 while the torso z axis is within ``UPRIGHT_DEG`` of vertical, linear to 0 upside down."""
-    cos_ok = math.cos(math.radians(UPRIGHT_DEG))
-    return float(rewards.tolerance(physics.torso_upright(), bounds=(cos_ok, float("inf")),
-                                   sigmoid="linear", margin=1.0 + cos_ok, value_at_margin=0.0))
+    return _at_least(physics.torso_upright(), _COS_UPRIGHT, 1.0 + _COS_UPRIGHT)
 
 
 class TigrilloTask(base.Task):
@@ -492,8 +498,7 @@ class Stand(TigrilloTask):
     """Stay upright with the torso high: upright x height terms, each in [0, 1]."""
 
     def get_reward(self, physics):
-        height = rewards.tolerance(physics.torso_height(), bounds=(STAND_HEIGHT_M, float("inf")),
-                                   sigmoid="linear", margin=STAND_HEIGHT_M, value_at_margin=0.0)
+        height = _at_least(physics.torso_height(), STAND_HEIGHT_M, STAND_HEIGHT_M)
         return float(_upright_reward(physics) * height)
 
 
@@ -507,10 +512,8 @@ class Walk(TigrilloTask):
         super().__init__(random=random)
 
     def get_reward(self, physics):
-        speed = rewards.tolerance(physics.torso_velocity()[0],
-                                  bounds=(self._desired_speed_mps, float("inf")),
-                                  sigmoid="linear", margin=self._desired_speed_mps,
-                                  value_at_margin=0.0)
+        speed = _at_least(physics.torso_velocity()[0], self._desired_speed_mps,
+                          self._desired_speed_mps)
         return float(_upright_reward(physics) * speed)
 
 
