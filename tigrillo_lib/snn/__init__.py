@@ -1,0 +1,46 @@
+"""Spiking population reservoir: NEST's ``iaf_psc_exp`` in torch (``lif``), the reservoir
+of Vandesompele et al. 2019 (``reservoir``), counter-based noise (``noise``)."""
+
+from .lif import (
+    LIFInput,
+    LIFParams,
+    LIFState,
+    NeuronRun,
+    Propagators,
+    initial_state,
+    propagators,
+    simulate_neurons,
+    step,
+)
+from .reservoir import (
+    MONITOR,
+    Connectivity,
+    Reservoir,
+    ReservoirConfig,
+    ReservoirState,
+    RunRecord,
+    build_connectivity,
+    load_kernel,
+    positions,
+)
+
+__all__ = [
+    "MONITOR",
+    "Connectivity",
+    "LIFInput",
+    "LIFParams",
+    "LIFState",
+    "NeuronRun",
+    "Propagators",
+    "Reservoir",
+    "ReservoirConfig",
+    "ReservoirState",
+    "RunRecord",
+    "build_connectivity",
+    "initial_state",
+    "load_kernel",
+    "positions",
+    "propagators",
+    "simulate_neurons",
+    "step",
+]
