@@ -43,11 +43,11 @@ def test_cmaes_respects_bounds_when_optimum_is_outside():
 
 
 def test_seeded_search_is_reproducible_and_leaves_global_rng_alone():
-    np.random.seed(123)
-    before = np.random.get_state()[1].copy()
+    np.random.seed(123)  # noqa: NPY002 (the legacy global RNG is what pycma would touch)
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
     a = gaits.run_cmaes(_sphere(np.full(4, 0.3)), 4, seed=7, generations=5, progress=False)
-    assert np.array_equal(np.random.get_state()[1], before)  # pycma did not reseed np.random
-    np.random.seed(999)  # the global RNG does not influence the search either
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002  # pycma did not reseed np.random
+    np.random.seed(999)  # noqa: NPY002 -- the global RNG does not influence the search either
     b = gaits.run_cmaes(_sphere(np.full(4, 0.3)), 4, seed=7, generations=5, progress=False)
     np.testing.assert_array_equal(a.population, b.population)
     c = gaits.run_cmaes(_sphere(np.full(4, 0.3)), 4, seed=8, generations=5, progress=False)

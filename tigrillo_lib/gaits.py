@@ -253,9 +253,12 @@ class RolloutEvaluator:
     """
 
     def __init__(self, body_variant: Mapping[str, Any] | None = None,
-                 rollout: RolloutConfig = RolloutConfig(), cpg_config: CPGConfig = CPGConfig()):
+                 rollout: RolloutConfig | None = None, cpg_config: CPGConfig | None = None):
         import mujoco
         import mujoco.rollout
+
+        rollout = RolloutConfig() if rollout is None else rollout
+        cpg_config = CPGConfig() if cpg_config is None else cpg_config
 
         self._mj = mujoco
         self.body_variant = dict(body_variant or {})
