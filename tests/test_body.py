@@ -319,6 +319,29 @@ def test_real_robot_masses_stand_too():
     assert env.physics.torso_height() > T.STAND_HEIGHT_M
 
 
+def test_mujoco_rollout_of_make_model_matches_the_environment():
+    """The gait search's open-loop ``mujoco.rollout`` and ``env.step`` give one trajectory."""
+    from mujoco import rollout
+
+    env = T.load("walk", task_kwargs={"random": 5})
+    env.reset()
+    physics = env.physics
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(physics.model.ptr, full))
+    mujoco.mj_getState(physics.model.ptr, physics.data.ptr, state0, full)
+    actions_deg = np.random.default_rng(0).uniform(-30.0, 30.0, (40, 4))
+    qpos_env = []
+    for a in actions_deg:
+        env.step(a)
+        qpos_env.append(physics.data.qpos.copy())
+    model = T.model_from_variant()
+    n_sub = round(T.CONTROL_TIMESTEP_S / T.PHYSICS_TIMESTEP_S)
+    ctrl = np.repeat(np.radians(actions_deg), n_sub, axis=0)[None]  # radians, actuator order
+    states, _ = rollout.rollout(model, mujoco.MjData(model), state0[None], ctrl)
+    qpos_rollout = states[0, n_sub - 1::n_sub, 1:1 + model.nq]  # FULLPHYSICS: time, qpos, ...
+    np.testing.assert_array_equal(qpos_rollout, np.array(qpos_env))
+
+
 # --- Instability ----------------------------------------------------------------------------
 
 

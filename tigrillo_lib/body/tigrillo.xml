@@ -34,11 +34,14 @@
 
   <size memory="2M"/>
 
+  <!-- Scale hints for rendering (default free camera, shadow-map extent): a 30 cm robot. -->
+  <statistic center="0 0 0.1" extent="0.4"/>
+
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="4096"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
-    <map znear="0.01"/>
+    <map znear="0.01" zfar="50" shadowclip="1"/>
   </visual>
 
   <asset>
@@ -46,7 +49,7 @@
              width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.22 0.27 0.33" rgb2="0.32 0.38 0.45"
              width="512" height="512" mark="edge" markrgb="0.6 0.65 0.7"/>
-    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true" reflectance="0.15"/>
+    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true" reflectance="0.05"/>
     <material name="self" rgba="0.93 0.47 0.12 1"/>
     <material name="plate" rgba="0.12 0.12 0.12 1"/>
     <material name="servo" rgba="0.2 0.2 0.22 1"/>
@@ -89,8 +92,6 @@
   </default>
 
   <worldbody>
-    <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" castshadow="true"
-           diffuse="0.6 0.6 0.6" specular="0.2 0.2 0.2"/>
     <light name="fill" pos="-1 -1 1.5" dir="1 1 -1" diffuse="0.25 0.25 0.25" castshadow="false"/>
     <geom name="floor" type="plane" size="30 30 0.1" material="grid" contype="1" conaffinity="1"
           condim="3" friction="1.5 0.005 0.0001"/>
@@ -98,7 +99,10 @@
 
     <body name="torso" pos="0 0 0.14614" childclass="tigrillo">
       <freejoint name="root"/>
-      <camera name="side" mode="trackcom" pos="0 -0.6 0.06" xyaxes="1 0 0 0 0.15 1"/>
+      <!-- The shadow-casting light follows the robot so its shadow map stays sharp. -->
+      <light name="sun" mode="trackcom" pos="0.3 -0.3 1.5" dir="-0.2 0.2 -1" cutoff="35"
+             exponent="1" castshadow="true" diffuse="0.7 0.7 0.7" specular="0.2 0.2 0.2"/>
+      <camera name="side" mode="trackcom" pos="0 -0.45 0.07" xyaxes="1 0 0 0 0.15 1"/>
       <camera name="back" mode="track" pos="-0.55 0 0.22" xyaxes="0 -1 0 0.4 0 1"/>
       <site name="imu" pos="0 0 0" size="0.005"/>
       <!-- SPEC: middle plate 0.05 x 0.08 x 0.0025 (w x l x h), 0.03 kg: the torso's origin -->
