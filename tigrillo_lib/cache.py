@@ -89,3 +89,11 @@ def cached(name: str, config: Any, compute: Callable[[], T], *, force: bool | No
         with open(tmp, "wb") as fh:
             pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
     return result
+
+
+def to_jsonable(obj: Any) -> Any:
+    """``obj`` (dataclasses, mappings, sequences, numpy values, paths) as plain JSON types.
+
+    The representation :func:`config_hash` hashes; dataclasses carry ``"__dataclass__"``.
+    """
+    return _jsonable(obj)
