@@ -71,3 +71,10 @@ def nonfinite_point(config: PointConfig) -> dict:
 
 def bad_return_point(config: PointConfig) -> dict:
     return {"array": np.zeros(3)}
+
+
+def torch_threads_point(config: PointConfig) -> dict:
+    import torch  # imported here, as a point function's module might do at any time
+
+    return {"torch_threads": torch.get_num_threads(),
+            "omp_num_threads": os.environ.get("OMP_NUM_THREADS", "")}

@@ -426,3 +426,32 @@ def test_dask_local_cluster_gives_the_same_results_as_the_local_pool(tmp_path, m
     assert df2[keep].equals(local[keep])
     rec = json.loads(remote.path(0).read_text())
     assert rec["executor"].startswith("dask")
+
+
+def test_pool_workers_run_points_single_threaded(tmp_path):
+    torch = pytest.importorskip("torch")
+    s = Sweep(sp.torch_threads_point, sp.PointConfig(), grid={"seed": [0]}, folder=tmp_path / "a",
+              code_version=PIN)
+    df = s.run(max_workers=1, progress=False)
+    assert (df["torch_threads"][0], df["omp_num_threads"][0]) == (1, "1")
+    previous = torch.get_num_threads()
+    s = Sweep(sp.torch_threads_point, sp.PointConfig(), grid={"seed": [0]}, folder=tmp_path / "b")
+    df = s.run("serial", threads_per_worker=2, progress=False)
+    assert df["torch_threads"][0] == 2
+    assert torch.get_num_threads() == previous  # the driver's setting is restored
+
+
+def test_executor_and_function_checks(tmp_path):
+    s = Sweep(sp.point, sp.PointConfig(), grid={"seed": [0]}, folder=tmp_path / "s")
+    for bad in ("locl", 3, None):
+        with pytest.raises(ValueError, match="is not supported: use 'local', 'serial'"):
+            s.run(bad, progress=False)
+    import functools
+
+    with pytest.raises(ValueError, match="plain function"):
+        Sweep(functools.partial(sp.point), sp.PointConfig(), grid={"seed": [0]}, name="p")
+    np = pytest.importorskip("numpy")
+    s = Sweep(sp.point, sp.PointConfig(), grid={"scale": np.linspace(0.5, 1.0, 2)},
+              folder=tmp_path / "s")
+    assert [type(c.scale) for c in s.configs] == [float, float]
+    assert not (tmp_path / "s").exists()

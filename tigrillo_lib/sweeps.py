@@ -55,6 +55,9 @@ Executors (``Sweep.run(executor=...)``):
   torch's thread count is set to ``threads_per_worker`` for the run and restored.
 - a Dask scheduler address (``"tcp://host:port"``, or ``"host:port"``): checked with a TCP
   connect within ``connect_timeout_s`` before anything runs (:class:`SchedulerUnreachable`);
+  on Dask, ``threads_per_worker`` sets torch's threads per point; BLAS/OpenMP threads are the
+  workers' environment (Dask's nanny sets ``OMP_NUM_THREADS=1`` and friends by default), and
+  a worker with several threads runs several points at once;
 - a :class:`distributed.Client` (used, not closed), a cluster object with
   ``scheduler_address`` (e.g. ``LocalCluster``, ``dask_jobqueue.SLURMCluster``; a client is
   opened and closed, the cluster is left running);
@@ -162,6 +165,13 @@ def _replace(config: Any, overrides: Mapping[str, Any]) -> Any:
     return dataclasses.replace(config, **direct)
 
 
+def _plain(value: Any) -> Any:
+    """numpy scalars (e.g. from ``np.linspace``) as Python numbers, so configs hold plain values."""
+    if hasattr(value, "item") and getattr(value, "ndim", None) == 0:
+        return value.item()
+    return value
+
+
 def _check_base(base_config: Any) -> None:
     if not dataclasses.is_dataclass(base_config) or isinstance(base_config, type):
         raise ValueError(
@@ -211,7 +221,7 @@ def expand_grid(
                 raise ValueError(
                     f"grid[{name!r}] must be a list of values, got {type(vals).__name__} {vals!r}"
                 )
-            values[name] = list(vals)
+            values[name] = [_plain(v) for v in vals]
             if not values[name]:
                 raise ValueError(f"grid[{name!r}] is an empty list of values")
         overrides = [dict(zip(values, combo, strict=True))
@@ -223,7 +233,7 @@ def expand_grid(
             if not isinstance(p, Mapping):
                 raise ValueError(f"points[{i}] must be a dict of field -> value, got {p!r}")
             _check_names(base_config, p)
-        overrides = [dict(p) for p in points]
+        overrides = [{k: _plain(v) for k, v in p.items()} for p in points]
     out = []
     for i, ov in enumerate(overrides):
         try:
@@ -246,6 +256,11 @@ def _encode(obj: Any) -> Any:
     if isinstance(obj, list | tuple):
         return [_encode(v) for v in obj]
     return obj
+
+
+def _strict(record: dict[str, Any]) -> dict[str, Any]:
+    """``record`` as strict JSON types (non-finite floats tagged, unknown objects as str)."""
+    return json.loads(json.dumps(_encode(record), default=str, allow_nan=False))
 
 
 def _decode(obj: Any) -> Any:
@@ -412,7 +427,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
         record.update(status="ok", metrics=metrics, error=None)
     record["wall_s"] = time.perf_counter() - t0
     record["finished_utc"] = _utc_now()
-    record = _encode(record)
+    record = _strict(record)
     folder = Path(task.folder)
     if task.worker_writes is not False and folder.is_dir():
         try:
@@ -429,7 +444,7 @@ class _CodeVersionMismatch(RuntimeError):
 def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
     """The record of a point whose worker died (made by the driver)."""
     now = _utc_now()
-    return _encode({
+    return _strict({
         "schema": RECORD_SCHEMA,
         "key": task.key,
         "sweep": task.sweep,
@@ -571,6 +586,8 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
                 record = _crash_record(task, "WorkerCrashed",
                                        "the worker process died while running this point "
                                        "(alone), e.g. a segfault or out of memory")
+            except Exception as exc:
+                record = _crash_record(task, type(exc).__name__, str(exc))
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
             on_record(task, record)
@@ -588,6 +605,8 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
                 except cf.process.BrokenProcessPool:
                     broken = True
                     break
+                except Exception as exc:  # e.g. the task or its result would not pickle
+                    record = _crash_record(task, type(exc).__name__, str(exc))
                 done_keys.add(task.key)
                 on_record(task, record)
         except BaseException:
@@ -598,9 +617,11 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
             for fut, task in futures.items():
                 if task.key in done_keys:
                     continue
-                if fut.done() and fut.exception() is None:
+                if fut.done() and not isinstance(fut.exception(), cf.process.BrokenProcessPool):
                     done_keys.add(task.key)
-                    on_record(task, fut.result())
+                    exc = fut.exception()
+                    on_record(task, fut.result() if exc is None
+                              else _crash_record(task, type(exc).__name__, str(exc)))
             started_keys = set()
             while not started.empty():
                 started_keys.add(started.get())
@@ -747,10 +768,28 @@ def _run_dask(
         raise
 
 
-def _is_dask_executor(executor: Any) -> bool:
+def _executor_kind(executor: Any) -> str:
+    """``"local"``, ``"serial"`` or ``"dask"``; ``ValueError`` for anything else."""
     if isinstance(executor, str):
-        return executor not in ("local", "serial")
-    return True
+        if executor in ("local", "serial"):
+            return executor
+        if ":" in executor:
+            _parse_address(executor)
+            return "dask"
+    elif isinstance(executor, Mapping) or hasattr(executor, "scheduler_address"):
+        return "dask"
+    else:
+        try:
+            from distributed import Client
+        except ImportError:  # pragma: no cover
+            Client = ()
+        if isinstance(executor, Client):
+            return "dask"
+    raise ValueError(
+        f"executor={executor!r} is not supported: use 'local', 'serial', a Dask scheduler "
+        f"address 'tcp://host:port', a distributed.Client, a cluster object or a cluster "
+        f"spec dict {{'kind': one of {list(CLUSTER_KINDS)}, ...}}"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -796,8 +835,11 @@ class Sweep:
         folder: str | os.PathLike | None = None,
         code_version: str | None = None,
     ):
-        if not callable(fn):
-            raise ValueError(f"fn must be callable, got {fn!r}")
+        if not inspect.isfunction(fn):
+            raise ValueError(
+                f"fn must be a plain function fn(config) -> dict (module level for worker "
+                f"processes), got {fn!r}; put parameters into the config, not a partial"
+            )
         name = fn.__name__ if name is None else name
         if not name or not isinstance(name, str) or "/" in name or name.startswith("."):
             raise ValueError(f"sweep name must be a plain non-empty word, got {name!r}")
@@ -893,8 +935,9 @@ class Sweep:
                 f"threads_per_worker must be None or an integer >= 1, got {threads_per_worker!r}")
         if connect_timeout_s <= 0:
             raise ValueError(f"connect_timeout_s must be > 0, got {connect_timeout_s!r}")
-        dask = _is_dask_executor(executor)
-        if not dask and executor == "local":
+        kind = _executor_kind(executor)
+        dask = kind == "dask"
+        if kind == "local":
             _check_importable(self.fn, "the point function")
             _check_importable(type(self.base_config), "the config class")
         t0 = time.perf_counter()
