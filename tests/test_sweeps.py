@@ -455,3 +455,25 @@ def test_executor_and_function_checks(tmp_path):
               folder=tmp_path / "s")
     assert [type(c.scale) for c in s.configs] == [float, float]
     assert not (tmp_path / "s").exists()
+
+
+def test_summarize_gives_mean_and_spread_over_seeds(tmp_path):
+    s = Sweep(sp.point, sp.PointConfig(n=6, fail_seeds=(2,)),
+              grid={"scale": [1.0, 2.0], "seed": [0, 1, 2]}, folder=tmp_path)
+    df = s.run("serial", progress=False)
+    assert df.attrs["swept"] == ["scale", "seed"]
+    summary = sweeps.summarize(df)
+    assert list(summary["scale"]) == [1.0, 2.0]
+    assert list(summary["n_ok"]) == [2, 2] and list(summary["n_failed"]) == [1, 1]
+    ok = df[(df["scale"] == 2.0) & (df["status"] == "ok")]["frobenius"]
+    row = summary[summary["scale"] == 2.0].iloc[0]
+    assert row["frobenius_mean"] == pytest.approx(ok.mean())
+    assert row["frobenius_std"] == pytest.approx(ok.std(ddof=1))
+    assert row["frobenius_max"] == ok.max()
+    # Same seeds, twice the scale: twice the norm.
+    assert row["frobenius_mean"] == pytest.approx(2 * summary["frobenius_mean"][0])
+    assert "label_mean" not in summary  # strings are not averaged
+    whole = sweeps.summarize(df, ["seed", "scale"], metrics=["spectral_radius"])
+    assert len(whole) == 1 and whole["n_ok"][0] == 4
+    with pytest.raises(ValueError, match=r"columns \['nope'\] are not in the table"):
+        sweeps.summarize(df, metrics=["nope"])

@@ -402,7 +402,6 @@ def execute_point(task: _Task) -> dict[str, Any]:
         "host": socket.gethostname(),
         "pid": os.getpid(),
         "executor": task.executor,
-        "versions": {**_versions(), "code_version": cache.code_version()},
         "code_version_key": task.code_version,
         "started_utc": _utc_now(),
     }
@@ -427,6 +426,8 @@ def execute_point(task: _Task) -> dict[str, Any]:
         record.update(status="ok", metrics=metrics, error=None)
     record["wall_s"] = time.perf_counter() - t0
     record["finished_utc"] = _utc_now()
+    # After the point: the modules it imported (torch, mujoco, ...) are listed too.
+    record["versions"] = {**_versions(), "code_version": cache.code_version()}
     record = _strict(record)
     folder = Path(task.folder)
     if task.worker_writes is not False and folder.is_dir():
@@ -1071,7 +1072,50 @@ def _frame(rows: list[dict[str, Any]], config_cols: Sequence[str],
     metric_cols = [c for c in df.columns
                    if c not in config_cols and c != "status" and c not in tail]
     rest = [c for c in config_cols if c not in first]
-    return df[first + rest + ["status"] + metric_cols + tail]
+    df = df[first + rest + ["status"] + metric_cols + tail]
+    df.attrs.update(swept=first, metrics=metric_cols)
+    return df
+
+
+def summarize(
+    df: pd.DataFrame,
+    over: str | Sequence[str] = "seed",
+    *,
+    by: Sequence[str] | None = None,
+    metrics: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """Mean and spread of each metric over ``over`` (default the seeds), per group.
+
+    ``by`` defaults to the swept fields except ``over`` (``df.attrs["swept"]``), ``metrics``
+    to the numeric metric columns. Only ``ok`` points enter the statistics; ``n_ok`` and
+    ``n_failed`` count the points of each group. Columns ``<metric>_mean``, ``_std``
+    (ddof 1, NaN for one point), ``_min``, ``_max``.
+    """
+    import pandas as pd
+
+    over = [over] if isinstance(over, str) else list(over)
+    if by is None:
+        by = [c for c in df.attrs.get("swept", []) if c not in over]
+    by = list(by)
+    if metrics is None:
+        metrics = [c for c in df.attrs.get("metrics", [])
+                   if pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
+    missing = [c for c in [*by, *metrics, "status"] if c not in df.columns]
+    if missing:
+        raise ValueError(f"summarize: columns {missing} are not in the table; "
+                         f"columns: {list(df.columns)}")
+    key = by if by else (lambda _: 0)
+    groups = df.groupby(key, sort=False, dropna=False)
+    out = groups["status"].agg(n_ok=lambda s: int((s == "ok").sum()),
+                               n_failed=lambda s: int((s == "failed").sum()))
+    ok = df[df["status"] == "ok"]
+    if metrics and not ok.empty:
+        stats = ok.groupby(key, sort=False, dropna=False)[list(metrics)]
+        stats = stats.agg(["mean", "std", "min", "max"])
+        stats.columns = [f"{m}_{stat}" for m, stat in stats.columns]
+        out = out.join(stats)
+    out = out.reset_index(drop=not by)
+    return out
 
 
 def read_sweep(folder: str | os.PathLike) -> pd.DataFrame:
