@@ -221,6 +221,15 @@ def test_standing_feet_touch_and_forward_distance_is_from_the_reset():
     assert physics.forward_distance() == pytest.approx(
         physics.named.data.xpos["torso", 0] - x_start)
     assert physics.torso_velocity().shape == (3,)
+    # The task's one-copy observation path agrees with the accessors.
+    obs = physics.observation_arrays()
+    np.testing.assert_array_equal(obs["knee_angles_deg"], physics.knee_angles_deg())
+    np.testing.assert_array_equal(obs["hip_angles_deg"], physics.hip_angles_deg())
+    np.testing.assert_array_equal(obs["torso_height_m"], physics.torso_height())
+    np.testing.assert_array_equal(obs["torso_upright"], physics.torso_upright())
+    np.testing.assert_array_equal(obs["torso_velocity_mps"], physics.torso_velocity())
+    np.testing.assert_array_equal(obs["torso_orientation"], physics.torso_orientation())
+    np.testing.assert_array_equal(obs["foot_contacts"], physics.foot_contacts())
 
 
 # --- Tasks ----------------------------------------------------------------------------------

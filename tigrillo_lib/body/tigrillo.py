@@ -289,6 +289,11 @@ class Physics(mujoco.Physics):
         self._knee_qpos_adr = np.asarray(named_model.jnt_qposadr[list(KNEE_JOINTS)], dtype=int)
         self._hip_ctrl_lo = np.asarray(named_model.actuator_ctrlrange[list(HIP_ACTUATORS), 0])
         self._hip_ctrl_hi = np.asarray(named_model.actuator_ctrlrange[list(HIP_ACTUATORS), 1])
+        self._obs_slices = {  # sensordata slices of each observation (names resolved above)
+            key: _as_slice(adr, width) for key, adr, width in (
+                ("knee", self._knee_adr, 1), ("hip", self._hip_adr, 1),
+                ("touch", self._touch_adr, 1), ("pos", [self._pos_adr], 3),
+                ("quat", [self._quat_adr], 4), ("vel", [self._vel_adr], 3))}
 
     def after_reset(self):
         """Also records where the episode starts (for :meth:`forward_distance`)."""
@@ -369,6 +374,26 @@ class Physics(mujoco.Physics):
         """Horizontal (xy) distance of the torso from the world origin (m): the CMA-ES fitness."""
         return float(np.hypot(*self.data.xpos[self._torso_id, :2]))
 
+    def observation_arrays(self) -> dict[str, np.ndarray]:
+        """The task observations from one copy of ``sensordata`` (cheap: once per step).
+
+        Same values as the accessors above; the arrays are fresh each call (views of a new
+        copy), so consecutive observations never share memory.
+        """
+        sd = self.data.sensordata.copy()
+        sl = self._obs_slices
+        knee = np.degrees(sd[sl["knee"]], out=sd[sl["knee"]])
+        knee += KNEE_REST_DEG
+        return {
+            "knee_angles_deg": knee,
+            "hip_angles_deg": np.degrees(sd[sl["hip"]], out=sd[sl["hip"]]),
+            "torso_height_m": sd[sl["pos"]][2:3].reshape(()),
+            "torso_upright": np.array(self.data.xmat[self._torso_id, 8]),
+            "torso_velocity_mps": sd[sl["vel"]],
+            "torso_orientation": sd[sl["quat"]],
+            "foot_contacts": (sd[sl["touch"]] > 0.0).astype(np.float64),
+        }
+
     # Checks -----------------------------------------------------------------------------
 
     def check_divergence(self):
@@ -397,6 +422,14 @@ class Physics(mujoco.Physics):
         feet = self.named.data.geom_xpos[list(FEET), 2]
         radius = self.named.model.geom_size[list(FEET), 0]
         return float(np.min(feet - radius))
+
+
+def _as_slice(adr, width: int) -> slice:
+    """Consecutive sensors (each ``width`` wide, starting at ``adr``) as one slice."""
+    adr = [int(a) for a in adr]
+    if adr != list(range(adr[0], adr[0] + width * len(adr), width)):
+        raise KeyError(f"tigrillo.xml: sensors at {adr} are not consecutive")  # a model bug
+    return slice(adr[0], adr[0] + width * len(adr))
 
 
 def home_qpos(physics: mujoco.Physics) -> np.ndarray:
@@ -483,15 +516,7 @@ class TigrilloTask(base.Task):
         physics.check_divergence()
 
     def get_observation(self, physics):
-        return collections.OrderedDict(
-            knee_angles_deg=physics.knee_angles_deg(),
-            hip_angles_deg=physics.hip_angles_deg(),
-            torso_height_m=np.asarray(physics.torso_height()),
-            torso_upright=np.asarray(physics.torso_upright()),
-            torso_velocity_mps=physics.torso_velocity(),
-            torso_orientation=physics.torso_orientation(),
-            foot_contacts=physics.foot_contacts().astype(np.float64),
-        )
+        return collections.OrderedDict(physics.observation_arrays())
 
 
 class Stand(TigrilloTask):
