@@ -32,20 +32,24 @@ struct Zig {
   double r;
 };
 
-inline double gauss(uint64_t key, uint64_t c, const Zig& zg) {
+constexpr uint64_t KEY2_XOR = 0x5851F42D4C957F2DULL;
+
+inline uint64_t extra(uint64_t key2, uint64_t c, uint64_t a) {
+  return mix64(key2 + (c * STRIDE + a) * GOLDEN);
+}
+
+// Sample c of stream key, given the first candidate hz (a half of mix64(key + (c>>1) GOLDEN)).
+inline double gauss_rest(int64_t hz, uint64_t key2, uint64_t c, const Zig& zg) {
   uint64_t a = 0;
   for (;;) {
-    const uint64_t z = mix64(key + (c * STRIDE + a) * GOLDEN);
-    ++a;
-    const int64_t hz = (int64_t)(int32_t)(uint32_t)(z >> 32);
     const int64_t iz = hz & 127;
     const int64_t ahz = hz < 0 ? -hz : hz;
     if (ahz < zg.kn[iz]) return (double)hz * zg.wn[iz];
+    const uint64_t z = extra(key2, c, a++);
     const double u = (double)(uint32_t)(z & 0xFFFFFFFFULL) * TWO_M32;
     if (iz == 0) {
       for (;;) {
-        const uint64_t z2 = mix64(key + (c * STRIDE + a) * GOLDEN);
-        ++a;
+        const uint64_t z2 = extra(key2, c, a++);
         const double u1 = ((double)(uint32_t)(z2 >> 32) + 0.5) * TWO_M32;
         const double u2 = ((double)(uint32_t)(z2 & 0xFFFFFFFFULL) + 0.5) * TWO_M32;
         const double x = -std::log(u1) / zg.r;
@@ -55,52 +59,62 @@ inline double gauss(uint64_t key, uint64_t c, const Zig& zg) {
     }
     const double x = (double)hz * zg.wn[iz];
     if (zg.fn[iz] + u * (zg.fn[iz - 1] - zg.fn[iz]) < std::exp(-0.5 * x * x)) return x;
+    hz = (int64_t)(int32_t)(uint32_t)(extra(key2, c, a++) >> 32);
   }
 }
 
+#define KERNEL_ARGS                                                                           \
+  torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tensor i0, torch::Tensor refr,  \
+      torch::Tensor raster, torch::Tensor noise_cur, torch::Tensor ntype, torch::Tensor tp22,   \
+      torch::Tensor tp21ex, torch::Tensor tp21in, torch::Tensor tp20, torch::Tensor tp11ex,     \
+      torch::Tensor tp11in, torch::Tensor tie, torch::Tensor ttheta, torch::Tensor tvreset,     \
+      torch::Tensor trefsteps, torch::Tensor tsd, torch::Tensor group, torch::Tensor part_lo,   \
+      torch::Tensor ptr, torch::Tensor tgt, torch::Tensor w, torch::Tensor delays,              \
+      torch::Tensor dc_tab, torch::Tensor keys, torch::Tensor kn, torch::Tensor wn,             \
+      torch::Tensor fn, double zig_r, int64_t t0, int64_t n_steps, int64_t period,              \
+      torch::Tensor counts, torch::Tensor v_rec, torch::Tensor s_rec, int64_t n_threads
+
+#define KERNEL_PASS                                                                           \
+  v, iex, iin, i0, refr, raster, noise_cur, ntype, tp22, tp21ex, tp21in, tp20, tp11ex, tp11in, \
+      tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, delays, dc_tab, keys,  \
+      kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec, n_threads
+
 template <typename T>
-void run_impl(torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tensor i0,
-              torch::Tensor refr, torch::Tensor raster, torch::Tensor noise_cur,
-              torch::Tensor p22, torch::Tensor p21ex, torch::Tensor p21in, torch::Tensor p20,
-              torch::Tensor p11ex, torch::Tensor p11in, torch::Tensor ie, torch::Tensor theta,
-              torch::Tensor vreset, torch::Tensor refsteps, torch::Tensor noise_sd,
-              torch::Tensor group, torch::Tensor part_lo, torch::Tensor ptr, torch::Tensor tgt,
-              torch::Tensor w, torch::Tensor delays, torch::Tensor dc, torch::Tensor keys,
-              torch::Tensor kn, torch::Tensor wn, torch::Tensor fn, double zig_r, int64_t t0,
-              int64_t n_steps, int64_t period, torch::Tensor counts, torch::Tensor v_rec,
-              torch::Tensor s_rec, int64_t n_threads) {
+void run_impl(KERNEL_ARGS) {
   const int64_t B = v.size(0), n = v.size(1);
   const int64_t L = raster.size(1), W = raster.size(2);
   const int64_t P = part_lo.size(0) - 1, K = delays.size(0);
   const int64_t G = counts.size(3);
+  const int64_t NT = tp22.size(0);
   const int64_t G1 = B * n + 1;
   const bool rec_v = v_rec.numel() > 0, rec_s = s_rec.numel() > 0;
 
-  T* V = v.data_ptr<T>();
-  T* IEX = iex.data_ptr<T>();
-  T* IIN = iin.data_ptr<T>();
-  T* I0 = i0.data_ptr<T>();
-  int32_t* R = refr.data_ptr<int32_t>();
+  T* __restrict__ V = v.data_ptr<T>();
+  T* __restrict__ IEX = iex.data_ptr<T>();
+  T* __restrict__ IIN = iin.data_ptr<T>();
+  T* __restrict__ I0 = i0.data_ptr<T>();
+  int32_t* __restrict__ R = refr.data_ptr<int32_t>();
   int64_t* RAS = raster.data_ptr<int64_t>();
-  T* NC = noise_cur.data_ptr<T>();
-  const T* P22 = p22.data_ptr<T>();
-  const T* P21E = p21ex.data_ptr<T>();
-  const T* P21I = p21in.data_ptr<T>();
-  const T* P20 = p20.data_ptr<T>();
-  const T* P11E = p11ex.data_ptr<T>();
-  const T* P11I = p11in.data_ptr<T>();
-  const T* IE = ie.data_ptr<T>();
-  const T* TH = theta.data_ptr<T>();
-  const T* VR = vreset.data_ptr<T>();
-  const int32_t* RS = refsteps.data_ptr<int32_t>();
-  const double* SD = noise_sd.data_ptr<double>();
+  T* __restrict__ NC = noise_cur.data_ptr<T>();
+  const uint8_t* TY = ntype.data_ptr<uint8_t>();
+  const T* P22 = tp22.data_ptr<T>();
+  const T* P21E = tp21ex.data_ptr<T>();
+  const T* P21I = tp21in.data_ptr<T>();
+  const T* P20 = tp20.data_ptr<T>();
+  const T* P11E = tp11ex.data_ptr<T>();
+  const T* P11I = tp11in.data_ptr<T>();
+  const T* IE = tie.data_ptr<T>();
+  const T* TH = ttheta.data_ptr<T>();
+  const T* VR = tvreset.data_ptr<T>();
+  const int32_t* RS = trefsteps.data_ptr<int32_t>();
+  const double* SD = tsd.data_ptr<double>();
   const int32_t* GRP = group.data_ptr<int32_t>();
   const int64_t* LO = part_lo.data_ptr<int64_t>();
   const int64_t* PTR = ptr.data_ptr<int64_t>();
   const int32_t* TGT = tgt.data_ptr<int32_t>();
   const T* WT = w.data_ptr<T>();
   const int64_t* DL = delays.data_ptr<int64_t>();
-  const T* DC = dc.data_ptr<T>();
+  const T* DCT = dc_tab.data_ptr<T>();
   const int64_t* KEYS = keys.data_ptr<int64_t>();
   int32_t* CNT = counts.data_ptr<int32_t>();
   T* VREC = rec_v ? v_rec.data_ptr<T>() : nullptr;
@@ -114,7 +128,8 @@ void run_impl(torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tens
   {
     const int tid = omp_get_thread_num();
     const int nth = omp_get_num_threads();
-    std::vector<T> acc_ex(n, T(0)), acc_in(n, T(0));
+    std::vector<T> acc((size_t)(2 * n), T(0));  // interleaved (ex, in) per target
+    T* __restrict__ ACC = acc.data();
     for (int64_t s = 0; s < n_steps; ++s) {
       const int64_t t = t0 + s;
       for (int64_t u = tid; u < units; u += nth) {
@@ -136,45 +151,55 @@ void run_impl(torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tens
               const int64_t e = pk[j + 1];
               for (int64_t q = pk[j]; q < e; ++q) {
                 const T wq = WT[q];
-                if (wq >= T(0))
-                  acc_ex[TGT[q]] += wq;
-                else
-                  acc_in[TGT[q]] += wq;
+                ACC[2 * (int64_t)TGT[q] + (wq >= T(0) ? 0 : 1)] += wq;
               }
             }
           }
         }
-        // 2. noise redrawn every `period` steps
-        if (t % period == 0) {
-          const uint64_t key = (uint64_t)KEYS[b];
-          const uint64_t cbase = (uint64_t)(t / period) * (uint64_t)n;
-          for (int64_t i = lo; i < hi; ++i)
-            if (SD[i] > 0.0) NC[off + i] = (T)(SD[i] * gauss(key, cbase + (uint64_t)i, zg));
-        }
-        // 3. the neurons, in NEST's update order
+        // 2. the neurons, in NEST's update order; noise redrawn every `period` steps
+        const bool draw = (t % period) == 0;
+        const uint64_t key = (uint64_t)KEYS[b];
+        const uint64_t key2 = key ^ KEY2_XOR;
+        const uint64_t cbase = (uint64_t)(t / period) * (uint64_t)n;
+        uint64_t pair = ~0ULL, word = 0;
         int64_t* row_now = RAS + (b * L + t % L) * W;
         for (int64_t wi = lo / 64; wi < (hi + 63) / 64; ++wi) row_now[wi] = 0;
         int32_t* cnt = CNT + ((b * P + p) * n_steps + s) * G;
+        const T* dct = DCT + b * NT;
         for (int64_t i = lo; i < hi; ++i) {
           const int64_t x = off + i;
+          const int ty = TY[i];
           T vx = V[x];
           if (R[x] == 0)
-            vx = vx * P22[i] + IEX[x] * P21E[i] + IIN[x] * P21I[i] + (IE[i] + I0[x]) * P20[i];
+            vx = vx * P22[ty] + IEX[x] * P21E[ty] + IIN[x] * P21I[ty] + (IE[ty] + I0[x]) * P20[ty];
           else
             R[x] -= 1;
-          IEX[x] = IEX[x] * P11E[i] + acc_ex[i];
-          IIN[x] = IIN[x] * P11I[i] + acc_in[i];
-          acc_ex[i] = T(0);
-          acc_in[i] = T(0);
-          const bool spk = vx >= TH[i];
+          IEX[x] = IEX[x] * P11E[ty] + ACC[2 * i];
+          IIN[x] = IIN[x] * P11I[ty] + ACC[2 * i + 1];
+          ACC[2 * i] = T(0);
+          ACC[2 * i + 1] = T(0);
+          const bool spk = vx >= TH[ty];
           if (spk) {
-            vx = VR[i];
-            R[x] = RS[i];
+            vx = VR[ty];
+            R[x] = RS[ty];
             row_now[i >> 6] |= (int64_t)(1ULL << (i & 63));
             if (GRP[i] >= 0) cnt[GRP[i]] += 1;
           }
           V[x] = vx;
-          I0[x] = DC[x] + NC[x];
+          T nc;
+          if (draw && SD[ty] > 0.0) {
+            const uint64_t c = cbase + (uint64_t)i;
+            if ((c >> 1) != pair) {
+              pair = c >> 1;
+              word = mix64(key + pair * GOLDEN);
+            }
+            const int64_t hz = (int64_t)(int32_t)(uint32_t)((c & 1) ? word : (word >> 32));
+            nc = (T)(SD[ty] * gauss_rest(hz, key2, c, zg));
+            NC[x] = nc;
+          } else {
+            nc = NC[x];
+          }
+          I0[x] = dct[ty] + nc;
           if (rec_v) VREC[(b * n_steps + s) * n + i] = vx;
           if (rec_s) SREC[(b * n_steps + s) * n + i] = spk ? 1 : 0;
         }
@@ -186,27 +211,12 @@ void run_impl(torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tens
 
 }  // namespace
 
-void run_window(torch::Tensor v, torch::Tensor iex, torch::Tensor iin, torch::Tensor i0,
-                torch::Tensor refr, torch::Tensor raster, torch::Tensor noise_cur,
-                torch::Tensor p22, torch::Tensor p21ex, torch::Tensor p21in, torch::Tensor p20,
-                torch::Tensor p11ex, torch::Tensor p11in, torch::Tensor ie, torch::Tensor theta,
-                torch::Tensor vreset, torch::Tensor refsteps, torch::Tensor noise_sd,
-                torch::Tensor group, torch::Tensor part_lo, torch::Tensor ptr, torch::Tensor tgt,
-                torch::Tensor w, torch::Tensor delays, torch::Tensor dc, torch::Tensor keys,
-                torch::Tensor kn, torch::Tensor wn, torch::Tensor fn, double zig_r, int64_t t0,
-                int64_t n_steps, int64_t period, torch::Tensor counts, torch::Tensor v_rec,
-                torch::Tensor s_rec, int64_t n_threads) {
+void run_window(KERNEL_ARGS) {
   if (v.scalar_type() == torch::kFloat64) {
-    run_impl<double>(v, iex, iin, i0, refr, raster, noise_cur, p22, p21ex, p21in, p20, p11ex,
-                     p11in, ie, theta, vreset, refsteps, noise_sd, group, part_lo, ptr, tgt, w,
-                     delays, dc, keys, kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec,
-                     s_rec, n_threads);
+    run_impl<double>(KERNEL_PASS);
   } else {
     TORCH_CHECK(v.scalar_type() == torch::kFloat32, "run_window: float64 or float32 only");
-    run_impl<float>(v, iex, iin, i0, refr, raster, noise_cur, p22, p21ex, p21in, p20, p11ex,
-                    p11in, ie, theta, vreset, refsteps, noise_sd, group, part_lo, ptr, tgt, w,
-                    delays, dc, keys, kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec,
-                    s_rec, n_threads);
+    run_impl<float>(KERNEL_PASS);
   }
 }
 

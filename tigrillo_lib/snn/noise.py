@@ -1,9 +1,11 @@
 """Counter-based Gaussian noise, bit-identical in torch and in the C++ kernel.
 
-Sample ``c`` of stream ``key`` is a pure function of ``(key, c)``: attempt ``a`` uses the
-64-bit word ``mix64(key + (256 c + a) * GOLDEN)`` (splitmix64's finaliser), turned into a
-standard normal by Marsaglia & Tsang's 128-strip ziggurat (32-bit variant, RNOR): the fast
-path (about 99 % of samples) is integer work and one multiply, done vectorised in torch;
+Sample ``c`` of stream ``key`` is a pure function of ``(key, c)``, made by Marsaglia & Tsang's
+128-strip ziggurat (32-bit variant, RNOR). Its first candidate is one half of the 64-bit word
+``mix64(key + (c >> 1) GOLDEN)`` (splitmix64's finaliser; high half for even c, low for odd),
+so one hash serves two samples; the rare extra words are ``mix64(key2 + (256 c + a) GOLDEN)``,
+``a = 0, 1, ...``, ``key2 = key ^ KEY2_XOR``. The fast path (about 99 % of samples) is integer
+work and one multiply, done vectorised in torch;
 the rare wedge and tail paths run the very same scalar code (Python ``math``, i.e. the C
 library's ``exp``/``log``, as the kernel does), so both paths give the same bits.
 
@@ -26,6 +28,7 @@ _M2 = 0x94D049BB133111EB
 _MASK = (1 << 64) - 1
 ATTEMPT_STRIDE = 256
 ZIG_R = 3.442619855899
+KEY2_XOR = 0x5851F42D4C957F2D
 
 
 def _signed(x: int) -> int:
@@ -83,27 +86,31 @@ def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return kn, wn, fn
 
 
-def _word(key: int, c: int, a: int) -> int:
-    return mix64_int(key + (c * ATTEMPT_STRIDE + a) * GOLDEN)
+def _extra(key: int, c: int, a: int) -> int:
+    return mix64_int((key ^ KEY2_XOR) + (c * ATTEMPT_STRIDE + a) * GOLDEN)
+
+
+def _s32(x: int) -> int:
+    x &= 0xFFFFFFFF
+    return x - (1 << 32) if x >= 1 << 31 else x
 
 
 def gauss_scalar(key: int, c: int) -> float:
     """Standard normal sample ``c`` of stream ``key`` (the reference; same code as the kernel)."""
     kn, wn, fn = ziggurat_tables()
+    w0 = mix64_int(key + (c >> 1) * GOLDEN)
+    hz = _s32(w0 if c & 1 else w0 >> 32)
     a = 0
     while True:
-        z = _word(key, c, a)
-        a += 1
-        hz = z >> 32
-        if hz >= 1 << 31:
-            hz -= 1 << 32
         iz = hz & 127
         if abs(hz) < kn[iz]:
             return hz * float(wn[iz])
+        z = _extra(key, c, a)
+        a += 1
         u = (z & 0xFFFFFFFF) * 2.3283064365386963e-10
         if iz == 0:
             while True:
-                z2 = _word(key, c, a)
+                z2 = _extra(key, c, a)
                 a += 1
                 u1 = ((z2 >> 32) + 0.5) * 2.3283064365386963e-10
                 u2 = ((z2 & 0xFFFFFFFF) + 0.5) * 2.3283064365386963e-10
@@ -114,14 +121,18 @@ def gauss_scalar(key: int, c: int) -> float:
         x = hz * float(wn[iz])
         if float(fn[iz]) + u * (float(fn[iz - 1]) - float(fn[iz])) < math.exp(-0.5 * x * x):
             return x
+        z = _extra(key, c, a)
+        a += 1
+        hz = _s32(z >> 32)
 
 
 def gauss_torch(key: int, counters: torch.Tensor) -> torch.Tensor:
     """Standard normal samples (float64) for int64 ``counters`` of stream ``key``."""
     kn, wn, _ = ziggurat_tables()
     c = counters.to(torch.int64)
-    z = mix64_torch(key + (c * ATTEMPT_STRIDE) * _signed(GOLDEN))
-    hz = z >> 32  # arithmetic shift of the high word = the signed 32-bit value
+    z = mix64_torch(key + (c >> 1) * _signed(GOLDEN))
+    low = ((z & 0xFFFFFFFF) ^ 0x80000000) - 0x80000000  # signed low half
+    hz = torch.where((c & 1).bool(), low, z >> 32)  # z >> 32: the signed high half
     iz = hz & 127
     fast = hz.abs() < torch.from_numpy(kn)[iz]
     out = hz.to(torch.float64) * torch.from_numpy(wn)[iz]

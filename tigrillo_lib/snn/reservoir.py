@@ -120,6 +120,8 @@ class ReservoirConfig:
         for f in ("n_sensors", "n_control"):
             v = getattr(self, f)
             need(isinstance(v, int | np.integer) and v >= 0, f, v, "an integer >= 0")
+        need(self.n_sensors + self.n_control <= 250, "n_control", self.n_control,
+             "n_sensors + n_control <= 250")
         f = self.inhibitory_fraction
         need(0.0 <= f < 1.0, "inhibitory_fraction", f, "[0, 1)")
         need(self.n_exc >= 1, "inhibitory_fraction", f, "leaving >= 1 excitatory neuron per population")
@@ -204,21 +206,17 @@ def positions(n_populations: int) -> np.ndarray:
 
 
 def bernoulli_positions(rng: np.random.Generator, n_trials: int, p: float) -> np.ndarray:
-    """Sorted indices of the successes among ``n_trials`` Bernoulli(p) trials (geometric gaps)."""
+    """Sorted indices of the successes among ``n_trials`` independent Bernoulli(p) trials.
+
+    Drawn exactly as: the number of successes ~ Binomial(n_trials, p), then a uniformly random
+    subset of that size (cost grows with the successes, not the trials).
+    """
     if n_trials <= 0 or p <= 0:
         return np.zeros(0, dtype=np.int64)
     if p >= 1:
         return np.arange(n_trials, dtype=np.int64)
-    out = []
-    last = -1
-    while last < n_trials:
-        expect = (n_trials - last) * p
-        size = int(expect + 6 * math.sqrt(expect) + 16)
-        pos = last + np.cumsum(rng.geometric(p, size), dtype=np.int64)
-        out.append(pos)
-        last = int(pos[-1])
-    pos = np.concatenate(out)
-    return pos[pos < n_trials]
+    k = int(rng.binomial(n_trials, p))
+    return np.sort(rng.choice(n_trials, size=k, replace=False, shuffle=False)).astype(np.int64)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -392,24 +390,30 @@ class Reservoir:
         n = lay.n
         dtype = cfg.torch_dtype
         h = cfg.h_ms
-        # per-neuron constants
-        n_spiking = lay.monitor_start
-        self.props: Propagators = lif.cat_propagators([
-            lif.propagators(cfg.neuron, h, dtype, n_spiking),
-            lif.propagators(cfg.monitor, h, dtype, cfg.n_populations),
-        ])
-        noisy = np.zeros(n, dtype=bool)
-        if cfg.noise_on == "all":
-            noisy[:n_spiking] = True
-        else:
-            exc = (np.arange(lay.n_reservoir) % cfg.neurons_per_population) < cfg.n_exc
-            noisy[: lay.n_reservoir] = exc
-            noisy[lay.sensor_start: n_spiking] = True
-        self.noise_sd = torch.as_tensor(np.where(noisy, cfg.noise_sd_pA, 0.0), dtype=torch.float64)
-        self.noisy_index = torch.as_tensor(np.flatnonzero(noisy & (cfg.noise_sd_pA > 0)))
-        P, S, C = cfg.n_populations, cfg.n_sensors, cfg.n_control
-        grp = np.full(n, -1, dtype=np.int32)
+        # neuron types: 0 reservoir E, 1 reservoir I, 2.. sensor s, then control c, last monitor;
+        # the kernel reads per-type constants, the torch path the same values per neuron
+        S, C = cfg.n_sensors, cfg.n_control
+        self.n_types = nty = 3 + S + C
+        ntype = np.full(n, nty - 1, dtype=np.uint8)
         r = np.arange(lay.n_reservoir)
+        ntype[r] = np.where(r % cfg.neurons_per_population < cfg.n_exc, 0, 1)
+        ntype[lay.sensor_start: lay.monitor_start] = 2 + np.arange(lay.monitor_start - lay.sensor_start) // cfg.neurons_per_input
+        self.ntype = torch.as_tensor(ntype)
+        self.type_props: Propagators = lif.cat_propagators([
+            lif.propagators(cfg.neuron, h, dtype, nty - 1),
+            lif.propagators(cfg.monitor, h, dtype, 1),
+        ])
+        idx = self.ntype.to(torch.int64)
+        self.props = Propagators(*(f[idx] for f in self.type_props))
+        sd = np.full(nty, cfg.noise_sd_pA)
+        sd[-1] = 0.0
+        if cfg.noise_on == "excitatory_and_sensors":
+            sd[1] = 0.0
+        self.type_sd = torch.as_tensor(sd, dtype=torch.float64)
+        self.noise_sd = self.type_sd[idx]
+        self.noisy_index = torch.nonzero(self.noise_sd > 0).flatten()
+        P = cfg.n_populations
+        grp = np.full(n, -1, dtype=np.int32)
         pop = r // cfg.neurons_per_population
         grp[r] = np.where(r % cfg.neurons_per_population < cfg.n_exc, pop, P + pop)
         grp[lay.sensor_start: lay.control_start] = 2 * P + np.arange(lay.control_start - lay.sensor_start) // cfg.neurons_per_input
@@ -480,13 +484,14 @@ class Reservoir:
         return ReservoirState(neurons, raster, torch.zeros(B, self.layout.n, dtype=self.props.p22.dtype), 0)
 
     # ------------------------------------------------------------------ inputs
-    def dc_currents(self, sensor_values=None, control_values=None) -> torch.Tensor:
-        """The held DC [B, n] (pA) for given sensor [B, n_sensors] and control [B, n_control] values."""
-        cfg, lay, B = self.config, self.layout, self.batch
-        dc = torch.zeros(B, lay.n, dtype=torch.float64)
+    def dc_table(self, sensor_values=None, control_values=None) -> torch.Tensor:
+        """The held DC per neuron type [B, n_types] (pA) for sensor [B, n_sensors] and control
+        [B, n_control] values; ``dc_table(...)[:, net.ntype]`` is the DC of every neuron."""
+        cfg, B = self.config, self.batch
+        dc = torch.zeros(B, self.n_types, dtype=torch.float64)
         for name, vals, count, start, scale in (
-            ("sensor_values", sensor_values, cfg.n_sensors, lay.sensor_start, cfg.sensor_dc_pA_per_unit),
-            ("control_values", control_values, cfg.n_control, lay.control_start, cfg.control_dc_pA_per_unit),
+            ("sensor_values", sensor_values, cfg.n_sensors, 2, cfg.sensor_dc_pA_per_unit),
+            ("control_values", control_values, cfg.n_control, 2 + cfg.n_sensors, cfg.control_dc_pA_per_unit),
         ):
             if vals is None:
                 continue
@@ -497,8 +502,7 @@ class Reservoir:
                 raise ValueError(f"{name} must have shape [batch={B}, {count}], got {tuple(x.shape)}")
             if not torch.isfinite(x).all():
                 raise ValueError(f"{name} must be finite")
-            per = (x * scale).repeat_interleave(cfg.neurons_per_input, dim=1)
-            dc[:, start: start + count * cfg.neurons_per_input] = per
+            dc[:, start: start + count] = x * scale
         return dc.to(self.props.p22.dtype)
 
     # ------------------------------------------------------------------ simulation
@@ -522,7 +526,7 @@ class Reservoir:
         if state.neurons.v.shape != (self.batch, self.layout.n):
             raise ValueError(f"state is for shape {tuple(state.neurons.v.shape)}, this net is "
                              f"[{self.batch}, {self.layout.n}]")
-        dc = self.dc_currents(sensor_values, control_values)
+        dc = self.dc_table(sensor_values, control_values)
         ext = None
         if backend in ("auto", "cpp"):
             ext = load_kernel()
@@ -553,12 +557,13 @@ class Reservoir:
         v_rec = torch.empty(B, n_steps, n, dtype=p.p22.dtype) if full else torch.empty(0, dtype=p.p22.dtype)
         s_rec = torch.empty(B, n_steps, n, dtype=torch.uint8) if full else torch.empty(0, dtype=torch.uint8)
         kn, wn, fn = self._zig
-        ext.run_window(nr.v, nr.i_ex, nr.i_in, nr.i_0, nr.refractory, raster, noise_cur,
-                       p.p22, p.p21ex, p.p21in, p.p20, p.p11ex, p.p11in, p.i_e, p.theta, p.v_reset,
-                       p.ref_steps, self.noise_sd, self.group, self.part_lo, self.ptr, self.tgt,
-                       self.w, self.delays, dc.contiguous(), self.keys, kn, wn, fn, noise.ZIG_R,
-                       int(state.t_step), n_steps, self.noise_period, counts, v_rec, s_rec,
-                       torch.get_num_threads())
+        tp = self.type_props
+        ext.run_window(nr.v, nr.i_ex, nr.i_in, nr.i_0, nr.refractory, raster, noise_cur, self.ntype,
+                       tp.p22, tp.p21ex, tp.p21in, tp.p20, tp.p11ex, tp.p11in, tp.i_e, tp.theta,
+                       tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
+                       self.tgt, self.w, self.delays, dc.contiguous(), self.keys, kn, wn, fn,
+                       noise.ZIG_R, int(state.t_step), n_steps, self.noise_period, counts, v_rec,
+                       s_rec, torch.get_num_threads())
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
@@ -576,6 +581,7 @@ class Reservoir:
         has_grp = grp >= 0
         noisy = self.noisy_index
         sd = self.noise_sd[noisy]
+        dc = dc[:, self.ntype.to(torch.int64)]
         for s in range(n_steps):
             t = int(state.t_step) + s
             acc = torch.zeros(2 * G, dtype=dtype)
