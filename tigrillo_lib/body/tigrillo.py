@@ -130,8 +130,8 @@ class BodyVariant:
     - ``hip_force_limit_Nm``: servo torque limit. Our choice 5 N m; the real RX-24F stalls at
       about 2.6 N m, but the model's legs are 4x heavier than the real ones.
     - ``hip_dampratio``: servo damping as a ratio of critical (MuJoCo ``dampratio``, computed
-      from the joint's reflected inertia at the home pose); 1 by our choice (Gazebo's d = 0.01
-      with ODE was nearly undamped but ODE's own dissipation differs).
+      from the joint's reflected inertia at the home pose); 1 is our choice (Gazebo's PID
+      d = 0.01 is nearly undamped; a critically damped servo is steady at the 1 ms step).
     - ``timestep_s``: physics step (SPEC: 1 ms). The tasks need 20 ms to be a multiple of it.
     """
 
