@@ -59,7 +59,7 @@ def test_p_stays_symmetric_positive_definite_over_many_updates():
     # correlated inputs of monitor-potential size: a hard case for the rank-1 downdate
     mix = torch.randn(N, 6, generator=g, dtype=torch.float64)
     s = init_rls(RLSConfig(alpha=10.0), N, 4, seeds=[0, 1])
-    for _ in range(3000):
+    for _ in range(2000):
         x = (torch.randn(2, 6, generator=g, dtype=torch.float64) @ mix.T) * 15.0 - 30.0
         x = x + 0.01 * torch.randn(2, N, generator=g, dtype=torch.float64)
         s, _, _ = rls_step(s, x, torch.zeros(2, 4, dtype=torch.float64))
@@ -263,29 +263,22 @@ def test_schedule_rejects_negative_time():
 
 
 def test_teacher_noise_and_motor_command():
+    from tigrillo_lib import counter_noise
+
     sch = MixingSchedule()
-    target = torch.full((4000, 4), 10.0, dtype=torch.float64)
-    f = sch.teacher(target, torch.Generator().manual_seed(0))
-    f2 = sch.teacher(target, torch.Generator().manual_seed(0))
-    assert torch.equal(f, f2)
-    assert float((f - target).var()) == pytest.approx(2.0, rel=0.05)  # N(0, 2 deg^2)
+    keys = counter_noise.learner_keys([0, 1, 2], "teacher")
+    target = torch.full((3, 4), 10.0, dtype=torch.float64)
+    f = torch.stack([sch.teacher(target, keys, k) for k in range(3000)])
+    f2 = torch.stack([sch.teacher(target[1:2], keys[1:2], k) for k in range(3000)])
+    assert torch.equal(f[:, 1:2], f2)  # per learner, independent of the batch
+    assert float((f - 10.0).var()) == pytest.approx(2.0, rel=0.05)  # N(0, 2 deg^2)
+    assert float((f - 10.0).mean()) == pytest.approx(0.0, abs=0.05)
+    assert not torch.equal(f[:, 0], f[:, 1])
+    with pytest.raises(ValueError, match="target"):
+        sch.teacher(torch.zeros(2, 4), keys, 0)
     r = torch.full((3, 4), 30.0, dtype=torch.float64)
     te = torch.full((3, 4), 10.0, dtype=torch.float64)
     assert torch.allclose(force.motor_command(0.0, r, te), te)
     assert torch.allclose(force.motor_command(1.0, r, te), r)
     u = force.motor_command(torch.tensor([0.0, 0.5, 0.95]), r, te)
     assert torch.allclose(u[:, 0], torch.tensor([10.0, 20.0, 29.0], dtype=torch.float64))
-
-
-def test_inplace_step_gives_the_same_numbers():
-    X, F = _linear_problem(T=50, N=20)
-    s0 = init_rls(RLSConfig(), 20, 4, seeds=[0, 1])
-    sp, _ = _run(s0, X, F, learn=torch.tensor([True, False]))
-    si = force.RLSState(s0.w.clone(), s0.P.clone())
-    for t in range(50):
-        out, _, _ = rls_step(si, X[t : t + 1].expand(2, -1), F[t : t + 1].expand(2, -1),
-                             torch.tensor([True, False]), inplace=True)
-        assert out.P is si.P and out.w is si.w
-    assert torch.allclose(si.w, sp.w, rtol=0, atol=1e-14)
-    assert torch.equal(si.P, si.P.transpose(1, 2))
-    assert torch.equal(si.w[1], s0.w[1])

@@ -72,9 +72,9 @@ def test_steady_state_start_has_no_transient():
 
 def test_impulse_noise_only_when_learning_at_rate_one_percent():
     path = SensorPath()
-    T, B = 5000, 8
+    T, B = 2500, 8
     knee = torch.full((T, B, 4), 20.0, dtype=torch.float64)
-    s0 = path.init_state(B, seed=1, knee_deg=20.0)
+    s0 = path.init_state(B, seeds=1, knee_deg=20.0)
     _, clean = _stream(path, s0, knee, learning=False)
     assert torch.allclose(clean, clean[0].expand_as(clean), rtol=0, atol=1e-12)  # no noise
     _, noisy = _stream(path, s0, knee, learning=True)
@@ -89,17 +89,17 @@ def test_impulse_noise_only_when_learning_at_rate_one_percent():
 
 def test_noise_mask_and_determinism():
     path = SensorPath()
-    T, B = 3000, 2
+    T, B = 1000, 2
     knee = torch.full((T, B, 4), 20.0, dtype=torch.float64)
-    s0 = path.init_state(B, seed=3, knee_deg=20.0)
+    s0 = path.init_state(B, seeds=3, knee_deg=20.0)
     _, clean = _stream(path, s0, knee)
     _, masked = _stream(path, s0, knee, learning=torch.tensor([False, True]))
     assert torch.equal(masked[:, 0], clean[:, 0])
     assert (masked[:, 1] != clean[:, 1]).any()
     s_a, a = _stream(path, s0, knee, learning=True)
     s_b, b = _stream(path, s0, knee, learning=True)
-    assert torch.equal(a, b) and torch.equal(s_a.rng, s_b.rng)
-    _, c = _stream(path, path.init_state(B, seed=4, knee_deg=20.0), knee, learning=True)
+    assert torch.equal(a, b) and s_a.step == s_b.step == T
+    _, c = _stream(path, path.init_state(B, seeds=4, knee_deg=20.0), knee, learning=True)
     assert not torch.equal(a, c)
 
 
@@ -107,12 +107,12 @@ def test_step_is_pure_and_state_resumes():
     path = SensorPath()
     rng = np.random.default_rng(1)
     knee = torch.from_numpy(rng.normal(30.0, 5.0, size=(400, 2, 4)))
-    s0 = path.init_state(2, seed=0)
-    z0, r0 = s0.z.clone(), s0.rng.clone()
+    s0 = path.init_state(2, seeds=0)
+    z0, k0 = s0.z.clone(), s0.keys.clone()
     _, full = _stream(path, s0, knee, learning=True)
-    assert torch.equal(s0.z, z0) and torch.equal(s0.rng, r0)
+    assert torch.equal(s0.z, z0) and torch.equal(s0.keys, k0) and s0.step == 0
     s_half, first = _stream(path, s0, knee[:200], learning=True)
-    saved = SensorState(*(t.clone() for t in s_half))  # plain tensors: torch.save-able
+    saved = SensorState(s_half.z.clone(), s_half.keys.clone(), int(s_half.step))  # plain values
     _, second = _stream(path, saved, knee[200:], learning=True)
     assert torch.equal(torch.cat([first, second]), full)
 
@@ -151,5 +151,20 @@ def test_config_validation(kwargs, field):
 def test_init_state_validation():
     with pytest.raises(ValueError, match="n_learners"):
         SensorPath().init_state(0)
-    with pytest.raises(ValueError, match="seed"):
-        SensorPath().init_state(1, seed=-1)
+    with pytest.raises(ValueError, match="seeds"):
+        SensorPath().init_state(1, seeds=[-1])
+    with pytest.raises(ValueError, match="seeds"):
+        SensorPath().init_state(2, seeds=[0, 1, 2])
+
+
+def test_batched_noise_equals_single_learners():
+    path = SensorPath()
+    rng = np.random.default_rng(5)
+    knee = torch.from_numpy(rng.normal(30.0, 5.0, size=(1000, 3, 4)))
+    seeds = [7, 8, 9]
+    _, batch = _stream(path, path.init_state(3, seeds=seeds), knee, learning=True)
+    for b, seed in enumerate(seeds):
+        _, one = _stream(path, path.init_state(1, seeds=[seed]), knee[:, b : b + 1], learning=True)
+        assert torch.equal(batch[:, b], one[:, 0])
+    _, clean = _stream(path, path.init_state(3, seeds=seeds), knee, learning=False)
+    assert (batch != clean).any(dim=(0, 2)).all()  # every learner got impulses

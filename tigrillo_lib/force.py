@@ -45,6 +45,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from . import counter_noise
 from .io import atomic_path, write_json
 
 __all__ = [
@@ -562,11 +563,19 @@ class MixingSchedule:
         return 1.0, False
 
     # -- the teacher -------------------------------------------------------------------------
-    def teacher(self, target: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """``target + N(0, teacher_noise_var_deg2)``, noise drawn from ``generator``."""
+    def teacher(self, target: torch.Tensor, keys, step: int) -> torch.Tensor:
+        """``target[B, M] + N(0, teacher_noise_var_deg2)`` at loop step ``step``.
+
+        keys: one per learner, ``counter_noise.learner_keys(seeds, "teacher")``; the noise of
+        learner b at step k depends only on (its seed, k), not on the batch (counter-based).
+        """
+        if target.ndim != 2 or target.shape[0] != len(keys):
+            raise ValueError(
+                f"target must have shape [B={len(keys)}, M], got {tuple(target.shape)}"
+            )
         sd = math.sqrt(self.teacher_noise_var_deg2)
-        noise = torch.randn(target.shape, generator=generator, dtype=target.dtype)
-        return target + sd * noise
+        noise = counter_noise.normal(keys, step, target.shape[1])
+        return target + sd * torch.from_numpy(noise).to(target.dtype)
 
 
 def motor_command(

@@ -32,9 +32,10 @@ it passes 0.970 of the amplitude with 61.5 deg of lag, against 0.995 and 56.9 de
 filter (``tests/test_sensors.py`` recomputes these numbers). Our causal filter has unit DC gain
 and no window edge; it is the SPEC's choice.
 
-Noise comes from a ``torch.Generator`` whose state is part of ``SensorState``, so ``step`` is a
-pure function of its arguments and a saved state resumes the same noise stream. The noise
-stream is one per batch: learner b's noise depends on the seed and on B.
+Noise is counter-based (``counter_noise``): the draws of loop step k for learner b are a pure
+function of (learner b's seed, k), so ``step`` is a pure function of its arguments, a learner's
+noise does not depend on the batch it is in, and a saved state (filter state, keys, step count)
+resumes the same stream. The step count advances every step, learning or not.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.signal
 import torch
+
+from . import counter_noise
 
 __all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS"]
 
@@ -103,16 +106,18 @@ class SensorConfig:
 
 
 class SensorState(NamedTuple):
-    """Filter state ``z[B, 4, order]`` (lfilter's zi per channel) and the noise RNG state."""
+    """Filter state ``z[B, 4, order]`` (lfilter's zi of the knee angle, degrees), the noise keys
+    ``keys[B]`` (int64, one per learner seed) and the loop step count ``step``."""
 
     z: torch.Tensor
-    rng: torch.Tensor  # torch.Generator state (uint8), see torch.Generator.get_state
+    keys: torch.Tensor
+    step: int
 
 
 class SensorPath:
     """The sensor path for B learners; holds only constants (the state is explicit).
 
-    ``init_state(B, seed)`` -> SensorState; ``step(state, knee_deg[B, 4], learning)`` ->
+    ``init_state(B, seeds)`` -> SensorState; ``step(state, knee_deg[B, 4], learning)`` ->
     ``(state, values[B, 4])``. ``learning`` is a bool for all learners or a bool mask ``[B]``;
     noise is drawn only when some learner learns and added only where it does.
     """
@@ -139,7 +144,6 @@ class SensorPath:
         off, scale = cfg.knee_offset_deg, cfg.knee_scale_deg
         self._out_gain = torch.tensor(gain / scale, dtype=self.dtype)
         self._out_shift = torch.tensor(shift - gain * off / scale, dtype=self.dtype)
-        self._gen = torch.Generator()
 
     # -- pieces, each usable alone ----------------------------------------------------------
     def normalise(self, knee_deg: torch.Tensor) -> torch.Tensor:
@@ -157,14 +161,22 @@ class SensorPath:
 
     # -- state -------------------------------------------------------------------------------
     def init_state(
-        self, n_learners: int, seed: int = 0, knee_deg: torch.Tensor | float | None = None
+        self,
+        n_learners: int,
+        seeds: int | list[int] | tuple[int, ...] = 0,
+        knee_deg: torch.Tensor | float | None = None,
     ) -> SensorState:
-        """A fresh state: a zero filter state, or, given ``knee_deg`` (a number, ``[4]`` or
-        ``[B, 4]``), the steady state for that constant input (no start-up transient)."""
+        """A fresh state for ``n_learners``: seeds one per learner, or an int ``s`` meaning
+        ``s, s+1, ...`` (as ``force.init_rls``). The filter starts at the normalised signal's
+        zero state, or, given ``knee_deg`` (a number, ``[4]`` or ``[B, 4]``), at the steady
+        state for that constant angle (no start-up transient)."""
         if not isinstance(n_learners, int) or n_learners < 1:
             raise ValueError(f"n_learners must be an int >= 1, got {n_learners!r}")
-        if not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        if isinstance(seeds, int | np.integer):
+            seeds = [int(seeds) + b for b in range(n_learners)]
+        if len(seeds) != n_learners:
+            raise ValueError(f"seeds has {len(seeds)} entries, expected n_learners = {n_learners}")
+        keys = counter_noise.learner_keys(seeds, "sensor")
         shape = (n_learners, N_SENSORS)
         # state in knee-angle units: the steady state for a constant angle (the offset itself
         # for the normalised signal's zero state)
@@ -177,8 +189,22 @@ class SensorPath:
                 f"knee_deg must be a number, [4] or [{n_learners}, 4], got {tuple(k.shape)}"
             ) from exc
         z = k.unsqueeze(-1) * self._zi
-        rng = torch.Generator().manual_seed(seed).get_state()
-        return SensorState(z=z.contiguous(), rng=rng)
+        return SensorState(z=z.contiguous(), keys=torch.from_numpy(keys.view(np.int64)), step=0)
+
+    def impulse_noise(self, state: SensorState, learning: bool | torch.Tensor) -> np.ndarray | None:
+        """The impulse noise ``[B, 4]`` of this step (None when no impulse fires)."""
+        cfg = self.config
+        n = N_SENSORS
+        u = counter_noise.uniform(state.keys.numpy(), state.step, 4 * n)  # fire, amp, 2 for BM
+        fire = u[:, :n] < cfg.impulse_prob
+        if learning is not True:
+            fire &= np.asarray(learning, dtype=bool).reshape(-1, 1)
+        if not fire.any():
+            return None
+        w = cfg.impulse_half_width
+        g = np.sqrt(-2.0 * np.log(u[:, 2 * n : 3 * n])) * np.cos(2.0 * np.pi * u[:, 3 * n :])
+        amp = (2.0 * u[:, n : 2 * n] - 1.0) * w + cfg.impulse_gauss_sd * g  # U(-w,w)+N(0,sd^2)
+        return np.where(fire, amp, 0.0)
 
     # -- the step ----------------------------------------------------------------------------
     def filter_step(self, z: torch.Tensor, k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -196,17 +222,10 @@ class SensorPath:
         """
         z, y = self.filter_step(state.z, torch.as_tensor(knee_deg, dtype=self.dtype))
         v = torch.addcmul(self._out_shift, y, self._out_gain)
+        nxt = SensorState(z=z, keys=state.keys, step=state.step + 1)
         if learning is False:
-            return SensorState(z=z, rng=state.rng), v
-        cfg = self.config
-        g = self._gen
-        g.set_state(state.rng)
-        u = torch.rand((2, *v.shape), generator=g, dtype=self.dtype)
-        amp = torch.randn(v.shape, generator=g, dtype=self.dtype)
-        fire = u[0] < cfg.impulse_prob
-        if learning is not True:
-            fire &= learning.reshape(-1, 1)
-        w = cfg.impulse_half_width
-        # U(-w, w) + N(0, sd^2) where an impulse fires; in-place on fresh temporaries only
-        amp.mul_(cfg.impulse_gauss_sd).add_(u[1], alpha=2.0 * w).sub_(w).mul_(fire)
-        return SensorState(z=z, rng=g.get_state()), v.add_(amp)
+            return nxt, v
+        noise = self.impulse_noise(state, learning)
+        if noise is not None:
+            v.add_(torch.from_numpy(noise).to(self.dtype))
+        return nxt, v
