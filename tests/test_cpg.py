@@ -248,3 +248,12 @@ def test_wrong_array_shapes_are_refused():
         cpg.integrate([], 1.0)
     with pytest.raises(ValueError, match="rate"):
         cpg.targets(CPGParams.midpoint(), 1.0, rate="100hz")
+
+
+def test_batch_rows_are_bit_identical_to_single_runs():
+    # a gait evaluated alone reproduces its row of a CMA-ES generation exactly
+    params = _random_params(8, 25)
+    batch = cpg.targets(params, 2.0)
+    for i in (0, 11, 24):
+        np.testing.assert_array_equal(batch[i], cpg.targets(params[i], 2.0)[0])
+        np.testing.assert_array_equal(batch[i], cpg.targets(params[i:i + 2], 2.0)[0])

@@ -226,13 +226,17 @@ def test_score_distance_falls_and_forward(evaluator):
     s = evaluator.settle_step - 1
     np.testing.assert_allclose(sc["distance_m"][0], 0.5 * (t[-1] - t[s]), rtol=1e-12)
     assert not sc["fell"][0] and sc["fell"][1] and sc["fell"][2]
-    np.testing.assert_allclose(sc["fitness"][1], 1.0 * (t[600] - t[s]), rtol=1e-12)
+    # default fitness: forward (+x) displacement until the fall; this one went backwards
+    np.testing.assert_allclose(sc["fitness"][1], -1.0 * (t[600] - t[s]), rtol=1e-12)
+    np.testing.assert_allclose(sc["fitness"][0], 0.3 * (t[-1] - t[s]), rtol=1e-12)
     assert sc["fall_time_s"][1] == pytest.approx(0.601)
     assert sc["fitness"][2] == 0.0
-    fwd = gaits.RolloutEvaluator.__new__(gaits.RolloutEvaluator)
-    fwd.__dict__.update(evaluator.__dict__)
-    fwd.rollout_config = dataclasses.replace(SHORT, fitness="forward")
-    assert fwd.score(st)["fitness"][1] < 0  # backwards is negative forward displacement
+    paper = gaits.RolloutEvaluator.__new__(gaits.RolloutEvaluator)
+    paper.__dict__.update(evaluator.__dict__)
+    paper.rollout_config = dataclasses.replace(SHORT, fitness="distance")
+    sp = paper.score(st)
+    np.testing.assert_allclose(sp["fitness"][1], 1.0 * (t[600] - t[s]), rtol=1e-12)
+    np.testing.assert_allclose(sp["fitness"][0], 0.5 * (t[-1] - t[s]), rtol=1e-12)
 
 
 def test_tiny_gait_search_reproducible_and_resumable(tmp_path):
@@ -302,3 +306,16 @@ def test_gait_file_errors(tmp_path):
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(ValueError, match="not valid JSON"):
         gaits.load_gait(tmp_path / "broken.json")
+
+
+def test_play_records_the_same_rollout_as_the_batch(evaluator):
+    p = _gen(2, seed=12)
+    batch = evaluator.evaluate(p)
+    run = gaits.play(p[1], rollout=SHORT)
+    assert run.score["fitness"] == batch["fitness"][1]
+    n = evaluator.n_steps
+    assert run.torso_xyz_m.shape == (n, 3) and run.hip_angles_deg.shape == (n, 4)
+    np.testing.assert_allclose(run.t_s[-1], SHORT.duration_s)
+    # the hips follow their targets (servo), within a few degrees most of the time
+    err = np.abs(run.hip_angles_deg[100:] - run.hip_targets_deg[100:])
+    assert np.median(err) < 10.0

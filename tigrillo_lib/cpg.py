@@ -352,17 +352,24 @@ def integrate_arrays(
     phi[0] = phi0
     drift = np.broadcast_to((dt * omega)[:, None], (b, 4)).copy()
     wdt = w * dt
-    ones = np.ones((4, 4))  # x @ ones = row sums broadcast to every leg (one fast call)
-    th, sn, cs, a, c = (np.empty((b, 4)) for _ in range(5))
+    # Only elementwise ufuncs (no matmul/BLAS, no reductions): every row of the batch gets
+    # bit-identical numbers whatever the batch size, so a gait evaluated alone reproduces
+    # its evaluation inside a CMA-ES generation exactly.
+    th, sn, cs, a, c, ssum, csum = (np.empty((b, 4)) for _ in range(7))
+    ssum1, csum1 = ssum[:, :1], csum[:, :1]
     pk = phi[0]
-    for k in range(1, n_steps):  # in-place ufuncs: ~10 small calls per step for the batch
+    for k in range(1, n_steps):  # in-place ufuncs on [B, 4]: a few microseconds per step
         np.subtract(pk, spo, out=th)
         np.sin(th, out=sn)
         np.cos(th, out=cs)
-        np.matmul(sn, ones, out=a)
-        a *= cs
-        np.matmul(cs, ones, out=c)
-        c *= sn
+        np.add(sn[:, :1], sn[:, 1:2], out=ssum1)
+        ssum1 += sn[:, 2:3]
+        ssum1 += sn[:, 3:4]
+        np.add(cs[:, :1], cs[:, 1:2], out=csum1)
+        csum1 += cs[:, 2:3]
+        csum1 += cs[:, 3:4]
+        np.multiply(cs, ssum1, out=a)
+        np.multiply(sn, csum1, out=c)
         a -= c
         a *= wdt
         a += drift

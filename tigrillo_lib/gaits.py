@@ -219,7 +219,7 @@ class RolloutConfig:
     duration_s: float = 20.0
     settle_s: float = 2.0
     upright_min: float = 0.5
-    fitness: str = "distance"
+    fitness: str = "forward"
     control: str = "zoh50"
     nthread: int = 2
 
@@ -324,11 +324,17 @@ class RolloutEvaluator:
         s0 = np.ascontiguousarray(np.broadcast_to(s0, (b, s0.shape[-1])))
         w0 = np.ascontiguousarray(np.broadcast_to(w0, (b, self.model.nv)))
         nstate = s0.shape[1]
+        if nstate != self.initial_state.size:
+            raise ValueError(f"initial_state has {nstate} values; the model's full physics "
+                             f"state has {self.initial_state.size}")
         if self._buffer is None or self._buffer.shape != (b, t, nstate):
             self._buffer = np.empty((b, t, nstate))
-        state, _ = self.pool.rollout([self.model] * b, self.datas, s0, ctrl,
-                                     initial_warmstart=w0, state=self._buffer,
-                                     sensordata=np.empty((b, t, self.model.nsensordata)))
+        # Shapes are checked above, so skip mujoco's checks and its sensordata allocation.
+        nthread = max(1, self.rollout_config.nthread)
+        self.pool.rollout([self.model] * b, self.datas, s0, ctrl, skip_checks=True, nstep=t,
+                          initial_warmstart=w0, state=self._buffer, sensordata=None,
+                          chunk_size=max(1, b // (10 * nthread)))
+        state = self._buffer
         return state
 
     # ------------------------------------------------------------------ scoring
@@ -381,6 +387,44 @@ class RolloutEvaluator:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class GaitRun:
+    """One gait played open loop on the body: recorded trajectories (``[T]`` / ``[T, k]``)."""
+
+    t_s: np.ndarray  # time after each physics step
+    torso_xyz_m: np.ndarray  # [T, 3]
+    torso_upright: np.ndarray  # [T] torso z axis on world z
+    hip_angles_deg: np.ndarray  # [T, 4] measured hip joint angles
+    hip_targets_deg: np.ndarray  # [T, 4] the targets applied during each step
+    qpos: np.ndarray  # [T, nq] full joint positions (for rendering)
+    score: dict[str, float]
+
+
+def play(
+    params: CPGParams,
+    body_variant: Mapping[str, Any] | None = None,
+    rollout: RolloutConfig | None = None,
+    cpg_config: CPGConfig | None = None,
+) -> GaitRun:
+    """Play one gait open loop (same start, controls and scoring as the search) and record it."""
+    rollout = RolloutConfig(nthread=0) if rollout is None else rollout
+    with RolloutEvaluator(body_variant, rollout, cpg_config) as ev:
+        ctrl = ev.controls([params])
+        st = ev.rollout(ctrl).copy()
+        score = {k: float(v[0]) for k, v in ev.score(st).items()}
+        q0, nq = ev._qpos0, ev.model.nq
+        quat = st[0, :, q0 + 3:q0 + 7]
+        return GaitRun(
+            t_s=st[0, :, 0].copy(),
+            torso_xyz_m=st[0, :, q0:q0 + 3].copy(),
+            torso_upright=1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2),
+            hip_angles_deg=np.rad2deg(st[0][:, ev._hip_qpos]),
+            hip_targets_deg=np.rad2deg(ctrl[0]),
+            qpos=st[0, :, 1:1 + nq].copy(),
+            score=score,
+        )
 
 
 # ============================================================================ gait search
