@@ -1,0 +1,600 @@
+"""The closed loop: B Tigrillo bodies and B spiking reservoirs stepping together every 20 ms.
+
+Paper §2.4-2.5, SPEC §4. One loop step ``k`` covers ``[t_k, t_k + 20 ms)`` with
+``t_k = k * 20 ms``, as the Neurorobotics Platform's closed-loop engine ran it:
+
+1. The body and the network each advance 20 ms *at the same time*: the body (20 MuJoCo steps
+   of 1 ms) with the hip command set at ``t_k``, the network (20 steps of h = 1 ms) with the
+   sensor and control DC set at ``t_k``.
+2. At ``t_{k+1}`` the knee angles are read and pass the sensor path (normalise, causal
+   low-pass, per-leg affine, impulse noise while learning; :mod:`tigrillo_lib.sensors`) to
+   become the sensor populations' DC for the next step.
+3. The monitor potentials ``x`` (the reservoir state) give the readout ``y = w^T x``. While
+   learning, RLS takes the error before its update against the teacher
+   ``f = target(t_{k+1}) + N(0, 2 deg^2)`` (:mod:`tigrillo_lib.force`).
+4. The motor command ``u = F y + (1 - F) f`` (clipped to the hip range) is set for the next
+   step.
+
+So a command reaches the body one loop step after the sensors it was computed from, as on
+the NRP. Disturbances (:class:`Push`, :class:`Lift`, :class:`Flip`, :class:`HoldLegs`) act on
+the bodies during their time window. Everything is recorded in a tidy :class:`Trace`
+(one row per learner and loop step).
+
+The batch: learner ``b`` has its own body, reservoir (seed ``seeds[b]``), readout, sensor
+noise and teacher noise, all derived from ``seeds[b]`` alone, so a learner's run does not
+depend on the batch it is in. The bodies are mutable MuJoCo state owned by the
+:class:`ClosedLoop`; everything else is explicit in :class:`LoopState`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import mujoco as mj
+import numpy as np
+import pandas as pd
+import torch
+from dm_control.rl import control as rl_control
+
+from . import counter_noise, force
+from .body import tigrillo as body
+from .force import MixingSchedule, RLSConfig, RLSState
+from .io import atomic_path
+from .sensors import SensorConfig, SensorPath, SensorState
+from .snn.reservoir import Reservoir, ReservoirConfig, ReservoirState
+
+LEGS = body.LEGS
+LOOP_DT_S = body.CONTROL_TIMESTEP_S
+_SUBSTEPS = int(round(LOOP_DT_S / body.PHYSICS_TIMESTEP_S))
+_HIP_LO_DEG, _HIP_HI_DEG = body.HIP_RANGE_DEG
+
+
+# ---------------------------------------------------------------------------------------------
+# Disturbances: first-class events with a time window (seconds from the start of the run).
+
+
+def _check_window(kind: str, start_s: float, duration_s: float) -> None:
+    for name, v, lo in (("start_s", start_s, 0.0), ("duration_s", duration_s, 1e-9)):
+        if not (isinstance(v, int | float) and math.isfinite(v) and v >= lo):
+            raise ValueError(f"{kind}.{name} = {v!r}; allowed: a finite number >= {lo:g} s")
+
+
+@dataclass(frozen=True)
+class Push:
+    """A force on the torso (world frame, N) for ``duration_s``: someone pushes the robot."""
+
+    start_s: float
+    duration_s: float = 0.2
+    force_N: tuple[float, float, float] = (0.0, 20.0, 0.0)
+
+    def __post_init__(self):
+        _check_window("Push", self.start_s, self.duration_s)
+        f = np.asarray(self.force_N, dtype=float)
+        if f.shape != (3,) or not np.isfinite(f).all() or np.abs(f).max() > 500:
+            raise ValueError(f"Push.force_N = {self.force_N!r}; allowed: 3 finite values, |F| <= 500 N")
+
+
+@dataclass(frozen=True)
+class Lift:
+    """The torso lifted by ``height_m`` and held still in the air; the legs move freely."""
+
+    start_s: float
+    duration_s: float = 2.0
+    height_m: float = 0.10
+
+    def __post_init__(self):
+        _check_window("Lift", self.start_s, self.duration_s)
+        if not (math.isfinite(self.height_m) and 0.0 <= self.height_m <= 2.0):
+            raise ValueError(f"Lift.height_m = {self.height_m!r}; allowed: [0, 2] m")
+
+
+@dataclass(frozen=True)
+class Flip:
+    """Turned onto its back for ``duration_s``, then set back upright where it lies."""
+
+    start_s: float
+    duration_s: float = 3.0
+
+    def __post_init__(self):
+        _check_window("Flip", self.start_s, self.duration_s)
+
+
+@dataclass(frozen=True)
+class HoldLegs:
+    """The hips of ``legs`` held where they are (by hand) for ``duration_s``."""
+
+    start_s: float
+    duration_s: float = 2.0
+    legs: tuple[str, ...] = LEGS
+
+    def __post_init__(self):
+        _check_window("HoldLegs", self.start_s, self.duration_s)
+        bad = [leg for leg in self.legs if leg not in LEGS]
+        if bad or not self.legs:
+            raise ValueError(f"HoldLegs.legs = {self.legs!r}; allowed: a non-empty subset of {LEGS}")
+
+
+Disturbance = Push | Lift | Flip | HoldLegs
+DISTURBANCES = {cls.__name__.lower(): cls for cls in (Push, Lift, Flip, HoldLegs)}
+
+
+def disturbance_name(d: Disturbance) -> str:
+    return type(d).__name__.lower()
+
+
+def disturbance_from_dict(spec: Mapping[str, Any]) -> Disturbance:
+    """``{"kind": "push", "start_s": 5, ...}`` -> a disturbance (for JSON configs)."""
+    spec = dict(spec)
+    kind = spec.pop("kind", None)
+    if kind not in DISTURBANCES:
+        raise ValueError(f"disturbance kind = {kind!r}; allowed: {sorted(DISTURBANCES)}")
+    cls = DISTURBANCES[kind]
+    allowed = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(spec) - allowed)
+    if unknown:
+        raise ValueError(f"{cls.__name__}: unknown field(s) {unknown}; allowed: {sorted(allowed)}")
+    for k in ("force_N", "legs"):
+        if k in spec:
+            spec[k] = tuple(spec[k])
+    return cls(**spec)
+
+
+def disturbance_to_dict(d: Disturbance) -> dict[str, Any]:
+    return {"kind": disturbance_name(d), **dataclasses.asdict(d)}
+
+
+# ---------------------------------------------------------------------------------------------
+# Configuration and state.
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Everything of one closed loop except the seeds (one source of truth per number)."""
+
+    reservoir: ReservoirConfig = ReservoirConfig()
+    rls: RLSConfig = RLSConfig()
+    sensors: SensorConfig = SensorConfig()
+    #: Body variant fields (``tigrillo_lib.body.BodyVariant``); empty = the SPEC model.
+    body_variant: Mapping[str, Any] = field(default_factory=dict)
+    #: Teacher f = target + N(0, teacher_noise_var_deg2) while learning (SPEC §4).
+    teacher_noise_var_deg2: float = 2.0
+    #: A readout NaN, or beyond this (degrees) once it drives the body (F > 0 or learning
+    #: off), stops the run as diverged.
+    max_abs_readout_deg: float = 360.0
+
+    def __post_init__(self):
+        if self.reservoir.n_sensors != 4:
+            raise ValueError(f"LoopConfig.reservoir.n_sensors = {self.reservoir.n_sensors}; "
+                             "allowed: 4 (one per knee)")
+        body.BodyVariant.from_kwargs(dict(self.body_variant))  # validates fields and ranges
+        if not (math.isfinite(self.teacher_noise_var_deg2) and self.teacher_noise_var_deg2 >= 0):
+            raise ValueError(f"LoopConfig.teacher_noise_var_deg2 = {self.teacher_noise_var_deg2!r};"
+                             " allowed: a finite number >= 0")
+        if not (math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
+            raise ValueError(f"LoopConfig.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
+                             "allowed: a finite number > 0")
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LoopConfig:
+        """Inverse of :meth:`as_dict` (JSON round trip; tuples come back from lists)."""
+        from .snn.lif import LIFParams
+
+        d = dict(d)
+        res = dict(d.get("reservoir", {}))
+        for k in ("neuron", "monitor"):
+            if k in res:
+                res[k] = LIFParams(**res[k])
+        if isinstance(res.get("inter_delay_ms"), list):
+            res["inter_delay_ms"] = tuple(res["inter_delay_ms"])
+        return cls(reservoir=ReservoirConfig(**res), rls=RLSConfig(**d.get("rls", {})),
+                   sensors=SensorConfig(**d.get("sensors", {})),
+                   body_variant=dict(d.get("body_variant", {})),
+                   teacher_noise_var_deg2=d.get("teacher_noise_var_deg2", 2.0),
+                   max_abs_readout_deg=d.get("max_abs_readout_deg", 360.0))
+
+
+class LoopState(NamedTuple):
+    """The explicit state between loop steps (the bodies live in :class:`ClosedLoop`)."""
+
+    net: ReservoirState
+    sensors: SensorState
+    rls: RLSState
+    sensor_values: torch.Tensor  # [B, 4] DC values set at t_k
+    command_deg: np.ndarray  # [B, 4] hip command set at t_k
+    step: int  # loop steps done since reset
+
+
+class Timing(NamedTuple):
+    network_s: float
+    physics_s: float
+    learning_s: float
+    other_s: float
+    steps: int
+
+
+@dataclass
+class Trace:
+    """A closed-loop run: ``frame`` (tidy: one row per learner and loop step) and its outcome.
+
+    ``status`` is "ok", "diverged" (readout NaN or beyond the bound) or "physics_error";
+    ``stopped_at_s`` and ``reason`` say when and why a run stopped early.
+    """
+
+    frame: pd.DataFrame
+    status: str = "ok"
+    stopped_at_s: float | None = None
+    reason: str | None = None
+    timing: Timing | None = None
+
+    def learner(self, b: int) -> pd.DataFrame:
+        return self.frame[self.frame["learner"] == b].reset_index(drop=True)
+
+    def leg_array(self, prefix: str, b: int = 0) -> np.ndarray:
+        """``[T, 4]`` of ``<prefix>_<leg>`` columns (e.g. ``readout``) for learner ``b``."""
+        return self.learner(b)[[f"{prefix}_{leg}" for leg in LEGS]].to_numpy()
+
+    def save(self, path: str | Path) -> Path:
+        """Write the frame as compressed CSV (atomic) with the outcome in a JSON beside it."""
+        from .io import write_json
+
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            self.frame.to_csv(tmp, index=False, compression="gzip")
+        write_json(path.with_suffix(".json"), {
+            "status": self.status, "stopped_at_s": self.stopped_at_s, "reason": self.reason,
+            "timing": self.timing._asdict() if self.timing else None})
+        return path
+
+
+def _derived_seeds(seeds: Sequence[int]) -> list[int]:
+    seeds = [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise ValueError(f"seeds = {seeds!r}; allowed: a non-empty list of integers >= 0")
+    return seeds
+
+
+# ---------------------------------------------------------------------------------------------
+# The loop.
+
+
+class ClosedLoop:
+    """B bodies, B reservoirs and B RLS readouts (one per seed), stepped every 20 ms."""
+
+    def __init__(self, config: LoopConfig = LoopConfig(), seeds: Sequence[int] = (0,)):
+        if not isinstance(config, LoopConfig):
+            raise ValueError(f"config must be a LoopConfig, got {type(config).__name__}")
+        self.config = config
+        self.seeds = _derived_seeds(seeds)
+        self.batch = B = len(self.seeds)
+        self.net = Reservoir.build(config.reservoir, self.seeds)
+        self.sensor_path = SensorPath(config.sensors)
+        self.physics = [body.physics_from_variant(dict(config.body_variant)) for _ in range(B)]
+        p0 = self.physics[0]
+        self._torso = int(p0.model.name2id(body.TORSO, "body"))
+        root = int(p0.model.name2id("root", "joint"))
+        self._root_q = int(p0.model.jnt_qposadr[root])
+        self._root_v = int(p0.model.jnt_dofadr[root])
+        self._hip_q = np.asarray(p0.named.model.jnt_qposadr[list(body.HIP_JOINTS)], dtype=int)
+        self._hip_v = np.asarray(p0.named.model.jnt_dofadr[list(body.HIP_JOINTS)], dtype=int)
+        self._teacher_keys = counter_noise.learner_keys(self.seeds, "teacher")
+        self.n_inputs = config.reservoir.n_populations
+        self.n_control = config.reservoir.n_control
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self, w: torch.Tensor | None = None) -> LoopState:
+        """Bodies at the home pose, fresh networks and sensor filters, RLS at ``P = I/alpha``.
+
+        ``w`` ([B, N, 4]) replaces the initial readout weights (a trained controller).
+        """
+        for ph in self.physics:
+            ph.reset()
+        knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
+        sens = self.sensor_path.init_state(self.batch, self.seeds, knee_deg=torch.as_tensor(knees))
+        sens, values = self.sensor_path.step(sens, torch.as_tensor(knees), learning=False)
+        sens = sens._replace(step=0)
+        rls = force.init_rls(self.config.rls, self.n_inputs, 4, self.seeds)
+        if w is not None:
+            w = torch.as_tensor(w, dtype=rls.w.dtype)
+            if tuple(w.shape) != tuple(rls.w.shape):
+                raise ValueError(f"readout weights have shape {tuple(w.shape)}; this loop needs "
+                                 f"{tuple(rls.w.shape)} (learners, populations, legs)")
+            rls = RLSState(w=w.clone(), P=rls.P)
+        hips = np.stack([ph.hip_angles_deg() for ph in self.physics])
+        return LoopState(self.net.initial_state(), sens, rls, values, hips, 0)
+
+    # -- bodies ----------------------------------------------------------------------------
+    def _set_free(self, ph, pos=None, quat=None) -> None:
+        q = ph.data.qpos
+        if pos is not None:
+            q[self._root_q: self._root_q + 3] = pos
+        if quat is not None:
+            q[self._root_q + 3: self._root_q + 7] = quat
+        ph.data.qvel[self._root_v: self._root_v + 6] = 0.0
+        mj.mj_forward(ph.model.ptr, ph.data.ptr)
+
+    def _begin(self, d: Disturbance, ph, memo: dict) -> None:
+        q = ph.data.qpos
+        if isinstance(d, Lift):
+            memo["pos"] = q[self._root_q: self._root_q + 3].copy() + (0.0, 0.0, d.height_m)
+            memo["quat"] = q[self._root_q + 3: self._root_q + 7].copy()
+        elif isinstance(d, Flip):
+            quat = q[self._root_q + 3: self._root_q + 7].copy()
+            yaw = 2.0 * math.atan2(quat[3], quat[0])  # heading, for setting it back
+            memo["upright"] = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+            flipped = np.empty(4)
+            mj.mju_mulQuat(flipped, memo["upright"], np.array([0.0, 1.0, 0.0, 0.0]))  # 180° about x
+            pos = q[self._root_q: self._root_q + 3].copy()
+            pos[2] = 0.06  # on its back, just above the floor
+            self._set_free(ph, pos, flipped)
+        elif isinstance(d, HoldLegs):
+            idx = [LEGS.index(leg) for leg in d.legs]
+            memo["hip_idx"] = np.asarray(idx)
+            memo["hip_q"] = q[self._hip_q[idx]].copy()
+
+    def _end(self, d: Disturbance, ph, memo: dict) -> None:
+        if isinstance(d, Flip):
+            pos = ph.data.qpos[self._root_q: self._root_q + 3].copy()
+            pos[2] = float(ph.named.model.body_pos[body.TORSO][2]) + 0.01
+            self._set_free(ph, pos, memo["upright"])
+        elif isinstance(d, Push):
+            ph.data.xfrc_applied[self._torso, :3] = 0.0
+
+    def _step_body(self, ph, active: list[tuple[Disturbance, dict]]) -> None:
+        m, dt = ph.model.ptr, ph.data.ptr
+        clamps = [(d, memo) for d, memo in active if isinstance(d, Lift | HoldLegs)]
+        for d, _ in active:
+            if isinstance(d, Push):
+                ph.data.xfrc_applied[self._torso, :3] = d.force_N
+        if not clamps:
+            mj.mj_step(m, dt, nstep=_SUBSTEPS)
+            return
+        for _ in range(_SUBSTEPS):
+            for d, memo in clamps:
+                if isinstance(d, Lift):
+                    self._set_free(ph, memo["pos"], memo["quat"])
+                else:
+                    adr = self._hip_q[memo["hip_idx"]]
+                    ph.data.qpos[adr] = memo["hip_q"]
+                    ph.data.qvel[self._hip_v[memo["hip_idx"]]] = 0.0
+                    ph.data.ctrl[memo["hip_idx"]] = memo["hip_q"]
+            mj.mj_step(m, dt)
+
+    # -- the run ---------------------------------------------------------------------------
+    def run(
+        self,
+        state: LoopState,
+        targets_deg: np.ndarray,
+        mixing: np.ndarray,
+        learning: np.ndarray,
+        *,
+        control: np.ndarray | None = None,
+        disturbances: Sequence[Disturbance] = (),
+        sensors_cut: bool = False,
+        phase_names: Sequence[str] | None = None,
+        progress: bool | str = False,
+    ) -> tuple[LoopState, Trace]:
+        """Run ``T = len(mixing)`` loop steps from ``state``; returns the new state and a trace.
+
+        targets_deg: ``[T + 1, 4]`` or ``[B, T + 1, 4]`` hip targets at 50 Hz, sample ``j`` at
+            ``t_j = (state.step + j) * 20 ms``: the teacher of step k is ``targets[k + 1]``.
+        mixing: ``[T]`` F of each step (0 = teacher only, 1 = readout only).
+        learning: ``[T]`` bool, RLS on or off in each step.
+        control: ``[T, C]`` or ``[B, T, C]`` control-input values held during each step.
+        disturbances: events, their times in seconds from this run's start.
+        sensors_cut: hold the sensor populations' DC at 0 (the body feedback cut).
+        phase_names: ``[T]`` labels for the trace (default from ``mixing``/``learning``).
+        progress: a tqdm bar (True, or its description).
+        """
+        B, cfg = self.batch, self.config
+        mixing = np.asarray(mixing, dtype=np.float64)
+        learning = np.asarray(learning, dtype=bool)
+        T = len(mixing)
+        if mixing.ndim != 1 or learning.shape != (T,):
+            raise ValueError(f"mixing and learning must both have shape [T]; got "
+                             f"{mixing.shape} and {learning.shape}")
+        if T and (np.nanmin(mixing) < 0 or np.nanmax(mixing) > 1 or not np.isfinite(mixing).all()):
+            raise ValueError("mixing (F) must lie in [0, 1]")
+        tgt = np.asarray(targets_deg, dtype=np.float64)
+        if tgt.ndim == 2:
+            tgt = np.broadcast_to(tgt, (B, *tgt.shape))
+        if tgt.shape != (B, T + 1, 4) or not np.isfinite(tgt).all():
+            raise ValueError(f"targets_deg must be finite with shape [T+1={T + 1}, 4] or "
+                             f"[B={B}, T+1, 4]; got {np.shape(targets_deg)}")
+        C = self.n_control
+        if control is None:
+            if C:
+                raise ValueError(f"this reservoir has n_control = {C}: control [T, {C}] is needed")
+            ctrl = None
+        else:
+            ctrl = np.asarray(control, dtype=np.float64)
+            if ctrl.ndim == 2:
+                ctrl = np.broadcast_to(ctrl, (B, *ctrl.shape))
+            if ctrl.shape != (B, T, C) or not np.isfinite(ctrl).all():
+                raise ValueError(f"control must be finite with shape [T={T}, C={C}] or "
+                                 f"[B={B}, T, C]; got {np.shape(control)}")
+        for d in disturbances:
+            if not isinstance(d, Disturbance):
+                raise ValueError(f"disturbance {d!r} is not one of {sorted(DISTURBANCES)}")
+        teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
+
+        rec = _Recorder(B, T, C)
+        net_s = phys_s = learn_s = 0.0
+        t_begin = time.perf_counter()
+        status, reason, stopped = "ok", None, None
+        memos: dict[int, list[dict]] = {i: [{} for _ in range(B)] for i in range(len(disturbances))}
+        zeros = torch.zeros(B, 4, dtype=torch.float64)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=T, desc=progress if isinstance(progress, str) else "closed loop",
+                       unit="step", mininterval=1.0, leave=False)
+        net_state, sens, rls = state.net, state.sensors, state.rls
+        values, command = state.sensor_values, state.command_deg
+        k0 = state.step
+        k = 0
+        for k in range(T):
+            t0 = k * LOOP_DT_S  # time since this run's start
+            active_idx = [i for i, d in enumerate(disturbances)
+                          if d.start_s - 1e-9 <= t0 < d.start_s + d.duration_s - 1e-9]
+            label = ",".join(disturbance_name(disturbances[i]) for i in active_idx)
+            # 1. body and network advance 20 ms together
+            tic = time.perf_counter()
+            net_state, x = self.net.run(net_state, zeros if sensors_cut else values,
+                                        None if ctrl is None else ctrl[:, k], _SUBSTEPS)
+            toc = time.perf_counter()
+            net_s += toc - tic
+            try:
+                for b, ph in enumerate(self.physics):
+                    for i in active_idx:
+                        d = disturbances[i]
+                        if not memos[i][b].get("begun"):
+                            memos[i][b]["begun"] = True
+                            self._begin(d, ph, memos[i][b])
+                    ph.data.ctrl[:] = np.radians(command[b])
+                    self._step_body(ph, [(disturbances[i], memos[i][b]) for i in active_idx])
+                    for i, d in enumerate(disturbances):
+                        end = d.start_s + d.duration_s
+                        if t0 < end - 1e-9 <= t0 + LOOP_DT_S and memos[i][b].get("begun"):
+                            self._end(d, ph, memos[i][b])
+                    ph.check_divergence()
+            except rl_control.PhysicsError as err:
+                status, reason, stopped = "physics_error", str(err), (k0 + k + 1) * LOOP_DT_S
+                break
+            tic = time.perf_counter()
+            phys_s += tic - toc
+            # 2. sensors at t_{k+1}
+            knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
+            learn_k = bool(learning[k])
+            sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learning=learn_k)
+            # 3. readout, teacher, RLS
+            target = tgt[:, k + 1]
+            teacher = target
+            if learn_k or mixing[k] < 1.0:
+                noise = counter_noise.normal(self._teacher_keys, k0 + k, 4)
+                teacher = target + teacher_sd * noise
+            if learn_k:
+                rls, y, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True, inplace=True)
+            else:
+                y = force.readout(rls.w, x)
+            y_np = y.numpy()
+            F = mixing[k]
+            # the bound applies once the readout acts on the body (F > 0); before that, in the
+            # open-loop phase, the untrained readout may be far off and only NaN/inf count
+            bound = cfg.max_abs_readout_deg if (F > 0 or not learn_k) else math.inf
+            if not np.isfinite(y_np).all() or np.abs(y_np).max() > bound:
+                bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
+                status = "diverged"
+                stopped = (k0 + k + 1) * LOOP_DT_S
+                reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
+                          f"{bound:g} deg at t = {stopped:.2f} s")
+                break
+            # 4. the command for the next step
+            command = np.clip(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG, _HIP_HI_DEG)
+            learn_s += time.perf_counter() - tic
+            rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
+                    label, None if ctrl is None else ctrl[:, k])
+            if bar is not None:
+                bar.update(1)
+        else:
+            k = T
+        if bar is not None:
+            bar.close()
+        n_done = k if status != "ok" else T
+        total = time.perf_counter() - t_begin
+        timing = Timing(net_s, phys_s, learn_s, total - net_s - phys_s - learn_s, n_done)
+        if phase_names is None:
+            phase_names = np.where(learning, np.where(mixing > 0, "mixing", "open_loop"),
+                                   "closed_loop")
+        frame = rec.frame(n_done, k0, self.seeds, np.asarray(phase_names)[:n_done])
+        new_state = LoopState(net_state, sens, rls, values, command, k0 + n_done)
+        return new_state, Trace(frame, status, stopped, reason, timing)
+
+
+class _Recorder:
+    """Preallocated arrays filled each step; one DataFrame at the end (no per-step pandas)."""
+
+    def __init__(self, B: int, T: int, C: int):
+        self.B, self.C = B, C
+        z = lambda *s: np.full((T, B, *s), np.nan)  # noqa: E731
+        self.legs = {k: z(4) for k in ("target", "readout", "command", "sensor", "knee", "hip")}
+        self.torso = z(7)  # x, y, z, upright, vx, vy, vz
+        self.F = np.zeros(T)
+        self.learn = np.zeros(T, dtype=bool)
+        self.label = np.empty(T, dtype=object)
+        self.control = z(C) if C else None
+
+    def put(self, k, physics, target, y, command, sensor, knees, F, learn, label, ctrl):
+        L = self.legs
+        L["target"][k], L["readout"][k], L["command"][k] = target, y, command
+        L["sensor"][k], L["knee"][k] = sensor, knees
+        for b, ph in enumerate(physics):
+            L["hip"][k, b] = ph.hip_angles_deg()
+            pos = ph.torso_position()
+            self.torso[k, b, :3] = pos
+            self.torso[k, b, 3] = ph.torso_upright()
+            self.torso[k, b, 4:] = ph.torso_velocity()
+        self.F[k], self.learn[k], self.label[k] = F, learn, label
+        if ctrl is not None:
+            self.control[k] = ctrl
+
+    def frame(self, n: int, k0: int, seeds, phases) -> pd.DataFrame:
+        B = self.B
+        step = np.repeat(np.arange(k0 + 1, k0 + n + 1), B)
+        cols: dict[str, Any] = {
+            "learner": np.tile(np.arange(B), n),
+            "seed": np.tile(np.asarray(seeds), n),
+            "step": step,
+            "time_s": step * LOOP_DT_S,
+            "phase": np.repeat(np.asarray(phases, dtype=object), B),
+            "F": np.repeat(self.F[:n], B),
+            "learning": np.repeat(self.learn[:n], B),
+            "disturbance": np.repeat(self.label[:n], B),
+        }
+        for name, arr in self.legs.items():
+            flat = arr[:n].reshape(n * B, 4)
+            for j, leg in enumerate(LEGS):
+                cols[f"{name}_{leg}"] = flat[:, j]
+        t = self.torso[:n].reshape(n * B, 7)
+        for j, name in enumerate(("torso_x_m", "torso_y_m", "torso_z_m", "torso_upright",
+                                  "torso_vx_mps", "torso_vy_mps", "torso_vz_mps")):
+            cols[name] = t[:, j]
+        if self.control is not None:
+            c = self.control[:n].reshape(n * B, self.C)
+            for j in range(self.C):
+                cols[f"control_{j}"] = c[:, j]
+        return pd.DataFrame(cols)
+
+
+# ---------------------------------------------------------------------------------------------
+# Schedules as step arrays, training and testing.
+
+
+def schedule_arrays(schedule: MixingSchedule) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(F[T], learning[T], phase[T])`` of every step of ``schedule`` (learning + test)."""
+    F, learn = zip(*(schedule.at_step(k) for k in range(schedule.total_steps)), strict=True)
+    F, learn = np.asarray(F), np.asarray(learn)
+    phase = np.where(learn, np.where(np.arange(len(F)) < schedule.open_loop_steps,
+                                     "open_loop", "mixing"), "closed_loop")
+    return F, learn, phase
+
+
+def free_run_arrays(duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(F = 1, learning = False)`` for a free-running test of ``duration_s``."""
+    n = int(round(duration_s / LOOP_DT_S))
+    if n < 1:
+        raise ValueError(f"duration_s = {duration_s!r}; allowed: at least one loop step (0.02 s)")
+    return np.ones(n), np.zeros(n, dtype=bool)
+
+
+def steps(duration_s: float) -> int:
+    return int(round(duration_s / LOOP_DT_S))
