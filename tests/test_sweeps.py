@@ -477,3 +477,12 @@ def test_summarize_gives_mean_and_spread_over_seeds(tmp_path):
     assert len(whole) == 1 and whole["n_ok"][0] == 4
     with pytest.raises(ValueError, match=r"columns \['nope'\] are not in the table"):
         sweeps.summarize(df, metrics=["nope"])
+
+
+def test_failures_are_summarized_in_a_warning(tmp_path, caplog):
+    s = Sweep(sp.point, sp.PointConfig(n=5, fail_seeds=(0, 2)), grid={"seed": [0, 1, 2]},
+              folder=tmp_path)
+    with caplog.at_level("WARNING", logger="tigrillo_lib.sweeps"):
+        s.run("serial", progress=False)
+    assert "2 of 3 point(s) failed" in caplog.text
+    assert "RuntimeError: seed 0 is configured to fail" in caplog.text

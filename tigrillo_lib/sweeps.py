@@ -78,6 +78,7 @@ Two drivers running the same sweep at once would compute shared points twice (no
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import dataclasses
 import hashlib
@@ -959,7 +960,7 @@ class Sweep:
 
     def _execute(self, todo, executor, stats, threads, worker_writes, progress, *,
                  client=None, label=None, max_workers=None) -> None:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm  # the text bar: readable in papermill logs, no widget needed
 
         if executor not in ("local", "serial", "dask"):
             raise ValueError(f"executor must be 'local', 'serial' or a Dask target, got "
@@ -976,12 +977,19 @@ class Sweep:
                    unit="pt", disable=not progress, dynamic_ncols=True)
         bar.set_postfix(ok=0, failed=0, cached=stats["cached"])
 
+        errors: collections.Counter[str] = collections.Counter()
+
         def on_record(task: _Task, record: dict) -> None:
             if self._collect(task, record):
                 stats["written_by_driver"] += 1
             stats[record["status"]] += 1
+            if record["status"] == "failed":
+                err = record.get("error") or {}
+                first_line = (err.get("message") or "").strip().splitlines()[:1]
+                errors[f"{err.get('type')}: {''.join(first_line)[:200]}"] += 1
+            bar.set_postfix(ok=stats["ok"], failed=stats["failed"], cached=stats["cached"],
+                            refresh=False)
             bar.update(1)
-            bar.set_postfix(ok=stats["ok"], failed=stats["failed"], cached=stats["cached"])
 
         try:
             if executor == "serial":
@@ -992,6 +1000,11 @@ class Sweep:
                 _run_dask(client, tasks, on_record)
         finally:
             bar.close()
+            if errors:
+                common = "; ".join(f"{n} x {e}" for e, n in errors.most_common(3))
+                log.warning("sweep %s: %d of %d point(s) failed in this run (%s). Their records "
+                            "hold the tracebacks; a rerun retries them.", self.name,
+                            sum(errors.values()), len(tasks), common)
 
     def _collect(self, task: _Task, record: dict) -> bool:
         """Verify the record on the driver's disk, writing it if absent or different.
