@@ -1,0 +1,281 @@
+"""The population reservoir: structure, determinism, C++ == torch, batching, readout, validation."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from tigrillo_lib.snn import noise
+from tigrillo_lib.snn.reservoir import (
+    Reservoir,
+    ReservoirConfig,
+    bernoulli_positions,
+    build_connectivity,
+    layout,
+    load_kernel,
+    positions,
+)
+
+SMALL = dict(n_populations=18, inter_delay_ms=5.0)
+
+
+@pytest.fixture(scope="module")
+def kernel():
+    ext = load_kernel()
+    if ext is None:
+        pytest.skip("C++ kernel did not compile; only the torch path is available")
+    return ext
+
+
+def _run(net, steps, sv=None, backend="auto", record="full", state=None):
+    st = net.initial_state() if state is None else state
+    if sv is None:
+        sv = torch.full((net.batch, net.config.n_sensors), 3.0)
+    return net.run(st, sv, None, steps, record=record, backend=backend)
+
+
+def test_positions_grid():
+    p = positions(20)
+    assert p[0].tolist() == [0, 0, 0] and p[4].tolist() == [1, 1, 0]
+    assert p[9].tolist() == [0, 0, 1] and p[19].tolist() == [1, 0, 2]
+
+
+def test_structure_follows_the_spec():
+    cfg = ReservoirConfig(n_populations=27)
+    c = build_connectivity(cfg, 0)
+    lay = layout(cfg)
+    assert cfg.n_exc == 32 and cfg.n_inh == 8
+    P, npp, ne = 27, 40, 32
+    # population weight matrix: spectral radius 1.15, no diagonal
+    assert np.max(np.abs(np.linalg.eigvals(c.w_res))) == pytest.approx(1.15, rel=1e-9)
+    assert np.all(np.diag(c.w_res) == 0)
+    kinds = dict(enumerate(c.KINDS))
+    by = {kinds[k]: c.kind == k for k in range(6)}
+    # intra E->I / I->E: inside one population, +-1 nA, one step, p 0.1
+    for name, w, n_trials in (("exc_to_inh", 1000.0, P * ne * 8), ("inh_to_exc", -1000.0, P * 8 * ne)):
+        m = by[name]
+        assert np.all(c.pre[m] // npp == c.post[m] // npp)
+        assert np.all(c.weight_pA[m] == w) and np.all(c.delay_steps[m] == 1)
+        k = m.sum()
+        assert abs(k - 0.1 * n_trials) < 5 * math.sqrt(n_trials * 0.09)
+    ee = by["exc_to_inh"]
+    assert np.all(c.pre[ee] % npp < ne) and np.all(c.post[ee] % npp >= ne)
+    # inter E->E: excitatory only, shared pair weight, 100 ms, p = 0.3 exp(-D^2)
+    m = by["inter"]
+    pi, pj = c.post[m] // npp, c.pre[m] // npp
+    assert np.all(c.pre[m] % npp < ne) and np.all(c.post[m] % npp < ne) and np.all(pi != pj)
+    np.testing.assert_array_equal(c.weight_pA[m], 1000.0 * c.w_res[pi, pj])
+    assert np.all(c.delay_steps[m] == 100)
+    pos = positions(P)
+    d2 = np.rint(((pos[pi] - pos[pj]) ** 2).sum(1))
+    for dd in (1, 2, 3):
+        n_pairs = sum(1 for i in range(P) for j in range(P) if i != j and round(((pos[i] - pos[j]) ** 2).sum()) == dd)
+        trials = n_pairs * ne * ne
+        p = 0.3 * math.exp(-dd)
+        assert abs((d2 == dd).sum() - p * trials) < 5 * math.sqrt(trials * p * (1 - p))
+    # sensors: excitatory reservoir targets only, shared weight per (population, sensor)
+    m = by["sensor"]
+    s = (c.pre[m] - lay.sensor_start) // 32
+    assert np.all(c.post[m] < lay.n_reservoir) and np.all(c.post[m] % npp < ne)
+    np.testing.assert_array_equal(c.weight_pA[m], 1000.0 * c.w_in[c.post[m] // npp, s])
+    # monitors: every excitatory neuron of its population, 1 nA
+    m = by["monitor"]
+    assert m.sum() == P * ne
+    np.testing.assert_array_equal(c.post[m] - lay.monitor_start, c.pre[m] // npp)
+    assert np.all(c.weight_pA[m] == 1000.0)
+
+
+def test_uniform_delay_variant_and_resolution():
+    cfg = ReservoirConfig(n_populations=18, inter_delay_ms=(1.0, 10.0), h_ms=0.1)
+    c = build_connectivity(cfg, 1)
+    d = c.delay_steps[c.kind == 2]
+    assert d.min() >= 10 and d.max() <= 100 and len(np.unique(d)) > 50
+    assert np.all(c.delay_steps[c.kind == 0] == 1)  # one resolution step
+
+
+def test_bernoulli_positions_statistics():
+    rng = np.random.default_rng(0)
+    x = bernoulli_positions(rng, 10**6, 0.01)
+    assert np.all(np.diff(x) > 0) and x.max() < 10**6
+    assert abs(len(x) - 10**4) < 5 * 100
+    assert bernoulli_positions(rng, 10, 0.0).size == 0 and bernoulli_positions(rng, 7, 1.0).size == 7
+
+
+def test_same_seed_same_network_other_seed_other():
+    cfg = ReservoirConfig(**SMALL)
+    a, b, c = build_connectivity(cfg, 5), build_connectivity(cfg, 5), build_connectivity(cfg, 6)
+    assert np.array_equal(a.pre, b.pre) and np.array_equal(a.weight_pA, b.weight_pA)
+    assert not (len(a.pre) == len(c.pre) and np.array_equal(a.pre, c.pre))
+
+
+def test_noise_torch_equals_reference_and_is_gaussian():
+    key = noise.stream_key(7, 1)
+    c = torch.arange(100_000)
+    g = noise.gauss_torch(key, c).numpy()
+    ref = np.array([noise.gauss_scalar(key, i) for i in range(3000)])
+    assert np.array_equal(g[:3000], ref)
+    assert abs(g.mean()) < 5 / math.sqrt(len(g))
+    assert abs(g.std() - 1) < 5 * math.sqrt(0.5 / len(g))
+    assert abs((np.abs(g) > 2).mean() - 0.0455) < 0.003
+    assert abs(np.corrcoef(g[:-1], g[1:])[0, 1]) < 0.02
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(noise_on="excitatory_and_sensors", dtype="float32"),
+        dict(inter_delay_ms=(1.0, 10.0), n_control=1, h_ms=0.5, noise_dt_ms=1.0),
+    ],
+)
+def test_cpp_equals_torch(kernel, kw):
+    cfg = ReservoirConfig(**{**SMALL, **kw})
+    net = Reservoir.build(cfg, 2, batch=2)
+    steps = 60
+    sv = torch.tensor([[3.0, -1.0, 2.0, 0.5], [1.0, 2.0, 0.0, 4.0]])
+    cv = torch.ones(2, cfg.n_control)
+    a = net.run(net.initial_state(), sv, cv, steps, record="full", backend="cpp")
+    b = net.run(net.initial_state(), sv, cv, steps, record="full", backend="torch")
+    assert a[2].spikes.sum() > 100  # the network is active
+    assert torch.equal(a[2].spikes, b[2].spikes)
+    assert torch.equal(a[2].v_mV, b[2].v_mV)  # same bits
+    assert torch.equal(a[1], b[1]) and torch.equal(a[2].counts, b[2].counts)
+    for x, y in zip(a[0].neurons, b[0].neurons, strict=True):
+        assert torch.equal(x, y)
+    assert torch.equal(a[0].raster, b[0].raster) and torch.equal(a[0].noise_pA, b[0].noise_pA)
+
+
+def test_batch_equals_single_runs(kernel):
+    cfg = ReservoirConfig(**SMALL)
+    net = Reservoir.build(cfg, [11, 12, 13])
+    sv = torch.tensor([[2.0, 1.0, 0.0, 3.0], [0.0, 0.0, 5.0, 1.0], [1.0, 1.0, 1.0, 1.0]])
+    _, mon, rec = _run(net, 80, sv)
+    for b, seed in enumerate((11, 12, 13)):
+        single = Reservoir.build(cfg, seed)
+        _, m1, r1 = _run(single, 80, sv[b:b + 1])
+        assert torch.equal(m1[0], mon[b])
+        assert torch.equal(r1.spikes[0], rec.spikes[b])
+
+
+def test_windows_threads_and_parts_do_not_change_the_run(kernel):
+    cfg = ReservoirConfig(**SMALL)
+    sv = torch.full((1, 4), 2.5)
+    net = Reservoir.build(cfg, 4, n_parts=1)
+    st0 = net.initial_state()
+    whole, m_whole = net.run(st0, sv, None, 60)
+    st = st0
+    for n in (20, 7, 33):
+        st, m = net.run(st, sv, None, n)
+    assert torch.equal(m, m_whole) and torch.equal(st.neurons.v, whole.neurons.v)
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        net2 = Reservoir.build(cfg, 4, n_parts=3)
+        _, m2 = net2.run(net2.initial_state(), sv, None, 60)
+    finally:
+        torch.set_num_threads(threads)
+    assert torch.equal(m2, m_whole)
+
+
+def test_run_is_pure_and_deterministic():
+    cfg = ReservoirConfig(**SMALL)
+    net = Reservoir.build(cfg, 0)
+    st = net.initial_state()
+    st1, _ = net.run(st, torch.ones(1, 4), None, 30)
+    assert st.t_step == 0 and torch.all(st.raster == 0) and torch.equal(st.neurons.v, net.initial_state().neurons.v)
+    st2, _ = net.run(st, torch.ones(1, 4), None, 30)
+    assert torch.equal(st1.neurons.v, st2.neurons.v) and st1.t_step == 30
+
+
+def test_noise_matters_and_sensor_dc_drives_its_population():
+    cfg = ReservoirConfig(**SMALL, noise_sd_pA=0.0)
+    net = Reservoir.build(cfg, 0)
+    sv = torch.tensor([[12.0, 0.0, 0.0, 0.0]])  # 480 pA into sensor 0 only: ~ 31 Hz
+    _, _, rec = _run(net, 200, sv, record="counts")
+    P = cfg.n_populations
+    sens = rec.counts[0, :, 2 * P: 2 * P + 4].sum(0)
+    assert sens[0] > 32 * 3 and torch.all(sens[1:] == 0)
+    quiet = Reservoir.build(cfg, 0)
+    _, _, rec0 = _run(quiet, 200, torch.zeros(1, 4), record="counts")
+    assert rec0.counts.sum() == 0  # no input, no noise: silent
+    noisy = Reservoir.build(ReservoirConfig(**SMALL), 0)
+    _, _, rec1 = _run(noisy, 200, torch.zeros(1, 4), record="counts")
+    assert rec1.counts[0, :, :P].sum() > 0
+
+
+def test_monitor_is_a_leaky_integrator_of_its_population():
+    cfg = ReservoirConfig(**SMALL)
+    net = Reservoir.build(cfg, 1)
+    _, mon, rec = _run(net, 150)
+    P = cfg.n_populations
+    v_mon = rec.v_mV[0, :, net.layout.monitor_start:]
+    torch.testing.assert_close(v_mon[-1], mon[0], rtol=0, atol=0)
+    # readout neurons with unit weight on one population reproduce that monitor
+    w = torch.zeros(1, 2, P, dtype=torch.float64)
+    w[0, 0, 3] = 1.0
+    w[0, 1, 5] = 1.0
+    r = net.simulate_readout(w, rec.counts)
+    torch.testing.assert_close(r[0, :, 0], v_mon[:, 3], rtol=0, atol=1e-9)
+    torch.testing.assert_close(r[0, :, 1], v_mon[:, 5], rtol=0, atol=1e-9)
+
+
+def test_readout_equals_weighted_monitors():
+    cfg = ReservoirConfig(**SMALL)
+    net = Reservoir.build(cfg, 3, batch=2)
+    _, mon, rec = _run(net, 300)
+    v_mon = rec.v_mV[:, :, net.layout.monitor_start:]
+    gen = torch.Generator().manual_seed(0)
+    w = 0.1 * torch.randn(2, 4, cfg.n_populations, generator=gen, dtype=torch.float64)
+    lin = torch.einsum("bop,btp->bto", w, v_mon)
+    torch.testing.assert_close(Reservoir.readout_potential(w, mon), lin[:, -1], rtol=0, atol=1e-12)
+    v0 = -65.0 * w.sum(-1)  # w . v_init(monitors)
+    spiking = net.simulate_readout(w, rec.counts, v_init_mV=v0)
+    torch.testing.assert_close(spiking, lin, rtol=0, atol=1e-9)
+    # with the readout's own v_init (-65 mV) the difference decays with tau_m = 30 ms
+    own = net.simulate_readout(w, rec.counts)
+    gap = (own - lin).abs()
+    t = torch.arange(1, 301, dtype=torch.float64)
+    expect = (-65.0 - v0).abs()[:, None, :] * torch.exp(-t / 30.0)[None, :, None]
+    torch.testing.assert_close(gap, expect, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "kw,field",
+    [
+        (dict(n_populations=0), "n_populations"),
+        (dict(neurons_per_population=-3), "neurons_per_population"),
+        (dict(inhibitory_fraction=1.0), "inhibitory_fraction"),
+        (dict(inhibitory_fraction=-0.1), "inhibitory_fraction"),
+        (dict(neurons_per_population=1, inhibitory_fraction=0.6), "inhibitory_fraction"),
+        (dict(h_ms=0.0), "h_ms"),
+        (dict(h_ms=0.3), "intra_delay_ms|inter_delay_ms|noise_dt_ms"),
+        (dict(inter_delay_ms=100.05, h_ms=0.1), "inter_delay_ms"),
+        (dict(inter_delay_ms=(5.0, 1.0)), "inter_delay_ms"),
+        (dict(intra_delay_ms=0.0), "intra_delay_ms"),
+        (dict(noise_on="inhibitory"), "noise_on"),
+        (dict(noise_sd_pA=-1.0), "noise_sd_pA"),
+        (dict(dtype="float16"), "dtype"),
+        (dict(n_sensors=-1), "n_sensors"),
+        (dict(spectral_radius=float("nan")), "spectral_radius"),
+        (dict(p_input=1.5), "p_input"),
+    ],
+)
+def test_bad_config_fails_early(kw, field):
+    with pytest.raises(ValueError, match=field):
+        ReservoirConfig(**kw)
+
+
+def test_bad_run_input_fails_early():
+    net = Reservoir.build(ReservoirConfig(**SMALL), 0, batch=2)
+    st = net.initial_state()
+    with pytest.raises(ValueError, match="sensor_values"):
+        net.run(st, torch.ones(1, 4), None, 5)
+    with pytest.raises(ValueError, match="control_values"):
+        net.run(st, torch.ones(2, 4), torch.ones(2, 1), 5)
+    with pytest.raises(ValueError, match="n_steps"):
+        net.run(st, torch.ones(2, 4), None, -1)
+    with pytest.raises(ValueError, match="backend"):
+        net.run(st, torch.ones(2, 4), None, 1, backend="gpu")
+    with pytest.raises(ValueError, match="batch"):
+        Reservoir.build(ReservoirConfig(**SMALL), [1, 2], batch=3)
