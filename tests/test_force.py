@@ -282,3 +282,20 @@ def test_teacher_noise_and_motor_command():
     assert torch.allclose(force.motor_command(1.0, r, te), r)
     u = force.motor_command(torch.tensor([0.0, 0.5, 0.95]), r, te)
     assert torch.allclose(u[:, 0], torch.tensor([10.0, 20.0, 29.0], dtype=torch.float64))
+
+
+def test_readout_agrees_with_the_reservoir_readout_potential():
+    from tigrillo_lib.snn.reservoir import Reservoir
+
+    s = init_rls(RLSConfig(), 12, 4, seeds=[0, 1])
+    x = torch.randn(2, 12, dtype=torch.float64)
+    assert torch.allclose(force.readout(s.w, x), Reservoir.readout_potential(s.w.transpose(1, 2), x))
+
+
+def test_learn_flag_accepts_numpy_bools():
+    X, F = _linear_problem(T=3, N=6)
+    s0 = init_rls(RLSConfig(), 6, 4, seeds=[0])
+    s1, _, _ = rls_step(s0, X[:1], F[:1], np.bool_(False))
+    assert s1 is s0
+    s2, _, _ = rls_step(s0, X[:1], F[:1], np.bool_(True))
+    assert not torch.equal(s2.w, s0.w)

@@ -159,7 +159,11 @@ def init_rls(
 
 
 def readout(w: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-    """The readout ``y[b] = w[b]^T x[b]``: ``w[B, N, M]``, ``x[B, N]`` -> ``y[B, M]``."""
+    """The readout ``y[b] = w[b]^T x[b]``: ``w[B, N, M]``, ``x[B, N]`` -> ``y[B, M]``.
+
+    ``snn.Reservoir.readout_potential`` and ``simulate_readout`` take the weights as
+    ``[B, M, N]`` (outputs first): pass ``w.transpose(1, 2)``; both give the same readout.
+    """
     return torch.bmm(x.to(w.dtype).unsqueeze(1), w).squeeze(1)
 
 
@@ -188,6 +192,8 @@ def rls_step(
     x = x.to(P.dtype)
     y = torch.bmm(x.unsqueeze(1), w).squeeze(1)  # [B, M]
     e = y - f.to(w.dtype)
+    if not isinstance(learn, torch.Tensor):
+        learn = bool(learn)  # numpy bools and the like
     if learn is False:
         return state, y, e
     # P is symmetric, so P x = (x^T P)^T; torch's bmm is ~5x faster as [1, N] x [N, N] than as
