@@ -299,3 +299,5 @@ def test_learn_flag_accepts_numpy_bools():
     assert s1 is s0
     s2, _, _ = rls_step(s0, X[:1], F[:1], np.bool_(True))
     assert not torch.equal(s2.w, s0.w)
+    s3, _, _ = rls_step(s0, X[:1], F[:1], torch.tensor(True))
+    assert torch.equal(s3.w, s2.w)

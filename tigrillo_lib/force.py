@@ -24,10 +24,14 @@ gives exactly the ridge solution regularised towards the initial weights::
   ``a = P x / sqrt(1 + x^T P x)``. Each entry of ``a a^T`` is one product, so an exactly symmetric
   ``P`` stays exactly symmetric (no symmetrisation pass is needed).
 - ``P`` and ``w`` are float64 by default (``RLSConfig.dtype``); inputs are cast to it.
-- ``rls_step`` is pure: it returns a new state and never modifies its arguments.
+- ``rls_step`` is pure by default: it returns a new state and never modifies its arguments;
+  ``inplace=True`` overwrites ``w`` and ``P`` instead (same numbers, far less memory traffic:
+  the closed loop's hot path).
+- ``torch.bmm`` computes ``P x`` as ``x^T P`` (P is symmetric), ~5x faster for a batch.
 
 The mixing schedule (after Caluwaerts et al. 2013; the authors' code): the motor command is
-``u = F * readout + (1 - F) * teacher`` with teacher ``f = target + N(0, 2 deg^2)``; ``F = 0`` in
+``u = F * readout + (1 - F) * teacher`` with teacher ``f = target + N(0, 2 deg^2)`` (per-learner
+counter-based noise, ``counter_noise``); ``F = 0`` in
 the open-loop phase (learning on), a linear ramp ``0 -> f_max = 0.95`` in the mixing phase
 (learning on), then ``F = 1`` and learning off (closed loop, the free-running test).
 """
@@ -192,8 +196,8 @@ def rls_step(
     x = x.to(P.dtype)
     y = torch.bmm(x.unsqueeze(1), w).squeeze(1)  # [B, M]
     e = y - f.to(w.dtype)
-    if not isinstance(learn, torch.Tensor):
-        learn = bool(learn)  # numpy bools and the like
+    if not isinstance(learn, torch.Tensor) or learn.ndim == 0:
+        learn = bool(learn)  # numpy bools, 0-d tensors and the like
     if learn is False:
         return state, y, e
     # P is symmetric, so P x = (x^T P)^T; torch's bmm is ~5x faster as [1, N] x [N, N] than as
