@@ -427,6 +427,41 @@ def play(
         )
 
 
+def perturbed_starts(n: int, seed: int, body_variant: Mapping[str, Any] | None = None) -> np.ndarray:
+    """``n`` full physics states drawn by the ``walk`` task's own episode initialisation.
+
+    (Home pose with hips +-3 deg, knees 0-3 deg above their stops, yaw +-3 deg, feet 0-4 mm
+    above the floor; seeded by ``seed``.) For checking that a gait does not depend on the
+    exact start the search used.
+    """
+    import mujoco
+
+    _check_seed(seed)
+    env = _body().load("walk", task_kwargs={"random": seed,
+                                            "variant": dict(body_variant or {})})
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    ph = env.physics
+    out = np.empty((n, mujoco.mj_stateSize(ph.model.ptr, spec)))
+    for i in range(n):
+        env.reset()
+        mujoco.mj_getState(ph.model.ptr, ph.data.ptr, out[i], spec)
+    return out
+
+
+def robustness(
+    params: CPGParams,
+    starts: np.ndarray,
+    body_variant: Mapping[str, Any] | None = None,
+    rollout: RolloutConfig | None = None,
+    cpg_config: CPGConfig | None = None,
+) -> dict[str, np.ndarray]:
+    """Scores of one gait played from each of ``starts`` (``[n, nstate]``), one batched call."""
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    with RolloutEvaluator(body_variant, rollout, cpg_config) as ev:
+        ctrl = ev.controls([params] * starts.shape[0])
+        return ev.score(ev.rollout(ctrl, initial_state=starts))
+
+
 # ============================================================================ gait search
 @dataclass(frozen=True)
 class SearchConfig:

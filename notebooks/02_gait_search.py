@@ -1,0 +1,362 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 02 · The CPG and the CMA-ES gait search (paper §2.2, Table 1)
+#
+# The reservoir is taught to reproduce hip signals that *suit the body*. The paper finds them
+# with CMA-ES over a parametrised CPG (Gay et al. 2013): four phase-coupled oscillators, one
+# per hip, eqs. 1-3,
+#
+# $$\dot r = \gamma(\mu - r^2) r,\qquad \dot\phi_i = \omega + \sum_j w \sin(\phi_j - \phi_i - \psi_{ij}),
+# \qquad \lambda_i = r\cos\phi_L(\phi_i, d_i) + o_i,$$
+#
+# with the duty-factor warp $\phi_L$ (eq. 2) making the stance part of each cycle last a
+# fraction $d$. CMA-ES searches Table 1's nine parameters (amplitudes, duty factors, offsets
+# front/hind, three phase offsets) for walking, and a subset with left and right legs in phase
+# for bounding; the frequency stays at 1.44 Hz; the fitness is the distance travelled.
+# This notebook illustrates the CPG, runs the searches on our MuJoCo Tigrillo over several
+# seeds, and writes the found gaits to `data/gaits/walking.json` and `bounding.json`, the
+# targets of every learning notebook.
+#
+# **Choices and paper/code disagreements** (also in `tigrillo_lib/cpg.py`, `gaits.py`):
+#
+# - *Amplitude.* Eq. 1 settles at $r = \sqrt\mu$, so $\mu$ is a squared amplitude; Table 1's
+#   "amplitude 20-140°" is taken as the settled amplitude $A$ and $\mu = A^2$ (the authors'
+#   code searched $\mu \in [0, 2000]$, i.e. $A \le 44.7°$).
+# - *Constants* (code): $\gamma = 0.1$, $w = 5$ for all pairs, explicit Euler at 1 ms for the
+#   phases, start $r = 1$, $\phi_i = \pi d_i$ (every leg starts at its offset).
+# - *Radius integrator* (ours): Euler on eq. 1 at 1 ms is unstable for $A \ge 100°$ (and
+#   overshoots above 70.7°), inside Table 1's range; we step the radius with its exact flow
+#   ($r^2$ is logistic). `CPGConfig(radius_step="euler")` is the ablation (small $A$ only).
+# - *Phase offsets.* $\psi_{ij} = po_j - po_i$ (SPEC, the authors' target generator): leg
+#   $i$ **leads** FL by $po_i$. Paper eq. 3 makes FR *lag* by $po_{FR}$
+#   (`CPGConfig(phase_convention="lag")`). FL-FR is the same either way (walking ≈ 180°,
+#   bounding 0°); for the hind legs the conventions mirror the footfall order. Measured lags
+#   below use the metrics convention "b lags a", so a lead of 270° shows as a lag of 90°.
+# - *Bounding space* (ours): $po_{FR} = 0$, $po_{HR} = po_{HL}$ (SPEC); Table 1's walking range
+#   for $po_{HL}$ cannot hold a bound, so $po_{HL}$ ranges over the whole circle [0, 360°]
+#   (normalised 0.5 = 180°, hind pair in anti-phase with the front pair); 7 free parameters.
+# - *Degenerate start.* At the exact centre of either search box the code's start is an
+#   (unstable) equilibrium of the coupling and the phases never separate; any other point
+#   locks in < 1 s (uniform random parameters; 3000 draws). CMA-ES never samples it exactly.
+# - *Controls.* Targets sampled at 50 Hz (one per 20 ms loop step) and held for 20 physics
+#   steps: what the dm_control task and the learning loop do (a test checks that the batched
+#   `mujoco.rollout` equals stepping `tigrillo_lib.body.load("walk")` bit for bit).
+# - *Start.* Keyframe `home`, at rest; no task randomisation during the search.
+# - *Fitness* (ours where the paper is silent): 20 s rollouts; the first 2 s are settling
+#   (the body lands, the oscillators lock) and are excluded: the displacement is measured from
+#   $t = 2$ s to the end. A rollout whose torso tilts beyond 60° (z axis on world z < 0.5)
+#   has fallen and scores only the displacement until the fall.
+# - *Fitness direction* (ours, a disagreement with the paper): the paper's "distance from the
+#   origin" found gaits that walk **backwards** on our model (first search, seed 1: from
+#   generation ~10 all 25 individuals moved towards −x; shown again below with a short search).
+#   The gaits here maximise the **forward (+x) displacement** instead;
+#   `RolloutConfig(fitness="distance")` is the paper's fitness.
+# - *CMA-ES*: pycma ask/tell, 25 individuals, x0 = 0.5, σ0 = 0.2, bounds [0, 1], other
+#   options default. Its normal draws come from a seeded `numpy.random.Generator` (pycma's
+#   `randn` option), so pycma never reseeds the global `np.random`; checkpoints every
+#   generation (`data/results/checkpoints/`) make an interrupted search resume exactly.
+# - *Which gait is written* (ours): each seed's best individual is replayed from 8 perturbed
+#   starts (the task's own episode initialisation); the candidate with the highest mean
+#   forward speed among those that never fell (else the highest mean) is written.
+# - *Budget*: 3 seeds x 2 gaits x `generations` (20) generations + a 10-generation search with
+#   the paper's fitness, 25 x 20 s rollouts each (about 6 s a generation on 2 idle cores; a
+#   full 60-generation search is timed by `python -m tigrillo_lib.bench gaits`).
+
+# %% tags=["parameters"]
+smoke = False          # small, fast run (CI)
+seed = 0
+figures_dir = "figures"        # relative to the repo root
+results_dir = "data/results"
+gaits_dir = "data/gaits"       # where the found gaits are written (smoke: results_dir/gaits)
+generations = 20               # per search
+n_search_seeds = 3
+paper_fitness_generations = 10
+n_starts = 8                   # perturbed starts for the robustness replay
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses
+import time
+
+import matplotlib.pyplot as plt
+import mujoco
+import numpy as np
+import pandas as pd
+
+from tigrillo_lib import cache, cpg, gaits, io, metrics, paths, plots
+from tigrillo_lib.body import model_from_variant
+from tigrillo_lib.cpg import CPGParams
+
+FIG = paths.resolve(figures_dir)
+RES = paths.resolve(results_dir)
+GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
+
+if smoke:
+    generations, paper_fitness_generations, n_search_seeds, n_starts = 2, 1, 3, 2
+    ROLLOUT = gaits.RolloutConfig(duration_s=2.0, settle_s=0.5)
+else:
+    ROLLOUT = gaits.RolloutConfig()
+SEEDS = [seed + 1 + k for k in range(n_search_seeds)]  # pycma needs positive seeds
+GAIT_NAMES = ("walking", "bounding")
+t_start = time.perf_counter()
+print(f"smoke={smoke} seeds={SEEDS} generations={generations} rollout={ROLLOUT}")
+
+# %% [markdown]
+# ## 1 · The CPG
+#
+# Left: the duty-factor warp (eq. 2) maps the oscillator phase onto $\phi_L$, which passes
+# $[0, \pi)$ (stance, shaded) during the fraction $d$ of the cycle; centre: the resulting hip
+# signal over one cycle. Right: phase locking. Four oscillators started at random phases
+# lock to the requested offsets within about a second ($w = 5$/s); the radius settles at $A$
+# within tens of milliseconds.
+
+# %%
+phi = np.linspace(0, 2 * np.pi, 721)
+fig, ax = plt.subplots(1, 4, figsize=(15, 3.2))
+for d, col in zip((0.25, 0.5, 0.8), ("tab:purple", "tab:gray", "tab:orange"), strict=True):
+    ax[0].plot(phi, cpg.warp_phase(phi, d), color=col, label=f"d = {d}")
+    ax[0].axvspan(0, 2 * np.pi * d, color=col, alpha=0.08)
+    ax[1].plot(phi / (2 * np.pi), np.cos(cpg.warp_phase(phi, d)), color=col)
+ax[0].axhline(np.pi, color="k", lw=0.5)
+ax[0].set(xlabel="oscillator phase φ mod 2π", ylabel="warped phase φ_L", title="duty-factor warp")
+ax[0].legend()
+ax[1].set(xlabel="cycle fraction", ylabel="cos φ_L", title="hip signal shape (stance first)")
+
+demo = CPGParams.from_normalised([0.3, 0.4, 0.7, 0.6, 0.55, 0.45, 0.6, 0.4, 0.6])
+arr = demo.leg_arrays()
+phi0 = np.random.default_rng(seed).uniform(0, 2 * np.pi, (1, 4))
+trace = cpg.integrate_arrays(arr["amplitude_deg"][None], arr["duty"][None], arr["offset_deg"][None],
+                             arr["po_deg"][None], np.array([demo.omega_rad_per_s]), 3000,
+                             phi0_rad=phi0)
+rel = cpg.phase_differences_deg(trace.phi_rad[0])
+for i, leg in enumerate(plots.LEGS[1:], start=1):
+    ax[2].plot(trace.t_s, rel[:, i], color=plots.LEG_COLORS[leg], label=f"{leg} − FL")
+    ax[2].axhline(arr["po_deg"][i], color=plots.LEG_COLORS[leg], ls=":", lw=1)
+ax[2].set(xlabel="time (s)", ylabel="phase lead over FL (deg)", ylim=(0, 360),
+          title="locking from a random start (dotted: po)")
+ax[2].legend(fontsize=7)
+for i, leg in enumerate(plots.LEGS):
+    ax[3].plot(trace.t_s[:1500], trace.targets_deg[0, :1500, i], color=plots.LEG_COLORS[leg], label=leg)
+ax[3].set(xlabel="time (s)", ylabel="hip target (deg)", title="CPG output, same start")
+ax[3].legend(fontsize=7, ncol=2)
+_ = plots.savefig(fig, FIG / "02_gait_search_cpg.png")
+lock_err = np.abs((rel[-1] - arr["po_deg"] + 180) % 360 - 180).max()
+print(f"max phase error after 3 s: {lock_err:.2e} deg; r(50 ms) / A = "
+      f"{(trace.r[0, 50] / arr['amplitude_deg']).round(4)}")
+
+# %% [markdown]
+# ## 2 · The searches
+#
+# Each search is wrapped in `cache.cached` (keyed by its config and the library's code
+# version), so a rerun is instant; an interrupted one resumes from its checkpoint.
+
+# %%
+def run_search(cfg):
+    t0 = time.perf_counter()
+    res = cache.cached("gait_search", cfg, lambda: gaits.search_gait(cfg))
+    print(f"{cfg.gait:8s} seed {cfg.seed}: best {res.cma.best_fitness:6.2f} m  "
+          f"(search {res.wall_s:6.1f} s, this call {time.perf_counter() - t0:6.1f} s)")
+    return res
+
+
+searches = {(g, s): run_search(gaits.SearchConfig(gait=g, seed=s, generations=generations,
+                                                   rollout=ROLLOUT))
+            for g in GAIT_NAMES for s in SEEDS}
+paper_cfg = gaits.SearchConfig(gait="walking", seed=SEEDS[0], generations=paper_fitness_generations,
+                               rollout=dataclasses.replace(ROLLOUT, fitness="distance"))
+paper_search = run_search(paper_cfg)
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), sharey=True)
+for ax, g in zip(axes, GAIT_NAMES, strict=True):
+    for k, s in enumerate(SEEDS):
+        log = searches[g, s].log
+        col = f"C{k}"
+        ax.plot(log.generation, log.best, color=col, lw=1.5, label=f"seed {s}: best")
+        ax.plot(log.generation, log["mean"], color=col, lw=1, ls="--", label=f"seed {s}: mean ± std")
+        ax.fill_between(log.generation, log["mean"] - log["std"], log["mean"] + log["std"],
+                        color=col, alpha=0.12)
+    ax.set(title=f"{g}: forward displacement per generation", xlabel="generation",
+           ylabel=f"fitness (m in {ROLLOUT.duration_s - ROLLOUT.settle_s:g} s)")
+    ax.legend(fontsize=7, ncol=2)
+_ = plots.savefig(fig, FIG / "02_gait_search_fitness.png")
+
+table = pd.DataFrame([{"gait": g, "seed": s, "best_m": r.cma.best_fitness,
+                       "last_gen_mean_m": r.log["mean"].iloc[-1], "last_sigma": r.log.sigma.iloc[-1],
+                       "search_wall_s": r.wall_s} for (g, s), r in searches.items()])
+table
+
+# %% [markdown]
+# **The paper's fitness on our model.** The distance from the origin does not care about the
+# direction. Below, the final generation of the forward-fitness walking search (seed
+# `SEEDS[0]`) against a short search with the paper's distance fitness, same seed: each dot is
+# one individual's displacement after settling.
+
+# %%
+fig, ax = plt.subplots(figsize=(5, 4.2))
+for res, label, col in ((searches["walking", SEEDS[0]], "forward fitness (ours)", "tab:green"),
+                        (paper_search, "distance fitness (paper)", "tab:red")):
+    ex = res.cma.extras[-1]
+    ax.scatter(ex["dx_m"], ex["dy_m"], s=14, color=col, alpha=0.7, label=label)
+ax.axvline(0, color="k", lw=0.5)
+ax.axhline(0, color="k", lw=0.5)
+ax.set(xlabel="Δx (m, forward)", ylabel="Δy (m, left)", title="last generation: where the robots went")
+ax.legend(fontsize=8)
+_ = plots.savefig(fig, FIG / "02_gait_search_direction.png")
+paper_ex = paper_search.cma.extras[-1]
+paper_backwards = float(np.mean(paper_ex["dx_m"] < 0))
+print(f"paper fitness, last generation: {paper_backwards:.0%} of individuals moved backwards; "
+      f"best individual dx = {paper_search.best_evaluation['dx_m']:.2f} m, "
+      f"dy = {paper_search.best_evaluation['dy_m']:.2f} m")
+
+# %% [markdown]
+# ## 3 · The found gaits
+#
+# Each seed's best individual is replayed from `n_starts` perturbed starts; the written gait is
+# the candidate with the best mean forward speed that never fell (see the choices above).
+
+# %%
+STARTS = gaits.perturbed_starts(n_starts, seed=seed + 1)
+speed_s = ROLLOUT.duration_s - ROLLOUT.settle_s
+chosen, candidates = {}, []
+for g in GAIT_NAMES:
+    rows = []
+    for s in SEEDS:
+        best = searches[g, s].best
+        rb = gaits.robustness(best, STARTS, rollout=ROLLOUT)
+        rows.append({"gait": g, "seed": s, "search_fitness_m": searches[g, s].cma.best_fitness,
+                     "home_start_dx_m": searches[g, s].best_evaluation["dx_m"],
+                     "starts_mean_speed_m_per_s": float(rb["dx_m"].mean() / speed_s),
+                     "starts_min_speed_m_per_s": float(rb["dx_m"].min() / speed_s),
+                     "starts_fell": int(rb["fell"].sum())})
+    df = pd.DataFrame(rows)
+    ok = df[df.starts_fell == 0]
+    pick = (ok if len(ok) else df).sort_values("starts_mean_speed_m_per_s").iloc[-1]
+    chosen[g] = (int(pick.seed), searches[g, int(pick.seed)])
+    candidates.append(df.assign(chosen=df.seed == pick.seed))
+candidates = pd.concat(candidates, ignore_index=True)
+candidates
+
+# %%
+runs, summary = {}, {}
+for g, (s, res) in chosen.items():
+    run = gaits.play(res.best, rollout=ROLLOUT)
+    runs[g] = run
+    settle = int(ROLLOUT.settle_s * 1000)
+    hips50 = run.hip_angles_deg[settle::20]
+    targ50 = run.hip_targets_deg[settle::20]
+    rel_meas = metrics.gait_phase_relations(hips50, fs=50.0)
+    rel_targ = metrics.gait_phase_relations(targ50, fs=50.0)
+    sc = run.score
+    row = candidates[(candidates.gait == g) & (candidates.seed == s)].iloc[0]
+    summary[g] = {
+        "seed": s, "params": res.best.as_dict(),
+        "forward_m": sc["dx_m"], "lateral_m": sc["dy_m"], "distance_m": sc["distance_m"],
+        "speed_x_m_per_s": sc["dx_m"] / speed_s, "fell": bool(sc["fell"]),
+        "upright_min": sc["upright_min"],
+        "phase_lag_measured_deg": rel_meas, "phase_lag_targets_deg": rel_targ,
+        "hip_frequency_hz": metrics.dominant_frequency_hz(hips50[:, 0], 50.0),
+        "starts_mean_speed_m_per_s": float(row.starts_mean_speed_m_per_s),
+        "starts_min_speed_m_per_s": float(row.starts_min_speed_m_per_s),
+        "starts_fell": int(row.starts_fell), "n_starts": int(n_starts),
+        "meets_speed_target": bool(sc["dx_m"] / speed_s >= 0.1 and not sc["fell"]),
+    }
+    gait = gaits.gait_from_search(res, name=g)
+    gait = dataclasses.replace(gait, evaluation={**gait.evaluation, **{
+        k: summary[g][k] for k in ("speed_x_m_per_s", "phase_lag_measured_deg",
+                                   "starts_mean_speed_m_per_s", "starts_min_speed_m_per_s",
+                                   "starts_fell", "n_starts")}})
+    path = gaits.save_gait(GAITS_OUT / f"{g}.json", gait)
+    print(f"{g}: seed {s}, {sc['dx_m']:.2f} m forward, {sc['dy_m']:+.2f} m lateral in {speed_s:g} s "
+          f"({sc['dx_m'] / speed_s:.3f} m/s), fell={bool(sc['fell'])}, upright_min={sc['upright_min']:.2f}; "
+          f"measured lags {({k: round(v) for k, v in rel_meas.items()})} -> {path}")
+pd.DataFrame(summary).T[["seed", "forward_m", "lateral_m", "speed_x_m_per_s", "fell",
+                         "upright_min", "starts_mean_speed_m_per_s", "starts_fell"]]
+
+# %% [markdown]
+# The four hip signals of each gait over 2 s (targets solid at 50 Hz, measured joint angles
+# dashed) after the settling period.
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
+for ax, g in zip(axes, GAIT_NAMES, strict=True):
+    run = runs[g]
+    i0 = int(ROLLOUT.settle_s * 1000)
+    sl = slice(i0, min(i0 + 2000, len(run.t_s)))
+    for i, leg in enumerate(plots.LEGS):
+        col = plots.LEG_COLORS[leg]
+        ax.plot(run.t_s[sl], run.hip_targets_deg[sl, i], color=col, lw=1.4, label=leg)
+        ax.plot(run.t_s[sl], run.hip_angles_deg[sl, i], color=col, lw=0.9, ls="--")
+    lag = summary[g]["phase_lag_measured_deg"]["FL-FR"]
+    ax.set(title=f"{g} (seed {chosen[g][0]}): FL-FR lag {lag:.0f}°", xlabel="time (s)",
+           ylabel="hip angle (deg, + = foot forward)")
+    ax.legend(fontsize=7, ncol=4)
+_ = plots.savefig(fig, FIG / "02_gait_search_hips.png")
+
+# %% [markdown]
+# A filmstrip of each gait (camera `side`, tracking the robot), one frame every 0.2 s, and the
+# distance each gait travels.
+
+# %%
+n_frames = 6
+model = model_from_variant()
+data = mujoco.MjData(model)
+renderer = mujoco.Renderer(model, height=200, width=260)
+fig, axes = plt.subplots(2, n_frames, figsize=(2.2 * n_frames, 3.8))
+for row, g in enumerate(GAIT_NAMES):
+    run = runs[g]
+    i0 = min(int(ROLLOUT.settle_s * 1000) + 1000, len(run.t_s) - 1 - 200 * (n_frames - 1))
+    for k in range(n_frames):
+        i = i0 + 200 * k
+        data.qpos[:] = run.qpos[i]
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera="side")
+        axes[row, k].imshow(renderer.render())
+        axes[row, k].set_axis_off()
+        axes[row, k].set_title(f"{g} t={run.t_s[i]:.1f} s", fontsize=7)
+renderer.close()
+_ = plots.savefig(fig, FIG / "02_gait_search_filmstrip.png")
+
+fig, ax = plt.subplots(1, 2, figsize=(11, 3.4))
+for g, col in zip(GAIT_NAMES, ("tab:green", "tab:purple"), strict=True):
+    run = runs[g]
+    ax[0].plot(run.t_s, run.torso_xyz_m[:, 0] - run.torso_xyz_m[0, 0], color=col, label=g)
+    ax[1].plot(run.torso_xyz_m[:, 0], run.torso_xyz_m[:, 1], color=col, label=g)
+ax[0].axvline(ROLLOUT.settle_s, color="k", lw=0.5, ls=":")
+ax[0].set(xlabel="time (s)", ylabel="torso x (m)", title="forward displacement (open loop)")
+ax[1].set(xlabel="x (m)", ylabel="y (m)", title="torso path", aspect="equal")
+ax[0].legend()
+_ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
+
+# %%
+metrics_out = {
+    "smoke": smoke, "seeds": SEEDS, "generations": generations,
+    "rollout": dataclasses.asdict(ROLLOUT),
+    "searches": table.to_dict(orient="records"),
+    "paper_fitness": {"seed": paper_cfg.seed, "generations": paper_fitness_generations,
+                      "best_m": paper_search.cma.best_fitness,
+                      "best_dx_m": paper_search.best_evaluation["dx_m"],
+                      "best_dy_m": paper_search.best_evaluation["dy_m"],
+                      "last_generation_backwards_fraction": paper_backwards},
+    "candidates": candidates.to_dict(orient="records"),
+    "gaits": summary,
+    "cpg_lock_error_deg_after_3s": float(lock_err),
+    "notebook_wall_s": time.perf_counter() - t_start,
+}
+io.write_json(RES / "02_gait_search.json", metrics_out)
+print(f"notebook wall time {metrics_out['notebook_wall_s']:.0f} s")
