@@ -486,3 +486,14 @@ def test_failures_are_summarized_in_a_warning(tmp_path, caplog):
         s.run("serial", progress=False)
     assert "2 of 3 point(s) failed" in caplog.text
     assert "RuntimeError: seed 0 is configured to fail" in caplog.text
+
+
+@pytest.mark.slow
+def test_many_points_do_not_stall_the_pool(tmp_path):
+    """Workers announce each point they start through a pipe (to blame crashes exactly);
+    with more announcements than a pipe holds (64 KiB, about 1700), an undrained pipe
+    deadlocked the pool."""
+    s = Sweep(sp.point, sp.PointConfig(n=1), grid={"seed": list(range(2000))}, folder=tmp_path,
+              code_version=PIN)
+    df = s.run(max_workers=2, progress=False)
+    assert df.attrs["run"]["ok"] == 2000

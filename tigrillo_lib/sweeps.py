@@ -598,9 +598,12 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
         futures = {pool.submit(execute_point, t): t for t in pending}
         pending = []
         done_keys: set[str] = set()
+        started_keys: set[str] = set()
+
         broken = False
         try:
             for fut in cf.as_completed(futures):
+                _drain(started, started_keys)
                 task = futures[fut]
                 try:
                     record = fut.result()
@@ -615,6 +618,7 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         if broken:
+            _drain(started, started_keys)
             # Results that made it back before the break still count.
             for fut, task in futures.items():
                 if task.key in done_keys:
@@ -624,16 +628,21 @@ def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
                     exc = fut.exception()
                     on_record(task, fut.result() if exc is None
                               else _crash_record(task, type(exc).__name__, str(exc)))
-            started_keys = set()
-            while not started.empty():
-                started_keys.add(started.get())
-            for task in futures.values():
-                if task.key in done_keys:
-                    continue
-                (suspects if task.key in started_keys else pending).append(task)
+            left = [t for t in futures.values() if t.key not in done_keys]
+            running = [t for t in left if t.key in started_keys]
+            # No point had started (the worker died before running one): isolate them all,
+            # so that the loop ends whatever the cause.
+            suspects.extend(running or left)
+            pending = [t for t in left if running and t not in running]
             log.warning("a worker process died; rerunning %d point(s) that were running, "
-                        "one at a time", len(suspects))
+                        "one at a time", len(running or left))
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _drain(started: Any, into: set[str]) -> None:
+    """Workers announce each point they start; collect that and keep the pipe from filling."""
+    while not started.empty():
+        into.add(started.get())
 
 
 def _parse_address(address: str) -> tuple[str, str, int | None]:
