@@ -82,6 +82,8 @@ def test_resumed_search_equals_uninterrupted(tmp_path):
     more = gaits.run_cmaes(f, 3, seed=5, generations=10, checkpoint=ck, progress=False)
     longer = gaits.run_cmaes(f, 3, seed=5, generations=10, progress=False)
     np.testing.assert_array_equal(more.population, longer.population)
+    with pytest.raises(ValueError, match="already holds 10 generations"):
+        gaits.run_cmaes(f, 3, seed=5, generations=4, checkpoint=ck, progress=False)
     # another search's checkpoint is refused
     with pytest.raises(ValueError, match="seed"):
         gaits.run_cmaes(f, 3, seed=6, generations=8, checkpoint=ck, progress=False)

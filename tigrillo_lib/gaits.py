@@ -139,7 +139,7 @@ def run_cmaes(
     atomically after every generation, and a run finds it and continues from it; ``identity``
     (any JSON-able mapping, e.g. the search config without ``generations``) must match the
     checkpoint's or a ``ValueError`` says what differs. Asking for more generations than a
-    finished checkpoint holds continues it.
+    finished checkpoint holds continues it; asking for fewer is an error.
     """
     if not (isinstance(generations, int | np.integer) and generations >= 0):
         raise ValueError(f"generations={generations!r} must be a non-negative integer")
@@ -168,6 +168,9 @@ def run_cmaes(
         es = make_es(dim, seed=seed, popsize=popsize, x0=x0, sigma0=sigma0)
 
     start = len(rows)
+    if start > generations:
+        raise ValueError(f"checkpoint {ckpt} already holds {start} generations, more than the "
+                         f"requested generations={generations}")
     bar = tqdm(total=generations, initial=min(start, generations), desc=desc, disable=not progress,
                unit="gen", leave=True)
     try:
@@ -197,7 +200,7 @@ def run_cmaes(
             bar.set_postfix(best=f"{f.max():.3g}", mean=f"{f.mean():.3g}", sigma=f"{es.sigma:.3g}")
     finally:
         bar.close()
-    n = min(len(rows), generations) if generations else 0
+    n = len(rows)
     dim_ = int(dim)
     return CMAResult(
         log=pd.DataFrame(rows[:n], columns=["generation", "best", "mean", "std", "sigma",
