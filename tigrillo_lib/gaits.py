@@ -402,7 +402,7 @@ class GaitRun:
     hip_angles_deg: np.ndarray  # [T, 4] measured hip joint angles
     hip_targets_deg: np.ndarray  # [T, 4] the targets applied during each step
     qpos: np.ndarray  # [T, nq] full joint positions (for rendering)
-    score: dict[str, float]
+    score: dict[str, float | bool]
 
 
 def play(
@@ -416,7 +416,7 @@ def play(
     with RolloutEvaluator(body_variant, rollout, cpg_config) as ev:
         ctrl = ev.controls([params])
         st = ev.rollout(ctrl).copy()
-        score = {k: float(v[0]) for k, v in ev.score(st).items()}
+        score = {k: v[0].item() for k, v in ev.score(st).items()}
         q0, nq = ev._qpos0, ev.model.nq
         quat = st[0, :, q0 + 3:q0 + 7]
         return GaitRun(
@@ -511,7 +511,7 @@ class SearchResult:
     config: SearchConfig
     cma: CMAResult
     best: CPGParams
-    best_evaluation: dict[str, float]
+    best_evaluation: dict[str, float | bool]
     wall_s: float
 
     @property
@@ -552,7 +552,7 @@ def search_gait(
                         checkpoint=checkpoint, identity=config.identity(), progress=progress,
                         desc=f"{config.gait} seed {config.seed}")
         best = CPGParams.from_normalised(res.best_x, config.gait, config.frequency_hz)
-        evaluation = {k: float(v[0]) for k, v in ev.evaluate([best]).items()}
+        evaluation = {k: v[0].item() for k, v in ev.evaluate([best]).items()}
     finally:
         if own:
             ev.close()
