@@ -12,6 +12,16 @@ from tigrillo_lib import force
 from tigrillo_lib.force import MixingSchedule, RLSConfig, init_rls, rls_step
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Many small per-step ops: one thread avoids contention on the shared cores (up to 10x
+    faster here under load); no result below depends on the thread count."""
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
+
+
 def _linear_problem(T=400, N=30, M=4, seed=1, scale=10.0, noise=0.1):
     g = torch.Generator().manual_seed(seed)
     X = scale * torch.randn(T, N, generator=g, dtype=torch.float64) - 20.0  # mV-like, offset
@@ -301,3 +311,42 @@ def test_learn_flag_accepts_numpy_bools():
     assert not torch.equal(s2.w, s0.w)
     s3, _, _ = rls_step(s0, X[:1], F[:1], torch.tensor(True))
     assert torch.equal(s3.w, s2.w)
+
+
+def test_force_with_mixing_learns_a_free_running_four_leg_rhythm():
+    """Integration: a small rate reservoir with motor feedback (a stand-in for the spiking one)
+    learns the four-leg walking rhythm under the schedule and keeps it in closed loop."""
+    from tigrillo_lib import counter_noise, metrics
+
+    fs, f0, N, seeds = 50.0, 1.44, 200, [0, 1]
+    g = torch.Generator().manual_seed(1)
+    W = torch.randn(N, N, generator=g, dtype=torch.float64) * 1.2 / np.sqrt(N)
+    W_fb = 0.05 * torch.randn(N, 4, generator=g, dtype=torch.float64)
+    sch = MixingSchedule(open_loop_s=10.0, ramp_s=10.0, test_s=20.0)
+    t = np.arange(sch.total_steps) / fs
+    lags = np.radians([0.0, 180.0, 270.0, 90.0])
+    target = torch.from_numpy(20 * np.cos(2 * np.pi * f0 * t[:, None] - lags) + 10.0)
+    state = init_rls(RLSConfig(alpha=1.0), N, 4, seeds=seeds)
+    keys = counter_noise.learner_keys(seeds, "teacher")
+    x = torch.zeros(2, N, dtype=torch.float64)
+    u = target[:1].expand(2, -1)
+    ys = []
+    for k in range(sch.total_steps):
+        x = 0.7 * x + 0.3 * torch.tanh(x @ W.T + (u - 10.0) @ W_fb.T)
+        F, learn = sch.at_step(k)
+        teacher = sch.teacher(target[k : k + 1].expand(2, -1), keys, k)
+        state, y, _ = rls_step(state, x, teacher, learn, inplace=True)
+        u = force.motor_command(F, y, teacher)
+        ys.append(y.clone())
+        if k == sch.learn_steps - 1:
+            w_learned = state.w.clone()
+    assert torch.equal(state.w, w_learned)  # learning off in closed loop
+    ys = torch.stack(ys, 1).numpy()
+    test = slice(sch.learn_steps, None)
+    for b in range(2):
+        free = ys[b, test]
+        assert metrics.dominant_frequency_hz(free[:, 0], fs) == pytest.approx(f0, rel=0.01)
+        assert metrics.phase_aligned_nrmse(free, target.numpy()[test], fs).value < 0.15
+        rel = metrics.gait_phase_relations(free, fs)
+        for key, want in (("FL-FR", 180.0), ("FL-HL", 270.0), ("FL-HR", 90.0)):
+            assert rel[key] == pytest.approx(want, abs=5.0)
