@@ -405,13 +405,22 @@ def test_dask_local_cluster_gives_the_same_results_as_the_local_pool(tmp_path, m
     local = Sweep(sp.point, base, grid=grid, folder=tmp_path / "local", code_version=PIN).run(
         max_workers=2, progress=False)
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=40) as cluster:
+    import dask
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None, silence_logs=50) as cluster:
         on_cluster = Sweep(sp.point, base, grid=grid, folder=tmp_path / "dask", code_version=PIN)
         df = on_cluster.run(cluster, progress=False)
         assert df.attrs["run"]["written_by_driver"] == 0  # shared disk: the workers wrote
         again = on_cluster.run(cluster.scheduler_address, progress=False).attrs["run"]
         assert (again["cached"], again["failed"]) == (8, 2)  # only the failures rerun
+        # A point that kills its Dask worker is recorded (KilledWorker); the others finish.
+        crashing = Sweep(sp.point, sp.PointConfig(n=5, crash_seeds=(1,), sleep_s=0.2),
+                         grid={"seed": [0, 1, 2]}, folder=tmp_path / "crash", code_version=PIN)
+        crashed = crashing.run(cluster, progress=False)
+        assert list(crashed["status"]) == ["ok", "failed", "ok"]
+        assert crashed["error_type"][1] == "KilledWorker"
 
     keep = [c for c in local.columns if c not in VOLATILE | {"wall_s", "host"}]
     assert df[keep].equals(local[keep])
@@ -488,12 +497,21 @@ def test_failures_are_summarized_in_a_warning(tmp_path, caplog):
     assert "RuntimeError: seed 0 is configured to fail" in caplog.text
 
 
-@pytest.mark.slow
-def test_many_points_do_not_stall_the_pool(tmp_path):
-    """Workers announce each point they start through a pipe (to blame crashes exactly);
-    with more announcements than a pipe holds (64 KiB, about 1700), an undrained pipe
-    deadlocked the pool."""
-    s = Sweep(sp.point, sp.PointConfig(n=1), grid={"seed": list(range(2000))}, folder=tmp_path,
+@pytest.mark.timeout(120)  # a regression hangs
+@pytest.mark.skipif(not hasattr(__import__("fcntl"), "F_SETPIPE_SZ"), reason="Linux pipes")
+def test_many_points_do_not_stall_the_pool(tmp_path, monkeypatch):
+    """Workers announce each point they start through a pipe (to blame crashes exactly); an
+    undrained pipe deadlocked the pool once more announcements than it holds were made
+    (64 KiB, about 1700 points). Here the pipe holds one page, about 100 announcements."""
+    import fcntl
+
+    def small_queue(ctx):
+        queue = ctx.SimpleQueue()
+        fcntl.fcntl(queue._writer.fileno(), fcntl.F_SETPIPE_SZ, 4096)
+        return queue
+
+    monkeypatch.setattr(sweeps, "_started_queue", small_queue)
+    s = Sweep(sp.point, sp.PointConfig(n=1), grid={"seed": list(range(400))}, folder=tmp_path,
               code_version=PIN)
     df = s.run(max_workers=2, progress=False)
-    assert df.attrs["run"]["ok"] == 2000
+    assert df.attrs["run"]["ok"] == 400

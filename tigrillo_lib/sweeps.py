@@ -548,6 +548,11 @@ def _run_serial(tasks: list[_Task], on_record: Callable[[_Task, dict], None]) ->
         _set_torch_threads(previous)
 
 
+def _started_queue(ctx: Any) -> Any:
+    """The pipe through which pool workers announce the points they start."""
+    return ctx.SimpleQueue()
+
+
 def _run_local(
     tasks: list[_Task], max_workers: int, on_record: Callable[[_Task, dict], None]
 ) -> None:
@@ -559,7 +564,7 @@ def _run_local(
     lifelines: list[Any] = []
 
     def make_pool(n: int) -> tuple[cf.ProcessPoolExecutor, Any]:
-        started = ctx.SimpleQueue()
+        started = _started_queue(ctx)
         reader, writer = ctx.Pipe(duplex=False)
         lifelines.extend((reader, writer))  # closed when the run ends
         pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx,
