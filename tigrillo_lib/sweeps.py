@@ -19,8 +19,9 @@ work starts.
 Results. Each point is content-addressed: ``key = cache.config_hash`` of its config, the
 point function's name (and source file) and the code version of ``tigrillo_lib``
 (``cache.code_version()``, computed once per process; ``Sweep(..., code_version="...")`` pins
-it instead, e.g. to keep results across an edit known not to matter). Its record is one JSON file ``<folder>/<key>.json`` (default folder
-``data/results/sweeps/<name>/``) holding the config, the grid values, ``status``
+it instead, e.g. to keep results across an edit known not to matter). Its record is one JSON
+file ``<folder>/<key>.json`` (default folder ``data/results/sweeps/<name>/``) holding the
+config, the grid values, ``status``
 (``"ok"``/``"failed"``), the metrics, or the error's type, message and traceback, timing,
 host, pid and versions. Non-finite floats are stored as ``{"__float__": "nan"}`` so the files
 stay strict JSON; :func:`read_record` decodes them. A rerun computes only points whose record
@@ -28,7 +29,9 @@ is missing or failed (``retry_failed=False`` keeps failures, ``force=True`` or
 ``TIGRILLO_FORCE=1`` recomputes all). A point that raises is recorded as failed and the sweep
 goes on. Results come back as a tidy :class:`pandas.DataFrame`: one row per point, the swept
 fields first, then every other config field (dotted), ``status``, the metrics, and
-``error_type``, ``error_message``, ``wall_s``, ``host``, ``key``.
+``error_type``, ``error_message``, ``wall_s``, ``host``, ``key``; :func:`summarize` gives
+each metric's mean and spread over seeds, :func:`read_sweep` the table of a whole folder
+(results made elsewhere, older code versions).
 
 Crash safety. Records are written atomically (temporary file, then rename), by the worker
 when it can see the sweep folder, and always verified by the driver, which writes the record
@@ -39,7 +42,9 @@ removed by a later run once older than a minute. Local pool workers exit by them
 the driver dies. A worker process that dies (segfault, out of memory) breaks a local pool:
 the points that were running are rerun one at a time, and the one that kills its worker again
 is recorded as failed with ``error_type`` ``"WorkerCrashed"``; the rest go on. On Dask a point
-whose workers keep dying is recorded with the scheduler's ``KilledWorker``.
+whose workers keep dying is recorded with the scheduler's ``KilledWorker``. An interrupt
+(Ctrl-C, a notebook's stop button) stops the run at once and keeps every finished record;
+run again to resume.
 
 Executors (``Sweep.run(executor=...)``):
 
@@ -65,6 +70,10 @@ Executors (``Sweep.run(executor=...)``):
   "oar", **cluster_kwargs}``, with optional ``"jobs"`` (``cluster.scale(jobs=...)``) or
   ``"adapt"`` (``cluster.adapt(**adapt)``): the cluster is created for the run and closed
   after. The batch-system kinds need ``dask-jobqueue`` (not a dependency; imported only then).
+
+  With Dask, the scheduler and the workers need the driver's environment: the point
+  function's module and the config class must be importable there (Dask unpickles the tasks
+  on the scheduler too). An error of that kind is recorded per point, not raised.
 
 Workers must run the code the keys name: each worker process takes its code version when it
 starts working (a local pool worker at start-up, a Dask worker at its first point) and a
