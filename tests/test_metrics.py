@@ -68,7 +68,7 @@ def test_gait_phase_relations_walking_and_bounding_with_noise():
     assert rel["FL-HR"] == pytest.approx(90, abs=3)
     bound = _gait(lags_deg=(0, 0, 200, 200))
     rb = M.gait_phase_relations(bound, FS)
-    assert M._circ_dist_deg(rb["FL-FR"], 0.0) < 1.0
+    assert M.circular_distance_deg(rb["FL-FR"], 0.0) < 1.0
     assert rb["FL-HL"] == pytest.approx(200, abs=1)
 
 
@@ -206,3 +206,9 @@ def test_bad_shapes_and_short_signals():
         M.cycles_to_recover(_gait(), FS, 100.0, ref)
     with pytest.raises(ValueError, match="hop_cycles"):
         M.cycles_to_recover(_gait(), FS, 1.0, ref, hop_cycles=0.0)
+
+
+def test_circular_distance():
+    assert M.circular_distance_deg(350.0, 10.0) == pytest.approx(20.0)
+    assert M.circular_distance_deg(0.0, 180.0) == pytest.approx(180.0)
+    assert np.allclose(M.circular_distance_deg([359.0, 90.0], [1.0, 450.0]), [2.0, 0.0])

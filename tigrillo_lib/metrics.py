@@ -39,6 +39,7 @@ __all__ = [
     "dominant_frequency_hz",
     "phase_difference_deg",
     "gait_phase_relations",
+    "circular_distance_deg",
     "NRMSEResult",
     "phase_aligned_nrmse",
     "GaitReference",
@@ -193,9 +194,13 @@ def gait_phase_relations(signals, fs: float, freq_hz: float | None = None) -> di
     return {f"{p}-{q}": float(v) for (p, q), v in zip(PHASE_PAIRS, lag, strict=True)}
 
 
-def _circ_dist_deg(a, b):
-    d = np.abs(_wrap360(np.asarray(a) - np.asarray(b)))
+def circular_distance_deg(a, b):
+    """The circular distance of angles a and b (degrees), in [0, 180]; arrays broadcast."""
+    d = np.abs(_wrap360(np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)))
     return np.minimum(d, 360.0 - d)
+
+
+_circ_dist_deg = circular_distance_deg  # the name experiments.py first used
 
 
 # --------------------------------------------------------------------------------------------
@@ -345,7 +350,8 @@ def _matches(x: np.ndarray, fs: float, ref: GaitReference, phase_tol_deg: float,
     if not (math.isfinite(f) and abs(f - ref.freq_hz) <= freq_tol_rel * ref.freq_hz):
         return False
     ph = gait_phase_relations(x, fs, f)
-    return all(_circ_dist_deg(ph[k], v) <= phase_tol_deg for k, v in ref.phases_deg.items())
+    return all(circular_distance_deg(ph[k], v) <= phase_tol_deg
+               for k, v in ref.phases_deg.items())
 
 
 def cycles_to_recover(
