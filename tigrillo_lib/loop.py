@@ -311,6 +311,25 @@ class ClosedLoop:
         hips = np.stack([ph.hip_angles_deg() for ph in self.physics])
         return LoopState(self.net.initial_state(), sens, rls, values, hips, 0)
 
+    def snapshot(self, state: LoopState) -> tuple[LoopState, list[tuple]]:
+        """A copy of ``state`` and of every body, to branch several tests from one point."""
+        rls = RLSState(state.rls.w.clone(), state.rls.P.clone())
+        bodies = [(ph.get_state().copy(), float(ph.data.time), ph.data.ctrl.copy())
+                  for ph in self.physics]
+        return state._replace(rls=rls, command_deg=state.command_deg.copy()), bodies
+
+    def restore(self, snap: tuple[LoopState, list[tuple]]) -> LoopState:
+        """Set the bodies back to a :meth:`snapshot` and return (a copy of) its loop state."""
+        state, bodies = snap
+        for ph, (qstate, t, ctrl) in zip(self.physics, bodies, strict=True):
+            with ph.reset_context():
+                ph.set_state(qstate)
+                ph.data.time = t
+                ph.data.ctrl[:] = ctrl
+            ph.data.xfrc_applied[:] = 0.0
+        rls = RLSState(state.rls.w.clone(), state.rls.P.clone())
+        return state._replace(rls=rls, command_deg=state.command_deg.copy())
+
     # -- bodies ----------------------------------------------------------------------------
     def _set_free(self, ph, pos=None, quat=None) -> None:
         q = ph.data.qpos
@@ -478,8 +497,8 @@ class ClosedLoop:
             sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learning=learn_k)
             # 3. readout, teacher, RLS
             target = tgt[:, k + 1]
-            teacher = target
-            if learn_k or mixing[k] < 1.0:
+            teacher = target  # noisy only while learning (SPEC §4); replays get the target
+            if learn_k and teacher_sd > 0:
                 noise = counter_noise.normal(self._teacher_keys, k0 + k, 4)
                 teacher = target + teacher_sd * noise
             if learn_k:

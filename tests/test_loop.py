@@ -1,0 +1,161 @@
+"""The closed loop: order of events, batching, disturbances, divergence, replays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from tigrillo_lib import cpg, force, loop
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+SMALL = ReservoirConfig(n_populations=18, neurons_per_population=10, neurons_per_input=8)
+CFG = loop.LoopConfig(reservoir=SMALL)
+# (not Table 1's midpoint: with equal duties its phase offsets sit exactly on the coupled
+# oscillators' splay equilibrium, where all four legs stay in phase)
+GAIT = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                     duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                     po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+TARGETS = cpg.targets(GAIT, 12.0, rate="50hz")[0]
+
+
+def _run(cl, n, F=0.0, learn=True, **kw):
+    st = cl.reset()
+    return cl.run(st, TARGETS[: n + 1], np.full(n, F), np.full(n, learn), **kw)
+
+
+@pytest.fixture(scope="module")
+def loop1():
+    return loop.ClosedLoop(CFG, seeds=[3])
+
+
+def test_open_loop_commands_are_the_teacher_and_learning_tracks_it(loop1):
+    st, tr = _run(loop1, 150)
+    assert tr.status == "ok" and len(tr.frame) == 150
+    cmd, tgt = tr.leg_array("command"), tr.leg_array("target")
+    # F = 0: the command is the teacher, target + N(0, 2 deg^2)
+    resid = cmd - tgt
+    assert abs(resid.std() - np.sqrt(2.0)) < 0.15 and abs(resid.mean()) < 0.2
+    assert st.step == 150 and st.rls.w.shape == (1, 18, 4)
+    w0 = loop1.reset().rls.w
+    assert not torch.equal(st.rls.w, w0)  # RLS learned
+    # learning off: the weights stay bit for bit, and the readout is w . x
+    st2, _ = _run(loop1, 20, learn=False)
+    assert torch.equal(st2.rls.w, w0)
+
+
+def test_same_seed_same_trace_and_batch_equals_singles():
+    a = _run(loop.ClosedLoop(CFG, [5, 6]), 40)[1].frame
+    b5 = _run(loop.ClosedLoop(CFG, [5]), 40)[1].frame
+    b6 = _run(loop.ClosedLoop(CFG, [6]), 40)[1].frame
+    cols = [c for c in a.columns if c not in ("learner",)]
+    a5 = a[a.learner == 0].reset_index(drop=True)[cols]
+    a6 = a[a.learner == 1].reset_index(drop=True)[cols]
+    assert a5.equals(b5[cols]) and a6.equals(b6[cols])
+    assert not np.allclose(a5["readout_FL"], a6["readout_FL"])
+    again = _run(loop.ClosedLoop(CFG, [5, 6]), 40)[1].frame
+    assert again.equals(a)
+
+
+def test_trace_is_tidy_and_timed(loop1):
+    _, tr = _run(loop1, 10)
+    f = tr.frame
+    assert list(f["step"]) == list(range(1, 11))
+    np.testing.assert_allclose(f["time_s"], np.arange(1, 11) * 0.02)
+    for prefix in ("target", "readout", "command", "sensor", "knee", "hip"):
+        assert all(f"{prefix}_{leg}" in f for leg in loop.LEGS)
+    assert {"torso_x_m", "torso_upright", "phase", "F", "learning", "disturbance"} <= set(f)
+    assert tr.timing.steps == 10 and tr.timing.network_s > 0
+
+
+def test_schedule_arrays_follow_mixing_schedule():
+    s = force.MixingSchedule(open_loop_s=1.0, ramp_s=1.0, test_s=0.5)
+    F, learn, phase = loop.schedule_arrays(s)
+    assert len(F) == s.total_steps == 125
+    for k in (0, 49, 50, 51, 99, 100, 124):
+        assert (F[k], learn[k]) == s.at_step(k)
+    assert phase[49] == "open_loop" and phase[50] == "mixing" and phase[100] == "closed_loop"
+
+
+def test_push_moves_the_torso_sideways(loop1):
+    quiet = _run(loop1, 30)[1]
+    pushed = _run(loop1, 30, disturbances=[loop.Push(0.1, 0.2, (0.0, 40.0, 0.0))])[1]
+    dy = pushed.frame["torso_y_m"].iloc[-1] - quiet.frame["torso_y_m"].iloc[-1]
+    assert dy > 0.01
+    assert (pushed.frame["disturbance"] == "push").sum() == 10
+
+
+def test_flip_lies_on_its_back_then_is_righted(loop1):
+    _, tr = _run(loop1, 100, disturbances=[loop.Flip(0.4, 1.0)])
+    up = tr.frame["torso_upright"].to_numpy()
+    assert up[:15].min() > 0.8
+    assert up[30:65].max() < -0.8  # on its back
+    assert up[-20:].min() > 0.5  # set back upright
+
+
+def test_lift_holds_the_torso_in_the_air(loop1):
+    _, tr = _run(loop1, 60, disturbances=[loop.Lift(0.2, 0.6, height_m=0.1)])
+    z = tr.frame["torso_z_m"].to_numpy()
+    assert z[15:38].min() > z[:8].max() + 0.08
+    assert np.ptp(z[15:38]) < 1e-9
+
+
+def test_hold_legs_keeps_hips_still(loop1):
+    _, tr = _run(loop1, 60, disturbances=[loop.HoldLegs(0.2, 0.6, ("FL", "HR"))])
+    hips = tr.leg_array("hip")
+    held = hips[11:40]
+    assert np.ptp(held[:, 0]) < 1e-9 and np.ptp(held[:, 3]) < 1e-9
+    assert np.ptp(held[:, 1]) > 1.0  # FR still follows the CPG
+
+
+def test_sensors_cut_changes_the_network_not_the_body_reading(loop1):
+    a = _run(loop1, 30)[1].frame
+    b = _run(loop1, 30, sensors_cut=True)[1].frame
+    # the open-loop body sees the same teacher, so knees agree; the network does not
+    np.testing.assert_allclose(a["knee_FL"], b["knee_FL"])
+    assert not np.allclose(a["readout_FL"], b["readout_FL"])
+
+
+def test_divergence_stops_cleanly_with_time_and_trace(loop1):
+    st = loop1.reset(w=torch.full((1, 18, 4), 1e6, dtype=torch.float64))
+    F, L = loop.free_run_arrays(1.0)
+    _, tr = loop1.run(st, TARGETS[:51], F, L)
+    assert tr.status == "diverged" and tr.stopped_at_s == pytest.approx(0.02)
+    assert "learner(s) [0]" in tr.reason and len(tr.frame) == 0
+
+
+def test_snapshot_restore_branches_identically(loop1):
+    st, _ = _run(loop1, 20)
+    snap = loop1.snapshot(st)
+    F, L = loop.free_run_arrays(0.4)
+    a = loop1.run(loop1.restore(snap), TARGETS[20:41], F, L)[1].frame
+    b = loop1.run(loop1.restore(snap), TARGETS[20:41], F, L)[1].frame
+    assert a.equals(b)
+
+
+def test_bad_input_gets_clear_errors(loop1):
+    st = loop1.reset()
+    with pytest.raises(ValueError, match="targets_deg"):
+        loop1.run(st, TARGETS[:5], np.zeros(10), np.zeros(10, bool))
+    with pytest.raises(ValueError, match="mixing"):
+        loop1.run(st, TARGETS[:11], np.full(10, 1.5), np.zeros(10, bool))
+    with pytest.raises(ValueError, match="control"):
+        loop1.run(st, TARGETS[:11], np.zeros(10), np.zeros(10, bool), control=np.zeros((10, 2)))
+    with pytest.raises(ValueError, match="Push.start_s"):
+        loop.Push(-1.0)
+    with pytest.raises(ValueError, match="HoldLegs.legs"):
+        loop.HoldLegs(0.0, 1.0, ("XX",))
+    with pytest.raises(ValueError, match="kind"):
+        loop.disturbance_from_dict({"kind": "kick", "start_s": 1})
+    with pytest.raises(ValueError, match="shape"):
+        loop1.reset(w=torch.zeros(1, 5, 4))
+    with pytest.raises(ValueError, match="seeds"):
+        loop.ClosedLoop(CFG, seeds=[])
+
+
+def test_loop_config_round_trips_through_json():
+    import json
+
+    cfg = loop.LoopConfig(reservoir=SMALL, rls=force.RLSConfig(alpha=10.0))
+    back = loop.LoopConfig.from_dict(json.loads(json.dumps(cfg.as_dict())))
+    assert back == cfg

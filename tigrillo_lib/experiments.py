@@ -1,0 +1,347 @@
+"""One function per paper result: learn a gait through the body, then test it.
+
+Paper §3.1 (walking, bounding) with SPEC §6's measurements. Heavy work happens here and is
+cached (:func:`tigrillo_lib.cache.cached`); the notebooks call these functions, measure and
+plot.
+
+The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
+
+1. Learning: ``open_loop_s`` (F = 0, RLS on) then ``ramp_s`` (F 0 -> 0.95, RLS on), on the
+   gait's CPG targets at 50 Hz (paper: 40 s + 40 s).
+2. Free-running test: ``test_s`` with F = 1, RLS off, no teacher, continuing from the end of
+   learning (the body and the network as learning left them).
+3. From the same point (a snapshot), the robustness tests: a push, and a flip onto the back
+   for 3 s then righted (paper §3.1); and the control "sensors cut" (sensor DC held at 0).
+4. The reference: the target CPG played open loop on the same body for ``test_s`` from the
+   home pose (the distance the closed loop is compared with).
+
+Metrics, per seed (SPEC §6): the readout's dominant frequency against the target's,
+phase-aligned NRMSE of readout against target, the gait's phase relations (FL-FR, FL-HL,
+FL-HR) against the target's, the forward distance against the open-loop CPG's, uprightness,
+and cycles until the gait returns after each disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import force, gaits, metrics
+from .cache import cached
+from .io import write_json
+from .loop import (
+    LOOP_DT_S,
+    ClosedLoop,
+    Disturbance,
+    Flip,
+    LoopConfig,
+    Push,
+    Trace,
+    disturbance_from_dict,
+    disturbance_to_dict,
+    free_run_arrays,
+    schedule_arrays,
+    steps,
+)
+
+FS_HZ = 1.0 / LOOP_DT_S
+LEG_COLS = ("FL", "FR", "HL", "HR")
+#: Tolerances of the "works" criteria (issue 5, SPEC §6).
+FREQ_TOL_REL = 0.05
+NRMSE_MAX = 0.35
+DISTANCE_RATIO_MIN = 0.6
+PHASE_TOL_DEG = 30.0
+UPRIGHT_MIN = math.cos(math.radians(60.0))  # fallen: torso z axis more than 60° from vertical
+
+
+@dataclass(frozen=True)
+class GaitExperiment:
+    """A gait learned closed loop and tested (paper §3.1); durations in seconds."""
+
+    gait: str = "walking"
+    loop: LoopConfig = LoopConfig()
+    open_loop_s: float = 40.0
+    ramp_s: float = 40.0
+    f_max: float = 0.95
+    test_s: float = 30.0
+    #: Robustness tests, times from the start of the test; () for none.
+    disturbances: tuple[dict, ...] = (
+        {"kind": "push", "start_s": 5.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+        {"kind": "flip", "start_s": 5.0, "duration_s": 3.0},
+    )
+    sensors_cut_test: bool = True
+
+    def __post_init__(self):
+        if self.gait not in cached_gait_names():
+            raise ValueError(f"GaitExperiment.gait = {self.gait!r}; allowed: "
+                             f"{sorted(cached_gait_names())} (files in data/gaits/)")
+        for name in ("open_loop_s", "ramp_s", "test_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"GaitExperiment.{name} = {v!r}; allowed: a number >= 0 s")
+        if self.test_s < 10:
+            raise ValueError(f"GaitExperiment.test_s = {self.test_s!r}; allowed: >= 10 s "
+                             "(frequency and phase need several cycles)")
+        for d in self.disturbances:
+            dist = disturbance_from_dict(d)
+            if dist.start_s + dist.duration_s >= self.test_s - 4.0:
+                raise ValueError(f"disturbance {d} must end at least 4 s before test_s = "
+                                 f"{self.test_s} to measure the recovery")
+
+    @property
+    def schedule(self) -> force.MixingSchedule:
+        return force.MixingSchedule(open_loop_s=self.open_loop_s, ramp_s=self.ramp_s,
+                                    f_max=self.f_max, test_s=self.test_s,
+                                    teacher_noise_var_deg2=self.loop.teacher_noise_var_deg2)
+
+    def disturbance_events(self) -> list[Disturbance]:
+        return [disturbance_from_dict(d) for d in self.disturbances]
+
+
+def cached_gait_names() -> set[str]:
+    from . import paths
+
+    return {p.stem for p in paths.GAITS.glob("*.json")}
+
+
+def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = None) -> np.ndarray:
+    """The gait's hip targets at 50 Hz, ``[n_steps + 1, 4]`` degrees, from t = 0."""
+    duration = (n_steps + 1) * LOOP_DT_S
+    return gait.targets(duration, rate="50hz", frequency_hz=frequency_hz)[: n_steps + 1]
+
+
+# ---------------------------------------------------------------------------------------------
+# Measurements of one learner's test run.
+
+
+def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | None = None,
+                     skip_s: float = 2.0) -> dict[str, float]:
+    """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance."""
+    df = trace.learner(b)
+    df = df[df["time_s"] >= df["time_s"].iloc[0] + skip_s] if len(df) else df
+    out: dict[str, float] = {"test_s": float(len(df) * LOOP_DT_S)}
+    nan = float("nan")
+    if len(df) < int(5 * FS_HZ):
+        return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
+                "nrmse": nan, "phase_err_deg": nan, "distance_m": nan, "upright_min": nan}
+    y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
+    t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
+    f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
+    f_y = float(metrics.dominant_frequency_hz(y[:, 0], FS_HZ))
+    ph_t = metrics.gait_phase_relations(t, FS_HZ)
+    ph_y = metrics.gait_phase_relations(y, FS_HZ)
+    err = max(float(metrics._circ_dist_deg(ph_y[k], ph_t[k])) for k in ph_t)
+    nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
+    x = df["torso_x_m"].to_numpy()
+    out.update(
+        freq_target_hz=f_t, freq_readout_hz=f_y,
+        freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
+        nrmse=float(nr.nrmse), phase_err_deg=err,
+        **{f"phase_{k}_deg": v for k, v in ph_y.items()},
+        distance_m=float(x[-1] - x[0]),
+        upright_min=float(df["torso_upright"].min()),
+    )
+    return out
+
+
+def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitReference,
+                     t0_s: float) -> dict[str, Any]:
+    """Cycles until learner b's readout gait is back after disturbance ``d`` (or NaN)."""
+    df = trace.learner(b)
+    y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
+    end = d.start_s + d.duration_s
+    cycles = None
+    if trace.status == "ok" and len(y) > (end + 3) * FS_HZ:
+        cycles = metrics.cycles_to_recover(y, FS_HZ, end, ref, phase_tol_deg=PHASE_TOL_DEG,
+                                           freq_tol_rel=FREQ_TOL_REL)
+    late = df[df["time_s"] >= t0_s + end + 1.0]
+    return {"cycles_to_recover": float("nan") if cycles is None else float(cycles),
+            "recovered_5_cycles": bool(cycles is not None and cycles <= 5),
+            "upright_end": float(late["torso_upright"].iloc[-1]) if len(late) else float("nan")}
+
+
+# ---------------------------------------------------------------------------------------------
+# The experiment.
+
+
+@dataclass
+class GaitResult:
+    """Everything :func:`train_and_test` measured; traces are tidy frames."""
+
+    experiment: GaitExperiment
+    seeds: list[int]
+    learning: pd.DataFrame
+    test: pd.DataFrame
+    tests: dict[str, pd.DataFrame]
+    open_loop: pd.DataFrame
+    metrics: pd.DataFrame  # one row per (seed, test)
+    weights: np.ndarray  # [B, N, 4] trained readouts
+    status: dict[str, str] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=dict)
+
+
+def _frame(trace: Trace, test: str) -> pd.DataFrame:
+    f = trace.frame.copy()
+    f["test"] = test
+    return f
+
+
+def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True) -> GaitResult:
+    """Learn ``exp.gait`` for every seed in one batch, then run the tests (module docstring)."""
+    gait = gaits.load_gait(gaits.gait_path(exp.gait))
+    loop = ClosedLoop(exp.loop, seeds)
+    sched = exp.schedule
+    F, learn, phase = schedule_arrays(sched)
+    n_learn = sched.learn_steps
+    targets = gait_targets(gait, sched.total_steps + steps(exp.test_s))
+    state = loop.reset()
+    state, tr_learn = loop.run(state, targets[: n_learn + 1], F[:n_learn], learn[:n_learn],
+                               phase_names=phase[:n_learn],
+                               progress=f"{exp.gait}: learning" if progress else False)
+    status = {"learning": tr_learn.status}
+    timing = {"learning_wall_s": sum(tr_learn.timing[:4]),
+              **{f"learning_{k}": v for k, v in tr_learn.timing._asdict().items()}}
+    tests: dict[str, pd.DataFrame] = {}
+    rows: list[dict] = []
+    test_targets = targets[n_learn: n_learn + steps(exp.test_s) + 1]
+    Ff, Lf = free_run_arrays(exp.test_s)
+    if tr_learn.status == "ok":
+        snap = loop.snapshot(state)
+        plans: list[tuple[str, Sequence[Disturbance], bool]] = [("free_run", (), False)]
+        plans += [(dist.__class__.__name__.lower(), (dist,), False)
+                  for dist in exp.disturbance_events()]
+        if exp.sensors_cut_test:
+            plans.append(("sensors_cut", (), True))
+        ref = None
+        for name, dist, cut in plans:
+            st = loop.restore(snap)
+            _, tr = loop.run(st, test_targets, Ff, Lf, disturbances=dist, sensors_cut=cut,
+                             progress=f"{exp.gait}: {name}" if progress else False)
+            status[name] = tr.status
+            tests[name] = _frame(tr, name)
+            for b, seed in enumerate(loop.seeds):
+                row = {"gait": exp.gait, "seed": seed, "test": name, "status": tr.status,
+                       **free_run_metrics(tr, b)}
+                if name == "free_run":
+                    yb = tr.leg_array("readout", b)
+                    try:
+                        ref = ref or {}
+                        ref[b] = metrics.gait_reference(yb[int(2 * FS_HZ):], FS_HZ)
+                    except ValueError:
+                        ref[b] = None
+                elif dist and ref and ref.get(b) is not None:
+                    t0 = float(tr.frame["time_s"].iloc[0]) - LOOP_DT_S
+                    row.update(recovery_metrics(tr, b, dist[0], ref[b], t0))
+                rows.append(row)
+    # the reference: the target CPG played open loop on the same body, from home
+    ol = ClosedLoop(exp.loop, loop.seeds[:1])
+    _, tr_ol = ol.run(ol.reset(), targets[: steps(exp.test_s) + 1], np.zeros(steps(exp.test_s)),
+                      np.zeros(steps(exp.test_s), dtype=bool),
+                      progress=f"{exp.gait}: open-loop CPG" if progress else False)
+    x = tr_ol.frame["torso_x_m"].to_numpy()
+    ol_dist = float(x[-1] - x[0])
+    mdf = pd.DataFrame(rows)
+    if len(mdf):
+        mdf["open_loop_distance_m"] = ol_dist
+        mdf["distance_ratio"] = mdf["distance_m"] / ol_dist if ol_dist > 0 else float("nan")
+    return GaitResult(
+        experiment=exp, seeds=list(loop.seeds), learning=_frame(tr_learn, "learning"),
+        test=tests.get("free_run", pd.DataFrame()), tests=tests, open_loop=_frame(tr_ol, "open_loop"),
+        metrics=mdf, weights=state.rls.w.numpy().copy(), status=status, timing=timing,
+    )
+
+
+def passes(m: pd.DataFrame) -> pd.Series:
+    """Per row of free-run metrics: frequency, NRMSE, distance and phase criteria all met."""
+    return ((m["freq_err_rel"] <= FREQ_TOL_REL) & (m["nrmse"] <= NRMSE_MAX)
+            & (m["distance_ratio"] >= DISTANCE_RATIO_MIN) & (m["phase_err_deg"] <= PHASE_TOL_DEG)
+            & (m["upright_min"] >= UPRIGHT_MIN))
+
+
+def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: bool = True
+                          ) -> GaitResult:
+    """:func:`train_and_test`, cached on (experiment, seeds, code version)."""
+    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds]}
+    return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress))
+
+
+# ---------------------------------------------------------------------------------------------
+# Trained controllers on disk, and replaying them.
+
+
+def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
+    """The trained readouts as plain arrays + JSON, with what is needed to replay them."""
+    exp = result.experiment
+    extra = {"loop_config": exp.loop.as_dict(), "gait": exp.gait,
+             "gait_file": gaits.load_gait(gaits.gait_path(exp.gait)).to_json(),
+             "learning_s": exp.open_loop_s + exp.ramp_s}
+    import torch
+
+    return force.save_readout(path, torch.from_numpy(result.weights), exp.loop.rls,
+                              result.seeds, extra=extra)
+
+
+def run_controller(readout_path: str | Path, duration_s: float, seed: int | None = None,
+                   disturbances: Sequence[Disturbance | dict] = (), *, sensors_cut: bool = False,
+                   warmup_s: float = 4.0, progress: bool = False) -> Trace:
+    """Replay a trained controller closed loop from a saved readout; returns the trace.
+
+    The reservoir is rebuilt from the saved loop config and ``seed`` (default: the first seed
+    it was trained with; the network must be the one the readout was trained on), the body
+    starts at home. For ``warmup_s`` the motors follow the gait's CPG (F = 0, no learning) so
+    the reservoir and body entrain; then the controller runs alone (F = 1) for
+    ``duration_s``. Disturbance times count from the start of that free run.
+    """
+    import json
+
+    from .loop import LoopConfig as _LC
+
+    readout = force.load_readout(readout_path)
+    meta = readout.meta.get("extra", {})
+    for key in ("loop_config", "gait_file"):
+        if key not in meta:
+            raise ValueError(f"readout {readout_path} has no {key!r}: it was not saved by "
+                             "experiments.save_controller")
+    cfg = _LC.from_dict(meta["loop_config"])
+    seeds = list(readout.meta["seeds"])
+    if seed is None:
+        seed = seeds[0]
+    if seed not in seeds:
+        raise ValueError(f"seed = {seed!r}; allowed: the seeds the readout was trained with {seeds}")
+    b = seeds.index(seed)
+    w = readout.w[b: b + 1]
+    if w.shape[1] != cfg.reservoir.n_populations:
+        raise ValueError(f"readout has {w.shape[1]} inputs; its loop config has "
+                         f"{cfg.reservoir.n_populations} populations")
+    dist = [d if isinstance(d, Disturbance) else disturbance_from_dict(d) for d in disturbances]
+    loop = ClosedLoop(cfg, [seed])
+    with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
+        gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))
+    n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
+    targets = gait_targets(gait, n_w + n_run)
+    state = loop.reset(w=w)
+    if n_w:
+        state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
+                               phase_names=["warmup"] * n_w, progress=progress)
+        if warm.status != "ok":
+            return warm
+    F, L = free_run_arrays(duration_s)
+    _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
+                        progress=progress)
+    trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed})
+    return trace
+
+
+__all__ = [
+    "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "passes",
+    "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
+    "Push", "Flip", "disturbance_to_dict",
+]
