@@ -159,6 +159,8 @@ def test_local_pool_writes_records_and_a_rerun_computes_nothing(tmp_path):
               code_version=PIN)
     df = s.run(max_workers=2, progress=False)
     assert df.attrs["run"]["ok"] == 6 and df.attrs["run"]["cached"] == 0
+    assert df.attrs["run"]["written_by_driver"] == 0  # same disk: the workers wrote
+    assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == []  # marker gone
     assert len(markers(calls)) == 6
     assert list(df.columns[:2]) == ["seed", "scale"]
     assert {"status", "spectral_radius", "frobenius", "label", "wall_s", "host", "key"} <= set(df)
@@ -260,7 +262,15 @@ def test_a_worker_that_cannot_see_the_folder_returns_its_record(tmp_path):
                         check_code=True, threads=1, worker_writes=None, executor="test")
     record = sweeps.execute_point(task)
     assert record["status"] == "ok" and not (tmp_path / "elsewhere").exists()
+    # The same path exists on the worker (say a node-local clone) but not the driver's marker.
     s.folder.mkdir()
+    local_copy = dataclasses.replace(task, folder=str(s.folder), marker=".driver-elsewhere")
+    assert sweeps.execute_point(local_copy)["status"] == "ok"
+    assert record_files(s.folder) == []
+    (s.folder / ".driver-elsewhere").touch()  # now it is the driver's folder: the worker writes
+    assert sweeps.execute_point(local_copy)["status"] == "ok"
+    assert record_files(s.folder) == [s.path(0)]
+    s.path(0).unlink()
     assert s._collect(task, record) is True  # the driver wrote it
     assert s._collect(task, record) is False  # and now verifies it
     assert s.status() == {"ok": 1, "failed": 0, "missing": 0}
@@ -301,11 +311,14 @@ def test_stale_temp_files_are_removed_and_broken_records_recomputed(tmp_path):
     os.utime(stale, (old, old))
     fresh = tmp_path / f".{s.keys[1]}.json.def456.tmp"  # maybe another run's write in flight
     fresh.write_text('{"half": ')
+    old_marker = tmp_path / ".driver-host-1-abcd"  # of a driver killed days ago
+    old_marker.touch()
+    os.utime(old_marker, (old - 86400 * 2, old - 86400 * 2))
     s.path(1).write_text('{"status": "ok", "key": ')  # not a complete record: recomputed
     assert s.todo() == [0, 1]
     df = s.run("serial", progress=False)
     assert list(df["status"]) == ["ok", "ok"]
-    assert not stale.exists() and fresh.exists()
+    assert not stale.exists() and fresh.exists() and not old_marker.exists()
     assert [p.name for p in record_files(tmp_path)] == sorted(f"{k}.json" for k in s.keys)
 
 

@@ -34,9 +34,11 @@ each metric's mean and spread over seeds, :func:`read_sweep` the table of a whol
 (results made elsewhere, older code versions).
 
 Crash safety. Records are written atomically (temporary file, then rename), by the worker
-when it can see the sweep folder, and always verified by the driver, which writes the record
-itself when the file is absent or differs; so a Dask worker on a host that cannot see the
-driver's disk works (it never creates the folder, it returns the record). A sweep killed at
+when it sees the driver's sweep folder (the driver leaves a hidden marker file there for the
+run, so a node-local copy of the same path does not count), and always verified by the
+driver, which writes the record itself when the file is absent or differs; so a Dask worker
+on a host that cannot see the driver's disk works (it creates nothing, it returns the
+record). A sweep killed at
 any moment loses only the points in flight; temporary files it leaves are ignored and
 removed by a later run once older than a minute. Local pool workers exit by themselves when
 the driver dies. A worker process that dies (segfault, out of memory) breaks a local pool:
@@ -124,6 +126,9 @@ RECORD_SCHEMA = 1
 METRIC_TYPES = (bool, int, float, str)
 #: Temporary files older than this (seconds) are leftovers of a killed run and are removed.
 STALE_TMP_S = 60.0
+#: Driver marker files older than this (seconds) are removed (a run that old, if still going,
+#: then has the driver write its records, which is always correct).
+STALE_MARKER_S = 86400.0
 #: Batch-system cluster classes of ``dask_jobqueue`` by spec ``kind``.
 JOBQUEUE_KINDS = {
     "slurm": "SLURMCluster",
@@ -303,19 +308,22 @@ def _is_record_file(p: Path) -> bool:
     return p.suffix == ".json" and not p.name.startswith(".")
 
 
-def _clean_stale_tmp(folder: Path, older_than_s: float = STALE_TMP_S) -> list[Path]:
-    """Remove temporary files of interrupted writes (``.<name>.*.tmp``) older than a limit."""
+def _clean_stale_tmp(folder: Path, older_than_s: float = STALE_TMP_S,
+                     marker_older_than_s: float = STALE_MARKER_S) -> list[Path]:
+    """Remove temporary files of interrupted writes (``.<name>.*.tmp``) and driver markers
+    (``.driver-*``) of killed runs, older than their limits."""
     removed = []
     if not folder.is_dir():
         return removed
     now = time.time()
-    for p in folder.glob(".*.tmp"):
-        try:
-            if now - p.stat().st_mtime > older_than_s:
-                p.unlink()
-                removed.append(p)
-        except FileNotFoundError:
-            pass
+    for pattern, limit in ((".*.tmp", older_than_s), (".driver-*", marker_older_than_s)):
+        for p in folder.glob(pattern):
+            try:
+                if now - p.stat().st_mtime > limit:
+                    p.unlink()
+                    removed.append(p)
+            except FileNotFoundError:
+                pass
     return removed
 
 
@@ -377,8 +385,9 @@ class _Task:
     code_version: str
     check_code: bool
     threads: int | None
-    worker_writes: bool | None  # None: write when the folder is visible here
+    worker_writes: bool | None  # None: write when the driver's folder is visible here
     executor: str
+    marker: str | None = None  # the driver's marker file in the folder, proof it is visible
 
 
 def _set_torch_threads(threads: int | None) -> int | None:
@@ -440,7 +449,8 @@ def execute_point(task: _Task) -> dict[str, Any]:
     record["versions"] = {**_versions(), "code_version": cache.code_version()}
     record = _strict(record)
     folder = Path(task.folder)
-    if task.worker_writes is not False and folder.is_dir():
+    visible = folder.is_dir() and (task.marker is None or (folder / task.marker).exists())
+    if task.worker_writes is not False and visible:
         try:
             write_json(folder / f"{task.key}.json", record)
         except (OSError, ValueError) as exc:  # the driver writes it then
@@ -948,7 +958,8 @@ class Sweep:
         sets the BLAS/torch threads of each point (``None`` leaves them alone).
         ``worker_writes``: ``None`` lets a worker write the record when it sees the sweep
         folder, ``False`` leaves all writing to the driver. Interrupting keeps every record
-        already written; run again to resume.
+        already written; run again to resume. The executor is contacted only when some point
+        needs computing.
 
         Returns :meth:`results`; ``df.attrs["run"]`` holds the run's counts and wall time.
         """
@@ -990,11 +1001,13 @@ class Sweep:
                              f"{executor!r}")
         self.folder.mkdir(parents=True, exist_ok=True)
         _clean_stale_tmp(self.folder)
+        marker = f".driver-{socket.gethostname()}-{os.getpid()}-{os.urandom(4).hex()}"
+        (self.folder / marker).write_text(f"{_utc_now()} sweep {self.name}\n")
         tasks = [_Task(index=i, key=self.keys[i], fn=self.fn, config=self.configs[i],
                        overrides=self.overrides[i], sweep=self.name, folder=str(self.folder),
                        code_version=self.code_version, check_code=self.check_code,
-                       threads=threads,
-                       worker_writes=worker_writes, executor=label or executor)
+                       threads=threads, worker_writes=worker_writes,
+                       executor=label or executor, marker=marker)
                  for i in todo]
         bar = tqdm(total=len(self), initial=stats["cached"], desc=f"sweep {self.name}",
                    unit="pt", disable=not progress, dynamic_ncols=True)
@@ -1023,6 +1036,7 @@ class Sweep:
                 _run_dask(client, tasks, on_record)
         finally:
             bar.close()
+            (self.folder / marker).unlink(missing_ok=True)
             if errors:
                 common = "; ".join(f"{n} x {e}" for e, n in errors.most_common(3))
                 log.warning("sweep %s: %d of %d point(s) failed in this run (%s). Their records "
