@@ -22,15 +22,18 @@ import time
 import torch
 
 
-def _best_us(fn, steps: int, repeats: int) -> float:
+def _best_us(fn, steps: int, repeats: int) -> str:
+    """``"wall/cpu"``: best-of-repeats wall and process CPU time per call, in us. On a loaded
+    machine the CPU time (1 thread) is the better guess of the idle wall time."""
     fn()  # warm-up
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             fn()
-        best = min(best, (time.perf_counter() - t0) / steps)
-    return best * 1e6
+        wall = min(wall, (time.perf_counter() - t0) / steps)
+        cpu = min(cpu, (time.process_time() - c0) / steps)
+    return f"{wall * 1e6:.0f}/{cpu * 1e6:.0f}"
 
 
 def main(argv: list[str]) -> None:
@@ -49,8 +52,8 @@ def main(argv: list[str]) -> None:
           f"load average {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} cores")
 
     g = torch.Generator().manual_seed(0)
-    print("\nRLS (float64, M = 4), us per call, best of", args.repeats)
-    print(f"{'B':>3} {'N':>5} {'pure':>9} {'inplace':>9} {'masked':>9} {'readout':>9}")
+    print(f"\nRLS (float64, M = 4), us per call (wall/cpu), best of {args.repeats}")
+    print(f"{'B':>3} {'N':>5} {'pure':>12} {'inplace':>12} {'masked':>12} {'readout':>12}")
     for n in args.inputs:
         for b in args.batch:
             st = force.init_rls(force.RLSConfig(), n, 4, seeds=list(range(b)))
@@ -65,21 +68,23 @@ def main(argv: list[str]) -> None:
             masked = _best_us(lambda st=st, x=x, f=f, m=mask: force.rls_step(st, x, f, m, inplace=True),
                               args.steps, args.repeats)
             ro = _best_us(lambda st=st, x=x: force.readout(st.w, x), args.steps, args.repeats)
-            print(f"{b:>3} {n:>5} {pure:>9.1f} {inpl:>9.1f} {masked:>9.1f} {ro:>9.1f}")
+            print(f"{b:>3} {n:>5} {pure:>12} {inpl:>12} {masked:>12} {ro:>12}")
 
-    print("\nSensor path (float64, 4 channels), us per step, best of", args.repeats)
-    print(f"{'B':>3} {'off':>9} {'learning':>9}")
+    print(f"\nSensor path (float64, 4 channels), us per step (wall/cpu), best of {args.repeats}")
+    print(f"{'B':>3} {'off':>12} {'learning':>12}")
     path = SensorPath()
     for b in args.batch:
         s = path.init_state(b, seeds=0, knee_deg=30.0)
         knee = 30.0 + torch.randn(b, 4, generator=g, dtype=torch.float64)
         off = _best_us(lambda s=s, k=knee: path.step(s, k, False), 4 * args.steps, args.repeats)
         on = _best_us(lambda s=s, k=knee: path.step(s, k, True), 4 * args.steps, args.repeats)
-        print(f"{b:>3} {off:>9.1f} {on:>9.1f}")
+        print(f"{b:>3} {off:>12} {on:>12}")
 
     sch = force.MixingSchedule()
     b = max(args.batch)
     keys = counter_noise.learner_keys(range(b), "teacher")
     target = torch.zeros(b, 4, dtype=torch.float64)
-    print(f"\nMixingSchedule.at_step: {_best_us(lambda: sch.at_step(3000), 4 * args.steps, args.repeats):.1f} us;"
-          f" teacher (B={b}): {_best_us(lambda: sch.teacher(target, keys, 7), 4 * args.steps, args.repeats):.1f} us")
+    at = _best_us(lambda: sch.at_step(3000), 4 * args.steps, args.repeats)
+    te = _best_us(lambda: sch.teacher(target, keys, 7), 4 * args.steps, args.repeats)
+    print(f"\nMixingSchedule.at_step: {at} us; teacher (B={b}): {te} us (wall/cpu)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
