@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["STREAMS", "GOLDEN", "mix64", "learner_keys", "uniform", "normal"]
+__all__ = ["STREAMS", "GOLDEN", "mix64", "seed_list", "learner_keys", "uniform", "normal"]
 
 
 def _u64(v: int) -> np.ndarray:
@@ -46,6 +46,21 @@ def mix64(z: np.ndarray) -> np.ndarray:
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
     return z ^ (z >> _S31)
+
+
+def seed_list(seeds: int | Sequence[int], n_learners: int | None = None) -> list[int]:
+    """One seed per learner: a list as given, or an int ``s`` meaning ``s, s+1, ..., s+B-1``
+    with ``B = n_learners`` (default 1). Checks the count and that seeds are >= 0."""
+    if isinstance(seeds, int | np.integer):
+        seeds = [int(seeds) + b for b in range(1 if n_learners is None else n_learners)]
+    seeds = [int(s) for s in seeds]
+    if n_learners is not None and len(seeds) != n_learners:
+        raise ValueError(f"seeds has {len(seeds)} entries, expected n_learners = {n_learners}")
+    if not seeds:
+        raise ValueError("seeds must name at least one learner, got an empty list")
+    if any(s < 0 for s in seeds):
+        raise ValueError(f"seeds must be >= 0, got {seeds}")
+    return seeds
 
 
 def learner_keys(seeds: Sequence[int], stream: str) -> np.ndarray:

@@ -118,21 +118,6 @@ class RLSState(NamedTuple):
     P: torch.Tensor
 
 
-def _seed_list(seeds: int | list[int] | tuple[int, ...], n_learners: int | None) -> list[int]:
-    if isinstance(seeds, int | np.integer):
-        if n_learners is None:
-            n_learners = 1
-        seeds = [int(seeds) + b for b in range(n_learners)]
-    seeds = [int(s) for s in seeds]
-    if n_learners is not None and len(seeds) != n_learners:
-        raise ValueError(f"seeds has {len(seeds)} entries, expected n_learners = {n_learners}")
-    if not seeds:
-        raise ValueError("seeds must name at least one learner, got an empty list")
-    if any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be >= 0, got {seeds}")
-    return seeds
-
-
 def init_rls(
     config: RLSConfig,
     n_inputs: int,
@@ -150,7 +135,7 @@ def init_rls(
     for name, v in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
         if not isinstance(v, int | np.integer) or v < 1:
             raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-    seeds = _seed_list(seeds, n_learners)
+    seeds = counter_noise.seed_list(seeds, n_learners)
     dt = config.torch_dtype
     ws = []
     for s in seeds:  # initialisation only, not the hot path
@@ -329,7 +314,7 @@ def save_readout(
     if w.ndim != 3:
         raise ValueError(f"w must have shape [B, N, M], got {tuple(w.shape)}")
     B, N, M = (int(s) for s in w.shape)
-    seeds = _seed_list(seeds, B)
+    seeds = counter_noise.seed_list(seeds, B)
     stem = _stem(path)
     npz, js = stem.with_suffix(".npz"), stem.with_suffix(".json")
     arrays = {"w": w.detach().cpu().numpy()}

@@ -172,11 +172,7 @@ class SensorPath:
         state for that constant angle (no start-up transient)."""
         if not isinstance(n_learners, int) or n_learners < 1:
             raise ValueError(f"n_learners must be an int >= 1, got {n_learners!r}")
-        if isinstance(seeds, int | np.integer):
-            seeds = [int(seeds) + b for b in range(n_learners)]
-        if len(seeds) != n_learners:
-            raise ValueError(f"seeds has {len(seeds)} entries, expected n_learners = {n_learners}")
-        keys = counter_noise.learner_keys(seeds, "sensor")
+        keys = counter_noise.learner_keys(counter_noise.seed_list(seeds, n_learners), "sensor")
         shape = (n_learners, N_SENSORS)
         # state in knee-angle units: the steady state for a constant angle (the offset itself
         # for the normalised signal's zero state)
