@@ -163,6 +163,7 @@ def test_local_pool_writes_records_and_a_rerun_computes_nothing(tmp_path):
     assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == []  # marker gone
     assert len(markers(calls)) == 6
     assert list(df.columns[:2]) == ["seed", "scale"]
+    assert df.attrs["metrics"] == ["spectral_radius", "frobenius", "n_positive", "label", "pid"]
     assert {"status", "spectral_radius", "frobenius", "label", "wall_s", "host", "key"} <= set(df)
     assert set(df["pid"]) != {os.getpid()}  # ran in worker processes
     files = record_files(folder)

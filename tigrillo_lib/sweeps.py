@@ -442,7 +442,8 @@ def execute_point(task: _Task) -> dict[str, Any]:
             "traceback": traceback.format_exc(),
         })
     else:
-        record.update(status="ok", metrics=metrics, error=None)
+        # The JSON file sorts keys; metric_order keeps the point function's column order.
+        record.update(status="ok", metrics=metrics, metric_order=list(metrics), error=None)
     record["wall_s"] = time.perf_counter() - t0
     record["finished_utc"] = _utc_now()
     # After the point: the modules it imported (torch, mujoco, ...) are listed too.
@@ -1098,7 +1099,10 @@ def _row(config_cols: dict[str, Any], rec: dict | None, key: str) -> dict[str, A
                    host=None, key=key)
         return row
     err = rec.get("error") or {}
-    for name, value in (rec.get("metrics") or {}).items():
+    metrics = rec.get("metrics") or {}
+    order = [m for m in rec.get("metric_order") or [] if m in metrics]
+    for name in order + [m for m in metrics if m not in order]:
+        value = metrics[name]
         col = name if name not in row and name not in _META_COLUMNS else f"metric.{name}"
         row[col] = value
     row.update(status=rec["status"], error_type=err.get("type"),
