@@ -37,9 +37,9 @@ def test_dominant_frequency_per_channel_harmonics_and_flat():
     x = _gait()
     f = M.dominant_frequency_hz(x, FS)
     assert f.shape == (4,) and np.allclose(f, F0, rtol=1e-3)
-    flat = np.column_stack([x[:, 0], np.full(1500, 3.0)])
+    flat = np.column_stack([x[:, 0], np.full(1500, 3.0), np.full(1500, 1e6 + 0.1)])
     got = M.dominant_frequency_hz(flat, FS)
-    assert got[0] == pytest.approx(F0, rel=1e-3) and np.isnan(got[1])
+    assert got[0] == pytest.approx(F0, rel=1e-3) and np.isnan(got[1:]).all()
     # a band excludes the fundamental: the harmonic is found
     assert M.dominant_frequency_hz(x[:, 0], FS, f_min_hz=2.0) == pytest.approx(2 * F0, rel=1e-3)
 

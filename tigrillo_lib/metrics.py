@@ -120,6 +120,7 @@ def dominant_frequency_hz(
             f"need 0 <= f_min_hz < f_max_hz <= fs/2 = {fs / 2}, got {f_min_hz}, {f_max_hz}"
         )
     T = x.shape[0]
+    flat = np.ptp(x, axis=0) <= 1e-12 * np.maximum(1.0, np.abs(x).max(axis=0))
     x = x - x.mean(axis=0)
     nfft = 1 << int(math.ceil(math.log2(T * pad_factor)))
     mag = np.abs(np.fft.rfft(x * np.hanning(T)[:, None], n=nfft, axis=0))
@@ -132,10 +133,9 @@ def dominant_frequency_hz(
         )
     out = np.full(x.shape[1], np.nan)
     for c in range(x.shape[1]):
-        m = mag[band, c]
-        if not np.any(m > 1e-12 * max(1.0, float(np.abs(x[:, c]).max()))):
+        if flat[c]:
             continue
-        i = int(np.argmax(m))
+        i = int(np.argmax(mag[band, c]))
         k = band[i]
         delta = 0.0
         if 0 < i < band.size - 1:
