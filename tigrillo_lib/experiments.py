@@ -138,7 +138,7 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     f_y = float(metrics.dominant_frequency_hz(y[:, 0], FS_HZ))
     ph_t = metrics.gait_phase_relations(t, FS_HZ)
     ph_y = metrics.gait_phase_relations(y, FS_HZ)
-    err = max(float(metrics._circ_dist_deg(ph_y[k], ph_t[k])) for k in ph_t)
+    err = max(float(metrics.circular_distance_deg(ph_y[k], ph_t[k])) for k in ph_t)
     nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
     x = df["torso_x_m"].to_numpy()
     out.update(

@@ -521,7 +521,8 @@ class ClosedLoop:
             command = np.clip(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG, _HIP_HI_DEG)
             learn_s += time.perf_counter() - tic
             rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
-                    label, None if ctrl is None else ctrl[:, k])
+                    label, None if ctrl is None else ctrl[:, k],
+                    torch.linalg.vector_norm(rls.w, dim=(1, 2)).numpy() if learn_k else None)
             if bar is not None:
                 bar.update(1)
         else:
@@ -548,12 +549,17 @@ class _Recorder:
         self.legs = {k: z(4) for k in ("target", "readout", "command", "sensor", "knee", "hip")}
         self.torso = z(7)  # x, y, z, upright, vx, vy, vz
         self.F = np.zeros(T)
+        self.w_norm = np.full((T, B), np.nan)
         self.learn = np.zeros(T, dtype=bool)
         self.label = np.empty(T, dtype=object)
         self.control = z(C) if C else None
 
-    def put(self, k, physics, target, y, command, sensor, knees, F, learn, label, ctrl):
+    def put(self, k, physics, target, y, command, sensor, knees, F, learn, label, ctrl, w_norm):
         L = self.legs
+        if w_norm is not None or k == 0:
+            self.w_norm[k] = w_norm if w_norm is not None else np.nan
+        else:
+            self.w_norm[k] = self.w_norm[k - 1]
         L["target"][k], L["readout"][k], L["command"][k] = target, y, command
         L["sensor"][k], L["knee"][k] = sensor, knees
         for b, ph in enumerate(physics):
@@ -578,6 +584,7 @@ class _Recorder:
             "F": np.repeat(self.F[:n], B),
             "learning": np.repeat(self.learn[:n], B),
             "disturbance": np.repeat(self.label[:n], B),
+            "w_norm": self.w_norm[:n].reshape(n * B),
         }
         for name, arr in self.legs.items():
             flat = arr[:n].reshape(n * B, 4)
