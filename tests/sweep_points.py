@@ -23,6 +23,7 @@ class PointConfig:
     sleep_s: float = 0.0
     fail_seeds: tuple[int, ...] = ()
     crash_seeds: tuple[int, ...] = ()
+    hang_seeds: tuple[int, ...] = ()
     marker_dir: str = ""
 
     def __post_init__(self):
@@ -45,6 +46,8 @@ def point(config: PointConfig) -> dict:
         (Path(config.marker_dir) / name).touch()
     if config.sleep_s:
         time.sleep(config.sleep_s)
+    if config.seed in config.hang_seeds:
+        time.sleep(3600)  # as a deadlocked simulator would
     if config.seed in config.crash_seeds:
         os._exit(13)  # the worker process dies, as in a segfault
     if config.seed in config.fail_seeds:

@@ -254,6 +254,25 @@ def test_worker_crash_is_recorded_and_the_rest_finish(tmp_path):
     assert df.attrs["run"]["written_by_driver"] >= 1  # the crash record is the driver's
 
 
+@pytest.mark.skipif(sys.platform != "linux", reason="uses /proc to see the worker killed")
+def test_a_hanging_point_times_out_and_the_rest_finish(tmp_path):
+    calls = tmp_path / "calls"
+    calls.mkdir()
+    s = Sweep(sp.point, sp.PointConfig(n=8, hang_seeds=(1,), sleep_s=0.2, marker_dir=str(calls)),
+              grid={"seed": [0, 1, 2, 3, 4]}, folder=tmp_path / "sweep", code_version=PIN)
+    df = s.run(max_workers=2, timeout_s=1.5, progress=False)
+    assert list(df["status"]) == ["ok", "failed", "ok", "ok", "ok"]
+    assert df["error_type"][1] == "PointTimeout"
+    assert "timeout_s=1.5" in df["error_message"][1]
+    hung_pid = int(next(m for m in markers(calls) if m.startswith("1-")).split("-")[1])
+    assert not _alive(hung_pid)
+    assert sorted(int(m.split("-")[0]) for m in markers(calls)).count(1) == 1  # not rerun
+    with pytest.raises(ValueError, match="timeout_s needs executor='local'"):
+        s.run("serial", timeout_s=1.0, progress=False)
+    with pytest.raises(ValueError, match="timeout_s must be None or a number > 0"):
+        s.run(timeout_s=0, progress=False)
+
+
 def test_a_worker_that_cannot_see_the_folder_returns_its_record(tmp_path):
     """As on another host without the driver's disk: nothing is created, the driver writes."""
     s = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5]}, folder=tmp_path / "sweep")

@@ -43,7 +43,9 @@ any moment loses only the points in flight; temporary files it leaves are ignore
 removed by a later run once older than a minute. Local pool workers exit by themselves when
 the driver dies. A worker process that dies (segfault, out of memory) breaks a local pool:
 the points that were running are rerun one at a time, and the one that kills its worker again
-is recorded as failed with ``error_type`` ``"WorkerCrashed"``; the rest go on. On Dask a point
+is recorded as failed with ``error_type`` ``"WorkerCrashed"``; the rest go on. With
+``timeout_s`` (local pool) a point running longer has its worker killed and is recorded as
+``"PointTimeout"``, so one hanging point cannot stall a sweep. On Dask a point
 whose workers keep dying is recorded with the scheduler's ``KilledWorker``. An interrupt
 (Ctrl-C, a notebook's stop button) stops the run at once and keeps every finished record;
 run again to resume.
@@ -101,6 +103,7 @@ import math
 import multiprocessing as mp
 import os
 import platform
+import signal
 import socket
 import sys
 import threading
@@ -408,7 +411,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
     written there, atomically; the driver verifies it either way.
     """
     if _STARTED_QUEUE is not None:
-        _STARTED_QUEUE.put(task.key)
+        _STARTED_QUEUE.put((task.key, os.getpid()))
     _set_torch_threads(task.threads)
     record: dict[str, Any] = {
         "schema": RECORD_SCHEMA,
@@ -574,12 +577,12 @@ def _started_queue(ctx: Any) -> Any:
 
 
 def _run_local(
-    tasks: list[_Task], max_workers: int, on_record: Callable[[_Task, dict], None]
+    tasks: list[_Task], max_workers: int, on_record: Callable[[_Task, dict], None],
+    timeout_s: float | None = None,
 ) -> None:
-    """A process pool; when a worker dies, rerun the points in flight one by one."""
+    """A process pool; a point over ``timeout_s`` has its worker killed and is recorded as
+    ``PointTimeout``; after an unexplained worker death the points in flight rerun alone."""
     ctx = mp.get_context(_start_method())
-    pending = list(tasks)
-    suspects: list[_Task] = []
     threads = tasks[0].threads if tasks else None
     lifelines: list[Any] = []
 
@@ -592,82 +595,120 @@ def _run_local(
                                       initargs=(threads, started, reader))
         return pool, started
 
+    pending, suspects = list(tasks), []
     try:
-        _local_loop(pending, suspects, max_workers, make_pool, on_record)
+        while pending or suspects:
+            if suspects:  # isolate: a crash now is this point's own
+                _local_round([suspects.pop(0)], 1, make_pool, on_record, timeout_s, alone=True)
+            else:
+                batch, pending = pending, []
+                left, suspect = _local_round(batch, max_workers, make_pool, on_record,
+                                             timeout_s, alone=False)
+                pending += left
+                suspects += suspect
     finally:
         for conn in lifelines:
             conn.close()
 
 
-def _local_loop(pending: list[_Task], suspects: list[_Task], max_workers: int,
-                make_pool: Callable, on_record: Callable[[_Task, dict], None]) -> None:
-    """Run ``pending`` in a pool; after a worker death, the points it had started go to
-    ``suspects``, each then run alone, so a point that kills its worker is blamed exactly."""
-    while pending or suspects:
-        if suspects:  # isolate: a crash now is this point's own
-            task = suspects.pop(0)
-            pool, _ = make_pool(1)
-            try:
-                record = pool.submit(execute_point, task).result()
-            except cf.process.BrokenProcessPool:
-                record = _crash_record(task, "WorkerCrashed",
-                                       "the worker process died while running this point "
-                                       "(alone), e.g. a segfault or out of memory")
-            except Exception as exc:
-                record = _crash_record(task, type(exc).__name__, str(exc))
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
-            on_record(task, record)
-            continue
-        pool, started = make_pool(min(max_workers, len(pending)))
-        futures = {pool.submit(execute_point, t): t for t in pending}
-        pending = []
-        done_keys: set[str] = set()
-        started_keys: set[str] = set()
+#: How often (seconds) the driver looks for points over their timeout.
+_POLL_S = 0.25
 
-        broken = False
-        try:
-            for fut in cf.as_completed(futures):
-                _drain(started, started_keys)
+
+def _local_round(batch: list[_Task], max_workers: int, make_pool: Callable,
+                 on_record: Callable[[_Task, dict], None], timeout_s: float | None, *,
+                 alone: bool) -> tuple[list[_Task], list[_Task]]:
+    """Run ``batch`` in one pool until it finishes or breaks.
+
+    Returns ``(to_rerun, suspects)``: after a break caused by a timeout kill the other
+    unfinished points are innocent (to rerun); after an unexplained break the points that
+    had started are suspects (to rerun alone), or all unfinished points if none had. With
+    ``alone`` (one point), a break is that point's crash and is recorded.
+    """
+    pool, started = make_pool(min(max_workers, len(batch)))
+    futures = {pool.submit(execute_point, t): t for t in batch}
+    done: set[str] = set()
+    seen: dict[str, tuple[int, float]] = {}  # key -> (worker pid, when first seen running)
+    timed_out: set[str] = set()
+    broken = False
+
+    def finish(task: _Task, record: dict) -> None:
+        done.add(task.key)
+        on_record(task, record)
+
+    try:
+        not_done = set(futures)
+        while not_done and not broken:
+            finished, not_done = cf.wait(not_done, timeout=_POLL_S if timeout_s else None,
+                                         return_when=cf.FIRST_COMPLETED)
+            _drain(started, seen)
+            for fut in finished:
                 task = futures[fut]
                 try:
-                    record = fut.result()
+                    finish(task, fut.result())
                 except cf.process.BrokenProcessPool:
                     broken = True
-                    break
                 except Exception as exc:  # e.g. the task or its result would not pickle
-                    record = _crash_record(task, type(exc).__name__, str(exc))
-                done_keys.add(task.key)
-                on_record(task, record)
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        if broken:
-            _drain(started, started_keys)
-            # Results that made it back before the break still count.
-            for fut, task in futures.items():
-                if task.key in done_keys:
-                    continue
-                if fut.done() and not isinstance(fut.exception(), cf.process.BrokenProcessPool):
-                    done_keys.add(task.key)
-                    exc = fut.exception()
-                    on_record(task, fut.result() if exc is None
-                              else _crash_record(task, type(exc).__name__, str(exc)))
-            left = [t for t in futures.values() if t.key not in done_keys]
-            running = [t for t in left if t.key in started_keys]
+                    finish(task, _crash_record(task, type(exc).__name__, str(exc)))
+            if timeout_s and not broken:
+                now = time.monotonic()
+                for key, (pid, t0) in seen.items():
+                    if key not in done and key not in timed_out and now - t0 > timeout_s:
+                        timed_out.add(key)
+                        _kill(pid)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    to_rerun: list[_Task] = []
+    suspects: list[_Task] = []
+    if broken:
+        _drain(started, seen)
+        left = []
+        for fut, task in futures.items():
+            if task.key in done:
+                continue
+            exc = fut.exception() if fut.done() else None
+            if fut.done() and not isinstance(exc, cf.process.BrokenProcessPool):
+                finish(task, fut.result() if exc is None  # made it back before the break
+                       else _crash_record(task, type(exc).__name__, str(exc)))
+            elif task.key in timed_out:
+                finish(task, _crash_record(
+                    task, "PointTimeout", f"the point ran longer than timeout_s={timeout_s} s; "
+                    f"its worker process was killed"))
+            else:
+                left.append(task)
+        if alone:
+            for task in left:
+                finish(task, _crash_record(task, "WorkerCrashed",
+                                           "the worker process died while running this point "
+                                           "(alone), e.g. a segfault or out of memory"))
+        elif timed_out:
+            to_rerun = left  # the break is explained: the others were innocent
+        else:
+            running = [t for t in left if t.key in seen]
             # No point had started (the worker died before running one): isolate them all,
             # so that the loop ends whatever the cause.
-            suspects.extend(running or left)
-            pending = [t for t in left if running and t not in running]
+            suspects = running or left
+            to_rerun = [t for t in left if running and t not in running]
             log.warning("a worker process died; rerunning %d point(s) that were running, "
-                        "one at a time", len(running or left))
-        pool.shutdown(wait=True, cancel_futures=True)
+                        "one at a time", len(suspects))
+    pool.shutdown(wait=True, cancel_futures=True)
+    return to_rerun, suspects
 
 
-def _drain(started: Any, into: set[str]) -> None:
-    """Workers announce each point they start; collect that and keep the pipe from filling."""
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, getattr(signal, "SIGKILL", signal.SIGTERM))
+    except ProcessLookupError:
+        pass
+
+
+def _drain(started: Any, into: dict[str, tuple[int, float]]) -> None:
+    """Workers announce each point they start (key, pid); note when the driver saw it, and
+    keep the pipe from filling."""
     while not started.empty():
-        into.add(started.get())
+        key, pid = started.get()
+        into.setdefault(key, (pid, time.monotonic()))
 
 
 def _parse_address(address: str) -> tuple[str, str, int | None]:
@@ -948,6 +989,7 @@ class Sweep:
         retry_failed: bool = True,
         force: bool | None = None,
         worker_writes: bool | None = None,
+        timeout_s: float | None = None,
         connect_timeout_s: float = 5.0,
         progress: bool = True,
     ) -> pd.DataFrame:
@@ -958,7 +1000,9 @@ class Sweep:
         ``max_workers`` (local only) defaults to the usable cores. ``threads_per_worker``
         sets the BLAS/torch threads of each point (``None`` leaves them alone).
         ``worker_writes``: ``None`` lets a worker write the record when it sees the sweep
-        folder, ``False`` leaves all writing to the driver. Interrupting keeps every record
+        folder, ``False`` leaves all writing to the driver. ``timeout_s`` (local pool only): a
+        point running longer has its worker killed and is recorded as failed
+        (``"PointTimeout"``; a rerun tries it again). Interrupting keeps every record
         already written; run again to resume. The executor is contacted only when some point
         needs computing.
 
@@ -973,6 +1017,14 @@ class Sweep:
         if connect_timeout_s <= 0:
             raise ValueError(f"connect_timeout_s must be > 0, got {connect_timeout_s!r}")
         kind = _executor_kind(executor)
+        if timeout_s is not None:
+            if not (isinstance(timeout_s, int | float) and timeout_s > 0):
+                raise ValueError(f"timeout_s must be None or a number > 0, got {timeout_s!r}")
+            if kind != "local":
+                raise ValueError(
+                    f"timeout_s needs executor='local' (a process per point can be killed); "
+                    f"a point in this process or on a Dask worker cannot be stopped, got "
+                    f"executor={executor!r}")
         dask = kind == "dask"
         if kind == "local":
             _check_importable(self.fn, "the point function")
@@ -988,13 +1040,13 @@ class Sweep:
                                   progress, client=target.client, label=target.label)
             else:
                 self._execute(todo, executor, stats, threads_per_worker, worker_writes,
-                              progress, max_workers=max_workers)
+                              progress, max_workers=max_workers, timeout_s=timeout_s)
         df = self.results()
         df.attrs["run"] = {**stats, "wall_s": time.perf_counter() - t0}
         return df
 
     def _execute(self, todo, executor, stats, threads, worker_writes, progress, *,
-                 client=None, label=None, max_workers=None) -> None:
+                 client=None, label=None, max_workers=None, timeout_s=None) -> None:
         from tqdm import tqdm  # the text bar: readable in papermill logs, no widget needed
 
         if executor not in ("local", "serial", "dask"):
@@ -1032,7 +1084,7 @@ class Sweep:
             if executor == "serial":
                 _run_serial(tasks, on_record)
             elif executor == "local":
-                _run_local(tasks, max_workers or _cores(), on_record)
+                _run_local(tasks, max_workers or _cores(), on_record, timeout_s)
             else:
                 _run_dask(client, tasks, on_record)
         finally:
