@@ -80,130 +80,222 @@ inline double gauss_rest(int64_t hz, uint64_t key2, uint64_t c, const Zig& zg) {
       kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec, n_threads
 
 template <typename T>
-void run_impl(KERNEL_ARGS) {
-  const int64_t B = v.size(0), n = v.size(1);
-  const int64_t L = raster.size(1), W = raster.size(2);
-  const int64_t P = part_lo.size(0) - 1, K = delays.size(0);
-  const int64_t G = counts.size(3);
-  const int64_t NT = tp22.size(0);
-  const int64_t G1 = B * n + 1;
-  const bool rec_v = v_rec.numel() > 0, rec_s = s_rec.numel() > 0;
+struct Ctx {
+  int64_t B, n, L, W, P, K, G, NT, G1, n_steps, t0, period;
+  bool rec_v, rec_s;
+  T *V, *IEX, *IIN, *I0, *NC;
+  int32_t* R;
+  int64_t* RAS;
+  const uint8_t* TY;
+  const T *P22, *P21E, *P21I, *P20, *P11E, *P11I, *IE, *TH, *VR;
+  const int32_t* RS;
+  const double* SD;
+  const int32_t* GRP;
+  const int64_t* LO;
+  const int64_t* SEG;  // [n_seg + 1] starts of runs of one neuron type (multiples of nothing)
+  int64_t n_seg;
+  const int64_t* PTR;
+  const int32_t* TGT;  // target slot: neuron index, + n for inhibitory (negative) weights
+  const T* WT;
+  const int64_t* DL;
+  const T* DCT;
+  const int64_t* KEYS;
+  int32_t* CNT;
+  T* VREC;
+  uint8_t* SREC;
+  Zig zg;
+  int64_t* REFI;  // scratch per thread (set in unit_step's caller)
+  void* REFV;
+};
 
-  T* __restrict__ V = v.data_ptr<T>();
-  T* __restrict__ IEX = iex.data_ptr<T>();
-  T* __restrict__ IIN = iin.data_ptr<T>();
-  T* __restrict__ I0 = i0.data_ptr<T>();
-  int32_t* __restrict__ R = refr.data_ptr<int32_t>();
-  int64_t* RAS = raster.data_ptr<int64_t>();
-  T* __restrict__ NC = noise_cur.data_ptr<T>();
-  const uint8_t* TY = ntype.data_ptr<uint8_t>();
-  const T* P22 = tp22.data_ptr<T>();
-  const T* P21E = tp21ex.data_ptr<T>();
-  const T* P21I = tp21in.data_ptr<T>();
-  const T* P20 = tp20.data_ptr<T>();
-  const T* P11E = tp11ex.data_ptr<T>();
-  const T* P11I = tp11in.data_ptr<T>();
-  const T* IE = tie.data_ptr<T>();
-  const T* TH = ttheta.data_ptr<T>();
-  const T* VR = tvreset.data_ptr<T>();
-  const int32_t* RS = trefsteps.data_ptr<int32_t>();
-  const double* SD = tsd.data_ptr<double>();
-  const int32_t* GRP = group.data_ptr<int32_t>();
-  const int64_t* LO = part_lo.data_ptr<int64_t>();
-  const int64_t* PTR = ptr.data_ptr<int64_t>();
-  const int32_t* TGT = tgt.data_ptr<int32_t>();
-  const T* WT = w.data_ptr<T>();
-  const int64_t* DL = delays.data_ptr<int64_t>();
-  const T* DCT = dc_tab.data_ptr<T>();
-  const int64_t* KEYS = keys.data_ptr<int64_t>();
-  int32_t* CNT = counts.data_ptr<int32_t>();
-  T* VREC = rec_v ? v_rec.data_ptr<T>() : nullptr;
-  uint8_t* SREC = rec_s ? s_rec.data_ptr<uint8_t>() : nullptr;
-  const Zig zg{kn.data_ptr<int64_t>(), wn.data_ptr<double>(), fn.data_ptr<double>(), zig_r};
+// One step of one unit (network b, part p): delivery, noise, neuron update, spike detection.
+template <typename T>
+__attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p, int64_t s,
+                                         T* __restrict__ ACC, int64_t* refi, T* refv) {
+  Ctx<T> c = c0;
+  c.REFI = refi;
+  c.REFV = refv;
+  const int64_t n = c.n, t = c.t0 + s;
+  const int64_t lo = c.LO[p], hi = c.LO[p + 1];
+  if (lo >= hi) return;
+  const int64_t off = b * n;
+  // 1. deliver the spikes emitted `delay` steps ago onto this part's neurons
+  for (int64_t k = 0; k < c.K; ++k) {
+    const int64_t d = c.DL[k];
+    if (t - d < 0) continue;
+    const int64_t* row = c.RAS + (b * c.L + (t - d) % c.L) * c.W;
+    const int64_t* pk = c.PTR + (p * c.K + k) * c.G1 + off;
+    const int32_t* __restrict__ TGT = c.TGT;
+    const T* __restrict__ WT = c.WT;
+    for (int64_t wi = 0; wi < c.W; ++wi) {
+      uint64_t bits = (uint64_t)row[wi];
+      while (bits) {
+        const int64_t j = wi * 64 + __builtin_ctzll(bits);
+        bits &= bits - 1;
+        const int64_t e = pk[j + 1];
+        for (int64_t q = pk[j]; q < e; ++q) ACC[TGT[q]] += WT[q];
+      }
+    }
+  }
+  T* __restrict__ V = c.V + off;
+  T* __restrict__ IEX = c.IEX + off;
+  T* __restrict__ IIN = c.IIN + off;
+  T* __restrict__ I0 = c.I0 + off;
+  T* __restrict__ NC = c.NC + off;
+  int32_t* __restrict__ R = c.R + off;
+  T* __restrict__ AE = ACC;
+  T* __restrict__ AI = ACC + n;
+  // 2. noise redrawn every `period` steps (two samples per hash word)
+  if (t % c.period == 0) {
+    const uint64_t key = (uint64_t)c.KEYS[b];
+    const uint64_t key2 = key ^ KEY2_XOR;
+    const uint64_t cbase = (uint64_t)(t / c.period) * (uint64_t)n;
+    uint64_t pair = ~0ULL, word = 0;
+    for (int64_t i = lo; i < hi; ++i) {
+      const double sd = c.SD[c.TY[i]];
+      if (!(sd > 0.0)) continue;
+      const uint64_t cc = cbase + (uint64_t)i;
+      if ((cc >> 1) != pair) {
+        pair = cc >> 1;
+        word = mix64(key + pair * GOLDEN);
+      }
+      const int64_t hz = (int64_t)(int32_t)(uint32_t)((cc & 1) ? word : (word >> 32));
+      NC[i] = (T)(sd * gauss_rest(hz, key2, cc, c.zg));
+    }
+  }
+  // 3. the neurons, in NEST's update order, run by run of one type (constants in registers)
+  const T* dct = c.DCT + b * c.NT;
+  int64_t* row_now = c.RAS + (b * c.L + t % c.L) * c.W;
+  for (int64_t wi = lo / 64; wi < (hi + 63) / 64; ++wi) row_now[wi] = 0;
+  int32_t* cnt = c.CNT + ((b * c.P + p) * c.n_steps + s) * c.G;
+  // refractory neurons keep V and count down; remember their V (rare) ...
+  int64_t n_ref = 0;
+  int64_t* __restrict__ ref_idx = c.REFI;
+  T* __restrict__ ref_v = (T*)c.REFV;
+  for (int64_t i = lo; i < hi; ++i) {
+    const int32_t r = R[i];
+    if (r != 0) {
+      R[i] = r - 1;
+      ref_idx[n_ref] = i;
+      ref_v[n_ref++] = V[i];
+    }
+  }
+  // ... update everyone (a straight, vectorisable loop per run of one type) ...
+  for (int64_t g = 0; g < c.n_seg; ++g) {
+    const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+    if (a0 >= a1) continue;
+    const int ty = c.TY[a0];
+    const T p22 = c.P22[ty], p21e = c.P21E[ty], p21i = c.P21I[ty], p20 = c.P20[ty];
+    const T p11e = c.P11E[ty], p11i = c.P11I[ty], ie = c.IE[ty], dc = dct[ty];
+#pragma omp simd
+    for (int64_t i = a0; i < a1; ++i) {
+      V[i] = V[i] * p22 + IEX[i] * p21e + IIN[i] * p21i + (ie + I0[i]) * p20;
+      IEX[i] = IEX[i] * p11e + AE[i];
+      IIN[i] = IIN[i] * p11i + AI[i];
+      AE[i] = T(0);
+      AI[i] = T(0);
+      I0[i] = dc + NC[i];
+    }
+  }
+  // ... and put the refractory ones back
+  for (int64_t q = 0; q < n_ref; ++q) V[ref_idx[q]] = ref_v[q];
+  // spikes
+  for (int64_t g = 0; g < c.n_seg; ++g) {
+    const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+    if (a0 >= a1) continue;
+    const int ty = c.TY[a0];
+    const T th = c.TH[ty], vr = c.VR[ty];
+    const int32_t rs = c.RS[ty];
+    for (int64_t i = a0; i < a1; ++i) {
+      if (V[i] >= th) {
+        V[i] = vr;
+        R[i] = rs;
+        row_now[i >> 6] |= (int64_t)(1ULL << (i & 63));
+        if (c.GRP[i] >= 0) cnt[c.GRP[i]] += 1;
+      }
+    }
+  }
+  if (c.rec_v)
+    for (int64_t i = lo; i < hi; ++i) c.VREC[(b * c.n_steps + s) * n + i] = V[i];
+  if (c.rec_s)
+    for (int64_t i = lo; i < hi; ++i)
+      c.SREC[(b * c.n_steps + s) * n + i] = (uint8_t)(((uint64_t)row_now[i >> 6] >> (i & 63)) & 1);
+}
 
-  const int64_t units = B * P;
+template <typename T>
+void run_impl(KERNEL_ARGS, torch::Tensor seg) {
+  Ctx<T> c;
+  c.B = v.size(0);
+  c.n = v.size(1);
+  c.L = raster.size(1);
+  c.W = raster.size(2);
+  c.P = part_lo.size(0) - 1;
+  c.K = delays.size(0);
+  c.G = counts.size(3);
+  c.NT = tp22.size(0);
+  c.G1 = c.B * c.n + 1;
+  c.n_steps = n_steps;
+  c.t0 = t0;
+  c.period = period;
+  c.rec_v = v_rec.numel() > 0;
+  c.rec_s = s_rec.numel() > 0;
+  c.V = v.data_ptr<T>();
+  c.IEX = iex.data_ptr<T>();
+  c.IIN = iin.data_ptr<T>();
+  c.I0 = i0.data_ptr<T>();
+  c.NC = noise_cur.data_ptr<T>();
+  c.R = refr.data_ptr<int32_t>();
+  c.RAS = raster.data_ptr<int64_t>();
+  c.TY = ntype.data_ptr<uint8_t>();
+  c.P22 = tp22.data_ptr<T>();
+  c.P21E = tp21ex.data_ptr<T>();
+  c.P21I = tp21in.data_ptr<T>();
+  c.P20 = tp20.data_ptr<T>();
+  c.P11E = tp11ex.data_ptr<T>();
+  c.P11I = tp11in.data_ptr<T>();
+  c.IE = tie.data_ptr<T>();
+  c.TH = ttheta.data_ptr<T>();
+  c.VR = tvreset.data_ptr<T>();
+  c.RS = trefsteps.data_ptr<int32_t>();
+  c.SD = tsd.data_ptr<double>();
+  c.GRP = group.data_ptr<int32_t>();
+  c.LO = part_lo.data_ptr<int64_t>();
+  c.SEG = seg.data_ptr<int64_t>();
+  c.n_seg = seg.size(0) - 1;
+  c.PTR = ptr.data_ptr<int64_t>();
+  c.TGT = tgt.data_ptr<int32_t>();
+  c.WT = w.data_ptr<T>();
+  c.DL = delays.data_ptr<int64_t>();
+  c.DCT = dc_tab.data_ptr<T>();
+  c.KEYS = keys.data_ptr<int64_t>();
+  c.CNT = counts.data_ptr<int32_t>();
+  c.VREC = c.rec_v ? v_rec.data_ptr<T>() : nullptr;
+  c.SREC = c.rec_s ? s_rec.data_ptr<uint8_t>() : nullptr;
+  c.zg = Zig{kn.data_ptr<int64_t>(), wn.data_ptr<double>(), fn.data_ptr<double>(), zig_r};
+
+  const int64_t units = c.B * c.P;
   const int nt = (int)std::max<int64_t>(1, std::min<int64_t>(n_threads, units));
-
+  const int64_t n = c.n;
+  if (c.P == 1) {
+    // whole networks are independent: no barrier, each thread runs its networks to the end
+#pragma omp parallel for num_threads(nt) schedule(static)
+    for (int64_t b = 0; b < c.B; ++b) {
+      std::vector<T> acc((size_t)(2 * n), T(0)), refv((size_t)n);
+      std::vector<int64_t> refi((size_t)n);
+      for (int64_t s = 0; s < n_steps; ++s)
+        unit_step<T>(c, b, 0, s, acc.data(), refi.data(), refv.data());
+    }
+    return;
+  }
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
     const int nth = omp_get_num_threads();
-    std::vector<T> acc((size_t)(2 * n), T(0));  // interleaved (ex, in) per target
-    T* __restrict__ ACC = acc.data();
+    std::vector<T> acc((size_t)(2 * n), T(0)), refv((size_t)n);
+    std::vector<int64_t> refi((size_t)n);
     for (int64_t s = 0; s < n_steps; ++s) {
-      const int64_t t = t0 + s;
-      for (int64_t u = tid; u < units; u += nth) {
-        const int64_t b = u / P, p = u % P;
-        const int64_t lo = LO[p], hi = LO[p + 1];
-        if (lo >= hi) continue;
-        const int64_t off = b * n;
-        // 1. deliver the spikes emitted `delay` steps ago onto this part's neurons
-        for (int64_t k = 0; k < K; ++k) {
-          const int64_t d = DL[k];
-          if (t - d < 0) continue;
-          const int64_t* row = RAS + (b * L + (t - d) % L) * W;
-          const int64_t* pk = PTR + (p * K + k) * G1 + off;
-          for (int64_t wi = 0; wi < W; ++wi) {
-            uint64_t bits = (uint64_t)row[wi];
-            while (bits) {
-              const int64_t j = wi * 64 + __builtin_ctzll(bits);
-              bits &= bits - 1;
-              const int64_t e = pk[j + 1];
-              for (int64_t q = pk[j]; q < e; ++q) {
-                const T wq = WT[q];
-                ACC[2 * (int64_t)TGT[q] + (wq >= T(0) ? 0 : 1)] += wq;
-              }
-            }
-          }
-        }
-        // 2. the neurons, in NEST's update order; noise redrawn every `period` steps
-        const bool draw = (t % period) == 0;
-        const uint64_t key = (uint64_t)KEYS[b];
-        const uint64_t key2 = key ^ KEY2_XOR;
-        const uint64_t cbase = (uint64_t)(t / period) * (uint64_t)n;
-        uint64_t pair = ~0ULL, word = 0;
-        int64_t* row_now = RAS + (b * L + t % L) * W;
-        for (int64_t wi = lo / 64; wi < (hi + 63) / 64; ++wi) row_now[wi] = 0;
-        int32_t* cnt = CNT + ((b * P + p) * n_steps + s) * G;
-        const T* dct = DCT + b * NT;
-        for (int64_t i = lo; i < hi; ++i) {
-          const int64_t x = off + i;
-          const int ty = TY[i];
-          T vx = V[x];
-          if (R[x] == 0)
-            vx = vx * P22[ty] + IEX[x] * P21E[ty] + IIN[x] * P21I[ty] + (IE[ty] + I0[x]) * P20[ty];
-          else
-            R[x] -= 1;
-          IEX[x] = IEX[x] * P11E[ty] + ACC[2 * i];
-          IIN[x] = IIN[x] * P11I[ty] + ACC[2 * i + 1];
-          ACC[2 * i] = T(0);
-          ACC[2 * i + 1] = T(0);
-          const bool spk = vx >= TH[ty];
-          if (spk) {
-            vx = VR[ty];
-            R[x] = RS[ty];
-            row_now[i >> 6] |= (int64_t)(1ULL << (i & 63));
-            if (GRP[i] >= 0) cnt[GRP[i]] += 1;
-          }
-          V[x] = vx;
-          T nc;
-          if (draw && SD[ty] > 0.0) {
-            const uint64_t c = cbase + (uint64_t)i;
-            if ((c >> 1) != pair) {
-              pair = c >> 1;
-              word = mix64(key + pair * GOLDEN);
-            }
-            const int64_t hz = (int64_t)(int32_t)(uint32_t)((c & 1) ? word : (word >> 32));
-            nc = (T)(SD[ty] * gauss_rest(hz, key2, c, zg));
-            NC[x] = nc;
-          } else {
-            nc = NC[x];
-          }
-          I0[x] = dct[ty] + nc;
-          if (rec_v) VREC[(b * n_steps + s) * n + i] = vx;
-          if (rec_s) SREC[(b * n_steps + s) * n + i] = spk ? 1 : 0;
-        }
-      }
+      for (int64_t u = tid; u < units; u += nth)
+        unit_step<T>(c, u / c.P, u % c.P, s, acc.data(), refi.data(), refv.data());
 #pragma omp barrier
     }
   }
@@ -211,12 +303,12 @@ void run_impl(KERNEL_ARGS) {
 
 }  // namespace
 
-void run_window(KERNEL_ARGS) {
+void run_window(KERNEL_ARGS, torch::Tensor seg) {
   if (v.scalar_type() == torch::kFloat64) {
-    run_impl<double>(KERNEL_PASS);
+    run_impl<double>(KERNEL_PASS, seg);
   } else {
     TORCH_CHECK(v.scalar_type() == torch::kFloat32, "run_window: float64 or float32 only");
-    run_impl<float>(KERNEL_PASS);
+    run_impl<float>(KERNEL_PASS, seg);
   }
 }
 

@@ -399,6 +399,8 @@ class Reservoir:
         ntype[r] = np.where(r % cfg.neurons_per_population < cfg.n_exc, 0, 1)
         ntype[lay.sensor_start: lay.monitor_start] = 2 + np.arange(lay.monitor_start - lay.sensor_start) // cfg.neurons_per_input
         self.ntype = torch.as_tensor(ntype)
+        change = np.flatnonzero(np.diff(ntype.astype(np.int64))) + 1
+        self.segments = torch.as_tensor(np.concatenate([[0], change, [n]]), dtype=torch.int64)
         self.type_props: Propagators = lif.cat_propagators([
             lif.propagators(cfg.neuron, h, dtype, nty - 1),
             lif.propagators(cfg.monitor, h, dtype, 1),
@@ -446,7 +448,7 @@ class Reservoir:
         block_start = np.concatenate([[0], np.cumsum(cnt.sum(1))[:-1]])
         ptr += block_start[:, None]
         self.ptr = torch.as_tensor(ptr.reshape(n_parts, K, G + 1))
-        self.tgt = torch.as_tensor(post.astype(np.int32))
+        self.tgt = torch.as_tensor((post + (wt < 0) * n).astype(np.int32))  # slot: + n if inhibitory
         self.w = torch.as_tensor(wt, dtype=dtype)
         self._slot = torch.as_tensor(post + (pre_g // n) * n + (wt < 0) * G, dtype=torch.int64)
         kn, wn, fn = noise.ziggurat_tables()
@@ -457,9 +459,10 @@ class Reservoir:
     def build(cls, config: ReservoirConfig, seed: int | Sequence[int], batch: int | None = None,
               *, n_parts: int | None = None) -> Reservoir:
         """B networks: ``seed`` an int gives seeds ``seed, seed+1, ..., seed+B-1``; a sequence
-        gives them explicitly (``batch`` then defaults to its length). ``n_parts`` (default: the
-        torch thread count) splits each network's neurons for the kernel's threads; it does
-        not change any result."""
+        gives them explicitly (``batch`` then defaults to its length). ``n_parts`` splits each
+        network's neurons for the kernel's threads (one barrier per step); default 1 when
+        there are at least as many networks as torch threads (threads then take whole
+        networks), else the thread count. It never changes a result."""
         if not isinstance(config, ReservoirConfig):
             raise ValueError(f"config must be a ReservoirConfig, got {type(config).__name__}")
         if isinstance(seed, int | np.integer):
@@ -474,7 +477,10 @@ class Reservoir:
             if not seeds:
                 raise ValueError("seed sequence must not be empty")
         conns = [build_connectivity(config, s) for s in seeds]
-        return cls(config, seeds, conns, n_parts or torch.get_num_threads())
+        if n_parts is None:
+            threads = torch.get_num_threads()
+            n_parts = 1 if len(seeds) >= threads else threads
+        return cls(config, seeds, conns, n_parts)
 
     def initial_state(self) -> ReservoirState:
         """Every neuron at v_init (reservoir -65 mV = E_L, monitors -65 mV), nothing in flight."""
@@ -563,7 +569,7 @@ class Reservoir:
                        tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
                        self.tgt, self.w, self.delays, dc.contiguous(), self.keys, kn, wn, fn,
                        noise.ZIG_R, int(state.t_step), n_steps, self.noise_period, counts, v_rec,
-                       s_rec, torch.get_num_threads())
+                       s_rec, torch.get_num_threads(), self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
