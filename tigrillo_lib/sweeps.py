@@ -94,7 +94,9 @@ from __future__ import annotations
 import collections
 import concurrent.futures as cf
 import dataclasses
+import functools
 import hashlib
+import importlib.metadata
 import inspect
 import itertools
 import json
@@ -115,7 +117,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
-from . import __version__, cache, paths
+from . import cache, paths
 from .io import write_json
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -330,11 +332,19 @@ def _clean_stale_tmp(folder: Path, older_than_s: float = STALE_TMP_S,
     return removed
 
 
+@functools.cache
+def _package_version() -> str:
+    try:  # the installed distribution (also when the package is imported as a namespace)
+        return importlib.metadata.version("tigrillo_lib")
+    except importlib.metadata.PackageNotFoundError:
+        return str(getattr(sys.modules.get("tigrillo_lib"), "__version__", "unknown"))
+
+
 def _versions() -> dict[str, str]:
     out = {
         "python": platform.python_version(),
         "platform": platform.platform(),
-        "tigrillo_lib": __version__,
+        "tigrillo_lib": _package_version(),
     }
     for mod in ("numpy", "torch", "mujoco", "dm_control", "dask", "distributed"):
         m = sys.modules.get(mod)
