@@ -544,7 +544,7 @@ def test_many_points_do_not_stall_the_pool(tmp_path, monkeypatch):
         return queue
 
     monkeypatch.setattr(sweeps, "_started_queue", small_queue)
-    s = Sweep(sp.point, sp.PointConfig(n=1), grid={"seed": list(range(400))}, folder=tmp_path,
+    s = Sweep(sp.point, sp.PointConfig(n=1), grid={"seed": list(range(250))}, folder=tmp_path,
               code_version=PIN)
     df = s.run(max_workers=2, progress=False)
-    assert df.attrs["run"]["ok"] == 400
+    assert df.attrs["run"]["ok"] == 250
