@@ -144,7 +144,7 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     out.update(
         freq_target_hz=f_t, freq_readout_hz=f_y,
         freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
-        nrmse=float(nr.nrmse), phase_err_deg=err,
+        nrmse=float(nr.value), phase_err_deg=err,
         **{f"phase_{k}_deg": v for k, v in ph_y.items()},
         distance_m=float(x[-1] - x[0]),
         upright_min=float(df["torso_upright"].min()),

@@ -181,14 +181,15 @@ class LoopConfig:
                              "allowed: a finite number > 0")
 
     def as_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """Plain JSON-able values; infinities (the monitors' threshold) as "inf" strings."""
+        return _json_safe(dataclasses.asdict(self))
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> LoopConfig:
         """Inverse of :meth:`as_dict` (JSON round trip; tuples come back from lists)."""
         from .snn.lif import LIFParams
 
-        d = dict(d)
+        d = _from_json_safe(dict(d))
         res = dict(d.get("reservoir", {}))
         for k in ("neuron", "monitor"):
             if k in res:
@@ -200,6 +201,26 @@ class LoopConfig:
                    body_variant=dict(d.get("body_variant", {})),
                    teacher_noise_var_deg2=d.get("teacher_noise_var_deg2", 2.0),
                    max_abs_readout_deg=d.get("max_abs_readout_deg", 360.0))
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float) and math.isinf(obj):
+        return "inf" if obj > 0 else "-inf"
+    return obj
+
+
+def _from_json_safe(obj):
+    if isinstance(obj, dict):
+        return {k: _from_json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_from_json_safe(v) for v in obj]
+    if obj in ("inf", "-inf"):
+        return float(obj)
+    return obj
 
 
 class LoopState(NamedTuple):

@@ -1,0 +1,191 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 05 · Gait generation: walking and bounding learned closed loop (paper §3.1)
+#
+# For each gait found by CMA-ES (notebook 02) and each seed (one reservoir, readout, sensor
+# and teacher noise stream per seed, run as one batch), `experiments.train_and_test`:
+#
+# 1. learns for 40 s open loop + 40 s mixing (paper), through the body;
+# 2. runs a **free-running test** (F = 1, no teacher, RLS off) continuing from there;
+# 3. branches from the same point for the **robustness tests**: a sideways push on the torso
+#    (20 N for 0.2 s) and a **flip** onto its back for 3 s, then set back upright (paper:
+#    "moving the robot or stopping movement by turning the robot on its back for a while");
+# 4. and the control **sensors cut** (sensor DC held at 0 after learning): does the gait
+#    survive without body feedback?
+#
+# What "works" means (issue 5, SPEC §6), per seed, over the free run after a 2 s transient:
+# readout frequency within 5% of the target's (FFT peak); phase-aligned NRMSE ≤ 0.35 (one
+# lag for all four legs, RMSE / SD of the target, averaged over legs); forward distance ≥ 60%
+# of the target CPG's played open loop on the same body for the same time; phase relations
+# (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
+# Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
+# the readout are back to its own undisturbed free run, within 5 cycles.
+
+# %% tags=["parameters"]
+smoke = False
+seed = 0
+n_seeds = 5
+gaits_to_run = ["walking", "bounding"]
+n_populations = 300
+open_loop_s = 40.0
+ramp_s = 40.0
+test_s = 30.0
+figures_dir = "figures"
+results_dir = "data/results"
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+
+from tigrillo_lib import experiments, io, metrics, paths, plots
+from tigrillo_lib.loop import LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+torch.set_num_threads(2)
+FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+if smoke:
+    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
+seeds = [seed + i for i in range(n_seeds)]
+
+results = {}
+for g in gaits_to_run:
+    exp = experiments.GaitExperiment(
+        gait=g, loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations)),
+        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
+        disturbances=(
+            {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+            {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
+        ),
+    )
+    results[g] = experiments.cached_train_and_test(exp, seeds)
+    print(g, results[g].status, f"learning wall {results[g].timing['learning_wall_s']:.0f} s")
+metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
+
+# %% [markdown]
+# ## Target against closed-loop readout (the paper's walking and bounding figures)
+#
+# Top: the target motor signals; bottom: the readout during the free-running test, seed 0.
+
+# %%
+for g, r in results.items():
+    if r.test.empty:
+        print(f"{g}: no free run ({r.status})")
+        continue
+    t0 = float(r.test["time_s"].iloc[0]) + 2.0
+    fig = plots.target_vs_readout(r.test, t0, t0 + 4.0, learner=0,
+                                  title=f"{g}: target (top) and closed-loop readout (bottom)")
+    plots.savefig(fig, FIG / f"05_{g}_target_vs_readout.png")
+
+# %% [markdown]
+# ## Free-running test: every seed
+
+# %%
+free = metrics_all[metrics_all["test"] == "free_run"].copy()
+if len(free):
+    free["passes"] = experiments.passes(free)
+cols = ["gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
+        "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio", "upright_min",
+        "passes"]
+free[[c for c in cols if c in free]]
+
+# %%
+fig, axes = plt.subplots(1, 4, figsize=(11, 2.6))
+crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
+        ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
+        ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
+for ax, (col, thr, op) in zip(axes, crit, strict=True):
+    for i, g in enumerate(gaits_to_run):
+        v = free.loc[free["gait"] == g, col].to_numpy(dtype=float)
+        ax.scatter(np.full(len(v), i) + np.linspace(-0.1, 0.1, len(v)), v, s=14)
+    ax.axhline(thr, color="k", ls="--", lw=0.8)
+    ax.set_xticks(range(len(gaits_to_run)), gaits_to_run)
+    ax.set_title(f"{col} (pass {op} {thr:g})", fontsize=8)
+plots.savefig(fig, FIG / "05_free_run_metrics.png")
+
+# %% [markdown]
+# ## Robustness: pushed, and flipped onto its back for 3 s
+#
+# The readout's front-left signal and the torso's uprightness around each disturbance, seed 0;
+# then the cycles to recover for every seed.
+
+# %%
+tests_shown = [t for t in ("push", "flip") if any(t in r.tests for r in results.values())]
+fig, axes = plt.subplots(2, max(1, len(tests_shown)) * len(results), figsize=(11, 4),
+                         sharex=True, squeeze=False)
+col = 0
+for g, r in results.items():
+    for name in tests_shown:
+        if name not in r.tests:
+            continue
+        f = r.tests[name]
+        f = f[f["learner"] == 0]
+        t = f["time_s"].to_numpy() - f["time_s"].iloc[0]
+        axes[0, col].plot(t, f["target_FL"], "k", lw=0.8, label="target")
+        axes[0, col].plot(t, f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
+        axes[1, col].plot(t, f["torso_upright"], color="tab:purple")
+        for ax in axes[:, col]:
+            on = f["disturbance"].astype(str).str.len().to_numpy() > 0
+            if on.any():
+                ax.axvspan(t[on].min(), t[on].max(), color="0.85", lw=0)
+        axes[0, col].set_title(f"{g}: {name}", fontsize=8)
+        axes[1, col].set_xlabel("time in test (s)")
+        col += 1
+axes[0, 0].set_ylabel("FL hip (deg)")
+axes[1, 0].set_ylabel("torso upright")
+axes[0, 0].legend(fontsize=7)
+plots.savefig(fig, FIG / "05_disturbances.png")
+
+rec = metrics_all[metrics_all["test"].isin(["push", "flip"])]
+rec[[c for c in ["gait", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
+                 "upright_end"] if c in rec]]
+
+# %% [markdown]
+# ## Control: the sensors cut after learning
+
+# %%
+cut = metrics_all[metrics_all["test"] == "sensors_cut"]
+cut[[c for c in ["gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
+                 "phase_err_deg", "distance_ratio"] if c in cut]]
+
+# %% [markdown]
+# ## Summary over seeds (mean, SD, count passing)
+
+# %%
+thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
+              "nrmse": ("<=", experiments.NRMSE_MAX),
+              "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
+              "cycles_to_recover": ("<=", 5.0)}
+keep = ["freq_err_rel", "nrmse", "distance_ratio", "phase_err_deg", "cycles_to_recover"]
+summary = metrics.summarise_over_seeds(
+    metrics_all, metrics=[k for k in keep if k in metrics_all], by=["gait", "test"],
+    thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
+out = {
+    "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
+    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
+    "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
+    "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
+    "free_run_pass": {g: int(free.loc[free["gait"] == g, "passes"].sum()) if len(free) else 0
+                      for g in gaits_to_run},
+    "wall_s": {g: r.timing for g, r in results.items()},
+}
+io.write_json(RES / "05_gait_generation.json", out)
+summary

@@ -1,0 +1,103 @@
+"""The train-and-test protocol, saved controllers and their replay (small, fast sizes)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tigrillo_lib import cpg, experiments, gaits, loop, paths
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
+                                                  neurons_per_input=8))
+PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                       po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+
+
+@pytest.fixture(scope="module")
+def gait_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gaits")
+    g = gaits.Gait(name="testgait", params=PARAMS, fitness_m=1.0, seed=1)
+    old = paths.GAITS
+    paths.GAITS = d
+    gaits.save_gait(d / "testgait.json", g)
+    yield d
+    paths.GAITS = old
+
+
+@pytest.fixture(scope="module")
+def result(gait_dir):
+    exp = experiments.GaitExperiment(
+        gait="testgait", loop=SMALL, open_loop_s=2.0, ramp_s=2.0, test_s=10.0,
+        disturbances=({"kind": "push", "start_s": 1.0, "duration_s": 0.2},
+                      {"kind": "flip", "start_s": 1.0, "duration_s": 1.0}))
+    return experiments.train_and_test(exp, [0, 1], progress=False)
+
+
+def test_protocol_runs_every_test_for_every_seed(result):
+    m = result.metrics
+    assert sorted(m["test"].unique()) == ["flip", "free_run", "push", "sensors_cut"]
+    assert len(m) == 8 and sorted(m["seed"].unique()) == [0, 1]
+    for col in ("freq_err_rel", "nrmse", "phase_err_deg", "distance_ratio", "upright_min"):
+        assert col in m
+    assert set(result.status) == {"learning", "free_run", "push", "flip", "sensors_cut"}
+    assert len(result.learning) == 2 * 200 and len(result.test) == 2 * 500
+    # the tests branch from one point: the free run and the pushed run start identically
+    a = result.tests["free_run"].query("learner == 0")["readout_FL"].to_numpy()
+    b = result.tests["push"].query("learner == 0")["readout_FL"].to_numpy()
+    np.testing.assert_array_equal(a[:40], b[:40])  # the push starts at 1 s = step 50
+    assert not np.array_equal(a, b)
+    assert result.weights.shape == (2, 18, 4)
+    assert (m["open_loop_distance_m"] == m["open_loop_distance_m"].iloc[0]).all()
+
+
+def test_flip_shows_in_the_trace(result):
+    f = result.tests["flip"].query("learner == 0")
+    on = f[f["disturbance"] == "flip"]
+    assert len(on) == 50 and (on["torso_upright"].iloc[5:-1] < 0).all()
+    assert on["torso_upright"].iloc[-1] > 0.9  # righted at the end of its last step
+
+
+def test_saved_controller_replays_identically(result, tmp_path, gait_dir):
+    experiments.save_controller(tmp_path / "ctrl", result)
+    meta = json.loads((tmp_path / "ctrl.json").read_text())
+    assert meta["extra"]["gait"] == "testgait" and meta["seeds"] == [0, 1]
+    a = experiments.run_controller(tmp_path / "ctrl", 2.0, seed=1, warmup_s=0.4)
+    b = experiments.run_controller(tmp_path / "ctrl", 2.0, seed=1, warmup_s=0.4)
+    assert a.status == "ok" and a.frame.equals(b.frame) and len(a.frame) == 100
+    # the same as running the in-memory weights of learner 1
+    cl = loop.ClosedLoop(SMALL, [1])
+    st = cl.reset(w=result.weights[1:2])
+    tg = experiments.gait_targets(gaits.load_gait(gait_dir / "testgait.json"), 120)
+    st, _ = cl.run(st, tg[:21], np.zeros(20), np.zeros(20, bool))
+    F, L = loop.free_run_arrays(2.0)
+    _, c = cl.run(st, tg[20:], F, L)
+    cols = [k for k in c.frame.columns if k != "phase"]
+    assert c.frame[cols].equals(a.frame[cols])
+
+
+def test_replay_with_a_push_differs(result, tmp_path, gait_dir):
+    experiments.save_controller(tmp_path / "ctrl", result)
+    a = experiments.run_controller(tmp_path / "ctrl", 2.0, warmup_s=0.2)
+    b = experiments.run_controller(tmp_path / "ctrl", 2.0, warmup_s=0.2,
+                                   disturbances=[{"kind": "push", "start_s": 0.5}])
+    assert not np.allclose(a.frame["torso_y_m"], b.frame["torso_y_m"])
+
+
+def test_bad_input(result, tmp_path, gait_dir):
+    with pytest.raises(ValueError, match="gait"):
+        experiments.GaitExperiment(gait="nope")
+    with pytest.raises(ValueError, match="test_s"):
+        experiments.GaitExperiment(gait="testgait", test_s=2.0)
+    with pytest.raises(FileNotFoundError):
+        experiments.run_controller(tmp_path / "missing", 1.0)
+    experiments.save_controller(tmp_path / "ctrl", result)
+    with pytest.raises(ValueError, match="seed"):
+        experiments.run_controller(tmp_path / "ctrl", 1.0, seed=7)
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match="JSON"):
+        gaits.load_gait(bad)
