@@ -42,6 +42,7 @@
 
 # %% tags=["parameters"]
 smoke = False
+seed = 0  # the walk task's initial-state perturbation in the sine test
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -282,7 +283,7 @@ fig
 # %%
 SINE_AMP_DEG, SINE_HZ = 20.0, 1.44
 PHASE = np.array([0.0, np.pi, np.pi, 0.0])
-env = T.load("walk", task_kwargs={"random": 0, "time_limit": SINE_S})
+env = T.load("walk", task_kwargs={"random": seed, "time_limit": SINE_S})
 ts = env.reset()
 log = {"t": [], "target": [], "hip": [], "knee": [], "x": []}
 k = 0
