@@ -212,8 +212,27 @@ def test_load_size_mismatch_and_bad_files(tmp_path):
         force.load_readout(tmp_path / "r")
     force.save_readout(tmp_path / "r", s, cfg, seeds=[0])
     (tmp_path / "r.npz").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="do not match"):
+        force.load_readout(tmp_path / "r")
+    meta = json.loads((tmp_path / "r.json").read_text())
+    del meta["arrays_sha256"]
+    (tmp_path / "r.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="cannot be read"):
         force.load_readout(tmp_path / "r")
+    # another save's arrays beside this description: refused
+    force.save_readout(tmp_path / "a", s, cfg, seeds=[0])
+    force.save_readout(tmp_path / "b", init_rls(cfg, 300, 4, seeds=[1]), cfg, seeds=[1])
+    (tmp_path / "a.npz").write_bytes((tmp_path / "b.npz").read_bytes())
+    with pytest.raises(ValueError, match="sha256"):
+        force.load_readout(tmp_path / "a")
+
+
+def test_readout_names_keep_inner_dots(tmp_path):
+    cfg = RLSConfig()
+    s = init_rls(cfg, 5, 4, seeds=[0])
+    npz, js = force.save_readout(tmp_path / "walk.alpha10", s, cfg, seeds=[0])
+    assert npz.name == "walk.alpha10.npz" and js.name == "walk.alpha10.json"
+    assert torch.equal(force.load_readout(tmp_path / "walk.alpha10.json").w, s.w)
 
 
 # ---- mixing schedule -----------------------------------------------------------------------

@@ -38,6 +38,7 @@ the open-loop phase (learning on), a linear ramp ``0 -> f_max = 0.95`` in the mi
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -289,9 +290,17 @@ class LoadedReadout(NamedTuple):
     meta: dict[str, Any]
 
 
-def _stem(path: str | os.PathLike) -> Path:
+def _pair(path: str | os.PathLike) -> tuple[Path, Path]:
+    """``(<stem>.npz, <stem>.json)``; a ``.npz``/``.json`` suffix of ``path`` is dropped, any
+    other dot stays part of the stem (``walk.alpha10`` -> ``walk.alpha10.npz``)."""
     p = Path(path)
-    return p.with_suffix("") if p.suffix in (".npz", ".json") else p
+    if p.suffix in (".npz", ".json"):
+        p = p.with_suffix("")
+    return p.parent / f"{p.name}.npz", p.parent / f"{p.name}.json"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def save_readout(
@@ -308,15 +317,15 @@ def save_readout(
     path: the stem (a ``.npz`` or ``.json`` suffix is dropped). state: an ``RLSState`` or the
     weights ``w[B, N, M]`` alone. include_p: also store ``P`` (needed to resume learning; large:
     8 N^2 bytes per learner). extra: JSON-able facts to keep alongside (gait, durations, ...).
-    Both files are written atomically; the JSON last, so a present JSON means a complete pair.
+    Both files are written atomically, the JSON last; it records the arrays' sha256, so a pair
+    mixed by an interrupted re-save is refused on loading.
     """
     w, P = (state.w, state.P) if isinstance(state, RLSState) else (state, None)
     if w.ndim != 3:
         raise ValueError(f"w must have shape [B, N, M], got {tuple(w.shape)}")
     B, N, M = (int(s) for s in w.shape)
     seeds = counter_noise.seed_list(seeds, B)
-    stem = _stem(path)
-    npz, js = stem.with_suffix(".npz"), stem.with_suffix(".json")
+    npz, js = _pair(path)
     arrays = {"w": w.detach().cpu().numpy()}
     if include_p:
         if P is None:
@@ -338,6 +347,7 @@ def save_readout(
         "n_outputs": M,
         "has_P": include_p,
         "arrays": npz.name,
+        "arrays_sha256": _sha256(npz),
         "versions": {
             "tigrillo_lib": __version__,
             "code": code_version(),
@@ -362,8 +372,7 @@ def load_readout(
     Raises FileNotFoundError (missing file) or ValueError (malformed file, or sizes that do not
     match ``n_inputs``/``n_outputs``/``n_learners`` when those are given).
     """
-    stem = _stem(path)
-    npz, js = stem.with_suffix(".npz"), stem.with_suffix(".json")
+    npz, js = _pair(path)
     for f in (js, npz):
         if not f.exists():
             raise FileNotFoundError(f"readout file {f} is missing (expected {js.name} + {npz.name})")
@@ -391,6 +400,11 @@ def load_readout(
     ):
         if want is not None and want != have:
             raise ValueError(f"readout {js} has {name} = {have}, expected {want}")
+    if "arrays_sha256" in meta and meta["arrays_sha256"] != _sha256(npz):
+        raise ValueError(
+            f"readout arrays {npz} do not match their description {js.name} (sha256 differs: "
+            "an interrupted or mixed save?)"
+        )
     try:
         with np.load(npz, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
