@@ -1,0 +1,69 @@
+"""Closed-loop training speed: 80 s of learning (40 s open loop + 40 s mixing) at paper scale.
+
+Prints the wall time, how much faster than real time it ran, and the split between network,
+physics and learning (RLS, sensor path, bookkeeping). Target (issue 5): 80 s of learning in at
+most 8 s of wall time on 2 cores (10x faster than real time).
+
+``python -m tigrillo_lib.bench loop [--seconds 80] [--batch 1] [--populations 300]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+import torch
+
+from .. import cpg, force, gaits, loop
+from ..snn.reservoir import ReservoirConfig
+
+
+def _targets(n: int) -> np.ndarray:
+    path = gaits.gait_path("walking")
+    if path.exists():
+        return gaits.load_gait(path).targets((n + 1) * loop.LOOP_DT_S)[: n + 1]
+    p = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                      duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                      po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+    return cpg.targets(p, (n + 1) * loop.LOOP_DT_S, rate="50hz")[0][: n + 1]
+
+
+def main(argv: list[str]) -> None:
+    ap = argparse.ArgumentParser(prog="bench loop", description=__doc__)
+    ap.add_argument("--seconds", type=float, default=80.0, help="simulated learning time")
+    ap.add_argument("--batch", type=int, default=1, help="learners (bodies + reservoirs)")
+    ap.add_argument("--populations", type=int, default=300)
+    ap.add_argument("--neurons", type=int, default=40)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    cfg = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=args.populations,
+                                                    neurons_per_population=args.neurons))
+    t0 = time.perf_counter()
+    cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)))
+    build = time.perf_counter() - t0
+    half = args.seconds / 2
+    F, learn, phase = loop.schedule_arrays(force.MixingSchedule(open_loop_s=half, ramp_s=half,
+                                                                test_s=0.0))
+    tg = _targets(len(F))
+    # warm-up: kernel load and first-call costs, outside the timed run
+    st = cl.reset()
+    cl.run(st, tg[:11], F[:10], learn[:10])
+    st = cl.reset()
+    t0 = time.perf_counter()
+    cpu0 = time.process_time()
+    _, tr = cl.run(st, tg, F, learn, phase_names=phase)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    tm = tr.timing
+    load = os.getloadavg()[0]
+    print(f"closed-loop training: {args.populations} x {args.neurons}, batch {args.batch}, "
+          f"{args.threads} threads, {args.seconds:g} s of learning ({tm.steps} loop steps); "
+          f"status {tr.status}; build {build:.1f} s; load average {load:.1f}")
+    print(f"  wall {wall:.2f} s, CPU {cpu:.2f} s -> {args.seconds / wall:.1f}x faster than real "
+          f"time (target >= 10x: {'met' if args.seconds / wall >= 10 else 'NOT met'})")
+    for name, v in (("network", tm.network_s), ("physics", tm.physics_s),
+                    ("learning+sensors+record", tm.learning_s), ("other", tm.other_s)):
+        print(f"  {name:<24} {v:7.2f} s  {100 * v / wall:5.1f} %  "
+              f"{1e3 * v / max(tm.steps, 1):.3f} ms/step")
