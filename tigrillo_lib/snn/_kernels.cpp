@@ -39,7 +39,7 @@ inline uint64_t extra(uint64_t key2, uint64_t c, uint64_t a) {
 }
 
 // Sample c of stream key, given the first candidate hz (a half of mix64(key + (c>>1) GOLDEN)).
-inline double gauss_rest(int64_t hz, uint64_t key2, uint64_t c, const Zig& zg) {
+__attribute__((noinline)) double gauss_rest(int64_t hz, uint64_t key2, uint64_t c, const Zig& zg) {
   uint64_t a = 0;
   for (;;) {
     const int64_t iz = hz & 127;
@@ -108,10 +108,10 @@ struct Ctx {
   void* REFV;
 };
 
-// One step of one unit (network b, part p): delivery, noise, neuron update, spike detection.
+// One step of one unit (network b, part p): noise, neuron update, delivery, spike detection.
 template <typename T>
 __attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p, int64_t s,
-                                         T* __restrict__ ACC, int64_t* refi, T* refv) {
+                                         int64_t* refi, T* refv) {
   Ctx<T> c = c0;
   c.REFI = refi;
   c.REFV = refv;
@@ -119,48 +119,37 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p,
   const int64_t lo = c.LO[p], hi = c.LO[p + 1];
   if (lo >= hi) return;
   const int64_t off = b * n;
-  // 1. deliver the spikes emitted `delay` steps ago onto this part's neurons
-  for (int64_t k = 0; k < c.K; ++k) {
-    const int64_t d = c.DL[k];
-    if (t - d < 0) continue;
-    const int64_t* row = c.RAS + (b * c.L + (t - d) % c.L) * c.W;
-    const int64_t* pk = c.PTR + (p * c.K + k) * c.G1 + off;
-    const int32_t* __restrict__ TGT = c.TGT;
-    const T* __restrict__ WT = c.WT;
-    for (int64_t wi = 0; wi < c.W; ++wi) {
-      uint64_t bits = (uint64_t)row[wi];
-      while (bits) {
-        const int64_t j = wi * 64 + __builtin_ctzll(bits);
-        bits &= bits - 1;
-        const int64_t e = pk[j + 1];
-        for (int64_t q = pk[j]; q < e; ++q) ACC[TGT[q]] += WT[q];
-      }
-    }
-  }
   T* __restrict__ V = c.V + off;
   T* __restrict__ IEX = c.IEX + off;
   T* __restrict__ IIN = c.IIN + off;
   T* __restrict__ I0 = c.I0 + off;
   T* __restrict__ NC = c.NC + off;
   int32_t* __restrict__ R = c.R + off;
-  T* __restrict__ AE = ACC;
-  T* __restrict__ AI = ACC + n;
   // 2. noise redrawn every `period` steps (two samples per hash word)
   if (t % c.period == 0) {
     const uint64_t key = (uint64_t)c.KEYS[b];
     const uint64_t key2 = key ^ KEY2_XOR;
     const uint64_t cbase = (uint64_t)(t / c.period) * (uint64_t)n;
     uint64_t pair = ~0ULL, word = 0;
-    for (int64_t i = lo; i < hi; ++i) {
-      const double sd = c.SD[c.TY[i]];
+    const int64_t* __restrict__ kn = c.zg.kn;
+    const double* __restrict__ wn = c.zg.wn;
+    for (int64_t g = 0; g < c.n_seg; ++g) {
+      const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+      if (a0 >= a1) continue;
+      const double sd = c.SD[c.TY[a0]];
       if (!(sd > 0.0)) continue;
-      const uint64_t cc = cbase + (uint64_t)i;
-      if ((cc >> 1) != pair) {
-        pair = cc >> 1;
-        word = mix64(key + pair * GOLDEN);
+      for (int64_t i = a0; i < a1; ++i) {
+        const uint64_t cc = cbase + (uint64_t)i;
+        if ((cc >> 1) != pair) {
+          pair = cc >> 1;
+          word = mix64(key + pair * GOLDEN);
+        }
+        const int64_t hz = (int64_t)(int32_t)(uint32_t)((cc & 1) ? word : (word >> 32));
+        const int64_t iz = hz & 127;
+        const int64_t ahz = hz < 0 ? -hz : hz;
+        const double g = ahz < kn[iz] ? (double)hz * wn[iz] : gauss_rest(hz, key2, cc, c.zg);
+        NC[i] = (T)(sd * g);
       }
-      const int64_t hz = (int64_t)(int32_t)(uint32_t)((cc & 1) ? word : (word >> 32));
-      NC[i] = (T)(sd * gauss_rest(hz, key2, cc, c.zg));
     }
   }
   // 3. the neurons, in NEST's update order, run by run of one type (constants in registers)
@@ -190,15 +179,36 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p,
 #pragma omp simd
     for (int64_t i = a0; i < a1; ++i) {
       V[i] = V[i] * p22 + IEX[i] * p21e + IIN[i] * p21i + (ie + I0[i]) * p20;
-      IEX[i] = IEX[i] * p11e + AE[i];
-      IIN[i] = IIN[i] * p11i + AI[i];
-      AE[i] = T(0);
-      AI[i] = T(0);
+      IEX[i] = IEX[i] * p11e;
+      IIN[i] = IIN[i] * p11i;
       I0[i] = dc + NC[i];
     }
   }
   // ... and put the refractory ones back
   for (int64_t q = 0; q < n_ref; ++q) V[ref_idx[q]] = ref_v[q];
+  // deliver the spikes emitted `delay` steps ago onto this part's (decayed) currents; they
+  // act on V from the next step. Slot >= n: inhibitory channel.
+  for (int64_t k = 0; k < c.K; ++k) {
+    const int64_t d = c.DL[k];
+    if (t - d < 0) continue;
+    const int64_t* row = c.RAS + (b * c.L + (t - d) % c.L) * c.W;
+    const int64_t* pk = c.PTR + (p * c.K + k) * c.G1 + off;
+    const int32_t* __restrict__ TGT = c.TGT;
+    const T* __restrict__ WT = c.WT;
+    for (int64_t wi = 0; wi < c.W; ++wi) {
+      uint64_t bits = (uint64_t)row[wi];
+      while (bits) {
+        const int64_t j = wi * 64 + __builtin_ctzll(bits);
+        bits &= bits - 1;
+        const int64_t e = pk[j + 1];
+        for (int64_t q = pk[j]; q < e; ++q) {
+          const int64_t slot = TGT[q];
+          T* dst = slot < n ? IEX + slot : IIN + (slot - n);
+          *dst += WT[q];
+        }
+      }
+    }
+  }
   // spikes
   for (int64_t g = 0; g < c.n_seg; ++g) {
     const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
@@ -280,10 +290,10 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
     // whole networks are independent: no barrier, each thread runs its networks to the end
 #pragma omp parallel for num_threads(nt) schedule(static)
     for (int64_t b = 0; b < c.B; ++b) {
-      std::vector<T> acc((size_t)(2 * n), T(0)), refv((size_t)n);
+      std::vector<T> refv((size_t)n);
       std::vector<int64_t> refi((size_t)n);
       for (int64_t s = 0; s < n_steps; ++s)
-        unit_step<T>(c, b, 0, s, acc.data(), refi.data(), refv.data());
+        unit_step<T>(c, b, 0, s, refi.data(), refv.data());
     }
     return;
   }
@@ -291,11 +301,11 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   {
     const int tid = omp_get_thread_num();
     const int nth = omp_get_num_threads();
-    std::vector<T> acc((size_t)(2 * n), T(0)), refv((size_t)n);
+    std::vector<T> refv((size_t)n);
     std::vector<int64_t> refi((size_t)n);
     for (int64_t s = 0; s < n_steps; ++s) {
       for (int64_t u = tid; u < units; u += nth)
-        unit_step<T>(c, u / c.P, u % c.P, s, acc.data(), refi.data(), refv.data());
+        unit_step<T>(c, u / c.P, u % c.P, s, refi.data(), refv.data());
 #pragma omp barrier
     }
   }

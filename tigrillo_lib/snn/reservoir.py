@@ -31,6 +31,10 @@ dc_generator / noise_generator): the current of step t acts on V from step t+1. 
 given to ``run`` are delivered from the first step of the window on. Noise: every noisy
 neuron gets an independent N(0, noise_sd_pA) current redrawn every ``noise_dt_ms``.
 
+Spike delivery: the weights of the spikes arriving in a step are added one by one (synapse
+order) onto the decayed synaptic current; NEST first sums them in its ring buffer. The two
+differ by rounding only (< 1e-12 pA; tests against NEST hold V to 1e-9 mV).
+
 Reproducibility: the network of batch element b is built from ``seeds[b]`` (numpy Generator);
 its noise is a pure function of (seeds[b], time step, neuron) (``noise.py``). So a batch
 equals the single runs, a run equals the same run cut into other windows, and results do not
@@ -588,9 +592,18 @@ class Reservoir:
         noisy = self.noisy_index
         sd = self.noise_sd[noisy]
         dc = dc[:, self.ntype.to(torch.int64)]
+        zero = torch.zeros(B, n, dtype=dtype)
         for s in range(n_steps):
             t = int(state.t_step) + s
-            acc = torch.zeros(2 * G, dtype=dtype)
+            if t % self.noise_period == 0 and noisy.numel():
+                cbase = (t // self.noise_period) * n
+                for b in range(B):
+                    g = noise.gauss_torch(int(self.keys[b]), cbase + noisy)
+                    noise_cur[b, noisy] = (sd * g).to(dtype)
+            # the neurons (no input: their currents only decay) ...
+            spk, nr = lif.step(nr, lif.LIFInput(zero, zero, dc + noise_cur), self.props)
+            # ... then the spikes emitted `delay` steps ago add to the decayed currents
+            cur = torch.cat([nr.i_ex.reshape(-1), nr.i_in.reshape(-1)])
             for pp in range(n_parts):
                 for k in range(K):
                     d = int(self.delays[k])
@@ -606,14 +619,8 @@ class Reservoir:
                         continue
                     base = torch.repeat_interleave(start - (torch.cumsum(lens, 0) - lens), lens)
                     syn = base + torch.arange(total)
-                    acc.index_add_(0, self._slot[syn], self.w[syn])
-            if t % self.noise_period == 0 and noisy.numel():
-                cbase = (t // self.noise_period) * n
-                for b in range(B):
-                    g = noise.gauss_torch(int(self.keys[b]), cbase + noisy)
-                    noise_cur[b, noisy] = (sd * g).to(dtype)
-            inp = lif.LIFInput(acc[:G].view(B, n), acc[G:].view(B, n), dc + noise_cur)
-            spk, nr = lif.step(nr, inp, self.props)
+                    cur.index_add_(0, self._slot[syn], self.w[syn])
+            nr = nr._replace(i_ex=cur[:G].view(B, n), i_in=cur[G:].view(B, n))
             raster[:, t % L] = _pack(spk, self.words)
             sel = spk & has_grp
             counts[:, s].index_add_(1, grp[has_grp], sel[:, has_grp].to(torch.int32))
