@@ -271,6 +271,13 @@ def test_gait_file_round_trip(tmp_path):
     assert y.shape == (50, 4)
     np.testing.assert_array_equal(y, cpg.targets(g.params, 1.0, rate="50hz")[0])
     assert g.targets(1.0, frequency_hz=2.0).shape == (50, 4)
+    from tigrillo_lib.body import HIP_RANGE_DEG
+
+    big = dataclasses.replace(g, params=CPGParams.from_normalised(np.full(9, 0.9)))
+    y = big.targets(1.0)
+    clipped = big.targets(1.0, clip_to_hip_range=True)
+    assert y.max() > HIP_RANGE_DEG[1] and clipped.max() == HIP_RANGE_DEG[1]
+    np.testing.assert_array_equal(clipped, np.clip(y, *HIP_RANGE_DEG))
     data = json.loads(path.read_text())
     assert {"numpy", "mujoco", "cma", "code_version"} <= set(data["versions"])
 

@@ -587,10 +587,19 @@ class Gait:
     versions: Mapping[str, str] = field(default_factory=dict)
 
     def targets(self, duration_s: float, *, rate: str = "50hz",
-                frequency_hz: float | None = None) -> np.ndarray:
-        """This gait's hip targets (degrees) ``[T, 4]``, optionally at another frequency."""
+                frequency_hz: float | None = None, clip_to_hip_range: bool = False) -> np.ndarray:
+        """This gait's hip targets (degrees) ``[T, 4]``, optionally at another frequency.
+
+        Table 1 allows amplitude + offset up to 200 deg, beyond the hip range (about +-90
+        deg); the body clips its servo targets to that range. ``clip_to_hip_range=True``
+        returns the clipped targets (what the servos are actually asked for).
+        """
         p = self.params if frequency_hz is None else self.params.with_frequency(frequency_hz)
-        return cpg.targets(p, duration_s, rate=rate, config=self.cpg_config)[0]
+        y = cpg.targets(p, duration_s, rate=rate, config=self.cpg_config)[0]
+        if clip_to_hip_range:
+            lo, hi = _body().HIP_RANGE_DEG
+            y = np.clip(y, lo, hi)
+        return y
 
     def to_json(self) -> dict[str, Any]:
         return {
