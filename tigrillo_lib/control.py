@@ -38,9 +38,11 @@ relative frequency error on trained levels (criterion <= 5 %) and on unseen ones
 populations x 100 neurons by default (paper), alternating blocks of walking and bounding
 targets paired with a control value per gait, ``block_s`` each, over 200 s of learning. The
 test switches walk -> bound -> walk. FL-FR phase difference of the readout in sliding
-windows; per switch: the FL-FR relation before (the last window ending at the switch) and
-after (the segment's second half), cycles until it is within ``phase_tol_deg`` (45) of the
-new gait's target FL-FR (held for two windows), and the torso's uprightness.
+windows (``window_cycles`` = 3 periods, hop 0.25 periods); per switch: the FL-FR relation
+before (the last window ending at the switch) and after (the segment's second half), cycles
+until it is within ``phase_tol_deg`` (45) of the new gait's target FL-FR (held for two
+windows; windows centred at the switch + j hops, so a step change is timed where the
+window's centre passes it, to within about half a cycle), and the torso's uprightness.
 """
 
 from __future__ import annotations
@@ -243,15 +245,16 @@ def _locked_phases(params: CPGParams, phi_fl: float, config: CPGConfig) -> np.nd
 
 def piecewise_cpg_targets(blocks: Sequence[tuple[CPGParams, float]], *,
                           config: CPGConfig | None = None, crossfade_s: float = 0.0,
-                          extra_steps: int = 1) -> PiecewiseTargets:
+                          extra_steps: int = 0) -> PiecewiseTargets:
     """Integrate a CPG over ``blocks`` of ``(params, duration_s)``, continuous across edges.
 
     Each block starts from the radii and phases where the previous block ended (a
     piecewise-constant omega when only ``frequency_hz`` differs: phase-continuous). Where the
     phase offsets change (another gait), FL's phase is kept and the other legs start at the
     new gait's locked relations to it; over the first ``crossfade_s`` of such a block the
-    targets blend linearly from the old gait (integrated on) to the new one. The last block
-    is extended by ``extra_steps`` loop steps (the loop needs ``T + 1`` targets).
+    targets blend linearly from the old gait (integrated on) to the new one. The output has
+    ``T * 20 + 1`` samples at 1 ms (``T`` loop steps in all blocks), i.e. the ``T + 1``
+    targets at 50 Hz that ``ClosedLoop.run`` takes; ``extra_steps`` extends the last block.
     """
     config = CPGConfig() if config is None else config
     if not blocks:
@@ -712,7 +715,10 @@ def switch_metrics(readout: np.ndarray, upright: np.ndarray, sched: ControlSched
         before = _phase_or_nan(readout[a: int(round(t_sw * FS_HZ))], f_old)
         half = int(round((t_sw + (t_end - t_sw) / 2) * FS_HZ))
         after = _phase_or_nan(readout[half: int(round(t_end * FS_HZ))], f_new)
-        seg = readout[int(round(t_sw * FS_HZ)): int(round(t_end * FS_HZ))]
+        # windows centred at t_sw + j hop: a step change is found where the window's centre
+        # passes it (a window starting at the switch would call it early by half a window)
+        c0 = max(0, int(round((t_sw - win_new / 2) * FS_HZ)))
+        seg = readout[c0: int(round(t_end * FS_HZ))]
         sl = sliding_fl_fr_deg(seg, FS_HZ, f_new, win_new, exp.hop_cycles / f_new)
         ok = metrics.circular_distance_deg(sl["fl_fr_deg"].to_numpy(), target_fl_fr[new]) \
             <= exp.phase_tol_deg

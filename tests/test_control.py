@@ -1,0 +1,304 @@
+"""Control schedules, piecewise CPG targets and the two control experiments (tiny sizes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from tigrillo_lib import control, cpg, gaits, loop, metrics, paths
+from tigrillo_lib.control import ControlSchedule
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+FS = 50.0
+WALK = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                     duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                     po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+# not the textbook 180/270/90 (or 180/180 for the bound): from the code's initial state
+# phi_i = pi d_i those are an unstable equilibrium of the coupling (FL = FR stay together)
+BOUND = cpg.CPGParams(amplitude_front_deg=35.0, amplitude_hind_deg=45.0, duty_front=0.5,
+                      duty_hind=0.55, offset_front_deg=0.0, offset_hind_deg=5.0,
+                      po_fr_deg=0.0, po_hl_deg=170.0, po_hr_deg=170.0, gait="bounding")
+TINY = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=9, neurons_per_population=10,
+                                                 neurons_per_input=8, n_control=1))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _threads():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def gait_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gaits")
+    old = paths.GAITS
+    paths.GAITS = d
+    gaits.save_gait(d / "walking.json", gaits.Gait(name="walking", params=WALK, fitness_m=1.0, seed=1))
+    gaits.save_gait(d / "bounding.json", gaits.Gait(name="bounding", params=BOUND, fitness_m=1.0,
+                                                    seed=1))
+    yield d
+    paths.GAITS = old
+
+
+# ---------------------------------------------------------------------------------------------
+# schedules
+
+
+def test_schedule_levels_boundaries_and_array():
+    s = ControlSchedule(((0.0, 1.0), ("fast", 0.5), (2, 0.04)), level_names={"fast": 3.0})
+    np.testing.assert_array_equal(s.values, [0.0, 3.0, 2.0])
+    np.testing.assert_array_equal(s.block_steps, [50, 25, 2])
+    np.testing.assert_array_equal(s.boundaries_steps, [0, 50, 75, 77])
+    np.testing.assert_allclose(s.boundaries_s, [0.0, 1.0, 1.5, 1.54])
+    a = s.array()
+    assert a.shape == (77, 1) and s.total_steps == 77
+    assert (a[:50] == 0).all() and (a[50:75] == 3).all() and (a[75:] == 2).all()
+    assert s.labels == ["0", "fast", "2"]
+    f = ControlSchedule.from_levels([1, 2], [0.2, 0.4])
+    np.testing.assert_array_equal(f.block_steps, [10, 20])
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"blocks": ()}, "empty"),
+    ({"blocks": "walk"}, "sequence of"),
+    ({"blocks": ((0.0, 1.0, 2.0),)}, r"blocks\[0\]"),
+    ({"blocks": (0.0, 1.0)}, r"blocks\[0\]"),
+    ({"blocks": (("trot", 1.0),), "level_names": {"walk": 0.0}}, "unknown.*'walk'"),
+    ({"blocks": ((float("nan"), 1.0),)}, "level"),
+    ({"blocks": ((0.0, 0.03),)}, "whole number of 20 ms"),
+    ({"blocks": ((0.0, -1.0),)}, "duration_s"),
+    ({"blocks": ((0.0, 1.0),), "trained_range": (2.0, 1.0)}, "trained_range"),
+    ({"blocks": ((0.0, 1.0),), "level_names": {"a": "x"}}, "level_names"),
+])
+def test_schedule_validation(kw, match):
+    with pytest.raises(ValueError, match=match):
+        ControlSchedule(**kw)
+
+
+def test_from_levels_needs_one_duration_per_level():
+    with pytest.raises(ValueError, match="one per level"):
+        ControlSchedule.from_levels([0, 1, 2], [1.0, 1.0])
+
+
+def test_out_of_range_flag_on_schedule_and_frame():
+    s = ControlSchedule.from_levels([-1.0, 0.0, 2.0, 4.0, 4.5], 0.04, trained_range=(0.0, 4.0))
+    np.testing.assert_array_equal(s.block_out_of_range(), [True, False, False, False, True])
+    np.testing.assert_array_equal(s.out_of_range(), np.repeat([1, 0, 0, 0, 1], 2).astype(bool))
+    fr = pd.DataFrame({"control_0": s.array()[:, 0]})
+    control.flag_out_of_range(fr, s.trained_range)
+    assert fr["control_out_of_range"].dtype == bool
+    np.testing.assert_array_equal(fr["control_out_of_range"], s.out_of_range())
+    assert not ControlSchedule.from_levels([9.0], 0.02).out_of_range().any()  # no range: all in
+
+
+# ---------------------------------------------------------------------------------------------
+# targets across blocks
+
+
+def test_multi_frequency_targets_are_phase_continuous():
+    freqs, dur = (1.0, 1.5, 2.0), 6.0
+    pt = control.piecewise_cpg_targets([(WALK.with_frequency(f), dur) for f in freqs])
+    tg = pt.targets_deg
+    assert tg.shape == (3 * 300 + 1, 4)
+    np.testing.assert_array_equal(pt.block_starts_steps, [0, 300, 600, 900])
+    for i, f in enumerate(freqs):  # frequency per block by FFT (after 1 s of settling)
+        blk = tg[300 * i + 50: 300 * (i + 1)]
+        assert abs(metrics.dominant_frequency_hz(blk[:, 0], FS) - f) < 0.02 * f
+        assert metrics.circular_distance_deg(
+            metrics.phase_difference_deg(blk[:, 0], blk[:, 1], FS), 180.0) < 10
+    # no jump at the block edges: the 1 ms step there is no larger than inside the blocks
+    d = np.abs(np.diff(pt.targets_1ms_deg, axis=0))
+    inside = d[1000:5000].max()
+    for edge in (6000, 12000):
+        assert d[edge - 3: edge + 3].max() <= 1.05 * np.abs(np.diff(pt.targets_1ms_deg[edge - 1000:
+                                                                                   edge + 1000],
+                                                                    axis=0)).max()
+        assert d[edge - 3: edge + 3].max() < 2 * inside
+        # the phase advances by omega dt at the edge (no reset)
+        dphi = np.diff(pt.phi_1ms_rad[edge - 2: edge + 3, 0])
+        assert np.all(dphi > 0) and np.all(dphi < 2 * np.pi * 2.0 * 1e-3 * 1.5)
+    # a restart at each block (the naive stitch) would jump: check the test can fail
+    naive = np.concatenate([cpg.targets(WALK.with_frequency(f), dur, rate="1ms")[0] for f in freqs])
+    assert np.abs(np.diff(naive, axis=0))[5995:6005].max() > 2 * inside
+
+
+def test_gait_switch_targets_crossfade_and_relock():
+    pt = control.piecewise_cpg_targets([(WALK, 6.0), (BOUND, 6.0), (WALK, 6.0)], crossfade_s=0.5)
+    tg, one = pt.targets_deg, pt.targets_1ms_deg
+    d = np.abs(np.diff(one, axis=0))
+    inside = d[1000:5000].max()
+    for edge in (6000, 12000):
+        assert d[edge - 5: edge + 500].max() < 2 * inside
+    # without the cross-fade the change of offsets shows as a jump
+    raw = control.piecewise_cpg_targets([(WALK, 6.0), (BOUND, 6.0)]).targets_1ms_deg
+    assert np.abs(np.diff(raw, axis=0))[5995:6005].max() > 2 * inside
+    for i, want in enumerate((180.0, 0.0, 180.0)):
+        blk = tg[300 * i + 50: 300 * (i + 1)]
+        assert metrics.circular_distance_deg(
+            metrics.phase_difference_deg(blk[:, 0], blk[:, 1], FS), want) < 15
+
+
+def test_sliding_fl_fr_finds_the_switch():
+    tg = control.piecewise_cpg_targets([(WALK, 8.0), (BOUND, 8.0)], crossfade_s=0.5).targets_deg
+    sl = control.sliding_fl_fr_deg(tg, FS, 1.44, 2.0, 0.25)
+    early = sl[sl["t_end_s"] <= 8.0]["fl_fr_deg"]
+    late = sl[sl["t_start_s"] >= 9.0]["fl_fr_deg"]
+    assert (metrics.circular_distance_deg(early, 180.0) < 20).all()
+    assert (metrics.circular_distance_deg(late, 0.0) < 20).all()
+    with pytest.raises(ValueError, match="window"):
+        control.sliding_fl_fr_deg(tg[:40], FS, 1.44, 2.0, 0.25)
+
+
+# ---------------------------------------------------------------------------------------------
+# experiments: validation and tiny end-to-end runs
+
+
+def test_experiment_validation(gait_dir):
+    with pytest.raises(ValueError, match="n_control"):
+        control.SpeedControlExperiment(loop=loop.LoopConfig(
+            reservoir=ReservoirConfig(n_populations=9, neurons_per_population=10)))
+    with pytest.raises(ValueError, match="gait"):
+        control.SpeedControlExperiment(gait="trot", loop=TINY)
+    with pytest.raises(ValueError, match="sweeps"):
+        control.SpeedControlExperiment(loop=TINY, block_s=10.0, open_loop_s=30.0)
+    with pytest.raises(ValueError, match="train_levels"):
+        control.SpeedControlExperiment(loop=TINY, train_levels=(2.0, 1.0),
+                                       train_frequencies_hz=(1.2, 1.4))
+    with pytest.raises(ValueError, match="test_levels|level"):
+        control.SpeedControlExperiment(loop=TINY, test_levels=(0.0, float("nan")))
+    with pytest.raises(ValueError, match="test_sequence"):
+        control.GaitTransitionExperiment(loop=TINY, test_sequence=(0, 0, 1))
+    with pytest.raises(ValueError, match="block_s"):
+        control.GaitTransitionExperiment(loop=TINY, block_s=20.0, open_loop_s=30.0)
+    e = control.SpeedControlExperiment(loop=TINY)
+    np.testing.assert_allclose(e.frequency_for([0.0, 0.5, 4.0, 5.0]),
+                               [1.008, 1.116, 1.872, 1.872 + 0.216], rtol=1e-9)
+    np.testing.assert_array_equal(e.is_trained([0.0, 0.5, 3.0]), [True, False, True])
+    tr = e.train_schedule()
+    assert tr.total_s == pytest.approx(200.0) and len(tr.blocks) == 20
+    np.testing.assert_array_equal(tr.values[:6], [0, 1, 2, 3, 4, 0])
+    g = control.GaitTransitionExperiment(loop=TINY)
+    assert g.loop.reservoir.n_control == 1
+    assert control.GaitTransitionExperiment.__dataclass_fields__["loop"].default.reservoir \
+        .n_populations == 600
+    names = [b[0] for b in g.train_schedule().blocks]
+    assert len(names) == 10 and names[-1] == "walking" and names[-2] == "bounding"
+
+
+@pytest.fixture(scope="module")
+def speed(gait_dir):
+    exp = control.SpeedControlExperiment(
+        loop=TINY, train_levels=(0.0, 1.0, 2.0), train_frequencies_hz=(1.2, 1.44, 1.7),
+        block_s=1.0, open_loop_s=3.0, ramp_s=3.0, test_levels=(0.0, 0.5, 2.0, 3.0),
+        test_level_s=4.0, settle_s=1.0)
+    return exp, control.speed_control(exp, [3], progress=False)
+
+
+def test_speed_control_end_to_end(speed):
+    exp, r = speed
+    assert r.status == {"learning": "ok", "test": "ok"}
+    assert len(r.learning) == 300 and len(r.test) == 800
+    # the control input reached the loop, block by block, flagged where out of range
+    np.testing.assert_array_equal(r.learning["control_0"].to_numpy()[::50], [0, 1, 2, 0, 1, 2])
+    np.testing.assert_array_equal(r.test["control_0"].to_numpy()[::200], [0, 0.5, 2, 3])
+    assert r.test["control_out_of_range"].to_numpy().sum() == 200
+    assert not r.learning["control_out_of_range"].any()
+    lv = r.levels
+    for col in ("seed", "level", "control", "trained", "control_out_of_range", "freq_map_hz",
+                "freq_target_hz", "freq_readout_hz", "freq_err_rel", "speed_mps", "upright_min"):
+        assert col in lv, col
+    assert len(lv) == 4
+    np.testing.assert_array_equal(lv["trained"], [True, False, True, False])
+    np.testing.assert_array_equal(lv["control_out_of_range"], [False, False, False, True])
+    # the teacher in each test window really is at the map's frequency (continued phase)
+    np.testing.assert_allclose(lv["freq_target_hz"], lv["freq_map_hz"], rtol=0.04)
+    np.testing.assert_allclose(lv["freq_map_hz"], [1.2, 1.32, 1.7, 1.96], rtol=1e-9)
+    assert np.isfinite(lv["speed_mps"]).all()
+    s = r.summary
+    assert len(s) == 1
+    for col in ("freq_slope", "freq_r2", "freq_monotonic", "speed_slope", "speed_r2",
+                "trained_max_err_rel", "unseen_max_err_rel", "trained_within_tol",
+                "unseen_within_tol", "works"):
+        assert col in s, col
+    # the summary is computed from the level rows (trained: levels 0 and 2, in range)
+    assert s["trained_max_err_rel"].iloc[0] == pytest.approx(
+        lv.loc[[0, 2], "freq_err_rel"].max())
+    assert r.weights.shape == (1, 9, 4)
+
+
+def test_level_metrics_on_a_synthetic_trace():
+    exp = control.SpeedControlExperiment.__new__(control.SpeedControlExperiment)
+    object.__setattr__(exp, "train_levels", (0.0, 1.0))
+    object.__setattr__(exp, "train_frequencies_hz", (1.0, 2.0))
+    object.__setattr__(exp, "settle_s", 1.0)
+    sched = ControlSchedule.from_levels([0.0, 1.0, 0.5], 6.0, trained_range=(0.0, 1.0))
+    t = np.arange(sched.total_steps) / FS
+    f = np.repeat([1.0, 2.05, 0.9], 300)  # trained level 1 off by 2.5 %, unseen 0.5 by 40 %
+    ph = 2 * np.pi * np.cumsum(f) / FS
+    fr = pd.DataFrame({"readout_FL": np.sin(ph), "target_FL": np.sin(ph), "torso_x_m": 0.1 * t,
+                       "torso_upright": 1.0})
+    rows = pd.DataFrame(control.level_metrics(fr, sched, exp))
+    np.testing.assert_allclose(rows["freq_readout_hz"], [1.0, 2.05, 0.9], rtol=0.01)
+    np.testing.assert_allclose(rows["speed_mps"], 0.1, rtol=1e-9)
+    np.testing.assert_array_equal(rows["trained"], [True, True, False])
+    s = control.speed_summary(rows)
+    assert s["trained_within_tol"] and s["trained_max_err_rel"] == pytest.approx(0.025, abs=0.005)
+    assert not s["unseen_within_tol"] and s["unseen_max_err_rel"] == pytest.approx(0.4, abs=0.01)
+    assert not s["freq_monotonic"] and not s["works"]  # 1.0 (0), 0.9 (0.5), 2.05 (1)
+
+
+@pytest.fixture(scope="module")
+def transition(gait_dir):
+    exp = control.GaitTransitionExperiment(loop=TINY, block_s=2.0, open_loop_s=2.0, ramp_s=2.0,
+                                           test_sequence=(0, 1), test_segment_s=4.0)
+    return exp, control.gait_transition(exp, [5], progress=False)
+
+
+def test_gait_transition_end_to_end(transition):
+    exp, r = transition
+    assert r.status == {"learning": "ok", "test": "ok"}
+    assert len(r.learning) == 200 and len(r.test) == 400
+    # learning alternates blocks and ends on the test's first gait (walking = 0)
+    np.testing.assert_array_equal(r.learning["control_0"].to_numpy()[::100], [4.0, 0.0])
+    np.testing.assert_array_equal(r.test["control_0"].to_numpy()[::200], [0.0, 4.0])
+    assert not r.test["control_out_of_range"].any()
+    assert r.target_fl_fr_deg["walking"] == pytest.approx(185.0, abs=1)  # FR leads by 175
+    assert metrics.circular_distance_deg(r.target_fl_fr_deg["bounding"], 0.0) < 5
+    sw = r.switches
+    assert len(sw) == 1
+    for col in ("seed", "from", "to", "t_switch_s", "before_deg", "after_deg", "before_err_deg",
+                "after_err_deg", "cycles_to_switch", "switched", "upright_min",
+                "target_from_deg", "target_to_deg"):
+        assert col in sw, col
+    assert sw["from"].iloc[0] == "walking" and sw["to"].iloc[0] == "bounding"
+    assert sw["t_switch_s"].iloc[0] == pytest.approx(4.0)
+    # the teacher in the test switches as the measurement says it should
+    tgt = r.phase[r.phase["signal"] == "target"]
+    assert (metrics.circular_distance_deg(tgt[tgt["t_end_s"] <= 4.0]["fl_fr_deg"], 180) < 25).all()
+    assert (metrics.circular_distance_deg(tgt[tgt["t_start_s"] >= 4.6]["fl_fr_deg"], 0) < 25).all()
+    assert set(r.phase["signal"]) == {"readout", "target"}
+    assert r.weights.shape == (1, 9, 4)
+
+
+def test_switch_metrics_on_synthetic_signals(transition):
+    exp, r = transition
+    sched = exp.test_schedule()
+    t = np.arange(sched.total_steps) / FS
+    ph = 2 * np.pi * 1.44 * t
+    # FR lags FL by 180 deg, then from 4 s + 1 s (about 1.4 cycles late) in phase
+    lag = np.where(t < 5.0, np.pi, 0.0)
+    y = np.column_stack([np.sin(ph), np.sin(ph - lag), np.sin(ph), np.sin(ph)])
+    rows = control.switch_metrics(y, np.ones(len(t)), sched, {"walking": 180.0, "bounding": 0.0},
+                                  {"walking": 1.44, "bounding": 1.44}, exp)
+    (row,) = rows
+    assert row["switched"] and row["before_err_deg"] < 5 and row["after_err_deg"] < 5
+    assert 1.0 <= row["cycles_to_switch"] <= 2.0  # the switch came 1.44 cycles late
+    never = control.switch_metrics(np.column_stack([np.sin(ph), np.sin(ph - np.pi), np.sin(ph),
+                                                    np.sin(ph)]), np.ones(len(t)), sched,
+                                   {"walking": 180.0, "bounding": 0.0},
+                                   {"walking": 1.44, "bounding": 1.44}, exp)[0]
+    assert not never["switched"] and np.isnan(never["cycles_to_switch"])
