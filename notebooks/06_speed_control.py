@@ -1,0 +1,214 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 06 · Speed control through a control input (paper §3.2)
+#
+# Paper: "we added an extra control input to the reservoir that serves as a control signal to
+# control gait frequency. Similarly to sensor inputs, the control input is implemented as a
+# DC current to the reservoir. During training, incremental frequencies of the same gait are
+# paired with an incremental control signal. After learning, the control signal can be used
+# to alter the frequency. The total learning time for this experiment was 200 seconds."
+# The paper shows one figure ("tunable frequency post learning") and no numbers; SPEC §6 asks
+# for the produced frequency against the control value (monotonic, fitted slope, R²).
+#
+# What `control.speed_control` does, and the choices (none of them is in the paper):
+#
+# - **Control input.** One extra input population (32 excitatory neurons, wired like a sensor
+#   population: p 0.1 to every reservoir excitatory population, weights N(0, 1) nA), driven
+#   by a DC of 40 pA per unit of the control value (`control_dc_pA_per_unit`, the sensors'
+#   scale), plus the same noise as every neuron.
+# - **Levels.** Control values 0, 1, 2, 3, 4 (0-160 pA, the range of the processed knee
+#   sensors' DC) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (1.01-1.87 Hz, a
+#   factor 1.86 centred on the paper's frequency; linear in the control value).
+# - **Training.** A rising staircase, 10 s per level, repeated: 4 sweeps of 50 s = 200 s
+#   (paper's total). Split: 100 s open loop (F = 0, RLS on) then 100 s of mixing (F 0 → 0.95,
+#   RLS on), so every level is seen twice open loop and twice while mixing (one rising
+#   sequence of 40 s levels would have trained the low frequencies only open loop).
+# - **Targets.** One CPG integration over all blocks with a piecewise-constant ω: every
+#   block starts from the oscillators' state where the last ended (phase-continuous; no
+#   restart of the oscillators at a level change).
+# - **Test.** Free running (F = 1, no teacher, RLS off) straight after learning; the control
+#   steps through the trained levels and the unseen midpoints 0.5, 1.5, 2.5, 3.5, 10 s each,
+#   rising. Values outside the trained range [0, 4] would be flagged
+#   (`control_out_of_range`).
+# - **Measurements per level**, after 3 s of settling: the FL readout's FFT-peak frequency,
+#   the forward torso speed, against the map's frequency at that value (interpolated for
+#   unseen values). Per seed: linear fits (slope, R², monotonic) of frequency and of speed
+#   against the control value; the largest relative frequency error on trained levels
+#   (criterion ≤ 5 %) and unseen ones (≤ 10 %).
+#
+# Budget: see the last cell (measured wall time of this run, and the estimate for the full
+# 300 × 40, 3-seed run on an idle 2-core machine).
+
+# %% tags=["parameters"]
+smoke = False          # small, fast run (CI)
+seed = 0
+n_seeds = 3
+gait = "walking"
+n_populations = 300
+neurons_per_population = 40
+block_s = 10.0
+open_loop_s = 100.0
+ramp_s = 100.0
+test_level_s = 10.0
+settle_s = 3.0
+gaits_dir = "data/gaits"       # relative to the repo root
+figures_dir = "figures"        # relative to the repo root
+results_dir = "data/results"
+
+# %%
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+
+from tigrillo_lib import control, io, metrics, paths, plots
+from tigrillo_lib.loop import LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+torch.set_num_threads(2)
+FIG = paths.resolve(figures_dir)
+RES = paths.resolve(results_dir)
+paths.GAITS = paths.resolve(gaits_dir)
+test_levels = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+if smoke:
+    n_seeds, n_populations, neurons_per_population = 1, 18, 10
+    block_s, open_loop_s, ramp_s, test_level_s, settle_s = 1.0, 5.0, 5.0, 4.0, 1.0
+    test_levels = (0.0, 1.5, 2.0, 4.0, 5.0)  # 5.0: beyond the trained range, flagged
+seeds = [seed + i for i in range(n_seeds)]
+exp = control.SpeedControlExperiment(
+    gait=gait,
+    loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations,
+                                              neurons_per_population=neurons_per_population,
+                                              n_control=1)),
+    block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_levels=test_levels,
+    test_level_s=test_level_s, settle_s=settle_s)
+t0 = time.perf_counter()
+res = control.cached_speed_control(exp, seeds)
+wall_s = time.perf_counter() - t0
+print(res.status, f"{wall_s:.0f} s (0 if cached)", res.timing)
+
+# %% [markdown]
+# ## The paper's figure: frequency under a changing control input
+#
+# Seed 0, free-running test: the control value (top), the FL target and readout (middle;
+# the target is the CPG at the map's frequency, only shown, not fed), and the produced
+# frequency per level window against the map (bottom).
+
+# %%
+lv = res.levels
+if res.test.empty:
+    print("no test run:", res.status)
+else:
+    f = res.test[res.test["learner"] == 0]
+    t = f["time_s"].to_numpy() - f["time_s"].iloc[0] + 0.02
+    fig, ax = plt.subplots(3, 1, figsize=(10, 5.5), sharex=True,
+                           gridspec_kw={"height_ratios": [1, 2, 1.4]})
+    ax[0].step(t, f["control_0"], where="post", color="k")
+    oor = f["control_out_of_range"].to_numpy()
+    if oor.any():
+        ax[0].fill_between(t, 0, 1, where=oor, color="tab:red", alpha=0.2,
+                           transform=ax[0].get_xaxis_transform(), label="out of trained range")
+        ax[0].legend(fontsize=7)
+    ax[0].set_ylabel("control")
+    ax[1].plot(t, f["target_FL"], color="0.6", lw=0.8, label="target FL")
+    ax[1].plot(t, f["readout_FL"], color=plots.LEG_COLORS["FL"], lw=0.9, label="readout FL")
+    ax[1].set_ylabel("hip (deg)")
+    ax[1].legend(fontsize=7, loc="upper right")
+    l0 = lv[lv["seed"] == seeds[0]]
+    starts = exp.test_schedule().boundaries_s
+    for _, r in l0.iterrows():
+        k = int(r["level"])
+        a, b = starts[k] + exp.settle_s, starts[k + 1]
+        ax[2].hlines(r["freq_map_hz"], a, b, color="0.5", lw=3, alpha=0.5)
+        ax[2].hlines(r["freq_readout_hz"], a, b, color=plots.LEG_COLORS["FL"], lw=2)
+    ax[2].set_ylabel("frequency (Hz)")
+    ax[2].set_xlabel("time in the free-running test (s)")
+    ax[2].set_title("grey: the trained map; colour: produced (FL readout FFT peak)", fontsize=8)
+    plots.savefig(fig, FIG / "06_speed_control_test.png")
+
+# %% [markdown]
+# ## Produced frequency and robot speed against the control value (all seeds)
+
+# %%
+summ = res.summary
+if len(lv):
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    xs = np.linspace(lv["control"].min(), lv["control"].max(), 50)
+    ax[0].plot(xs, exp.frequency_for(xs), color="0.5", lw=3, alpha=0.5, label="trained map")
+    for s in seeds:
+        d = lv[lv["seed"] == s]
+        row = summ[summ["seed"] == s].iloc[0]
+        for j, (col, name) in enumerate((("freq_readout_hz", "freq"), ("speed_mps", "speed"))):
+            for trained, mk in ((True, "o"), (False, "^")):
+                dd = d[d["trained"] == trained]
+                ax[j].scatter(dd["control"], dd[col], marker=mk, s=22,
+                              label=f"seed {s} {'trained' if trained else 'unseen'}")
+            if np.isfinite(row.get(f"{name}_slope", np.nan)):
+                ax[j].plot(xs, row[f"{name}_slope"] * xs + row[f"{name}_intercept"], lw=0.8,
+                           ls="--", label=f"seed {s} fit R²={row[f'{name}_r2']:.2f}")
+    ax[0].set_ylabel("produced frequency (Hz)")
+    ax[1].set_ylabel("forward speed (m/s)")
+    for a in ax:
+        a.set_xlabel("control value (units of 40 pA)")
+        a.legend(fontsize=6)
+    plots.savefig(fig, FIG / "06_speed_control_curves.png")
+lv
+
+# %% [markdown]
+# ## Per seed and over seeds
+
+# %%
+summ
+
+# %%
+keep = ["freq_slope", "freq_r2", "speed_slope", "speed_r2", "trained_max_err_rel",
+        "unseen_max_err_rel"]
+over = (metrics.summarise_over_seeds(summ, metrics=[k for k in keep if k in summ])
+        if len(lv) else pd.DataFrame())
+counts = {k: int(summ[k].sum()) for k in ("freq_monotonic", "speed_monotonic",
+                                          "trained_within_tol", "unseen_within_tol", "works",
+                                          "upright") if k in summ}
+print("seeds meeting each criterion:", counts, "of", len(seeds))
+over
+
+# %% [markdown]
+# ## Metrics file and budget
+#
+# The full run (300 × 40, 3 seeds in one batch, 200 s learning + 90 s test = 290 s simulated)
+# was estimated with `python -m tigrillo_lib.bench control --populations 300 --neurons 40
+# --batch 3`; the measured wall time of this run is written beside the metrics.
+
+# %%
+out = {
+    "smoke": smoke, "seeds": seeds, "gait": gait,
+    "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
+    "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
+                    "test_level": test_level_s, "settle": settle_s},
+    "train_levels": list(exp.train_levels), "train_frequencies_hz": list(exp.train_frequencies_hz),
+    "test_levels": list(exp.test_levels),
+    "criteria": {"trained_tol_rel": control.TRAINED_TOL_REL, "unseen_tol_rel": control.UNSEEN_TOL_REL},
+    "status": res.status,
+    "per_level": lv.replace({np.nan: None}).to_dict(orient="records"),
+    "per_seed": summ.replace({np.nan: None}).to_dict(orient="records"),
+    "over_seeds": over.replace({np.nan: None}).to_dict(orient="records"),
+    "seeds_meeting": counts,
+    "timing": res.timing, "notebook_wall_s": wall_s,
+}
+io.write_json(RES / "06_speed_control.json", out)
