@@ -9,11 +9,34 @@
 #include <torch/extension.h>
 #include <omp.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <thread>
 #include <vector>
 
 namespace {
+
+// Step barrier that spins briefly, then yields: on a shared (oversubscribed) machine a
+// descheduled partner thread must not be waited for by burning the only free core.
+struct YieldBarrier {
+  std::atomic<int> count{0};
+  std::atomic<int> gen{0};
+  int n;
+  explicit YieldBarrier(int n_) : n(n_) {}
+  void wait() {
+    const int g = gen.load(std::memory_order_acquire);
+    if (count.fetch_add(1, std::memory_order_acq_rel) == n - 1) {
+      count.store(0, std::memory_order_relaxed);
+      gen.fetch_add(1, std::memory_order_release);
+      return;
+    }
+    int spins = 0;
+    while (gen.load(std::memory_order_acquire) == g) {
+      if (++spins > 64) std::this_thread::yield();
+    }
+  }
+};
 
 constexpr uint64_t GOLDEN = 0x9E3779B97F4A7C15ULL;
 constexpr uint64_t STRIDE = 256;
@@ -297,16 +320,19 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
     }
     return;
   }
+  YieldBarrier bar(nt);
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
     const int nth = omp_get_num_threads();
+#pragma omp single
+    bar.n = nth;  // the team may be smaller than asked; implicit barrier after `single`
     std::vector<T> refv((size_t)n);
     std::vector<int64_t> refi((size_t)n);
     for (int64_t s = 0; s < n_steps; ++s) {
       for (int64_t u = tid; u < units; u += nth)
         unit_step<T>(c, u / c.P, u % c.P, s, refi.data(), refv.data());
-#pragma omp barrier
+      bar.wait();
     }
   }
 }
