@@ -40,9 +40,11 @@ targets paired with a control value per gait, ``block_s`` each, over 200 s of le
 test switches walk -> bound -> walk. FL-FR phase difference of the readout in sliding
 windows (``window_cycles`` = 3 periods, hop 0.25 periods); per switch: the FL-FR relation
 before (the last window ending at the switch) and after (the segment's second half), cycles
-until it is within ``phase_tol_deg`` (45) of the new gait's target FL-FR (held for two
-windows; windows centred at the switch + j hops, so a step change is timed where the
-window's centre passes it, to within about half a cycle), and the torso's uprightness.
+until it is within ``phase_tol_deg`` (45) of the new gait's target FL-FR (held for
+``hold_cycles`` = 1 cycle of windows; windows centred at the switch + j hops, so a step
+change is timed where the window's centre passes it, to within about half a cycle),
+whether it switched (reached, held, and still there in the segment's second half), and the
+torso's uprightness.
 """
 
 from __future__ import annotations
@@ -586,6 +588,8 @@ class GaitTransitionExperiment:
     test_segment_s: float = 15.0
     window_cycles: float = 3.0
     hop_cycles: float = 0.25
+    #: The new relation must hold this long (in windows hop_cycles apart) to count.
+    hold_cycles: float = 1.0
     phase_tol_deg: float = SWITCH_TOL_DEG
 
     def __post_init__(self):
@@ -619,7 +623,8 @@ class GaitTransitionExperiment:
         if self.test_segment_s < 4.0:
             raise ValueError(f"GaitTransitionExperiment.test_segment_s = {self.test_segment_s}; "
                              "allowed: >= 4 s (a few cycles before and after each switch)")
-        for name, lo in (("window_cycles", 1.0), ("hop_cycles", 1e-3), ("phase_tol_deg", 0.0)):
+        for name, lo in (("window_cycles", 1.0), ("hop_cycles", 1e-3), ("hold_cycles", 0.0),
+                         ("phase_tol_deg", 0.0)):
             v = getattr(self, name)
             if not (_finite(v) and v >= lo):
                 raise ValueError(f"GaitTransitionExperiment.{name} = {v!r}; allowed: >= {lo}")
@@ -723,13 +728,19 @@ def switch_metrics(readout: np.ndarray, upright: np.ndarray, sched: ControlSched
         ok = metrics.circular_distance_deg(sl["fl_fr_deg"].to_numpy(), target_fl_fr[new]) \
             <= exp.phase_tol_deg
         ok = ok & np.isfinite(sl["fl_fr_deg"].to_numpy())
-        held = np.flatnonzero(ok[:-1] & ok[1:]) if len(ok) > 1 else np.array([], int)
+        n_hold = max(2, int(round(exp.hold_cycles / exp.hop_cycles)))
+        run = np.convolve(ok.astype(int), np.ones(n_hold, dtype=int), "valid") == n_hold \
+            if len(ok) >= n_hold else np.zeros(0, dtype=bool)
+        held = np.flatnonzero(run)
         cycles = float(held[0] * exp.hop_cycles) if held.size else nan
         row.update(
             before_deg=before, after_deg=after,
             before_err_deg=float(metrics.circular_distance_deg(before, target_fl_fr[old])),
             after_err_deg=float(metrics.circular_distance_deg(after, target_fl_fr[new])),
-            cycles_to_switch=cycles, switched=bool(held.size),
+            cycles_to_switch=cycles,
+            # switched: the new relation was reached, held, and is there in the second half
+            switched=bool(held.size) and bool(metrics.circular_distance_deg(
+                after, target_fl_fr[new]) <= exp.phase_tol_deg),
             upright_min=float(np.min(upright[int(round(t_sw * FS_HZ)): int(round(t_end * FS_HZ))])))
         out.append(row)
     return out
