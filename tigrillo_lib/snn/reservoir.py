@@ -463,10 +463,11 @@ class Reservoir:
     def build(cls, config: ReservoirConfig, seed: int | Sequence[int], batch: int | None = None,
               *, n_parts: int | None = None) -> Reservoir:
         """B networks: ``seed`` an int gives seeds ``seed, seed+1, ..., seed+B-1``; a sequence
-        gives them explicitly (``batch`` then defaults to its length). ``n_parts`` splits each
-        network's neurons for the kernel's threads (one barrier per step); default 1 when
-        there are at least as many networks as torch threads (threads then take whole
-        networks), else the thread count. It never changes a result."""
+        gives them explicitly (``batch`` then defaults to its length). The kernel's threads
+        (``torch.get_num_threads()``) take whole networks. ``n_parts > 1`` also splits each
+        network's neurons across threads, at one barrier per step: faster for B = 1 on idle
+        cores, much slower on an oversubscribed machine, hence the default 1. It never
+        changes a result."""
         if not isinstance(config, ReservoirConfig):
             raise ValueError(f"config must be a ReservoirConfig, got {type(config).__name__}")
         if isinstance(seed, int | np.integer):
@@ -481,10 +482,7 @@ class Reservoir:
             if not seeds:
                 raise ValueError("seed sequence must not be empty")
         conns = [build_connectivity(config, s) for s in seeds]
-        if n_parts is None:
-            threads = torch.get_num_threads()
-            n_parts = 1 if len(seeds) >= threads else threads
-        return cls(config, seeds, conns, n_parts)
+        return cls(config, seeds, conns, 1 if n_parts is None else n_parts)
 
     def initial_state(self) -> ReservoirState:
         """Every neuron at v_init (reservoir -65 mV = E_L, monitors -65 mV), nothing in flight."""
