@@ -145,7 +145,8 @@ if len(sw):
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
     for s in seeds:
         p = res.phase[(res.phase["seed"] == s) & (res.phase["signal"] == "readout")]
-        ax[0].plot((p["t_start_s"] + p["t_end_s"]) / 2, p["fl_fr_deg"], lw=0.8, label=f"seed {s}")
+        ax[0].plot((p["t_start_s"] + p["t_end_s"]) / 2, p["fl_fr_deg"], ".", ms=3,
+                   label=f"seed {s}")  # markers: a line would streak across the 0/360 wrap
     for b in exp.test_schedule().boundaries_s[1:-1]:
         ax[0].axvline(b, color="k", lw=0.6, ls=":")
     ax[0].set_ylim(0, 360)
@@ -158,6 +159,7 @@ if len(sw):
         ax[1].plot(d["switch"] - 0.1, d["before_err_deg"], "o", label=f"seed {s} before")
         ax[1].plot(d["switch"] + 0.1, d["after_err_deg"], "s", label=f"seed {s} after")
     ax[1].axhline(exp.phase_tol_deg, color="k", ls="--", lw=0.8)
+    ax[1].set_ylim(0, 180)
     ax[1].set_xticks(sorted(sw["switch"].unique()), lab)
     ax[1].set_ylabel("|FL-FR − gait's target| (deg)")
     ax[1].legend(fontsize=6)
