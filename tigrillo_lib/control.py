@@ -251,8 +251,8 @@ def piecewise_cpg_targets(blocks: Sequence[tuple[CPGParams, float]], *,
     """Integrate a CPG over ``blocks`` of ``(params, duration_s)``, continuous across edges.
 
     Each block starts from the radii and phases where the previous block ended (a
-    piecewise-constant omega when only ``frequency_hz`` differs: phase-continuous). Where the
-    phase offsets change (another gait), FL's phase is kept and the other legs start at the
+    piecewise-constant omega when only ``frequency_hz`` differs: phase-continuous). Where any
+    other parameter changes (another gait), FL's phase is kept and the other legs start at the
     new gait's locked relations to it; over the first ``crossfade_s`` of such a block the
     targets blend linearly from the old gait (integrated on) to the new one. The output has
     ``T * 20 + 1`` samples at 1 ms (``T`` loop steps in all blocks), i.e. the ``T + 1``
@@ -279,7 +279,9 @@ def piecewise_cpg_targets(blocks: Sequence[tuple[CPGParams, float]], *,
             n_loop += int(extra_steps)
         n = n_loop * per
         a = p.leg_arrays()
-        gait_change = prev is not None and not np.array_equal(a["po_deg"], prev.leg_arrays()["po_deg"])
+        # another gait: anything but the frequency differs (offsets, duties, amplitudes, po)
+        gait_change = prev is not None and dataclasses.replace(
+            p, frequency_hz=prev.frequency_hz) != prev
         phi0 = None if phi is None else (_locked_phases(p, phi[0], config) if gait_change else phi)
         tr = cpg.integrate_arrays(a["amplitude_deg"][None], a["duty"][None], a["offset_deg"][None],
                                   a["po_deg"][None], np.array([p.omega_rad_per_s]), n + 1, config,
