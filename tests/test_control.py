@@ -110,20 +110,19 @@ def test_multi_frequency_targets_are_phase_continuous():
         assert abs(metrics.dominant_frequency_hz(blk[:, 0], FS) - f) < 0.02 * f
         assert metrics.circular_distance_deg(
             metrics.phase_difference_deg(blk[:, 0], blk[:, 1], FS), 180.0) < 10
-    # no jump at the block edges: the 1 ms step there is no larger than inside the blocks
+    # no jump at the block edges: the 1 ms step there is no larger than inside the (faster)
+    # block that follows
     d = np.abs(np.diff(pt.targets_1ms_deg, axis=0))
-    inside = d[1000:5000].max()
     for edge in (6000, 12000):
-        assert d[edge - 3: edge + 3].max() <= 1.05 * np.abs(np.diff(pt.targets_1ms_deg[edge - 1000:
-                                                                                   edge + 1000],
-                                                                    axis=0)).max()
-        assert d[edge - 3: edge + 3].max() < 2 * inside
-        # the phase advances by omega dt at the edge (no reset)
+        after = d[edge + 100: edge + 5000].max()
+        assert d[edge - 3: edge + 3].max() <= 1.05 * after
+        # the phase advances by about omega dt at the edge (no reset)
         dphi = np.diff(pt.phi_1ms_rad[edge - 2: edge + 3, 0])
         assert np.all(dphi > 0) and np.all(dphi < 2 * np.pi * 2.0 * 1e-3 * 1.5)
-    # a restart at each block (the naive stitch) would jump: check the test can fail
+    # restarting the oscillators at each block (the naive stitch) jumps: the check can fail
     naive = np.concatenate([cpg.targets(WALK.with_frequency(f), dur, rate="1ms")[0] for f in freqs])
-    assert np.abs(np.diff(naive, axis=0))[5995:6005].max() > 2 * inside
+    dn = np.abs(np.diff(naive, axis=0))
+    assert dn[5995:6005].max() > 2 * dn[6100:11000].max()
 
 
 def test_gait_switch_targets_crossfade_and_relock():
