@@ -51,9 +51,11 @@ _LEGS = ("FL", "FR", "HL", "HR")
 CUT_KEYS = ("nrmse", "freq_err_rel", "phase_err_deg", "distance_ratio", "upright_min")
 #: Wall seconds: learning (split into network, physics, RLS, the rest of the loop), then
 #: everything else of the point (building the network, the two tests, the open-loop
-#: reference run) and the whole point.
+#: reference run) and the whole point; ``point_cpu_s`` is the point's process CPU time (on a
+#: shared machine the better cost measure: with one thread it is what the wall time would be
+#: on an idle core).
 TIMING_KEYS = ("learning_wall_s", "learning_network_s", "learning_physics_s", "learning_rls_s",
-               "learning_other_s", "learning_steps", "rest_s", "point_wall_s")
+               "learning_other_s", "learning_steps", "rest_s", "point_wall_s", "point_cpu_s")
 METRIC_KEYS = (
     "learning_status", "test_status", "success", *FREE_RUN_KEYS, "readout_max_abs_deg",
     "open_loop_distance_m",
@@ -166,10 +168,10 @@ def run_point(point: AblationPoint) -> dict[str, bool | int | float | str]:
     """
     import pandas as pd
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     exp = point.experiment()
     res = experiments.train_and_test(exp, [point.seed], progress=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     nan = float("nan")
     free, cut = _row(res.metrics, "free_run"), _row(res.metrics, "sensors_cut")
 
@@ -204,6 +206,7 @@ def run_point(point: AblationPoint) -> dict[str, bool | int | float | str]:
         learning_steps=int(t.get("learning_steps", 0)),
         rest_s=wall - learn if math.isfinite(learn) else nan,
         point_wall_s=wall,
+        point_cpu_s=cpu,
     )
     return {k: out[k] for k in METRIC_KEYS}
 
