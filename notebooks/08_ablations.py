@@ -153,6 +153,11 @@ print(sweep, {k: len(v) for k, v in groups.items()}, "->", len(unique), "unique 
       sweep.status())
 
 # %%
+from tigrillo_lib.snn.reservoir import load_kernel
+
+t0 = time.perf_counter()
+load_kernel()  # compile the C++ kernel here once (after an edit), not inside a point's timing
+print(f"kernel ready in {time.perf_counter() - t0:.1f} s")
 t0 = time.perf_counter()
 executor = "local" if scheduler is None else scheduler
 df = sweep.run(executor, max_workers=max_workers)
