@@ -26,6 +26,11 @@ MAX_COLUMNS = 14
 _PASS = re.compile(r"(^|[._])(n_pass|passes|pass|success|frac_pass|n_ok|n_failed)($|[._])|_pass$|^pass_")
 
 Scalar = int | float | str | bool | None
+#: Columns that identify a row go first in a table, in this order (results files are written
+#: with sorted keys, so the files themselves do not keep an order).
+KEY_COLUMNS = ("name", "gait", "test", "variant", "seed", "n_populations",
+               "neurons_per_population", "alpha", "inter_delay", "noise_on", "level", "status",
+               "passes", "success")
 
 
 def _is_scalar(v: Any) -> bool:
@@ -96,12 +101,15 @@ def _table(rows: list[dict], first: str | None = None) -> list[str]:
     cols: list[str] = []
     for r in rows:
         cols.extend(c for c in r if c not in cols)
+    keys = [c for c in KEY_COLUMNS if c in cols]
     if first is not None:
-        cols = [first] + [c for c in cols if c != first]
-    lead = cols[:1]
-    body = cols[1:]
+        keys = [first] + [c for c in keys if c != first]
+    cols = keys + [c for c in cols if c not in keys]
+    n_lead = max(1, min(len(keys), MAX_COLUMNS // 2))
+    lead, body = cols[:n_lead], cols[n_lead:]
     out: list[str] = []
-    chunks = [body[i: i + MAX_COLUMNS - 1] for i in range(0, len(body), MAX_COLUMNS - 1)] or [[]]
+    width = MAX_COLUMNS - len(lead)
+    chunks = [body[i: i + width] for i in range(0, len(body), width)] or [[]]
     for chunk in chunks:
         cs = lead + chunk
         out += ["| " + " | ".join(f"`{c}`" for c in cs) + " |",
@@ -160,7 +168,11 @@ def _section(name: str, data: Any) -> list[str]:
         lines += ["| metric | value |", "|---|---|"]
         lines += [f"| `{k}` | {v} |" for k, v in scalars]
         lines.append("")
-    for path, tab in tables:
+    def order(item):  # summaries first, per-seed / per-point rows last
+        last = item[0].rsplit(".", 1)[-1]
+        return (0 if last.startswith("summary") else 2 if last.startswith("per_") else 1)
+
+    for path, tab in sorted(tables, key=order):
         lines += [f"**`{path or name}`**", ""] + tab
     if not scalars and not tables:
         lines += ["(no metrics)", ""]
