@@ -44,9 +44,9 @@
 #   second half of the new segment, each against the gait's target FL-FR (measured on its
 #   CPG); cycles until FL-FR is within 45° of the new gait's (and stays so for a cycle of
 #   windows; windows centred on the switch + j hops, resolution about half a cycle);
-#   `switched` = reached, held, and still within 45° over the segment's second half (a noisy
-#   readout can wander through the band by chance); the torso's minimum uprightness
-#   (fallen: below cos 60°).
+#   `switched` = reached, held, still within 45° over the segment's second half, and the FL
+#   readout's frequency there within 10 % of the gait's (a noisy readout's FL-FR wanders and
+#   can cross the band by chance); the torso's minimum uprightness (fallen: below cos 60°).
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)

@@ -270,7 +270,7 @@ def test_gait_transition_end_to_end(transition):
     sw = r.switches
     assert len(sw) == 1
     for col in ("seed", "from", "to", "t_switch_s", "before_deg", "after_deg", "before_err_deg",
-                "after_err_deg", "cycles_to_switch", "switched", "upright_min",
+                "after_err_deg", "cycles_to_switch", "switched", "upright_min", "freq_after_hz",
                 "target_from_deg", "target_to_deg"):
         assert col in sw, col
     assert sw["from"].iloc[0] == "walking" and sw["to"].iloc[0] == "bounding"
@@ -301,3 +301,11 @@ def test_switch_metrics_on_synthetic_signals(transition):
                                    {"walking": 180.0, "bounding": 0.0},
                                    {"walking": 1.44, "bounding": 1.44}, exp)[0]
     assert not never["switched"] and np.isnan(never["cycles_to_switch"])
+    # the right relation at the wrong frequency (e.g. noise that happens to line up) is no switch
+    slow = 2 * np.pi * 0.9 * t
+    off = control.switch_metrics(np.column_stack([np.sin(slow), np.sin(slow - lag), np.sin(slow),
+                                                  np.sin(slow)]), np.ones(len(t)), sched,
+                                 {"walking": 180.0, "bounding": 0.0},
+                                 {"walking": 1.44, "bounding": 1.44}, exp)[0]
+    assert off["after_err_deg"] < 10 and not off["switched"]
+    assert off["freq_after_hz"] == pytest.approx(0.9, rel=0.05)

@@ -43,8 +43,8 @@ before (the last window ending at the switch) and after (the segment's second ha
 until it is within ``phase_tol_deg`` (45) of the new gait's target FL-FR (held for
 ``hold_cycles`` = 1 cycle of windows; windows centred at the switch + j hops, so a step
 change is timed where the window's centre passes it, to within about half a cycle),
-whether it switched (reached, held, and still there in the segment's second half), and the
-torso's uprightness.
+whether it switched (reached, held, still there in the segment's second half, with the FL
+readout's frequency there within 10 % of the gait's), and the torso's uprightness.
 """
 
 from __future__ import annotations
@@ -72,6 +72,8 @@ TRAINED_TOL_REL = 0.05
 UNSEEN_TOL_REL = 0.10
 #: Gait transition: switched once FL-FR is within 45 degrees of the new gait's.
 SWITCH_TOL_DEG = 45.0
+#: ... on a readout whose FL frequency is within 10 % of the new gait's.
+SWITCH_FREQ_TOL_REL = 0.10
 _STEP_TOL = 1e-6
 
 
@@ -716,12 +718,15 @@ def switch_metrics(readout: np.ndarray, upright: np.ndarray, sched: ControlSched
         a = int(round((t_sw - win_old) * FS_HZ))
         if a < 0 or int(round(t_end * FS_HZ)) > T:
             row.update(before_deg=nan, after_deg=nan, before_err_deg=nan, after_err_deg=nan,
-                       cycles_to_switch=nan, switched=False, upright_min=nan)
+                       cycles_to_switch=nan, freq_after_hz=nan, switched=False, upright_min=nan)
             out.append(row)
             continue
         before = _phase_or_nan(readout[a: int(round(t_sw * FS_HZ))], f_old)
         half = int(round((t_sw + (t_end - t_sw) / 2) * FS_HZ))
         after = _phase_or_nan(readout[half: int(round(t_end * FS_HZ))], f_new)
+        fl = readout[half: int(round(t_end * FS_HZ)), 0]
+        f_after = float(metrics.dominant_frequency_hz(fl, FS_HZ)) if np.ptp(fl) > 1e-9 else nan
+        rhythmic = math.isfinite(f_after) and abs(f_after - f_new) <= SWITCH_FREQ_TOL_REL * f_new
         # windows centred at t_sw + j hop: a step change is found where the window's centre
         # passes it (a window starting at the switch would call it early by half a window)
         c0 = max(0, int(round((t_sw - win_new / 2) * FS_HZ)))
@@ -739,9 +744,11 @@ def switch_metrics(readout: np.ndarray, upright: np.ndarray, sched: ControlSched
             before_deg=before, after_deg=after,
             before_err_deg=float(metrics.circular_distance_deg(before, target_fl_fr[old])),
             after_err_deg=float(metrics.circular_distance_deg(after, target_fl_fr[new])),
-            cycles_to_switch=cycles,
-            # switched: the new relation was reached, held, and is there in the second half
-            switched=bool(held.size) and bool(metrics.circular_distance_deg(
+            cycles_to_switch=cycles, freq_after_hz=f_after,
+            # switched: the new relation was reached, held, and is there in the second half,
+            # on a readout that oscillates at the gait's frequency (a noisy readout's FL-FR
+            # wanders and can cross the band by chance)
+            switched=bool(held.size) and rhythmic and bool(metrics.circular_distance_deg(
                 after, target_fl_fr[new]) <= exp.phase_tol_deg),
             upright_min=float(np.min(upright[int(round(t_sw * FS_HZ)): int(round(t_end * FS_HZ))])))
         out.append(row)
@@ -821,5 +828,5 @@ __all__ = [
     "SpeedControlExperiment", "SpeedControlResult", "speed_control", "cached_speed_control",
     "level_metrics", "speed_summary", "GaitTransitionExperiment", "GaitTransitionResult",
     "gait_transition", "cached_gait_transition", "sliding_fl_fr_deg", "switch_metrics",
-    "TRAINED_TOL_REL", "UNSEEN_TOL_REL", "SWITCH_TOL_DEG",
+    "TRAINED_TOL_REL", "UNSEEN_TOL_REL", "SWITCH_TOL_DEG", "SWITCH_FREQ_TOL_REL",
 ]
