@@ -187,6 +187,13 @@ over
 #
 # `python -m tigrillo_lib.bench control` times the 600 × 100 training (a short measured
 # run and its extrapolation to 200 s); the measured wall time of this run is written below.
+# Measured 2026-12-13 on the shared 2-core machine (load average 9-12): 4 s of learning took
+# 70.7 s wall, 15.9 s CPU (one thread: the reservoir kernel gives each thread whole networks),
+# i.e. 200 s of learning ≈ 13 min CPU per seed, about 13 min wall on an idle machine for one
+# seed and ≈ 20-40 min for the default 3 seeds in one batch (two threads), plus 45 s of test
+# (≈ 3 min CPU per seed). At the load seen (≈ 10 on 2 cores) the wall time was 4.4× the CPU
+# time: ≈ 1 h per seed. The target (≤ 5 min for the training) is not met. Smoke: under
+# 90 s wall at load ≤ 5 (20 s CPU); 71 s wall measured at load 11.
 
 # %%
 out = {
