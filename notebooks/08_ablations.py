@@ -53,19 +53,21 @@
 #   because the machine was shared: load average 10-14 while measuring). One point of the
 #   paper's size, 300 x 40 with 40 + 40 s learning and a 30 s test, costs 59 s CPU (177 s
 #   wall under that load); with 20 + 20 s learning and 10 s tests, 50 x 10 / 100 x 40 /
-#   200 x 40 cost 7.1 / 12.1 / 17.9 s CPU. So a point is about 6 s of start-up plus
-#   (0.06 + 2.4e-5 N) s CPU per simulated second, N the reservoir neurons (a point simulates
-#   learning + free run + sensors cut + the open-loop reference). The full grids
-#   (populations {50, 100, 200, 300, 600} x neurons {10, 20, 40, 100}, alpha {1, 10, 50, 250,
+#   200 x 40 / 300 x 10 cost 7.1 / 12.1 / 17.9 / 13.5 s CPU. A least-squares fit over these,
+#   per 60 simulated seconds, is 5.9 s + 1.17e-3 s per neuron + 1.35e-2 s per population
+#   (start-up, physics and the loop's Python are the floor; the populations count through
+#   the monitors and RLS), and it predicts the 300 x 40 paper point within 3% (a point
+#   simulates learning + free run + sensors cut + the open-loop reference). The full
+#   grids (populations {50, 100, 200, 300, 600} x neurons {10, 20, 40, 100}, alpha {1, 10, 50, 250,
 #   1000} and the two variants at 300 x 40, paper durations, 3 seeds: 78 points) come to
-#   about 4900 s CPU by that line, 41 min on 2 idle cores, more in truth (the synapses grow
+#   about 4300 s CPU by that fit, 36 min on 2 idle cores, more in truth (the synapses grow
 #   as neurons-per-population squared and RLS as populations squared), so beyond the
 #   ~20 minutes this notebook may take. **The default is reduced**: populations {50, 100,
 #   300, 600} x neurons {10, 40}, the alpha grid and the variants at the paper's 300 x 40,
-#   3 seeds, the paper's 40 + 40 s learning and 20 s tests (42 points, about 1900 s CPU:
-#   16 min on 2 idle cores). `full = True` runs the grids (on a cluster:
-#   `scheduler`). The cells at the end fit the cost of the run that was made and
-#   extrapolate it to the full grids again.
+#   3 seeds, the paper's 40 + 40 s learning and 20 s tests (42 points, about 1750 s CPU:
+#   15 min on 2 idle cores; on a machine shared with other work, proportionally longer).
+#   `full = True` runs the grids (on a cluster: `scheduler`). The cells at the end
+#   fit the cost of the run that was made and extrapolate it to the full grids again.
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
@@ -249,6 +251,8 @@ def quality_panels(frame, x, hue, title, logx=False):
                 ax.scatter(f[x], f[col], s=6, color=color, alpha=0.4)
         if thr is not None:
             ax.axhline(thr, color="k", ls="--", lw=0.8)
+        if col == "success":
+            ax.set_ylim(-0.05, 1.05)
         if logx:
             xs = frame[x].to_numpy(dtype=float)
             ax.set_xlim(xs.min() / 1.5, xs.max() * 1.5)
@@ -308,12 +312,15 @@ if len(variants_table):
                 ax.plot([i - 0.2, i + 0.2], [np.nanmean(vals)] * 2, color="k", lw=1)
         if thr is not None:
             ax.axhline(thr, color="k", ls="--", lw=0.8)
+        if col == "success":
+            ax.set_ylim(0.0, 1.05)
         ax.set_xticks(range(len(names)), names, rotation=25, fontsize=7, ha="right")
         ax.set_title(label, fontsize=9)
     fig.suptitle(f"variants ({variant_size[0]} x {variant_size[1]}, alpha 50)", fontsize=10)
     fig.tight_layout()
     plots.savefig(fig, FIG / "08_variants.png")
-variants_table.groupby("variant", sort=False).mean(numeric_only=True) if len(variants_table) else None
+variants_table.groupby("variant", sort=False).mean(numeric_only=True) if len(
+    variants_table) else None
 
 # %% [markdown]
 # ## Training cost against size
@@ -422,7 +429,22 @@ def records(frame: pd.DataFrame) -> list[dict]:
     return frame.replace({np.nan: None}).to_dict(orient="records") if len(frame) else []
 
 
-per_point = df[FIELDS + ["status", "error_type", *ablations.METRIC_KEYS]].copy()
+# the JSON (and SUMMARY.md) keep the headline columns; every metric of every point stays in
+# the sweep's records (sweeps.read_sweep(RES / "sweeps" / "08_ablations"))
+HEAD = ["n_ok", "n_failed", "success_rate", "sensors_cut_success_rate", "nrmse_mean",
+        "nrmse_std", "freq_err_rel_mean", "freq_err_rel_std", "phase_err_deg_mean",
+        "distance_ratio_mean", "distance_ratio_std", "sensors_cut_nrmse_mean",
+        "readout_max_abs_deg_max", "learning_wall_s_mean", "point_cpu_s_mean"]
+
+
+def head(summary: pd.DataFrame, by: list[str]) -> pd.DataFrame:
+    return summary[[c for c in by + HEAD if c in summary]] if len(summary) else summary
+
+
+POINT_COLS = FIELDS + ["status", "error_type", "learning_status", "success", "nrmse",
+                       "freq_err_rel", "phase_err_deg", "distance_ratio", "sensors_cut_nrmse",
+                       "readout_max_abs_deg", "learning_wall_s", "point_cpu_s"]
+per_point = df[[c for c in POINT_COLS if c in df]].copy()
 out = {
     "smoke": smoke, "full": full, "gait": gait, "seeds": seeds,
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
@@ -432,9 +454,9 @@ out = {
     "points": {"unique": len(unique), "ok": int((df["status"] == "ok").sum()),
                "failed": int((df["status"] == "failed").sum()),
                "success": int(ok["success"].sum()) if len(ok) else 0},
-    "summary_size": records(size_sum),
-    "summary_alpha": records(alpha_sum),
-    "summary_variants": records(var_sum),
+    "summary_size": records(head(size_sum, ["n_populations", "neurons_per_population"])),
+    "summary_alpha": records(head(alpha_sum, ["alpha"])),
+    "summary_variants": records(head(var_sum, ["variant"])),
     "variants_sensors_cut": records(variants_table.groupby("variant", sort=False)
                                     .mean(numeric_only=True).reset_index())
     if len(variants_table) else [],
