@@ -41,13 +41,13 @@ from .force import RLSConfig
 from .loop import LoopConfig
 from .snn.reservoir import NOISE_TARGETS, ReservoirConfig
 
+_LEGS = ("FL", "FR", "HL", "HR")
 #: ``AblationPoint.inter_delay`` -> ``ReservoirConfig.inter_delay_ms``.
 INTER_DELAYS: dict[str, float | tuple[float, float]] = {"100ms": 100.0, "1-10ms": (1.0, 10.0)}
 
 #: The metric keys of :func:`run_point`, in order (the sweep table's column order).
 FREE_RUN_KEYS = ("nrmse", "freq_err_rel", "phase_err_deg", "distance_m", "distance_ratio",
                  "upright_min", "freq_readout_hz", "freq_target_hz")
-_LEGS = ("FL", "FR", "HL", "HR")
 CUT_KEYS = ("nrmse", "freq_err_rel", "phase_err_deg", "distance_ratio", "upright_min")
 #: Wall seconds: learning (split into network, physics, RLS, the rest of the loop), then
 #: everything else of the point (building the network, the two tests, the open-loop
