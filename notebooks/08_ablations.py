@@ -268,7 +268,8 @@ def quality_panels(frame, x, hue, title, logx=False):
 
 if len(size_df):
     fig = quality_panels(size_df, "n_populations", "neurons_per_population",
-                         f"quality vs reservoir size (alpha 50, {len(seeds)} seeds)")
+                         f"quality vs reservoir size (alpha 50, {len(seeds)} seed(s))",
+                         logx=True)
     plots.savefig(fig, FIG / "08_quality_vs_size.png")
 
 # %% [markdown]
@@ -278,7 +279,7 @@ if len(size_df):
 if len(alpha_df):
     fig = quality_panels(alpha_df, "alpha", None,
                          f"quality vs alpha ({alpha_size[0]} x {alpha_size[1]}, "
-                         f"{len(seeds)} seeds)", logx=True)
+                         f"{len(seeds)} seed(s))", logx=True)
     plots.savefig(fig, FIG / "08_quality_vs_alpha.png")
 
 # %% [markdown]
