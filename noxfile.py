@@ -19,9 +19,10 @@ nox.options.sessions = ["lint", "tests", "nest", "smoke"]
 nox.options.reuse_existing_virtualenvs = True
 nox.options.error_on_missing_interpreters = True
 
-# Benchmarks and tests pin their thread counts; keep BLAS from oversubscribing 2 cores.
-THREAD_ENV = {"OMP_NUM_THREADS": "2", "MKL_NUM_THREADS": "2", "MUJOCO_GL": "egl",
-              "PYTHONHASHSEED": "0", "MPLBACKEND": "Agg"}
+# Benchmarks and tests pin their own torch thread counts; keep OpenMP to the 2 cores. Do not set
+# MKL_NUM_THREADS: with it, NEST 3.10 segfaults in ResetKernel once torch is loaded (seen here).
+THREAD_ENV = {"OMP_NUM_THREADS": "2", "MUJOCO_GL": "egl", "PYTHONHASHSEED": "0",
+              "MPLBACKEND": "Agg"}
 
 
 def install(session: nox.Session, *extras: str) -> None:
