@@ -64,7 +64,8 @@
 #   as neurons-per-population squared and RLS as populations squared), so beyond the
 #   ~20 minutes this notebook may take. **The default is reduced**: populations {50, 100,
 #   300, 600} x neurons {10, 40}, the alpha grid and the variants at the paper's 300 x 40,
-#   3 seeds, the paper's 40 + 40 s learning and 20 s tests (42 points, about 1750 s CPU:
+#   3 seeds, the paper's 40 + 40 s learning and 20 s tests (at these durations 300 x 40 and
+#   600 x 40 points measured 48 and 83 s CPU, the fit says 51 and 93; 42 points, about 1750 s CPU:
 #   15 min on 2 idle cores; on a machine shared with other work, proportionally longer).
 #   `full = True` runs the grids (on a cluster: `scheduler`). The cells at the end
 #   fit the cost of the run that was made and extrapolate it to the full grids again.
