@@ -164,8 +164,8 @@ class LoopConfig:
     body_variant: Mapping[str, Any] = field(default_factory=dict)
     #: Teacher f = target + N(0, teacher_noise_var_deg2) while learning (SPEC §4).
     teacher_noise_var_deg2: float = 2.0
-    #: A readout NaN, or beyond this (degrees) once it drives the body (F > 0 or learning
-    #: off), stops the run as diverged.
+    #: A readout NaN while learning, or NaN or beyond this (degrees) once it drives the body
+    #: (F > 0), stops the run as diverged.
     max_abs_readout_deg: float = 360.0
 
     def __post_init__(self):
@@ -530,8 +530,10 @@ class ClosedLoop:
             F = mixing[k]
             # the bound applies once the readout acts on the body (F > 0); before that, in the
             # open-loop phase, the untrained readout may be far off and only NaN/inf count
-            bound = cfg.max_abs_readout_deg if (F > 0 or not learn_k) else math.inf
-            if not np.isfinite(y_np).all() or np.abs(y_np).max() > bound:
+            # (while RLS learns); a pure teacher replay (F = 0, no learning) ignores it
+            bound = cfg.max_abs_readout_deg if F > 0 else math.inf
+            if (F > 0 or learn_k) and (not np.isfinite(y_np).all()
+                                       or np.abs(y_np).max() > bound):
                 bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
                 status = "diverged"
                 stopped = (k0 + k + 1) * LOOP_DT_S

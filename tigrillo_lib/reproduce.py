@@ -66,18 +66,29 @@ def stamp_of(notebook: Path, parameters: dict) -> str:
 
 
 def execute(notebook: Path, output: Path, parameters: dict, kernel: str) -> None:
-    """Convert a py:percent notebook and execute it with papermill into ``output``."""
+    """Convert a py:percent notebook and execute it with papermill into ``output``.
+
+    The executed notebook replaces ``output`` only on success; a failed run is kept as
+    ``<output stem>.failed.ipynb`` (with the traceback in its cells) for reading.
+    """
     import jupytext
     import papermill
 
     nb = jupytext.read(notebook)
+    failed = output.with_suffix(".failed.ipynb")
     with tempfile.TemporaryDirectory() as tmpdir, atomic_path(output) as out:
         src = Path(tmpdir) / notebook.with_suffix(".ipynb").name
         jupytext.write(nb, src, fmt="ipynb")
-        papermill.execute_notebook(
-            str(src), str(out), parameters=parameters, kernel_name=kernel,
-            cwd=str(paths.ROOT), progress_bar=False, log_output=False,
-        )
+        try:
+            papermill.execute_notebook(
+                str(src), str(out), parameters=parameters, kernel_name=kernel,
+                cwd=str(paths.ROOT), progress_bar=False, log_output=False,
+            )
+        except BaseException:
+            if out.exists():
+                os.replace(out, failed)
+            raise
+    failed.unlink(missing_ok=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,8 +134,12 @@ def main(argv: list[str] | None = None) -> int:
             execute(nb, output, params, args.kernel)
         except Exception as err:  # report and go on with the other notebooks
             failed.append(nb.name)
+            # papermill's error names the failing cell's exception; the executed notebook
+            # (with the full traceback) is kept beside the others
+            what = (f"{err.ename}: {err.evalue}" if hasattr(err, "ename")
+                    else f"{type(err).__name__}: {err}")
             print(f"[reproduce] {nb.name}: FAILED after {time.perf_counter() - t0:.0f} s: "
-                  f"{type(err).__name__}: {str(err)[-2000:]}", flush=True)
+                  f"{what[:2000]} (see {output.with_suffix('.failed.ipynb')})", flush=True)
             continue
         timings[nb.stem] = round(time.perf_counter() - t0, 1)
         print(f"[reproduce] {nb.name}: done in {timings[nb.stem]:.0f} s", flush=True)
