@@ -39,11 +39,24 @@
 # - The command set at t_k acts on the body during [t_k, t_k + 20 ms) while the network runs
 #   on the sensors read at t_k: one loop step of latency each way, as on the NRP.
 
+# %% [markdown]
+# **Two reservoirs.** Every run is made twice (`experiments.RESERVOIR_PRESETS`):
+# `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
+# unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
+# 0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured with
+# the SPEC's numbers, the membrane noise (free SD ≈ 39 mV against a 15 mV threshold gap)
+# swamps the sensor signal, the effective coupling between populations has spectral radius
+# ≈ 0.04 (no recurrence, no memory), and the monitor state predicts the targets with held-out
+# R² ≈ 0, so FORCE cannot learn from it. The paper's "SD 2" has no unit and it gives no
+# inter-population weight; the tuned values are the ones at which its own claims (sensor
+# populations that "closely reflect the sensor stream", a reservoir with memory) hold.
+
 # %% tags=["parameters"]
 smoke = False
 seed = 0
 gait = "walking"
 n_populations = 300
+reservoir_presets = ["spec", "tuned"]  # experiments.RESERVOIR_PRESETS, each run and compared
 open_loop_s = 40.0
 ramp_s = 40.0
 test_s = 30.0
@@ -62,100 +75,114 @@ import torch
 
 from tigrillo_lib import experiments, io, paths, plots
 from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
 if smoke:  # a small reservoir and short phases: the code path, not the science
     n_populations, open_loop_s, ramp_s, test_s = 30, 4.0, 4.0, 10.0
 
-exp = experiments.GaitExperiment(
-    gait=gait,
-    loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations)),
-    open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-    disturbances=(), sensors_cut_test=False,
-)
-result = experiments.cached_train_and_test(exp, [seed])
-learn, test = result.learning, result.test
-print(result.status, {k: round(v, 1) for k, v in result.timing.items()})
+runs = {}
+for preset in reservoir_presets:
+    exp = experiments.GaitExperiment(
+        gait=gait,
+        loop=LoopConfig(reservoir=experiments.reservoir_preset(preset, n_populations=n_populations)),
+        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
+        disturbances=(), sensors_cut_test=False,
+    )
+    runs[preset] = experiments.cached_train_and_test(exp, [seed])
+    print(preset, runs[preset].status,
+          {k: round(v, 1) for k, v in runs[preset].timing.items()})
 
 # %% [markdown]
 # ## Error and weights during learning
 #
 # The error is the readout (before each update) minus the target, RMS over the four legs and
-# smoothed over one gait cycle; the weight norm is ‖w‖ over all populations and legs.
+# smoothed over one gait cycle; the weight norm is ‖w‖ over all populations and legs. One
+# line per reservoir preset (`experiments.RESERVOIR_PRESETS`: the SPEC's literal numbers, and
+# the tuned deviation).
 
 # %%
-t = learn["time_s"].to_numpy()
-err = learn[[f"readout_{leg}" for leg in plots.LEGS]].to_numpy() - \
-    learn[[f"target_{leg}" for leg in plots.LEGS]].to_numpy()
-rms = np.sqrt((err**2).mean(axis=1))
-cycle = max(1, int(round(50 / 1.44)))
-rms_smooth = pd.Series(rms).rolling(cycle, min_periods=1).mean().to_numpy()
+def leg_error(frame):
+    return (frame[[f"readout_{leg}" for leg in plots.LEGS]].to_numpy()
+            - frame[[f"target_{leg}" for leg in plots.LEGS]].to_numpy())
 
+
+cycle = max(1, int(round(50 / 1.44)))
 fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+first = next(iter(runs.values())).learning
 for ax in axes:
-    plots.shade_phases(ax, learn)
-axes[0].semilogy(t, rms, color="0.6", lw=0.5, label="per step")
-axes[0].semilogy(t, rms_smooth, color="k", lw=1.2, label="one-cycle mean")
-axes[0].set_ylabel("readout − target\nRMS (deg)")
+    plots.shade_phases(ax, first)
+for preset, r in runs.items():
+    t = r.learning["time_s"].to_numpy()
+    rms = np.sqrt((leg_error(r.learning) ** 2).mean(axis=1))
+    axes[0].semilogy(t, pd.Series(rms).rolling(cycle, min_periods=1).mean(), lw=1.2,
+                     label=preset)
+    axes[1].plot(t, r.learning["w_norm"], lw=1.0, label=preset)
+axes[0].set_ylabel("readout − target\nRMS (deg), 1-cycle mean")
 axes[0].legend(fontsize=7, loc="upper right")
-axes[1].plot(t, learn["w_norm"], color="tab:purple")
 axes[1].set_ylabel("‖w‖")
-axes[2].plot(t, learn["F"], color="k")
+axes[1].set_yscale("log")
+axes[2].plot(first["time_s"], first["F"], color="k")
 axes[2].set_ylabel("mixing F")
 axes[2].set_xlabel("time (s)")
 plots.savefig(fig, FIG / "04_learning_error_weights.png")
 
 # %% [markdown]
-# ## The phases: target, readout and command around each transition
+# ## The phases: target, readout and command around each transition, per preset
 
 # %%
-t_end = float(t[-1])
 windows = [("open loop", min(5.0, open_loop_s / 2)), ("start of mixing", open_loop_s + 1.0),
            ("end of mixing", open_loop_s + ramp_s - 3.0)]
-fig, axes = plt.subplots(1, len(windows) + 1, figsize=(11, 2.8), sharey=True)
-for ax, (name, t0) in zip(axes, windows, strict=False):
-    f = learn[(learn["time_s"] >= t0) & (learn["time_s"] < t0 + 2.0)]
-    ax.plot(f["time_s"], f["target_FL"], "k", lw=1.2, label="target")
-    ax.plot(f["time_s"], f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
-    ax.plot(f["time_s"], f["command_FL"], "--", color="0.5", lw=0.8, label="command")
-    ax.set_title(f"{name} (F ≈ {f['F'].mean():.2f})", fontsize=8)
+fig, axes = plt.subplots(len(runs), len(windows) + 1, figsize=(11, 2.6 * len(runs)),
+                         sharey=True, squeeze=False)
+for row, (preset, r) in zip(axes, runs.items(), strict=True):
+    learn, test = r.learning, r.test
+    for ax, (name, t0) in zip(row, windows, strict=False):
+        f = learn[(learn["time_s"] >= t0) & (learn["time_s"] < t0 + 2.0)]
+        ax.plot(f["time_s"], f["target_FL"], "k", lw=1.2, label="target")
+        ax.plot(f["time_s"], f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
+        ax.plot(f["time_s"], f["command_FL"], "--", color="0.5", lw=0.8, label="command")
+        ax.set_title(f"{preset}: {name} (F ≈ {f['F'].mean():.2f})", fontsize=8)
+    f = test[test["time_s"] < test["time_s"].iloc[0] + 2.0] if len(test) else test
+    if len(f):
+        row[-1].plot(f["time_s"], f["target_FL"], "k", lw=1.2, label="target")
+        row[-1].plot(f["time_s"], f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
+    row[-1].set_title(f"{preset}: closed loop (F = 1)", fontsize=8)
+    row[0].set_ylabel("front-left hip (deg)")
+    row[0].set_ylim(-100, 100)
+axes[0, 0].legend(fontsize=7)
+for ax in axes[-1]:
     ax.set_xlabel("time (s)")
-f = test[test["time_s"] < test["time_s"].iloc[0] + 2.0] if len(test) else test
-ax = axes[-1]
-if len(f):
-    ax.plot(f["time_s"], f["target_FL"], "k", lw=1.2, label="target")
-    ax.plot(f["time_s"], f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
-ax.set_title("closed loop (F = 1)", fontsize=8)
-ax.set_xlabel("time (s)")
-axes[0].set_ylabel("front-left hip (deg)")
-axes[0].set_ylim(-100, 100)
-axes[0].legend(fontsize=7)
 plots.savefig(fig, FIG / "04_learning_phases.png")
 
 # %% [markdown]
 # ## Measured
 
 # %%
-def phase_rms(name):
-    m = learn["phase"] == name
-    return float(np.sqrt(np.mean(err[m.to_numpy()] ** 2))) if m.any() else float("nan")
+def phase_rms(r, name):
+    m = (r.learning["phase"] == name).to_numpy()
+    err = leg_error(r.learning)
+    return float(np.sqrt(np.mean(err[m] ** 2))) if m.any() else float("nan")
 
 
-m = result.metrics
-free = m[m["test"] == "free_run"].iloc[0].to_dict() if len(m) else {}
-summary = {
-    "gait": gait, "seed": seed, "n_populations": n_populations, "alpha": exp.loop.rls.alpha,
-    "open_loop_s": open_loop_s, "ramp_s": ramp_s, "test_s": test_s, "smoke": smoke,
-    "status": result.status,
-    "rms_error_deg": {"open_loop": phase_rms("open_loop"), "mixing": phase_rms("mixing"),
-                      "last_5_s_of_learning": float(np.sqrt(np.mean(err[t > t_end - 5] ** 2)))},
-    "w_norm_end": float(learn["w_norm"].iloc[-1]),
-    "free_run": {k: free.get(k) for k in ("freq_target_hz", "freq_readout_hz", "freq_err_rel",
-                                          "nrmse", "phase_err_deg", "distance_m",
-                                          "distance_ratio", "upright_min")},
-    "wall_s": result.timing,
-}
+summary = {"gait": gait, "seed": seed, "n_populations": n_populations, "smoke": smoke,
+           "open_loop_s": open_loop_s, "ramp_s": ramp_s, "test_s": test_s, "runs": {}}
+for preset, r in runs.items():
+    m = r.metrics
+    free = m[m["test"] == "free_run"].iloc[0].to_dict() if len(m) else {}
+    t = r.learning["time_s"].to_numpy()
+    err = leg_error(r.learning)
+    summary["runs"][preset] = {
+        "reservoir": experiments.RESERVOIR_PRESETS[preset], "alpha": r.experiment.loop.rls.alpha,
+        "status": r.status,
+        "rms_error_deg": {"open_loop": phase_rms(r, "open_loop"), "mixing": phase_rms(r, "mixing"),
+                          "last_5_s_of_learning": float(np.sqrt(np.mean(err[t > t[-1] - 5] ** 2)))},
+        "w_norm_end": float(r.learning["w_norm"].iloc[-1]),
+        "free_run": {k: free.get(k) for k in ("freq_target_hz", "freq_readout_hz", "freq_err_rel",
+                                              "nrmse", "phase_err_deg", "distance_m",
+                                              "open_loop_distance_m", "distance_ratio",
+                                              "upright_min")},
+        "wall_s": r.timing,
+    }
 io.write_json(RES / "04_force_learning.json", summary)
-pd.Series({**summary["rms_error_deg"], **summary["free_run"]})
+pd.DataFrame({p: {**v["rms_error_deg"], **v["free_run"]} for p, v in summary["runs"].items()})

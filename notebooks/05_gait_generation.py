@@ -33,12 +33,25 @@
 # Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
+# %% [markdown]
+# **Two reservoirs.** Every run is made twice (`experiments.RESERVOIR_PRESETS`):
+# `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
+# unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
+# 0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured with
+# the SPEC's numbers, the membrane noise (free SD ≈ 39 mV against a 15 mV threshold gap)
+# swamps the sensor signal, the effective coupling between populations has spectral radius
+# ≈ 0.04 (no recurrence, no memory), and the monitor state predicts the targets with held-out
+# R² ≈ 0, so FORCE cannot learn from it. The paper's "SD 2" has no unit and it gives no
+# inter-population weight; the tuned values are the ones at which its own claims (sensor
+# populations that "closely reflect the sensor stream", a reservoir with memory) hold.
+
 # %% tags=["parameters"]
 smoke = False
 seed = 0
 n_seeds = 5
 gaits_to_run = ["walking", "bounding"]
 n_populations = 300
+reservoir_presets = ["spec", "tuned"]  # experiments.RESERVOIR_PRESETS
 open_loop_s = 40.0
 ramp_s = 40.0
 test_s = 30.0
@@ -57,7 +70,6 @@ import torch
 
 from tigrillo_lib import experiments, io, metrics, paths, plots
 from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -65,18 +77,22 @@ if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
 seeds = [seed + i for i in range(n_seeds)]
 
-results = {}
-for g in gaits_to_run:
-    exp = experiments.GaitExperiment(
-        gait=g, loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations)),
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        disturbances=(
-            {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
-            {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
-        ),
-    )
-    results[g] = experiments.cached_train_and_test(exp, seeds)
-    print(g, results[g].status, f"learning wall {results[g].timing['learning_wall_s']:.0f} s")
+results = {}  # "<preset>_<gait>" -> GaitResult
+for preset in reservoir_presets:
+    for g in gaits_to_run:
+        exp = experiments.GaitExperiment(
+            gait=g, loop=LoopConfig(reservoir=experiments.reservoir_preset(
+                preset, n_populations=n_populations)),
+            open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
+            disturbances=(
+                {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+                {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
+            ),
+        )
+        key = f"{preset}_{g}"
+        results[key] = r = experiments.cached_train_and_test(exp, seeds)
+        r.metrics["reservoir"] = preset
+        print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
 # %% [markdown]
@@ -99,9 +115,10 @@ for g, r in results.items():
 
 # %%
 free = metrics_all[metrics_all["test"] == "free_run"].copy()
+groups = list(results)
 if len(free):
     free["passes"] = experiments.passes(free)
-cols = ["gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
+cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
         "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio", "upright_min",
         "passes"]
 free[[c for c in cols if c in free]]
@@ -112,11 +129,12 @@ crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments
         ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
 for ax, (col, thr, op) in zip(axes, crit, strict=True):
-    for i, g in enumerate(gaits_to_run):
-        v = free.loc[free["gait"] == g, col].to_numpy(dtype=float)
+    for i, key in enumerate(groups):
+        pre, g = key.split("_", 1)
+        v = free.loc[(free["gait"] == g) & (free["reservoir"] == pre), col].to_numpy(dtype=float)
         ax.scatter(np.full(len(v), i) + np.linspace(-0.1, 0.1, len(v)), v, s=14)
     ax.axhline(thr, color="k", ls="--", lw=0.8)
-    ax.set_xticks(range(len(gaits_to_run)), gaits_to_run)
+    ax.set_xticks(range(len(groups)), [k.replace("_", "\n") for k in groups], fontsize=7)
     ax.set_title(f"{col} (pass {op} {thr:g})", fontsize=8)
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
@@ -154,7 +172,7 @@ axes[0, 0].legend(fontsize=7)
 plots.savefig(fig, FIG / "05_disturbances.png")
 
 rec = metrics_all[metrics_all["test"].isin(["push", "flip"])]
-rec[[c for c in ["gait", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
+rec[[c for c in ["reservoir", "gait", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
                  "upright_end"] if c in rec]]
 
 # %% [markdown]
@@ -162,7 +180,7 @@ rec[[c for c in ["gait", "seed", "test", "status", "cycles_to_recover", "recover
 
 # %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
-cut[[c for c in ["gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
+cut[[c for c in ["reservoir", "gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
                  "phase_err_deg", "distance_ratio"] if c in cut]]
 
 # %% [markdown]
@@ -176,16 +194,19 @@ thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
               "cycles_to_recover": ("<=", 5.0)}
 keep = ["freq_err_rel", "nrmse", "distance_ratio", "phase_err_deg", "cycles_to_recover"]
 summary = metrics.summarise_over_seeds(
-    metrics_all, metrics=[k for k in keep if k in metrics_all], by=["gait", "test"],
+    metrics_all, metrics=[k for k in keep if k in metrics_all], by=["reservoir", "gait", "test"],
     thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
+    "reservoir_presets": {p: experiments.RESERVOIR_PRESETS[p] for p in reservoir_presets},
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
-    "free_run_pass": {g: int(free.loc[free["gait"] == g, "passes"].sum()) if len(free) else 0
-                      for g in gaits_to_run},
-    "wall_s": {g: r.timing for g, r in results.items()},
+    "free_run_pass": {
+        k: int(free.loc[(free["reservoir"] == k.split("_", 1)[0])
+                        & (free["gait"] == k.split("_", 1)[1]), "passes"].sum())
+        if len(free) else 0 for k in groups},
+    "wall_s": {k: r.timing for k, r in results.items()},
 }
 io.write_json(RES / "05_gait_generation.json", out)
 summary

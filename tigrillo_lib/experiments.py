@@ -51,6 +51,7 @@ from .loop import (
     schedule_arrays,
     steps,
 )
+from .snn.reservoir import ReservoirConfig
 
 FS_HZ = 1.0 / LOOP_DT_S
 LEG_COLS = ("FL", "FR", "HL", "HR")
@@ -60,6 +61,34 @@ NRMSE_MAX = 0.35
 DISTANCE_RATIO_MIN = 0.6
 PHASE_TOL_DEG = 30.0
 UPRIGHT_MIN = math.cos(math.radians(60.0))  # fallen: torso z axis more than 60° from vertical
+
+
+#: Reservoir settings the notebooks compare (each a documented choice):
+#:
+#: - ``"spec"``: SPEC §3 literally: noise SD 2 nA on every neuron redrawn every 1 ms, sensor DC
+#:   0.04 nA per unit, inter-population synapses of w_res nA (w_res at spectral radius 1.15,
+#:   about 65 pA each). Measured (notebooks 04-05 and 08): the free
+#:   membrane noise (SD ~39 mV against a 15 mV threshold gap) swamps the sensor signal (sensor
+#:   population rate R^2 on its DC 0.005-0.24), the effective rate coupling has spectral
+#:   radius ~0.04 (no recurrence, no memory), and the monitor state predicts the targets with
+#:   held-out R^2 ~0. FORCE cannot learn from it.
+#: - ``"tuned"``: noise SD 0.2 nA (the paper's "SD 2" read as 0.2 nA: the level at which its
+#:   own claims hold, sensor populations that "closely reflect the sensor stream"), sensor DC
+#:   0.4 nA per unit, and inter-population synapses of 10 w_res nA (the paper gives no weight
+#:   scale; x10 brings the effective coupling radius to ~0.5, so the 100 ms delays hold a
+#:   memory). Everything else as SPEC. Not the paper's numbers: a deviation, stated as such.
+RESERVOIR_PRESETS: dict[str, dict[str, float]] = {
+    "spec": {},
+    "tuned": {"noise_sd_pA": 200.0, "sensor_dc_pA_per_unit": 400.0,
+              "inter_weight_pA_per_unit": 10000.0},
+}
+
+
+def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
+    """A :data:`RESERVOIR_PRESETS` entry as a ``ReservoirConfig``, with field overrides."""
+    if name not in RESERVOIR_PRESETS:
+        raise ValueError(f"reservoir preset = {name!r}; allowed: {sorted(RESERVOIR_PRESETS)}")
+    return ReservoirConfig(**{**RESERVOIR_PRESETS[name], **overrides})
 
 
 @dataclass(frozen=True)
