@@ -192,8 +192,12 @@ over
 # ## Metrics file and budget
 #
 # The full run (300 × 40, 3 seeds in one batch, 200 s learning + 90 s test = 290 s simulated)
-# was estimated with `python -m tigrillo_lib.bench control --populations 300 --neurons 40
-# --batch 3`; the measured wall time of this run is written beside the metrics.
+# was measured on 2026-12-13 on the shared 2-core machine at load average 7-11: learning
+# 1370 s wall (network 996 s, RLS 335 s), test 448 s, 31 min in all (a stand-in walking gait,
+# data/gaits/ not yet written). On an idle machine expect roughly a third to a quarter of
+# that (≈ 8-10 min); `python -m tigrillo_lib.bench control --populations 300 --neurons 40
+# --batch 3` measures it. Smoke: 31 s wall at load 8.5 (10 s CPU). The measured wall time of
+# this run is written beside the metrics.
 
 # %%
 out = {
