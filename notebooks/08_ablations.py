@@ -132,7 +132,7 @@ print(f"smoke={smoke} full={full} seeds={seeds} durations {open_loop_s}+{ramp_s}
 # The big points go first (the pool then finishes evenly).
 
 # %%
-BASE = {"alpha": 50.0, "inter_delay": "100ms", "noise_on": "all"}
+BASE = {"alpha": 50.0, "inter_delay": "100ms", "noise_on": "all", "reservoir": "tuned"}
 groups: dict[str, list[dict]] = {"size": [], "alpha": [], "variants": []}
 for P in populations:
     for n in neurons_per_population:
@@ -142,12 +142,14 @@ for a in alphas:
     groups["alpha"] += [{"n_populations": alpha_size[0], "neurons_per_population": alpha_size[1],
                          **BASE, "alpha": float(a), "seed": s} for s in seeds]
 VARIANTS = {"baseline": {}, "delays 1-10 ms": {"inter_delay": "1-10ms"},
-            "noise exc + sensors": {"noise_on": "excitatory_and_sensors"}}
+            "noise exc + sensors": {"noise_on": "excitatory_and_sensors"},
+            "SPEC literal reservoir": {"reservoir": "spec"}}
 for v in VARIANTS.values():
     groups["variants"] += [{"n_populations": variant_size[0],
                             "neurons_per_population": variant_size[1], **BASE, **v, "seed": s}
                            for s in seeds]
-FIELDS = ["n_populations", "neurons_per_population", "alpha", "inter_delay", "noise_on", "seed"]
+FIELDS = ["n_populations", "neurons_per_population", "alpha", "inter_delay", "noise_on",
+          "reservoir", "seed"]
 unique = list({tuple(p[f] for f in FIELDS): p for g in groups.values() for p in g}.values())
 unique.sort(key=lambda p: -p["n_populations"] * (p["neurons_per_population"] + 20))
 sweep = sweeps.Sweep(ablations.run_point, base, points=unique, name="ablations",
@@ -414,7 +416,7 @@ if len(ok) >= 3 and ok["n_neurons"].nunique() >= 2:
         return float((a_fit + k_fit * P * n) * full_sim_s / sim_s)
 
     full_sizes = [(P, n) for P in (50, 100, 200, 300, 600) for n in (10, 20, 40, 100)]
-    full_pts = full_sizes + [(300, 40)] * (4 + 2)  # + the other four alphas, + two variants
+    full_pts = full_sizes + [(300, 40)] * (4 + 3)  # + the other four alphas, + three variants
     cores = os.cpu_count() or 1
     core_s = 3 * sum(est(P, n) for P, n in full_pts)
     estimate = {"model": {"a_cpu_s": float(a_fit), "k_cpu_s_per_neuron": float(k_fit),

@@ -14,7 +14,7 @@ SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_
                                                   neurons_per_input=8))
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                       po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
 
 
 @pytest.fixture(scope="module")

@@ -11,11 +11,11 @@ from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 SMALL = ReservoirConfig(n_populations=18, neurons_per_population=10, neurons_per_input=8)
 CFG = loop.LoopConfig(reservoir=SMALL)
-# (not Table 1's midpoint: with equal duties its phase offsets sit exactly on the coupled
-# oscillators' splay equilibrium, where all four legs stay in phase)
+# (not the textbook offsets 180/270/90: from the code's start phi = pi d they sit exactly on an
+# equilibrium of the coupled oscillators where FL = FR and HL = HR forever, whatever the duties)
 GAIT = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                      duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                     po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+                     po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
 TARGETS = cpg.targets(GAIT, 12.0, rate="50hz")[0]
 
 

@@ -39,7 +39,7 @@ from typing import Any
 from . import experiments
 from .force import RLSConfig
 from .loop import LoopConfig
-from .snn.reservoir import NOISE_TARGETS, ReservoirConfig
+from .snn.reservoir import NOISE_TARGETS
 
 _LEGS = ("FL", "FR", "HL", "HR")
 #: ``AblationPoint.inter_delay`` -> ``ReservoirConfig.inter_delay_ms``.
@@ -96,12 +96,12 @@ class AblationPoint:
     neurons_per_input: int = 32
     #: ``LoopConfig.max_abs_readout_deg`` (the loop's default is 360). 1e6 here, i.e. in
     #: effect only a NaN readout stops a run (the hip command is clipped to the joint range
-    #: anyway), because the loop applies the bound whenever learning is off, also at F = 0:
-    #: the open-loop CPG reference run of ``train_and_test`` is then stopped at its first
-    #: step once the *untrained* readout (0.1 N(0, 1) weights on monitor potentials of
-    #: hundreds of mV) exceeds 360 deg, which it does at 300 populations, and the point
-    #: fails. ``readout_max_abs_deg`` reports how far the free run's readout went.
+    #: anyway), so that a poor controller is measured rather than stopped;
+    #: ``readout_max_abs_deg`` reports how far the free run's readout went.
     max_abs_readout_deg: float = 1e6
+    #: ``experiments.RESERVOIR_PRESETS``: "tuned" (the measured working deviation, the
+    #: ablations' base) or "spec" (SPEC §3 literally, a variant).
+    reservoir: str = "tuned"
 
     def __post_init__(self):
         if not isinstance(self.gait, str) or not self.gait:
@@ -118,6 +118,9 @@ class AblationPoint:
             raise ValueError(f"AblationPoint.noise_on = {self.noise_on!r}; allowed: "
                              f"{list(NOISE_TARGETS)}")
         _number("seed", self.seed, 0, integer=True)
+        if self.reservoir not in experiments.RESERVOIR_PRESETS:
+            raise ValueError(f"AblationPoint.reservoir = {self.reservoir!r}; allowed: "
+                             f"{sorted(experiments.RESERVOIR_PRESETS)}")
         if not (isinstance(self.max_abs_readout_deg, int | float)
                 and math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
             raise ValueError(f"AblationPoint.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
@@ -131,10 +134,11 @@ class AblationPoint:
         self.experiment()  # the gait file and the downstream configs' own checks
 
     def loop_config(self) -> LoopConfig:
-        res = ReservoirConfig(n_populations=self.n_populations,
-                              neurons_per_population=self.neurons_per_population,
-                              inter_delay_ms=INTER_DELAYS[self.inter_delay],
-                              noise_on=self.noise_on, neurons_per_input=self.neurons_per_input)
+        res = experiments.reservoir_preset(
+            self.reservoir, n_populations=self.n_populations,
+            neurons_per_population=self.neurons_per_population,
+            inter_delay_ms=INTER_DELAYS[self.inter_delay], noise_on=self.noise_on,
+            neurons_per_input=self.neurons_per_input)
         return LoopConfig(reservoir=res, rls=RLSConfig(alpha=float(self.alpha)),
                           max_abs_readout_deg=float(self.max_abs_readout_deg))
 
