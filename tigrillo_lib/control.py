@@ -336,8 +336,19 @@ def _check_gait_name(where: str, name: str) -> None:
                          "(files in data/gaits/)")
 
 
+class _Mixing:
+    """The learning schedule shared by both experiments (fields open_loop_s, ramp_s, f_max,
+    loop); the tests come after it, so its closed-loop phase is empty."""
+
+    @property
+    def mixing(self) -> force.MixingSchedule:
+        return force.MixingSchedule(open_loop_s=self.open_loop_s, ramp_s=self.ramp_s,
+                                    f_max=self.f_max, test_s=0.0,
+                                    teacher_noise_var_deg2=self.loop.teacher_noise_var_deg2)
+
+
 @dataclass(frozen=True)
-class SpeedControlExperiment:
+class SpeedControlExperiment(_Mixing):
     """Speed control (paper §3.2); durations in seconds, control values in units of the
     control population's DC (``loop.reservoir.control_dc_pA_per_unit`` pA per unit)."""
 
@@ -393,12 +404,6 @@ class SpeedControlExperiment:
     @property
     def trained_range(self) -> tuple[float, float]:
         return float(min(self.train_levels)), float(max(self.train_levels))
-
-    @property
-    def mixing(self) -> force.MixingSchedule:
-        return force.MixingSchedule(open_loop_s=self.open_loop_s, ramp_s=self.ramp_s,
-                                    f_max=self.f_max, test_s=0.0,
-                                    teacher_noise_var_deg2=self.loop.teacher_noise_var_deg2)
 
     def train_schedule(self) -> ControlSchedule:
         n_sweeps = int(round(self.learning_s / (len(self.train_levels) * self.block_s)))
@@ -575,7 +580,7 @@ def cached_speed_control(exp: SpeedControlExperiment, seeds: Sequence[int],
 
 
 @dataclass(frozen=True)
-class GaitTransitionExperiment:
+class GaitTransitionExperiment(_Mixing):
     """Gait transition (paper §3.3): the control value chooses the gait."""
 
     gaits: tuple[str, str] = ("walking", "bounding")
@@ -644,12 +649,6 @@ class GaitTransitionExperiment:
     @property
     def trained_range(self) -> tuple[float, float]:
         return float(min(self.control_values)), float(max(self.control_values))
-
-    @property
-    def mixing(self) -> force.MixingSchedule:
-        return force.MixingSchedule(open_loop_s=self.open_loop_s, ramp_s=self.ramp_s,
-                                    f_max=self.f_max, test_s=0.0,
-                                    teacher_noise_var_deg2=self.loop.teacher_noise_var_deg2)
 
     def train_schedule(self) -> ControlSchedule:
         """Alternating blocks, ending on the test's first gait (the test then continues it)."""
