@@ -470,8 +470,7 @@ def speed_control(exp: SpeedControlExperiment, seeds: Sequence[int], *, progress
     state, tr_l = loop.run(state, tg[: n_learn + 1], F, learn, control=_batch_control(train, B),
                            phase_names=phase, progress="speed control: learning" if progress else False)
     status = {"learning": tr_l.status}
-    timing = {"learning_wall_s": sum(tr_l.timing[:4]),
-              **{f"learning_{k}": v for k, v in tr_l.timing._asdict().items()}}
+    timing = tr_l.timing.as_dict("learning")
     learning = _tagged(tr_l.frame, train, exp.trained_range)
     test_frame = pd.DataFrame()
     rows: list[dict] = []
@@ -779,8 +778,7 @@ def gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int], *, prog
     state, tr_l = loop.run(state, tg[: n_learn + 1], F, learn, control=_batch_control(train, B),
                            phase_names=phase, progress="gait transition: learning" if progress else False)
     status = {"learning": tr_l.status}
-    timing = {"learning_wall_s": sum(tr_l.timing[:4]),
-              **{f"learning_{k}": v for k, v in tr_l.timing._asdict().items()}}
+    timing = tr_l.timing.as_dict("learning")
     learning = _tagged(tr_l.frame, train, exp.trained_range)
     # the gaits' own FL-FR and frequency, measured on their targets (30 s, after 2 s)
     ref_fl_fr, ref_f = {}, {}

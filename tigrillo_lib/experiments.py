@@ -236,8 +236,7 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
                                phase_names=phase[:n_learn],
                                progress=f"{exp.gait}: learning" if progress else False)
     status = {"learning": tr_learn.status}
-    timing = {"learning_wall_s": sum(tr_learn.timing[:4]),
-              **{f"learning_{k}": v for k, v in tr_learn.timing._asdict().items()}}
+    timing = tr_learn.timing.as_dict("learning")
     tests: dict[str, pd.DataFrame] = {}
     rows: list[dict] = []
     test_targets = targets[n_learn: n_learn + steps(exp.test_s) + 1]

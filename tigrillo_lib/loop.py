@@ -241,6 +241,11 @@ class Timing(NamedTuple):
     other_s: float
     steps: int
 
+    def as_dict(self, prefix: str) -> dict[str, float]:
+        """``{prefix}_wall_s`` (the four parts summed) and every field as ``{prefix}_{field}``."""
+        return {f"{prefix}_wall_s": sum(self[:4]),
+                **{f"{prefix}_{k}": v for k, v in self._asdict().items()}}
+
 
 @dataclass
 class Trace:
