@@ -349,5 +349,7 @@ void run_window(KERNEL_ARGS, torch::Tensor seg) {
 }
 
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
-  m.def("run_window", &run_window, "advance a batch of reservoir networks by n_steps (in place)");
+  // The GIL is released: the closed loop steps the bodies on another thread meanwhile.
+  m.def("run_window", &run_window, "advance a batch of reservoir networks by n_steps (in place)",
+        py::call_guard<py::gil_scoped_release>());
 }
