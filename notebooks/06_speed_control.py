@@ -24,12 +24,21 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
+# - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05), both run:
+#   `spec`, SPEC §3's numbers literally (noise SD 2 nA, sensor DC 40 pA per unit,
+#   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
+#   0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). With the
+#   SPEC's numbers the monitors carry no information about the inputs (held-out R² ≈ 0; the
+#   2 nA noise swamps the 40 pA per unit DC), so `spec` is shown as the comparison.
 # - **Control input.** One extra input population (32 excitatory neurons, wired like a sensor
 #   population: p 0.1 to every reservoir excitatory population, weights N(0, 1) nA), driven
-#   by a DC of 40 pA per unit of the control value (`control_dc_pA_per_unit`, the sensors'
-#   scale), plus the same noise as every neuron.
-# - **Levels.** Control values 0, 1, 2, 3, 4 (0-160 pA, the range of the processed knee
-#   sensors' DC) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (1.01-1.87 Hz, a
+#   by a DC of `control_dc_pA_per_unit` per unit of the control value, plus the same noise as
+#   every neuron. The control DC is the preset's sensor DC (`control.control_reservoir`): the
+#   population is wired and noised like a sensor population, so a control unit must carry a
+#   sensor unit's current to be as visible; 40 pA per unit with `spec`, 400 pA per unit with
+#   `tuned` (left at 40 pA it would be a tenth of the tuned sensors' signal).
+# - **Levels.** Control values 0, 1, 2, 3, 4 (0-4 sensor units, the range of the processed
+#   knee sensors' values) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (1.01-1.87 Hz, a
 #   factor 1.86 centred on the paper's frequency; linear in the control value).
 # - **Training.** A rising staircase, 10 s per level, repeated: 4 sweeps of 50 s = 200 s
 #   (paper's total). Split: 100 s open loop (F = 0, RLS on) then 100 s of mixing (F 0 → 0.95,
@@ -46,7 +55,8 @@
 #   the forward torso speed, against the map's frequency at that value (interpolated for
 #   unseen values). Per seed: linear fits (slope, R², monotonic) of frequency and of speed
 #   against the control value; the largest relative frequency error on trained levels
-#   (criterion ≤ 5 %) and unseen ones (≤ 10 %).
+#   (criterion ≤ 5 %) and unseen ones (≤ 10 %); `works`: frequency monotonic and rising
+#   with R² ≥ 0.9, and both error criteria met (issue 6).
 #
 # Budget: see the last cell (measured wall time of this run, and the estimate for the full
 # 300 × 40, 3-seed run on an idle 2-core machine).
@@ -56,6 +66,7 @@ smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
 gait = "walking"
+reservoir_presets = ["spec", "tuned"]  # experiments.RESERVOIR_PRESETS, each run and compared
 n_populations = 300
 neurons_per_population = 40
 block_s = 10.0
@@ -78,9 +89,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import control, io, metrics, paths, plots
-from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib import control, experiments, io, metrics, paths, plots
 
 torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)
@@ -92,30 +101,34 @@ if smoke:
     block_s, open_loop_s, ramp_s, test_level_s, settle_s = 1.0, 5.0, 5.0, 4.0, 1.0
     test_levels = (0.0, 1.5, 2.0, 4.0, 5.0)  # 5.0: beyond the trained range, flagged
 seeds = [seed + i for i in range(n_seeds)]
-exp = control.SpeedControlExperiment(
-    gait=gait,
-    loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations,
-                                              neurons_per_population=neurons_per_population,
-                                              n_control=1)),
-    block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_levels=test_levels,
-    test_level_s=test_level_s, settle_s=settle_s)
-t0 = time.perf_counter()
-res = control.cached_speed_control(exp, seeds)
-wall_s = time.perf_counter() - t0
-print(res.status, f"{wall_s:.0f} s (0 if cached)", res.timing)
+runs, wall_s = {}, {}  # preset -> SpeedControlResult, notebook wall time
+for preset in reservoir_presets:
+    exp = control.SpeedControlExperiment(
+        gait=gait, loop=control.control_loop(preset, n_populations, neurons_per_population),
+        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_levels=test_levels,
+        test_level_s=test_level_s, settle_s=settle_s)
+    t0 = time.perf_counter()
+    runs[preset] = res = control.cached_speed_control(exp, seeds)
+    wall_s[preset] = time.perf_counter() - t0
+    for df in (res.levels, res.summary):
+        df.insert(0, "reservoir", preset)
+    print(preset, res.status, f"{wall_s[preset]:.0f} s (0 if cached)", res.timing)
+lv = pd.concat([r.levels for r in runs.values()], ignore_index=True)
+summ = pd.concat([r.summary for r in runs.values()], ignore_index=True)
 
 # %% [markdown]
 # ## The paper's figure: frequency under a changing control input
 #
-# Seed 0, free-running test: the control value (top), the FL target and readout (middle;
-# the target is the CPG at the map's frequency, only shown, not fed), and the produced
-# frequency per level window against the map (bottom).
+# Seed 0, free-running test, one figure per reservoir: the control value (top), the FL
+# target and readout (middle; the target is the CPG at the map's frequency, only shown, not
+# fed), and the produced frequency per level window against the map (bottom).
 
 # %%
-lv = res.levels
-if res.test.empty:
-    print("no test run:", res.status)
-else:
+for preset, res in runs.items():
+    exp = res.experiment
+    if res.test.empty:
+        print(preset, "no test run:", res.status)
+        continue
     f = res.test[res.test["learner"] == 0]
     t = f["time_s"].to_numpy() - f["time_s"].iloc[0] + 0.02
     fig, ax = plt.subplots(3, 1, figsize=(10, 5.5), sharex=True,
@@ -131,7 +144,7 @@ else:
     ax[1].plot(t, f["readout_FL"], color=plots.LEG_COLORS["FL"], lw=0.9, label="readout FL")
     ax[1].set_ylabel("hip (deg)")
     ax[1].legend(fontsize=7, loc="upper right")
-    l0 = lv[lv["seed"] == seeds[0]]
+    l0 = res.levels[res.levels["seed"] == seeds[0]]
     starts = exp.test_schedule().boundaries_s
     for _, r in l0.iterrows():
         k = int(r["level"])
@@ -140,34 +153,39 @@ else:
         ax[2].hlines(r["freq_readout_hz"], a, b, color=plots.LEG_COLORS["FL"], lw=2)
     ax[2].set_ylabel("frequency (Hz)")
     ax[2].set_xlabel("time in the free-running test (s)")
-    ax[2].set_title("grey: the trained map; colour: produced (FL readout FFT peak)", fontsize=8)
-    plots.savefig(fig, FIG / "06_speed_control_test.png")
+    ax[2].set_title(f"{preset} reservoir. grey: the trained map; colour: produced (FL readout "
+                    "FFT peak)", fontsize=8)
+    plots.savefig(fig, FIG / f"06_speed_control_test_{preset}.png")
 
 # %% [markdown]
 # ## Produced frequency and robot speed against the control value (all seeds)
 
 # %%
-summ = res.summary
 if len(lv):
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
-    xs = np.linspace(lv["control"].min(), lv["control"].max(), 50)
-    ax[0].plot(xs, exp.frequency_for(xs), color="0.5", lw=3, alpha=0.5, label="trained map")
-    for s in seeds:
-        d = lv[lv["seed"] == s]
-        row = summ[summ["seed"] == s].iloc[0]
-        for j, (col, name) in enumerate((("freq_readout_hz", "freq"), ("speed_mps", "speed"))):
-            for trained, mk in ((True, "o"), (False, "^")):
-                dd = d[d["trained"] == trained]
-                ax[j].scatter(dd["control"], dd[col], marker=mk, s=22,
-                              label=f"seed {s} {'trained' if trained else 'unseen'}")
-            if np.isfinite(row.get(f"{name}_slope", np.nan)):
-                ax[j].plot(xs, row[f"{name}_slope"] * xs + row[f"{name}_intercept"], lw=0.8,
-                           ls="--", label=f"seed {s} fit R²={row[f'{name}_r2']:.2f}")
-    ax[0].set_ylabel("produced frequency (Hz)")
-    ax[1].set_ylabel("forward speed (m/s)")
-    for a in ax:
-        a.set_xlabel("control value (units of 40 pA)")
-        a.legend(fontsize=6)
+    fig, ax = plt.subplots(len(runs), 2, figsize=(10, 3.4 * len(runs)), squeeze=False)
+    for i, (preset, res) in enumerate(runs.items()):
+        exp, d_all, s_all = res.experiment, res.levels, res.summary
+        if d_all.empty:
+            continue
+        xs = np.linspace(d_all["control"].min(), d_all["control"].max(), 50)
+        ax[i, 0].plot(xs, exp.frequency_for(xs), color="0.5", lw=3, alpha=0.5, label="trained map")
+        for s in seeds:
+            d = d_all[d_all["seed"] == s]
+            row = s_all[s_all["seed"] == s].iloc[0]
+            for j, (col, name) in enumerate((("freq_readout_hz", "freq"), ("speed_mps", "speed"))):
+                for trained, mk in ((True, "o"), (False, "^")):
+                    dd = d[d["trained"] == trained]
+                    ax[i, j].scatter(dd["control"], dd[col], marker=mk, s=22,
+                                     label=f"seed {s} {'trained' if trained else 'unseen'}")
+                if np.isfinite(row.get(f"{name}_slope", np.nan)):
+                    ax[i, j].plot(xs, row[f"{name}_slope"] * xs + row[f"{name}_intercept"],
+                                  lw=0.8, ls="--", label=f"seed {s} fit R²={row[f'{name}_r2']:.2f}")
+        ax[i, 0].set_ylabel(f"{preset}: produced frequency (Hz)", fontsize=8)
+        ax[i, 1].set_ylabel(f"{preset}: forward speed (m/s)", fontsize=8)
+        dc = exp.loop.reservoir.control_dc_pA_per_unit
+        for a in ax[i]:
+            a.set_xlabel(f"control value (units of {dc:g} pA)")
+            a.legend(fontsize=6)
     plots.savefig(fig, FIG / "06_speed_control_curves.png")
 lv
 
@@ -180,39 +198,46 @@ summ
 # %%
 keep = ["freq_slope", "freq_r2", "speed_slope", "speed_r2", "trained_max_err_rel",
         "unseen_max_err_rel"]
-over = (metrics.summarise_over_seeds(summ, metrics=[k for k in keep if k in summ])
+over = (metrics.summarise_over_seeds(summ, metrics=[k for k in keep if k in summ],
+                                     by=["reservoir"])
         if len(lv) else pd.DataFrame())
-counts = {k: int(summ[k].sum()) for k in ("freq_monotonic", "speed_monotonic",
-                                          "trained_within_tol", "unseen_within_tol", "works",
-                                          "upright") if k in summ}
-print("seeds meeting each criterion:", counts, "of", len(seeds))
+counts = {preset: {k: int(r.summary[k].sum()) for k in (
+    "freq_monotonic", "speed_monotonic", "trained_within_tol", "unseen_within_tol", "works",
+    "upright") if k in r.summary} for preset, r in runs.items()}
+print("seeds meeting each criterion, of", len(seeds), ":", counts)
 over
 
 # %% [markdown]
 # ## Metrics file and budget
 #
 # The full run (300 × 40, 3 seeds in one batch, 200 s learning + 90 s test = 290 s simulated)
-# was measured on 2026-12-13 on the shared 2-core machine at load average 7-11: learning
-# 1370 s wall (network 996 s, RLS 335 s), test 448 s, 31 min in all (a stand-in walking gait,
-# data/gaits/ not yet written). On an idle machine expect roughly a third to a quarter of
-# that (≈ 8-10 min); `python -m tigrillo_lib.bench control --populations 300 --neurons 40
-# --batch 3` measures it. Smoke: 31 s wall at load 8.5 (10 s CPU). The measured wall time of
-# this run is written beside the metrics.
+# was measured on 2026-12-13 on the shared 2-core machine at load average 7-11 (SPEC
+# reservoir, before the kernel's GIL release): learning 1370 s wall (network 996 s, RLS
+# 335 s), test 448 s, 31 min in all. Both presets cost the same per step (only numbers
+# differ), so this notebook's full run is about twice that. `python -m tigrillo_lib.bench
+# control --populations 300 --neurons 40 --batch 3` measures the learning's cost. Smoke: 31 s
+# wall at load 8.5 (10 s CPU) for one preset. The measured wall time of this run is written
+# beside the metrics.
 
 # %%
+first = next(iter(runs.values())).experiment
 out = {
     "smoke": smoke, "seeds": seeds, "gait": gait,
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
+    "reservoir_presets": {p: {**experiments.RESERVOIR_PRESETS[p], "control_dc_pA_per_unit":
+                              runs[p].experiment.loop.reservoir.control_dc_pA_per_unit}
+                          for p in runs},
     "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
                     "test_level": test_level_s, "settle": settle_s},
-    "train_levels": list(exp.train_levels), "train_frequencies_hz": list(exp.train_frequencies_hz),
-    "test_levels": list(exp.test_levels),
+    "train_levels": list(first.train_levels),
+    "train_frequencies_hz": list(first.train_frequencies_hz),
+    "test_levels": list(first.test_levels),
     "criteria": {"trained_tol_rel": control.TRAINED_TOL_REL, "unseen_tol_rel": control.UNSEEN_TOL_REL},
-    "status": res.status,
+    "status": {p: r.status for p, r in runs.items()},
     "per_level": lv.replace({np.nan: None}).to_dict(orient="records"),
     "per_seed": summ.replace({np.nan: None}).to_dict(orient="records"),
     "over_seeds": over.replace({np.nan: None}).to_dict(orient="records"),
     "seeds_meeting": counts,
-    "timing": res.timing, "notebook_wall_s": wall_s,
+    "timing": {p: r.timing for p, r in runs.items()}, "notebook_wall_s": wall_s,
 }
 io.write_json(RES / "06_speed_control.json", out)

@@ -25,10 +25,19 @@
 # What `control.gait_transition` does, and the choices (none of them is in the paper):
 #
 # - **Reservoir.** 600 populations × 100 neurons (paper; the experiment's config default),
-#   one control-input population wired like a sensor population, DC 40 pA per unit.
-# - **Control values.** Walking 0, bounding 4 (0 / 160 pA, the range of the processed knee
-#   sensors' DC). The brief's example was 0 / 1; 1 unit is only 40 pA against the 2 nA noise
-#   on every neuron, so we use the sensors' scale. A config field (`control_values`).
+#   one control-input population wired like a sensor population, its DC per unit the
+#   preset's sensor DC (`control.control_reservoir`: wired and noised like a sensor
+#   population, a control unit must carry a sensor unit's current to be as visible).
+# - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-06), both run:
+#   `spec`, SPEC §3 literally (noise SD 2 nA, sensor and control DC 40 pA per unit,
+#   inter-population synapses of w_res nA), whose monitors carry no information about the
+#   inputs (held-out R² ≈ 0), shown as the comparison; and `tuned`, the stated deviation
+#   (noise SD 0.2 nA, sensor and control DC 0.4 nA per unit, inter-population synapses of
+#   10·w_res nA).
+# - **Control values.** Walking 0, bounding 4 (0-4 sensor units, the range of the processed
+#   knee sensors' values). The brief's example was 0 / 1; with `spec` 1 unit is only 40 pA
+#   against the 2 nA noise on every neuron, so we use the sensors' range. A config field
+#   (`control_values`).
 # - **Training.** Alternating blocks of 20 s, ten in all (200 s, paper), ending on walking
 #   so that the test's first segment continues the last trained gait. Split: 100 s open loop
 #   then 100 s mixing (F 0 → 0.95), so both gaits are seen in both phases.
@@ -52,6 +61,7 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
+reservoir_presets = ["tuned", "spec"]  # experiments.RESERVOIR_PRESETS, each run and compared
 n_populations = 600
 neurons_per_population = 100
 block_s = 20.0
@@ -74,8 +84,6 @@ import pandas as pd
 import torch
 
 from tigrillo_lib import control, experiments, io, metrics, paths, plots
-from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)
@@ -85,33 +93,40 @@ if smoke:
     n_seeds, n_populations, neurons_per_population = 1, 18, 10
     block_s, open_loop_s, ramp_s, test_segment_s = 2.0, 4.0, 4.0, 5.0
 seeds = [seed + i for i in range(n_seeds)]
-exp = control.GaitTransitionExperiment(
-    loop=LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations,
-                                              neurons_per_population=neurons_per_population,
-                                              n_control=1)),
-    block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
-t0 = time.perf_counter()
-res = control.cached_gait_transition(exp, seeds)
-wall_s = time.perf_counter() - t0
-print(res.status, f"{wall_s:.0f} s (0 if cached)", res.timing)
+runs, wall_s = {}, {}  # preset -> GaitTransitionResult, notebook wall time
+for preset in reservoir_presets:
+    exp = control.GaitTransitionExperiment(
+        loop=control.control_loop(preset, n_populations, neurons_per_population),
+        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
+    t0 = time.perf_counter()
+    runs[preset] = res = control.cached_gait_transition(exp, seeds)
+    wall_s[preset] = time.perf_counter() - t0
+    if len(res.switches):
+        res.switches.insert(0, "reservoir", preset)
+    print(preset, res.status, f"{wall_s[preset]:.0f} s (0 if cached)", res.timing)
 print("target FL-FR of each gait (deg):", res.target_fl_fr_deg)
+sw = pd.concat([r.switches for r in runs.values()], ignore_index=True)
 
 # %% [markdown]
 # ## The paper's figure: gait switching by the control input
 #
-# Seed 0, free-running test: the control value, the four readouts, and the FL-FR phase lag
-# of readout and target in sliding windows, with the ±45° bands around each gait's target.
+# Seed 0, free-running test, one figure per reservoir: the control value, the four readouts,
+# and the FL-FR phase lag of readout and target in sliding windows, with the ±45° bands
+# around each gait's target.
 
 # %%
-if res.test.empty:
-    print("no test run:", res.status)
-else:
+for preset, res in runs.items():
+    exp = res.experiment
+    if res.test.empty:
+        print(preset, "no test run:", res.status)
+        continue
     f = res.test[res.test["learner"] == 0]
     t = f["time_s"].to_numpy() - f["time_s"].iloc[0] + 0.02
     fig, ax = plt.subplots(4, 1, figsize=(10, 7), sharex=True,
                            gridspec_kw={"height_ratios": [0.8, 2, 2, 1.6]})
     ax[0].step(t, f["control_0"], where="post", color="k")
     ax[0].set_ylabel("control")
+    ax[0].set_title(f"{preset} reservoir", fontsize=8)
     plots.leg_lines(ax[1], t, f[[f"target_{leg}" for leg in plots.LEGS]].to_numpy(), lw=0.8)
     ax[1].set_ylabel("target (deg)")
     plots.leg_lines(ax[2], t, f[[f"readout_{leg}" for leg in plots.LEGS]].to_numpy(), lw=0.8)
@@ -134,35 +149,38 @@ else:
     for a in ax:
         for b in exp.test_schedule().boundaries_s[1:-1]:
             a.axvline(b, color="k", lw=0.6, ls=":")
-    plots.savefig(fig, FIG / "07_gait_transition_test.png")
+    plots.savefig(fig, FIG / f"07_gait_transition_test_{preset}.png")
 
 # %% [markdown]
-# ## FL-FR across the switches, every seed
+# ## FL-FR across the switches, every seed and reservoir
 
 # %%
-sw = res.switches
 if len(sw):
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
-    for s in seeds:
-        p = res.phase[(res.phase["seed"] == s) & (res.phase["signal"] == "readout")]
-        ax[0].plot((p["t_start_s"] + p["t_end_s"]) / 2, p["fl_fr_deg"], ".", ms=3,
-                   label=f"seed {s}")  # markers: a line would streak across the 0/360 wrap
-    for b in exp.test_schedule().boundaries_s[1:-1]:
-        ax[0].axvline(b, color="k", lw=0.6, ls=":")
-    ax[0].set_ylim(0, 360)
-    ax[0].set_ylabel("readout FL-FR lag (deg)")
-    ax[0].set_xlabel("window centre, time in test (s)")
-    ax[0].legend(fontsize=7)
-    lab = [f"{r['from'][:4]}→{r['to'][:4]}" for _, r in sw.drop_duplicates("switch").iterrows()]
-    for s in seeds:
-        d = sw[sw["seed"] == s]
-        ax[1].plot(d["switch"] - 0.1, d["before_err_deg"], "o", label=f"seed {s} before")
-        ax[1].plot(d["switch"] + 0.1, d["after_err_deg"], "s", label=f"seed {s} after")
-    ax[1].axhline(exp.phase_tol_deg, color="k", ls="--", lw=0.8)
-    ax[1].set_ylim(0, 180)
-    ax[1].set_xticks(sorted(sw["switch"].unique()), lab)
-    ax[1].set_ylabel("|FL-FR − gait's target| (deg)")
-    ax[1].legend(fontsize=6)
+    fig, ax = plt.subplots(len(runs), 2, figsize=(10, 3.4 * len(runs)), squeeze=False)
+    for i, (preset, res) in enumerate(runs.items()):
+        exp, d_sw = res.experiment, res.switches
+        if d_sw.empty:
+            continue
+        for s in seeds:
+            p = res.phase[(res.phase["seed"] == s) & (res.phase["signal"] == "readout")]
+            ax[i, 0].plot((p["t_start_s"] + p["t_end_s"]) / 2, p["fl_fr_deg"], ".", ms=3,
+                          label=f"seed {s}")  # markers: a line would streak across the 0/360 wrap
+        for b in exp.test_schedule().boundaries_s[1:-1]:
+            ax[i, 0].axvline(b, color="k", lw=0.6, ls=":")
+        ax[i, 0].set_ylim(0, 360)
+        ax[i, 0].set_ylabel(f"{preset}: readout FL-FR lag (deg)", fontsize=8)
+        ax[i, 0].set_xlabel("window centre, time in test (s)")
+        ax[i, 0].legend(fontsize=7)
+        lab = [f"{r['from'][:4]}→{r['to'][:4]}" for _, r in d_sw.drop_duplicates("switch").iterrows()]
+        for s in seeds:
+            d = d_sw[d_sw["seed"] == s]
+            ax[i, 1].plot(d["switch"] - 0.1, d["before_err_deg"], "o", label=f"seed {s} before")
+            ax[i, 1].plot(d["switch"] + 0.1, d["after_err_deg"], "s", label=f"seed {s} after")
+        ax[i, 1].axhline(exp.phase_tol_deg, color="k", ls="--", lw=0.8)
+        ax[i, 1].set_ylim(0, 180)
+        ax[i, 1].set_xticks(sorted(d_sw["switch"].unique()), lab)
+        ax[i, 1].set_ylabel(f"{preset}: |FL-FR − gait's target| (deg)", fontsize=8)
+        ax[i, 1].legend(fontsize=6)
     plots.savefig(fig, FIG / "07_gait_transition_phase.png")
 sw
 
@@ -170,43 +188,61 @@ sw
 # ## Over seeds
 
 # %%
+tol = next(iter(runs.values())).experiment.phase_tol_deg
 keep = ["before_err_deg", "after_err_deg", "cycles_to_switch", "upright_min"]
-over = (metrics.summarise_over_seeds(sw, metrics=keep, by=["switch"],
-                                     thresholds={"after_err_deg": ("<=", exp.phase_tol_deg)})
+over = (metrics.summarise_over_seeds(sw, metrics=keep, by=["reservoir", "switch"],
+                                     thresholds={"after_err_deg": ("<=", tol)})
         if len(sw) else pd.DataFrame())
-counts = {}
-if len(sw):
-    counts = {"switched": int(sw["switched"].sum()),
-              "upright": int((sw["upright_min"] >= experiments.UPRIGHT_MIN).sum()),
-              "switches": int(len(sw))}
-print("switches done / upright, of all (seed, switch):", counts)
+counts, per_seed = {}, []
+for preset, r in runs.items():
+    d = r.switches
+    if len(d):
+        ts = control.transition_summary(d)
+        ts.insert(0, "reservoir", preset)
+        per_seed.append(ts)
+        counts[preset] = {"switched": int(d["switched"].sum()),
+                          "upright": int((d["upright_min"] >= experiments.UPRIGHT_MIN).sum()),
+                          "switches": int(len(d)),
+                          # issue 6: every switch of the seed done within 5 cycles, upright
+                          "seeds_working": int(ts["works"].sum()), "seeds": int(len(ts))}
+per_seed = pd.concat(per_seed, ignore_index=True) if per_seed else pd.DataFrame()
+print("switches done / upright, of all (seed, switch), per reservoir:", counts)
 over
+
+# %%
+per_seed
 
 # %% [markdown]
 # ## Metrics file and budget
 #
 # `python -m tigrillo_lib.bench control` times the 600 × 100 training (a short measured
 # run and its extrapolation to 200 s); the measured wall time of this run is written below.
-# Measured 2026-12-13 on the shared 2-core machine (load average 9-12): 4 s of learning took
-# 70.7 s wall, 15.9 s CPU (one thread: the reservoir kernel gives each thread whole networks),
-# i.e. 200 s of learning ≈ 13 min CPU per seed, about 13 min wall on an idle machine for one
-# seed and ≈ 20-40 min for the default 3 seeds in one batch (two threads), plus 45 s of test
-# (≈ 3 min CPU per seed). At the load seen (≈ 10 on 2 cores) the wall time was 4.4× the CPU
-# time: ≈ 1 h per seed. The issue's target (≤ 5 min for the training) is not met. Smoke: under
-# 90 s wall at load ≤ 5 (20 s CPU); 71 s wall measured at load 11.
+# Measured 2026-12-13 on the shared 2-core machine (load average 9-12), SPEC reservoir,
+# before the kernel's GIL release: 4 s of learning took 70.7 s wall, 15.9 s CPU (one thread:
+# the reservoir kernel gives each thread whole networks), i.e. 200 s of learning ≈ 13 min
+# CPU per seed, plus 45 s of test (≈ 3 min CPU per seed); both presets cost the same per
+# step, so the default run (2 presets × 3 seeds) is ≈ 100 CPU-min, ≈ 50 min wall on an idle
+# 2-core machine. The issue's target (≤ 5 min for the training) is not met. Smoke: under
+# 90 s wall at load ≤ 5 (20 s CPU) per preset.
 
 # %%
+first = next(iter(runs.values())).experiment
 out = {
-    "smoke": smoke, "seeds": seeds, "gaits": list(exp.gaits),
-    "control_values": list(exp.control_values),
+    "smoke": smoke, "seeds": seeds, "gaits": list(first.gaits),
+    "control_values": list(first.control_values),
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
+    "reservoir_presets": {p: {**experiments.RESERVOIR_PRESETS[p], "control_dc_pA_per_unit":
+                              runs[p].experiment.loop.reservoir.control_dc_pA_per_unit}
+                          for p in runs},
     "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
-                    "test_segment": test_segment_s, "crossfade": exp.crossfade_s},
-    "test_sequence": [exp.gaits[i] for i in exp.test_sequence],
-    "phase_tol_deg": exp.phase_tol_deg, "target_fl_fr_deg": res.target_fl_fr_deg,
-    "status": res.status,
+                    "test_segment": test_segment_s, "crossfade": first.crossfade_s},
+    "test_sequence": [first.gaits[i] for i in first.test_sequence],
+    "phase_tol_deg": tol, "target_fl_fr_deg": next(iter(runs.values())).target_fl_fr_deg,
+    "status": {p: r.status for p, r in runs.items()},
     "per_switch": sw.replace({np.nan: None}).to_dict(orient="records"),
+    "per_seed": per_seed.replace({np.nan: None}).to_dict(orient="records"),
     "over_seeds": over.replace({np.nan: None}).to_dict(orient="records"),
-    "counts": counts, "timing": res.timing, "notebook_wall_s": wall_s,
+    "counts": counts, "timing": {p: r.timing for p, r in runs.items()},
+    "notebook_wall_s": wall_s,
 }
 io.write_json(RES / "07_gait_transition.json", out)

@@ -309,3 +309,73 @@ def test_switch_metrics_on_synthetic_signals(transition):
                                  {"walking": 1.44, "bounding": 1.44}, exp)[0]
     assert off["after_err_deg"] < 10 and not off["switched"]
     assert off["freq_after_hz"] == pytest.approx(0.9, rel=0.05)
+
+
+# ---------------------------------------------------------------------------------------------
+# reservoir presets and the per-seed criteria
+
+
+def test_control_reservoir_scales_the_control_dc_like_the_sensor_dc():
+    from tigrillo_lib import experiments
+
+    spec = control.control_reservoir("spec", n_populations=9)
+    assert spec.n_control == 1 and spec.control_dc_pA_per_unit == spec.sensor_dc_pA_per_unit == 40
+    # the experiments' default loops are the spec preset (unchanged numbers, so unchanged keys)
+    assert control.control_loop("spec", 600, 100) == loop.LoopConfig(reservoir=ReservoirConfig(
+        n_populations=600, neurons_per_population=100, n_control=1))
+    tuned = control.control_loop("tuned", 9, 10, neurons_per_input=8).reservoir
+    for k, v in experiments.RESERVOIR_PRESETS["tuned"].items():
+        assert getattr(tuned, k) == v, k
+    assert tuned.control_dc_pA_per_unit == tuned.sensor_dc_pA_per_unit == 400
+    assert (tuned.n_populations, tuned.neurons_per_population, tuned.neurons_per_input) == (9, 10, 8)
+    # an explicit control DC (a lever to try) wins; a sensor DC override is followed
+    assert control.control_reservoir("tuned", control_dc_pA_per_unit=100.0) \
+        .control_dc_pA_per_unit == 100.0
+    assert control.control_reservoir("tuned", sensor_dc_pA_per_unit=300.0) \
+        .control_dc_pA_per_unit == 300.0
+    assert control.reservoir_preset_name(spec) == "spec"
+    assert control.reservoir_preset_name(tuned) == "tuned"
+    assert control.reservoir_preset_name(control.control_reservoir(
+        "tuned", control_dc_pA_per_unit=100.0)) == "custom"
+    with pytest.raises(ValueError, match="preset.*'spec', 'tuned'"):
+        control.control_loop("fast")
+    # the preset is part of the experiment's config, hence of its cache key
+    from tigrillo_lib.cache import config_hash
+
+    a = control.SpeedControlExperiment(loop=control.control_loop("spec", 9, 10, neurons_per_input=8))
+    b = control.SpeedControlExperiment(loop=control.control_loop("tuned", 9, 10, neurons_per_input=8))
+    assert config_hash({"experiment": a}) != config_hash({"experiment": b})
+
+
+def test_speed_summary_needs_a_rising_linear_map():
+    lv = pd.DataFrame({"control": [0.0, 1.0, 1.5, 2.0, 3.0],
+                       "trained": [True, True, False, True, True], "control_out_of_range": False,
+                       "freq_map_hz": [1.0, 1.2, 1.3, 1.4, 1.6], "upright_min": 1.0,
+                       "speed_mps": [0.1, 0.2, 0.25, 0.3, 0.4]})
+    good = control.speed_summary(lv.assign(freq_readout_hz=[1.0, 1.21, 1.3, 1.39, 1.6],
+                                           freq_err_rel=[0.0, 0.008, 0.0, 0.007, 0.0]))
+    assert good["freq_r2_ok"] and good["works"]
+    # flat, then a jump: monotonic and within the errors' tolerances, but R^2 < 0.9
+    # (a shallow map: every level within 1.5 % of it)
+    flat = control.speed_summary(lv.assign(freq_map_hz=[1.40, 1.41, 1.415, 1.42, 1.43],
+                                           freq_readout_hz=[1.40, 1.40, 1.40, 1.40, 1.43],
+                                           freq_err_rel=[0.0, 0.007, 0.011, 0.014, 0.0]))
+    assert flat["trained_within_tol"] and flat["unseen_within_tol"] and flat["freq_monotonic"]
+    assert flat["freq_r2"] < 0.9 and not flat["freq_r2_ok"] and not flat["works"]
+    # falling: monotonic (the fit's sense), not a rising map
+    falling = control.speed_summary(lv.assign(freq_readout_hz=[1.6, 1.4, 1.3, 1.2, 1.0],
+                                              freq_err_rel=[0.6, 0.17, 0.0, 0.14, 0.375]))
+    assert falling["freq_monotonic"] and not falling["freq_r2_ok"] and not falling["works"]
+
+
+def test_transition_summary_per_seed():
+    sw = pd.DataFrame({"seed": [0, 0, 1, 1, 2, 2], "switched": [True, True, True, False, True, True],
+                       "cycles_to_switch": [1.0, 4.5, 2.0, np.nan, 1.0, 6.0],
+                       "after_err_deg": [10.0, 20.0, 5.0, 90.0, 3.0, 30.0],
+                       "upright_min": [0.9, 0.9, 0.9, 0.9, 0.9, 0.9]})
+    s = control.transition_summary(sw)
+    assert list(s["seed"]) == [0, 1, 2]
+    assert list(s["switched_within_5_cycles"]) == [2, 1, 1]
+    assert list(s["works"]) == [True, False, False]  # seed 2 switched, but after 6 cycles
+    fallen = control.transition_summary(sw.assign(upright_min=[0.9, 0.2, 0.9, 0.9, 0.9, 0.9]))
+    assert not fallen["works"].iloc[0] and not fallen["upright"].iloc[0]

@@ -5,6 +5,14 @@ one population wired like a sensor population, driven by a DC of
 ``control_dc_pA_per_unit`` pA per unit of the control value) and learn through the body with
 the usual FORCE protocol (open loop, then gradual mixing; :mod:`tigrillo_lib.experiments`).
 
+**Reservoir presets** (:func:`control_loop`, :func:`control_reservoir`): either experiment's
+``loop`` is built from an :data:`tigrillo_lib.experiments.RESERVOIR_PRESETS` entry
+(``"spec"``, the experiments' default, or ``"tuned"``) with one control population whose DC
+per unit is the preset's sensor DC (40 pA with ``"spec"``, 400 pA with ``"tuned"``): the
+control population is wired and noised like a sensor population, so it needs a sensor
+unit's current to be as visible. The preset's numbers are fields of ``loop``, hence of the
+cached config.
+
 **Control schedules** (:class:`ControlSchedule`) are validated objects: a sequence of blocks
 ``(level, duration_s)``, a level being a number or the name of a declared level
 (``level_names``, e.g. ``{"walking": 0.0, "bounding": 4.0}``); a name not declared, a block that
@@ -32,7 +40,8 @@ that every level is seen in both phases). The free-running test steps the contro
 (FFT peak), forward torso speed, the target frequency for that value (the training map,
 interpolated linearly; extrapolated linearly outside). Per seed: linear fits (slope, R^2,
 monotonic) of produced frequency and of speed against the control value; the largest
-relative frequency error on trained levels (criterion <= 5 %) and on unseen ones (<= 10 %).
+relative frequency error on trained levels (criterion <= 5 %) and on unseen ones (<= 10 %);
+``works``: frequency monotonic and rising with R^2 >= 0.9, both error criteria met.
 
 **Gait transition** (:class:`GaitTransitionExperiment`, :func:`gait_transition`): 600
 populations x 100 neurons by default (paper), alternating blocks of walking and bounding
@@ -44,7 +53,8 @@ until it is within ``phase_tol_deg`` (45) of the new gait's target FL-FR (held f
 ``hold_cycles`` = 1 cycle of windows; windows centred at the switch + j hops, so a step
 change is timed where the window's centre passes it, to within about half a cycle),
 whether it switched (reached, held, still there in the segment's second half, with the FL
-readout's frequency there within 10 % of the gait's), and the torso's uprightness.
+readout's frequency there within 10 % of the gait's), and the torso's uprightness;
+per seed (:func:`transition_summary`): every switch done within 5 cycles, upright.
 """
 
 from __future__ import annotations
@@ -70,6 +80,10 @@ LEGS = ("FL", "FR", "HL", "HR")
 #: Criteria (issue 6): produced frequency within 5 % of the map on trained levels, 10 % unseen.
 TRAINED_TOL_REL = 0.05
 UNSEEN_TOL_REL = 0.10
+#: ... and the produced frequency rising with the control value, linear fit R^2 >= 0.9.
+FREQ_R2_MIN = 0.9
+#: Gait transition (issue 6): switched within this many cycles of the switch.
+SWITCH_MAX_CYCLES = 5.0
 #: Gait transition: switched once FL-FR is within 45 degrees of the new gait's.
 SWITCH_TOL_DEG = 45.0
 #: ... on a readout whose FL frequency is within 10 % of the new gait's.
@@ -315,10 +329,54 @@ def piecewise_cpg_targets(blocks: Sequence[tuple[CPGParams, float]], *,
 # Speed control (paper §3.2).
 
 
+def control_reservoir(preset: str = "spec", **overrides) -> ReservoirConfig:
+    """A reservoir preset (:data:`tigrillo_lib.experiments.RESERVOIR_PRESETS`) with one control
+    population, its DC scaled like the sensors' DC.
+
+    ``control_dc_pA_per_unit`` is set to the config's ``sensor_dc_pA_per_unit`` (the preset's,
+    or an override's) unless given in ``overrides``. Why: the control population is wired like
+    a sensor population and sees the same noise, so a control unit must carry as much current
+    as a sensor unit to be as visible to the reservoir. With ``"spec"`` that is the old 40 pA
+    per unit; with ``"tuned"`` the sensor DC was raised tenfold (0.4 nA per unit) so that the
+    sensor populations follow their input through the noise, and a control DC left at 40 pA
+    per unit would be a tenth of the sensors' signal, close to the swamped SPEC regime. Other
+    fields (sizes, ...) come from ``overrides``.
+    """
+    from .experiments import reservoir_preset
+
+    cfg = reservoir_preset(preset, **{"n_control": 1, **overrides})
+    if "control_dc_pA_per_unit" not in overrides:
+        cfg = dataclasses.replace(cfg, control_dc_pA_per_unit=cfg.sensor_dc_pA_per_unit)
+    return cfg
+
+
+def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_population: int = 40,
+                 **reservoir_overrides) -> LoopConfig:
+    """A ``LoopConfig`` whose reservoir is :func:`control_reservoir` (``preset``, sizes,
+    further reservoir field overrides); everything else default. The preset's numbers end up
+    in the experiment's config, hence in its cache key."""
+    return LoopConfig(reservoir=control_reservoir(
+        preset, n_populations=n_populations, neurons_per_population=neurons_per_population,
+        **reservoir_overrides))
+
+
+def reservoir_preset_name(cfg: ReservoirConfig) -> str:
+    """Which :data:`~tigrillo_lib.experiments.RESERVOIR_PRESETS` entry ``cfg`` is, control DC
+    scaled as :func:`control_reservoir` does; ``"custom"`` if none (for labelling results)."""
+    from .experiments import RESERVOIR_PRESETS
+
+    default = ReservoirConfig()
+    for name, fields in RESERVOIR_PRESETS.items():
+        want = {k: fields.get(k, getattr(default, k)) for k in
+                ("noise_sd_pA", "sensor_dc_pA_per_unit", "inter_weight_pA_per_unit")}
+        want["control_dc_pA_per_unit"] = want["sensor_dc_pA_per_unit"]
+        if all(getattr(cfg, k) == v for k, v in want.items()):
+            return name
+    return "custom"
+
+
 def _loop_with_control(n_populations: int = 300, neurons_per_population: int = 40) -> LoopConfig:
-    return LoopConfig(reservoir=ReservoirConfig(n_populations=n_populations,
-                                                neurons_per_population=neurons_per_population,
-                                                n_control=1))
+    return control_loop("spec", n_populations, neurons_per_population)
 
 
 def _check_loop(where: str, loop: LoopConfig) -> None:
@@ -563,8 +621,9 @@ def speed_summary(levels: pd.DataFrame) -> dict[str, Any]:
                                                           levels["freq_map_hz"]).slope
     out["upright"] = bool(np.nanmin(levels["upright_min"].to_numpy(float)) >= UPRIGHT_MIN) \
         if np.isfinite(levels["upright_min"].to_numpy(float)).any() else False
-    out["works"] = bool(out["freq_monotonic"] and out["trained_within_tol"]
-                        and out["unseen_within_tol"])
+    out["freq_r2_ok"] = bool(out["freq_slope"] > 0 and out["freq_r2"] >= FREQ_R2_MIN)
+    out["works"] = bool(out["freq_monotonic"] and out["freq_r2_ok"]
+                        and out["trained_within_tol"] and out["unseen_within_tol"])
     return out
 
 
@@ -753,6 +812,22 @@ def switch_metrics(readout: np.ndarray, upright: np.ndarray, sched: ControlSched
     return out
 
 
+def transition_summary(switches: pd.DataFrame) -> pd.DataFrame:
+    """One row per seed of :func:`switch_metrics` rows (``switches`` with a ``seed`` column):
+    switches done, done within :data:`SWITCH_MAX_CYCLES` cycles, upright throughout, and
+    ``works`` (issue 6): every switch done within 5 cycles and the robot upright."""
+    rows = []
+    for seed, d in switches.groupby("seed", sort=True):
+        fast = d["switched"].astype(bool) & (d["cycles_to_switch"] <= SWITCH_MAX_CYCLES)
+        up = bool((d["upright_min"].to_numpy(float) >= UPRIGHT_MIN).all())
+        rows.append({"seed": seed, "switches": int(len(d)),
+                     "switched": int(d["switched"].astype(bool).sum()),
+                     "switched_within_5_cycles": int(fast.sum()),
+                     "max_after_err_deg": float(d["after_err_deg"].max()),
+                     "upright": up, "works": bool(fast.all() and up)})
+    return pd.DataFrame(rows)
+
+
 def _phase_or_nan(x: np.ndarray, f: float) -> float:
     if len(x) < 16 or np.ptp(x[:, :2], axis=0).min() < 1e-9:
         return float("nan")
@@ -825,5 +900,7 @@ __all__ = [
     "SpeedControlExperiment", "SpeedControlResult", "speed_control", "cached_speed_control",
     "level_metrics", "speed_summary", "GaitTransitionExperiment", "GaitTransitionResult",
     "gait_transition", "cached_gait_transition", "sliding_fl_fr_deg", "switch_metrics",
-    "TRAINED_TOL_REL", "UNSEEN_TOL_REL", "SWITCH_TOL_DEG", "SWITCH_FREQ_TOL_REL",
+    "transition_summary", "control_reservoir", "control_loop", "reservoir_preset_name",
+    "TRAINED_TOL_REL", "UNSEEN_TOL_REL", "FREQ_R2_MIN", "SWITCH_TOL_DEG", "SWITCH_FREQ_TOL_REL",
+    "SWITCH_MAX_CYCLES",
 ]

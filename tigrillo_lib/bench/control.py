@@ -1,7 +1,7 @@
 """Wall time of the gait-transition training (600 populations x 100 neurons, 200 s of learning).
 
 ``python -m tigrillo_lib.bench control [--sim-s 4] [--full] [--populations 600] [--neurons 100]
-[--batch 1] [--repeats 2] [--threads 2] [--n-parts 1]``.
+[--batch 1] [--repeats 2] [--threads 2] [--n-parts 1] [--preset spec]``.
 
 By default it times a *shorter* run of ``--sim-s`` seconds of learning (open loop, RLS on,
 the control input switching gait every 2 s, exactly the training's per-step work) and
@@ -10,6 +10,8 @@ whole 200 s once. Per step the cost is constant (network, body, RLS), so linear
 extrapolation is sound; the machine is shared, so it prints wall and process CPU time (the
 CPU time is the better guess of the idle-machine wall time with one busy thread; with two
 threads the wall time lies between CPU/2 and CPU) and the load average. Target: <= 5 min.
+``--preset`` picks the reservoir preset (``control.control_loop``; the presets differ only
+in numbers, not in the work per step, so the timing should not depend on it).
 """
 
 from __future__ import annotations
@@ -25,12 +27,12 @@ LEARNING_S = 200.0
 TARGET_S = 300.0
 
 
-def _build(populations: int, neurons: int, batch: int, n_parts: int):
-    from tigrillo_lib.loop import ClosedLoop, LoopConfig
-    from tigrillo_lib.snn.reservoir import Reservoir, ReservoirConfig
+def _build(populations: int, neurons: int, batch: int, n_parts: int, preset: str = "spec"):
+    from tigrillo_lib.control import control_loop
+    from tigrillo_lib.loop import ClosedLoop
+    from tigrillo_lib.snn.reservoir import Reservoir
 
-    cfg = LoopConfig(reservoir=ReservoirConfig(n_populations=populations,
-                                               neurons_per_population=neurons, n_control=1))
+    cfg = control_loop(preset, populations, neurons)
     t0 = time.perf_counter()
     loop = ClosedLoop(cfg, list(range(batch)))
     if n_parts != 1:
@@ -66,13 +68,14 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--n-parts", type=int, default=1,
                         help="split each network across this many threads (library default 1)")
+    parser.add_argument("--preset", default="spec", help="reservoir preset (spec, tuned)")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
           f"{os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} cores")
-    loop, build_s = _build(args.populations, args.neurons, args.batch, args.n_parts)
+    loop, build_s = _build(args.populations, args.neurons, args.batch, args.n_parts, args.preset)
     n_neur = args.populations * args.neurons
-    print(f"reservoir {args.populations} x {args.neurons} = {n_neur} neurons, batch "
+    print(f"reservoir {args.preset} {args.populations} x {args.neurons} = {n_neur} neurons, batch "
           f"{args.batch}, n_parts {args.n_parts}: built in {build_s:.1f} s")
     sim_s = LEARNING_S if args.full else args.sim_s
     n = int(round(sim_s / 0.02))
