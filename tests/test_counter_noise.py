@@ -40,3 +40,23 @@ def test_uniform_and_normal_distributions():
     g = np.concatenate([cn.normal(k, s, 8) for s in range(500)]).ravel()
     assert abs(g.mean()) < 0.05 and abs(g.std() - 1) < 0.03
     assert stats.kstest(g, "norm").pvalue > 1e-3
+
+
+def test_blocks_of_steps_are_the_per_step_draws_bit_for_bit():
+    k = cn.learner_keys([2, 9, 4], "teacher")
+    blk = cn.uniform_steps(k, 37, 60, 8)
+    assert blk.shape == (60, 3, 8)
+    per = np.stack([cn.uniform(k, 37 + i, 8) for i in range(60)])
+    assert np.array_equal(blk.view(np.uint64), per.view(np.uint64))
+    # normals from one step's block are those of `normal`
+    for i in (0, 17, 59):
+        assert np.array_equal(cn.normal_from_uniform(blk[i], 4), cn.normal(k, 37 + i, 4))
+    # the streaming helper: blocks restart wherever asked, any order
+    s = cn.StepUniforms(k, 8, block=7)
+    for step in [0, 1, 6, 7, 8, 30, 3, 3, 100, 99]:
+        assert np.array_equal(s.at(step), cn.uniform(k, step, 8))
+    assert cn.uniform_steps(k, 5, 0, 8).shape == (0, 3, 8)
+    with pytest.raises(ValueError, match="n_steps"):
+        cn.uniform_steps(k, 0, -1, 8)
+    with pytest.raises(ValueError, match="block"):
+        cn.StepUniforms(k, 8, block=0)

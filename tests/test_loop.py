@@ -159,3 +159,116 @@ def test_loop_config_round_trips_through_json():
     cfg = loop.LoopConfig(reservoir=SMALL, rls=force.RLSConfig(alpha=10.0))
     back = loop.LoopConfig.from_dict(json.loads(json.dumps(cfg.as_dict())))
     assert back == cfg
+
+
+# -- the network on its worker thread (ClosedLoop.overlap) gives the sequential order's bits ----
+
+CTRL_CFG = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=20, neurons_per_population=10,
+                                                     neurons_per_input=8, n_control=2))
+
+
+def _states_equal(a, b):
+    def leaves(s):
+        out = []
+        for v in (s if isinstance(s, tuple) else (s,)):
+            out += leaves(v) if isinstance(v, tuple) else [v]
+        return out
+    la, lb = leaves(a), leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb, strict=True):
+        if isinstance(x, torch.Tensor):
+            assert x.dtype == y.dtype and torch.equal(x, y)
+        elif isinstance(x, np.ndarray):
+            assert np.array_equal(x, y)
+        else:
+            assert x == y
+
+
+def _both(cfg, seeds, w=None, n=120, F=None, **kw):
+    """The same run with the overlap on and off: (state, trace) of each."""
+    out = []
+    L = np.r_[np.ones(2 * (n // 3), bool), np.zeros(n - 2 * (n // 3), bool)]
+    if F is None:
+        F = np.r_[np.zeros(n // 3), np.linspace(0, 0.95, n // 3), np.ones(n - 2 * (n // 3))]
+    for overlap in (True, False):
+        cl = loop.ClosedLoop(cfg, seeds, overlap=overlap)
+        st, tr = cl.run(cl.reset(w=w), TARGETS[: n + 1], F, L, **kw)
+        st2, tr2 = cl.run(st, TARGETS[n: n + 21], np.ones(20), np.zeros(20, bool),
+                          **{k: v[:20] for k, v in kw.items() if k == "control"})
+        out.append((st, tr, st2, tr2, [ph.get_state().copy() for ph in cl.physics]))
+        cl.close()
+    return out
+
+
+def test_overlap_gives_the_sequential_bits():
+    dist = [loop.Push(0.3, 0.2), loop.HoldLegs(0.7, 0.3, ("FR",)), loop.Lift(1.2, 0.3),
+            loop.Flip(1.7, 0.4)]
+    ctrl = np.random.default_rng(2).uniform(-1, 1, (120, 2))
+    for cfg, seeds, kw in ((CFG, [3], {"disturbances": dist}),
+                           (CTRL_CFG, [5, 6], {"control": ctrl}),
+                           (CFG, [4], {"sensors_cut": True})):
+        (sa, ta, sa2, ta2, ba), (sb, tb, sb2, tb2, bb) = _both(cfg, seeds, **kw)
+        assert ta.status == tb.status == "ok"
+        assert ta.frame.equals(tb.frame) and ta2.frame.equals(tb2.frame)
+        _states_equal(sa, sb)
+        _states_equal(sa2, sb2)
+        assert all(np.array_equal(x, y) for x, y in zip(ba, bb, strict=True))
+        # the split: the four parts sum to the wall time; the worker's own time is kept
+        assert ta.timing.network_busy_s > 0 and tb.timing.network_busy_s == tb.timing.network_s
+
+
+def test_overlap_stops_on_divergence_like_the_sequential_order():
+    w = torch.full((1, 18, 4), 3.0, dtype=torch.float64)
+    (sa, ta, *_), (sb, tb, *_) = _both(CFG, [7], w=w, F=np.linspace(0, 1, 120))
+    assert ta.status == tb.status == "diverged" and ta.stopped_at_s == tb.stopped_at_s
+    assert ta.reason == tb.reason and ta.frame.equals(tb.frame)
+    _states_equal(sa, sb)
+
+
+def test_overlap_stops_on_a_physics_error_like_the_sequential_order(monkeypatch):
+    from dm_control.rl import control as rl_control
+
+    results = []
+    for overlap in (True, False):
+        cl = loop.ClosedLoop(CFG, [3, 4], overlap=overlap)
+        st0 = cl.reset()
+        calls = [0]
+        real = cl.physics[1].check_divergence
+
+        def failing():
+            calls[0] += 1
+            if calls[0] == 9:
+                raise rl_control.PhysicsError("test: body 1 blew up")
+            return real()
+
+        cl.physics[1].check_divergence = failing
+        st, tr = cl.run(st0, TARGETS[:31], np.zeros(30), np.ones(30, bool))
+        results.append((st, tr))
+        # the worker is free again: a next run works
+        cl.physics[1].check_divergence = real
+        assert cl.run(st, TARGETS[:3], np.zeros(2), np.ones(2, bool))[1].status == "ok"
+        cl.close()
+    (sa, ta), (sb, tb) = results
+    assert ta.status == tb.status == "physics_error" and "blew up" in ta.reason
+    assert ta.stopped_at_s == tb.stopped_at_s == pytest.approx(0.18) and len(ta.frame) == 2 * 8
+    assert ta.frame.equals(tb.frame)
+    _states_equal(sa, sb)
+
+
+def test_an_error_in_the_network_window_propagates_and_the_loop_recovers():
+    cl = loop.ClosedLoop(CFG, [3])
+    real, calls = cl.net.run, [0]
+
+    def failing(*a, **k):
+        calls[0] += 1
+        if calls[0] == 5:
+            raise RuntimeError("test: network failed")
+        return real(*a, **k)
+
+    cl.net.run = failing
+    with pytest.raises(RuntimeError, match="network failed"):
+        cl.run(cl.reset(), TARGETS[:21], np.zeros(20), np.ones(20, bool))
+    cl.net.run = real
+    assert cl.run(cl.reset(), TARGETS[:11], np.zeros(10), np.ones(10, bool))[1].status == "ok"
+    with pytest.raises(ValueError, match="overlap"):
+        loop.ClosedLoop(CFG, [3], overlap=1)

@@ -168,3 +168,20 @@ def test_batched_noise_equals_single_learners():
         assert torch.equal(batch[:, b], one[:, 0])
     _, clean = _stream(path, path.init_state(3, seeds=seeds), knee, learning=False)
     assert (batch != clean).any(dim=(0, 2)).all()  # every learner got impulses
+
+
+def test_predrawn_impulse_uniforms_give_the_same_values():
+    from tigrillo_lib import counter_noise
+
+    sp = SensorPath(SensorConfig(impulse_prob=0.2))  # many impulses
+    knees = torch.from_numpy(np.random.default_rng(1).uniform(-10, 40, (300, 2, 4)))
+    a = b = sp.init_state(2, [5, 8])
+    draws = counter_noise.StepUniforms(a.keys.numpy(), SensorPath.DRAWS_PER_STEP, block=64)
+    fired = 0
+    for t in range(300):
+        learning = True if t % 3 else torch.tensor([True, False])
+        a, va = sp.step(a, knees[t], learning)
+        b, vb = sp.step(b, knees[t], learning, draws.at(b.step))
+        assert torch.equal(va, vb) and torch.equal(a.z, b.z)
+        fired += sp.impulse_noise(b, True, draws.at(b.step)) is not None
+    assert fired > 50

@@ -14,6 +14,12 @@ normals come from Box-Muller on pairs of uniforms.
 
 Each use draws a fixed number ``n`` of values per step from its own stream; the stream name
 separates uses (``STREAMS``), so never draw two different ``n`` from one stream key.
+
+The loop's hot path draws many consecutive steps at once (``uniform_steps``, ``StepUniforms``):
+the same 64-bit words, so bit for bit the same uniforms, at a fraction of the per-step cost
+(about 20 NumPy calls per step otherwise). Normals are then made per step by
+``normal_from_uniform`` from one step's ``[B, 2 n]`` block, the very expression (and array
+layout) ``normal`` uses, so they too are the same bits.
 """
 
 from __future__ import annotations
@@ -22,7 +28,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["STREAMS", "GOLDEN", "mix64", "seed_list", "learner_keys", "uniform", "normal"]
+__all__ = ["STREAMS", "GOLDEN", "mix64", "seed_list", "learner_keys", "uniform", "normal",
+           "uniform_steps", "normal_from_uniform", "StepUniforms"]
 
 
 def _u64(v: int) -> np.ndarray:
@@ -97,5 +104,46 @@ def uniform(keys, step: int, n: int) -> np.ndarray:
 
 def normal(keys, step: int, n: int) -> np.ndarray:
     """``[B, n]`` standard normals (Box-Muller on ``uniform(keys, step, 2 n)``)."""
-    u = uniform(keys, step, 2 * n)
+    return normal_from_uniform(uniform(keys, step, 2 * n), n)
+
+
+def normal_from_uniform(u: np.ndarray, n: int) -> np.ndarray:
+    """Box-Muller on one step's uniforms ``u[B, 2 n]`` -> ``[B, n]`` normals (as ``normal``)."""
     return np.sqrt(-2.0 * np.log(u[:, :n])) * np.cos(2.0 * np.pi * u[:, n:])
+
+
+def uniform_steps(keys, step: int, n_steps: int, n: int) -> np.ndarray:
+    """``[n_steps, B, n]``: ``uniform(keys, step + i, n)`` for ``i = 0..n_steps-1`` in one go.
+
+    The same words as the per-step calls (integer arithmetic, then the same conversion), so
+    bit for bit the same values.
+    """
+    if step < 0 or n_steps < 0 or n < 1:
+        raise ValueError(f"step = {step}, n_steps = {n_steps}, n = {n}; allowed: step >= 0, "
+                         "n_steps >= 0, n >= 1")
+    k = _as_keys(keys)
+    ctr = np.arange(step * n, (step + n_steps) * n, dtype=np.uint64) * GOLDEN
+    z = mix64(k[None, :, None] + ctr.reshape(n_steps, 1, n))
+    return ((z >> _S11).astype(np.float64) + 0.5) * _INV53
+
+
+class StepUniforms:
+    """``at(step)`` = ``uniform(keys, step, n)`` (``[B, n]``), drawn ``block`` steps at a time.
+
+    For a loop that asks for consecutive steps: one vectorised draw per block instead of about
+    20 small NumPy calls per step. Any step may be asked for, in any order (a step outside the
+    current block starts a new block there).
+    """
+
+    def __init__(self, keys, n: int, block: int = 250):
+        if not (isinstance(block, int) and block >= 1):
+            raise ValueError(f"block = {block!r}; allowed: an int >= 1")
+        self.keys, self.n, self.block = _as_keys(keys), int(n), block
+        self._start, self._u = 0, None
+
+    def at(self, step: int) -> np.ndarray:
+        i = step - self._start
+        if self._u is None or not 0 <= i < self.block:
+            self._start, i = step, 0
+            self._u = uniform_steps(self.keys, step, self.block, self.n)
+        return self._u[i]

@@ -28,8 +28,10 @@ depend on the batch it is in. The bodies are mutable MuJoCo state owned by the
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -235,11 +237,20 @@ class LoopState(NamedTuple):
 
 
 class Timing(NamedTuple):
+    """Where a run's wall time went; the first four fields sum to the wall time.
+
+    With the network on its worker thread (``ClosedLoop.overlap``), ``network_s`` is the time
+    the main thread *waited* for it, i.e. the network time not hidden behind the bodies and
+    the learning, and ``network_busy_s`` is the worker's own time in ``Reservoir.run``. Without
+    overlap the two are equal.
+    """
+
     network_s: float
     physics_s: float
     learning_s: float
     other_s: float
     steps: int
+    network_busy_s: float = 0.0
 
     def as_dict(self, prefix: str) -> dict[str, float]:
         """``{prefix}_wall_s`` (the four parts summed) and every field as ``{prefix}_{field}``."""
@@ -293,12 +304,28 @@ def _derived_seeds(seeds: Sequence[int]) -> list[int]:
 
 
 class ClosedLoop:
-    """B bodies, B reservoirs and B RLS readouts (one per seed), stepped every 20 ms."""
+    """B bodies, B reservoirs and B RLS readouts (one per seed), stepped every 20 ms.
 
-    def __init__(self, config: LoopConfig = LoopConfig(), seeds: Sequence[int] = (0,)):
+    ``overlap`` (default True): the network's 20 ms window runs on a worker thread while the
+    main thread steps the bodies and does the learning, as the NRP advanced brain and world
+    in parallel. The C++ kernel releases the GIL, so the two really run at the same time. The
+    network window of step k+1 needs only the network state after step k and the sensor
+    values at t_{k+1}, so it starts as soon as those are known, before RLS of step k; RLS,
+    the command and the bodies of step k+1 never read what it writes. The order of every
+    computation within each side is unchanged, so the results are bit for bit those of the
+    sequential order (``overlap=False``; ``tests/test_loop.py`` compares them).
+    """
+
+    def __init__(self, config: LoopConfig = LoopConfig(), seeds: Sequence[int] = (0,), *,
+                 overlap: bool = True):
         if not isinstance(config, LoopConfig):
             raise ValueError(f"config must be a LoopConfig, got {type(config).__name__}")
+        if not isinstance(overlap, bool):
+            raise ValueError(f"overlap = {overlap!r}; allowed: True or False")
         self.config = config
+        self.overlap = overlap
+        self._pool: concurrent.futures.ThreadPoolExecutor | None = None
+        self._pool_pid = -1
         self.seeds = _derived_seeds(seeds)
         self.batch = B = len(self.seeds)
         self.net = Reservoir.build(config.reservoir, self.seeds)
@@ -314,6 +341,31 @@ class ClosedLoop:
         self._teacher_keys = counter_noise.learner_keys(self.seeds, "teacher")
         self.n_inputs = config.reservoir.n_populations
         self.n_control = config.reservoir.n_control
+
+    # -- the network's worker thread -------------------------------------------------------
+    def _worker(self) -> concurrent.futures.ThreadPoolExecutor:
+        """One persistent worker thread for the loop's lifetime (made again after a fork)."""
+        if self._pool is None or self._pool_pid != os.getpid():
+            self._pool = concurrent.futures.ThreadPoolExecutor(
+                max_workers=1, thread_name_prefix="closed-loop-network")
+            self._pool_pid = os.getpid()
+        return self._pool
+
+    def close(self) -> None:
+        """Stop the network's worker thread (a later run starts a new one)."""
+        if self._pool is not None and self._pool_pid == os.getpid():
+            self._pool.shutdown(wait=True)
+        self._pool = None
+
+    def __del__(self):
+        pool = getattr(self, "_pool", None)
+        if pool is not None and getattr(self, "_pool_pid", -1) == os.getpid():
+            pool.shutdown(wait=False)
+
+    def _net_window(self, state, sensor_values, control_values):
+        tic = time.perf_counter()
+        new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS)
+        return new, x, time.perf_counter() - tic
 
     # -- state ---------------------------------------------------------------------------
     def reset(self, w: torch.Tensor | None = None) -> LoopState:
@@ -462,7 +514,7 @@ class ClosedLoop:
         else:
             ctrl = np.asarray(control, dtype=np.float64)
             if ctrl.ndim == 2:
-                ctrl = np.broadcast_to(ctrl, (B, *ctrl.shape))
+                ctrl = np.ascontiguousarray(np.broadcast_to(ctrl, (B, *ctrl.shape)))  # writable
             if ctrl.shape != (B, T, C) or not np.isfinite(ctrl).all():
                 raise ValueError(f"control must be finite with shape [T={T}, C={C}] or "
                                  f"[B={B}, T, C]; got {np.shape(control)}")
@@ -472,7 +524,7 @@ class ClosedLoop:
         teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
 
         rec = _Recorder(B, T, C)
-        net_s = phys_s = learn_s = 0.0
+        net_s = phys_s = learn_s = busy_s = 0.0
         t_begin = time.perf_counter()
         status, reason, stopped = "ok", None, None
         memos: dict[int, list[dict]] = {i: [{} for _ in range(B)] for i in range(len(disturbances))}
@@ -486,80 +538,112 @@ class ClosedLoop:
         net_state, sens, rls = state.net, state.sensors, state.rls
         values, command = state.sensor_values, state.command_deg
         k0 = state.step
+        overlap = self.overlap and T > 0
+        pool = self._worker() if overlap else None
+
+        def net_inputs(j, vals):
+            return zeros if sensors_cut else vals, None if ctrl is None else ctrl[:, j]
+
+        # overlap: `pending` is the network window of step k, started before the step's bodies
+        # (for k > 0 at the end of the previous step's sensor path)
+        pending = pool.submit(self._net_window, net_state, *net_inputs(0, values)) if overlap else None
+        # the noise of many steps drawn at once (the same numbers as step by step)
+        teacher_u = counter_noise.StepUniforms(self._teacher_keys, 8)
+        sensor_u = counter_noise.StepUniforms(sens.keys.numpy(), SensorPath.DRAWS_PER_STEP)
         k = 0
-        for k in range(T):
-            t0 = k * LOOP_DT_S  # time since this run's start
-            active_idx = [i for i, d in enumerate(disturbances)
-                          if d.start_s - 1e-9 <= t0 < d.start_s + d.duration_s - 1e-9]
-            label = ",".join(disturbance_name(disturbances[i]) for i in active_idx)
-            # 1. body and network advance 20 ms together
-            tic = time.perf_counter()
-            net_state, x = self.net.run(net_state, zeros if sensors_cut else values,
-                                        None if ctrl is None else ctrl[:, k], _SUBSTEPS)
-            toc = time.perf_counter()
-            net_s += toc - tic
-            try:
-                for b, ph in enumerate(self.physics):
-                    for i in active_idx:
-                        d = disturbances[i]
-                        if not memos[i][b].get("begun"):
-                            memos[i][b]["begun"] = True
-                            self._begin(d, ph, memos[i][b])
-                    ph.data.ctrl[:] = np.radians(command[b])
-                    self._step_body(ph, [(disturbances[i], memos[i][b]) for i in active_idx])
-                    for i, d in enumerate(disturbances):
-                        end = d.start_s + d.duration_s
-                        if t0 < end - 1e-9 <= t0 + LOOP_DT_S and memos[i][b].get("begun"):
-                            self._end(d, ph, memos[i][b])
-                    ph.check_divergence()
-            except rl_control.PhysicsError as err:
-                status, reason, stopped = "physics_error", str(err), (k0 + k + 1) * LOOP_DT_S
-                break
-            tic = time.perf_counter()
-            phys_s += tic - toc
-            # 2. sensors at t_{k+1}
-            knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
-            learn_k = bool(learning[k])
-            sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learning=learn_k)
-            # 3. readout, teacher, RLS
-            target = tgt[:, k + 1]
-            teacher = target  # noisy only while learning (SPEC §4); replays get the target
-            if learn_k and teacher_sd > 0:
-                noise = counter_noise.normal(self._teacher_keys, k0 + k, 4)
-                teacher = target + teacher_sd * noise
-            if learn_k:
-                rls, y, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True, inplace=True)
+        try:
+            for k in range(T):
+                t0 = k * LOOP_DT_S  # time since this run's start
+                active_idx = [i for i, d in enumerate(disturbances)
+                              if d.start_s - 1e-9 <= t0 < d.start_s + d.duration_s - 1e-9]
+                label = ",".join(disturbance_name(disturbances[i]) for i in active_idx)
+                # 1. body and network advance 20 ms together
+                if not overlap:
+                    net_state, x, busy = self._net_window(net_state, *net_inputs(k, values))
+                    busy_s += busy
+                    net_s += busy
+                toc = time.perf_counter()
+                try:
+                    for b, ph in enumerate(self.physics):
+                        for i in active_idx:
+                            d = disturbances[i]
+                            if not memos[i][b].get("begun"):
+                                memos[i][b]["begun"] = True
+                                self._begin(d, ph, memos[i][b])
+                        ph.data.ctrl[:] = np.radians(command[b])
+                        self._step_body(ph, [(disturbances[i], memos[i][b]) for i in active_idx])
+                        for i, d in enumerate(disturbances):
+                            end = d.start_s + d.duration_s
+                            if t0 < end - 1e-9 <= t0 + LOOP_DT_S and memos[i][b].get("begun"):
+                                self._end(d, ph, memos[i][b])
+                        ph.check_divergence()
+                except rl_control.PhysicsError as err:
+                    status, reason, stopped = "physics_error", str(err), (k0 + k + 1) * LOOP_DT_S
+                    if overlap:  # the network of this step ran (as in the sequential order)
+                        net_state, x, busy = pending.result()
+                        pending = None
+                        busy_s += busy
+                    break
+                tic = time.perf_counter()
+                phys_s += tic - toc
+                if overlap:  # wait for the network window of this step
+                    net_state, x, busy = pending.result()
+                    pending = None
+                    busy_s += busy
+                    toc = time.perf_counter()
+                    net_s += toc - tic
+                    tic = toc
+                # 2. sensors at t_{k+1}
+                knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
+                learn_k = bool(learning[k])
+                sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learn_k,
+                                                     sensor_u.at(sens.step) if learn_k else None)
+                if overlap and k + 1 < T:  # the next network window needs nothing more
+                    pending = pool.submit(self._net_window, net_state, *net_inputs(k + 1, values))
+                # 3. readout, teacher, RLS
+                target = tgt[:, k + 1]
+                teacher = target  # noisy only while learning (SPEC §4); replays get the target
+                if learn_k and teacher_sd > 0:
+                    noise = counter_noise.normal_from_uniform(teacher_u.at(k0 + k), 4)
+                    teacher = target + teacher_sd * noise
+                if learn_k:
+                    rls, y, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True, inplace=True)
+                else:
+                    y = force.readout(rls.w, x)
+                y_np = y.numpy()
+                F = mixing[k]
+                # the bound applies once the readout acts on the body (F > 0); before that, in
+                # the open-loop phase, the untrained readout may be far off and only NaN/inf
+                # count (while RLS learns); a pure teacher replay (F = 0, no learning) ignores it
+                bound = cfg.max_abs_readout_deg if F > 0 else math.inf
+                if (F > 0 or learn_k) and (not np.isfinite(y_np).all()
+                                           or np.abs(y_np).max() > bound):
+                    bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
+                    status = "diverged"
+                    stopped = (k0 + k + 1) * LOOP_DT_S
+                    reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
+                              f"{bound:g} deg at t = {stopped:.2f} s")
+                    break
+                # 4. the command for the next step
+                # (np.clip's values, without its per-call overhead)
+                command = np.minimum(np.maximum(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG),
+                                     _HIP_HI_DEG)
+                learn_s += time.perf_counter() - tic
+                rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
+                        label, None if ctrl is None else ctrl[:, k],
+                        torch.linalg.vector_norm(rls.w, dim=(1, 2)).numpy() if learn_k else None)
+                if bar is not None:
+                    bar.update(1)
             else:
-                y = force.readout(rls.w, x)
-            y_np = y.numpy()
-            F = mixing[k]
-            # the bound applies once the readout acts on the body (F > 0); before that, in the
-            # open-loop phase, the untrained readout may be far off and only NaN/inf count
-            # (while RLS learns); a pure teacher replay (F = 0, no learning) ignores it
-            bound = cfg.max_abs_readout_deg if F > 0 else math.inf
-            if (F > 0 or learn_k) and (not np.isfinite(y_np).all()
-                                       or np.abs(y_np).max() > bound):
-                bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
-                status = "diverged"
-                stopped = (k0 + k + 1) * LOOP_DT_S
-                reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
-                          f"{bound:g} deg at t = {stopped:.2f} s")
-                break
-            # 4. the command for the next step
-            command = np.clip(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG, _HIP_HI_DEG)
-            learn_s += time.perf_counter() - tic
-            rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
-                    label, None if ctrl is None else ctrl[:, k],
-                    torch.linalg.vector_norm(rls.w, dim=(1, 2)).numpy() if learn_k else None)
-            if bar is not None:
-                bar.update(1)
-        else:
-            k = T
+                k = T
+        finally:
+            if pending is not None:  # a window started for a step that will not run
+                concurrent.futures.wait([pending])
         if bar is not None:
             bar.close()
         n_done = k if status != "ok" else T
         total = time.perf_counter() - t_begin
-        timing = Timing(net_s, phys_s, learn_s, total - net_s - phys_s - learn_s, n_done)
+        timing = Timing(net_s, phys_s, learn_s, total - net_s - phys_s - learn_s, n_done, busy_s)
         if phase_names is None:
             phase_names = np.where(learning, np.where(mixing > 0, "mixing", "open_loop"),
                                    "closed_loop")

@@ -187,11 +187,21 @@ class SensorPath:
         z = k.unsqueeze(-1) * self._zi
         return SensorState(z=z.contiguous(), keys=torch.from_numpy(keys.view(np.int64)), step=0)
 
-    def impulse_noise(self, state: SensorState, learning: bool | torch.Tensor) -> np.ndarray | None:
-        """The impulse noise ``[B, 4]`` of this step (None when no impulse fires)."""
+    #: Uniforms per learner and step the impulse noise draws (fire, amplitude, 2 for Box-Muller).
+    DRAWS_PER_STEP = 4 * N_SENSORS
+
+    def impulse_noise(self, state: SensorState, learning: bool | torch.Tensor,
+                      draws: np.ndarray | None = None) -> np.ndarray | None:
+        """The impulse noise ``[B, 4]`` of this step (None when no impulse fires).
+
+        draws: this step's uniforms ``counter_noise.uniform(keys, state.step, DRAWS_PER_STEP)``
+        if the caller drew them already (``counter_noise.StepUniforms``, many steps at once);
+        the same numbers either way.
+        """
         cfg = self.config
         n = N_SENSORS
-        u = counter_noise.uniform(state.keys.numpy(), state.step, 4 * n)  # fire, amp, 2 for BM
+        u = (counter_noise.uniform(state.keys.numpy(), state.step, self.DRAWS_PER_STEP)
+             if draws is None else draws)
         fire = u[:, :n] < cfg.impulse_prob
         if learning is not True:
             fire &= np.asarray(learning, dtype=bool).reshape(-1, 1)
@@ -210,18 +220,20 @@ class SensorPath:
         return z_new, y
 
     def step(
-        self, state: SensorState, knee_deg: torch.Tensor, learning: bool | torch.Tensor = False
+        self, state: SensorState, knee_deg: torch.Tensor, learning: bool | torch.Tensor = False,
+        draws: np.ndarray | None = None,
     ) -> tuple[SensorState, torch.Tensor]:
         """Knee angles ``[B, 4]`` (degrees; tensor or array) -> ``(new_state, values[B, 4])``. Pure.
 
-        ``values = leg_map(normalise(lowpass(knee)))`` plus, where learning, impulse noise.
+        ``values = leg_map(normalise(lowpass(knee)))`` plus, where learning, impulse noise
+        (``draws``: this step's uniforms if already drawn, see :meth:`impulse_noise`).
         """
         z, y = self.filter_step(state.z, torch.as_tensor(knee_deg, dtype=self.dtype))
         v = torch.addcmul(self._out_shift, y, self._out_gain)
         nxt = SensorState(z=z, keys=state.keys, step=state.step + 1)
         if learning is False:
             return nxt, v
-        noise = self.impulse_noise(state, learning)
+        noise = self.impulse_noise(state, learning, draws)
         if noise is not None:
             v.add_(torch.from_numpy(noise).to(self.dtype))
         return nxt, v

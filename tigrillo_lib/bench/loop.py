@@ -4,7 +4,14 @@ Prints the wall time, how much faster than real time it ran, and the split betwe
 physics and learning (RLS, sensor path, bookkeeping). Target (issue 5): 80 s of learning in at
 most 8 s of wall time on 2 cores (10x faster than real time).
 
-``python -m tigrillo_lib.bench loop [--seconds 80] [--batch 1] [--populations 300]``
+With the network on its worker thread (the default; ``--sequential`` turns it off) the split's
+"network" is the time the main thread waited for it; the worker's own time is printed beside
+it. The CPU time of each thread (``time.thread_time``) is printed too: on a shared machine the
+wall time depends on the load, the larger of the two thread CPU times is what the run costs
+on two free cores.
+
+``python -m tigrillo_lib.bench loop [--seconds 80] [--batch 1] [--populations 300] [--threads 2]
+[--sequential]``
 """
 
 from __future__ import annotations
@@ -36,14 +43,26 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--batch", type=int, default=1, help="learners (bodies + reservoirs)")
     ap.add_argument("--populations", type=int, default=300)
     ap.add_argument("--neurons", type=int, default=40)
-    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=2, help="torch threads (the kernel's team)")
+    ap.add_argument("--sequential", action="store_true",
+                    help="network and bodies one after the other (no worker thread)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     cfg = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=args.populations,
                                                     neurons_per_population=args.neurons))
     t0 = time.perf_counter()
-    cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)))
+    cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)), overlap=not args.sequential)
     build = time.perf_counter() - t0
+    worker_cpu = [0.0]
+    window = cl._net_window
+
+    def timed_window(*a):  # the network window's CPU time on whichever thread runs it
+        c0 = time.thread_time()
+        out = window(*a)
+        worker_cpu[0] += time.thread_time() - c0
+        return out
+
+    cl._net_window = timed_window
     half = args.seconds / 2
     F, learn, phase = loop.schedule_arrays(force.MixingSchedule(open_loop_s=half, ramp_s=half,
                                                                 test_s=0.0))
@@ -52,18 +71,29 @@ def main(argv: list[str]) -> None:
     st = cl.reset()
     cl.run(st, tg[:11], F[:10], learn[:10])
     st = cl.reset()
+    worker_cpu[0] = 0.0
     t0 = time.perf_counter()
-    cpu0 = time.process_time()
+    cpu0, main0 = time.process_time(), time.thread_time()
     _, tr = cl.run(st, tg, F, learn, phase_names=phase)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    main_cpu = time.thread_time() - main0
+    if args.sequential:
+        main_cpu -= worker_cpu[0]
     tm = tr.timing
     load = os.getloadavg()[0]
     print(f"closed-loop training: {args.populations} x {args.neurons}, batch {args.batch}, "
-          f"{args.threads} threads, {args.seconds:g} s of learning ({tm.steps} loop steps); "
+          f"{args.threads} threads, {'sequential' if args.sequential else 'network on a worker thread'}, "
+          f"{args.seconds:g} s of learning ({tm.steps} loop steps); "
           f"status {tr.status}; build {build:.1f} s; load average {load:.1f}")
     print(f"  wall {wall:.2f} s, CPU {cpu:.2f} s -> {args.seconds / wall:.1f}x faster than real "
           f"time (target >= 10x: {'met' if args.seconds / wall >= 10 else 'NOT met'})")
-    for name, v in (("network", tm.network_s), ("physics", tm.physics_s),
-                    ("learning+sensors+record", tm.learning_s), ("other", tm.other_s)):
-        print(f"  {name:<24} {v:7.2f} s  {100 * v / wall:5.1f} %  "
-              f"{1e3 * v / max(tm.steps, 1):.3f} ms/step")
+    n = max(tm.steps, 1)
+    for name, v in (("network (waited for)" if not args.sequential else "network", tm.network_s),
+                    ("physics", tm.physics_s), ("learning+sensors+record", tm.learning_s),
+                    ("other", tm.other_s)):
+        print(f"  {name:<24} {v:7.2f} s  {100 * v / wall:5.1f} %  {1e3 * v / n:.3f} ms/step")
+    print(f"  network window (busy)    {tm.network_busy_s:7.2f} s  {1e3 * tm.network_busy_s / n:.3f} "
+          f"ms/step")
+    print(f"  thread CPU: network window {worker_cpu[0]:.2f} s ({1e3 * worker_cpu[0] / n:.3f} "
+          f"ms/step), everything else (main thread) {main_cpu:.2f} s ({1e3 * main_cpu / n:.3f} "
+          f"ms/step)")
