@@ -12,8 +12,11 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <thread>
 #include <vector>
+
+#include <immintrin.h>
 
 namespace {
 
@@ -102,6 +105,13 @@ __attribute__((noinline)) double gauss_rest(int64_t hz, uint64_t key2, uint64_t 
       tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, delays, dc_tab, keys,  \
       kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec, n_threads
 
+// A run of consecutive neurons [a0, a1) that share constants: `ty` is the type of its first
+// neuron (every neuron of the run has the same values in the tables the run was merged on).
+struct Run {
+  int64_t a0, a1;
+  int ty;
+};
+
 template <typename T>
 struct Ctx {
   int64_t B, n, L, W, P, K, G, NT, G1, n_steps, t0, period;
@@ -115,29 +125,119 @@ struct Ctx {
   const double* SD;
   const int32_t* GRP;
   const int64_t* LO;
-  const int64_t* SEG;  // [n_seg + 1] starts of runs of one neuron type (multiples of nothing)
-  int64_t n_seg;
+  const std::vector<Run>* upd;    // runs of one set of neuron constants and DC
+  const std::vector<Run>* noisy;  // runs of one noise SD > 0
+  const T* DCT;                   // [B, n_types] held DC of every neuron type (this window)
   const int64_t* PTR;
   const int32_t* TGT;  // target slot: neuron index, + n for inhibitory (negative) weights
   const T* WT;
   const int64_t* DL;
-  const T* DCT;
   const int64_t* KEYS;
   int32_t* CNT;
   T* VREC;
   uint8_t* SREC;
   Zig zg;
-  int64_t* REFI;  // scratch per thread (set in unit_step's caller)
-  void* REFV;
 };
 
-// One step of one unit (network b, part p): noise, neuron update, delivery, spike detection.
+// c ? a : b as bit operations, so that the compiler vectorises the neuron loop (a branch on c
+// would stop it); the same value either way.
+inline double select(bool c, double a, double b) {
+  uint64_t ua, ub;
+  std::memcpy(&ua, &a, 8);
+  std::memcpy(&ub, &b, 8);
+  const uint64_t m = -(uint64_t)c;
+  const uint64_t u = (ua & m) | (ub & ~m);
+  double out;
+  std::memcpy(&out, &u, 8);
+  return out;
+}
+inline float select(bool c, float a, float b) {
+  uint32_t ua, ub;
+  std::memcpy(&ua, &a, 4);
+  std::memcpy(&ub, &b, 4);
+  const uint32_t m = -(uint32_t)c;
+  const uint32_t u = (ua & m) | (ub & ~m);
+  float out;
+  std::memcpy(&out, &u, 4);
+  return out;
+}
+
+// Merge consecutive segments (runs of one neuron type) whose types agree on `same`.
+template <typename F>
+std::vector<Run> merge_runs(const int64_t* seg, int64_t n_seg, const uint8_t* ty, F same) {
+  std::vector<Run> out;
+  for (int64_t g = 0; g < n_seg; ++g) {
+    const int t = ty[seg[g]];
+    if (!out.empty() && out.back().a1 == seg[g] && same(out.back().ty, t))
+      out.back().a1 = seg[g + 1];
+    else
+      out.push_back(Run{seg[g], seg[g + 1], t});
+  }
+  return out;
+}
+
+// The neuron update of one run [a0, a1) of neurons with the same constants and DC, in NEST's
+// order: refractory neurons keep V and count down, the others integrate; the currents decay;
+// i_0 takes this step's DC + noise (it acts from the next step). A separate function with plain
+// restrict pointers, one element width and the select as bit operations: the compiler
+// vectorises it.
 template <typename T>
-__attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p, int64_t s,
-                                         int64_t* refi, T* refv) {
-  Ctx<T> c = c0;
-  c.REFI = refi;
-  c.REFV = refv;
+void update_run(T* __restrict__ V, T* __restrict__ IEX, T* __restrict__ IIN, T* __restrict__ I0,
+                const T* __restrict__ NC, int32_t* __restrict__ R, int64_t a0, int64_t a1, T p22,
+                T p21e, T p21i, T p20, T p11e, T p11i, T ie, T dc) {
+  for (int64_t i = a0; i < a1; ++i) {
+    const T v0 = V[i];
+    const T vn = v0 * p22 + IEX[i] * p21e + IIN[i] * p21i + (ie + I0[i]) * p20;
+    const int32_t r = R[i];
+    V[i] = select(r != 0, v0, vn);
+    R[i] = r - (r != 0);
+    IEX[i] = IEX[i] * p11e;
+    IIN[i] = IIN[i] * p11i;
+    I0[i] = dc + NC[i];
+  }
+}
+
+// Bit q of the result: V[q] >= th, for the 64 neurons V[0..63].
+inline uint64_t above64(const double* V, double th) {
+#if defined(__AVX2__)
+  const __m256d t = _mm256_set1_pd(th);
+  uint64_t m = 0;
+  for (int q = 0; q < 16; ++q)
+    m |= (uint64_t)_mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(V + 4 * q), t, _CMP_GE_OQ))
+         << (4 * q);
+  return m;
+#else
+  uint64_t m = 0;
+  for (int q = 0; q < 64; ++q) m |= (uint64_t)(V[q] >= th) << q;
+  return m;
+#endif
+}
+inline uint64_t above64(const float* V, float th) {
+#if defined(__AVX2__)
+  const __m256 t = _mm256_set1_ps(th);
+  uint64_t m = 0;
+  for (int q = 0; q < 8; ++q)
+    m |= (uint64_t)(uint32_t)_mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(V + 8 * q), t, _CMP_GE_OQ))
+         << (8 * q);
+  return m;
+#else
+  uint64_t m = 0;
+  for (int q = 0; q < 64; ++q) m |= (uint64_t)(V[q] >= th) << q;
+  return m;
+#endif
+}
+
+inline double zig_fast(int64_t hz, uint64_t key2, uint64_t cc, const Zig& zg) {
+  const int64_t iz = hz & 127;
+  const int64_t ahz = hz < 0 ? -hz : hz;
+  return ahz < zg.kn[iz] ? (double)hz * zg.wn[iz] : gauss_rest(hz, key2, cc, zg);
+}
+
+// One step of one unit (network b, part p): noise, neuron update, delivery, threshold.
+// Per-thread scratch: `pre` >= n entries.
+template <typename T>
+__attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, int64_t s,
+                                         int64_t* __restrict__ pre) {
   const int64_t n = c.n, t = c.t0 + s;
   const int64_t lo = c.LO[p], hi = c.LO[p + 1];
   if (lo >= hi) return;
@@ -148,69 +248,50 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p,
   T* __restrict__ I0 = c.I0 + off;
   T* __restrict__ NC = c.NC + off;
   int32_t* __restrict__ R = c.R + off;
-  // 2. noise redrawn every `period` steps (two samples per hash word)
+  // 1. noise redrawn every `period` steps: sample cc = cbase + i is half (cc & 1) of the hash
+  //    word of pair cc >> 1 (high half for even cc), as noise.py defines it
   if (t % c.period == 0) {
     const uint64_t key = (uint64_t)c.KEYS[b];
     const uint64_t key2 = key ^ KEY2_XOR;
     const uint64_t cbase = (uint64_t)(t / c.period) * (uint64_t)n;
-    uint64_t pair = ~0ULL, word = 0;
-    const int64_t* __restrict__ kn = c.zg.kn;
-    const double* __restrict__ wn = c.zg.wn;
-    for (int64_t g = 0; g < c.n_seg; ++g) {
-      const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+    for (const Run& run : *c.noisy) {
+      const int64_t a0 = std::max(lo, run.a0), a1 = std::min(hi, run.a1);
       if (a0 >= a1) continue;
-      const double sd = c.SD[c.TY[a0]];
-      if (!(sd > 0.0)) continue;
-      for (int64_t i = a0; i < a1; ++i) {
+      const double sd = c.SD[run.ty];
+      int64_t i = a0;
+      if ((cbase + (uint64_t)i) & 1) {  // odd first sample: low half of its pair's word
         const uint64_t cc = cbase + (uint64_t)i;
-        if ((cc >> 1) != pair) {
-          pair = cc >> 1;
-          word = mix64(key + pair * GOLDEN);
-        }
-        const int64_t hz = (int64_t)(int32_t)(uint32_t)((cc & 1) ? word : (word >> 32));
-        const int64_t iz = hz & 127;
-        const int64_t ahz = hz < 0 ? -hz : hz;
-        const double g = ahz < kn[iz] ? (double)hz * wn[iz] : gauss_rest(hz, key2, cc, c.zg);
-        NC[i] = (T)(sd * g);
+        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+        NC[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc, c.zg));
+        ++i;
+      }
+      for (; i + 1 < a1; i += 2) {
+        const uint64_t cc = cbase + (uint64_t)i;
+        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+        const double g0 = zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg);
+        const double g1 = zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc + 1, c.zg);
+        NC[i] = (T)(sd * g0);
+        NC[i + 1] = (T)(sd * g1);
+      }
+      if (i < a1) {  // even last sample: high half
+        const uint64_t cc = cbase + (uint64_t)i;
+        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+        NC[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg));
       }
     }
   }
-  // 3. the neurons, in NEST's update order, run by run of one type (constants in registers)
-  const T* dct = c.DCT + b * c.NT;
-  int64_t* row_now = c.RAS + (b * c.L + t % c.L) * c.W;
-  for (int64_t wi = lo / 64; wi < (hi + 63) / 64; ++wi) row_now[wi] = 0;
-  int32_t* cnt = c.CNT + ((b * c.P + p) * c.n_steps + s) * c.G;
-  // refractory neurons keep V and count down; remember their V (rare) ...
-  int64_t n_ref = 0;
-  int64_t* __restrict__ ref_idx = c.REFI;
-  T* __restrict__ ref_v = (T*)c.REFV;
-  for (int64_t i = lo; i < hi; ++i) {
-    const int32_t r = R[i];
-    if (r != 0) {
-      R[i] = r - 1;
-      ref_idx[n_ref] = i;
-      ref_v[n_ref++] = V[i];
-    }
-  }
-  // ... update everyone (a straight, vectorisable loop per run of one type) ...
-  for (int64_t g = 0; g < c.n_seg; ++g) {
-    const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+  // 2. the neurons (update_run)
+  for (const Run& run : *c.upd) {
+    const int64_t a0 = std::max(lo, run.a0), a1 = std::min(hi, run.a1);
     if (a0 >= a1) continue;
-    const int ty = c.TY[a0];
+    const int ty = run.ty;
+    const T* dct = c.DCT + b * c.NT;
     const T p22 = c.P22[ty], p21e = c.P21E[ty], p21i = c.P21I[ty], p20 = c.P20[ty];
-    const T p11e = c.P11E[ty], p11i = c.P11I[ty], ie = c.IE[ty], dc = dct[ty];
-#pragma omp simd
-    for (int64_t i = a0; i < a1; ++i) {
-      V[i] = V[i] * p22 + IEX[i] * p21e + IIN[i] * p21i + (ie + I0[i]) * p20;
-      IEX[i] = IEX[i] * p11e;
-      IIN[i] = IIN[i] * p11i;
-      I0[i] = dc + NC[i];
-    }
+    const T p11e = c.P11E[ty], p11i = c.P11I[ty], ie = c.IE[ty];
+    update_run<T>(V, IEX, IIN, I0, NC, R, a0, a1, p22, p21e, p21i, p20, p11e, p11i, ie, dct[ty]);
   }
-  // ... and put the refractory ones back
-  for (int64_t q = 0; q < n_ref; ++q) V[ref_idx[q]] = ref_v[q];
-  // deliver the spikes emitted `delay` steps ago onto this part's (decayed) currents; they
-  // act on V from the next step. Slot >= n: inhibitory channel.
+  // 3. deliver the spikes emitted `delay` steps ago onto this part's (decayed) currents; they
+  //    act on V from the next step. Slot >= n: inhibitory channel.
   for (int64_t k = 0; k < c.K; ++k) {
     const int64_t d = c.DL[k];
     if (t - d < 0) continue;
@@ -218,34 +299,62 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c0, int64_t b, int64_t p,
     const int64_t* pk = c.PTR + (p * c.K + k) * c.G1 + off;
     const int32_t* __restrict__ TGT = c.TGT;
     const T* __restrict__ WT = c.WT;
+    // the spiking presynaptic neurons of that step, then their synapse runs; the runs sit
+    // anywhere in megabytes of synapse arrays, so fetch the next ones' first lines early
+    int64_t ns = 0;
     for (int64_t wi = 0; wi < c.W; ++wi) {
       uint64_t bits = (uint64_t)row[wi];
       while (bits) {
-        const int64_t j = wi * 64 + __builtin_ctzll(bits);
+        pre[ns++] = wi * 64 + __builtin_ctzll(bits);
         bits &= bits - 1;
-        const int64_t e = pk[j + 1];
-        for (int64_t q = pk[j]; q < e; ++q) {
-          const int64_t slot = TGT[q];
-          T* dst = slot < n ? IEX + slot : IIN + (slot - n);
-          *dst += WT[q];
-        }
+      }
+    }
+    constexpr int64_t AHEAD = 4;
+    for (int64_t a = 0; a < std::min(ns, 2 * AHEAD); ++a) __builtin_prefetch(pk + pre[a]);
+    for (int64_t a = 0; a < ns; ++a) {
+      if (a + 2 * AHEAD < ns) __builtin_prefetch(pk + pre[a + 2 * AHEAD]);
+      if (a + AHEAD < ns) {
+        const int64_t q = pk[pre[a + AHEAD]];
+        __builtin_prefetch(TGT + q);
+        __builtin_prefetch(WT + q);
+      }
+      const int64_t j = pre[a];
+      const int64_t e = pk[j + 1];
+      for (int64_t q = pk[j]; q < e; ++q) {
+        const int32_t slot = TGT[q];
+        const bool inh = slot >= n;
+        T* dst = (inh ? IIN : IEX) + (slot - (inh ? n : 0));
+        *dst += WT[q];
       }
     }
   }
-  // spikes
-  for (int64_t g = 0; g < c.n_seg; ++g) {
-    const int64_t a0 = std::max(lo, c.SEG[g]), a1 = std::min(hi, c.SEG[g + 1]);
+  // 4. threshold: this step's spike row (this part's words; parts start at multiples of 64),
+  //    reset, refractoriness, counts
+  int64_t* row_now = c.RAS + (b * c.L + t % c.L) * c.W;
+  int32_t* cnt = c.CNT + ((b * c.P + p) * c.n_steps + s) * c.G;
+  for (int64_t wi = lo / 64; wi < (hi + 63) / 64; ++wi) row_now[wi] = 0;
+  for (const Run& run : *c.upd) {
+    const int64_t a0 = std::max(lo, run.a0), a1 = std::min(hi, run.a1);
     if (a0 >= a1) continue;
-    const int ty = c.TY[a0];
-    const T th = c.TH[ty], vr = c.VR[ty];
-    const int32_t rs = c.RS[ty];
-    for (int64_t i = a0; i < a1; ++i) {
-      if (V[i] >= th) {
-        V[i] = vr;
-        R[i] = rs;
-        row_now[i >> 6] |= (int64_t)(1ULL << (i & 63));
-        if (c.GRP[i] >= 0) cnt[c.GRP[i]] += 1;
+    const T th = c.TH[run.ty], vr = c.VR[run.ty];
+    const int32_t rs = c.RS[run.ty];
+    for (int64_t i = a0; i < a1;) {
+      const int64_t wi = i >> 6, wend = std::min(a1, (wi + 1) * 64);
+      uint64_t m = 0;
+      if (wend - i == 64) {
+        m = above64(V + i, th);
+      } else {
+        for (int64_t j = i; j < wend; ++j) m |= (uint64_t)(V[j] >= th) << (j & 63);
       }
+      row_now[wi] |= (int64_t)m;
+      while (m) {
+        const int64_t j = wi * 64 + __builtin_ctzll(m);
+        m &= m - 1;
+        V[j] = vr;
+        R[j] = rs;
+        if (c.GRP[j] >= 0) cnt[c.GRP[j]] += 1;
+      }
+      i = wend;
     }
   }
   if (c.rec_v)
@@ -293,30 +402,46 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   c.SD = tsd.data_ptr<double>();
   c.GRP = group.data_ptr<int32_t>();
   c.LO = part_lo.data_ptr<int64_t>();
-  c.SEG = seg.data_ptr<int64_t>();
-  c.n_seg = seg.size(0) - 1;
   c.PTR = ptr.data_ptr<int64_t>();
   c.TGT = tgt.data_ptr<int32_t>();
   c.WT = w.data_ptr<T>();
   c.DL = delays.data_ptr<int64_t>();
-  c.DCT = dc_tab.data_ptr<T>();
   c.KEYS = keys.data_ptr<int64_t>();
   c.CNT = counts.data_ptr<int32_t>();
   c.VREC = c.rec_v ? v_rec.data_ptr<T>() : nullptr;
   c.SREC = c.rec_s ? s_rec.data_ptr<uint8_t>() : nullptr;
   c.zg = Zig{kn.data_ptr<int64_t>(), wn.data_ptr<double>(), fn.data_ptr<double>(), zig_r};
 
+  const int64_t n = c.n;
+  const int64_t* SEG = seg.data_ptr<int64_t>();
+  const int64_t n_seg = seg.size(0) - 1;
+  c.DCT = dc_tab.data_ptr<T>();
+  auto same_dc = [&](int a, int b) {  // in every network of the batch (the DC is per window)
+    for (int64_t bb = 0; bb < c.B; ++bb)
+      if (c.DCT[bb * c.NT + a] != c.DCT[bb * c.NT + b]) return false;
+    return true;
+  };
+  const std::vector<Run> upd = merge_runs(SEG, n_seg, c.TY, [&](int a, int b) {
+    return c.P22[a] == c.P22[b] && c.P21E[a] == c.P21E[b] && c.P21I[a] == c.P21I[b] &&
+           c.P20[a] == c.P20[b] && c.P11E[a] == c.P11E[b] && c.P11I[a] == c.P11I[b] &&
+           c.IE[a] == c.IE[b] && c.TH[a] == c.TH[b] && c.VR[a] == c.VR[b] && c.RS[a] == c.RS[b] &&
+           same_dc(a, b);
+  });
+  std::vector<Run> noisy;
+  for (const Run& r : merge_runs(SEG, n_seg, c.TY, [&](int a, int b) { return c.SD[a] == c.SD[b]; }))
+    if (c.SD[r.ty] > 0.0) noisy.push_back(r);
+  c.upd = &upd;
+  c.noisy = &noisy;
   const int64_t units = c.B * c.P;
   const int nt = (int)std::max<int64_t>(1, std::min<int64_t>(n_threads, units));
-  const int64_t n = c.n;
   if (c.P == 1) {
     // whole networks are independent: no barrier, each thread runs its networks to the end
-#pragma omp parallel for num_threads(nt) schedule(static)
-    for (int64_t b = 0; b < c.B; ++b) {
-      std::vector<T> refv((size_t)n);
-      std::vector<int64_t> refi((size_t)n);
-      for (int64_t s = 0; s < n_steps; ++s)
-        unit_step<T>(c, b, 0, s, refi.data(), refv.data());
+#pragma omp parallel num_threads(nt)
+    {
+      std::vector<int64_t> pre((size_t)n);
+#pragma omp for schedule(static)
+      for (int64_t b = 0; b < c.B; ++b)
+        for (int64_t s = 0; s < n_steps; ++s) unit_step<T>(c, b, 0, s, pre.data());
     }
     return;
   }
@@ -327,11 +452,10 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
     const int nth = omp_get_num_threads();
 #pragma omp single
     bar.n = nth;  // the team may be smaller than asked; implicit barrier after `single`
-    std::vector<T> refv((size_t)n);
-    std::vector<int64_t> refi((size_t)n);
+    std::vector<int64_t> pre((size_t)n);
     for (int64_t s = 0; s < n_steps; ++s) {
       for (int64_t u = tid; u < units; u += nth)
-        unit_step<T>(c, u / c.P, u % c.P, s, refi.data(), refv.data());
+        unit_step<T>(c, u / c.P, u % c.P, s, pre.data());
       bar.wait();
     }
   }

@@ -348,15 +348,20 @@ def load_kernel(verbose: bool = False):
     try:
         from torch.utils.cpp_extension import load
 
-        build = os.environ.get("TORCH_EXTENSIONS_DIR") or str(Path.home() / ".cache" / "tigrillo_ext")
-        Path(build).mkdir(parents=True, exist_ok=True)
+        simd = _simd_flags()
+        base = os.environ.get("TORCH_EXTENSIONS_DIR") or str(Path.home() / ".cache" / "tigrillo_ext")
+        # one build per instruction set: a home directory shared by cluster nodes of different
+        # CPUs must not hand an AVX2 build to a node without AVX2
+        build = Path(base) / ("avx2" if simd else "generic")
+        build.mkdir(parents=True, exist_ok=True)
         src = Path(__file__).with_name("_kernels.cpp")
         _EXT = load(
             name="tigrillo_snn_kernels",
             sources=[str(src)],
-            extra_cflags=["-O3", "-fopenmp", "-ffp-contract=off"],
+            # no FMA contraction: the same bits as the torch path and NEST's separate products
+            extra_cflags=["-O3", "-fopenmp", "-ffp-contract=off", *simd],
             extra_ldflags=["-fopenmp"],
-            build_directory=build,
+            build_directory=str(build),
             verbose=verbose,
         )
     except Exception as e:  # noqa: BLE001 - any build failure means: use the torch path
@@ -364,6 +369,17 @@ def load_kernel(verbose: bool = False):
         warnings.warn(f"tigrillo snn C++ kernel unavailable, using the torch path: {_EXT_ERROR}",
                       stacklevel=2)
     return _EXT
+
+
+def _simd_flags() -> list[str]:
+    """``-mavx2 -mfma`` where this CPU has both (the neuron loop vectorises 4-wide; the results
+    are the same bits, the arithmetic is IEEE either way and FMA contraction is off), else []."""
+    try:
+        flags = next((line.split(":", 1)[1].split() for line in
+                      Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags")), [])
+    except OSError:
+        flags = []
+    return ["-mavx2", "-mfma"] if {"avx2", "fma"} <= set(flags) else []
 
 
 def _unpack(rows: torch.Tensor, n: int) -> torch.Tensor:
