@@ -188,6 +188,26 @@ def test_run_is_pure_and_deterministic():
     assert torch.equal(st1.neurons.v, st2.neurons.v) and st1.t_step == 30
 
 
+@pytest.mark.parametrize("backend", ["cpp", "torch"])
+def test_inplace_run_gives_the_same_numbers(kernel, backend):
+    cfg = ReservoirConfig(**SMALL)
+    net = Reservoir.build(cfg, 3, batch=2)
+    sv = torch.tensor([[2.0, 1.0, 0.0, 3.0], [0.0, 0.0, 5.0, 1.0]])
+    pure = inp = net.initial_state()
+    for _ in range(4):
+        pure, m_pure = net.run(pure, sv, None, 15, backend=backend)
+        inp, m_inp = net.run(inp, sv.numpy(), None, 15, backend=backend, inplace=True)
+        assert torch.equal(m_pure, m_inp)
+    assert inp.t_step == pure.t_step == 60
+    for x, y in zip((*pure.neurons, pure.raster, pure.noise_pA), (*inp.neurons, inp.raster, inp.noise_pA),
+                    strict=True):
+        assert torch.equal(x, y)
+    with pytest.raises(ValueError, match="contiguous"):
+        st = net.initial_state()
+        st = st._replace(noise_pA=torch.zeros(net.layout.n, 2, dtype=torch.float64).T)
+        net.run(st, sv, None, 5, inplace=True)
+
+
 def test_noise_matters_and_sensor_dc_drives_its_population():
     cfg = ReservoirConfig(**SMALL, noise_sd_pA=0.0)
     net = Reservoir.build(cfg, 0)

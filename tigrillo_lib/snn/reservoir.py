@@ -512,33 +512,37 @@ class Reservoir:
         """The held DC per neuron type [B, n_types] (pA) for sensor [B, n_sensors] and control
         [B, n_control] values; ``dc_table(...)[:, net.ntype]`` is the DC of every neuron."""
         cfg, B = self.config, self.batch
-        dc = torch.zeros(B, self.n_types, dtype=torch.float64)
+        dc = np.zeros((B, self.n_types))
         for name, vals, count, start, scale in (
             ("sensor_values", sensor_values, cfg.n_sensors, 2, cfg.sensor_dc_pA_per_unit),
             ("control_values", control_values, cfg.n_control, 2 + cfg.n_sensors, cfg.control_dc_pA_per_unit),
         ):
             if vals is None:
                 continue
-            x = torch.as_tensor(vals, dtype=torch.float64)
-            if x.numel() == 0 and count == 0:
+            # numpy, not torch: this runs every 20 ms of the loop, and small torch ops cost ~10 us
+            x = vals.detach().cpu().numpy() if isinstance(vals, torch.Tensor) else vals
+            x = np.asarray(x, dtype=np.float64)
+            if x.size == 0 and count == 0:
                 continue
             if x.shape != (B, count):
                 raise ValueError(f"{name} must have shape [batch={B}, {count}], got {tuple(x.shape)}")
-            if not torch.isfinite(x).all():
+            if not np.isfinite(x).all():
                 raise ValueError(f"{name} must be finite")
             dc[:, start: start + count] = x * scale
-        return dc.to(self.props.p22.dtype)
+        return torch.from_numpy(dc).to(self.props.p22.dtype)
 
     # ------------------------------------------------------------------ simulation
     def run(self, state: ReservoirState, sensor_values=None, control_values=None, n_steps: int = 20,
-            *, record: bool | str = False, backend: str = "auto"):
+            *, record: bool | str = False, backend: str = "auto", inplace: bool = False):
         """Advance ``n_steps`` of h with the sensor/control DC held; return ``(state, monitors)``.
 
         ``monitors`` is the monitor V [B, n_populations] (mV) after the last step: the reservoir
         state. ``record='counts'`` (or True) also returns a ``RunRecord`` with spike counts per
         population and step; ``record='full'`` adds V and spikes of every neuron and step.
         ``backend``: 'auto' (C++ kernel if it compiles), 'cpp' or 'torch'. Pure: ``state`` is
-        not modified.
+        not modified, unless ``inplace=True``: then its tensors are advanced in place and
+        returned in the new state (the same numbers, no copy of the state per call: the
+        closed loop's hot path; ``state`` itself must not be used again).
         """
         n_steps = int(n_steps)
         if n_steps < 0:
@@ -558,9 +562,9 @@ class Reservoir:
                 raise RuntimeError(f"C++ kernel unavailable: {_EXT_ERROR}")
         full = record == "full"
         if ext is not None:
-            new, counts, v_rec, s_rec = self._run_cpp(ext, state, dc, n_steps, full)
+            new, counts, v_rec, s_rec = self._run_cpp(ext, state, dc, n_steps, full, inplace)
         else:
-            new, counts, v_rec, s_rec = self._run_torch(state, dc, n_steps, full)
+            new, counts, v_rec, s_rec = self._run_torch(state, dc, n_steps, full, inplace)
         monitors = new.neurons.v[:, self.layout.monitor_start:] + self.props.e_l[self.layout.monitor_start:]
         if not record:
             return new, monitors
@@ -568,12 +572,17 @@ class Reservoir:
             v_rec = v_rec + self.props.e_l
         return new, monitors, RunRecord(counts, v_rec if full else None, s_rec if full else None)
 
-    def _clone(self, state: ReservoirState):
+    def _clone(self, state: ReservoirState, inplace: bool = False):
+        if inplace:
+            tensors = (*state.neurons, state.raster, state.noise_pA)
+            if not all(x.is_contiguous() for x in tensors):
+                raise ValueError("inplace=True needs a state of contiguous tensors (as run returns)")
+            return state.neurons, state.raster, state.noise_pA
         nr = LIFState(*(x.clone() for x in state.neurons))
         return nr, state.raster.clone(), state.noise_pA.clone()
 
-    def _run_cpp(self, ext, state, dc, n_steps, full):
-        nr, raster, noise_cur = self._clone(state)
+    def _run_cpp(self, ext, state, dc, n_steps, full, inplace=False):
+        nr, raster, noise_cur = self._clone(state, inplace)
         B, n = self.batch, self.layout.n
         p = self.props
         n_parts = self.part_lo.shape[0] - 1
@@ -589,10 +598,10 @@ class Reservoir:
                        noise.ZIG_R, int(state.t_step), n_steps, self.noise_period, counts, v_rec,
                        s_rec, torch.get_num_threads(), self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
-        return new, counts.sum(1, dtype=torch.int32), v_rec, s_rec
+        return new, counts[:, 0] if n_parts == 1 else counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
-    def _run_torch(self, state, dc, n_steps, full):
-        nr, raster, noise_cur = self._clone(state)
+    def _run_torch(self, state, dc, n_steps, full, inplace=False):
+        nr, raster, noise_cur = self._clone(state, inplace)
         B, n = self.batch, self.layout.n
         G = B * n
         dtype = self.props.p22.dtype
