@@ -272,3 +272,19 @@ def test_an_error_in_the_network_window_propagates_and_the_loop_recovers():
     assert cl.run(cl.reset(), TARGETS[:11], np.zeros(10), np.ones(10, bool))[1].status == "ok"
     with pytest.raises(ValueError, match="overlap"):
         loop.ClosedLoop(CFG, [3], overlap=1)
+
+
+def test_recorded_body_columns_are_the_body_accessors(loop1):
+    cl = loop.ClosedLoop(CFG, [3, 8])
+    _, tr = _run(cl, 25, disturbances=[loop.Flip(0.1, 0.2)])
+    for b, ph in enumerate(cl.physics):
+        last = tr.learner(b).iloc[-1]
+        assert np.array_equal(last[[f"hip_{leg}" for leg in loop.LEGS]].to_numpy(float),
+                              ph.hip_angles_deg())
+        assert np.array_equal(last[["torso_x_m", "torso_y_m", "torso_z_m"]].to_numpy(float),
+                              ph.torso_position())
+        assert np.array_equal(last[["torso_vx_mps", "torso_vy_mps", "torso_vz_mps"]]
+                              .to_numpy(float), ph.torso_velocity())
+        assert last["torso_upright"] == ph.torso_upright()
+        assert np.array_equal(last[[f"knee_{leg}" for leg in loop.LEGS]].to_numpy(float),
+                              ph.knee_angles_deg())

@@ -179,16 +179,18 @@ def rls_step(
     own error. Use ``check_divergence`` to watch for blow-ups.
     """
     w, P = state
-    x = x.to(P.dtype)
-    y = torch.bmm(x.unsqueeze(1), w).squeeze(1)  # [B, M]
-    e = y - f.to(w.dtype)
+    if x.dtype != P.dtype:  # (each call, even a no-op one, costs ~3-10 us on the hot path)
+        x = x.to(P.dtype)
+    x_row = x.unsqueeze(1)  # [B, 1, N]
+    y = torch.bmm(x_row, w).squeeze(1)  # [B, M]
+    e = y - (f if f.dtype == w.dtype else f.to(w.dtype))
     if not isinstance(learn, torch.Tensor) or learn.ndim == 0:
         learn = bool(learn)  # numpy bools, 0-d tensors and the like
     if learn is False:
         return state, y, e
     # P is symmetric, so P x = (x^T P)^T; torch's bmm is ~5x faster as [1, N] x [N, N] than as
     # [N, N] x [N, 1] for a batch of learners.
-    Px = torch.bmm(x.unsqueeze(1), P).squeeze(1)  # [B, N]
+    Px = torch.bmm(x_row, P).squeeze(1)  # [B, N]
     denom = 1.0 + (x * Px).sum(dim=1, keepdim=True)  # [B, 1]
     a = Px * denom.rsqrt()
     k = Px / denom  # = P_new x
@@ -196,7 +198,9 @@ def rls_step(
         m = learn.to(P.dtype).unsqueeze(1)
         a = a * m
         k = k * m
-    a_col, a_row, k_col = a.unsqueeze(2), a.unsqueeze(1), k.unsqueeze(2).to(w.dtype)
+    a_col, a_row, k_col = a.unsqueeze(2), a.unsqueeze(1), k.unsqueeze(2)
+    if k_col.dtype != w.dtype:
+        k_col = k_col.to(w.dtype)
     if inplace:
         P.baddbmm_(a_col, a_row, alpha=-1.0)
         w.baddbmm_(k_col, e.unsqueeze(1), alpha=-1.0)

@@ -338,6 +338,13 @@ class ClosedLoop:
         self._root_v = int(p0.model.jnt_dofadr[root])
         self._hip_q = np.asarray(p0.named.model.jnt_qposadr[list(body.HIP_JOINTS)], dtype=int)
         self._hip_v = np.asarray(p0.named.model.jnt_dofadr[list(body.HIP_JOINTS)], dtype=int)
+        # where the trace's hip and torso columns sit in sensordata (as the body's accessors
+        # hip_angles_deg, torso_position, torso_velocity, torso_upright read them)
+        sadr = p0.named.model.sensor_adr
+        self.recorder_addresses = {
+            "hip": np.asarray(sadr[list(body.HIP_JOINTS)], dtype=int),
+            "torso_pos": int(sadr["torso_pos"]), "torso_vel": int(sadr["torso_vel"]),
+            "torso_id": self._torso}
         self._teacher_keys = counter_noise.learner_keys(self.seeds, "teacher")
         self.n_inputs = config.reservoir.n_populations
         self.n_control = config.reservoir.n_control
@@ -523,7 +530,7 @@ class ClosedLoop:
                 raise ValueError(f"disturbance {d!r} is not one of {sorted(DISTURBANCES)}")
         teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
 
-        rec = _Recorder(B, T, C)
+        rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
         net_s = phys_s = learn_s = busy_s = 0.0
         t_begin = time.perf_counter()
         status, reason, stopped = "ok", None, None
@@ -556,7 +563,8 @@ class ClosedLoop:
                 t0 = k * LOOP_DT_S  # time since this run's start
                 active_idx = [i for i, d in enumerate(disturbances)
                               if d.start_s - 1e-9 <= t0 < d.start_s + d.duration_s - 1e-9]
-                label = ",".join(disturbance_name(disturbances[i]) for i in active_idx)
+                label = (",".join(disturbance_name(disturbances[i]) for i in active_idx)
+                         if active_idx else "")
                 # 1. body and network advance 20 ms together
                 if not overlap:
                     net_state, x, busy = self._net_window(net_state, *net_inputs(k, values))
@@ -616,8 +624,9 @@ class ClosedLoop:
                 # the open-loop phase, the untrained readout may be far off and only NaN/inf
                 # count (while RLS learns); a pure teacher replay (F = 0, no learning) ignores it
                 bound = cfg.max_abs_readout_deg if F > 0 else math.inf
-                if (F > 0 or learn_k) and (not np.isfinite(y_np).all()
-                                           or np.abs(y_np).max() > bound):
+                # (one reduction: the max is NaN if any value is, inf if any is)
+                y_max = float(np.abs(y_np).max())
+                if (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf):
                     bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
                     status = "diverged"
                     stopped = (k0 + k + 1) * LOOP_DT_S
@@ -653,13 +662,22 @@ class ClosedLoop:
 
 
 class _Recorder:
-    """Preallocated arrays filled each step; one DataFrame at the end (no per-step pandas)."""
+    """Preallocated arrays filled each step; one DataFrame at the end (no per-step pandas).
 
-    def __init__(self, B: int, T: int, C: int):
+    Each step keeps a copy of every body's raw ``sensordata`` (and the torso's upright
+    projection); the hip angles and torso position and velocity columns are read out of it
+    in :meth:`frame` with the body accessors' own arithmetic (``np.degrees`` of the same
+    sensor values, plain copies), so the numbers are those of the accessors
+    (``ClosedLoop.recorder_addresses``).
+    """
+
+    def __init__(self, B: int, T: int, C: int, n_sensordata: int, addresses: dict):
         self.B, self.C = B, C
         z = lambda *s: np.full((T, B, *s), np.nan)  # noqa: E731
-        self.legs = {k: z(4) for k in ("target", "readout", "command", "sensor", "knee", "hip")}
-        self.torso = z(7)  # x, y, z, upright, vx, vy, vz
+        self.legs = {k: z(4) for k in ("target", "readout", "command", "sensor", "knee")}
+        self.sensordata = z(n_sensordata)
+        self.upright = z()
+        self.adr = addresses
         self.F = np.zeros(T)
         self.w_norm = np.full((T, B), np.nan)
         self.learn = np.zeros(T, dtype=bool)
@@ -674,15 +692,24 @@ class _Recorder:
             self.w_norm[k] = self.w_norm[k - 1]
         L["target"][k], L["readout"][k], L["command"][k] = target, y, command
         L["sensor"][k], L["knee"][k] = sensor, knees
+        torso = self.adr["torso_id"]
         for b, ph in enumerate(physics):
-            L["hip"][k, b] = ph.hip_angles_deg()
-            pos = ph.torso_position()
-            self.torso[k, b, :3] = pos
-            self.torso[k, b, 3] = ph.torso_upright()
-            self.torso[k, b, 4:] = ph.torso_velocity()
+            data = ph.data
+            self.sensordata[k, b] = data.sensordata
+            self.upright[k, b] = data.xmat[torso, 8]
         self.F[k], self.learn[k], self.label[k] = F, learn, label
         if ctrl is not None:
             self.control[k] = ctrl
+
+    def derived(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``hip [n, B, 4]`` (deg) and ``torso [n, B, 7]`` (x, y, z, upright, vx, vy, vz)."""
+        sd, a = self.sensordata[:n], self.adr
+        hip = np.degrees(sd[:, :, a["hip"]])
+        torso = np.empty((n, self.B, 7))
+        torso[:, :, :3] = sd[:, :, a["torso_pos"]: a["torso_pos"] + 3]
+        torso[:, :, 3] = self.upright[:n]
+        torso[:, :, 4:] = sd[:, :, a["torso_vel"]: a["torso_vel"] + 3]
+        return hip, torso
 
     def frame(self, n: int, k0: int, seeds, phases) -> pd.DataFrame:
         B = self.B
@@ -698,11 +725,12 @@ class _Recorder:
             "disturbance": np.repeat(self.label[:n], B),
             "w_norm": self.w_norm[:n].reshape(n * B),
         }
-        for name, arr in self.legs.items():
+        hip, torso = self.derived(n)
+        for name, arr in (*self.legs.items(), ("hip", hip)):
             flat = arr[:n].reshape(n * B, 4)
             for j, leg in enumerate(LEGS):
                 cols[f"{name}_{leg}"] = flat[:, j]
-        t = self.torso[:n].reshape(n * B, 7)
+        t = torso.reshape(n * B, 7)
         for j, name in enumerate(("torso_x_m", "torso_y_m", "torso_z_m", "torso_upright",
                                   "torso_vx_mps", "torso_vy_mps", "torso_vz_mps")):
             cols[name] = t[:, j]
