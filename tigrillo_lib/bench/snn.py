@@ -6,8 +6,9 @@ Every scenario runs in its own subprocess (so peak RSS is its own), on the same 
 and the same connectivity (NEST and Brian2 are built from our synapse lists), with the paper's
 noise (N(0, 2 nA) redrawn every ms on all neurons), monitors, and the sensor DC held (value
 1.0 on every sensor). Our numbers are the C++ kernel stepping the closed loop's way (20 ms
-windows through ``Reservoir.run``). Timed: the simulation only (not building, not compiling),
-best of ``--repeats``. ``cpu`` is the process CPU time per simulated second (robust when the
+windows through ``Reservoir.run(..., inplace=True)``); one network is split into ``--parts``
+(default: one per thread; a batch gives whole networks to threads). Timed: the simulation only
+(not building, not compiling), best of ``--repeats``. ``cpu`` is the process CPU time per simulated second (robust when the
 machine is shared); ``load`` the 1-min load average seen at the start.
 
 Brian2 lives in ``/work/venv-brian2`` (it needs numpy < 2.4); set ``TIGRILLO_BRIAN2_PYTHON``
@@ -48,7 +49,13 @@ def _config(sc):
     return ReservoirConfig(n_populations=sc["P"], neurons_per_population=sc["npp"], h_ms=sc["h"])
 
 
-def _worker_ours(sc, seconds, threads, repeats, dtype):
+def _parts(sc, threads, parts):
+    """Parts per network: given, or (auto) the threads for one network (it is split across
+    them, one barrier per step), 1 for a batch (whole networks per thread)."""
+    return parts if parts else (threads if sc["B"] == 1 else 1)
+
+
+def _worker_ours(sc, seconds, threads, repeats, dtype, parts=0):
     import dataclasses
 
     import torch
@@ -60,7 +67,7 @@ def _worker_ours(sc, seconds, threads, repeats, dtype):
     base = _rss_mb()
     cfg = dataclasses.replace(_config(sc), dtype=dtype)
     t0 = time.perf_counter()
-    net = Reservoir.build(cfg, 0, batch=sc["B"])
+    net = Reservoir.build(cfg, 0, batch=sc["B"], n_parts=_parts(sc, threads, parts))
     build = time.perf_counter() - t0
     sv = torch.ones(sc["B"], cfg.n_sensors)
     win = round(20.0 / cfg.h_ms)
@@ -71,7 +78,7 @@ def _worker_ours(sc, seconds, threads, repeats, dtype):
     for _ in range(repeats):
         c0, t0 = time.process_time(), time.perf_counter()
         for _ in range(n_win):
-            st, mon, rec = net.run(st, sv, None, win, record="counts")
+            st, mon, rec = net.run(st, sv, None, win, record="counts", inplace=True)
             spikes += int(rec.counts.sum())
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         best, best_cpu = min(best, wall), min(best_cpu, cpu)
@@ -195,9 +202,10 @@ def _worker_brian2(sc, seconds, repeats):
     return dict(error=(out.stderr or out.stdout)[-500:])
 
 
-def _spawn(kind, name, seconds, threads, repeats, dtype="float64"):
+def _spawn(kind, name, seconds, threads, repeats, dtype="float64", parts=0):
     code = ("import json,sys; from tigrillo_lib.bench import snn; "
-            f"print('RESULT'+json.dumps(snn._dispatch({kind!r}, {name!r}, {seconds}, {threads}, {repeats}, {dtype!r})))")
+            f"print('RESULT'+json.dumps(snn._dispatch({kind!r}, {name!r}, {seconds}, {threads}, {repeats}, "
+            f"{dtype!r}, {parts})))")
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=3600)
     for line in out.stdout.splitlines():
@@ -206,10 +214,10 @@ def _spawn(kind, name, seconds, threads, repeats, dtype="float64"):
     return dict(error=(out.stderr or out.stdout)[-800:])
 
 
-def _dispatch(kind, name, seconds, threads, repeats, dtype):
+def _dispatch(kind, name, seconds, threads, repeats, dtype, parts=0):
     sc = SCENARIOS[name]
     if kind == "ours":
-        return _worker_ours(sc, seconds, threads, repeats, dtype)
+        return _worker_ours(sc, seconds, threads, repeats, dtype, parts)
     if kind == "nest":
         return _worker_nest(sc, seconds, threads, repeats)
     return _worker_brian2(sc, seconds, repeats)
@@ -241,6 +249,9 @@ def main(argv: list[str]) -> None:
     p.add_argument("--skip-nest", action="store_true")
     p.add_argument("--skip-brian2", action="store_true")
     p.add_argument("--float32", action="store_true", help="also time ours in float32")
+    p.add_argument("--parts", type=int, default=0,
+                   help="split each network across this many parts (0: auto = threads for one "
+                        "network, 1 for a batch)")
     a = p.parse_args(argv)
     names = a.scenarios or (["paper"] if a.quick else list(SCENARIOS))
     print(f"threads {a.threads}, repeats {a.repeats} (best), load {os.getloadavg()[0]:.2f} on "
@@ -251,13 +262,14 @@ def main(argv: list[str]) -> None:
         head = (f"[{name}] {sc['P']} pops x {sc['npp']}, h={sc['h']} ms, batch {sc['B']}, {secs:g} s simulated, "
                 f"target <= {sc['target']} s/s{' per network' if sc['B'] > 1 else ''}; load {os.getloadavg()[0]:.2f}")
         print(head, flush=True)
-        r = _spawn("ours", name, secs, a.threads, a.repeats)
+        r = _spawn("ours", name, secs, a.threads, a.repeats, parts=a.parts)
         ok = "" if "error" in r else ("  MET" if r["wall"] / sc["B"] <= sc["target"] else "  NOT MET")
-        print(f"  ours (C++ kernel, float64): {_fmt(r, sc['B'])}{ok}", flush=True)
+        print(f"  ours (C++ kernel, float64, {_parts(sc, a.threads, a.parts)} part(s)): {_fmt(r, sc['B'])}{ok}",
+              flush=True)
         if sc["B"] > 1 and "error" not in r:
             print(f"    whole batch: {r['wall']:.4f} s/s", flush=True)
         if a.float32:
-            r32 = _spawn("ours", name, secs, a.threads, a.repeats, "float32")
+            r32 = _spawn("ours", name, secs, a.threads, a.repeats, "float32", a.parts)
             print(f"  ours (C++ kernel, float32): {_fmt(r32, sc['B'])}", flush=True)
         if sc["B"] > 1:
             continue  # NEST/Brian2: one network (the per-network figure is the paper row)
