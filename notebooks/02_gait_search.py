@@ -162,13 +162,14 @@ print(f"max phase error after 3 s: {lock_err:.2e} deg; r(50 ms) / A = "
 # %% [markdown]
 # ## 2 · The searches
 #
-# Each search is wrapped in `cache.cached` (keyed by its config and the library's code
-# version), so a rerun is instant; an interrupted one resumes from its checkpoint.
+# Each search is wrapped in `cache.cached`, keyed by its config and the code version of
+# `gaits` and what it imports (body, CPG; not the reservoir or the loop), so a rerun is
+# instant; an interrupted one resumes from its checkpoint.
 
 # %%
 def run_search(cfg):
     t0 = time.perf_counter()
-    res = cache.cached("gait_search", cfg, lambda: gaits.search_gait(cfg))
+    res = cache.cached("gait_search", cfg, lambda: gaits.search_gait(cfg), code=("gaits",))
     print(f"{cfg.gait:8s} seed {cfg.seed}: best {res.cma.best_fitness:6.2f} m  "
           f"(search {res.wall_s:6.1f} s, this call {time.perf_counter() - t0:6.1f} s)")
     return res

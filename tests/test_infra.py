@@ -54,6 +54,45 @@ def test_config_hash_depends_on_values_not_key_order():
     assert len(cache.code_version()) == 16
 
 
+def test_module_code_version_follows_imports_only(tmp_path, monkeypatch):
+    pkg = tmp_path / "tigrillo_lib"
+    (pkg / "sub").mkdir(parents=True)
+    files = {"__init__.py": "", "a.py": "from . import b\n", "b.py": "def f():\n    from .sub import c\n",
+             "sub/__init__.py": "", "sub/c.py": "from .. import cache\n", "sub/k.cpp": "int x;",
+             "cache.py": "", "d.py": "import numpy\n"}
+    for name, text in files.items():
+        (pkg / name).write_text(text)
+    monkeypatch.setattr(cache, "_ROOT", pkg)
+    cache.code_version.cache_clear()
+    nb = "import os\nfrom tigrillo_lib import a\n"
+
+    def versions():
+        cache.code_version.cache_clear()
+        return cache.code_version("a"), cache.code_version(), cache.code_version_of_source(nb)
+
+    v0 = versions()
+    assert v0[0] == v0[2] != v0[1]  # the notebook's version is that of what it imports
+    (pkg / "d.py").write_text("import numpy as np\n")  # not imported by a: only "all" changes
+    v1 = versions()
+    assert v1[0] == v0[0] and v1[2] == v0[2] and v1[1] != v0[1]
+    for name in ("sub/c.py", "sub/k.cpp", "cache.py"):  # imported (inside a function, too)
+        (pkg / name).write_text(files[name] + "\n// edit\n" if name.endswith("cpp") else files[name] + "x = 1\n")
+        v2 = versions()
+        assert v2[0] != v1[0] and v2[2] != v1[2], name
+        v1 = v2
+    (pkg / "b.py").write_text("def f(:\n")  # unparsable: falls back to every file
+    cache.code_version.cache_clear()
+    assert cache.code_version("a") == cache.code_version()
+    cache.code_version.cache_clear()
+
+
+def test_cached_rejects_unknown_code_modules(tmp_path, monkeypatch):
+    monkeypatch.setattr(cache.paths, "RESULTS", tmp_path)
+    with pytest.raises(ValueError, match="nope"):
+        cache.cached("t", {}, dict, code=("nope",))
+    assert cache.cached("t", {}, dict, code=("gaits",)) == {}
+
+
 def test_cached_rejects_bad_names():
     with pytest.raises(ValueError, match="cache name"):
         cache.cached("../x", {}, dict)

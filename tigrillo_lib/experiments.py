@@ -298,7 +298,8 @@ def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: b
                           ) -> GaitResult:
     """:func:`train_and_test`, cached on (experiment, seeds, code version)."""
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds]}
-    return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress))
+    return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress),
+                  code=("experiments",))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -521,7 +521,7 @@ class SearchResult:
 
 def default_checkpoint(config: SearchConfig) -> Path:
     """``data/results/checkpoints/gaits-<gait>-seed<k>-<hash>.pkl`` (git-ignored)."""
-    key = config_hash(config.identity())
+    key = config_hash(config.identity(), code=("gaits",))
     return paths.RESULTS / "checkpoints" / f"gaits-{config.gait}-seed{config.seed}-{key}.pkl"
 
 

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from . import paths
-from .cache import code_version
+from .cache import code_version_of_source
 from .io import atomic_path, write_json
 
 NOTEBOOKS = paths.ROOT / "notebooks"
@@ -57,10 +57,12 @@ def select(names: list[str]) -> list[Path]:
 
 
 def stamp_of(notebook: Path, parameters: dict) -> str:
-    """What a notebook's outputs depend on: its text, the library code and its parameters."""
+    """What a notebook's outputs depend on: its text, the code of the library modules it
+    imports (and what they import) and its parameters."""
     h = hashlib.sha256()
-    h.update(notebook.read_bytes())
-    h.update(code_version().encode())
+    text = notebook.read_bytes()
+    h.update(text)
+    h.update(code_version_of_source(text.decode()).encode())
     h.update(json.dumps(parameters, sort_keys=True).encode())
     return h.hexdigest()[:20]
 

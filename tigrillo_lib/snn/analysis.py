@@ -90,7 +90,7 @@ def rate_curve(cfg: ReservoirConfig, seed: int, sensor_values, duration_ms: floa
             "monitor_sd_mV": mons.std(1).mean(1).numpy(),
         }
 
-    return cache.cached("snn_rate_curve", key, compute)
+    return cache.cached("snn_rate_curve", key, compute, code=("snn.analysis",))
 
 
 def example_run(cfg: ReservoirConfig, seed: int, duration_ms: float = 2000.0, record_ms: float = 1000.0,
@@ -135,4 +135,4 @@ def example_run(cfg: ReservoirConfig, seed: int, duration_ms: float = 2000.0, re
                                                   "monitor_start": lay.monitor_start},
         }
 
-    return cache.cached("snn_example_run", key, compute)
+    return cache.cached("snn_example_run", key, compute, code=("snn.analysis",))
