@@ -288,3 +288,24 @@ def test_recorded_body_columns_are_the_body_accessors(loop1):
         assert last["torso_upright"] == ph.torso_upright()
         assert np.array_equal(last[[f"knee_{leg}" for leg in loop.LEGS]].to_numpy(float),
                               ph.knee_angles_deg())
+
+
+def test_the_worker_follows_the_callers_torch_thread_count():
+    cl = loop.ClosedLoop(CFG, [3])
+    seen = []
+    real = cl.net.run
+
+    def spy(*a, **k):
+        seen.append(torch.get_num_threads())
+        return real(*a, **k)
+
+    cl.net.run = spy
+    before = torch.get_num_threads()
+    try:
+        for n in (2, 1):
+            torch.set_num_threads(n)
+            cl.run(cl.reset(), TARGETS[:4], np.zeros(3), np.ones(3, bool))
+            assert seen[-3:] == [n] * 3
+    finally:
+        torch.set_num_threads(before)
+        cl.close()

@@ -369,8 +369,12 @@ class ClosedLoop:
         if pool is not None and getattr(self, "_pool_pid", -1) == os.getpid():
             pool.shutdown(wait=False)
 
-    def _net_window(self, state, sensor_values, control_values):
+    def _net_window(self, state, sensor_values, control_values, n_threads=None):
         tic = time.perf_counter()
+        # torch's thread count (the kernel's OpenMP team) is per thread: the worker follows
+        # the caller's setting at the start of each run
+        if n_threads is not None and torch.get_num_threads() != n_threads:
+            torch.set_num_threads(n_threads)
         new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS)
         return new, x, time.perf_counter() - tic
 
@@ -548,8 +552,11 @@ class ClosedLoop:
         overlap = self.overlap and T > 0
         pool = self._worker() if overlap else None
 
+        n_threads = torch.get_num_threads() if overlap else None
+
         def net_inputs(j, vals):
-            return zeros if sensors_cut else vals, None if ctrl is None else ctrl[:, j]
+            return (zeros if sensors_cut else vals, None if ctrl is None else ctrl[:, j],
+                    n_threads)
 
         # overlap: `pending` is the network window of step k, started before the step's bodies
         # (for k > 0 at the end of the previous step's sensor path)
