@@ -235,7 +235,7 @@ def test_overlap_stops_on_a_physics_error_like_the_sequential_order(monkeypatch)
         calls = [0]
         real = cl.physics[1].check_divergence
 
-        def failing():
+        def failing(calls=calls, real=real):
             calls[0] += 1
             if calls[0] == 9:
                 raise rl_control.PhysicsError("test: body 1 blew up")

@@ -551,7 +551,6 @@ class ClosedLoop:
         k0 = state.step
         overlap = self.overlap and T > 0
         pool = self._worker() if overlap else None
-
         n_threads = torch.get_num_threads() if overlap else None
 
         def net_inputs(j, vals):
