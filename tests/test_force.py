@@ -369,3 +369,17 @@ def test_force_with_mixing_learns_a_free_running_four_leg_rhythm():
         rel = metrics.gait_phase_relations(free, fs)
         for key, want in (("FL-FR", 180.0), ("FL-HL", 270.0), ("FL-HR", 90.0)):
             assert rel[key] == pytest.approx(want, abs=5.0)
+
+
+def test_rls_step_takes_the_callers_readout_as_y_before():
+    a = force.init_rls(force.RLSConfig(), 30, 4, [1, 2])
+    b = force.RLSState(a.w.clone(), a.P.clone())
+    g = torch.Generator().manual_seed(3)
+    for _ in range(20):
+        x = torch.randn(2, 30, generator=g, dtype=torch.float64)
+        f = torch.randn(2, 4, generator=g, dtype=torch.float64)
+        a, ya, ea = force.rls_step(a, x, f, True, inplace=True)
+        y = force.readout(b.w, x)
+        b, yb, eb = force.rls_step(b, x, f, True, inplace=True, y_before=y)
+        assert torch.equal(ya, yb) and torch.equal(ea, eb)
+    assert torch.equal(a.w, b.w) and torch.equal(a.P, b.P)

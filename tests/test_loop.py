@@ -309,3 +309,12 @@ def test_the_worker_follows_the_callers_torch_thread_count():
     finally:
         torch.set_num_threads(before)
         cl.close()
+
+
+def test_run_leaves_the_callers_network_state_alone(loop1):
+    st = loop1.reset()
+    before = [t.clone() for t in (*st.net.neurons, st.net.raster, st.net.noise_pA)]
+    after_run, _ = loop1.run(st, TARGETS[:6], np.zeros(5), np.ones(5, bool))
+    now = (*st.net.neurons, st.net.raster, st.net.noise_pA)
+    assert all(torch.equal(x, y) for x, y in zip(before, now, strict=True))
+    assert after_run.net.t_step == st.net.t_step + 5 * 20

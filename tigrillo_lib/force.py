@@ -163,6 +163,7 @@ def rls_step(
     f: torch.Tensor,
     learn: bool | torch.Tensor = True,
     inplace: bool = False,
+    y_before: torch.Tensor | None = None,
 ) -> tuple[RLSState, torch.Tensor, torch.Tensor]:
     """One RLS update of every learner; returns ``(new_state, y_before, e)``.
 
@@ -173,7 +174,9 @@ def rls_step(
         overwrites ``state.w`` and ``state.P`` and returns them: the same numbers, but no new
         ``[B, N, N]`` buffer each step, which halves the memory traffic (for B = 8, N = 300 the
         step is about 3x faster); use it on the closed loop's hot path.
-    y_before: ``[B, M]`` readout with the weights before the update; e = y_before - f.
+    y_before: ``[B, M]`` readout with the weights before the update; e = y_before - f. As an
+        argument: that readout if the caller computed it already (``readout(state.w, x)``, the
+        same op), so it is not computed twice.
 
     Shapes are not re-validated here (this is the 20 ms hot path); a mismatch raises torch's
     own error. Use ``check_divergence`` to watch for blow-ups.
@@ -182,7 +185,7 @@ def rls_step(
     if x.dtype != P.dtype:  # (each call, even a no-op one, costs ~3-10 us on the hot path)
         x = x.to(P.dtype)
     x_row = x.unsqueeze(1)  # [B, 1, N]
-    y = torch.bmm(x_row, w).squeeze(1)  # [B, M]
+    y = torch.bmm(x_row, w).squeeze(1) if y_before is None else y_before  # [B, M]
     e = y - (f if f.dtype == w.dtype else f.to(w.dtype))
     if not isinstance(learn, torch.Tensor) or learn.ndim == 0:
         learn = bool(learn)  # numpy bools, 0-d tensors and the like

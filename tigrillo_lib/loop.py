@@ -375,7 +375,7 @@ class ClosedLoop:
         # the caller's setting at the start of each run
         if n_threads is not None and torch.get_num_threads() != n_threads:
             torch.set_num_threads(n_threads)
-        new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS)
+        new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS, inplace=True)
         return new, x, time.perf_counter() - tic
 
     # -- state ---------------------------------------------------------------------------
@@ -547,6 +547,11 @@ class ClosedLoop:
             bar = tqdm(total=T, desc=progress if isinstance(progress, str) else "closed loop",
                        unit="step", mininterval=1.0, leave=False)
         net_state, sens, rls = state.net, state.sensors, state.rls
+        # the network windows advance the network state in place: one copy per run keeps the
+        # caller's state (a snapshot, say) as it was
+        net_state = net_state._replace(
+            neurons=type(net_state.neurons)(*(t.clone() for t in net_state.neurons)),
+            raster=net_state.raster.clone(), noise_pA=net_state.noise_pA.clone())
         values, command = state.sensor_values, state.command_deg
         k0 = state.step
         overlap = self.overlap and T > 0
@@ -612,18 +617,13 @@ class ClosedLoop:
                 learn_k = bool(learning[k])
                 sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learn_k,
                                                      sensor_u.at(sens.step) if learn_k else None)
-                if overlap and k + 1 < T:  # the next network window needs nothing more
-                    pending = pool.submit(self._net_window, net_state, *net_inputs(k + 1, values))
                 # 3. readout, teacher, RLS
                 target = tgt[:, k + 1]
                 teacher = target  # noisy only while learning (SPEC §4); replays get the target
                 if learn_k and teacher_sd > 0:
                     noise = counter_noise.normal_from_uniform(teacher_u.at(k0 + k), 4)
                     teacher = target + teacher_sd * noise
-                if learn_k:
-                    rls, y, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True, inplace=True)
-                else:
-                    y = force.readout(rls.w, x)
+                y = force.readout(rls.w, x)  # before the update (RLS's own y_before)
                 y_np = y.numpy()
                 F = mixing[k]
                 # the bound applies once the readout acts on the body (F > 0); before that, in
@@ -632,7 +632,15 @@ class ClosedLoop:
                 bound = cfg.max_abs_readout_deg if F > 0 else math.inf
                 # (one reduction: the max is NaN if any value is, inf if any is)
                 y_max = float(np.abs(y_np).max())
-                if (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf):
+                diverged = (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf)
+                if overlap and k + 1 < T and not diverged:
+                    # the next network window needs nothing more; it advances the network
+                    # state in place, so it starts only once this step is sure to complete
+                    pending = pool.submit(self._net_window, net_state, *net_inputs(k + 1, values))
+                if learn_k:
+                    rls, _, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True,
+                                               inplace=True, y_before=y)
+                if diverged:
                     bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
                     status = "diverged"
                     stopped = (k0 + k + 1) * LOOP_DT_S
