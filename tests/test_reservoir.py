@@ -188,6 +188,31 @@ def test_run_is_pure_and_deterministic():
     assert torch.equal(st1.neurons.v, st2.neurons.v) and st1.t_step == 30
 
 
+@pytest.mark.parametrize("kw", [dict(), dict(h_ms=0.5, noise_dt_ms=1.5), dict(noise_on="excitatory_and_sensors")])
+def test_noise_thread_gives_the_same_run(kernel, kw):
+    """One network on 2 threads draws its noise ahead on the second one: the same bits as one
+    thread, for windows that do not line up with the noise draws too."""
+    cfg = ReservoirConfig(**{**SMALL, **kw})
+    net = Reservoir.build(cfg, 7)
+    sv = torch.full((1, 4), 2.0)
+    threads = torch.get_num_threads()
+    out = []
+    try:
+        for nt in (1, 2):
+            torch.set_num_threads(nt)
+            st = net.initial_state()
+            for n in (7, 20, 1, 33, 19):
+                st, m = net.run(st, sv, None, n, inplace=True)
+            out.append((m, st))
+    finally:
+        torch.set_num_threads(threads)
+    (m1, s1), (m2, s2) = out
+    assert torch.equal(m1, m2)
+    for x, y in zip((*s1.neurons, s1.raster, s1.noise_pA), (*s2.neurons, s2.raster, s2.noise_pA), strict=True):
+        assert torch.equal(x, y)
+    assert s1.raster.any() and s1.noise_pA.abs().sum() > 0
+
+
 @pytest.mark.parametrize("backend", ["cpp", "torch"])
 def test_inplace_run_gives_the_same_numbers(kernel, backend):
     cfg = ReservoirConfig(**SMALL)

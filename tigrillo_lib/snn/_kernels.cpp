@@ -233,11 +233,49 @@ inline double zig_fast(int64_t hz, uint64_t key2, uint64_t cc, const Zig& zg) {
   return ahz < zg.kn[iz] ? (double)hz * zg.wn[iz] : gauss_rest(hz, key2, cc, zg);
 }
 
+// The noise draw of step t for neurons [lo, hi) of network b into out[lo, hi) (neurons that get
+// no noise are left alone): sample cc = cbase + i is half (cc & 1) of the hash word of pair
+// cc >> 1 (high half for even cc), as noise.py defines it.
+template <typename T>
+void draw_noise(const Ctx<T>& c, int64_t b, int64_t lo, int64_t hi, int64_t t,
+                T* __restrict__ out) {
+  const int64_t n = c.n;
+  const uint64_t key = (uint64_t)c.KEYS[b];
+  const uint64_t key2 = key ^ KEY2_XOR;
+  const uint64_t cbase = (uint64_t)(t / c.period) * (uint64_t)n;
+  for (const Run& run : *c.noisy) {
+    const int64_t a0 = std::max(lo, run.a0), a1 = std::min(hi, run.a1);
+    if (a0 >= a1) continue;
+    const double sd = c.SD[run.ty];
+    int64_t i = a0;
+    if ((cbase + (uint64_t)i) & 1) {  // odd first sample: low half of its pair's word
+      const uint64_t cc = cbase + (uint64_t)i;
+      const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+      out[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc, c.zg));
+      ++i;
+    }
+    for (; i + 1 < a1; i += 2) {
+      const uint64_t cc = cbase + (uint64_t)i;
+      const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+      const double g0 = zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg);
+      const double g1 = zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc + 1, c.zg);
+      out[i] = (T)(sd * g0);
+      out[i + 1] = (T)(sd * g1);
+    }
+    if (i < a1) {  // even last sample: high half
+      const uint64_t cc = cbase + (uint64_t)i;
+      const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
+      out[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg));
+    }
+  }
+}
+
 // One step of one unit (network b, part p): noise, neuron update, delivery, threshold.
-// Per-thread scratch: `pre` >= n entries.
+// Per-thread scratch: `pre` >= n entries. `noise`: this step's noise row of network b (n
+// values, drawn ahead), or nullptr to draw it here into the state.
 template <typename T>
 __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, int64_t s,
-                                         int64_t* __restrict__ pre) {
+                                         int64_t* __restrict__ pre, const T* noise) {
   const int64_t n = c.n, t = c.t0 + s;
   const int64_t lo = c.LO[p], hi = c.LO[p + 1];
   if (lo >= hi) return;
@@ -248,37 +286,10 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
   T* __restrict__ I0 = c.I0 + off;
   T* __restrict__ NC = c.NC + off;
   int32_t* __restrict__ R = c.R + off;
-  // 1. noise redrawn every `period` steps: sample cc = cbase + i is half (cc & 1) of the hash
-  //    word of pair cc >> 1 (high half for even cc), as noise.py defines it
-  if (t % c.period == 0) {
-    const uint64_t key = (uint64_t)c.KEYS[b];
-    const uint64_t key2 = key ^ KEY2_XOR;
-    const uint64_t cbase = (uint64_t)(t / c.period) * (uint64_t)n;
-    for (const Run& run : *c.noisy) {
-      const int64_t a0 = std::max(lo, run.a0), a1 = std::min(hi, run.a1);
-      if (a0 >= a1) continue;
-      const double sd = c.SD[run.ty];
-      int64_t i = a0;
-      if ((cbase + (uint64_t)i) & 1) {  // odd first sample: low half of its pair's word
-        const uint64_t cc = cbase + (uint64_t)i;
-        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
-        NC[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc, c.zg));
-        ++i;
-      }
-      for (; i + 1 < a1; i += 2) {
-        const uint64_t cc = cbase + (uint64_t)i;
-        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
-        const double g0 = zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg);
-        const double g1 = zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc + 1, c.zg);
-        NC[i] = (T)(sd * g0);
-        NC[i + 1] = (T)(sd * g1);
-      }
-      if (i < a1) {  // even last sample: high half
-        const uint64_t cc = cbase + (uint64_t)i;
-        const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
-        NC[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg));
-      }
-    }
+  // 1. noise: drawn here every `period` steps, or given (drawn ahead by another thread)
+  if (noise == nullptr) {
+    if (t % c.period == 0) draw_noise<T>(c, b, lo, hi, t, NC);
+    noise = NC;
   }
   // 2. the neurons (update_run)
   for (const Run& run : *c.upd) {
@@ -288,7 +299,7 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
     const T* dct = c.DCT + b * c.NT;
     const T p22 = c.P22[ty], p21e = c.P21E[ty], p21i = c.P21I[ty], p20 = c.P20[ty];
     const T p11e = c.P11E[ty], p11i = c.P11I[ty], ie = c.IE[ty];
-    update_run<T>(V, IEX, IIN, I0, NC, R, a0, a1, p22, p21e, p21i, p20, p11e, p11i, ie, dct[ty]);
+    update_run<T>(V, IEX, IIN, I0, noise, R, a0, a1, p22, p21e, p21i, p20, p11e, p11i, ie, dct[ty]);
   }
   // 3. deliver the spikes emitted `delay` steps ago onto this part's (decayed) currents; they
   //    act on V from the next step. Slot >= n: inhibitory channel.
@@ -364,6 +375,63 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
       c.SREC[(b * c.n_steps + s) * n + i] = (uint8_t)(((uint64_t)row_now[i >> 6] >> (i & 63)) & 1);
 }
 
+// One network on two threads without a barrier per step: thread 1 draws the noise rows of the
+// window's draw steps ahead into a ring of rows, thread 0 runs the network on them. The rows
+// are the same numbers the network would draw itself (same function, same counters).
+template <typename T>
+void run_pipelined(const Ctx<T>& c, int64_t n_steps) {
+  const int64_t n = c.n;
+  std::vector<int64_t> draws;  // the steps of this window that draw noise
+  for (int64_t s = 0; s < n_steps; ++s)
+    if ((c.t0 + s) % c.period == 0) draws.push_back(s);
+  const int64_t M = (int64_t)draws.size();
+  const int64_t D = std::max<int64_t>(2, std::min<int64_t>(M, 8));  // >= 2: one in use, one drawn
+  // every row starts as the state's noise: neurons without noise keep their value in all rows
+  std::vector<T> ring((size_t)(D * n));
+  for (int64_t r = 0; r < D; ++r) std::memcpy(ring.data() + r * n, c.NC, sizeof(T) * (size_t)n);
+  std::atomic<int64_t> produced{0};  // rows [0, produced) are drawn
+  std::atomic<int64_t> in_use{-1};   // the row the network reads; rows before it are free
+  auto wait_until = [](auto ready) {
+    int spins = 0;
+    while (!ready())
+      if (++spins > 64) std::this_thread::yield();
+  };
+  bool alone = false;
+#pragma omp parallel num_threads(2)
+  {
+    const int tid = omp_get_thread_num();
+    if (omp_get_num_threads() < 2) {
+      alone = true;  // no second thread after all: the plain path
+    } else if (tid == 1) {
+      for (int64_t m = 0; m < M; ++m) {
+        // slot m % D held row m - D: free once the network reads a later row
+        wait_until([&] { return m < D || in_use.load(std::memory_order_acquire) > m - D; });
+        draw_noise<T>(c, 0, 0, n, c.t0 + draws[(size_t)m], ring.data() + (m % D) * n);
+        produced.store(m + 1, std::memory_order_release);
+      }
+    } else {
+      std::vector<int64_t> pre((size_t)n);
+      const T* row = c.NC;  // until the window's first draw: the state's noise
+      int64_t m = 0;
+      for (int64_t s = 0; s < n_steps; ++s) {
+        if (m < M && draws[(size_t)m] == s) {
+          wait_until([&] { return produced.load(std::memory_order_acquire) > m; });
+          row = ring.data() + (m % D) * n;
+          in_use.store(m, std::memory_order_release);
+          ++m;
+        }
+        unit_step<T>(c, 0, 0, s, pre.data(), row);
+      }
+      // the state keeps the last draw (it holds until the next one)
+      if (M > 0) std::memcpy(c.NC, row, sizeof(T) * (size_t)n);
+    }
+  }
+  if (alone) {
+    std::vector<int64_t> pre((size_t)n);
+    for (int64_t s = 0; s < n_steps; ++s) unit_step<T>(c, 0, 0, s, pre.data(), nullptr);
+  }
+}
+
 template <typename T>
 void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   Ctx<T> c;
@@ -434,6 +502,10 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   c.noisy = &noisy;
   const int64_t units = c.B * c.P;
   const int nt = (int)std::max<int64_t>(1, std::min<int64_t>(n_threads, units));
+  if (c.P == 1 && c.B == 1 && n_threads >= 2 && !noisy.empty()) {
+    run_pipelined<T>(c, n_steps);
+    return;
+  }
   if (c.P == 1) {
     // whole networks are independent: no barrier, each thread runs its networks to the end
 #pragma omp parallel num_threads(nt)
@@ -441,7 +513,7 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
       std::vector<int64_t> pre((size_t)n);
 #pragma omp for schedule(static)
       for (int64_t b = 0; b < c.B; ++b)
-        for (int64_t s = 0; s < n_steps; ++s) unit_step<T>(c, b, 0, s, pre.data());
+        for (int64_t s = 0; s < n_steps; ++s) unit_step<T>(c, b, 0, s, pre.data(), nullptr);
     }
     return;
   }
@@ -455,7 +527,7 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
     std::vector<int64_t> pre((size_t)n);
     for (int64_t s = 0; s < n_steps; ++s) {
       for (int64_t u = tid; u < units; u += nth)
-        unit_step<T>(c, u / c.P, u % c.P, s, pre.data());
+        unit_step<T>(c, u / c.P, u % c.P, s, pre.data(), nullptr);
       bar.wait();
     }
   }
