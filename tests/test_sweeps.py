@@ -299,7 +299,11 @@ def test_a_worker_that_cannot_see_the_folder_returns_its_record(tmp_path):
 
 def test_keys_carry_the_code_version_and_workers_check_it(tmp_path):
     s = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5]}, folder=tmp_path)
-    assert s.code_version == cache.code_version() and s.check_code
+    assert s.code_version == cache.code_version() and s.check_code  # not a library function
+    from tigrillo_lib import ablations
+
+    lib = Sweep(ablations.run_point, ablations.AblationPoint(), grid={"seed": [0]}, folder=tmp_path / "l")
+    assert lib.code_modules == ("ablations",) and lib.code_version == cache.code_version("ablations")
     pinned = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5]}, folder=tmp_path,
                    code_version="0" * 16)
     assert not pinned.check_code and pinned.keys != s.keys

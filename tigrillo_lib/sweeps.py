@@ -17,9 +17,11 @@ point is built with ``dataclasses.replace`` (so the config's own validation runs
 work starts.
 
 Results. Each point is content-addressed: ``key = cache.config_hash`` of its config, the
-point function's name (and source file) and the code version of ``tigrillo_lib``
-(``cache.code_version()``, computed once per process; ``Sweep(..., code_version="...")`` pins
-it instead, e.g. to keep results across an edit known not to matter). Its record is one JSON
+point function's name (and source file) and the code version of what it runs: for a function
+of a ``tigrillo_lib`` module, ``cache.code_version(<that module>)`` (the module and every
+library module it imports, transitively; an edit elsewhere keeps the results), else of the
+whole package; computed once per process. ``Sweep(..., code_version="...")`` pins it instead,
+e.g. to keep results across an edit known not to matter. Its record is one JSON
 file ``<folder>/<key>.json`` (default folder ``data/results/sweeps/<name>/``) holding the
 config, the grid values, ``status``
 (``"ok"``/``"failed"``), the metrics, or the error's type, message and traceback, timing,
@@ -401,6 +403,7 @@ class _Task:
     worker_writes: bool | None  # None: write when the driver's folder is visible here
     executor: str
     marker: str | None = None  # the driver's marker file in the folder, proof it is visible
+    code_modules: tuple[str, ...] = ()  # what code_version covers (() = the whole package)
 
 
 def _set_torch_threads(threads: int | None) -> int | None:
@@ -439,7 +442,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
     }
     t0 = time.perf_counter()
     try:
-        here = cache.code_version()
+        here = cache.code_version(*task.code_modules)
         if task.check_code and here != task.code_version:
             raise _CodeVersionMismatch(
                 f"this worker ({record['host']}, pid {record['pid']}) runs tigrillo_lib code "
@@ -535,6 +538,13 @@ def _watch_driver(lifeline: Any) -> None:
     except (EOFError, OSError):
         pass
     os._exit(70)
+
+
+def _fn_code_modules(fn) -> tuple[str, ...]:
+    """The library module a point function lives in (its code version covers what it imports),
+    or () for a function outside ``tigrillo_lib`` (the whole package's version)."""
+    mod = getattr(fn, "__module__", "") or ""
+    return (mod[len("tigrillo_lib."):],) if mod.startswith("tigrillo_lib.") else ()
 
 
 def _init_local_worker(threads: int | None, started_queue: Any, lifeline: Any) -> None:
@@ -904,8 +914,10 @@ class Sweep:
         Where the records go; default ``paths.RESULTS / "sweeps" / name``. Relative paths are
         taken from the repository root.
     code_version:
-        The code version the keys use; default ``cache.code_version()`` (checked on every
-        worker). A string pins it and turns the check off.
+        The code version the keys use; default: that of ``fn``'s library module and what it
+        imports (``cache.code_version(module)``), or of the whole package for a function
+        outside ``tigrillo_lib`` (checked on every worker). A string pins it and turns the
+        check off.
 
     All points are built (running the config's own validation) and hashed here, so bad
     input raises ``ValueError`` before any work.
@@ -943,7 +955,9 @@ class Sweep:
         if code_version is not None and (not isinstance(code_version, str) or not code_version):
             raise ValueError(f"code_version must be None or a non-empty string, "
                              f"got {code_version!r}")
-        self.code_version = cache.code_version() if code_version is None else code_version
+        self.code_modules = _fn_code_modules(fn)
+        self.code_version = (cache.code_version(*self.code_modules) if code_version is None
+                             else code_version)
         self.check_code = code_version is None
         fn_id = {"fn": _fn_name(fn), "fn_source": _fn_source_hash(fn),
                  "code": self.code_version}
@@ -1069,6 +1083,7 @@ class Sweep:
         tasks = [_Task(index=i, key=self.keys[i], fn=self.fn, config=self.configs[i],
                        overrides=self.overrides[i], sweep=self.name, folder=str(self.folder),
                        code_version=self.code_version, check_code=self.check_code,
+                       code_modules=self.code_modules,
                        threads=threads, worker_writes=worker_writes,
                        executor=label or executor, marker=marker)
                  for i in todo]
