@@ -214,10 +214,12 @@ over
 # was measured on 2026-12-13 on the shared 2-core machine at load average 7-11 (SPEC
 # reservoir, before the kernel's GIL release): learning 1370 s wall (network 996 s, RLS
 # 335 s), test 448 s, 31 min in all. Both presets cost the same per step (only numbers
-# differ), so this notebook's full run is about twice that. `python -m tigrillo_lib.bench
-# control --populations 300 --neurons 40 --batch 3` measures the learning's cost. Smoke: 31 s
-# wall at load 8.5 (10 s CPU) for one preset. The measured wall time of this run is written
-# beside the metrics.
+# differ), so this notebook's full run is about twice that. Measured again later that day
+# (tuned preset, 3 seeds in one batch, one thread, the kernel releasing the GIL): 265-302 s
+# CPU per run of 290 s simulated, 936-1476 s wall at load average 4-10; on an idle machine
+# about 5 min per preset. `python -m tigrillo_lib.bench control --populations 300 --neurons
+# 40 --batch 3 --preset tuned` measures the learning's cost. Smoke (both presets): 50 s wall
+# at load 4-5. The measured wall time of this run is written beside the metrics.
 
 # %%
 first = next(iter(runs.values())).experiment

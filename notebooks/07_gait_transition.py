@@ -222,8 +222,10 @@ per_seed
 # the reservoir kernel gives each thread whole networks), i.e. 200 s of learning ≈ 13 min
 # CPU per seed, plus 45 s of test (≈ 3 min CPU per seed); both presets cost the same per
 # step, so the default run (2 presets × 3 seeds) is ≈ 100 CPU-min, ≈ 50 min wall on an idle
-# 2-core machine. The target (≤ 5 min for the training) is not met. Smoke: under
-# 90 s wall at load ≤ 5 (20 s CPU) per preset.
+# 2-core machine. The target (≤ 5 min for the training) is not met. At 300 × 40
+# (tuned, 3 seeds in one batch, one thread, after the GIL release) the whole run (200 s
+# learning + 45 s test) took 264 s CPU, 846 s wall at load average 3-5. Smoke (both
+# presets): 44 s wall at load 4-5.
 
 # %%
 first = next(iter(runs.values())).experiment
