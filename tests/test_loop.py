@@ -318,3 +318,30 @@ def test_run_leaves_the_callers_network_state_alone(loop1):
     now = (*st.net.neurons, st.net.raster, st.net.noise_pA)
     assert all(torch.equal(x, y) for x, y in zip(before, now, strict=True))
     assert after_run.net.t_step == st.net.t_step + 5 * 20
+
+
+def test_monitor_filter_low_passes_the_state_the_readout_sees():
+    """The readout with the monitor filter is the filter of the readout without it (a fixed
+    readout and a teacher replay: the same bodies and network, a linear filter)."""
+    import scipy.signal
+
+    w = torch.randn(1, 18, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    runs = {}
+    for hz in (None, 3.0):
+        cl = loop.ClosedLoop(loop.LoopConfig(reservoir=SMALL, monitor_filter_hz=hz), [4])
+        st, tr = cl.run(cl.reset(w), TARGETS[:61], np.zeros(60), np.zeros(60, bool))
+        runs[hz] = (st, tr.leg_array("readout"))
+        assert (st.monitor_filter is None) == (hz is None)
+    raw, filt = runs[None][1], runs[3.0][1]
+    lp = cl.monitor_filter
+    ref = scipy.signal.lfilter(lp.b, lp.a, raw, axis=0, zi=lp.zi.numpy()[:, None] * raw[0])[0]
+    assert np.allclose(filt, ref, rtol=0, atol=1e-9) and not np.allclose(filt, raw, atol=1e-3)
+    # a run cut in two equals the whole run (the filter state is in the loop state), overlap or not
+    cl = loop.ClosedLoop(loop.LoopConfig(reservoir=SMALL, monitor_filter_hz=3.0), [4], overlap=False)
+    st = cl.reset(w)
+    st, a = cl.run(st, TARGETS[:31], np.zeros(30), np.zeros(30, bool))
+    st, b = cl.run(st, TARGETS[30:61], np.zeros(30), np.zeros(30, bool))
+    assert np.array_equal(np.concatenate([a.leg_array("readout"), b.leg_array("readout")]), filt)
+    for bad in (0.0, 25.0, "3"):
+        with pytest.raises(ValueError, match="monitor_filter_hz"):
+            loop.LoopConfig(reservoir=SMALL, monitor_filter_hz=bad)

@@ -48,7 +48,7 @@ from . import counter_noise, force
 from .body import tigrillo as body
 from .force import MixingSchedule, RLSConfig, RLSState
 from .io import atomic_path
-from .sensors import SensorConfig, SensorPath, SensorState
+from .sensors import LowPass, SensorConfig, SensorPath, SensorState
 from .snn.reservoir import Reservoir, ReservoirConfig, ReservoirState
 
 LEGS = body.LEGS
@@ -169,6 +169,12 @@ class LoopConfig:
     #: A readout NaN while learning, or NaN or beyond this (degrees) once it drives the body
     #: (F > 0), stops the run as diverged.
     max_abs_readout_deg: float = 360.0
+    #: A causal Butterworth low-pass (this cutoff, Hz; order ``monitor_filter_order``) on the
+    #: monitor state before the readout and RLS, learned through; None: none (the paper).
+    #: A deviation: the monitors' V carries spike-driven noise above a few Hz that the readout
+    #: passes to the hips (the paper relied on the servos' low-pass); see notebook 05.
+    monitor_filter_hz: float | None = None
+    monitor_filter_order: int = 3
 
     def __post_init__(self):
         if self.reservoir.n_sensors != 4:
@@ -178,6 +184,13 @@ class LoopConfig:
         if not (math.isfinite(self.teacher_noise_var_deg2) and self.teacher_noise_var_deg2 >= 0):
             raise ValueError(f"LoopConfig.teacher_noise_var_deg2 = {self.teacher_noise_var_deg2!r};"
                              " allowed: a finite number >= 0")
+        f = self.monitor_filter_hz
+        if f is not None and not (isinstance(f, int | float) and 0 < f < 0.5 / LOOP_DT_S):
+            raise ValueError(f"LoopConfig.monitor_filter_hz = {f!r}; allowed: None or a number in "
+                             f"(0, {0.5 / LOOP_DT_S:g}) Hz (below the loop's Nyquist frequency)")
+        o = self.monitor_filter_order
+        if not (isinstance(o, int) and 1 <= o <= 8):
+            raise ValueError(f"LoopConfig.monitor_filter_order = {o!r}; allowed: an integer in [1, 8]")
         if not (math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
             raise ValueError(f"LoopConfig.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
                              "allowed: a finite number > 0")
@@ -234,6 +247,8 @@ class LoopState(NamedTuple):
     sensor_values: torch.Tensor  # [B, 4] DC values set at t_k
     command_deg: np.ndarray  # [B, 4] hip command set at t_k
     step: int  # loop steps done since reset
+    #: the monitor low-pass's state [B, P, order] (None: no filter, or before its first sample)
+    monitor_filter: torch.Tensor | None = None
 
 
 class Timing(NamedTuple):
@@ -330,6 +345,9 @@ class ClosedLoop:
         self.batch = B = len(self.seeds)
         self.net = Reservoir.build(config.reservoir, self.seeds)
         self.sensor_path = SensorPath(config.sensors)
+        self.monitor_filter = (None if config.monitor_filter_hz is None else
+                               LowPass(config.monitor_filter_order, config.monitor_filter_hz,
+                                       1.0 / LOOP_DT_S))
         self.physics = [body.physics_from_variant(dict(config.body_variant)) for _ in range(B)]
         p0 = self.physics[0]
         self._torso = int(p0.model.name2id(body.TORSO, "body"))
@@ -405,7 +423,8 @@ class ClosedLoop:
         rls = RLSState(state.rls.w.clone(), state.rls.P.clone())
         bodies = [(ph.get_state().copy(), float(ph.data.time), ph.data.ctrl.copy())
                   for ph in self.physics]
-        return state._replace(rls=rls, command_deg=state.command_deg.copy()), bodies
+        mf = None if state.monitor_filter is None else state.monitor_filter.clone()
+        return state._replace(rls=rls, command_deg=state.command_deg.copy(), monitor_filter=mf), bodies
 
     def restore(self, snap: tuple[LoopState, list[tuple]]) -> LoopState:
         """Set the bodies back to a :meth:`snapshot` and return (a copy of) its loop state."""
@@ -553,6 +572,7 @@ class ClosedLoop:
             neurons=type(net_state.neurons)(*(t.clone() for t in net_state.neurons)),
             raster=net_state.raster.clone(), noise_pA=net_state.noise_pA.clone())
         values, command = state.sensor_values, state.command_deg
+        mf_z = state.monitor_filter
         k0 = state.step
         overlap = self.overlap and T > 0
         pool = self._worker() if overlap else None
@@ -623,6 +643,10 @@ class ClosedLoop:
                 if learn_k and teacher_sd > 0:
                     noise = counter_noise.normal_from_uniform(teacher_u.at(k0 + k), 4)
                     teacher = target + teacher_sd * noise
+                if self.monitor_filter is not None:  # the monitor state, low-passed
+                    if mf_z is None:  # from the first window: as if it had always been so
+                        mf_z = self.monitor_filter.steady_state(x)
+                    mf_z, x = self.monitor_filter.step(mf_z, x)
                 y = force.readout(rls.w, x)  # before the update (RLS's own y_before)
                 y_np = y.numpy()
                 F = mixing[k]
@@ -671,7 +695,7 @@ class ClosedLoop:
             phase_names = np.where(learning, np.where(mixing > 0, "mixing", "open_loop"),
                                    "closed_loop")
         frame = rec.frame(n_done, k0, self.seeds, np.asarray(phase_names)[:n_done])
-        new_state = LoopState(net_state, sens, rls, values, command, k0 + n_done)
+        new_state = LoopState(net_state, sens, rls, values, command, k0 + n_done, mf_z)
         return new_state, Trace(frame, status, stopped, reason, timing)
 
 

@@ -114,6 +114,34 @@ class SensorState(NamedTuple):
     step: int
 
 
+class LowPass:
+    """A causal digital Butterworth low-pass (``scipy.signal.butter``) streamed one sample at a
+    time over any number of channels: lfilter's transposed direct form II as the state-space
+    step of the module docstring. State ``z[..., order]``; :meth:`steady_state` is lfilter's
+    ``zi * x`` (the state after a constant input ``x`` forever)."""
+
+    def __init__(self, order: int, cutoff_hz: float, sample_hz: float,
+                 dtype: torch.dtype = torch.float64):
+        b, a = scipy.signal.butter(order, cutoff_hz, btype="low", fs=sample_hz)
+        self.b, self.a = b, a
+        A = np.zeros((order, order))
+        A[:, 0] = -a[1:]
+        A[np.arange(order - 1), np.arange(1, order)] = 1.0
+        self._AT = torch.tensor(A.T, dtype=dtype)
+        self._bz = torch.tensor(b[1:] - a[1:] * b[0], dtype=dtype)
+        self._b0 = float(b[0])
+        self.zi = torch.tensor(scipy.signal.lfilter_zi(b, a), dtype=dtype)
+
+    def steady_state(self, x: torch.Tensor) -> torch.Tensor:
+        return x.unsqueeze(-1) * self.zi
+
+    def step(self, z: torch.Tensor, k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One sample ``k[...]`` of every channel: ``(z_new, y)``."""
+        y = torch.add(z[..., 0], k, alpha=self._b0)
+        z_new = torch.addcmul(z @ self._AT, k.unsqueeze(-1), self._bz)
+        return z_new, y
+
+
 class SensorPath:
     """The sensor path for B learners; holds only constants (the state is explicit).
 
@@ -125,16 +153,9 @@ class SensorPath:
     def __init__(self, config: SensorConfig | None = None):
         self.config = cfg = config or SensorConfig()
         self.dtype = _DTYPES[cfg.dtype]
-        b, a = cfg.butter()
-        self.b, self.a = b, a
-        n = cfg.filter_order
-        A = np.zeros((n, n))
-        A[:, 0] = -a[1:]
-        A[np.arange(n - 1), np.arange(1, n)] = 1.0
-        self._AT = torch.tensor(A.T, dtype=self.dtype)
-        self._bz = torch.tensor(b[1:] - a[1:] * b[0], dtype=self.dtype)
-        self._b0 = float(b[0])
-        self._zi = torch.tensor(scipy.signal.lfilter_zi(b, a), dtype=self.dtype)
+        self._lp = lp = LowPass(cfg.filter_order, cfg.cutoff_hz, cfg.sample_hz, self.dtype)
+        self.b, self.a = lp.b, lp.a
+        self._AT, self._bz, self._b0, self._zi = lp._AT, lp._bz, lp._b0, lp.zi
         front = np.array([1.0, 1.0, 0.0, 0.0])
         gain = front * cfg.front_gain + (1 - front) * cfg.hind_gain
         shift = -front * cfg.front_shift * cfg.front_gain
@@ -215,9 +236,7 @@ class SensorPath:
     # -- the step ----------------------------------------------------------------------------
     def filter_step(self, z: torch.Tensor, k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One sample of the low-pass for every channel: ``(z_new, y)``; k ``[B, 4]``."""
-        y = torch.add(z[..., 0], k, alpha=self._b0)
-        z_new = torch.addcmul(z @ self._AT, k.unsqueeze(-1), self._bz)
-        return z_new, y
+        return self._lp.step(z, k)
 
     def step(
         self, state: SensorState, knee_deg: torch.Tensor, learning: bool | torch.Tensor = False,
