@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <cstring>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include <immintrin.h>
@@ -141,24 +142,16 @@ struct Ctx {
 
 // c ? a : b as bit operations, so that the compiler vectorises the neuron loop (a branch on c
 // would stop it); the same value either way.
-inline double select(bool c, double a, double b) {
-  uint64_t ua, ub;
-  std::memcpy(&ua, &a, 8);
-  std::memcpy(&ub, &b, 8);
-  const uint64_t m = -(uint64_t)c;
-  const uint64_t u = (ua & m) | (ub & ~m);
-  double out;
-  std::memcpy(&out, &u, 8);
-  return out;
-}
-inline float select(bool c, float a, float b) {
-  uint32_t ua, ub;
-  std::memcpy(&ua, &a, 4);
-  std::memcpy(&ub, &b, 4);
-  const uint32_t m = -(uint32_t)c;
-  const uint32_t u = (ua & m) | (ub & ~m);
-  float out;
-  std::memcpy(&out, &u, 4);
+template <typename T>
+inline T select(bool c, T a, T b) {
+  using U = std::conditional_t<sizeof(T) == 8, uint64_t, uint32_t>;
+  U ua, ub;
+  std::memcpy(&ua, &a, sizeof(T));
+  std::memcpy(&ub, &b, sizeof(T));
+  const U m = -(U)c;
+  const U u = (ua & m) | (ub & ~m);
+  T out;
+  std::memcpy(&out, &u, sizeof(T));
   return out;
 }
 
