@@ -5,7 +5,8 @@
 // Work unit = (network b, target part p): part p owns neurons [lo_p, hi_p) of every network
 // (boundaries multiples of 64), updates them, and delivers the synapses onto them. Units are
 // spread over OpenMP threads with one barrier per step, so the result does not depend on
-// the number of threads.
+// the number of threads. With one part: whole networks per thread, no barrier; and a single
+// network on >= 2 threads draws its noise ahead on the second thread (run_pipelined).
 #include <torch/extension.h>
 #include <omp.h>
 
