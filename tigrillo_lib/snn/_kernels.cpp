@@ -192,6 +192,12 @@ void update_run(T* __restrict__ V, T* __restrict__ IEX, T* __restrict__ IIN, T* 
 }
 
 // Bit q of the result: V[q] >= th, for the 64 neurons V[0..63].
+template <typename T>
+inline uint64_t above64_scalar(const T* V, T th) {
+  uint64_t m = 0;
+  for (int q = 0; q < 64; ++q) m |= (uint64_t)(V[q] >= th) << q;
+  return m;
+}
 inline uint64_t above64(const double* V, double th) {
 #if defined(__AVX2__)
   const __m256d t = _mm256_set1_pd(th);
@@ -201,9 +207,7 @@ inline uint64_t above64(const double* V, double th) {
          << (4 * q);
   return m;
 #else
-  uint64_t m = 0;
-  for (int q = 0; q < 64; ++q) m |= (uint64_t)(V[q] >= th) << q;
-  return m;
+  return above64_scalar(V, th);
 #endif
 }
 inline uint64_t above64(const float* V, float th) {
@@ -215,9 +219,7 @@ inline uint64_t above64(const float* V, float th) {
          << (8 * q);
   return m;
 #else
-  uint64_t m = 0;
-  for (int q = 0; q < 64; ++q) m |= (uint64_t)(V[q] >= th) << q;
-  return m;
+  return above64_scalar(V, th);
 #endif
 }
 
