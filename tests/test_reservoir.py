@@ -1,6 +1,7 @@
 """The population reservoir: structure, determinism, C++ == torch, batching, readout, validation."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from tigrillo_lib.snn import noise
 from tigrillo_lib.snn.reservoir import (
     Reservoir,
     ReservoirConfig,
+    _compact_synapses,
     bernoulli_positions,
     build_connectivity,
     layout,
@@ -144,6 +146,25 @@ def test_cpp_equals_torch(kernel, kw):
     for x, y in zip(a[0].neurons, b[0].neurons, strict=True):
         assert torch.equal(x, y)
     assert torch.equal(a[0].raster, b[0].raster) and torch.equal(a[0].noise_pA, b[0].noise_pA)
+    # the kernel's plain synapse layout (used above 65536 neurons or distinct weights) too
+    assert net._n_neg >= 0  # the compact one ran above
+    net._n_neg = -1
+    c = net.run(net.initial_state(), sv, cv, steps, record="full", backend="cpp")
+    assert torch.equal(c[2].v_mV, b[2].v_mV) and torch.equal(c[0].raster, b[0].raster)
+
+
+def test_compact_synapse_layout():
+    post = np.array([3, 0, 7, 7, 2])
+    w = np.array([5.0, -1.5, 5.0, -2.5, 0.25])
+    syn, table, n_neg = _compact_synapses(post, w, 8)
+    assert table.tolist() == [-2.5, -1.5, 0.25, 5.0] and n_neg == 2
+    words = syn.numpy().view(np.uint32)
+    assert (words & 0xFFFF).tolist() == post.tolist()
+    assert table[torch.from_numpy((words >> 16).astype(np.int64))].tolist() == w.tolist()
+    # too many neurons or distinct weights for 16 bits: the plain layout
+    assert _compact_synapses(post, w, (1 << 16) + 1)[2] == -1
+    many = np.arange((1 << 16) + 1, dtype=np.float64)
+    assert _compact_synapses(np.zeros(len(many), dtype=np.int64), many, 8)[2] == -1
 
 
 def test_batch_equals_single_runs(kernel):
@@ -211,6 +232,44 @@ def test_noise_thread_gives_the_same_run(kernel, kw):
     for x, y in zip((*s1.neurons, s1.raster, s1.noise_pA), (*s2.neurons, s2.raster, s2.noise_pA), strict=True):
         assert torch.equal(x, y)
     assert s1.raster.any() and s1.noise_pA.abs().sum() > 0
+
+
+_SIMD_RUN = """
+import json, sys, torch
+from tigrillo_lib.snn.reservoir import Reservoir, ReservoirConfig, load_kernel
+assert load_kernel() is not None
+for dtype in ("float64", "float32"):
+    cfg = ReservoirConfig(**json.loads(sys.argv[2]), dtype=dtype)
+    net = Reservoir.build(cfg, 5, batch=2)
+    st, mon, rec = net.run(net.initial_state(), torch.full((2, 4), 2.0), None, 60, record="full")
+    torch.save((rec.v_mV, st.noise_pA), sys.argv[1] + dtype)
+"""
+
+
+def test_the_build_for_a_smaller_instruction_set_gives_the_same_bits(kernel, tmp_path):
+    """The kernel is built for the CPU's instruction set (AVX-512 noise, AVX2 neuron loop); a
+    cluster node with less runs another build. The next smaller one, here, equals the torch
+    path bit for bit too (its own compile, in a subprocess)."""
+    import json
+    import subprocess
+    import sys
+
+    from tigrillo_lib.snn.reservoir import _simd_flags, _simd_name
+
+    here = _simd_name(_simd_flags())
+    if here == "generic":
+        pytest.skip("this CPU has neither AVX2 nor AVX-512: the generic build is the one above")
+    smaller = "avx2" if here == "avx512" else "generic"
+    out = tmp_path / "run_"
+    env = {**os.environ, "TIGRILLO_SIMD": smaller, "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-c", _SIMD_RUN, str(out), json.dumps(SMALL)], env=env, check=True, timeout=600)
+    for dtype in ("float64", "float32"):
+        cfg = ReservoirConfig(**{**SMALL, "dtype": dtype})
+        net = Reservoir.build(cfg, 5, batch=2)
+        st, _, rec = net.run(net.initial_state(), torch.full((2, 4), 2.0), None, 60, record="full",
+                             backend="torch")
+        v, noise_pa = torch.load(str(out) + dtype)
+        assert torch.equal(v, rec.v_mV) and torch.equal(noise_pa, st.noise_pA), (smaller, dtype)
 
 
 @pytest.mark.parametrize("backend", ["cpp", "torch"])

@@ -1,6 +1,8 @@
 // Fused window of the spiking reservoir: iaf_psc_exp (NEST order), event-driven delivery
-// from a bit-packed spike history, counter-based ziggurat noise. Mirrors
-// tigrillo_lib/snn/reservoir.py::_run_torch operation by operation (same bits).
+// from a bit-packed spike history (4-byte compact synapses, see CompactSyn), counter-based
+// ziggurat noise (8 hashes at once with AVX-512, see draw16). Mirrors
+// tigrillo_lib/snn/reservoir.py::_run_torch operation by operation (same bits) on every
+// instruction set it is built for.
 //
 // Work unit = (network b, target part p): part p owns neurons [lo_p, hi_p) of every network
 // (boundaries multiples of 64), updates them, and delivers the synapses onto them. Units are
@@ -55,6 +57,7 @@ inline uint64_t mix64(uint64_t z) {
 
 struct Zig {
   const int64_t* kn;
+  const int32_t* kn32;  // kn as int32 (every entry is below 2^31), for the vector gather
   const double* wn;
   const double* fn;
   double r;
@@ -97,14 +100,16 @@ __attribute__((noinline)) double gauss_rest(int64_t hz, uint64_t key2, uint64_t 
       torch::Tensor tp21ex, torch::Tensor tp21in, torch::Tensor tp20, torch::Tensor tp11ex,     \
       torch::Tensor tp11in, torch::Tensor tie, torch::Tensor ttheta, torch::Tensor tvreset,     \
       torch::Tensor trefsteps, torch::Tensor tsd, torch::Tensor group, torch::Tensor part_lo,   \
-      torch::Tensor ptr, torch::Tensor tgt, torch::Tensor w, torch::Tensor delays,              \
-      torch::Tensor dc_tab, torch::Tensor keys, torch::Tensor kn, torch::Tensor wn,             \
+      torch::Tensor ptr, torch::Tensor tgt, torch::Tensor w, torch::Tensor syn,                 \
+      torch::Tensor wtab, int64_t n_neg, torch::Tensor delays, torch::Tensor dc_tab,            \
+      torch::Tensor keys, torch::Tensor kn, torch::Tensor wn,             \
       torch::Tensor fn, double zig_r, int64_t t0, int64_t n_steps, int64_t period,              \
       torch::Tensor counts, torch::Tensor v_rec, torch::Tensor s_rec, int64_t n_threads
 
 #define KERNEL_PASS                                                                           \
   v, iex, iin, i0, refr, raster, noise_cur, ntype, tp22, tp21ex, tp21in, tp20, tp11ex, tp11in, \
-      tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, delays, dc_tab, keys,  \
+      tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, syn, wtab, n_neg,      \
+      delays, dc_tab, keys,                                                                     \
       kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec, n_threads
 
 // A run of consecutive neurons [a0, a1) that share constants: `ty` is the type of its first
@@ -133,6 +138,11 @@ struct Ctx {
   const int64_t* PTR;
   const int32_t* TGT;  // target slot: neuron index, + n for inhibitory (negative) weights
   const T* WT;
+  // compact layout (NNEG >= 0): synapse q is SYN[q] = post | index << 16 into the weight table
+  // WTAB, whose first NNEG entries are the negative (inhibitory) weights
+  const uint32_t* SYN;
+  const T* WTAB;
+  int64_t NNEG;
   const int64_t* DL;
   const int64_t* KEYS;
   int32_t* CNT;
@@ -229,6 +239,57 @@ inline double zig_fast(int64_t hz, uint64_t key2, uint64_t cc, const Zig& zg) {
   return ahz < zg.kn[iz] ? (double)hz * zg.wn[iz] : gauss_rest(hz, key2, cc, zg);
 }
 
+#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
+#define TIGRILLO_AVX512 1
+// Samples cc .. cc + 15 (cc even, cc = cbase + i) of stream key, times sd, into out[i..i+16):
+// the words of 8 consecutive pairs hashed at once (AVX-512DQ has the 64-bit multiply) and the
+// ziggurat's fast path vectorised. A lane that leaves the fast path (about 1 in 80) is
+// appended to (pend_i, pend_hz) without a branch, for the scalar code to finish (gauss_rest):
+// a branch per block costs more than the compress. Lane-wise these are the scalar operations,
+// so the same bits as the pair loop.
+template <typename T>
+inline void draw16(uint64_t key, uint64_t cc, int32_t i, double sd, const Zig& zg, T* out,
+                   int32_t* pend_i, int32_t* pend_hz, int64_t& n_pend) {
+  const __m512i lane_golden = _mm512_mullo_epi64(_mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0),
+                                                 _mm512_set1_epi64((int64_t)GOLDEN));
+  __m512i z = _mm512_add_epi64(_mm512_set1_epi64((int64_t)(key + (cc >> 1) * GOLDEN)), lane_golden);
+  z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64(z, 30)),
+                         _mm512_set1_epi64((int64_t)0xBF58476D1CE4E5B9ULL));
+  z = _mm512_mullo_epi64(_mm512_xor_si512(z, _mm512_srli_epi64(z, 27)),
+                         _mm512_set1_epi64((int64_t)0x94D049BB133111EBULL));
+  z = _mm512_xor_si512(z, _mm512_srli_epi64(z, 31));
+  // high halves: the even samples, low halves: the odd ones
+  const __m256i hz[2] = {_mm512_cvtepi64_epi32(_mm512_srli_epi64(z, 32)), _mm512_cvtepi64_epi32(z)};
+  __m512d g[2];
+  __mmask8 slow[2];
+  const __m512d vsd = _mm512_set1_pd(sd);
+  for (int h = 0; h < 2; ++h) {
+    const __m256i iz = _mm256_and_si256(hz[h], _mm256_set1_epi32(127));
+    // |hz| as unsigned (|INT32_MIN| = 2^31) below kn[iz] (< 2^31): the scalar int64 test
+    const __m256i kn = _mm256_i32gather_epi32(zg.kn32, iz, 4);
+    slow[h] = (__mmask8)~_mm256_cmplt_epu32_mask(_mm256_abs_epi32(hz[h]), kn);
+    g[h] = _mm512_mul_pd(vsd, _mm512_mul_pd(_mm512_cvtepi32_pd(hz[h]), _mm512_i32gather_pd(iz, zg.wn, 8)));
+  }
+  T* o = out + i;
+  if constexpr (std::is_same_v<T, double>) {
+    _mm512_storeu_pd(o, _mm512_permutex2var_pd(g[0], _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0), g[1]));
+    _mm512_storeu_pd(o + 8, _mm512_permutex2var_pd(g[0], _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4), g[1]));
+  } else {
+    _mm512_storeu_ps(o, _mm512_permutex2var_ps(
+                            _mm512_castps256_ps512(_mm512_cvtpd_ps(g[0])),
+                            _mm512_set_epi32(23, 7, 22, 6, 21, 5, 20, 4, 19, 3, 18, 2, 17, 1, 16, 0),
+                            _mm512_castps256_ps512(_mm512_cvtpd_ps(g[1]))));
+  }
+  const __mmask16 sm = (__mmask16)((unsigned)slow[0] | ((unsigned)slow[1] << 8));
+  const __m512i idx = _mm512_add_epi32(
+      _mm512_set1_epi32(i), _mm512_set_epi32(15, 13, 11, 9, 7, 5, 3, 1, 14, 12, 10, 8, 6, 4, 2, 0));
+  const __m512i hzz = _mm512_inserti64x4(_mm512_castsi256_si512(hz[0]), hz[1], 1);
+  _mm512_storeu_si512(pend_i + n_pend, _mm512_maskz_compress_epi32(sm, idx));
+  _mm512_storeu_si512(pend_hz + n_pend, _mm512_maskz_compress_epi32(sm, hzz));
+  n_pend += __builtin_popcount((unsigned)sm);
+}
+#endif
+
 // The noise draw of step t for neurons [lo, hi) of network b into out[lo, hi) (neurons that get
 // no noise are left alone): sample cc = cbase + i is half (cc & 1) of the hash word of pair
 // cc >> 1 (high half for even cc), as noise.py defines it.
@@ -250,6 +311,23 @@ void draw_noise(const Ctx<T>& c, int64_t b, int64_t lo, int64_t hi, int64_t t,
       out[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)word, key2, cc, c.zg));
       ++i;
     }
+#ifdef TIGRILLO_AVX512
+    if (i + 16 <= a1) {
+      // room for every sample of the run plus one block's full-width compress store
+      thread_local std::vector<int32_t> pend_i, pend_hz;
+      if ((int64_t)pend_i.size() < a1 - i + 16) {
+        pend_i.resize((size_t)(a1 - i + 16));
+        pend_hz.resize((size_t)(a1 - i + 16));
+      }
+      int64_t n_pend = 0;
+      for (; i + 16 <= a1; i += 16)
+        draw16<T>(key, cbase + (uint64_t)i, (int32_t)i, sd, c.zg, out, pend_i.data(), pend_hz.data(), n_pend);
+      for (int64_t q = 0; q < n_pend; ++q) {
+        const int64_t j = pend_i[(size_t)q];
+        out[j] = (T)(sd * gauss_rest((int64_t)pend_hz[(size_t)q], key2, cbase + (uint64_t)j, c.zg));
+      }
+    }
+#endif
     for (; i + 1 < a1; i += 2) {
       const uint64_t cc = cbase + (uint64_t)i;
       const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
@@ -263,6 +341,55 @@ void draw_noise(const Ctx<T>& c, int64_t b, int64_t lo, int64_t hi, int64_t t,
       const uint64_t word = mix64(key + (cc >> 1) * GOLDEN);
       out[i] = (T)(sd * zig_fast((int64_t)(int32_t)(uint32_t)(word >> 32), key2, cc, c.zg));
     }
+  }
+}
+
+// The two synapse layouts the delivery reads. Plain: target slot (neuron index, + n for an
+// inhibitory weight) and weight per synapse, 12 bytes (float64). Compact: one word per
+// synapse, post | index << 16 into the table of the network's distinct weights (those of a
+// population pair are one), the first n_neg of them negative; 4 bytes, so that the synapse
+// arrays of a paper-scale network fit in L2. Same weights in the same order: the same bits.
+template <typename T>
+struct PlainSyn {
+  const int32_t* __restrict__ TGT;
+  const T* __restrict__ WT;
+  int64_t n;
+  void prefetch(int64_t q) const {
+    __builtin_prefetch(TGT + q);
+    __builtin_prefetch(WT + q);
+  }
+  void add(int64_t q, T* IEX, T* IIN) const {
+    const int32_t slot = TGT[q];
+    const bool inh = slot >= n;
+    *((inh ? IIN : IEX) + (slot - (inh ? n : 0))) += WT[q];
+  }
+};
+template <typename T>
+struct CompactSyn {
+  const uint32_t* __restrict__ SYN;
+  const T* __restrict__ WTAB;
+  uint32_t n_neg;
+  void prefetch(int64_t q) const { __builtin_prefetch(SYN + q); }
+  void add(int64_t q, T* IEX, T* IIN) const {
+    const uint32_t sv = SYN[q], wi = sv >> 16;
+    *((wi < n_neg ? IIN : IEX) + (sv & 0xFFFFu)) += WTAB[wi];
+  }
+};
+
+// Add the synapses of the spiking presynaptic neurons pre[0..ns) (entries pk[j]..pk[j+1] of
+// the synapse arrays) onto the currents. The runs sit anywhere in the synapse arrays: fetch
+// the next ones' first lines early.
+template <typename T, typename Syn>
+inline void deliver(const int64_t* __restrict__ pk, const int64_t* __restrict__ pre, int64_t ns,
+                    const Syn& syn, T* IEX, T* IIN) {
+  constexpr int64_t AHEAD = 4;
+  for (int64_t a = 0; a < std::min(ns, 2 * AHEAD); ++a) __builtin_prefetch(pk + pre[a]);
+  for (int64_t a = 0; a < ns; ++a) {
+    if (a + 2 * AHEAD < ns) __builtin_prefetch(pk + pre[a + 2 * AHEAD]);
+    if (a + AHEAD < ns) syn.prefetch(pk[pre[a + AHEAD]]);
+    const int64_t j = pre[a];
+    const int64_t e = pk[j + 1];
+    for (int64_t q = pk[j]; q < e; ++q) syn.add(q, IEX, IIN);
   }
 }
 
@@ -298,16 +425,13 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
     update_run<T>(V, IEX, IIN, I0, noise, R, a0, a1, p22, p21e, p21i, p20, p11e, p11i, ie, dct[ty]);
   }
   // 3. deliver the spikes emitted `delay` steps ago onto this part's (decayed) currents; they
-  //    act on V from the next step. Slot >= n: inhibitory channel.
+  //    act on V from the next step.
   for (int64_t k = 0; k < c.K; ++k) {
     const int64_t d = c.DL[k];
     if (t - d < 0) continue;
     const int64_t* row = c.RAS + (b * c.L + (t - d) % c.L) * c.W;
     const int64_t* pk = c.PTR + (p * c.K + k) * c.G1 + off;
-    const int32_t* __restrict__ TGT = c.TGT;
-    const T* __restrict__ WT = c.WT;
-    // the spiking presynaptic neurons of that step, then their synapse runs; the runs sit
-    // anywhere in megabytes of synapse arrays, so fetch the next ones' first lines early
+    // the spiking presynaptic neurons of that step, then their synapse runs
     int64_t ns = 0;
     for (int64_t wi = 0; wi < c.W; ++wi) {
       uint64_t bits = (uint64_t)row[wi];
@@ -316,24 +440,10 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
         bits &= bits - 1;
       }
     }
-    constexpr int64_t AHEAD = 4;
-    for (int64_t a = 0; a < std::min(ns, 2 * AHEAD); ++a) __builtin_prefetch(pk + pre[a]);
-    for (int64_t a = 0; a < ns; ++a) {
-      if (a + 2 * AHEAD < ns) __builtin_prefetch(pk + pre[a + 2 * AHEAD]);
-      if (a + AHEAD < ns) {
-        const int64_t q = pk[pre[a + AHEAD]];
-        __builtin_prefetch(TGT + q);
-        __builtin_prefetch(WT + q);
-      }
-      const int64_t j = pre[a];
-      const int64_t e = pk[j + 1];
-      for (int64_t q = pk[j]; q < e; ++q) {
-        const int32_t slot = TGT[q];
-        const bool inh = slot >= n;
-        T* dst = (inh ? IIN : IEX) + (slot - (inh ? n : 0));
-        *dst += WT[q];
-      }
-    }
+    if (c.NNEG >= 0)
+      deliver<T>(pk, pre, ns, CompactSyn<T>{c.SYN, c.WTAB, (uint32_t)c.NNEG}, IEX, IIN);
+    else
+      deliver<T>(pk, pre, ns, PlainSyn<T>{c.TGT, c.WT, n}, IEX, IIN);
   }
   // 4. threshold: this step's spike row (this part's words; parts start at multiples of 64),
   //    reset, refractoriness, counts
@@ -469,12 +579,17 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   c.PTR = ptr.data_ptr<int64_t>();
   c.TGT = tgt.data_ptr<int32_t>();
   c.WT = w.data_ptr<T>();
+  c.NNEG = n_neg;
+  c.SYN = n_neg >= 0 ? reinterpret_cast<const uint32_t*>(syn.data_ptr<int32_t>()) : nullptr;
+  c.WTAB = n_neg >= 0 ? wtab.data_ptr<T>() : nullptr;
   c.DL = delays.data_ptr<int64_t>();
   c.KEYS = keys.data_ptr<int64_t>();
   c.CNT = counts.data_ptr<int32_t>();
   c.VREC = c.rec_v ? v_rec.data_ptr<T>() : nullptr;
   c.SREC = c.rec_s ? s_rec.data_ptr<uint8_t>() : nullptr;
-  c.zg = Zig{kn.data_ptr<int64_t>(), wn.data_ptr<double>(), fn.data_ptr<double>(), zig_r};
+  int32_t kn32[128];
+  for (int q = 0; q < 128; ++q) kn32[q] = (int32_t)kn.data_ptr<int64_t>()[q];
+  c.zg = Zig{kn.data_ptr<int64_t>(), kn32, wn.data_ptr<double>(), fn.data_ptr<double>(), zig_r};
 
   const int64_t n = c.n;
   const int64_t* SEG = seg.data_ptr<int64_t>();

@@ -350,9 +350,7 @@ def load_kernel(verbose: bool = False):
 
         simd = _simd_flags()
         base = os.environ.get("TORCH_EXTENSIONS_DIR") or str(Path.home() / ".cache" / "tigrillo_ext")
-        # one build per instruction set: a home directory shared by cluster nodes of different
-        # CPUs must not hand an AVX2 build to a node without AVX2
-        build = Path(base) / ("avx2" if simd else "generic")
+        build = Path(base) / _simd_name(simd)
         build.mkdir(parents=True, exist_ok=True)
         src = Path(__file__).with_name("_kernels.cpp")
         _EXT = load(
@@ -371,15 +369,55 @@ def load_kernel(verbose: bool = False):
     return _EXT
 
 
+_AVX2 = ["-mavx2", "-mfma"]
+_AVX512 = ["-mavx512f", "-mavx512dq", "-mavx512vl", "-mavx512bw"]
+
+
 def _simd_flags() -> list[str]:
-    """``-mavx2 -mfma`` where this CPU has both (the neuron loop vectorises 4-wide; the results
-    are the same bits, the arithmetic is IEEE either way and FMA contraction is off), else []."""
+    """The instruction sets this CPU has of: AVX2 + FMA (the neuron loop vectorises 4-wide)
+    and AVX-512 F/DQ/VL/BW (the noise hash and ziggurat 8-wide). The results are the same bits
+    on every set: the arithmetic is IEEE either way and FMA contraction is off.
+    ``TIGRILLO_SIMD=generic|avx2`` caps it (e.g. to test the other builds)."""
     try:
         flags = next((line.split(":", 1)[1].split() for line in
                       Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags")), [])
     except OSError:
         flags = []
-    return ["-mavx2", "-mfma"] if {"avx2", "fma"} <= set(flags) else []
+    have = set(flags)
+    cap = os.environ.get("TIGRILLO_SIMD", "")
+    if cap not in ("", "generic", "avx2", "avx512"):
+        raise ValueError(f"TIGRILLO_SIMD={cap!r}; allowed: generic, avx2, avx512 (or unset)")
+    out = []
+    if {"avx2", "fma"} <= have and cap != "generic":
+        out += _AVX2
+        if {"avx512f", "avx512dq", "avx512vl", "avx512bw"} <= have and cap != "avx2":
+            out += _AVX512
+    return out
+
+
+def _simd_name(flags: list[str]) -> str:
+    """The build directory of a flag set: one build per instruction set, so that a home
+    directory shared by cluster nodes of different CPUs never hands one a build it cannot run."""
+    return "avx512" if "-mavx512f" in flags else "avx2" if flags else "generic"
+
+
+def _compact_synapses(post: np.ndarray, w: np.ndarray, n: int):
+    """The kernel's compact synapse layout: 4 bytes a synapse instead of 12 (int32 slot and
+    float64 weight), so that paper-scale synapse arrays fit in L2 cache.
+
+    All synapses of a population pair share one weight, so a network has few distinct
+    weights. Synapse ``q`` becomes ``post | index << 16`` (two uint16 in an int32) into the
+    sorted table of distinct weights; table entries ``< n_neg`` are the negative ones, which
+    go to the inhibitory current. Returns ``(syn, table, n_neg)``, or ``(tgt-like empty,
+    empty, -1)`` when a network has more than 65536 neurons or distinct weights (the kernel
+    then reads the plain ``tgt``/``w`` arrays). Same weights, same order: the same bits.
+    """
+    table, idx = np.unique(w, return_inverse=True)
+    if n > 1 << 16 or len(table) > 1 << 16:
+        return torch.zeros(0, dtype=torch.int32), torch.zeros(0, dtype=torch.as_tensor(w).dtype), -1
+    packed = (post.astype(np.uint32) | (idx.astype(np.uint32) << 16)).view(np.int32)
+    n_neg = int(np.searchsorted(table, 0.0, side="left"))
+    return torch.from_numpy(packed.copy()), torch.from_numpy(table.copy()), n_neg
 
 
 def _unpack(rows: torch.Tensor, n: int) -> torch.Tensor:
@@ -471,6 +509,7 @@ class Reservoir:
         self.tgt = torch.as_tensor((post + (wt < 0) * n).astype(np.int32))  # slot: + n if inhibitory
         self.w = torch.as_tensor(wt, dtype=dtype)
         self._slot = torch.as_tensor(post + (pre_g // n) * n + (wt < 0) * G, dtype=torch.int64)
+        self._syn, self._wtab, self._n_neg = _compact_synapses(post, self.w.numpy(), n)
         kn, wn, fn = noise.ziggurat_tables()
         self._zig = (torch.from_numpy(kn), torch.from_numpy(wn), torch.from_numpy(fn))
 
@@ -594,9 +633,10 @@ class Reservoir:
         ext.run_window(nr.v, nr.i_ex, nr.i_in, nr.i_0, nr.refractory, raster, noise_cur, self.ntype,
                        tp.p22, tp.p21ex, tp.p21in, tp.p20, tp.p11ex, tp.p11in, tp.i_e, tp.theta,
                        tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
-                       self.tgt, self.w, self.delays, dc.contiguous(), self.keys, kn, wn, fn,
-                       noise.ZIG_R, int(state.t_step), n_steps, self.noise_period, counts, v_rec,
-                       s_rec, torch.get_num_threads(), self.segments)
+                       self.tgt, self.w, self._syn, self._wtab, self._n_neg, self.delays,
+                       dc.contiguous(), self.keys, kn, wn, fn, noise.ZIG_R, int(state.t_step),
+                       n_steps, self.noise_period, counts, v_rec, s_rec, torch.get_num_threads(),
+                       self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts[:, 0] if n_parts == 1 else counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
