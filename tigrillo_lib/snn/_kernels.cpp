@@ -358,10 +358,10 @@ struct PlainSyn {
     __builtin_prefetch(TGT + q);
     __builtin_prefetch(WT + q);
   }
-  void add(int64_t q, T* IEX, T* IIN) const {
+  void add(int64_t q, T* const* cur) const {
     const int32_t slot = TGT[q];
     const bool inh = slot >= n;
-    *((inh ? IIN : IEX) + (slot - (inh ? n : 0))) += WT[q];
+    cur[inh][slot - (inh ? n : 0)] += WT[q];
   }
 };
 template <typename T>
@@ -370,9 +370,10 @@ struct CompactSyn {
   const T* __restrict__ WTAB;
   uint32_t n_neg;
   void prefetch(int64_t q) const { __builtin_prefetch(SYN + q); }
-  void add(int64_t q, T* IEX, T* IIN) const {
+  // the channel by indexing (no branch: runs of both signs interleave)
+  void add(int64_t q, T* const* cur) const {
     const uint32_t sv = SYN[q], wi = sv >> 16;
-    *((wi < n_neg ? IIN : IEX) + (sv & 0xFFFFu)) += WTAB[wi];
+    cur[wi < n_neg][sv & 0xFFFFu] += WTAB[wi];
   }
 };
 
@@ -382,6 +383,7 @@ struct CompactSyn {
 template <typename T, typename Syn>
 inline void deliver(const int64_t* __restrict__ pk, const int64_t* __restrict__ pre, int64_t ns,
                     const Syn& syn, T* IEX, T* IIN) {
+  T* const cur[2] = {IEX, IIN};
   constexpr int64_t AHEAD = 4;
   for (int64_t a = 0; a < std::min(ns, 2 * AHEAD); ++a) __builtin_prefetch(pk + pre[a]);
   for (int64_t a = 0; a < ns; ++a) {
@@ -389,7 +391,7 @@ inline void deliver(const int64_t* __restrict__ pk, const int64_t* __restrict__ 
     if (a + AHEAD < ns) syn.prefetch(pk[pre[a + AHEAD]]);
     const int64_t j = pre[a];
     const int64_t e = pk[j + 1];
-    for (int64_t q = pk[j]; q < e; ++q) syn.add(q, IEX, IIN);
+    for (int64_t q = pk[j]; q < e; ++q) syn.add(q, cur);
   }
 }
 
