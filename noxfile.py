@@ -21,8 +21,22 @@ nox.options.error_on_missing_interpreters = True
 
 # Benchmarks and tests pin their own torch thread counts; keep OpenMP to the 2 cores. Do not set
 # MKL_NUM_THREADS: with it, NEST 3.10 segfaults in ResetKernel once torch is loaded (seen here).
+#
+# The same numbers on every x86-64 machine: numpy (its ufuncs and OpenBLAS), torch's MKL and
+# torch's own kernels each pick code for the CPU they find (AVX2, AVX-512, ...), and those
+# differ in the last bits (measured here: np.log, np.exp, np.arctan2 and a pycma search differ
+# between the AVX-512 and the AVX2 paths). CMA-ES gait searches and closed-loop runs are
+# chaotic, so that grows into other gaits and other metrics: with OpenBLAS on its AVX-512
+# kernels the walking search of seed 1 finds another gait than the committed one, on its
+# Haswell (AVX2) kernels the very same. So every session runs the AVX2 code paths, which every
+# x86-64 CPU of the last decade has. (Our reservoir kernel gives the same bits on every
+# instruction set by construction; MuJoCo does not dispatch on the CPU.)
+_NUMPY_AVX512 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL "
+                 "AVX512_ICL AVX512_SPR")
+SAME_NUMBERS_ENV = {"OPENBLAS_CORETYPE": "Haswell", "MKL_CBWR": "AVX2",
+                    "ATEN_CPU_CAPABILITY": "avx2", "NPY_DISABLE_CPU_FEATURES": _NUMPY_AVX512}
 THREAD_ENV = {"OMP_NUM_THREADS": "2", "MUJOCO_GL": "egl", "PYTHONHASHSEED": "0",
-              "MPLBACKEND": "Agg"}
+              "MPLBACKEND": "Agg", **SAME_NUMBERS_ENV}
 
 
 def install(session: nox.Session, *extras: str) -> None:
