@@ -24,16 +24,18 @@ nox.options.error_on_missing_interpreters = True
 #
 # The same numbers on every x86-64 machine: numpy (its ufuncs and OpenBLAS), torch's MKL and
 # torch's own kernels each pick code for the CPU they find (AVX2, AVX-512, ...), and those
-# differ in the last bits (measured here: np.log, np.exp, np.arctan2 and a pycma search differ
-# between the AVX-512 and the AVX2 paths). CMA-ES gait searches and closed-loop runs are
-# chaotic, so that grows into other gaits and other metrics: with OpenBLAS on its AVX-512
-# kernels the walking search of seed 1 finds another gait than the committed one, on its
-# Haswell (AVX2) kernels the very same. So every session runs the AVX2 code paths, which every
-# x86-64 CPU of the last decade has. (Our reservoir kernel gives the same bits on every
-# instruction set by construction; MuJoCo does not dispatch on the CPU.)
+# differ in the last bits (measured here: np.log, np.exp, np.arctan2, a pycma search and a
+# float64 RLS step differ between the paths). CMA-ES gait searches and closed-loop runs are
+# chaotic, so that grows into other gaits and other metrics. Pinned as below, this AVX-512
+# machine gives the results committed from an earlier machine: the gait searches to the last
+# bit (OpenBLAS on Haswell kernels; on its AVX-512 ones the walking search of seed 1 finds
+# another gait), and the learning runs from MKL's AVX path on (its AVX2 path differs in the
+# 11th digit of the open-loop error). Every x86-64 CPU of the last decade has these paths.
+# (Our reservoir kernel gives the same bits on every instruction set by construction; MuJoCo
+# does not dispatch on the CPU.)
 _NUMPY_AVX512 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL "
                  "AVX512_ICL AVX512_SPR")
-SAME_NUMBERS_ENV = {"OPENBLAS_CORETYPE": "Haswell", "MKL_CBWR": "AVX2",
+SAME_NUMBERS_ENV = {"OPENBLAS_CORETYPE": "Haswell", "MKL_CBWR": "AVX",
                     "ATEN_CPU_CAPABILITY": "avx2", "NPY_DISABLE_CPU_FEATURES": _NUMPY_AVX512}
 THREAD_ENV = {"OMP_NUM_THREADS": "2", "MUJOCO_GL": "egl", "PYTHONHASHSEED": "0",
               "MPLBACKEND": "Agg", **SAME_NUMBERS_ENV}

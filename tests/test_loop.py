@@ -290,13 +290,13 @@ def test_recorded_body_columns_are_the_body_accessors(loop1):
                               ph.knee_angles_deg())
 
 
-def test_the_worker_follows_the_callers_torch_thread_count():
+def test_the_kernel_team_is_the_callers_torch_thread_count():
     cl = loop.ClosedLoop(CFG, [3])
     seen = []
     real = cl.net.run
 
     def spy(*a, **k):
-        seen.append(torch.get_num_threads())
+        seen.append((k.get("threads"), torch.get_num_threads()))
         return real(*a, **k)
 
     cl.net.run = spy
@@ -305,10 +305,34 @@ def test_the_worker_follows_the_callers_torch_thread_count():
         for n in (2, 1):
             torch.set_num_threads(n)
             cl.run(cl.reset(), TARGETS[:4], np.zeros(3), np.ones(3, bool))
-            assert seen[-3:] == [n] * 3
+            assert [t for t, _ in seen[-3:]] == [n] * 3  # the kernel's team, explicitly
+            assert torch.get_num_threads() == n  # the caller's setting is back after the run
     finally:
         torch.set_num_threads(before)
         cl.close()
+
+
+def test_the_numbers_do_not_depend_on_the_thread_count():
+    """The paper's scale, one learner, RLS on: one or two torch threads give the same trace (the
+    loop's own torch math runs on one thread; the kernel's team does not change its bits)."""
+    cfg = loop.LoopConfig(reservoir=ReservoirConfig())
+    n = 100
+    frames = []
+    before = torch.get_num_threads()
+    try:
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            cl = loop.ClosedLoop(cfg, [0])
+            try:
+                _, tr = cl.run(cl.reset(), TARGETS[: n + 1], np.zeros(n), np.ones(n, bool))
+            finally:
+                cl.close()
+            frames.append(tr.frame)
+    finally:
+        torch.set_num_threads(before)
+    a, b = frames
+    assert a.equals(b)
+    assert a["readout_FL"].abs().max() > 0  # the readout learned something
 
 
 def test_run_leaves_the_callers_network_state_alone(loop1):

@@ -387,13 +387,10 @@ class ClosedLoop:
         if pool is not None and getattr(self, "_pool_pid", -1) == os.getpid():
             pool.shutdown(wait=False)
 
-    def _net_window(self, state, sensor_values, control_values, n_threads=None):
+    def _net_window(self, state, sensor_values, control_values, n_threads):
         tic = time.perf_counter()
-        # torch's thread count (the kernel's OpenMP team) is per thread: the worker follows
-        # the caller's setting at the start of each run
-        if n_threads is not None and torch.get_num_threads() != n_threads:
-            torch.set_num_threads(n_threads)
-        new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS, inplace=True)
+        new, x = self.net.run(state, sensor_values, control_values, _SUBSTEPS, inplace=True,
+                              threads=n_threads)
         return new, x, time.perf_counter() - tic
 
     # -- state ---------------------------------------------------------------------------
@@ -576,7 +573,11 @@ class ClosedLoop:
         k0 = state.step
         overlap = self.overlap and T > 0
         pool = self._worker() if overlap else None
-        n_threads = torch.get_num_threads() if overlap else None
+        # the kernel's team: the caller's torch threads. The loop's own torch math (RLS,
+        # readout, sensors) runs on one thread: a reduction split over threads sums in another
+        # order, so the numbers would depend on the thread count (they do not now), and at
+        # these sizes one thread is as fast.
+        n_threads = torch.get_num_threads()
 
         def net_inputs(j, vals):
             return (zeros if sensors_cut else vals, None if ctrl is None else ctrl[:, j],
@@ -589,6 +590,7 @@ class ClosedLoop:
         teacher_u = counter_noise.StepUniforms(self._teacher_keys, 8)
         sensor_u = counter_noise.StepUniforms(sens.keys.numpy(), SensorPath.DRAWS_PER_STEP)
         k = 0
+        torch.set_num_threads(1)
         try:
             for k in range(T):
                 t0 = k * LOOP_DT_S  # time since this run's start
@@ -686,6 +688,7 @@ class ClosedLoop:
         finally:
             if pending is not None:  # a window started for a step that will not run
                 concurrent.futures.wait([pending])
+            torch.set_num_threads(n_threads)
         if bar is not None:
             bar.close()
         n_done = k if status != "ok" else T

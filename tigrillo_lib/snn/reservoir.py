@@ -572,7 +572,8 @@ class Reservoir:
 
     # ------------------------------------------------------------------ simulation
     def run(self, state: ReservoirState, sensor_values=None, control_values=None, n_steps: int = 20,
-            *, record: bool | str = False, backend: str = "auto", inplace: bool = False):
+            *, record: bool | str = False, backend: str = "auto", inplace: bool = False,
+            threads: int | None = None):
         """Advance ``n_steps`` of h with the sensor/control DC held; return ``(state, monitors)``.
 
         ``monitors`` is the monitor V [B, n_populations] (mV) after the last step: the reservoir
@@ -581,7 +582,8 @@ class Reservoir:
         ``backend``: 'auto' (C++ kernel if it compiles), 'cpp' or 'torch'. Pure: ``state`` is
         not modified, unless ``inplace=True``: then its tensors are advanced in place and
         returned in the new state (the same numbers, no copy of the state per call: the
-        closed loop's hot path; ``state`` itself must not be used again).
+        closed loop's hot path; ``state`` itself must not be used again). ``threads``: the C++
+        kernel's team (default ``torch.get_num_threads()``); the result does not depend on it.
         """
         n_steps = int(n_steps)
         if n_steps < 0:
@@ -590,6 +592,8 @@ class Reservoir:
             raise ValueError(f"record must be False, True, 'counts' or 'full', got {record!r}")
         if backend not in ("auto", "cpp", "torch"):
             raise ValueError(f"backend must be 'auto', 'cpp' or 'torch', got {backend!r}")
+        if threads is not None and not (isinstance(threads, int) and threads >= 1):
+            raise ValueError(f"threads must be an integer >= 1 (or None), got {threads!r}")
         if state.neurons.v.shape != (self.batch, self.layout.n):
             raise ValueError(f"state is for shape {tuple(state.neurons.v.shape)}, this net is "
                              f"[{self.batch}, {self.layout.n}]")
@@ -601,7 +605,8 @@ class Reservoir:
                 raise RuntimeError(f"C++ kernel unavailable: {_EXT_ERROR}")
         full = record == "full"
         if ext is not None:
-            new, counts, v_rec, s_rec = self._run_cpp(ext, state, dc, n_steps, full, inplace)
+            new, counts, v_rec, s_rec = self._run_cpp(ext, state, dc, n_steps, full, inplace,
+                                                      threads or torch.get_num_threads())
         else:
             new, counts, v_rec, s_rec = self._run_torch(state, dc, n_steps, full, inplace)
         monitors = new.neurons.v[:, self.layout.monitor_start:] + self.props.e_l[self.layout.monitor_start:]
@@ -620,7 +625,7 @@ class Reservoir:
         nr = LIFState(*(x.clone() for x in state.neurons))
         return nr, state.raster.clone(), state.noise_pA.clone()
 
-    def _run_cpp(self, ext, state, dc, n_steps, full, inplace=False):
+    def _run_cpp(self, ext, state, dc, n_steps, full, inplace, threads):
         nr, raster, noise_cur = self._clone(state, inplace)
         B, n = self.batch, self.layout.n
         p = self.props
@@ -635,7 +640,7 @@ class Reservoir:
                        tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
                        self.tgt, self.w, self._syn, self._wtab, self._n_neg, self.delays,
                        dc.contiguous(), self.keys, kn, wn, fn, noise.ZIG_R, int(state.t_step),
-                       n_steps, self.noise_period, counts, v_rec, s_rec, torch.get_num_threads(),
+                       n_steps, self.noise_period, counts, v_rec, s_rec, threads,
                        self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts[:, 0] if n_parts == 1 else counts.sum(1, dtype=torch.int32), v_rec, s_rec
