@@ -29,8 +29,8 @@ nox.options.error_on_missing_interpreters = True
 # chaotic, so that grows into other gaits and other metrics. Pinned as below, this AVX-512
 # machine gives the results committed from an earlier machine: the gait searches to the last
 # bit (OpenBLAS on Haswell kernels; on its AVX-512 ones the walking search of seed 1 finds
-# another gait), and the learning runs from MKL's AVX path on (its AVX2 path differs in the
-# 11th digit of the open-loop error). Every x86-64 CPU of the last decade has these paths.
+# another gait), and the learning runs once MKL takes its AVX path (on its AVX2 path the
+# open-loop error differs in the 13th digit). Every x86-64 CPU of the last decade has these.
 # (Our reservoir kernel gives the same bits on every instruction set by construction; MuJoCo
 # does not dispatch on the CPU.)
 _NUMPY_AVX512 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL "
