@@ -102,15 +102,15 @@ __attribute__((noinline)) double gauss_rest(int64_t hz, uint64_t key2, uint64_t 
       torch::Tensor trefsteps, torch::Tensor tsd, torch::Tensor group, torch::Tensor part_lo,   \
       torch::Tensor ptr, torch::Tensor tgt, torch::Tensor w, torch::Tensor syn,                 \
       torch::Tensor wtab, int64_t n_neg, torch::Tensor delays, torch::Tensor dc_tab,            \
-      torch::Tensor keys, torch::Tensor kn, torch::Tensor wn,             \
-      torch::Tensor fn, double zig_r, int64_t t0, int64_t n_steps, int64_t period,              \
-      torch::Tensor counts, torch::Tensor v_rec, torch::Tensor s_rec, int64_t n_threads
+      torch::Tensor keys, torch::Tensor kn, torch::Tensor wn, torch::Tensor fn, double zig_r,   \
+      int64_t t0, int64_t n_steps, int64_t period, torch::Tensor counts, torch::Tensor v_rec,   \
+      torch::Tensor s_rec, int64_t n_threads
 
 #define KERNEL_PASS                                                                           \
   v, iex, iin, i0, refr, raster, noise_cur, ntype, tp22, tp21ex, tp21in, tp20, tp11ex, tp11in, \
       tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, syn, wtab, n_neg,      \
-      delays, dc_tab, keys,                                                                     \
-      kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec, n_threads
+      delays, dc_tab, keys, kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec,       \
+      n_threads
 
 // A run of consecutive neurons [a0, a1) that share constants: `ty` is the type of its first
 // neuron (every neuron of the run has the same values in the tables the run was merged on).

@@ -374,10 +374,11 @@ _AVX512 = ["-mavx512f", "-mavx512dq", "-mavx512vl", "-mavx512bw"]
 
 
 def _simd_flags() -> list[str]:
-    """The instruction sets this CPU has of: AVX2 + FMA (the neuron loop vectorises 4-wide)
-    and AVX-512 F/DQ/VL/BW (the noise hash and ziggurat 8-wide). The results are the same bits
-    on every set: the arithmetic is IEEE either way and FMA contraction is off.
-    ``TIGRILLO_SIMD=generic|avx2`` caps it (e.g. to test the other builds)."""
+    """Compiler flags for the instruction sets this CPU has, of AVX2 + FMA (the neuron loop
+    vectorises) and AVX-512 F/DQ/VL/BW (the noise hash and ziggurat, 8 pairs at a time). The
+    results are the same bits on every set: the arithmetic is IEEE either way and FMA
+    contraction is off. ``TIGRILLO_SIMD=generic|avx2|avx512`` caps it (e.g. to test the
+    smaller builds)."""
     try:
         flags = next((line.split(":", 1)[1].split() for line in
                       Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags")), [])
@@ -408,9 +409,9 @@ def _compact_synapses(post: np.ndarray, w: np.ndarray, n: int):
     All synapses of a population pair share one weight, so a network has few distinct
     weights. Synapse ``q`` becomes ``post | index << 16`` (two uint16 in an int32) into the
     sorted table of distinct weights; table entries ``< n_neg`` are the negative ones, which
-    go to the inhibitory current. Returns ``(syn, table, n_neg)``, or ``(tgt-like empty,
-    empty, -1)`` when a network has more than 65536 neurons or distinct weights (the kernel
-    then reads the plain ``tgt``/``w`` arrays). Same weights, same order: the same bits.
+    go to the inhibitory current. Returns ``(syn, table, n_neg)``; with more than 65536
+    neurons or distinct weights, empty tensors and ``n_neg = -1``: the kernel then reads the
+    plain ``tgt``/``w`` arrays. Same weights, same order: the same bits.
     """
     table, idx = np.unique(w, return_inverse=True)
     if n > 1 << 16 or len(table) > 1 << 16:
