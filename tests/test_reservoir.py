@@ -272,6 +272,20 @@ def test_the_build_for_a_smaller_instruction_set_gives_the_same_bits(kernel, tmp
         assert torch.equal(v, rec.v_mV) and torch.equal(noise_pa, st.noise_pA), (smaller, dtype)
 
 
+def test_a_bad_simd_cap_is_an_error_before_any_build(monkeypatch):
+    """A typo in TIGRILLO_SIMD raises (naming the value and the allowed ones); it must not be
+    swallowed as a build failure that falls back to the slow torch path."""
+    from tigrillo_lib.snn import reservoir
+
+    monkeypatch.setenv("TIGRILLO_SIMD", "avx3")
+    monkeypatch.delenv("TIGRILLO_NO_CPP", raising=False)
+    monkeypatch.setattr(reservoir, "_EXT", None)
+    monkeypatch.setattr(reservoir, "_EXT_ERROR", None)
+    with pytest.raises(ValueError, match=r"TIGRILLO_SIMD='avx3'; allowed: generic, avx2, avx512"):
+        reservoir.load_kernel()
+    assert reservoir._EXT is None and reservoir._EXT_ERROR is None  # nothing cached: fixable
+
+
 @pytest.mark.parametrize("backend", ["cpp", "torch"])
 def test_inplace_run_gives_the_same_numbers(kernel, backend):
     cfg = ReservoirConfig(**SMALL)

@@ -338,17 +338,19 @@ _EXT_ERROR: str | None = None
 
 def load_kernel(verbose: bool = False):
     """Compile (once, cached in ``TORCH_EXTENSIONS_DIR`` or ~/.cache/tigrillo_ext) and load the
-    C++ kernel; returns None (and warns once) if that fails, the torch path is used then."""
+    C++ kernel; returns None (and warns once) if that fails, the torch path is used then. A
+    ``TIGRILLO_SIMD`` value that is not one of the allowed ones is a ``ValueError`` (a typo
+    must not silently fall back to the slow path)."""
     global _EXT, _EXT_ERROR
     if _EXT is not None or _EXT_ERROR is not None:
         return _EXT
     if os.environ.get("TIGRILLO_NO_CPP", "0") not in ("", "0"):
         _EXT_ERROR = "disabled by TIGRILLO_NO_CPP"
         return None
+    simd = _simd_flags()  # outside the try: a bad TIGRILLO_SIMD is the user's error, not a build failure
     try:
         from torch.utils.cpp_extension import load
 
-        simd = _simd_flags()
         base = os.environ.get("TORCH_EXTENSIONS_DIR") or str(Path.home() / ".cache" / "tigrillo_ext")
         build = Path(base) / _simd_name(simd)
         build.mkdir(parents=True, exist_ok=True)
