@@ -27,14 +27,20 @@
 #
 # What "works" means (issue 5, SPEC §6), per seed, over the free run after a 2 s transient:
 # readout frequency within 5% of the target's (FFT peak); phase-aligned NRMSE ≤ 0.35 (one
-# lag for all four legs, RMSE / SD of the target, averaged over legs); forward distance ≥ 60%
+# lag for all four legs, RMSE / SD of the target, averaged over legs). That NRMSE is measured
+# two ways: `nrmse`, one lag over the whole free run (the criterion as stated, and the one
+# `passes` judges), and `nrmse_windowed`, a lag per window of 3 target cycles
+# (`metrics.windowed_nrmse`). One lag over 30 s charges slow phase drift: the same gait 2 %
+# off in frequency, inside the 5 % tolerance, scores about 1. Both are reported, and the pass
+# counts are given for both (`free_run_pass`, `free_run_pass_windowed`). Forward distance ≥ 60%
 # of the target CPG's played open loop on the same body for the same time; phase relations
 # (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
 # Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
 # %% [markdown]
-# **Two reservoirs.** Every run is made twice (`experiments.RESERVOIR_PRESETS`):
+# **Three conditions** (`experiments.condition_loop`). Two reservoirs
+# (`experiments.RESERVOIR_PRESETS`):
 # `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
 # unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
 # 0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured with
@@ -44,6 +50,10 @@
 # R² ≈ 0, so FORCE cannot learn from it. The paper's "SD 2" has no unit and it gives no
 # inter-population weight; the tuned values are the ones at which its own claims (sensor
 # populations that "closely reflect the sensor stream", a reservoir with memory) hold.
+# The third condition, `tuned+lp3`, is the tuned reservoir with the monitor state low-passed
+# before the readout (`LoopConfig.monitor_filter_hz` = 3 Hz, a 3rd-order causal Butterworth, in
+# learning and testing alike). The readout then learns from a smoother state. This is not in the
+# paper: it is the most effective change found (it was measured against 2 and 5 Hz for walking).
 
 # %% tags=["parameters"]
 smoke = False
@@ -51,7 +61,7 @@ seed = 0
 n_seeds = 5
 gaits_to_run = ["walking", "bounding"]
 n_populations = 300
-reservoir_presets = ["spec", "tuned"]  # experiments.RESERVOIR_PRESETS
+conditions = ["spec", "tuned", "tuned+lp3"]  # experiments.condition_loop: "<preset>[+lp<Hz>]"
 open_loop_s = 40.0
 ramp_s = 40.0
 test_s = 30.0
@@ -69,7 +79,6 @@ import pandas as pd
 import torch
 
 from tigrillo_lib import experiments, io, metrics, paths, plots
-from tigrillo_lib.loop import LoopConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -77,21 +86,20 @@ if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
 seeds = [seed + i for i in range(n_seeds)]
 
-results = {}  # "<preset>_<gait>" -> GaitResult
-for preset in reservoir_presets:
+results = {}  # "<condition>_<gait>" -> GaitResult
+for cond in conditions:
     for g in gaits_to_run:
         exp = experiments.GaitExperiment(
-            gait=g, loop=LoopConfig(reservoir=experiments.reservoir_preset(
-                preset, n_populations=n_populations)),
+            gait=g, loop=experiments.condition_loop(cond, n_populations=n_populations),
             open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
             disturbances=(
                 {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
                 {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
             ),
         )
-        key = f"{preset}_{g}"
+        key = f"{cond}_{g}"
         results[key] = r = experiments.cached_train_and_test(exp, seeds)
-        r.metrics["reservoir"] = preset
+        r.metrics["reservoir"] = cond
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -108,7 +116,7 @@ for g, r in results.items():
     t0 = float(r.test["time_s"].iloc[0]) + 2.0
     fig = plots.target_vs_readout(r.test, t0, t0 + 4.0, learner=0,
                                   title=f"{g}: target (top) and closed-loop readout (bottom)")
-    plots.savefig(fig, FIG / f"05_{g}_target_vs_readout.png")
+    plots.savefig(fig, FIG / f"05_{g.replace('+', '-')}_target_vs_readout.png")
 
 # %% [markdown]
 # ## Free-running test: every seed
@@ -118,14 +126,16 @@ free = metrics_all[metrics_all["test"] == "free_run"].copy()
 groups = list(results)
 if len(free):
     free["passes"] = experiments.passes(free)
+    free["passes_windowed"] = experiments.passes(free, nrmse="nrmse_windowed")
 cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
-        "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio", "upright_min",
-        "passes"]
+        "nrmse_windowed", "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio",
+        "upright_min", "passes", "passes_windowed"]
 free[[c for c in cols if c in free]]
 
 # %%
-fig, axes = plt.subplots(1, 4, figsize=(11, 2.6))
+fig, axes = plt.subplots(1, 5, figsize=(13, 2.6))
 crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
+        ("nrmse_windowed", experiments.NRMSE_MAX, "≤"),
         ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
 for ax, (col, thr, op) in zip(axes, crit, strict=True):
@@ -181,7 +191,7 @@ rec[[c for c in ["reservoir", "gait", "seed", "test", "status", "cycles_to_recov
 # %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
 cut[[c for c in ["reservoir", "gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
-                 "phase_err_deg", "distance_ratio"] if c in cut]]
+                 "nrmse_windowed", "phase_err_deg", "distance_ratio"] if c in cut]]
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -189,23 +199,33 @@ cut[[c for c in ["reservoir", "gait", "seed", "status", "freq_readout_hz", "freq
 # %%
 thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
               "nrmse": ("<=", experiments.NRMSE_MAX),
+              "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
               "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
               "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
               "cycles_to_recover": ("<=", 5.0)}
-keep = ["freq_err_rel", "nrmse", "distance_ratio", "phase_err_deg", "cycles_to_recover"]
+keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "phase_err_deg", "cycles_to_recover"]
 summary = metrics.summarise_over_seeds(
     metrics_all, metrics=[k for k in keep if k in metrics_all], by=["reservoir", "gait", "test"],
     thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
+
+
+def pass_counts(col):
+    """Seeds passing (``col`` of the free-run table) per condition and gait."""
+    return {k: int(free.loc[(free["reservoir"] == k.split("_", 1)[0])
+                            & (free["gait"] == k.split("_", 1)[1]), col].sum()) if len(free) else 0
+            for k in groups}
+
+
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
-    "reservoir_presets": {p: experiments.RESERVOIR_PRESETS[p] for p in reservoir_presets},
+    "conditions": {c: {"reservoir_preset": experiments.RESERVOIR_PRESETS[c.partition("+")[0]],
+                       "monitor_filter_hz": experiments.condition_loop(c).monitor_filter_hz}
+                   for c in conditions},
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
-    "free_run_pass": {
-        k: int(free.loc[(free["reservoir"] == k.split("_", 1)[0])
-                        & (free["gait"] == k.split("_", 1)[1]), "passes"].sum())
-        if len(free) else 0 for k in groups},
+    "free_run_pass": pass_counts("passes"),
+    "free_run_pass_windowed": pass_counts("passes_windowed"),
     "wall_s": {k: r.timing for k, r in results.items()},
 }
 io.write_json(RES / "05_gait_generation.json", out)

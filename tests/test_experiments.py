@@ -41,7 +41,8 @@ def test_protocol_runs_every_test_for_every_seed(result):
     m = result.metrics
     assert sorted(m["test"].unique()) == ["flip", "free_run", "push", "sensors_cut"]
     assert len(m) == 8 and sorted(m["seed"].unique()) == [0, 1]
-    for col in ("freq_err_rel", "nrmse", "phase_err_deg", "distance_ratio", "upright_min"):
+    for col in ("freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
+                "upright_min"):
         assert col in m
     assert set(result.status) == {"learning", "free_run", "push", "flip", "sensors_cut"}
     assert len(result.learning) == 2 * 200 and len(result.test) == 2 * 500
@@ -101,3 +102,31 @@ def test_bad_input(result, tmp_path, gait_dir):
     bad.write_text("{not json")
     with pytest.raises(ValueError, match="JSON"):
         gaits.load_gait(bad)
+
+
+def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
+    plain = experiments.condition_loop("tuned", n_populations=30)
+    assert plain.monitor_filter_hz is None and plain.reservoir.n_populations == 30
+    assert plain.reservoir == experiments.reservoir_preset("tuned", n_populations=30)
+    lp = experiments.condition_loop("tuned+lp3")
+    assert lp.monitor_filter_hz == 3.0 and lp.reservoir == experiments.reservoir_preset("tuned")
+    assert experiments.condition_loop("spec+lp2.5").monitor_filter_hz == 2.5
+    for bad in ("tuned+hp3", "tuned+lp", "tuned+lpx"):
+        with pytest.raises(ValueError, match="'<preset>' or '<preset>\\+lp<Hz>'"):
+            experiments.condition_loop(bad)
+    with pytest.raises(ValueError, match="reservoir preset = 'nope'"):
+        experiments.condition_loop("nope+lp3")
+    with pytest.raises(ValueError, match="monitor_filter_hz"):
+        experiments.condition_loop("tuned+lp0")
+
+
+def test_passes_judges_the_chosen_nrmse():
+    import pandas as pd
+
+    row = dict(freq_err_rel=0.01, phase_err_deg=2.0, distance_ratio=0.7, upright_min=0.9)
+    m = pd.DataFrame([{**row, "nrmse": 0.8, "nrmse_windowed": 0.3},
+                      {**row, "nrmse": 0.3, "nrmse_windowed": 0.5}])
+    assert experiments.passes(m).tolist() == [False, True]
+    assert experiments.passes(m, nrmse="nrmse_windowed").tolist() == [True, False]
+    with pytest.raises(ValueError, match="nrmse = 'x'"):
+        experiments.passes(m, nrmse="x")

@@ -116,6 +116,46 @@ def test_nrmse_one_shift_counts_wrong_leg_phases_per_leg_does_not():
     assert per.lag_steps[1] == pytest.approx(-30 / 360 / F0 * FS, abs=0.05)  # FR runs ahead
 
 
+def test_windowed_nrmse_forgives_slow_drift_but_not_wrong_waveforms_or_phases():
+    T = 1500  # 30 s
+    target = _gait(T=T)
+    # the same gait 2 % off in frequency (inside the 5 % tolerance): one lag over 30 s charges
+    # it for 0.6 cycles of drift, windows of 3 cycles do not
+    drift = _gait(T=T, f=1.02 * F0)
+    assert M.phase_aligned_nrmse(drift, target, FS).value > 0.6
+    w = M.windowed_nrmse(drift, target, FS)
+    # what is left is the drift inside one window: 2 % of 3 cycles, a phase error uniform over
+    # +-0.03 cycles around the aligned centre, RMS 2 pi 0.06 / sqrt(12) rad for a sinusoid
+    assert w.value == pytest.approx(2 * np.pi * 0.06 / np.sqrt(12), rel=0.15) and w.worst < 0.15
+    assert w.window_samples == round(3 * FS / F0) and w.per_window.shape == (T // w.window_samples,)
+    # the lag follows the drift: later windows need larger shifts
+    assert np.ptp(w.lag_s) > 0.1
+    # wrong phase relations between legs still count (one lag for all legs per window)
+    wrong = _gait(T=T, lags_deg=(0, 150, 270, 90))
+    assert M.windowed_nrmse(wrong, target, FS).value > 0.15
+    # noise is noise: a readout of the mean scores 1 (windows are not whole cycles: about 1),
+    # white noise more
+    mean_only = np.broadcast_to(target.mean(axis=0), target.shape)
+    assert M.windowed_nrmse(mean_only, target, FS).value == pytest.approx(1.0, abs=1e-3)
+    rng = np.random.default_rng(5)
+    assert M.windowed_nrmse(rng.normal(size=target.shape) * target.std(axis=0) + target.mean(axis=0),
+                            target, FS).value > 1.2
+    # a copy is perfect
+    assert M.windowed_nrmse(target, target, FS).value < 1e-12
+
+
+def test_windowed_nrmse_bad_input():
+    target = _gait(T=500)
+    with pytest.raises(ValueError, match="window_cycles = 0.5; allowed: a number >= 1"):
+        M.windowed_nrmse(target, target, FS, window_cycles=0.5)
+    with pytest.raises(ValueError, match="shorter than one window"):
+        M.windowed_nrmse(target[:60], target[:60], FS, window_cycles=3.0, freq_hz=F0)
+    with pytest.raises(ValueError, match="freq_hz = -1"):
+        M.windowed_nrmse(target, target, FS, freq_hz=-1.0)
+    with pytest.raises(ValueError, match="same shape"):
+        M.windowed_nrmse(target, target[:, :3], FS)
+
+
 def test_cycles_to_recover():
     T = 3000  # 60 s
     walk = _gait(T=T)

@@ -16,7 +16,8 @@ The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
    home pose (the distance the closed loop is compared with).
 
 Metrics, per seed (SPEC §6): the readout's dominant frequency against the target's,
-phase-aligned NRMSE of readout against target, the gait's phase relations (FL-FR, FL-HL,
+phase-aligned NRMSE of readout against target (one lag over the whole free run, and one per
+window of 3 target cycles), the gait's phase relations (FL-FR, FL-HL,
 FL-HR) against the target's, the forward distance against the open-loop CPG's, uprightness,
 and cycles until the gait returns after each disturbance.
 """
@@ -61,6 +62,8 @@ NRMSE_MAX = 0.35
 DISTANCE_RATIO_MIN = 0.6
 PHASE_TOL_DEG = 30.0
 UPRIGHT_MIN = math.cos(math.radians(60.0))  # fallen: torso z axis more than 60° from vertical
+#: Windows of the windowed NRMSE (``metrics.windowed_nrmse``), in target cycles.
+NRMSE_WINDOW_CYCLES = 3.0
 
 
 #: Reservoir settings the notebooks compare (each a documented choice):
@@ -89,6 +92,24 @@ def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
     if name not in RESERVOIR_PRESETS:
         raise ValueError(f"reservoir preset = {name!r}; allowed: {sorted(RESERVOIR_PRESETS)}")
     return ReservoirConfig(**{**RESERVOIR_PRESETS[name], **overrides})
+
+
+def condition_loop(name: str, **reservoir_overrides) -> LoopConfig:
+    """The closed loop of a named condition: ``"<preset>"`` (a :data:`RESERVOIR_PRESETS` entry)
+    or ``"<preset>+lp<Hz>"``, the same with the monitor state low-passed at that cutoff before
+    the readout (``LoopConfig.monitor_filter_hz``, 3rd-order causal Butterworth), e.g.
+    ``"tuned+lp3"``. ``reservoir_overrides`` go to :func:`reservoir_preset`."""
+    preset, _, lp = name.partition("+")
+    hz = None
+    if lp:
+        try:
+            if not lp.startswith("lp"):
+                raise ValueError
+            hz = float(lp[2:])
+        except ValueError:
+            raise ValueError(f"condition = {name!r}; allowed: '<preset>' or '<preset>+lp<Hz>' "
+                             f"(e.g. 'tuned+lp3'), presets {sorted(RESERVOIR_PRESETS)}") from None
+    return LoopConfig(reservoir=reservoir_preset(preset, **reservoir_overrides), monitor_filter_hz=hz)
 
 
 @dataclass(frozen=True)
@@ -160,7 +181,7 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     nan = float("nan")
     if len(df) < int(5 * FS_HZ):
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
-                "nrmse": nan, "phase_err_deg": nan, "distance_m": nan, "upright_min": nan}
+                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan, "upright_min": nan}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -169,11 +190,12 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     ph_y = metrics.gait_phase_relations(y, FS_HZ)
     err = max(float(metrics.circular_distance_deg(ph_y[k], ph_t[k])) for k in ph_t)
     nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
+    nw = metrics.windowed_nrmse(y, t, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t)
     x = df["torso_x_m"].to_numpy()
     out.update(
         freq_target_hz=f_t, freq_readout_hz=f_y,
         freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
-        nrmse=float(nr.value), phase_err_deg=err,
+        nrmse=float(nr.value), nrmse_windowed=float(nw.value), phase_err_deg=err,
         **{f"phase_{k}_deg": v for k, v in ph_y.items()},
         distance_m=float(x[-1] - x[0]),
         upright_min=float(df["torso_upright"].min()),
@@ -287,9 +309,13 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     )
 
 
-def passes(m: pd.DataFrame) -> pd.Series:
-    """Per row of free-run metrics: frequency, NRMSE, distance and phase criteria all met."""
-    return ((m["freq_err_rel"] <= FREQ_TOL_REL) & (m["nrmse"] <= NRMSE_MAX)
+def passes(m: pd.DataFrame, nrmse: str = "nrmse") -> pd.Series:
+    """Per row of free-run metrics: frequency, NRMSE, distance and phase criteria all met.
+    ``nrmse``: the column judged, ``"nrmse"`` (one lag over the whole free run, the criterion
+    as stated) or ``"nrmse_windowed"`` (a lag per window of 3 target cycles)."""
+    if nrmse not in ("nrmse", "nrmse_windowed"):
+        raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
+    return ((m["freq_err_rel"] <= FREQ_TOL_REL) & (m[nrmse] <= NRMSE_MAX)
             & (m["distance_ratio"] >= DISTANCE_RATIO_MIN) & (m["phase_err_deg"] <= PHASE_TOL_DEG)
             & (m["upright_min"] >= UPRIGHT_MIN))
 

@@ -18,6 +18,11 @@ order [FL, FR, HL, HR]. Conventions, each a choice recorded here and in the note
   measures waveform only), then ``RMSE / std(target)`` per leg over the overlap (SPEC §6 names
   NRMSE without its normaliser: by the std, 0 is perfect and 1 is as good as predicting the
   mean; ``norm="range"`` divides by max - min instead), averaged over legs.
+- Windowed NRMSE ``windowed_nrmse``: the same, on consecutive windows of a few target cycles,
+  each aligned by its own lag; the mean over windows. One lag over a whole 30 s free run
+  charges a readout for slow phase drift: a perfect sine 2 % off in frequency (inside the 5 %
+  frequency tolerance) drifts 0.6 cycles in 30 s and scores about 1. Per window it measures
+  the waveform and the legs' phase relations, not the drift.
 - Recovery ``cycles_to_recover``: after a disturbance, sliding windows of a few reference
   cycles; the gait is back at the first window (held for ``hold_windows`` windows) whose
   frequency, phase relations and amplitude are within tolerance of a reference measured on
@@ -42,6 +47,8 @@ __all__ = [
     "circular_distance_deg",
     "NRMSEResult",
     "phase_aligned_nrmse",
+    "WindowedNRMSE",
+    "windowed_nrmse",
     "GaitReference",
     "gait_reference",
     "cycles_to_recover",
@@ -316,6 +323,53 @@ def phase_aligned_nrmse(
     lag_steps: float | np.ndarray = best if per_leg else float(best[0])
     return NRMSEResult(value=float(out.mean()), per_leg=out, lag_steps=lag_steps,
                        lag_s=lag_steps / fs)
+
+
+class WindowedNRMSE(NamedTuple):
+    """``value`` (mean over windows), ``worst`` (max), ``per_window``, each window's lag (s)
+    and its length (samples)."""
+
+    value: float
+    worst: float
+    per_window: np.ndarray
+    lag_s: np.ndarray
+    window_samples: int
+
+
+def windowed_nrmse(readout, target, fs: float, window_cycles: float = 3.0,
+                   freq_hz: float | None = None, norm: str = "std") -> WindowedNRMSE:
+    """:func:`phase_aligned_nrmse` on consecutive windows of ``window_cycles`` target cycles.
+
+    The windows do not overlap and start at sample 0; a last partial window is dropped. Each
+    gets its own lag (one for all legs, searched within half a target period), so a slow
+    phase drift of the readout against the target costs nothing while wrong waveforms and
+    wrong phase relations between the legs still do. ``freq_hz``: the target's frequency
+    (default: the dominant frequency of its first channel over the whole signal).
+    """
+    fs = _check_fs(fs)
+    r, _ = _as_2d(readout, "readout")
+    t, _ = _as_2d(target, "target")
+    if r.shape != t.shape:
+        raise ValueError(f"readout and target must have the same shape, got {r.shape}, {t.shape}")
+    if not (isinstance(window_cycles, int | float) and math.isfinite(window_cycles)
+            and window_cycles >= 1):
+        raise ValueError(f"window_cycles = {window_cycles!r}; allowed: a number >= 1 (target cycles)")
+    if freq_hz is None:
+        freq_hz = dominant_frequency_hz(t[:, 0], fs)
+    if not (math.isfinite(freq_hz) and freq_hz > 0):
+        raise ValueError(f"freq_hz = {freq_hz!r}; allowed: a frequency > 0 Hz (is the target flat?)")
+    n = int(round(window_cycles * fs / freq_hz))
+    if n > r.shape[0]:
+        raise ValueError(f"signals of {r.shape[0]} samples are shorter than one window of "
+                         f"{window_cycles:g} cycles at {freq_hz:.3g} Hz ({n} samples)")
+    vals, lags = [], []
+    for a in range(0, r.shape[0] - n + 1, n):
+        res = phase_aligned_nrmse(r[a:a + n], t[a:a + n], fs, max_lag_s=0.5 / freq_hz, norm=norm)
+        vals.append(res.value)
+        lags.append(float(res.lag_s))
+    v = np.asarray(vals)
+    return WindowedNRMSE(value=float(v.mean()), worst=float(v.max()), per_window=v,
+                         lag_s=np.asarray(lags), window_samples=n)
 
 
 # --------------------------------------------------------------------------------------------
