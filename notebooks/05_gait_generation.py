@@ -33,7 +33,10 @@
 # (`metrics.windowed_nrmse`). One lag over 30 s charges slow phase drift: the same gait 2 %
 # off in frequency, inside the 5 % tolerance, scores about 1. Both are reported, and the pass
 # counts are given for both (`free_run_pass`, `free_run_pass_windowed`). Forward distance ≥ 60%
-# of the target CPG's played open loop on the same body for the same time; phase relations
+# of the target CPG's played open loop on the same body for the same time. Nothing in the loop
+# steers, and a robot that turns while keeping its gait travels sideways: the displacement in
+# the ground plane against the CPG's (`planar_distance_ratio`) is reported beside it, with a
+# third pass count (windowed NRMSE and planar distance, `free_run_pass_windowed_planar`). Phase relations
 # (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
 # Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
 # the readout are back to its own undisturbed free run, within 5 cycles.
@@ -127,16 +130,19 @@ groups = list(results)
 if len(free):
     free["passes"] = experiments.passes(free)
     free["passes_windowed"] = experiments.passes(free, nrmse="nrmse_windowed")
+    free["passes_windowed_planar"] = experiments.passes(free, nrmse="nrmse_windowed",
+                                                        distance="planar_distance_ratio")
 cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
         "nrmse_windowed", "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio",
-        "upright_min", "passes", "passes_windowed"]
+        "planar_distance_ratio", "upright_min", "passes", "passes_windowed", "passes_windowed_planar"]
 free[[c for c in cols if c in free]]
 
 # %%
-fig, axes = plt.subplots(1, 5, figsize=(13, 2.6))
+fig, axes = plt.subplots(1, 6, figsize=(15, 2.6))
 crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
         ("nrmse_windowed", experiments.NRMSE_MAX, "≤"),
         ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
+        ("planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
 for ax, (col, thr, op) in zip(axes, crit, strict=True):
     for i, key in enumerate(groups):
@@ -191,7 +197,7 @@ rec[[c for c in ["reservoir", "gait", "seed", "test", "status", "cycles_to_recov
 # %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
 cut[[c for c in ["reservoir", "gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
-                 "nrmse_windowed", "phase_err_deg", "distance_ratio"] if c in cut]]
+                 "nrmse_windowed", "phase_err_deg", "distance_ratio", "planar_distance_ratio"] if c in cut]]
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -201,9 +207,11 @@ thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
               "nrmse": ("<=", experiments.NRMSE_MAX),
               "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
               "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
               "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
               "cycles_to_recover": ("<=", 5.0)}
-keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "phase_err_deg", "cycles_to_recover"]
+keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "planar_distance_ratio", "phase_err_deg",
+        "cycles_to_recover"]
 summary = metrics.summarise_over_seeds(
     metrics_all, metrics=[k for k in keep if k in metrics_all], by=["reservoir", "gait", "test"],
     thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
@@ -226,6 +234,7 @@ out = {
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "free_run_pass": pass_counts("passes"),
     "free_run_pass_windowed": pass_counts("passes_windowed"),
+    "free_run_pass_windowed_planar": pass_counts("passes_windowed_planar"),
     "wall_s": {k: r.timing for k, r in results.items()},
 }
 io.write_json(RES / "05_gait_generation.json", out)

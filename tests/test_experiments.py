@@ -42,8 +42,12 @@ def test_protocol_runs_every_test_for_every_seed(result):
     assert sorted(m["test"].unique()) == ["flip", "free_run", "push", "sensors_cut"]
     assert len(m) == 8 and sorted(m["seed"].unique()) == [0, 1]
     for col in ("freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
-                "upright_min"):
+                "planar_distance_ratio", "upright_min"):
         assert col in m
+    # the displacement in the plane is at least its forward part
+    ok = m["planar_distance_m"].notna()
+    assert ok.any() and (m.loc[ok, "planar_distance_m"] >= m.loc[ok, "distance_m"].abs() - 1e-12).all()
+    assert (m["open_loop_planar_distance_m"] >= m["open_loop_distance_m"].abs()).all()
     assert set(result.status) == {"learning", "free_run", "push", "flip", "sensors_cut"}
     assert len(result.learning) == 2 * 200 and len(result.test) == 2 * 500
     # the tests branch from one point: the free run and the pushed run start identically
@@ -123,10 +127,18 @@ def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
 def test_passes_judges_the_chosen_nrmse():
     import pandas as pd
 
-    row = dict(freq_err_rel=0.01, phase_err_deg=2.0, distance_ratio=0.7, upright_min=0.9)
-    m = pd.DataFrame([{**row, "nrmse": 0.8, "nrmse_windowed": 0.3},
-                      {**row, "nrmse": 0.3, "nrmse_windowed": 0.5}])
-    assert experiments.passes(m).tolist() == [False, True]
-    assert experiments.passes(m, nrmse="nrmse_windowed").tolist() == [True, False]
+    row = dict(freq_err_rel=0.01, phase_err_deg=2.0, upright_min=0.9)
+    m = pd.DataFrame([{**row, "nrmse": 0.8, "nrmse_windowed": 0.3, "distance_ratio": 0.7,
+                       "planar_distance_ratio": 0.7},
+                      {**row, "nrmse": 0.3, "nrmse_windowed": 0.5, "distance_ratio": 0.7,
+                       "planar_distance_ratio": 0.7},
+                      {**row, "nrmse": 0.3, "nrmse_windowed": 0.3, "distance_ratio": 0.01,
+                       "planar_distance_ratio": 0.75}])  # turned 90 degrees, still bounding
+    assert experiments.passes(m).tolist() == [False, True, False]
+    assert experiments.passes(m, nrmse="nrmse_windowed").tolist() == [True, False, False]
+    assert experiments.passes(m, nrmse="nrmse_windowed",
+                              distance="planar_distance_ratio").tolist() == [True, False, True]
     with pytest.raises(ValueError, match="nrmse = 'x'"):
         experiments.passes(m, nrmse="x")
+    with pytest.raises(ValueError, match="distance = 'y'"):
+        experiments.passes(m, distance="y")

@@ -18,7 +18,8 @@ The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
 Metrics, per seed (SPEC §6): the readout's dominant frequency against the target's,
 phase-aligned NRMSE of readout against target (one lag over the whole free run, and one per
 window of 3 target cycles), the gait's phase relations (FL-FR, FL-HL,
-FL-HR) against the target's, the forward distance against the open-loop CPG's, uprightness,
+FL-HR) against the target's, the forward distance against the open-loop CPG's (and the
+planar displacement against its), uprightness,
 and cycles until the gait returns after each disturbance.
 """
 
@@ -181,7 +182,8 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     nan = float("nan")
     if len(df) < int(5 * FS_HZ):
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
-                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan, "upright_min": nan}
+                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan, "planar_distance_m": nan,
+                "upright_min": nan}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -191,13 +193,14 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     err = max(float(metrics.circular_distance_deg(ph_y[k], ph_t[k])) for k in ph_t)
     nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
     nw = metrics.windowed_nrmse(y, t, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t)
-    x = df["torso_x_m"].to_numpy()
+    x, yy = df["torso_x_m"].to_numpy(), df["torso_y_m"].to_numpy()
     out.update(
         freq_target_hz=f_t, freq_readout_hz=f_y,
         freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
         nrmse=float(nr.value), nrmse_windowed=float(nw.value), phase_err_deg=err,
         **{f"phase_{k}_deg": v for k, v in ph_y.items()},
         distance_m=float(x[-1] - x[0]),
+        planar_distance_m=float(math.hypot(x[-1] - x[0], yy[-1] - yy[0])),
         upright_min=float(df["torso_upright"].min()),
     )
     return out
@@ -296,12 +299,16 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     _, tr_ol = ol.run(ol.reset(), targets[: steps(exp.test_s) + 1], np.zeros(steps(exp.test_s)),
                       np.zeros(steps(exp.test_s), dtype=bool),
                       progress=f"{exp.gait}: open-loop CPG" if progress else False)
-    x = tr_ol.frame["torso_x_m"].to_numpy()
+    x, yy = tr_ol.frame["torso_x_m"].to_numpy(), tr_ol.frame["torso_y_m"].to_numpy()
     ol_dist = float(x[-1] - x[0])
+    ol_planar = float(math.hypot(x[-1] - x[0], yy[-1] - yy[0]))
     mdf = pd.DataFrame(rows)
     if len(mdf):
         mdf["open_loop_distance_m"] = ol_dist
         mdf["distance_ratio"] = mdf["distance_m"] / ol_dist if ol_dist > 0 else float("nan")
+        mdf["open_loop_planar_distance_m"] = ol_planar
+        mdf["planar_distance_ratio"] = (mdf["planar_distance_m"] / ol_planar if ol_planar > 0
+                                        else float("nan"))
     return GaitResult(
         experiment=exp, seeds=list(loop.seeds), learning=_frame(tr_learn, "learning"),
         test=tests.get("free_run", pd.DataFrame()), tests=tests, open_loop=_frame(tr_ol, "open_loop"),
@@ -309,14 +316,21 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     )
 
 
-def passes(m: pd.DataFrame, nrmse: str = "nrmse") -> pd.Series:
+def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_ratio") -> pd.Series:
     """Per row of free-run metrics: frequency, NRMSE, distance and phase criteria all met.
-    ``nrmse``: the column judged, ``"nrmse"`` (one lag over the whole free run, the criterion
-    as stated) or ``"nrmse_windowed"`` (a lag per window of 3 target cycles)."""
+
+    The defaults are the criteria as stated. ``nrmse``: ``"nrmse"`` (one lag over the whole
+    free run) or ``"nrmse_windowed"`` (a lag per window of 3 target cycles). ``distance``:
+    ``"distance_ratio"`` (forward, along x, against the open-loop CPG's) or
+    ``"planar_distance_ratio"`` (the displacement in the ground plane, whatever its heading:
+    nothing in the loop steers, so a robot that turns while it keeps its gait still travels).
+    """
     if nrmse not in ("nrmse", "nrmse_windowed"):
         raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
+    if distance not in ("distance_ratio", "planar_distance_ratio"):
+        raise ValueError(f"distance = {distance!r}; allowed: 'distance_ratio', 'planar_distance_ratio'")
     return ((m["freq_err_rel"] <= FREQ_TOL_REL) & (m[nrmse] <= NRMSE_MAX)
-            & (m["distance_ratio"] >= DISTANCE_RATIO_MIN) & (m["phase_err_deg"] <= PHASE_TOL_DEG)
+            & (m[distance] >= DISTANCE_RATIO_MIN) & (m["phase_err_deg"] <= PHASE_TOL_DEG)
             & (m["upright_min"] >= UPRIGHT_MIN))
 
 
