@@ -24,7 +24,12 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05), both run:
+# - **Four runs** (`conditions`: reservoir condition and gait). The paper says "the same gait"
+#   without naming it. Walking is run with both reservoirs. Bounding, the gait that notebook 05
+#   learns best, is run with the tuned reservoir, without and with the monitor low-pass of
+#   notebook 05 (`tuned+lp3`: the monitor state low-passed at 3 Hz before the readout,
+#   `experiments.condition_loop`).
+# - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05):
 #   `spec`, SPEC §3's numbers literally (noise SD 2 nA, sensor DC 40 pA per unit,
 #   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
 #   0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). With the
@@ -65,8 +70,8 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-gait = "walking"
-reservoir_presets = ["spec", "tuned"]  # experiments.RESERVOIR_PRESETS, each run and compared
+# (reservoir condition "<preset>[+lp<Hz>]" as experiments.condition_loop, gait), each run
+conditions = [["spec", "walking"], ["tuned", "walking"], ["tuned", "bounding"], ["tuned+lp3", "bounding"]]
 n_populations = 300
 neurons_per_population = 40
 block_s = 10.0
@@ -79,6 +84,7 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
+import dataclasses
 import os
 import time
 
@@ -101,18 +107,23 @@ if smoke:
     block_s, open_loop_s, ramp_s, test_level_s, settle_s = 1.0, 5.0, 5.0, 4.0, 1.0
     test_levels = (0.0, 1.5, 2.0, 4.0, 5.0)  # 5.0: beyond the trained range, flagged
 seeds = [seed + i for i in range(n_seeds)]
-runs, wall_s = {}, {}  # preset -> SpeedControlResult, notebook wall time
-for preset in reservoir_presets:
+runs, wall_s, cond_of = {}, {}, {}  # "<condition> <gait>" -> result, notebook wall time, condition
+for cond, gait in conditions:
+    name = f"{cond} {gait}"
+    cond_of[name] = cond
+    loop = dataclasses.replace(
+        control.control_loop(cond.partition("+")[0], n_populations, neurons_per_population),
+        monitor_filter_hz=experiments.condition_loop(cond).monitor_filter_hz)
     exp = control.SpeedControlExperiment(
-        gait=gait, loop=control.control_loop(preset, n_populations, neurons_per_population),
-        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_levels=test_levels,
-        test_level_s=test_level_s, settle_s=settle_s)
+        gait=gait, loop=loop, block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s,
+        test_levels=test_levels, test_level_s=test_level_s, settle_s=settle_s)
     t0 = time.perf_counter()
-    runs[preset] = res = control.cached_speed_control(exp, seeds)
-    wall_s[preset] = time.perf_counter() - t0
+    runs[name] = res = control.cached_speed_control(exp, seeds)
+    wall_s[name] = time.perf_counter() - t0
     for df in (res.levels, res.summary):
-        df.insert(0, "reservoir", preset)
-    print(preset, res.status, f"{wall_s[preset]:.0f} s (0 if cached)", res.timing)
+        df.insert(0, "gait", gait)
+        df.insert(0, "reservoir", cond)
+    print(name, res.status, f"{wall_s[name]:.0f} s (0 if cached)", res.timing)
 lv = pd.concat([r.levels for r in runs.values()], ignore_index=True)
 summ = pd.concat([r.summary for r in runs.values()], ignore_index=True)
 
@@ -124,10 +135,10 @@ summ = pd.concat([r.summary for r in runs.values()], ignore_index=True)
 # fed), and the produced frequency per level window against the map (bottom).
 
 # %%
-for preset, res in runs.items():
+for name, res in runs.items():
     exp = res.experiment
     if res.test.empty:
-        print(preset, "no test run:", res.status)
+        print(name, "no test run:", res.status)
         continue
     f = res.test[res.test["learner"] == 0]
     t = f["time_s"].to_numpy() - f["time_s"].iloc[0] + 0.02
@@ -153,9 +164,9 @@ for preset, res in runs.items():
         ax[2].hlines(r["freq_readout_hz"], a, b, color=plots.LEG_COLORS["FL"], lw=2)
     ax[2].set_ylabel("frequency (Hz)")
     ax[2].set_xlabel("time in the free-running test (s)")
-    ax[2].set_title(f"{preset} reservoir. grey: the trained map; colour: produced (FL readout "
-                    "FFT peak)", fontsize=8)
-    plots.savefig(fig, FIG / f"06_speed_control_test_{preset}.png")
+    ax[2].set_title(f"{name}. grey: the trained map; colour: produced (FL readout FFT peak)",
+                    fontsize=8)
+    plots.savefig(fig, FIG / f"06_speed_control_test_{name.replace('+', '-').replace(' ', '_')}.png")
 
 # %% [markdown]
 # ## Produced frequency and robot speed against the control value (all seeds)
@@ -163,7 +174,7 @@ for preset, res in runs.items():
 # %%
 if len(lv):
     fig, ax = plt.subplots(len(runs), 2, figsize=(10, 3.4 * len(runs)), squeeze=False)
-    for i, (preset, res) in enumerate(runs.items()):
+    for i, (name, res) in enumerate(runs.items()):
         exp, d_all, s_all = res.experiment, res.levels, res.summary
         if d_all.empty:
             continue
@@ -180,8 +191,8 @@ if len(lv):
                 if np.isfinite(row.get(f"{name}_slope", np.nan)):
                     ax[i, j].plot(xs, row[f"{name}_slope"] * xs + row[f"{name}_intercept"],
                                   lw=0.8, ls="--", label=f"seed {s} fit R²={row[f'{name}_r2']:.2f}")
-        ax[i, 0].set_ylabel(f"{preset}: produced frequency (Hz)", fontsize=8)
-        ax[i, 1].set_ylabel(f"{preset}: forward speed (m/s)", fontsize=8)
+        ax[i, 0].set_ylabel(f"{name}: produced frequency (Hz)", fontsize=8)
+        ax[i, 1].set_ylabel(f"{name}: forward speed (m/s)", fontsize=8)
         dc = exp.loop.reservoir.control_dc_pA_per_unit
         for a in ax[i]:
             a.set_xlabel(f"control value (units of {dc:g} pA)")
@@ -199,11 +210,11 @@ summ
 keep = ["freq_slope", "freq_r2", "speed_slope", "speed_r2", "trained_max_err_rel",
         "unseen_max_err_rel"]
 over = (metrics.summarise_over_seeds(summ, metrics=[k for k in keep if k in summ],
-                                     by=["reservoir"])
+                                     by=["reservoir", "gait"])
         if len(lv) else pd.DataFrame())
-counts = {preset: {k: int(r.summary[k].sum()) for k in (
+counts = {name: {k: int(r.summary[k].sum()) for k in (
     "freq_monotonic", "speed_monotonic", "trained_within_tol", "unseen_within_tol", "works",
-    "upright") if k in r.summary} for preset, r in runs.items()}
+    "upright") if k in r.summary} for name, r in runs.items()}
 print("seeds meeting each criterion, of", len(seeds), ":", counts)
 over
 
@@ -224,11 +235,13 @@ over
 # %%
 first = next(iter(runs.values())).experiment
 out = {
-    "smoke": smoke, "seeds": seeds, "gait": gait,
+    "smoke": smoke, "seeds": seeds,
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
-    "reservoir_presets": {p: {**experiments.RESERVOIR_PRESETS[p], "control_dc_pA_per_unit":
-                              runs[p].experiment.loop.reservoir.control_dc_pA_per_unit}
-                          for p in runs},
+    "conditions": {name: {"gait": r.experiment.gait,
+                          "reservoir_preset": experiments.RESERVOIR_PRESETS[cond_of[name].partition("+")[0]],
+                          "control_dc_pA_per_unit": r.experiment.loop.reservoir.control_dc_pA_per_unit,
+                          "monitor_filter_hz": r.experiment.loop.monitor_filter_hz}
+                   for name, r in runs.items()},
     "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
                     "test_level": test_level_s, "settle": settle_s},
     "train_levels": list(first.train_levels),
