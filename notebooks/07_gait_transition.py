@@ -33,7 +33,9 @@
 #   inter-population synapses of w_res nA), whose monitors carry no information about the
 #   inputs (held-out R² ≈ 0), shown as the comparison; and `tuned`, the stated deviation
 #   (noise SD 0.2 nA, sensor and control DC 0.4 nA per unit, inter-population synapses of
-#   10·w_res nA).
+#   10·w_res nA). A third condition, `tuned+lp3`, is the tuned reservoir with the monitor
+#   state low-passed at 3 Hz before the readout, as in notebooks 05 and 06
+#   (`experiments.condition_loop`, `LoopConfig.monitor_filter_hz`).
 # - **Control values.** Walking 0, bounding 4 (0-4 sensor units, the range of the processed
 #   knee sensors' values). The brief's example was 0 / 1; with `spec` 1 unit is only 40 pA
 #   against the 2 nA noise on every neuron, so we use the sensors' range. A config field
@@ -61,7 +63,7 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-reservoir_presets = ["tuned", "spec"]  # experiments.RESERVOIR_PRESETS, each run and compared
+conditions = ["tuned", "spec", "tuned+lp3"]  # experiments.condition_loop: "<preset>[+lp<Hz>]"
 n_populations = 600
 neurons_per_population = 100
 block_s = 20.0
@@ -73,6 +75,7 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
+import dataclasses
 import os
 import time
 
@@ -93,11 +96,13 @@ if smoke:
     n_seeds, n_populations, neurons_per_population = 1, 18, 10
     block_s, open_loop_s, ramp_s, test_segment_s = 2.0, 4.0, 4.0, 5.0
 seeds = [seed + i for i in range(n_seeds)]
-runs, wall_s = {}, {}  # preset -> GaitTransitionResult, notebook wall time
-for preset in reservoir_presets:
+runs, wall_s = {}, {}  # condition -> GaitTransitionResult, notebook wall time
+for preset in conditions:
+    loop = dataclasses.replace(
+        control.control_loop(preset.partition("+")[0], n_populations, neurons_per_population),
+        monitor_filter_hz=experiments.condition_loop(preset).monitor_filter_hz)
     exp = control.GaitTransitionExperiment(
-        loop=control.control_loop(preset, n_populations, neurons_per_population),
-        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
+        loop=loop, block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
     t0 = time.perf_counter()
     runs[preset] = res = control.cached_gait_transition(exp, seeds)
     wall_s[preset] = time.perf_counter() - t0
@@ -149,7 +154,7 @@ for preset, res in runs.items():
     for a in ax:
         for b in exp.test_schedule().boundaries_s[1:-1]:
             a.axvline(b, color="k", lw=0.6, ls=":")
-    plots.savefig(fig, FIG / f"07_gait_transition_test_{preset}.png")
+    plots.savefig(fig, FIG / f"07_gait_transition_test_{preset.replace('+', '-')}.png")
 
 # %% [markdown]
 # ## FL-FR across the switches, every seed and reservoir
@@ -233,9 +238,10 @@ out = {
     "smoke": smoke, "seeds": seeds, "gaits": list(first.gaits),
     "control_values": list(first.control_values),
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
-    "reservoir_presets": {p: {**experiments.RESERVOIR_PRESETS[p], "control_dc_pA_per_unit":
-                              runs[p].experiment.loop.reservoir.control_dc_pA_per_unit}
-                          for p in runs},
+    "conditions": {p: {"reservoir_preset": experiments.RESERVOIR_PRESETS[p.partition("+")[0]],
+                       "control_dc_pA_per_unit": r.experiment.loop.reservoir.control_dc_pA_per_unit,
+                       "monitor_filter_hz": r.experiment.loop.monitor_filter_hz}
+                   for p, r in runs.items()},
     "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
                     "test_segment": test_segment_s, "crossfade": first.crossfade_s},
     "test_sequence": [first.gaits[i] for i in first.test_sequence],
