@@ -31,12 +31,13 @@
 # two ways: `nrmse`, one lag over the whole free run (the criterion as stated, and the one
 # `passes` judges), and `nrmse_windowed`, a lag per window of 3 target cycles
 # (`metrics.windowed_nrmse`). One lag over 30 s charges slow phase drift: the same gait 2 %
-# off in frequency, inside the 5 % tolerance, scores about 1. Both are reported, and the pass
-# counts are given for both (`free_run_pass`, `free_run_pass_windowed`). Forward distance ≥ 60%
-# of the target CPG's played open loop on the same body for the same time. Nothing in the loop
-# steers, and a robot that turns while keeping its gait travels sideways: the displacement in
-# the ground plane against the CPG's (`planar_distance_ratio`) is reported beside it, with a
-# third pass count (windowed NRMSE and planar distance, `free_run_pass_windowed_planar`). Phase relations
+# off in frequency, inside the 5 % tolerance, scores 1.3 (0.11 per window). Both are
+# reported, and the pass counts are given for both (`free_run_pass`,
+# `free_run_pass_windowed`). Forward distance ≥ 60% of the target CPG's played open loop on
+# the same body for the same time. Nothing in the loop steers, and a robot that turns while
+# keeping its gait travels sideways: the displacement in the ground plane against the CPG's
+# (`planar_distance_ratio`) is reported beside it, with a third pass count (windowed NRMSE
+# and planar distance, `free_run_pass_windowed_planar`). Phase relations
 # (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
 # Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
 # the readout are back to its own undisturbed free run, within 5 cycles.

@@ -120,9 +120,9 @@ def test_windowed_nrmse_forgives_slow_drift_but_not_wrong_waveforms_or_phases():
     T = 1500  # 30 s
     target = _gait(T=T)
     # the same gait 2 % off in frequency (inside the 5 % tolerance): one lag over 30 s charges
-    # it for 0.6 cycles of drift, windows of 3 cycles do not
+    # it for 0.6 cycles of drift (1.3, worse than the mean's 1), windows of 3 cycles do not
     drift = _gait(T=T, f=1.02 * F0)
-    assert M.phase_aligned_nrmse(drift, target, FS).value > 0.6
+    assert M.phase_aligned_nrmse(drift, target, FS).value > 1.2
     w = M.windowed_nrmse(drift, target, FS)
     # what is left is the drift inside one window: 2 % of 3 cycles, a phase error uniform over
     # +-0.03 cycles around the aligned centre, RMS 2 pi 0.06 / sqrt(12) rad for a sinusoid

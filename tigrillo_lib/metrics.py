@@ -20,9 +20,10 @@ order [FL, FR, HL, HR]. Conventions, each a choice recorded here and in the note
   mean; ``norm="range"`` divides by max - min instead), averaged over legs.
 - Windowed NRMSE ``windowed_nrmse``: the same, on consecutive windows of a few target cycles,
   each aligned by its own lag; the mean over windows. One lag over a whole 30 s free run
-  charges a readout for slow phase drift: a perfect sine 2 % off in frequency (inside the 5 %
-  frequency tolerance) drifts 0.6 cycles in 30 s and scores about 1. Per window it measures
-  the waveform and the legs' phase relations, not the drift.
+  charges a readout for slow phase drift: a perfect gait 2 % off in frequency (inside the 5 %
+  frequency tolerance) drifts 0.6 cycles in 30 s and scores 1.3, worse than a readout of the
+  mean. Per window (3 cycles) it scores 0.11 (tested): the window measures the waveform and
+  the legs' phase relations, not the drift.
 - Recovery ``cycles_to_recover``: after a disturbance, sliding windows of a few reference
   cycles; the gait is back at the first window (held for ``hold_windows`` windows) whose
   frequency, phase relations and amplitude are within tolerance of a reference measured on
