@@ -194,11 +194,17 @@ rec[[c for c in ["reservoir", "gait", "seed", "test", "status", "cycles_to_recov
 
 # %% [markdown]
 # ## Control: the sensors cut after learning
+#
+# A learner whose readout diverges (NaN, or beyond 360°) leaves the batch; the others go on
+# (`ClosedLoop.run(..., on_divergence="mask")`). `diverged_after_s` is when, from the test's
+# start; the metrics of a diverged learner are of its steps before that (NaN when fewer than
+# 5 s are left after the 2 s transient).
 
 # %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
-cut[[c for c in ["reservoir", "gait", "seed", "status", "freq_readout_hz", "freq_err_rel", "nrmse",
-                 "nrmse_windowed", "phase_err_deg", "distance_ratio", "planar_distance_ratio"] if c in cut]]
+cut[[c for c in ["reservoir", "gait", "seed", "status", "diverged_after_s", "freq_readout_hz",
+                 "freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
+                 "planar_distance_ratio"] if c in cut]]
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)

@@ -44,6 +44,11 @@ def test_protocol_runs_every_test_for_every_seed(result):
     for col in ("freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
                 "planar_distance_ratio", "upright_min"):
         assert col in m
+    # every row says how its own learner ended: diverged ones when, the others not
+    div = m["status"] == "diverged"
+    assert set(m["status"]) <= {"ok", "diverged", "physics_error"}
+    assert m.loc[div, "diverged_after_s"].between(0, 10.0).all()
+    assert m.loc[~div, "diverged_after_s"].isna().all()
     # the displacement in the plane is at least its forward part
     ok = m["planar_distance_m"].notna()
     assert ok.any() and (m.loc[ok, "planar_distance_m"] >= m.loc[ok, "distance_m"].abs() - 1e-12).all()
@@ -142,3 +147,27 @@ def test_passes_judges_the_chosen_nrmse():
         experiments.passes(m, nrmse="x")
     with pytest.raises(ValueError, match="distance = 'y'"):
         experiments.passes(m, distance="y")
+
+
+def test_a_learner_that_diverges_in_a_test_is_reported_alone(gait_dir, monkeypatch):
+    """Seed 1's trained readout is blown up before the tests: its rows say "diverged" and
+    when; seed 0 is measured as if it had been alone (its metrics equal a one-seed run's)."""
+    exp = experiments.GaitExperiment(
+        gait="testgait", loop=SMALL, open_loop_s=2.0, ramp_s=2.0, test_s=10.0, disturbances=(),
+        sensors_cut_test=False)
+    real = loop.ClosedLoop.snapshot
+
+    def blow_up_learner_1(self, state):
+        st, bodies = real(self, state)
+        if st.rls.w.shape[0] == 2:
+            st.rls.w[1] *= 1e6
+        return st, bodies
+
+    monkeypatch.setattr(loop.ClosedLoop, "snapshot", blow_up_learner_1)
+    both = experiments.train_and_test(exp, [0, 1], progress=False).metrics
+    alone = experiments.train_and_test(exp, [0], progress=False).metrics
+    assert both["status"].tolist() == ["ok", "diverged"]
+    assert both["diverged_after_s"].iloc[1] == pytest.approx(0.02)
+    assert np.isnan(both["diverged_after_s"].iloc[0])
+    cols = ["freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_m", "upright_min"]
+    np.testing.assert_array_equal(both[cols].iloc[0].to_numpy(float), alone[cols].iloc[0].to_numpy(float))

@@ -124,6 +124,41 @@ def test_divergence_stops_cleanly_with_time_and_trace(loop1):
     assert "learner(s) [0]" in tr.reason and len(tr.frame) == 0
 
 
+def test_masking_a_diverged_learner_leaves_the_others_as_they_were():
+    """on_divergence="mask": learner 1 (weights that blow up as F rises) is masked out with the
+    time it diverged; learner 0 runs on, its numbers those of a batch in which nobody
+    diverges; the hips of learner 1 hold, its readout is NaN from then on."""
+    cl = loop.ClosedLoop(CFG, [5, 6])
+    n = 120
+    F, L = np.linspace(0, 1, n), np.ones(n, dtype=bool)
+    w_bad = cl.reset().rls.w.clone()  # learner 0 keeps its initial readout
+    w_bad[1] = 3.0
+    _, stop = cl.run(cl.reset(w=w_bad), TARGETS[: n + 1], F, L)
+    assert stop.status == "diverged" and "learner(s) [1]" in stop.reason
+    t_div = stop.stopped_at_s
+    _, masked = cl.run(cl.reset(w=w_bad), TARGETS[: n + 1], F, L, on_divergence="mask")
+    _, clean = cl.run(cl.reset(), TARGETS[: n + 1], F, L, on_divergence="mask")
+    assert masked.status == "ok" and masked.diverged_at_s == {1: pytest.approx(t_div)}
+    assert clean.diverged_at_s == {} and masked.learner_status(1) == "diverged"
+    assert masked.learner_status(0) == "ok" and len(masked.frame) == 2 * n
+    assert "learner 1" in masked.reason and "masked out" in masked.reason
+    a, b = masked.learner(0), clean.learner(0)
+    cols = [c for c in a.columns if c != "w_norm"]
+    assert a[cols].equals(b[cols])  # the survivor never noticed
+    bad = masked.learner(1)
+    after = bad["time_s"] >= t_div - 1e-9
+    assert after.any() and bad.loc[after, "readout_FL"].isna().all()
+    assert bad.loc[~after, "readout_FL"].notna().all()
+    held = bad.loc[after, [f"command_{leg}" for leg in loop.LEGS]].to_numpy()
+    assert (held == held[0]).all()  # the hips hold the last command
+    # every learner gone: the run stops as in "stop" mode
+    w_all = torch.full((2, 18, 4), 3.0, dtype=torch.float64)
+    _, gone = cl.run(cl.reset(w=w_all), TARGETS[: n + 1], F, L, on_divergence="mask")
+    assert gone.status == "diverged" and gone.stopped_at_s is not None
+    with pytest.raises(ValueError, match="on_divergence = 'skip'; allowed: 'stop', 'mask'"):
+        cl.run(cl.reset(), TARGETS[:11], np.zeros(10), np.ones(10, dtype=bool), on_divergence="skip")
+
+
 def test_snapshot_restore_branches_identically(loop1):
     st, _ = _run(loop1, 20)
     snap = loop1.snapshot(st)

@@ -175,8 +175,12 @@ def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = No
 
 def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | None = None,
                      skip_s: float = 2.0) -> dict[str, float]:
-    """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance."""
+    """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance. A
+    learner masked out of the run (``trace.diverged_at_s``) is measured on its steps before
+    that, as a run that stopped is on the steps it has."""
     df = trace.learner(b)
+    if b in trace.diverged_at_s:
+        df = df[df["time_s"] < trace.diverged_at_s[b] - 1e-9]
     df = df[df["time_s"] >= df["time_s"].iloc[0] + skip_s] if len(df) else df
     out: dict[str, float] = {"test_s": float(len(df) * LOOP_DT_S)}
     nan = float("nan")
@@ -213,7 +217,7 @@ def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitRefe
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     end = d.start_s + d.duration_s
     cycles = None
-    if trace.status == "ok" and len(y) > (end + 3) * FS_HZ:
+    if trace.learner_status(b) == "ok" and len(y) > (end + 3) * FS_HZ:
         cycles = metrics.cycles_to_recover(y, FS_HZ, end, ref, phase_tol_deg=PHASE_TOL_DEG,
                                            freq_tol_rel=FREQ_TOL_REL)
     late = df[df["time_s"] >= t0_s + end + 1.0]
@@ -276,12 +280,17 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
         ref = None
         for name, dist, cut in plans:
             st = loop.restore(snap)
+            # a learner that diverges leaves the batch; the others go on (seeds are independent)
             _, tr = loop.run(st, test_targets, Ff, Lf, disturbances=dist, sensors_cut=cut,
-                             progress=f"{exp.gait}: {name}" if progress else False)
+                             progress=f"{exp.gait}: {name}" if progress else False,
+                             on_divergence="mask")
             status[name] = tr.status
             tests[name] = _frame(tr, name)
             for b, seed in enumerate(loop.seeds):
-                row = {"gait": exp.gait, "seed": seed, "test": name, "status": tr.status,
+                t_div = tr.diverged_at_s.get(b, tr.stopped_at_s if tr.status == "diverged" else None)
+                row = {"gait": exp.gait, "seed": seed, "test": name, "status": tr.learner_status(b),
+                       "diverged_after_s": (float("nan") if t_div is None
+                                            else t_div - st.step * LOOP_DT_S),
                        **free_run_metrics(tr, b)}
                 if name == "free_run":
                     yb = tr.leg_array("readout", b)

@@ -278,7 +278,11 @@ class Trace:
     """A closed-loop run: ``frame`` (tidy: one row per learner and loop step) and its outcome.
 
     ``status`` is "ok", "diverged" (readout NaN or beyond the bound) or "physics_error";
-    ``stopped_at_s`` and ``reason`` say when and why a run stopped early.
+    ``stopped_at_s`` and ``reason`` say when and why a run stopped early. ``diverged_at_s``:
+    learner index -> the time its readout diverged, for learners masked out of a run that went
+    on without them (``ClosedLoop.run(..., on_divergence="mask")``; their readout columns are
+    NaN from then on). A run whose status is "diverged" stopped: every learner left in it
+    diverged at ``stopped_at_s``.
     """
 
     frame: pd.DataFrame
@@ -286,6 +290,11 @@ class Trace:
     stopped_at_s: float | None = None
     reason: str | None = None
     timing: Timing | None = None
+    diverged_at_s: dict[int, float] = field(default_factory=dict)
+
+    def learner_status(self, b: int) -> str:
+        """Learner ``b``'s outcome: "diverged" if it was masked out, else the run's status."""
+        return "diverged" if b in self.diverged_at_s else self.status
 
     def learner(self, b: int) -> pd.DataFrame:
         return self.frame[self.frame["learner"] == b].reset_index(drop=True)
@@ -303,6 +312,7 @@ class Trace:
             self.frame.to_csv(tmp, index=False, compression="gzip")
         write_json(path.with_suffix(".json"), {
             "status": self.status, "stopped_at_s": self.stopped_at_s, "reason": self.reason,
+            "diverged_at_s": {str(b): t for b, t in self.diverged_at_s.items()},
             "timing": self.timing._asdict() if self.timing else None})
         return path
 
@@ -505,6 +515,7 @@ class ClosedLoop:
         sensors_cut: bool = False,
         phase_names: Sequence[str] | None = None,
         progress: bool | str = False,
+        on_divergence: str = "stop",
     ) -> tuple[LoopState, Trace]:
         """Run ``T = len(mixing)`` loop steps from ``state``; returns the new state and a trace.
 
@@ -517,7 +528,15 @@ class ClosedLoop:
         sensors_cut: hold the sensor populations' DC at 0 (the body feedback cut).
         phase_names: ``[T]`` labels for the trace (default from ``mixing``/``learning``).
         progress: a tqdm bar (True, or its description).
+        on_divergence: a learner's readout NaN, or beyond ``max_abs_readout_deg`` once it drives
+            the body: ``"stop"`` (default) stops the whole run there, status "diverged";
+            ``"mask"`` records the time (``Trace.diverged_at_s``) and goes on without it: its
+            hips hold their last command, its readout is recorded as NaN, and the run stops
+            only once every learner has diverged. The other learners' numbers are the same
+            either way (the learners of a batch share no arithmetic).
         """
+        if on_divergence not in ("stop", "mask"):
+            raise ValueError(f"on_divergence = {on_divergence!r}; allowed: 'stop', 'mask'")
         B, cfg = self.batch, self.config
         mixing = np.asarray(mixing, dtype=np.float64)
         learning = np.asarray(learning, dtype=bool)
@@ -554,6 +573,9 @@ class ClosedLoop:
         net_s = phys_s = learn_s = busy_s = 0.0
         t_begin = time.perf_counter()
         status, reason, stopped = "ok", None, None
+        mask = on_divergence == "mask"
+        alive = np.ones(B, dtype=bool)  # learners not masked out (mask mode)
+        diverged_at: dict[int, float] = {}
         memos: dict[int, list[dict]] = {i: [{} for _ in range(B)] for i in range(len(disturbances))}
         zeros = torch.zeros(B, 4, dtype=torch.float64)
         bar = None
@@ -659,6 +681,18 @@ class ClosedLoop:
                 # (one reduction: the max is NaN if any value is, inf if any is)
                 y_max = float(np.abs(y_np).max())
                 diverged = (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf)
+                over = None
+                if diverged:
+                    over = np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound
+                    if mask:  # the newly diverged leave; the run stops once none is left
+                        new = over & alive
+                        if not (alive & ~over).any():
+                            over = new  # the last ones: the run stops with them
+                        else:
+                            for b in np.flatnonzero(new):
+                                diverged_at[int(b)] = (k0 + k + 1) * LOOP_DT_S
+                            alive &= ~over
+                            diverged = False
                 if overlap and k + 1 < T and not diverged:
                     # the next network window needs nothing more; it advances the network
                     # state in place, so it starts only once this step is sure to complete
@@ -667,7 +701,7 @@ class ClosedLoop:
                     rls, _, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True,
                                                inplace=True, y_before=y)
                 if diverged:
-                    bad = np.nonzero(np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound)[0]
+                    bad = np.flatnonzero(over)
                     status = "diverged"
                     stopped = (k0 + k + 1) * LOOP_DT_S
                     reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
@@ -675,8 +709,13 @@ class ClosedLoop:
                     break
                 # 4. the command for the next step
                 # (np.clip's values, without its per-call overhead)
-                command = np.minimum(np.maximum(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG),
-                                     _HIP_HI_DEG)
+                new_command = np.minimum(np.maximum(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG),
+                                         _HIP_HI_DEG)
+                if not alive.all():  # masked-out learners: hips hold, readout recorded as NaN
+                    new_command[~alive] = command[~alive]
+                    y_np = y_np.copy()
+                    y_np[~alive] = np.nan
+                command = new_command
                 learn_s += time.perf_counter() - tic
                 rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
                         label, None if ctrl is None else ctrl[:, k],
@@ -699,7 +738,10 @@ class ClosedLoop:
                                    "closed_loop")
         frame = rec.frame(n_done, k0, self.seeds, np.asarray(phase_names)[:n_done])
         new_state = LoopState(net_state, sens, rls, values, command, k0 + n_done, mf_z)
-        return new_state, Trace(frame, status, stopped, reason, timing)
+        if diverged_at and reason is None:
+            reason = "; ".join(f"readout of learner {b} NaN or beyond the bound at t = {t:.2f} s "
+                               "(masked out)" for b, t in diverged_at.items())
+        return new_state, Trace(frame, status, stopped, reason, timing, diverged_at)
 
 
 class _Recorder:
