@@ -186,8 +186,8 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     nan = float("nan")
     if len(df) < int(5 * FS_HZ):
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
-                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan, "planar_distance_m": nan,
-                "upright_min": nan}
+                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan,
+                "planar_distance_m": nan, "upright_min": nan}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -197,14 +197,14 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     err = max(float(metrics.circular_distance_deg(ph_y[k], ph_t[k])) for k in ph_t)
     nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
     nw = metrics.windowed_nrmse(y, t, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t)
-    x, yy = df["torso_x_m"].to_numpy(), df["torso_y_m"].to_numpy()
+    x = df["torso_x_m"].to_numpy()
     out.update(
         freq_target_hz=f_t, freq_readout_hz=f_y,
         freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
         nrmse=float(nr.value), nrmse_windowed=float(nw.value), phase_err_deg=err,
         **{f"phase_{k}_deg": v for k, v in ph_y.items()},
         distance_m=float(x[-1] - x[0]),
-        planar_distance_m=float(math.hypot(x[-1] - x[0], yy[-1] - yy[0])),
+        planar_distance_m=metrics.distance_travelled(df[["torso_x_m", "torso_y_m"]].to_numpy()),
         upright_min=float(df["torso_upright"].min()),
     )
     return out
@@ -308,9 +308,9 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     _, tr_ol = ol.run(ol.reset(), targets[: steps(exp.test_s) + 1], np.zeros(steps(exp.test_s)),
                       np.zeros(steps(exp.test_s), dtype=bool),
                       progress=f"{exp.gait}: open-loop CPG" if progress else False)
-    x, yy = tr_ol.frame["torso_x_m"].to_numpy(), tr_ol.frame["torso_y_m"].to_numpy()
+    x = tr_ol.frame["torso_x_m"].to_numpy()
     ol_dist = float(x[-1] - x[0])
-    ol_planar = float(math.hypot(x[-1] - x[0], yy[-1] - yy[0]))
+    ol_planar = metrics.distance_travelled(tr_ol.frame[["torso_x_m", "torso_y_m"]].to_numpy())
     mdf = pd.DataFrame(rows)
     if len(mdf):
         mdf["open_loop_distance_m"] = ol_dist

@@ -478,7 +478,7 @@ def distance_travelled(positions) -> float:
         raise ValueError(f"positions must have shape [T >= 2, 2 or 3], got {p.shape}")
     if not np.all(np.isfinite(p)):
         raise ValueError("positions contain NaN or inf")
-    return float(np.linalg.norm(p[-1, :2] - p[0, :2]))
+    return math.hypot(p[-1, 0] - p[0, 0], p[-1, 1] - p[0, 1])  # (hypot: no overflow, last-bit exact)
 
 
 def distance_ratio(closed, open_loop):
