@@ -233,9 +233,8 @@ def pass_counts(col):
 
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
-    "conditions": {c: {"reservoir_preset": experiments.RESERVOIR_PRESETS[c.partition("+")[0]],
-                       "monitor_filter_hz": experiments.condition_loop(c).monitor_filter_hz}
-                   for c in conditions},
+    "conditions": {c: {"reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(c)[0]],
+                       "monitor_filter_hz": experiments.parse_condition(c)[1]} for c in conditions},
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),

@@ -28,7 +28,7 @@
 #   without naming it. Walking is run with both reservoirs. Bounding, the gait that notebook 05
 #   learns best, is run with the tuned reservoir, without and with the monitor low-pass of
 #   notebook 05 (`tuned+lp3`: the monitor state low-passed at 3 Hz before the readout,
-#   `experiments.condition_loop`).
+#   `control.control_loop("tuned+lp3", ...)`).
 # - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05):
 #   `spec`, SPEC §3's numbers literally (noise SD 2 nA, sensor DC 40 pA per unit,
 #   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
@@ -70,7 +70,7 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-# (reservoir condition "<preset>[+lp<Hz>]" as experiments.condition_loop, gait), each run
+# (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait), each run
 conditions = [["spec", "walking"], ["tuned", "walking"], ["tuned", "bounding"], ["tuned+lp3", "bounding"]]
 n_populations = 300
 neurons_per_population = 40
@@ -84,7 +84,6 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
-import dataclasses
 import os
 import time
 
@@ -111,11 +110,8 @@ runs, wall_s, cond_of = {}, {}, {}  # "<condition> <gait>" -> result, notebook w
 for cond, gait in conditions:
     name = f"{cond} {gait}"
     cond_of[name] = cond
-    loop = dataclasses.replace(
-        control.control_loop(cond.partition("+")[0], n_populations, neurons_per_population),
-        monitor_filter_hz=experiments.condition_loop(cond).monitor_filter_hz)
     exp = control.SpeedControlExperiment(
-        gait=gait, loop=loop, block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s,
+        gait=gait, loop=control.control_loop(cond, n_populations, neurons_per_population), block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s,
         test_levels=test_levels, test_level_s=test_level_s, settle_s=settle_s)
     t0 = time.perf_counter()
     runs[name] = res = control.cached_speed_control(exp, seeds)
@@ -238,7 +234,7 @@ out = {
     "smoke": smoke, "seeds": seeds,
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
     "conditions": {name: {"gait": r.experiment.gait,
-                          "reservoir_preset": experiments.RESERVOIR_PRESETS[cond_of[name].partition("+")[0]],
+                          "reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(cond_of[name])[0]],
                           "control_dc_pA_per_unit": r.experiment.loop.reservoir.control_dc_pA_per_unit,
                           "monitor_filter_hz": r.experiment.loop.monitor_filter_hz}
                    for name, r in runs.items()},

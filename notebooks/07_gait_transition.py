@@ -35,7 +35,7 @@
 #   (noise SD 0.2 nA, sensor and control DC 0.4 nA per unit, inter-population synapses of
 #   10·w_res nA). A third condition, `tuned+lp3`, is the tuned reservoir with the monitor
 #   state low-passed at 3 Hz before the readout, as in notebooks 05 and 06
-#   (`experiments.condition_loop`, `LoopConfig.monitor_filter_hz`).
+#   (`control.control_loop("tuned+lp3", ...)`, `LoopConfig.monitor_filter_hz`).
 # - **Control values.** Walking 0, bounding 4 (0-4 sensor units, the range of the processed
 #   knee sensors' values). The brief's example was 0 / 1; with `spec` 1 unit is only 40 pA
 #   against the 2 nA noise on every neuron, so we use the sensors' range. A config field
@@ -63,7 +63,7 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-conditions = ["tuned", "spec", "tuned+lp3"]  # experiments.condition_loop: "<preset>[+lp<Hz>]"
+conditions = ["tuned", "spec", "tuned+lp3"]  # experiments.parse_condition: "<preset>[+lp<Hz>]"
 n_populations = 600
 neurons_per_population = 100
 block_s = 20.0
@@ -75,7 +75,6 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
-import dataclasses
 import os
 import time
 
@@ -98,11 +97,9 @@ if smoke:
 seeds = [seed + i for i in range(n_seeds)]
 runs, wall_s = {}, {}  # condition -> GaitTransitionResult, notebook wall time
 for preset in conditions:
-    loop = dataclasses.replace(
-        control.control_loop(preset.partition("+")[0], n_populations, neurons_per_population),
-        monitor_filter_hz=experiments.condition_loop(preset).monitor_filter_hz)
     exp = control.GaitTransitionExperiment(
-        loop=loop, block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
+        loop=control.control_loop(preset, n_populations, neurons_per_population),
+        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s, test_segment_s=test_segment_s)
     t0 = time.perf_counter()
     runs[preset] = res = control.cached_gait_transition(exp, seeds)
     wall_s[preset] = time.perf_counter() - t0
@@ -238,7 +235,7 @@ out = {
     "smoke": smoke, "seeds": seeds, "gaits": list(first.gaits),
     "control_values": list(first.control_values),
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
-    "conditions": {p: {"reservoir_preset": experiments.RESERVOIR_PRESETS[p.partition("+")[0]],
+    "conditions": {p: {"reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(p)[0]],
                        "control_dc_pA_per_unit": r.experiment.loop.reservoir.control_dc_pA_per_unit,
                        "monitor_filter_hz": r.experiment.loop.monitor_filter_hz}
                    for p, r in runs.items()},

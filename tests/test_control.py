@@ -379,3 +379,18 @@ def test_transition_summary_per_seed():
     assert list(s["works"]) == [True, False, False]  # seed 2 switched, but after 6 cycles
     fallen = control.transition_summary(sw.assign(upright_min=[0.9, 0.2, 0.9, 0.9, 0.9, 0.9]))
     assert not fallen["works"].iloc[0] and not fallen["upright"].iloc[0]
+
+
+def test_control_loop_takes_a_condition_name_like_experiments():
+    """``control_loop("tuned+lp3", ...)``: the control reservoir of the preset, the monitor
+    low-pass of the condition; a plain preset is the loop it always was."""
+    from tigrillo_lib import experiments
+
+    lp = control.control_loop("tuned+lp3", 30, 10)
+    assert lp.monitor_filter_hz == 3.0
+    assert lp.reservoir == control.control_reservoir("tuned", n_populations=30, neurons_per_population=10)
+    plain = control.control_loop("tuned", 30, 10)
+    assert plain.monitor_filter_hz is None and plain.reservoir == lp.reservoir
+    assert experiments.parse_condition("spec+lp2.5") == ("spec", 2.5)
+    with pytest.raises(ValueError, match=r"'<preset>' or '<preset>\+lp<Hz>'"):
+        control.control_loop("tuned+hp3")

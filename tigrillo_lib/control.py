@@ -353,11 +353,16 @@ def control_reservoir(preset: str = "spec", **overrides) -> ReservoirConfig:
 def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_population: int = 40,
                  **reservoir_overrides) -> LoopConfig:
     """A ``LoopConfig`` whose reservoir is :func:`control_reservoir` (``preset``, sizes,
-    further reservoir field overrides); everything else default. The preset's numbers end up
-    in the experiment's config, hence in its cache key."""
+    further reservoir field overrides); everything else default. ``preset`` may also be a
+    condition ``"<preset>+lp<Hz>"`` (:func:`tigrillo_lib.experiments.parse_condition`): the
+    monitor state is then low-passed at that cutoff before the readout. The preset's numbers
+    end up in the experiment's config, hence in its cache key."""
+    from .experiments import parse_condition
+
+    name, hz = parse_condition(preset)
     return LoopConfig(reservoir=control_reservoir(
-        preset, n_populations=n_populations, neurons_per_population=neurons_per_population,
-        **reservoir_overrides))
+        name, n_populations=n_populations, neurons_per_population=neurons_per_population,
+        **reservoir_overrides), monitor_filter_hz=hz)
 
 
 def reservoir_preset_name(cfg: ReservoirConfig) -> str:

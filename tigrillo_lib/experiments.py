@@ -95,21 +95,28 @@ def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
     return ReservoirConfig(**{**RESERVOIR_PRESETS[name], **overrides})
 
 
-def condition_loop(name: str, **reservoir_overrides) -> LoopConfig:
-    """The closed loop of a named condition: ``"<preset>"`` (a :data:`RESERVOIR_PRESETS` entry)
-    or ``"<preset>+lp<Hz>"``, the same with the monitor state low-passed at that cutoff before
-    the readout (``LoopConfig.monitor_filter_hz``, 3rd-order causal Butterworth), e.g.
-    ``"tuned+lp3"``. ``reservoir_overrides`` go to :func:`reservoir_preset`."""
+def parse_condition(name: str) -> tuple[str, float | None]:
+    """A condition name, ``"<preset>"`` or ``"<preset>+lp<Hz>"`` (e.g. ``"tuned+lp3"``), as
+    ``(preset, monitor low-pass cutoff in Hz or None)``. The preset is checked where it is
+    used (:func:`reservoir_preset`), the cutoff by ``LoopConfig``."""
     preset, _, lp = name.partition("+")
-    hz = None
-    if lp:
-        try:
-            if not lp.startswith("lp"):
-                raise ValueError
-            hz = float(lp[2:])
-        except ValueError:
-            raise ValueError(f"condition = {name!r}; allowed: '<preset>' or '<preset>+lp<Hz>' "
-                             f"(e.g. 'tuned+lp3'), presets {sorted(RESERVOIR_PRESETS)}") from None
+    if not lp:
+        return preset, None
+    try:
+        if not lp.startswith("lp"):
+            raise ValueError
+        return preset, float(lp[2:])
+    except ValueError:
+        raise ValueError(f"condition = {name!r}; allowed: '<preset>' or '<preset>+lp<Hz>' "
+                         f"(e.g. 'tuned+lp3'), presets {sorted(RESERVOIR_PRESETS)}") from None
+
+
+def condition_loop(name: str, **reservoir_overrides) -> LoopConfig:
+    """The closed loop of a named condition (:func:`parse_condition`): the preset's reservoir
+    and, with ``+lp<Hz>``, the monitor state low-passed at that cutoff before the readout
+    (``LoopConfig.monitor_filter_hz``, 3rd-order causal Butterworth). ``reservoir_overrides``
+    go to :func:`reservoir_preset`."""
+    preset, hz = parse_condition(name)
     return LoopConfig(reservoir=reservoir_preset(preset, **reservoir_overrides), monitor_filter_hz=hz)
 
 
