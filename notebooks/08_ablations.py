@@ -153,7 +153,7 @@ FIELDS = ["n_populations", "neurons_per_population", "alpha", "inter_delay", "no
 unique = list({tuple(p[f] for f in FIELDS): p for g in groups.values() for p in g}.values())
 unique.sort(key=lambda p: -p["n_populations"] * (p["neurons_per_population"] + 20))
 sweep = sweeps.Sweep(ablations.run_point, base, points=unique, name="ablations",
-                     folder=RES / "sweeps" / "08_ablations")
+                     folder=RES / "sweeps" / "08_ablations", inputs=ablations.point_inputs)
 print(sweep, {k: len(v) for k, v in groups.items()}, "->", len(unique), "unique points;",
       sweep.status())
 

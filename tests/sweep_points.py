@@ -81,3 +81,12 @@ def torch_threads_point(config: PointConfig) -> dict:
 
     return {"torch_threads": torch.get_num_threads(),
             "omp_num_threads": os.environ.get("OMP_NUM_THREADS", "")}
+
+
+def inputs(config: PointConfig) -> dict[str, str]:
+    """A stand-in for a data file's fingerprint: the value of ``SWEEP_TEST_INPUT``."""
+    return {"data": os.environ.get("SWEEP_TEST_INPUT", "a")}
+
+
+def bad_inputs(config: PointConfig):
+    return {"data": 3}

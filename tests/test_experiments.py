@@ -171,3 +171,31 @@ def test_a_learner_that_diverges_in_a_test_is_reported_alone(gait_dir, monkeypat
     assert np.isnan(both["diverged_after_s"].iloc[0])
     cols = ["freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_m", "upright_min"]
     np.testing.assert_array_equal(both[cols].iloc[0].to_numpy(float), alone[cols].iloc[0].to_numpy(float))
+
+
+def test_a_rewritten_gait_file_is_not_answered_from_the_cache(gait_dir, monkeypatch, tmp_path):
+    import dataclasses
+
+    monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
+    calls = []
+    monkeypatch.setattr(experiments, "train_and_test",
+                        lambda exp, seeds, progress=True: calls.append(exp.gait) or len(calls))
+    exp = experiments.GaitExperiment(gait="testgait", loop=SMALL, test_s=10.0, disturbances=())
+    path = gait_dir / "testgait.json"
+    original = gaits.load_gait(path)
+    before = experiments.gait_fingerprint("testgait")
+    try:
+        assert experiments.cached_train_and_test(exp, [0]) == 1
+        assert experiments.cached_train_and_test(exp, [0]) == 1 and len(calls) == 1
+        # a rerun of the search that only rewrites its log and versions: same gait, same entry
+        gaits.save_gait(path, dataclasses.replace(original, evaluation={"fell": True},
+                                                  versions={"code_version": "other"}))
+        assert experiments.gait_fingerprint("testgait") == before
+        assert experiments.cached_train_and_test(exp, [0]) == 1 and len(calls) == 1
+        # other parameters: learned again
+        gaits.save_gait(path, dataclasses.replace(original, params=dataclasses.replace(
+            PARAMS, duty_front=0.75)))
+        assert experiments.gait_fingerprint("testgait") != before
+        assert experiments.cached_train_and_test(exp, [0]) == 2 and len(calls) == 2
+    finally:
+        gaits.save_gait(path, original)

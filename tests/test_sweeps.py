@@ -327,6 +327,42 @@ def test_keys_carry_the_code_version_and_workers_check_it(tmp_path):
     assert record["versions"]["code_version"] == cache.code_version()
 
 
+def test_inputs_join_the_keys_and_workers_check_them(tmp_path, monkeypatch):
+    plain = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5, 6]}, folder=tmp_path)
+    monkeypatch.setenv("SWEEP_TEST_INPUT", "a")
+    a = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5, 6]}, folder=tmp_path,
+              inputs=sp.inputs)
+    assert a.inputs == [{"data": "a"}] * 2
+    # without inputs a key is what it was before inputs existed
+    fn_id = {"fn": sweeps._fn_name(sp.point), "fn_source": sweeps._fn_source_hash(sp.point),
+             "code": plain.code_version}
+    assert plain.keys == [cache.config_hash({**fn_id, "config": c}, with_code=False)
+                          for c in plain.configs]
+    assert set(a.keys).isdisjoint(plain.keys)
+    monkeypatch.setenv("SWEEP_TEST_INPUT", "b")  # the data file was rewritten
+    b = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5, 6]}, folder=tmp_path,
+              inputs=sp.inputs)
+    assert set(b.keys).isdisjoint(a.keys)
+
+    def task(sweep):
+        return sweeps._Task(index=0, key=sweep.keys[0], fn=sweep.fn, config=sweep.configs[0],
+                            overrides=sweep.overrides[0], sweep=sweep.name, folder=str(tmp_path),
+                            code_version=sweep.code_version, check_code=True, threads=1,
+                            worker_writes=False, executor="test", inputs_fn=sweep.inputs_fn,
+                            inputs=sweep.inputs[0])
+
+    record = sweeps.execute_point(task(a))  # this worker sees "b", the keys say "a"
+    assert record["status"] == "failed" and record["error"]["type"] == "InputsMismatch"
+    assert "{'data': 'b'}" in record["error"]["message"]
+    record = sweeps.execute_point(task(b))
+    assert record["status"] == "ok" and record["inputs"] == {"data": "b"}
+    with pytest.raises(ValueError, match="inputs must be None or a plain function"):
+        Sweep(sp.point, sp.PointConfig(), grid={"seed": [5]}, folder=tmp_path, inputs="data")
+    with pytest.raises(ValueError, match=r"returned \{'data': 3\}.*allowed: a mapping of str"):
+        Sweep(sp.point, sp.PointConfig(), grid={"seed": [5]}, folder=tmp_path,
+              inputs=sp.bad_inputs)
+
+
 def test_stale_temp_files_are_removed_and_broken_records_recomputed(tmp_path):
     s = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [0, 1]}, folder=tmp_path)
     stale = tmp_path / f".{s.keys[0]}.json.abc123.tmp"

@@ -7,7 +7,7 @@ with :class:`tigrillo_lib.sweeps.Sweep` (one seed a point, the runner's contract
 
     sweep = sweeps.Sweep(ablations.run_point, ablations.AblationPoint(),
                          grid={"n_populations": [50, 100, 300], "seed": [0, 1, 2]},
-                         name="ablation_size")
+                         name="ablation_size", inputs=ablations.point_inputs)
     df = sweep.run()                 # local process pool; or a Dask address / spec
     sweeps.summarize(df)             # mean and spread over seeds
 
@@ -215,4 +215,11 @@ def run_point(point: AblationPoint) -> dict[str, bool | int | float | str]:
     return {k: out[k] for k in METRIC_KEYS}
 
 
-__all__ = ["AblationPoint", "run_point", "INTER_DELAYS", "METRIC_KEYS"]
+def point_inputs(point: AblationPoint) -> dict[str, str]:
+    """The data file a point reads beyond its config, fingerprinted: its gait
+    (:func:`tigrillo_lib.experiments.gait_fingerprint`). For ``Sweep(..., inputs=point_inputs)``,
+    so a rewritten gait file reruns the points that learn it."""
+    return {f"gait {point.gait}": experiments.gait_fingerprint(point.gait)}
+
+
+__all__ = ["AblationPoint", "run_point", "point_inputs", "INTER_DELAYS", "METRIC_KEYS"]

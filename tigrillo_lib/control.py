@@ -71,7 +71,7 @@ import pandas as pd
 from . import cpg, force, gaits, metrics
 from .cache import cached
 from .cpg import CPGConfig, CPGParams
-from .experiments import UPRIGHT_MIN
+from .experiments import UPRIGHT_MIN, gait_fingerprint
 from .loop import LOOP_DT_S, ClosedLoop, LoopConfig, free_run_arrays, schedule_arrays, steps
 from .snn.reservoir import ReservoirConfig
 
@@ -634,7 +634,8 @@ def speed_summary(levels: pd.DataFrame) -> dict[str, Any]:
 
 def cached_speed_control(exp: SpeedControlExperiment, seeds: Sequence[int],
                          progress: bool = True) -> SpeedControlResult:
-    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds]}
+    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
+           "gait_file": gait_fingerprint(exp.gait)}
     return cached("speed_control", cfg, lambda: speed_control(exp, seeds, progress=progress))
 
 
@@ -896,7 +897,8 @@ def gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int], *, prog
 
 def cached_gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int],
                            progress: bool = True) -> GaitTransitionResult:
-    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds]}
+    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
+           "gait_files": {g: gait_fingerprint(g) for g in exp.gaits}}
     return cached("gait_transition", cfg, lambda: gait_transition(exp, seeds, progress=progress))
 
 

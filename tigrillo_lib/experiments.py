@@ -170,6 +170,22 @@ def cached_gait_names() -> set[str]:
     return {p.stem for p in paths.GAITS.glob("*.json")}
 
 
+def gait_fingerprint(name: str) -> str:
+    """A hash of what of ``data/gaits/<name>.json`` a learning run uses: the CPG parameters,
+    the CPG config and the body variant (not the search log, timings or versions).
+
+    Part of every cache key of a run that learns the gait, so a gait file rewritten with
+    other parameters (say, notebook 02 rerun from scratch) is never answered from a result
+    learned on the old one.
+    """
+    import hashlib
+    import json
+
+    g = gaits.load_gait(gaits.gait_path(name)).to_json()
+    used = {k: g[k] for k in ("gait", "params", "cpg_config", "body_variant")}
+    return hashlib.sha256(json.dumps(used, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = None) -> np.ndarray:
     """The gait's hip targets at 50 Hz, ``[n_steps + 1, 4]`` degrees, from t = 0."""
     duration = (n_steps + 1) * LOOP_DT_S
@@ -352,8 +368,9 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
 
 def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: bool = True
                           ) -> GaitResult:
-    """:func:`train_and_test`, cached on (experiment, seeds, code version)."""
-    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds]}
+    """:func:`train_and_test`, cached on (experiment, seeds, gait file, code version)."""
+    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
+           "gait_file": gait_fingerprint(exp.gait)}
     return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress),
                   code=("experiments",))
 

@@ -404,6 +404,8 @@ class _Task:
     executor: str
     marker: str | None = None  # the driver's marker file in the folder, proof it is visible
     code_modules: tuple[str, ...] = ()  # what code_version covers (() = the whole package)
+    inputs_fn: Callable[[Any], Mapping[str, str]] | None = None  # Sweep(inputs=...)
+    inputs: Mapping[str, str] | None = None  # its value for this point on the driver
 
 
 def _set_torch_threads(threads: int | None) -> int | None:
@@ -438,6 +440,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
         "pid": os.getpid(),
         "executor": task.executor,
         "code_version_key": task.code_version,
+        "inputs": None if task.inputs is None else dict(task.inputs),
         "started_utc": _utc_now(),
     }
     t0 = time.perf_counter()
@@ -450,6 +453,14 @@ def execute_point(task: _Task) -> dict[str, Any]:
                 f"edited or differs between driver and workers. Restart the driver (kernel) "
                 f"and the Dask workers on the same code, then rerun"
             )
+        if task.inputs_fn is not None:
+            here_inputs = _check_inputs(task.inputs_fn, task.config)
+            if here_inputs != dict(task.inputs or {}):
+                raise _InputsMismatch(
+                    f"this worker ({record['host']}, pid {record['pid']}) sees inputs "
+                    f"{here_inputs}, the sweep's keys use {dict(task.inputs or {})}: a data file "
+                    f"the point reads differs between driver and worker (or changed during the "
+                    f"run). Put the same files on every host, then rerun")
         metrics = _check_metrics(task.fn(task.config))
     except Exception as exc:  # a failing point is a result, not a crash of the sweep
         record.update(status="failed", metrics={}, error={
@@ -495,6 +506,7 @@ def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
         "executor": task.executor,
         "versions": _versions(),
         "code_version_key": task.code_version,
+        "inputs": None if task.inputs is None else dict(task.inputs),
         "started_utc": None,
         "status": "failed",
         "metrics": {},
@@ -502,6 +514,19 @@ def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
         "wall_s": None,
         "finished_utc": now,
     })
+
+
+class _InputsMismatch(RuntimeError):
+    pass
+
+
+def _check_inputs(inputs_fn: Callable[[Any], Mapping[str, str]], config: Any) -> dict[str, str]:
+    got = inputs_fn(config)
+    if not isinstance(got, Mapping) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in got.items()):
+        raise ValueError(f"Sweep inputs function {_fn_name(inputs_fn)} returned {got!r} for "
+                         f"{config!r}; allowed: a mapping of str names to str fingerprints")
+    return dict(sorted(got.items()))
 
 
 def _fn_name(fn: Callable) -> str:
@@ -918,6 +943,13 @@ class Sweep:
         imports (``cache.code_version(module)``), or of the whole package for a function
         outside ``tigrillo_lib`` (checked on every worker). A string pins it and turns the
         check off.
+    inputs:
+        ``inputs(config) -> {name: fingerprint}``, a module-level function naming the data
+        files a point reads that its config does not hold (a gait file, say:
+        :func:`tigrillo_lib.ablations.point_inputs`). The fingerprints join the point's key,
+        so a rewritten file reruns its points instead of being answered from records of the
+        old one; each worker computes them again and refuses a point whose files differ
+        from the driver's (recorded as failed, ``InputsMismatch``).
 
     All points are built (running the config's own validation) and hashed here, so bad
     input raises ``ValueError`` before any work.
@@ -933,6 +965,7 @@ class Sweep:
         name: str | None = None,
         folder: str | os.PathLike | None = None,
         code_version: str | None = None,
+        inputs: Callable[[Any], Mapping[str, str]] | None = None,
     ):
         if not inspect.isfunction(fn):
             raise ValueError(
@@ -959,10 +992,19 @@ class Sweep:
         self.code_version = (cache.code_version(*self.code_modules) if code_version is None
                              else code_version)
         self.check_code = code_version is None
+        if inputs is not None and not inspect.isfunction(inputs):
+            raise ValueError(f"inputs must be None or a plain function inputs(config) -> "
+                             f"{{name: fingerprint}} (module level for workers), got {inputs!r}")
+        self.inputs_fn = inputs
+        self.inputs = [None if inputs is None else _check_inputs(inputs, cfg)
+                       for cfg in self.configs]
         fn_id = {"fn": _fn_name(fn), "fn_source": _fn_source_hash(fn),
                  "code": self.code_version}
-        self.keys = [cache.config_hash({**fn_id, "config": cfg}, with_code=False)
-                     for cfg in self.configs]
+        # without inputs the key is what it always was, so existing records stay valid
+        self.keys = [cache.config_hash({**fn_id, "config": cfg,
+                                        **({} if ins is None else {"inputs": ins})},
+                                       with_code=False)
+                     for cfg, ins in zip(self.configs, self.inputs, strict=True)]
         seen: dict[str, int] = {}
         for i, k in enumerate(self.keys):
             if k in seen:
@@ -1084,6 +1126,7 @@ class Sweep:
                        overrides=self.overrides[i], sweep=self.name, folder=str(self.folder),
                        code_version=self.code_version, check_code=self.check_code,
                        code_modules=self.code_modules,
+                       inputs_fn=self.inputs_fn, inputs=self.inputs[i],
                        threads=threads, worker_writes=worker_writes,
                        executor=label or executor, marker=marker)
                  for i in todo]
