@@ -84,6 +84,8 @@ generations = 20               # per search
 n_search_seeds = 3
 paper_fitness_generations = 10
 n_starts = 8                   # perturbed starts for the robustness replay
+noise_sigmas_deg = [0.0, 2.0, 4.0, 6.0, 8.0, 12.0]  # hip-command noise levels (section 4)
+noise_draws = 16               # noise draws per gait and level
 
 # %%
 import os
@@ -98,7 +100,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import cache, cpg, gaits, io, metrics, paths, plots
+from tigrillo_lib import cache, command_noise, cpg, gaits, io, metrics, paths, plots
 from tigrillo_lib.body import model_from_variant
 from tigrillo_lib.cpg import CPGParams
 
@@ -108,6 +110,7 @@ GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
 
 if smoke:
     generations, paper_fitness_generations, n_search_seeds, n_starts = 2, 1, 3, 2
+    noise_sigmas_deg, noise_draws = [0.0, 8.0], 2
     ROLLOUT = gaits.RolloutConfig(duration_s=2.0, settle_s=0.5)
 else:
     ROLLOUT = gaits.RolloutConfig()
@@ -344,6 +347,74 @@ ax[1].set(xlabel="x (m)", ylabel="y (m)", title="torso path", aspect="equal")
 ax[0].legend()
 _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
 
+# %% [markdown]
+# ## 4 · How much controller error each gait tolerates
+#
+# A learned controller plays its target with an error: in the closed loop of notebook 05 the
+# readout differs from the target by a few degrees that change over a few loop steps. A gait
+# that falls under such an error cannot be learned, however well the readout fits. Here every
+# candidate (each seed's best, both gaits) is played open loop with noise added to its hip
+# targets (`tigrillo_lib.command_noise`): Gaussian, RMS $\sigma$, a one-pole low-pass at 3 Hz
+# on the 50 Hz loop steps, independent per leg, `noise_draws` fixed draws per level (the same
+# draws for every gait). A draw *falls* when the torso tilts past 60° at any time, as in the
+# search. This is a measurement beside the paper (whose fitness is the distance alone); the
+# written gaits are still the ones chosen above.
+
+# %%
+NOISE_ROLLOUT = ROLLOUT
+cand_params = {(g, s): searches[g, s].best for g in GAIT_NAMES for s in SEEDS}
+frag_cfg = {"params": {f"{g} {s}": p.as_dict() for (g, s), p in cand_params.items()},
+            "sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws, "seed": 0,
+            "cutoff_hz": 3.0, "rollout": dataclasses.asdict(NOISE_ROLLOUT)}
+t0 = time.perf_counter()
+frag_rows = cache.cached("gait_fragility", frag_cfg, lambda: command_noise.fragility(
+    list(cand_params.values()), noise_sigmas_deg, draws=noise_draws, seed=0, cutoff_hz=3.0,
+    rollout=NOISE_ROLLOUT), code=("command_noise",))
+keys = list(cand_params)
+fragility = pd.DataFrame([{"gait": keys[r["gait_index"]][0], "seed": keys[r["gait_index"]][1],
+                           "chosen": chosen[keys[r["gait_index"]][0]][0] == keys[r["gait_index"]][1],
+                           **{k: v for k, v in r.items() if k != "gait_index"}} for r in frag_rows])
+print(f"{len(cand_params)} gaits x {len(noise_sigmas_deg)} levels x {noise_draws} draws "
+      f"in {time.perf_counter() - t0:.1f} s")
+fragility.pivot_table(index=["gait", "seed", "chosen"], columns="sigma_deg",
+                      values="fell_fraction").round(2)
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+for g, cmap in zip(GAIT_NAMES, ("Greens", "Purples"), strict=True):
+    for k, s in enumerate(SEEDS):
+        d = fragility[(fragility.gait == g) & (fragility.seed == s)]
+        col = plt.get_cmap(cmap)(0.45 + 0.5 * k / max(1, len(SEEDS) - 1))
+        lw = 2.6 if d.chosen.iloc[0] else 1.0
+        lab = f"{g} seed {s}" + (" (written)" if d.chosen.iloc[0] else "")
+        axes[0].plot(d.sigma_deg, d.fell_fraction, "o-", color=col, lw=lw, label=lab)
+        axes[1].plot(d.sigma_deg, d.forward_m, "o-", color=col, lw=lw, label=lab)
+axes[0].set(xlabel="hip-command noise RMS (deg)", ylabel="fraction of draws that fall",
+            title="falls under command noise", ylim=(-0.03, 1.03))
+axes[1].set(xlabel="hip-command noise RMS (deg)",
+            ylabel=f"forward distance to the fall (m in {speed_s:g} s)",
+            title="distance under command noise")
+axes[1].legend(fontsize=7, ncol=2)
+_ = plots.savefig(fig, FIG / "02_gait_search_command_noise.png")
+
+
+def noise_tolerated_deg(d):
+    """The largest level below the first one at which any draw falls."""
+    first_fall = d[d.fell_fraction > 0].sigma_deg.min()  # NaN: none falls
+    ok = d.sigma_deg if np.isnan(first_fall) else d.sigma_deg[d.sigma_deg < first_fall]
+    return float(ok.max()) if len(ok) else float("nan")
+
+
+tolerance = {f"{g} seed {s}": noise_tolerated_deg(fragility[(fragility.gait == g)
+                                                            & (fragility.seed == s)])
+             for g in GAIT_NAMES for s in SEEDS}
+print("largest noise level with no fall in any draw (deg):", tolerance)
+
+# %% [markdown]
+# Read with notebook 05: the walking gaits fall under a smaller hip-command error than the
+# bounding gaits do. That is where the closed-loop walk fails (it falls while its readout
+# keeps the target's frequency and phase relations), and the bound does not.
+
 # %%
 metrics_out = {
     "smoke": smoke, "seeds": SEEDS, "generations": generations,
@@ -355,6 +426,10 @@ metrics_out = {
                       "best_dy_m": paper_search.best_evaluation["dy_m"],
                       "last_generation_backwards_fraction": paper_backwards},
     "candidates": candidates.to_dict(orient="records"),
+    "command_noise": {"sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws,
+                      "cutoff_hz": 3.0, "seed": 0,
+                      "fragility": fragility.to_dict(orient="records"),
+                      "no_fall_up_to_deg": tolerance},
     "gaits": summary,
     "cpg_lock_error_deg_after_3s": float(lock_err),
     "notebook_wall_s": time.perf_counter() - t_start,
