@@ -156,6 +156,15 @@ for ax, (col, thr, op) in zip(axes, crit, strict=True):
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
+# **Why the walk falls and the bound does not.** In the walking rows the readout often keeps
+# the target's frequency and phase relations, and the robot still goes over (`upright_min`
+# below cos 60° = 0.5). Notebook 02 (section 4, `figures/02_gait_search_command_noise.png`)
+# plays every candidate gait open loop with smooth noise on its hip targets: our walking
+# gaits fall under a few degrees of noise, while the bounding gaits tolerate about twice as
+# much. A learned readout errs by that much, so on this body the walk itself, not the
+# learning, is what fails.
+
+# %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
 #
 # The readout's front-left signal and the torso's uprightness around each disturbance, seed 0;
