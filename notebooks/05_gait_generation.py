@@ -156,13 +156,13 @@ for ax, (col, thr, op) in zip(axes, crit, strict=True):
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
-# **Why the walk falls and the bound does not.** In the walking rows the readout often keeps
-# the target's frequency and phase relations, and the robot still goes over (`upright_min`
-# below cos 60° = 0.5). Notebook 02 (section 4, `figures/02_gait_search_command_noise.png`)
-# plays every candidate gait open loop with smooth noise on its hip targets: our walking
-# gaits fall under a few degrees of noise, while the bounding gaits tolerate about twice as
-# much. A learned readout errs by that much, so on this body the walk itself, not the
-# learning, is what fails.
+# **Where the walk fails.** In the walking rows the readout often
+# follows the target's frequency and phase relations until the robot goes over
+# (`upright_min` below cos 60° = 0.5), and then collapses. Notebook 02 (section 4,
+# `figures/02_gait_search_command_noise.png`) plays every candidate gait open loop with
+# smooth noise on its hip targets: every walking candidate falls in some draws at 2-4° RMS,
+# while no bounding draw falls up to 6°. A learned readout errs by several degrees, so the
+# walk's small margin, rather than the learning, is the likely limit on this body.
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
