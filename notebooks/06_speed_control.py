@@ -24,7 +24,7 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Four runs** (`conditions`: reservoir condition and gait). The paper says "the same gait"
+# - **Six runs** (`conditions`: reservoir condition, gait, frequency range). The paper says "the same gait"
 #   without naming it. Walking is run with both reservoirs. Bounding, the gait that notebook 05
 #   learns best, is run with the tuned reservoir, without and with the monitor low-pass of
 #   notebook 05 (`tuned+lp3`: the monitor state low-passed at 3 Hz before the readout,
@@ -43,8 +43,16 @@
 #   sensor unit's current to be as visible; 40 pA per unit with `spec`, 400 pA per unit with
 #   `tuned` (left at 40 pA it would be a tenth of the tuned sensors' signal).
 # - **Levels.** Control values 0, 1, 2, 3, 4 (0-4 sensor units, the range of the processed
-#   knee sensors' values) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (1.01-1.87 Hz, a
-#   factor 1.86 centred on the paper's frequency; linear in the control value).
+#   knee sensors' values) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (range
+#   `full`: 1.01-1.87 Hz, a factor 1.86 centred on the paper's frequency; linear in the
+#   control value).
+# - **A range the gait can be played at** (range `viable`, section 1). The target gait itself,
+#   played open loop from 8 perturbed starts, should not fall at the trained frequencies: a
+#   target that falls on its own is no goal for the closed loop. Section 1 plays each gait
+#   over 0.70-1.30 × 1.44 Hz in steps of 0.05; the `viable` range is the contiguous part
+#   around 1.0 in which no start falls, with the 5 levels spread evenly over it. The bound
+#   falls open loop above about 1.6 Hz, so its `viable` runs train a narrower span than
+#   `full`; both are run.
 # - **Training.** A rising staircase, 10 s per level, repeated: 4 sweeps of 50 s = 200 s
 #   (paper's total). Split: 100 s open loop (F = 0, RLS on) then 100 s of mixing (F 0 → 0.95,
 #   RLS on), so every level is seen twice open loop and twice while mixing (one rising
@@ -70,8 +78,14 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-# (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait), each run
-conditions = [["spec", "walking"], ["tuned", "walking"], ["tuned", "bounding"], ["tuned+lp3", "bounding"]]
+# (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait, frequency
+# range "full" | "viable"), each run
+conditions = [["spec", "walking", "full"], ["tuned", "walking", "full"],
+              ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
+              ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]]
+frequency_factors = [0.7, 0.85, 1.0, 1.15, 1.3]  # range "full": x 1.44 Hz at control 0..4
+viability_factors = [0.7, 1.3, 0.05]  # range "viable": searched over [lo, hi] in steps
+n_viability_starts = 8
 n_populations = 300
 neurons_per_population = 40
 block_s = 10.0
@@ -84,6 +98,7 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
+import dataclasses
 import os
 import time
 
@@ -94,7 +109,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import control, experiments, io, metrics, paths, plots
+from tigrillo_lib import cache, control, experiments, gaits, io, metrics, paths, plots
 
 torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)
@@ -106,17 +121,96 @@ if smoke:
     block_s, open_loop_s, ramp_s, test_level_s, settle_s = 1.0, 5.0, 5.0, 4.0, 1.0
     test_levels = (0.0, 1.5, 2.0, 4.0, 5.0)  # 5.0: beyond the trained range, flagged
 seeds = [seed + i for i in range(n_seeds)]
-runs, wall_s, cond_of = {}, {}, {}  # "<condition> <gait>" -> result, notebook wall time, condition
-for cond, gait in conditions:
-    name = f"{cond} {gait}"
-    cond_of[name] = cond
+
+# %% [markdown]
+# ## 1 · The frequencies each gait can be played at (open loop)
+#
+# Each gait of `conditions`: its CPG at every factor of `viability_factors` × 1.44 Hz, played
+# open loop for 20 s (the search's rollout) from `n_viability_starts` perturbed starts
+# (`gaits.perturbed_starts`): how many fall, and the forward distance.
+
+# %%
+VIAB_ROLLOUT = gaits.RolloutConfig(duration_s=4.0, settle_s=1.0) if smoke else gaits.RolloutConfig()
+if smoke:
+    n_viability_starts, viability_factors = 2, [0.8, 1.2, 0.2]
+lo_f, hi_f, step_f = viability_factors
+grid = np.round(np.arange(lo_f, hi_f + step_f / 2, step_f), 4)
+
+
+def viability(name):
+    g = gaits.load_gait(gaits.gait_path(name))
+    starts = gaits.perturbed_starts(n_viability_starts, seed=seed + 1, body_variant=g.body_variant)
+    rows = []
+    for k in grid:
+        sc = gaits.robustness(g.params.with_frequency(round(1.44 * float(k), 4)), starts,
+                              body_variant=g.body_variant, rollout=VIAB_ROLLOUT,
+                              cpg_config=g.cpg_config)
+        rows.append({"gait": name, "factor": float(k), "frequency_hz": round(1.44 * float(k), 4),
+                     "starts_fell": int(sc["fell"].sum()), "n_starts": int(len(starts)),
+                     "upright_min": float(sc["upright_min"].min()),
+                     "forward_m_mean": float(sc["dx_m"].mean())})
+    return rows
+
+
+viab = pd.concat([pd.DataFrame(cache.cached(
+    "gait_viability", {"gait_file": experiments.gait_fingerprint(g), "grid": grid.tolist(),
+                       "starts": n_viability_starts, "seed": seed + 1,
+                       "rollout": dataclasses.asdict(VIAB_ROLLOUT)},
+    lambda g=g: viability(g), code=("gaits",)))
+    for g in sorted({c[1] for c in conditions})], ignore_index=True)
+
+
+def viable_factors(d, n_levels=5):
+    """``n_levels`` even factors over the contiguous span around 1.0 in which no start falls."""
+    d = d.sort_values("factor").reset_index(drop=True)
+    ok = (d["starts_fell"] == 0).to_numpy()
+    i0 = int(np.argmin(np.abs(d["factor"].to_numpy() - 1.0)))
+    if not ok[i0]:
+        raise ValueError(f"{d['gait'].iloc[0]} falls open loop at its own frequency")
+    lo = hi = i0
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    while hi < len(d) - 1 and ok[hi + 1]:
+        hi += 1
+    return [round(float(x), 4) for x in np.linspace(d["factor"][lo], d["factor"][hi], n_levels)]
+
+
+ranges = {g: {"full": [float(k) for k in frequency_factors],
+              "viable": viable_factors(viab[viab.gait == g])} for g in viab.gait.unique()}
+print("training factors of 1.44 Hz per gait and range:", ranges)
+fig, ax = plt.subplots(1, 2, figsize=(11, 3.2))
+for g, d in viab.groupby("gait"):
+    line, = ax[0].plot(d.frequency_hz, d.starts_fell / d.n_starts, "o-", label=g)
+    ax[1].plot(d.frequency_hz, d.forward_m_mean, "o-", color=line.get_color(), label=g)
+    v = ranges[g]["viable"]
+    ax[0].axvspan(1.44 * v[0], 1.44 * v[-1], alpha=0.08, color=line.get_color())
+ax[0].set(xlabel="CPG frequency (Hz)", ylabel="fraction of starts that fall",
+          title="open loop: falls (shaded: the viable range)")
+ax[1].set(xlabel="CPG frequency (Hz)",
+          ylabel=f"mean forward distance (m in {VIAB_ROLLOUT.duration_s - VIAB_ROLLOUT.settle_s:g} s)",
+          title="open loop: distance")
+ax[0].legend()
+plots.savefig(fig, FIG / "06_gait_viability.png")
+viab.pivot_table(index="frequency_hz", columns="gait", values="starts_fell")
+
+# %% [markdown]
+# ## 2 · The runs
+
+# %%
+runs, wall_s, cond_of, range_of = {}, {}, {}, {}  # run name -> result, wall time, condition, range
+for cond, gait, rng in conditions:
+    name = f"{cond} {gait}" + ("" if rng == "full" else f" {rng}")
+    cond_of[name], range_of[name] = cond, rng
     exp = control.SpeedControlExperiment(
-        gait=gait, loop=control.control_loop(cond, n_populations, neurons_per_population), block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s,
+        gait=gait, loop=control.control_loop(cond, n_populations, neurons_per_population),
+        train_frequencies_hz=tuple(round(1.44 * k, 4) for k in ranges[gait][rng]),
+        block_s=block_s, open_loop_s=open_loop_s, ramp_s=ramp_s,
         test_levels=test_levels, test_level_s=test_level_s, settle_s=settle_s)
     t0 = time.perf_counter()
     runs[name] = res = control.cached_speed_control(exp, seeds)
     wall_s[name] = time.perf_counter() - t0
     for df in (res.levels, res.summary):
+        df.insert(0, "range", rng)
         df.insert(0, "gait", gait)
         df.insert(0, "reservoir", cond)
     print(name, res.status, f"{wall_s[name]:.0f} s (0 if cached)", res.timing)
@@ -206,7 +300,7 @@ summ
 keep = ["freq_slope", "freq_r2", "speed_slope", "speed_r2", "trained_max_err_rel",
         "unseen_max_err_rel"]
 over = (metrics.summarise_over_seeds(summ, metrics=[k for k in keep if k in summ],
-                                     by=["reservoir", "gait"])
+                                     by=["reservoir", "gait", "range"])
         if len(lv) else pd.DataFrame())
 counts = {name: {k: int(r.summary[k].sum()) for k in (
     "freq_monotonic", "speed_monotonic", "trained_within_tol", "unseen_within_tol", "works",
@@ -233,7 +327,8 @@ first = next(iter(runs.values())).experiment
 out = {
     "smoke": smoke, "seeds": seeds,
     "sizes": {"n_populations": n_populations, "neurons_per_population": neurons_per_population},
-    "conditions": {name: {"gait": r.experiment.gait,
+    "conditions": {name: {"gait": r.experiment.gait, "range": range_of[name],
+                          "train_frequencies_hz": list(r.experiment.train_frequencies_hz),
                           "reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(cond_of[name])[0]],
                           "control_dc_pA_per_unit": r.experiment.loop.reservoir.control_dc_pA_per_unit,
                           "monitor_filter_hz": r.experiment.loop.monitor_filter_hz}
@@ -241,7 +336,9 @@ out = {
     "durations_s": {"block": block_s, "open_loop": open_loop_s, "ramp": ramp_s,
                     "test_level": test_level_s, "settle": settle_s},
     "train_levels": list(first.train_levels),
-    "train_frequencies_hz": list(first.train_frequencies_hz),
+    "frequency_factors_full": list(frequency_factors),
+    "viability": viab.to_dict(orient="records"),
+    "training_factors": ranges,
     "test_levels": list(first.test_levels),
     "criteria": {"trained_tol_rel": control.TRAINED_TOL_REL, "unseen_tol_rel": control.UNSEEN_TOL_REL},
     "status": {p: r.status for p, r in runs.items()},
