@@ -24,11 +24,12 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Six runs** (`conditions`: reservoir condition, gait, frequency range). The paper says "the same gait"
-#   without naming it. Walking is run with both reservoirs. Bounding, the gait that notebook 05
-#   learns best, is run with the tuned reservoir, without and with the monitor low-pass of
-#   notebook 05 (`tuned+lp3`: the monitor state low-passed at 3 Hz before the readout,
-#   `control.control_loop("tuned+lp3", ...)`).
+# - **Six runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
+#   "the same gait" without naming it. Walking is run with both reservoirs over the full span.
+#   Bounding, the gait that notebook 05 learns best, is run with the tuned reservoir, without
+#   and with the monitor low-pass of notebook 05 (`tuned+lp3`: the monitor state low-passed
+#   at 3 Hz before the readout, `control.control_loop("tuned+lp3", ...)`), each over the full
+#   span and over the span the bound can be played at (see Levels).
 # - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05):
 #   `spec`, SPEC §3's numbers literally (noise SD 2 nA, sensor DC 40 pA per unit,
 #   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
