@@ -73,6 +73,9 @@ def test_noisy_scores_are_means_over_the_draws():
     np.testing.assert_array_equal(got["fitness_min"], fit.min(axis=1))
     np.testing.assert_array_equal(got["upright_min"],
                                   np.stack([e["upright_min"] for e in each], 1).min(axis=1))
+    falls = np.stack([e["fall_time_s"] for e in each], 1)  # NaN: that draw did not fall
+    earliest = [min((t for t in row if not np.isnan(t)), default=np.nan) for row in falls]
+    np.testing.assert_array_equal(got["fall_time_s"], earliest)
     assert not np.allclose(fit[:, 0], fit[:, 1])  # the draws differ
 
 

@@ -91,9 +91,9 @@ class NoisyEvaluator(gaits.RolloutEvaluator):
                 out[f"{k}_any"] = v.any(axis=1)
             elif k == "upright_min":
                 out[k] = v.min(axis=1)
-            elif k == "fall_time_s":
-                out[k] = np.nanmin(np.where(np.isnan(v), np.inf, v), axis=1)
-                out[k][~np.isfinite(out[k])] = np.nan
+            elif k == "fall_time_s":  # the earliest fall; NaN when no draw fell
+                first = np.where(np.isnan(v), np.inf, v).min(axis=1)
+                out[k] = np.where(np.isinf(first), np.nan, first)
             else:
                 out[k] = v.mean(axis=1)
         out["fitness_min"] = stack["fitness"].min(axis=1)

@@ -71,7 +71,7 @@ import pandas as pd
 from . import cpg, force, gaits, metrics
 from .cache import cached
 from .cpg import CPGConfig, CPGParams
-from .experiments import UPRIGHT_MIN, gait_fingerprint
+from .experiments import UPRIGHT_MIN, gait_fingerprint, parse_condition
 from .loop import LOOP_DT_S, ClosedLoop, LoopConfig, free_run_arrays, schedule_arrays, steps
 from .snn.reservoir import ReservoirConfig
 
@@ -357,8 +357,6 @@ def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_pop
     condition ``"<preset>+lp<Hz>"`` (:func:`tigrillo_lib.experiments.parse_condition`): the
     monitor state is then low-passed at that cutoff before the readout. The preset's numbers
     end up in the experiment's config, hence in its cache key."""
-    from .experiments import parse_condition
-
     name, hz = parse_condition(preset)
     return LoopConfig(reservoir=control_reservoir(
         name, n_populations=n_populations, neurons_per_population=neurons_per_population,
