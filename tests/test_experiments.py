@@ -147,6 +147,30 @@ def test_passes_judges_the_chosen_nrmse():
         experiments.passes(m, nrmse="x")
     with pytest.raises(ValueError, match="distance = 'y'"):
         experiments.passes(m, distance="y")
+    met = experiments.criteria_met(m, nrmse="nrmse_windowed")
+    assert list(met.columns) == ["frequency", "nrmse", "distance", "phase", "upright"]
+    assert met["nrmse"].tolist() == [True, False, True]
+    assert met["distance"].tolist() == [True, True, False]
+    assert met[["frequency", "phase", "upright"]].all(axis=None)
+    tipped = m.assign(upright_min=[0.9, 0.9, 0.2])  # upright counts, in both
+    assert not experiments.criteria_met(tipped).loc[2, "upright"]
+    assert experiments.passes(tipped, nrmse="nrmse_windowed",
+                              distance="planar_distance_ratio").tolist() == [True, False, False]
+
+
+def test_a_gait_is_a_name_or_the_path_of_a_gait_file(gait_dir, tmp_path):
+    path = tmp_path / "elsewhere" / "candidate.json"
+    path.parent.mkdir()
+    gaits.save_gait(path, gaits.load_gait(gait_dir / "testgait.json"))
+    assert experiments.gait_file("testgait") == gait_dir / "testgait.json"
+    assert experiments.gait_file(str(path)) == path
+    exp = experiments.GaitExperiment(gait=str(path))
+    # the same parameters give the same fingerprint, wherever the file is
+    assert experiments.gait_fingerprint(exp.gait) == experiments.gait_fingerprint("testgait")
+    with pytest.raises(ValueError, match="GaitExperiment.gait = '.*missing.json': no such"):
+        experiments.GaitExperiment(gait=str(tmp_path / "missing.json"))
+    with pytest.raises(ValueError, match="GaitExperiment.gait = 'nope'; allowed: \\['testgait'\\]"):
+        experiments.GaitExperiment(gait="nope")
 
 
 def test_a_learner_that_diverges_in_a_test_is_reported_alone(gait_dir, monkeypatch):

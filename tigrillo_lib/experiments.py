@@ -124,6 +124,8 @@ def condition_loop(name: str, **reservoir_overrides) -> LoopConfig:
 class GaitExperiment:
     """A gait learned closed loop and tested (paper §3.1); durations in seconds."""
 
+    #: A gait in ``data/gaits/`` by name, or the path of a gait file (``*.json``), say a
+    #: candidate from a search of one's own (:func:`gait_file`).
     gait: str = "walking"
     loop: LoopConfig = LoopConfig()
     open_loop_s: float = 40.0
@@ -138,9 +140,7 @@ class GaitExperiment:
     sensors_cut_test: bool = True
 
     def __post_init__(self):
-        if self.gait not in cached_gait_names():
-            raise ValueError(f"GaitExperiment.gait = {self.gait!r}; allowed: "
-                             f"{sorted(cached_gait_names())} (files in data/gaits/)")
+        gait_file(self.gait, where="GaitExperiment.gait")
         for name in ("open_loop_s", "ramp_s", "test_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -170,6 +170,21 @@ def cached_gait_names() -> set[str]:
     return {p.stem for p in paths.GAITS.glob("*.json")}
 
 
+def gait_file(gait: str, where: str = "gait") -> Path:
+    """Where a gait is: ``data/gaits/<gait>.json`` for a name, else ``gait`` itself when it
+    is the path of an existing ``*.json`` file. ``where`` names the field in the error."""
+    if str(gait).endswith(".json"):
+        path = Path(gait)
+        if not path.is_file():
+            raise ValueError(f"{where} = {str(gait)!r}: no such gait file; allowed: a gait "
+                             f"name {sorted(cached_gait_names())} or the path of a gait file")
+        return path
+    if gait not in cached_gait_names():
+        raise ValueError(f"{where} = {gait!r}; allowed: {sorted(cached_gait_names())} "
+                         "(files in data/gaits/) or the path of a gait file (*.json)")
+    return gaits.gait_path(gait)
+
+
 def gait_fingerprint(name: str) -> str:
     """A hash of what of ``data/gaits/<name>.json`` a learning run uses: the CPG parameters,
     the CPG config and the body variant (not the search log, timings or versions).
@@ -181,7 +196,7 @@ def gait_fingerprint(name: str) -> str:
     import hashlib
     import json
 
-    g = gaits.load_gait(gaits.gait_path(name)).to_json()
+    g = gaits.load_gait(gait_file(name)).to_json()
     used = {k: g[k] for k in ("gait", "params", "cpg_config", "body_variant")}
     return hashlib.sha256(json.dumps(used, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -277,7 +292,7 @@ def _frame(trace: Trace, test: str) -> pd.DataFrame:
 
 def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True) -> GaitResult:
     """Learn ``exp.gait`` for every seed in one batch, then run the tests (module docstring)."""
-    gait = gaits.load_gait(gaits.gait_path(exp.gait))
+    gait = gaits.load_gait(gait_file(exp.gait))
     loop = ClosedLoop(exp.loop, seeds)
     sched = exp.schedule
     F, learn, phase = schedule_arrays(sched)
@@ -348,8 +363,24 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     )
 
 
+def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_ratio"
+                 ) -> pd.DataFrame:
+    """Per row of free-run metrics, each criterion of the free-running test met or not: one
+    boolean column each for ``frequency``, ``nrmse``, ``distance``, ``phase`` and
+    ``upright``. ``nrmse`` and ``distance`` choose the reading, as in :func:`passes`."""
+    if nrmse not in ("nrmse", "nrmse_windowed"):
+        raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
+    if distance not in ("distance_ratio", "planar_distance_ratio"):
+        raise ValueError(f"distance = {distance!r}; allowed: 'distance_ratio', 'planar_distance_ratio'")
+    return pd.DataFrame({"frequency": m["freq_err_rel"] <= FREQ_TOL_REL,
+                         "nrmse": m[nrmse] <= NRMSE_MAX,
+                         "distance": m[distance] >= DISTANCE_RATIO_MIN,
+                         "phase": m["phase_err_deg"] <= PHASE_TOL_DEG,
+                         "upright": m["upright_min"] >= UPRIGHT_MIN}, index=m.index)
+
+
 def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_ratio") -> pd.Series:
-    """Per row of free-run metrics: frequency, NRMSE, distance and phase criteria all met.
+    """Per row of free-run metrics: frequency, NRMSE, distance, phase and upright all met.
 
     The defaults are the criteria as stated. ``nrmse``: ``"nrmse"`` (one lag over the whole
     free run) or ``"nrmse_windowed"`` (a lag per window of 3 target cycles). ``distance``:
@@ -357,13 +388,7 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
     ``"planar_distance_ratio"`` (the displacement in the ground plane, whatever its heading:
     nothing in the loop steers, so a robot that turns while it keeps its gait still travels).
     """
-    if nrmse not in ("nrmse", "nrmse_windowed"):
-        raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
-    if distance not in ("distance_ratio", "planar_distance_ratio"):
-        raise ValueError(f"distance = {distance!r}; allowed: 'distance_ratio', 'planar_distance_ratio'")
-    return ((m["freq_err_rel"] <= FREQ_TOL_REL) & (m[nrmse] <= NRMSE_MAX)
-            & (m[distance] >= DISTANCE_RATIO_MIN) & (m["phase_err_deg"] <= PHASE_TOL_DEG)
-            & (m["upright_min"] >= UPRIGHT_MIN))
+    return criteria_met(m, nrmse, distance).all(axis=1)
 
 
 def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: bool = True
@@ -383,7 +408,7 @@ def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
     """The trained readouts as plain arrays + JSON, with what is needed to replay them."""
     exp = result.experiment
     extra = {"loop_config": exp.loop.as_dict(), "gait": exp.gait,
-             "gait_file": gaits.load_gait(gaits.gait_path(exp.gait)).to_json(),
+             "gait_file": gaits.load_gait(gait_file(exp.gait)).to_json(),
              "learning_s": exp.open_loop_s + exp.ramp_s}
     import torch
 
