@@ -26,8 +26,11 @@
 # front/hind, three phase offsets) for walking, and a subset with left and right legs in phase
 # for bounding; the frequency stays at 1.44 Hz; the fitness is the distance travelled.
 # This notebook illustrates the CPG, runs the searches on our MuJoCo Tigrillo over several
-# seeds, and writes the found gaits to `data/gaits/walking.json` and `bounding.json`, the
-# targets of every learning notebook.
+# seeds (for walking also a search judged under hip-command noise), chooses the walk by how
+# well the closed loop learns it, and writes the found gaits to `data/gaits/walking.json` and
+# `bounding.json`, the targets of every learning notebook. Every walking candidate is kept in
+# `data/results/gait_candidates/` (a path to one of them is a valid
+# `GaitExperiment(gait=...)`).
 #
 # **Choices and paper/code disagreements** (also in `tigrillo_lib/cpg.py`, `gaits.py`):
 #
@@ -67,12 +70,23 @@
 #   options default. Its normal draws come from a seeded `numpy.random.Generator` (pycma's
 #   `randn` option), so pycma never reseeds the global `np.random`; checkpoints every
 #   generation (`data/results/checkpoints/`) make an interrupted search resume exactly.
+# - *Walking searched twice* (ours): the plain search above, and one in which every
+#   individual is judged under smooth hip-command noise (RMS 4°, section 4's noise; the
+#   fitness is the mean over 4 fixed draws, 40 generations). The plain search's walks fall
+#   closed loop, because the learned readout's small error tips them over (section 4 and
+#   notebook 05); the noise-aware search finds walks with more margin.
 # - *Which gait is written* (ours): each seed's best individual is replayed from 8 perturbed
-#   starts (the task's own episode initialisation); the candidate with the highest mean
-#   forward speed among those that never fell (else the highest mean) is written.
+#   starts (the task's own episode initialisation).
+#   - Bounding: the candidate with the highest mean forward speed among those that never fell
+#     (else the highest mean) is written.
+#   - Walking: every candidate (3 plain, 3 noise-aware) is learned closed loop, as notebook 05
+#     does, on reservoir seeds that no later notebook uses (`check_seeds`); the candidate
+#     that meets the most free-run criteria over those seeds is written (section 3).
 # - *Budget*: 3 seeds x 2 gaits x `generations` (20) generations + a 10-generation search with
 #   the paper's fitness, 25 x 20 s rollouts each (about 6 s a generation on 2 idle cores; a
-#   full 60-generation search is timed by `python -m tigrillo_lib.bench gaits`).
+#   full 60-generation search is timed by `python -m tigrillo_lib.bench gaits`); the three
+#   noise-aware walking searches, 40 generations of 25 x 4 rollouts (about 9 min each); and
+#   six closed-loop checks of about a minute each.
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
@@ -86,6 +100,12 @@ paper_fitness_generations = 10
 n_starts = 8                   # perturbed starts for the robustness replay
 noise_sigmas_deg = [0.0, 2.0, 4.0, 6.0, 8.0, 12.0]  # hip-command noise levels (section 4)
 noise_draws = 16               # noise draws per gait and level
+noise_seed = 1                 # their seed (the noise-aware searches use seed 0)
+walk_noise_sigma_deg = 4.0     # the noise-aware walking searches (section 2)
+walk_noise_draws = 4           # draws per individual
+walk_noise_generations = 40
+check_condition = "tuned+lp3"  # the closed-loop check that chooses the walk (section 3)
+check_seeds = [100, 101, 102, 103, 104]  # reservoir seeds no later notebook uses
 
 # %%
 import os
@@ -100,7 +120,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import cache, command_noise, cpg, gaits, io, metrics, paths, plots
+from tigrillo_lib import cache, command_noise, cpg, experiments, gaits, io, metrics, paths, plots
 from tigrillo_lib.body import model_from_variant
 from tigrillo_lib.cpg import CPGParams
 
@@ -111,9 +131,16 @@ GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
 if smoke:
     generations, paper_fitness_generations, n_search_seeds, n_starts = 2, 1, 3, 2
     noise_sigmas_deg, noise_draws = [0.0, 8.0], 2
+    walk_noise_draws, walk_noise_generations, check_seeds = 1, 2, check_seeds[:2]
     ROLLOUT = gaits.RolloutConfig(duration_s=2.0, settle_s=0.5)
+    CHECK = experiments.GaitExperiment(loop=experiments.condition_loop(check_condition, n_populations=30),
+                                       open_loop_s=4.0, ramp_s=4.0, test_s=12.0, disturbances=(),
+                                       sensors_cut_test=False)
 else:
     ROLLOUT = gaits.RolloutConfig()
+    # notebook 05's protocol (40 s + 40 s learning, 30 s free run), the free run only
+    CHECK = experiments.GaitExperiment(loop=experiments.condition_loop(check_condition),
+                                       disturbances=(), sensors_cut_test=False)
 SEEDS = [seed + 1 + k for k in range(n_search_seeds)]  # pycma needs positive seeds
 GAIT_NAMES = ("walking", "bounding")
 t_start = time.perf_counter()
@@ -167,7 +194,8 @@ print(f"max phase error after 3 s: {lock_err:.2e} deg; r(50 ms) / A = "
 #
 # Each search is wrapped in `cache.cached`, keyed by its config and the code version of
 # `gaits` and what it imports (body, CPG; not the reservoir or the loop), so a rerun is
-# instant; an interrupted one resumes from its checkpoint.
+# instant; an interrupted one resumes from its checkpoint. The noise-aware walking searches
+# (`command_noise.search_noisy_gait`) follow the plain ones.
 
 # %%
 def run_search(cfg):
@@ -185,24 +213,49 @@ paper_cfg = gaits.SearchConfig(gait="walking", seed=SEEDS[0], generations=paper_
                                rollout=dataclasses.replace(ROLLOUT, fitness="distance"))
 paper_search = run_search(paper_cfg)
 
+WALK_NOISE = command_noise.CommandNoise(sigma_deg=walk_noise_sigma_deg, draws=walk_noise_draws, seed=0)
+
+
+def run_noisy_search(cfg):
+    t0 = time.perf_counter()
+    res = cache.cached("noisy_gait_search", {"search": cfg, "noise": WALK_NOISE},
+                       lambda: command_noise.search_noisy_gait(cfg, WALK_NOISE), code=("command_noise",))
+    print(f"walking seed {cfg.seed} under {WALK_NOISE.sigma_deg:g} deg noise: best "
+          f"{res.cma.best_fitness:6.2f} m (mean of {WALK_NOISE.draws} draws; search "
+          f"{res.wall_s:6.1f} s, this call {time.perf_counter() - t0:6.1f} s)")
+    return res
+
+
+noisy_searches = {s: run_noisy_search(gaits.SearchConfig(gait="walking", seed=s,
+                                                         generations=walk_noise_generations,
+                                                         rollout=ROLLOUT))
+                  for s in SEEDS}
+# every candidate search, keyed (gait, search, seed); "noise" = the noise-aware walking searches
+all_searches = {**{(g, "plain", s): r for (g, s), r in searches.items()},
+                **{("walking", "noise", s): r for s, r in noisy_searches.items()}}
+
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), sharey=True)
-for ax, g in zip(axes, GAIT_NAMES, strict=True):
-    for k, s in enumerate(SEEDS):
-        log = searches[g, s].log
+fig, axes = plt.subplots(1, 3, figsize=(16, 3.6), sharey=True)
+panels = [(f"{g}: forward displacement per generation", {s: searches[g, s] for s in SEEDS})
+          for g in GAIT_NAMES]
+panels.append((f"walking under {walk_noise_sigma_deg:g}° command noise "
+               f"(mean of {walk_noise_draws} draws)", noisy_searches))
+for ax, (title, runs_by_seed) in zip(axes, panels, strict=True):
+    for k, (s, res) in enumerate(runs_by_seed.items()):
+        log = res.log
         col = f"C{k}"
         ax.plot(log.generation, log.best, color=col, lw=1.5, label=f"seed {s}: best")
         ax.plot(log.generation, log["mean"], color=col, lw=1, ls="--", label=f"seed {s}: mean ± std")
         ax.fill_between(log.generation, log["mean"] - log["std"], log["mean"] + log["std"],
                         color=col, alpha=0.12)
-    ax.set(title=f"{g}: forward displacement per generation", xlabel="generation",
+    ax.set(title=title, xlabel="generation",
            ylabel=f"fitness (m in {ROLLOUT.duration_s - ROLLOUT.settle_s:g} s)")
     ax.legend(fontsize=7, ncol=2)
 _ = plots.savefig(fig, FIG / "02_gait_search_fitness.png")
 
-table = pd.DataFrame([{"gait": g, "seed": s, "best_m": r.cma.best_fitness,
+table = pd.DataFrame([{"gait": g, "search": kind, "seed": s, "best_m": r.cma.best_fitness,
                        "last_gen_mean_m": r.log["mean"].iloc[-1], "last_sigma": r.log.sigma.iloc[-1],
-                       "search_wall_s": r.wall_s} for (g, s), r in searches.items()])
+                       "search_wall_s": r.wall_s} for (g, kind, s), r in all_searches.items()])
 table
 
 # %% [markdown]
@@ -231,34 +284,118 @@ print(f"paper fitness, last generation: {paper_backwards:.0%} of individuals mov
 # %% [markdown]
 # ## 3 · The found gaits
 #
-# Each seed's best individual is replayed from `n_starts` perturbed starts; the written gait is
-# the candidate with the best mean forward speed that never fell (see the choices above).
+# Each candidate (each search's best individual) is replayed from `n_starts` perturbed starts
+# and once from home, all without noise. The bound written is the candidate with the best
+# mean forward speed that never fell (see the choices above).
 
 # %%
 STARTS = gaits.perturbed_starts(n_starts, seed=seed + 1)
 speed_s = ROLLOUT.duration_s - ROLLOUT.settle_s
-chosen, candidates = {}, []
-for g in GAIT_NAMES:
-    rows = []
-    for s in SEEDS:
-        best = searches[g, s].best
-        rb = gaits.robustness(best, STARTS, rollout=ROLLOUT)
-        rows.append({"gait": g, "seed": s, "search_fitness_m": searches[g, s].cma.best_fitness,
-                     "home_start_dx_m": searches[g, s].best_evaluation["dx_m"],
-                     "starts_mean_speed_m_per_s": float(rb["dx_m"].mean() / speed_s),
-                     "starts_min_speed_m_per_s": float(rb["dx_m"].min() / speed_s),
-                     "starts_fell": int(rb["fell"].sum())})
-    df = pd.DataFrame(rows)
-    ok = df[df.starts_fell == 0]
-    pick = (ok if len(ok) else df).sort_values("starts_mean_speed_m_per_s").iloc[-1]
-    chosen[g] = (int(pick.seed), searches[g, int(pick.seed)])
-    candidates.append(df.assign(chosen=df.seed == pick.seed))
-candidates = pd.concat(candidates, ignore_index=True)
+rows = []
+for (g, kind, s), res in all_searches.items():
+    rb = gaits.robustness(res.best, STARTS, rollout=ROLLOUT)
+    rows.append({"gait": g, "search": kind, "seed": s, "search_fitness_m": res.cma.best_fitness,
+                 "home_start_dx_m": gaits.play(res.best, rollout=ROLLOUT).score["dx_m"],
+                 "starts_mean_speed_m_per_s": float(rb["dx_m"].mean() / speed_s),
+                 "starts_min_speed_m_per_s": float(rb["dx_m"].min() / speed_s),
+                 "starts_fell": int(rb["fell"].sum())})
+candidates = pd.DataFrame(rows)
+bound = candidates[candidates.gait == "bounding"]
+ok = bound[bound.starts_fell == 0]
+pick = (ok if len(ok) else bound).sort_values("starts_mean_speed_m_per_s").iloc[-1]
+chosen = {"bounding": ("plain", int(pick.seed))}  # the walk: after the closed-loop check
 candidates
+
+# %% [markdown]
+# **The walk: a closed-loop check.** A walk that the body carries open loop can still fall
+# under the learned readout's error (section 4, notebook 05). So each walking candidate is
+# learned closed loop here, as notebook 05 learns the written gaits: condition
+# `check_condition`, 40 s open loop + 40 s ramp, then a 30 s free run, for the reservoir seeds
+# `check_seeds`, which no later notebook uses (05-08 use seeds from 0). Each free run is
+# judged by #5's five criteria (`experiments.criteria_met`): frequency within 5 %, NRMSE at
+# most 0.35, distance at least 60 % of the open-loop CPG's, phase relations within 20°,
+# upright. NRMSE and distance are read as notebook 05 reads them beside the stated ones: the
+# lag found per window of 3 cycles, and the planar displacement. The candidate with the most
+# free runs that meet all five is written; ties go to the most criteria met, then the lowest
+# median NRMSE.
+
+# %%
+CAND_DIR = RES / "gait_candidates"
+
+
+def candidate_gait(g, kind, s, name):
+    """The candidate as a gait file's contents; a noise-aware search records its noise."""
+    gait = gaits.gait_from_search(all_searches[g, kind, s], name=name)
+    extra = {"search_kind": kind}
+    if kind == "noise":
+        extra["command_noise"] = dataclasses.asdict(WALK_NOISE)
+    return dataclasses.replace(gait, evaluation={**gait.evaluation, **extra})
+
+
+CRITERIA = ["frequency", "nrmse", "distance", "phase", "upright"]
+check_rows, check_runs = [], []
+t0 = time.perf_counter()
+for (g, kind, s) in all_searches:
+    if g != "walking":
+        continue
+    name = f"walking-{kind}-seed{s}"
+    path = gaits.save_gait(CAND_DIR / f"{name}.json", candidate_gait(g, kind, s, name))
+    out = experiments.cached_train_and_test(dataclasses.replace(CHECK, gait=str(path)), check_seeds,
+                                            progress=False)
+    free = out.metrics[out.metrics.test == "free_run"] if len(out.metrics) else pd.DataFrame()
+    if len(free):
+        met = experiments.criteria_met(free, nrmse="nrmse_windowed", distance="planar_distance_ratio")
+    else:  # learning diverged for every seed: nothing met
+        met = pd.DataFrame(False, index=range(len(check_seeds)), columns=CRITERIA)
+    check_rows.append({"gait": g, "search": kind, "seed": s, "runs": len(check_seeds),
+                       "pass": int(met.all(axis=1).sum()), "criteria_met": int(met.to_numpy().sum()),
+                       **{f"{c}_ok": int(met[c].sum()) for c in CRITERIA},
+                       "pass_stated": int(experiments.passes(free).sum()) if len(free) else 0,
+                       "nrmse_windowed_median": float(free.nrmse_windowed.median()) if len(free) else np.nan,
+                       "planar_ratio_median": (float(free.planar_distance_ratio.median())
+                                               if len(free) else np.nan)})
+    if len(free):
+        check_runs.append(free.assign(search=kind, search_seed=s, gait="walking"))
+walk_check = pd.DataFrame(check_rows)
+check_runs = pd.concat(check_runs, ignore_index=True) if check_runs else pd.DataFrame()
+best = walk_check.sort_values(["pass", "criteria_met", "nrmse_windowed_median"],
+                              ascending=[False, False, True]).iloc[0]
+chosen["walking"] = (best.search, int(best.seed))
+print(f"{len(walk_check)} walking candidates x {len(check_seeds)} seeds, closed loop "
+      f"({check_condition}), in {time.perf_counter() - t0:.0f} s; written: the "
+      f"{best.search} search's seed {int(best.seed)}")
+walk_check
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
+labels = [f"{r.search} {r.seed}" for r in walk_check.itertuples()]
+for i, r in enumerate(walk_check.itertuples()):
+    d = (check_runs[(check_runs.search == r.search) & (check_runs.search_seed == r.seed)]
+         if len(check_runs) else pd.DataFrame())
+    if not len(d):
+        continue
+    up = d.upright_min >= experiments.UPRIGHT_MIN
+    jit = np.linspace(-0.15, 0.15, len(d))
+    for ax, col in zip(axes, ("nrmse_windowed", "planar_distance_ratio"), strict=True):
+        ax.scatter(i + jit[up.to_numpy()], d[col][up], color="tab:green", s=22,
+                   label="upright" if i == 0 else None)
+        ax.scatter(i + jit[~up.to_numpy()], d[col][~up], color="tab:red", marker="x", s=26,
+                   label="fell" if i == 0 else None)
+axes[0].axhline(experiments.NRMSE_MAX, color="k", lw=0.7, ls=":")
+axes[1].axhline(experiments.DISTANCE_RATIO_MIN, color="k", lw=0.7, ls=":")
+for ax, yl in zip(axes, ("free-run NRMSE (windowed lag)", "planar distance / open-loop CPG's"),
+                  strict=True):
+    ax.set_xticks(range(len(labels)), labels)
+    ax.set(xlabel="walking candidate (search, seed)", ylabel=yl)
+axes[0].set_title(f"closed-loop check ({check_condition}, seeds {check_seeds[0]}-{check_seeds[-1]})")
+axes[1].set_title(f"written: {chosen['walking'][0]} search, seed {chosen['walking'][1]}")
+axes[0].legend(fontsize=8)
+_ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 
 # %%
 runs, summary = {}, {}
-for g, (s, res) in chosen.items():
+for g, (kind, s) in chosen.items():
+    res = all_searches[g, kind, s]
     run = gaits.play(res.best, rollout=ROLLOUT)
     runs[g] = run
     settle = int(ROLLOUT.settle_s * 1000)
@@ -267,9 +404,10 @@ for g, (s, res) in chosen.items():
     rel_meas = metrics.gait_phase_relations(hips50, fs=50.0)
     rel_targ = metrics.gait_phase_relations(targ50, fs=50.0)
     sc = run.score
-    row = candidates[(candidates.gait == g) & (candidates.seed == s)].iloc[0]
+    row = candidates[(candidates.gait == g) & (candidates.search == kind)
+                     & (candidates.seed == s)].iloc[0]
     summary[g] = {
-        "seed": s, "params": res.best.as_dict(),
+        "search": kind, "seed": s, "params": res.best.as_dict(),
         "forward_m": sc["dx_m"], "lateral_m": sc["dy_m"], "distance_m": sc["distance_m"],
         "speed_x_m_per_s": sc["dx_m"] / speed_s, "fell": bool(sc["fell"]),
         "upright_min": sc["upright_min"],
@@ -280,16 +418,20 @@ for g, (s, res) in chosen.items():
         "starts_fell": int(row.starts_fell), "n_starts": int(n_starts),
         "meets_speed_target": bool(sc["dx_m"] / speed_s >= 0.1 and not sc["fell"]),
     }
-    gait = gaits.gait_from_search(res, name=g)
-    gait = dataclasses.replace(gait, evaluation={**gait.evaluation, **{
-        k: summary[g][k] for k in ("speed_x_m_per_s", "phase_lag_measured_deg",
-                                   "starts_mean_speed_m_per_s", "starts_min_speed_m_per_s",
-                                   "starts_fell", "n_starts")}})
+    gait = candidate_gait(g, kind, s, g)
+    extra = {k: summary[g][k] for k in ("speed_x_m_per_s", "phase_lag_measured_deg",
+                                        "starts_mean_speed_m_per_s", "starts_min_speed_m_per_s",
+                                        "starts_fell", "n_starts")}
+    if g == "walking":
+        extra["closed_loop_check"] = {"condition": check_condition, "seeds": list(check_seeds),
+                                      **{k: int(best[k]) for k in ("pass", "criteria_met", "runs")}}
+    gait = dataclasses.replace(gait, evaluation={**gait.evaluation, **extra})
     path = gaits.save_gait(GAITS_OUT / f"{g}.json", gait)
-    print(f"{g}: seed {s}, {sc['dx_m']:.2f} m forward, {sc['dy_m']:+.2f} m lateral in {speed_s:g} s "
-          f"({sc['dx_m'] / speed_s:.3f} m/s), fell={bool(sc['fell'])}, upright_min={sc['upright_min']:.2f}; "
+    print(f"{g}: {kind} search seed {s}, {sc['dx_m']:.2f} m forward, {sc['dy_m']:+.2f} m lateral "
+          f"in {speed_s:g} s ({sc['dx_m'] / speed_s:.3f} m/s), fell={bool(sc['fell'])}, "
+          f"upright_min={sc['upright_min']:.2f}; "
           f"measured lags {({k: round(v) for k, v in rel_meas.items()})} -> {path}")
-pd.DataFrame(summary).T[["seed", "forward_m", "lateral_m", "speed_x_m_per_s", "fell",
+pd.DataFrame(summary).T[["search", "seed", "forward_m", "lateral_m", "speed_x_m_per_s", "fell",
                          "upright_min", "starts_mean_speed_m_per_s", "starts_fell"]]
 
 # %% [markdown]
@@ -307,7 +449,8 @@ for ax, g in zip(axes, GAIT_NAMES, strict=True):
         ax.plot(run.t_s[sl], run.hip_targets_deg[sl, i], color=col, lw=1.4, label=leg)
         ax.plot(run.t_s[sl], run.hip_angles_deg[sl, i], color=col, lw=0.9, ls="--")
     lag = summary[g]["phase_lag_measured_deg"]["FL-FR"]
-    ax.set(title=f"{g} (seed {chosen[g][0]}): FL-FR lag {lag:.0f}°", xlabel="time (s)",
+    ax.set(title=f"{g} ({chosen[g][0]} search, seed {chosen[g][1]}): FL-FR lag {lag:.0f}°",
+           xlabel="time (s)",
            ylabel="hip angle (deg, + = foot forward)")
     ax.legend(fontsize=7, ncol=4)
 _ = plots.savefig(fig, FIG / "02_gait_search_hips.png")
@@ -356,39 +499,41 @@ _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
 # candidate (each seed's best, both gaits) is played open loop with noise added to its hip
 # targets (`tigrillo_lib.command_noise`): Gaussian, RMS $\sigma$, a one-pole low-pass at 3 Hz
 # on the 50 Hz loop steps, independent per leg, `noise_draws` fixed draws per level (the same
-# draws for every gait). A draw *falls* when the torso tilts past 60° at any time, as in the
-# search. This is a measurement beside the paper (whose fitness is the distance alone); the
-# written gaits are still the ones chosen above.
+# draws for every gait, from seed `noise_seed`; the noise-aware searches were judged on draws
+# from seed 0, so for them these draws are held out). A draw *falls* when the torso tilts past
+# 60° at any time, as in the search. This is a measurement beside the paper (whose fitness is
+# the distance alone).
 
 # %%
 NOISE_ROLLOUT = ROLLOUT
-cand_params = {(g, s): searches[g, s].best for g in GAIT_NAMES for s in SEEDS}
-frag_cfg = {"params": {f"{g} {s}": p.as_dict() for (g, s), p in cand_params.items()},
-            "sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws, "seed": 0,
+cand_params = {k: r.best for k, r in all_searches.items()}
+frag_cfg = {"params": {" ".join(map(str, k)): p.as_dict() for k, p in cand_params.items()},
+            "sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws, "seed": noise_seed,
             "cutoff_hz": 3.0, "rollout": dataclasses.asdict(NOISE_ROLLOUT)}
 t0 = time.perf_counter()
 frag_rows = cache.cached("gait_fragility", frag_cfg, lambda: command_noise.fragility(
-    list(cand_params.values()), noise_sigmas_deg, draws=noise_draws, seed=0, cutoff_hz=3.0,
+    list(cand_params.values()), noise_sigmas_deg, draws=noise_draws, seed=noise_seed, cutoff_hz=3.0,
     rollout=NOISE_ROLLOUT), code=("command_noise",))
 keys = list(cand_params)
-fragility = pd.DataFrame([{"gait": keys[r["gait_index"]][0], "seed": keys[r["gait_index"]][1],
-                           "chosen": chosen[keys[r["gait_index"]][0]][0] == keys[r["gait_index"]][1],
+fragility = pd.DataFrame([{"gait": keys[r["gait_index"]][0], "search": keys[r["gait_index"]][1],
+                           "seed": keys[r["gait_index"]][2],
+                           "chosen": chosen[keys[r["gait_index"]][0]] == keys[r["gait_index"]][1:],
                            **{k: v for k, v in r.items() if k != "gait_index"}} for r in frag_rows])
 print(f"{len(cand_params)} gaits x {len(noise_sigmas_deg)} levels x {noise_draws} draws "
       f"in {time.perf_counter() - t0:.1f} s")
-fragility.pivot_table(index=["gait", "seed", "chosen"], columns="sigma_deg",
+fragility.pivot_table(index=["gait", "search", "seed", "chosen"], columns="sigma_deg",
                       values="fell_fraction").round(2)
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-for g, cmap in zip(GAIT_NAMES, ("Greens", "Purples"), strict=True):
-    for k, s in enumerate(SEEDS):
-        d = fragility[(fragility.gait == g) & (fragility.seed == s)]
-        col = plt.get_cmap(cmap)(0.45 + 0.5 * k / max(1, len(SEEDS) - 1))
-        lw = 2.6 if d.chosen.iloc[0] else 1.0
-        lab = f"{g} seed {s}" + (" (written)" if d.chosen.iloc[0] else "")
-        axes[0].plot(d.sigma_deg, d.fell_fraction, "o-", color=col, lw=lw, label=lab)
-        axes[1].plot(d.sigma_deg, d.forward_m, "o-", color=col, lw=lw, label=lab)
+for (g, kind, s) in cand_params:
+    d = fragility[(fragility.gait == g) & (fragility.search == kind) & (fragility.seed == s)]
+    k = SEEDS.index(s)
+    col = plt.get_cmap("Greens" if g == "walking" else "Purples")(0.45 + 0.5 * k / max(1, len(SEEDS) - 1))
+    style = dict(color=col, lw=2.6 if d.chosen.iloc[0] else 1.0, ls="--" if kind == "noise" else "-",
+                 marker="o", label=f"{g} {kind} {s}" + (" (written)" if d.chosen.iloc[0] else ""))
+    axes[0].plot(d.sigma_deg, d.fell_fraction, **style)
+    axes[1].plot(d.sigma_deg, d.forward_m, **style)
 axes[0].set(xlabel="hip-command noise RMS (deg)", ylabel="fraction of draws that fall",
             title="falls under command noise", ylim=(-0.03, 1.03))
 axes[1].set(xlabel="hip-command noise RMS (deg)",
@@ -405,9 +550,9 @@ def noise_tolerated_deg(d):
     return float(ok.max()) if len(ok) else float("nan")
 
 
-tolerance = {f"{g} seed {s}": noise_tolerated_deg(fragility[(fragility.gait == g)
-                                                            & (fragility.seed == s)])
-             for g in GAIT_NAMES for s in SEEDS}
+tolerance = {f"{g} {kind} seed {s}": noise_tolerated_deg(
+    fragility[(fragility.gait == g) & (fragility.search == kind) & (fragility.seed == s)])
+    for (g, kind, s) in cand_params}
 print("largest noise level with no fall in any draw (deg):", tolerance)
 
 # %% [markdown]
@@ -426,10 +571,20 @@ metrics_out = {
                       "best_dy_m": paper_search.best_evaluation["dy_m"],
                       "last_generation_backwards_fraction": paper_backwards},
     "candidates": candidates.to_dict(orient="records"),
+    "noise_aware_walking": {"sigma_deg": walk_noise_sigma_deg, "draws": walk_noise_draws,
+                            "cutoff_hz": WALK_NOISE.cutoff_hz, "noise_seed": WALK_NOISE.seed,
+                            "generations": walk_noise_generations},
+    "walk_check": {"condition": check_condition, "seeds": list(check_seeds),
+                   "open_loop_s": CHECK.open_loop_s, "ramp_s": CHECK.ramp_s, "test_s": CHECK.test_s,
+                   "reading": {"nrmse": "nrmse_windowed", "distance": "planar_distance_ratio"},
+                   "candidates": walk_check.replace({np.nan: None}).to_dict(orient="records"),
+                   "runs": (check_runs.drop(columns=["gait"]).replace({np.nan: None})
+                            .to_dict(orient="records") if len(check_runs) else [])},
     "command_noise": {"sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws,
-                      "cutoff_hz": 3.0, "seed": 0,
+                      "cutoff_hz": 3.0, "seed": noise_seed,
                       "fragility": fragility.to_dict(orient="records"),
-                      "no_fall_up_to_deg": tolerance},
+                      "no_fall_up_to_deg": {k: (None if np.isnan(v) else v)
+                                            for k, v in tolerance.items()}},
     "gaits": summary,
     "cpg_lock_error_deg_after_3s": float(lock_err),
     "notebook_wall_s": time.perf_counter() - t_start,
