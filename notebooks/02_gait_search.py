@@ -392,6 +392,15 @@ axes[1].set_title(f"written: {chosen['walking'][0]} search, seed {chosen['walkin
 axes[0].legend(fontsize=8)
 _ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 
+# %% [markdown]
+# In the committed run no candidate's free run meets all five criteria for any check seed, so
+# the choice falls to the criteria met. The noise-aware seed 1 walk meets 14 of 25: frequency
+# and phase in 5 of 5 seeds, upright in 4 of 5; its windowed NRMSE is 0.41-0.55 and its
+# planar distance 14-48 % of the open-loop CPG's. The plain search's walks stay upright in
+# 2, 0 and 0 of 5 seeds. The written walk is not the safest open loop: from 2 of the 8
+# perturbed starts it falls without any noise (the table of candidates above). The closed
+# loop starts from home, and its free run from where learning left the robot.
+
 # %%
 runs, summary = {}, {}
 for g, (kind, s) in chosen.items():
@@ -556,9 +565,13 @@ tolerance = {f"{g} {kind} seed {s}": noise_tolerated_deg(
 print("largest noise level with no fall in any draw (deg):", tolerance)
 
 # %% [markdown]
-# Read with notebook 05: the walking gaits fall under a smaller hip-command error than the
-# bounding gaits do. That is where the closed-loop walk fails (it falls while its readout
-# keeps the target's frequency and phase relations), and the bound does not.
+# Read with section 3 and notebook 05. The plain search's walks fall under a smaller
+# hip-command error than the bounds do, and closed loop they fall while their readouts keep
+# the target's frequency and phase relations. The noise-aware searches give walks that stay
+# upright closed loop more often. But this open-loop test ranks the walks only roughly: in
+# the committed run the written walk (noise-aware, seed 1) falls in a quarter of the draws at
+# 4°, yet stays upright closed loop in 4 of 5 check seeds, while noise-aware seed 2, which
+# falls in none of them at 4°, stays upright in 1 of 5. Hence the closed-loop check.
 
 # %%
 metrics_out = {

@@ -156,13 +156,18 @@ for ax, (col, thr, op) in zip(axes, crit, strict=True):
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
-# **Where the walk fails.** In the walking rows the readout often
-# follows the target's frequency and phase relations until the robot goes over
-# (`upright_min` below cos 60° = 0.5), and then collapses. Notebook 02 (section 4,
-# `figures/02_gait_search_command_noise.png`) plays every candidate gait open loop with
-# smooth noise on its hip targets: every walking candidate falls in some draws at 2-4° RMS,
-# while no bounding draw falls up to 6°. A learned readout errs by several degrees, so the
-# walk's small margin, rather than the learning, is the likely limit on this body.
+# **The walk and its margin.** The plain search's walks fell closed loop in every seed and
+# condition, while their readouts followed the target's frequency and phase relations until
+# the robot went over (`upright_min` below cos 60° = 0.5). Played open loop with smooth noise
+# on the hip targets (notebook 02, section 4), those walks fall in 12-100 % of the draws at
+# 4° RMS, the bounds in at most 6 % up to 6°: a learned readout errs by several degrees, so
+# the walk's small margin was the limit. Notebook 02 now also searches walks judged under 4° of
+# noise and writes the walking candidate that a closed-loop check learns best (on reservoir
+# seeds 100-104, not the seeds here). In the committed run, with `tuned+lp3`, that walk
+# keeps its frequency (within 2.3 %) and phase relations (within 7°) in 5 of 5 seeds and
+# stays upright in 4 of 5 (the fifth tilts briefly to 62°). What it misses: the windowed NRMSE
+# is 0.37-0.47 (criterion 0.35), and it covers 16-74 % of the open-loop CPG's planar distance
+# (criterion 60 %): the learned walk is slower than its target played open loop.
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s

@@ -162,12 +162,15 @@ viab = pd.concat([pd.DataFrame(cache.cached(
 
 
 def viable_factors(d, n_levels=5):
-    """``n_levels`` even factors over the contiguous span around 1.0 in which no start falls."""
+    """``n_levels`` even factors over the contiguous span around 1.0 in which no start falls;
+    None when some start falls at the gait's own frequency (there is no such span)."""
     d = d.sort_values("factor").reset_index(drop=True)
     ok = (d["starts_fell"] == 0).to_numpy()
     i0 = int(np.argmin(np.abs(d["factor"].to_numpy() - 1.0)))
     if not ok[i0]:
-        raise ValueError(f"{d['gait'].iloc[0]} falls open loop at its own frequency")
+        print(f"{d['gait'].iloc[0]}: {d['starts_fell'][i0]} of {d['n_starts'][i0]} starts fall "
+              "open loop at its own frequency, so it has no viable range")
+        return None
     lo = hi = i0
     while lo > 0 and ok[lo - 1]:
         lo -= 1
@@ -179,12 +182,17 @@ def viable_factors(d, n_levels=5):
 ranges = {g: {"full": [float(k) for k in frequency_factors],
               "viable": viable_factors(viab[viab.gait == g])} for g in viab.gait.unique()}
 print("training factors of 1.44 Hz per gait and range:", ranges)
+for _, g, rng in conditions:
+    if ranges[g][rng] is None:
+        raise ValueError(f"conditions: [{g!r}, {rng!r}]: {g} has no viable range (it falls open "
+                         "loop at its own frequency); allowed ranges for it: 'full'")
 fig, ax = plt.subplots(1, 2, figsize=(11, 3.2))
 for g, d in viab.groupby("gait"):
     line, = ax[0].plot(d.frequency_hz, d.starts_fell / d.n_starts, "o-", label=g)
     ax[1].plot(d.frequency_hz, d.forward_m_mean, "o-", color=line.get_color(), label=g)
     v = ranges[g]["viable"]
-    ax[0].axvspan(1.44 * v[0], 1.44 * v[-1], alpha=0.08, color=line.get_color())
+    if v is not None:
+        ax[0].axvspan(1.44 * v[0], 1.44 * v[-1], alpha=0.08, color=line.get_color())
 ax[0].set(xlabel="CPG frequency (Hz)", ylabel="fraction of starts that fall",
           title="open loop: falls (shaded: the viable range)")
 ax[1].set(xlabel="CPG frequency (Hz)",
