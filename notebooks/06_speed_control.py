@@ -24,9 +24,10 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Six runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
-#   "the same gait" without naming it. Walking is run with both reservoirs over the full span.
-#   Bounding, the gait that notebook 05 learns best, is run with the tuned reservoir, without
+# - **Seven runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
+#   "the same gait" without naming it. Walking is run with both reservoirs, and with the
+#   tuned one with the monitor low-pass (below), over the full span (the written walk has
+#   no viable span, see Levels). Bounding is run with the tuned reservoir, without
 #   and with the monitor low-pass of notebook 05 (`tuned+lp3`: the monitor state low-passed
 #   at 3 Hz before the readout, `control.control_loop("tuned+lp3", ...)`), each over the full
 #   span and over the span the bound can be played at (see Levels).
@@ -53,7 +54,9 @@
 #   over 0.70-1.30 × 1.44 Hz in steps of 0.05; the `viable` range is the contiguous part
 #   around 1.0 in which no start falls, with the 5 levels spread evenly over it. The bound
 #   falls open loop above about 1.6 Hz, so its `viable` runs train a narrower span than
-#   `full`; both are run.
+#   `full`; both are run. The written walk (notebook 02) falls from 2 of the 8 starts at
+#   1.44 Hz itself (and from none at 1.01-1.37 Hz), so it has no viable span; its runs use the
+#   full one.
 # - **Training.** A rising staircase, 10 s per level, repeated: 4 sweeps of 50 s = 200 s
 #   (paper's total). Split: 100 s open loop (F = 0, RLS on) then 100 s of mixing (F 0 → 0.95,
 #   RLS on), so every level is seen twice open loop and twice while mixing (one rising
@@ -82,6 +85,7 @@ n_seeds = 3
 # (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait, frequency
 # range "full" | "viable"), each run
 conditions = [["spec", "walking", "full"], ["tuned", "walking", "full"],
+              ["tuned+lp3", "walking", "full"],
               ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
               ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]]
 frequency_factors = [0.7, 0.85, 1.0, 1.15, 1.3]  # range "full": x 1.44 Hz at control 0..4
@@ -272,7 +276,8 @@ for name, res in runs.items():
 
 # %%
 if len(lv):
-    fig, ax = plt.subplots(len(runs), 2, figsize=(10, 3.4 * len(runs)), squeeze=False)
+    fig, ax = plt.subplots(len(runs), 2, figsize=(10, 3.4 * len(runs)), squeeze=False,
+                           layout="constrained")
     for i, (name, res) in enumerate(runs.items()):
         exp, d_all, s_all = res.experiment, res.levels, res.summary
         if d_all.empty:
@@ -282,16 +287,18 @@ if len(lv):
         for s in seeds:
             d = d_all[d_all["seed"] == s]
             row = s_all[s_all["seed"] == s].iloc[0]
-            for j, (col, name) in enumerate((("freq_readout_hz", "freq"), ("speed_mps", "speed"))):
+            for j, (col, fit) in enumerate((("freq_readout_hz", "freq"), ("speed_mps", "speed"))):
                 for trained, mk in ((True, "o"), (False, "^")):
                     dd = d[d["trained"] == trained]
                     ax[i, j].scatter(dd["control"], dd[col], marker=mk, s=22,
                                      label=f"seed {s} {'trained' if trained else 'unseen'}")
-                if np.isfinite(row.get(f"{name}_slope", np.nan)):
-                    ax[i, j].plot(xs, row[f"{name}_slope"] * xs + row[f"{name}_intercept"],
-                                  lw=0.8, ls="--", label=f"seed {s} fit R²={row[f'{name}_r2']:.2f}")
-        ax[i, 0].set_ylabel(f"{name}: produced frequency (Hz)", fontsize=8)
-        ax[i, 1].set_ylabel(f"{name}: forward speed (m/s)", fontsize=8)
+                if np.isfinite(row.get(f"{fit}_slope", np.nan)):
+                    ax[i, j].plot(xs, row[f"{fit}_slope"] * xs + row[f"{fit}_intercept"],
+                                  lw=0.8, ls="--", label=f"seed {s} fit R²={row[f'{fit}_r2']:.2f}")
+        ax[i, 0].set_ylabel("produced frequency (Hz)", fontsize=8)
+        ax[i, 1].set_ylabel("forward speed (m/s)", fontsize=8)
+        for a in ax[i]:
+            a.set_title(name, fontsize=9)
         dc = exp.loop.reservoir.control_dc_pA_per_unit
         for a in ax[i]:
             a.set_xlabel(f"control value (units of {dc:g} pA)")
