@@ -313,7 +313,7 @@ candidates
 # `check_condition`, 40 s open loop + 40 s ramp, then a 30 s free run, for the reservoir seeds
 # `check_seeds`, which no later notebook uses (05-08 use seeds from 0). Each free run is
 # judged by #5's five criteria (`experiments.criteria_met`): frequency within 5 %, NRMSE at
-# most 0.35, distance at least 60 % of the open-loop CPG's, phase relations within 20°,
+# most 0.35, distance at least 60 % of the open-loop CPG's, phase relations within 30°,
 # upright. NRMSE and distance are read as notebook 05 reads them beside the stated ones: the
 # lag found per window of 3 cycles, and the planar displacement. The candidate with the most
 # free runs that meet all five is written; ties go to the most criteria met, then the lowest
@@ -377,10 +377,10 @@ for i, r in enumerate(walk_check.itertuples()):
     up = d.upright_min >= experiments.UPRIGHT_MIN
     jit = np.linspace(-0.15, 0.15, len(d))
     for ax, col in zip(axes, ("nrmse_windowed", "planar_distance_ratio"), strict=True):
-        ax.scatter(i + jit[up.to_numpy()], d[col][up], color="tab:green", s=22,
-                   label="upright" if i == 0 else None)
-        ax.scatter(i + jit[~up.to_numpy()], d[col][~up], color="tab:red", marker="x", s=26,
-                   label="fell" if i == 0 else None)
+        ax.scatter(i + jit[up.to_numpy()], d[col][up], color="tab:green", s=22)
+        ax.scatter(i + jit[~up.to_numpy()], d[col][~up], color="tab:red", marker="x", s=26)
+axes[0].scatter([], [], color="tab:green", s=22, label="upright")
+axes[0].scatter([], [], color="tab:red", marker="x", s=26, label="fell (tilted past 60°)")
 axes[0].axhline(experiments.NRMSE_MAX, color="k", lw=0.7, ls=":")
 axes[1].axhline(experiments.DISTANCE_RATIO_MIN, color="k", lw=0.7, ls=":")
 for ax, yl in zip(axes, ("free-run NRMSE (windowed lag)", "planar distance / open-loop CPG's"),
