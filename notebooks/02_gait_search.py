@@ -291,11 +291,12 @@ print(f"paper fitness, last generation: {paper_backwards:.0%} of individuals mov
 # %%
 STARTS = gaits.perturbed_starts(n_starts, seed=seed + 1)
 speed_s = ROLLOUT.duration_s - ROLLOUT.settle_s
-rows = []
+rows, home_runs = [], {}  # home_runs: each candidate played from home, kept for section 3's plots
 for (g, kind, s), res in all_searches.items():
     rb = gaits.robustness(res.best, STARTS, rollout=ROLLOUT)
+    home_runs[g, kind, s] = gaits.play(res.best, rollout=ROLLOUT)
     rows.append({"gait": g, "search": kind, "seed": s, "search_fitness_m": res.cma.best_fitness,
-                 "home_start_dx_m": gaits.play(res.best, rollout=ROLLOUT).score["dx_m"],
+                 "home_start_dx_m": home_runs[g, kind, s].score["dx_m"],
                  "starts_mean_speed_m_per_s": float(rb["dx_m"].mean() / speed_s),
                  "starts_min_speed_m_per_s": float(rb["dx_m"].min() / speed_s),
                  "starts_fell": int(rb["fell"].sum())})
@@ -332,7 +333,9 @@ def candidate_gait(g, kind, s, name):
     return dataclasses.replace(gait, evaluation={**gait.evaluation, **extra})
 
 
-CRITERIA = ["frequency", "nrmse", "distance", "phase", "upright"]
+# what experiments.criteria_met and the summary below read of a free run
+FREE_RUN_COLS = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
+                 "planar_distance_ratio", "phase_err_deg", "upright_min"]
 check_rows, check_runs = [], []
 t0 = time.perf_counter()
 for (g, kind, s) in all_searches:
@@ -343,21 +346,18 @@ for (g, kind, s) in all_searches:
     out = experiments.cached_train_and_test(dataclasses.replace(CHECK, gait=str(path)), check_seeds,
                                             progress=False)
     free = out.metrics[out.metrics.test == "free_run"] if len(out.metrics) else pd.DataFrame()
-    if len(free):
-        met = experiments.criteria_met(free, nrmse="nrmse_windowed", distance="planar_distance_ratio")
-    else:  # learning diverged for every seed: nothing met
-        met = pd.DataFrame(False, index=range(len(check_seeds)), columns=CRITERIA)
+    if not len(free):  # learning diverged for every seed: a row of NaN per seed, nothing met
+        free = pd.DataFrame(np.nan, index=range(len(check_seeds)), columns=FREE_RUN_COLS)
+    met = experiments.criteria_met(free, nrmse="nrmse_windowed", distance="planar_distance_ratio")
     check_rows.append({"gait": g, "search": kind, "seed": s, "runs": len(check_seeds),
                        "pass": int(met.all(axis=1).sum()), "criteria_met": int(met.to_numpy().sum()),
-                       **{f"{c}_ok": int(met[c].sum()) for c in CRITERIA},
-                       "pass_stated": int(experiments.passes(free).sum()) if len(free) else 0,
-                       "nrmse_windowed_median": float(free.nrmse_windowed.median()) if len(free) else np.nan,
-                       "planar_ratio_median": (float(free.planar_distance_ratio.median())
-                                               if len(free) else np.nan)})
-    if len(free):
-        check_runs.append(free.assign(search=kind, search_seed=s, gait="walking"))
+                       **{f"{c}_ok": int(met[c].sum()) for c in met.columns},
+                       "pass_stated": int(experiments.passes(free).sum()),
+                       "nrmse_windowed_median": float(free.nrmse_windowed.median()),
+                       "planar_ratio_median": float(free.planar_distance_ratio.median())})
+    check_runs.append(free.assign(search=kind, search_seed=s, gait="walking"))
 walk_check = pd.DataFrame(check_rows)
-check_runs = pd.concat(check_runs, ignore_index=True) if check_runs else pd.DataFrame()
+check_runs = pd.concat(check_runs, ignore_index=True)
 best = walk_check.sort_values(["pass", "criteria_met", "nrmse_windowed_median"],
                               ascending=[False, False, True]).iloc[0]
 chosen["walking"] = (best.search, int(best.seed))
@@ -370,10 +370,7 @@ walk_check
 fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
 labels = [f"{r.search} {r.seed}" for r in walk_check.itertuples()]
 for i, r in enumerate(walk_check.itertuples()):
-    d = (check_runs[(check_runs.search == r.search) & (check_runs.search_seed == r.seed)]
-         if len(check_runs) else pd.DataFrame())
-    if not len(d):
-        continue
+    d = check_runs[(check_runs.search == r.search) & (check_runs.search_seed == r.seed)]
     up = d.upright_min >= experiments.UPRIGHT_MIN
     jit = np.linspace(-0.15, 0.15, len(d))
     for ax, col in zip(axes, ("nrmse_windowed", "planar_distance_ratio"), strict=True):
@@ -405,8 +402,7 @@ _ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 runs, summary = {}, {}
 for g, (kind, s) in chosen.items():
     res = all_searches[g, kind, s]
-    run = gaits.play(res.best, rollout=ROLLOUT)
-    runs[g] = run
+    runs[g] = run = home_runs[g, kind, s]
     settle = int(ROLLOUT.settle_s * 1000)
     hips50 = run.hip_angles_deg[settle::20]
     targ50 = run.hip_targets_deg[settle::20]
@@ -591,8 +587,8 @@ metrics_out = {
                    "open_loop_s": CHECK.open_loop_s, "ramp_s": CHECK.ramp_s, "test_s": CHECK.test_s,
                    "reading": {"nrmse": "nrmse_windowed", "distance": "planar_distance_ratio"},
                    "candidates": walk_check.replace({np.nan: None}).to_dict(orient="records"),
-                   "runs": (check_runs.drop(columns=["gait"]).replace({np.nan: None})
-                            .to_dict(orient="records") if len(check_runs) else [])},
+                   "runs": check_runs.drop(columns=["gait"]).replace({np.nan: None})
+                            .to_dict(orient="records")},
     "command_noise": {"sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws,
                       "cutoff_hz": 3.0, "seed": noise_seed,
                       "fragility": fragility.to_dict(orient="records"),

@@ -297,10 +297,9 @@ if len(lv):
                                   lw=0.8, ls="--", label=f"seed {s} fit R²={row[f'{fit}_r2']:.2f}")
         ax[i, 0].set_ylabel("produced frequency (Hz)", fontsize=8)
         ax[i, 1].set_ylabel("forward speed (m/s)", fontsize=8)
-        for a in ax[i]:
-            a.set_title(name, fontsize=9)
         dc = exp.loop.reservoir.control_dc_pA_per_unit
         for a in ax[i]:
+            a.set_title(name, fontsize=9)
             a.set_xlabel(f"control value (units of {dc:g} pA)")
             a.legend(fontsize=6)
     plots.savefig(fig, FIG / "06_speed_control_curves.png")
