@@ -42,7 +42,7 @@ def test_protocol_runs_every_test_for_every_seed(result):
     assert sorted(m["test"].unique()) == ["flip", "free_run", "push", "sensors_cut"]
     assert len(m) == 8 and sorted(m["seed"].unique()) == [0, 1]
     for col in ("freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
-                "planar_distance_ratio", "upright_min"):
+                "planar_distance_ratio", "path_distance_ratio", "upright_min"):
         assert col in m
     # every row says how its own learner ended: diverged ones when, the others not
     div = m["status"] == "diverged"
@@ -53,6 +53,15 @@ def test_protocol_runs_every_test_for_every_seed(result):
     ok = m["planar_distance_m"].notna()
     assert ok.any() and (m.loc[ok, "planar_distance_m"] >= m.loc[ok, "distance_m"].abs() - 1e-12).all()
     assert (m["open_loop_planar_distance_m"] >= m["open_loop_distance_m"].abs()).all()
+    # each reading's ratio is against the same reading of the open-loop CPG
+    for k in ("distance", "planar_distance", "path_distance"):
+        np.testing.assert_allclose(m[f"{k}_ratio"], m[f"{k}_m"] / m[f"open_loop_{k}_m"])
+    assert (m.loc[ok, "path_distance_m"] >= 0).all()
+    # the reference is measured over the free run's span: the test after its transient
+    ol = result.open_loop
+    span = ol[ol["time_s"] >= ol["time_s"].iloc[0] + experiments.TRANSIENT_S]
+    assert m["open_loop_distance_m"].iloc[0] == pytest.approx(
+        span["torso_x_m"].iloc[-1] - span["torso_x_m"].iloc[0])
     assert set(result.status) == {"learning", "free_run", "push", "flip", "sensors_cut"}
     assert len(result.learning) == 2 * 200 and len(result.test) == 2 * 500
     # the tests branch from one point: the free run and the pushed run start identically
@@ -139,13 +148,17 @@ def test_passes_judges_the_chosen_nrmse():
                        "planar_distance_ratio": 0.7},
                       {**row, "nrmse": 0.3, "nrmse_windowed": 0.3, "distance_ratio": 0.01,
                        "planar_distance_ratio": 0.75}])  # turned 90 degrees, still bounding
+    m["path_distance_ratio"] = [0.7, 0.2, 0.9]
     assert experiments.passes(m).tolist() == [False, True, False]
     assert experiments.passes(m, nrmse="nrmse_windowed").tolist() == [True, False, False]
     assert experiments.passes(m, nrmse="nrmse_windowed",
                               distance="planar_distance_ratio").tolist() == [True, False, True]
     with pytest.raises(ValueError, match="nrmse = 'x'"):
         experiments.passes(m, nrmse="x")
-    with pytest.raises(ValueError, match="distance = 'y'"):
+    assert experiments.passes(m, nrmse="nrmse_windowed",
+                              distance="path_distance_ratio").tolist() == [True, False, True]
+    assert experiments.passes(m, distance="path_distance_ratio").tolist() == [False, False, True]
+    with pytest.raises(ValueError, match="distance = 'y'.*'path_distance_ratio'"):
         experiments.passes(m, distance="y")
     met = experiments.criteria_met(m, nrmse="nrmse_windowed")
     assert list(met.columns) == ["frequency", "nrmse", "distance", "phase", "upright"]

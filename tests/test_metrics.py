@@ -192,6 +192,31 @@ def test_distance_and_ratio():
         M.distance_travelled(np.zeros((1, 3)))
 
 
+def test_path_length_is_stride_averaged():
+    t = np.arange(400) / 50.0
+    k = 35  # samples per cycle
+    sway = 0.05 * np.sin(2 * np.pi * t * 50.0 / k)  # one side-to-side sway per cycle
+    straight = np.column_stack([0.4 * t, sway])
+    n = len(t) // k
+    # a straight walk: the path is its displacement between the first and last cycle means
+    assert M.path_length(straight, k) == pytest.approx(0.4 * (n - 1) * k / 50.0, rel=1e-9)
+    # the sway does not count: without averaging it would add to the length
+    raw = np.hypot(*np.diff(straight, axis=0).T).sum()
+    assert raw > 1.05 * M.path_length(straight, k)
+    # a circle walked once in 50 cycles: 49 of its 50 arcs between cycle means (a cycle's mean
+    # sits a hair inside the circle), while the displacement is ~0
+    a = 2 * np.pi * np.arange(50 * k) / (50 * k)
+    circle = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    assert M.path_length(circle, k) == pytest.approx(2 * np.pi * 49 / 50, rel=0.002)
+    assert M.distance_travelled(circle) < 0.01
+    with pytest.raises(ValueError, match="samples_per_cycle = 0"):
+        M.path_length(straight, 0)
+    with pytest.raises(ValueError, match="two windows"):
+        M.path_length(straight[:50], k)
+    with pytest.raises(ValueError, match="shape"):
+        M.path_length(np.zeros(10), 2)
+
+
 def test_linear_fit():
     c = np.linspace(0, 1, 6)
     fit = M.linear_fit(c, 1.0 + 0.8 * c)

@@ -65,6 +65,8 @@ PHASE_TOL_DEG = 30.0
 UPRIGHT_MIN = math.cos(math.radians(60.0))  # fallen: torso z axis more than 60° from vertical
 #: Windows of the windowed NRMSE (``metrics.windowed_nrmse``), in target cycles.
 NRMSE_WINDOW_CYCLES = 3.0
+#: The start of every free-running test (and of the open-loop reference) left unmeasured.
+TRANSIENT_S = 2.0
 
 
 #: Reservoir settings the notebooks compare (each a documented choice):
@@ -186,8 +188,9 @@ def gait_file(gait: str, where: str = "gait") -> Path:
 
 
 def gait_fingerprint(name: str) -> str:
-    """A hash of what of ``data/gaits/<name>.json`` a learning run uses: the CPG parameters,
-    the CPG config and the body variant (not the search log, timings or versions).
+    """A hash of what of a gait file (``name`` as :func:`gait_file` takes it: a name in
+    ``data/gaits`` or a path) a learning run uses: the CPG parameters, the CPG config and the
+    body variant (not the search log, timings or versions).
 
     Part of every cache key of a run that learns the gait, so a gait file rewritten with
     other parameters (say, notebook 02 rerun from scratch) is never answered from a result
@@ -212,7 +215,7 @@ def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = No
 
 
 def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | None = None,
-                     skip_s: float = 2.0) -> dict[str, float]:
+                     skip_s: float = TRANSIENT_S) -> dict[str, float]:
     """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance. A
     learner masked out of the run (``trace.diverged_at_s``) is measured on its steps before
     that, as a run that stopped is on the steps it has."""
@@ -225,7 +228,7 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     if len(df) < int(5 * FS_HZ):
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
                 "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan,
-                "planar_distance_m": nan, "upright_min": nan}
+                "planar_distance_m": nan, "path_distance_m": nan, "upright_min": nan}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -243,9 +246,16 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
         **{f"phase_{k}_deg": v for k, v in ph_y.items()},
         distance_m=float(x[-1] - x[0]),
         planar_distance_m=metrics.distance_travelled(df[["torso_x_m", "torso_y_m"]].to_numpy()),
+        path_distance_m=metrics.path_length(df[["torso_x_m", "torso_y_m"]].to_numpy(),
+                                            cycle_samples(f_t)),
         upright_min=float(df["torso_upright"].min()),
     )
     return out
+
+
+def cycle_samples(freq_hz: float) -> int:
+    """Loop steps in one cycle at ``freq_hz`` (the window of :func:`metrics.path_length`)."""
+    return max(1, int(round(FS_HZ / freq_hz)))
 
 
 def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitReference,
@@ -341,26 +351,32 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
                     t0 = float(tr.frame["time_s"].iloc[0]) - LOOP_DT_S
                     row.update(recovery_metrics(tr, b, dist[0], ref[b], t0))
                 rows.append(row)
-    # the reference: the target CPG played open loop on the same body, from home
+    # the reference: the target CPG played open loop on the same body, from home, measured
+    # over the same span as the free run (after its first TRANSIENT_S)
     ol = ClosedLoop(exp.loop, loop.seeds[:1])
     _, tr_ol = ol.run(ol.reset(), targets[: steps(exp.test_s) + 1], np.zeros(steps(exp.test_s)),
                       np.zeros(steps(exp.test_s), dtype=bool),
                       progress=f"{exp.gait}: open-loop CPG" if progress else False)
-    x = tr_ol.frame["torso_x_m"].to_numpy()
-    ol_dist = float(x[-1] - x[0])
-    ol_planar = metrics.distance_travelled(tr_ol.frame[["torso_x_m", "torso_y_m"]].to_numpy())
+    f_ol = tr_ol.frame
+    f_ol = f_ol[f_ol["time_s"] >= f_ol["time_s"].iloc[0] + TRANSIENT_S]
+    xy = f_ol[["torso_x_m", "torso_y_m"]].to_numpy()
+    ref_dist = {"distance": float(xy[-1, 0] - xy[0, 0]),
+                "planar_distance": metrics.distance_travelled(xy),
+                "path_distance": metrics.path_length(xy, cycle_samples(gait.params.frequency_hz))}
     mdf = pd.DataFrame(rows)
     if len(mdf):
-        mdf["open_loop_distance_m"] = ol_dist
-        mdf["distance_ratio"] = mdf["distance_m"] / ol_dist if ol_dist > 0 else float("nan")
-        mdf["open_loop_planar_distance_m"] = ol_planar
-        mdf["planar_distance_ratio"] = (mdf["planar_distance_m"] / ol_planar if ol_planar > 0
-                                        else float("nan"))
+        for k, ref_m in ref_dist.items():
+            mdf[f"open_loop_{k}_m"] = ref_m
+            mdf[f"{k}_ratio"] = mdf[f"{k}_m"] / ref_m if ref_m > 0 else float("nan")
     return GaitResult(
         experiment=exp, seeds=list(loop.seeds), learning=_frame(tr_learn, "learning"),
         test=tests.get("free_run", pd.DataFrame()), tests=tests, open_loop=_frame(tr_ol, "open_loop"),
         metrics=mdf, weights=state.rls.w.numpy().copy(), status=status, timing=timing,
     )
+
+
+#: The readings of "travels at least 60 % of the open-loop CPG's distance" (:func:`passes`).
+DISTANCE_READINGS = ("distance_ratio", "planar_distance_ratio", "path_distance_ratio")
 
 
 def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_ratio"
@@ -370,8 +386,9 @@ def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distanc
     ``upright``. ``nrmse`` and ``distance`` choose the reading, as in :func:`passes`."""
     if nrmse not in ("nrmse", "nrmse_windowed"):
         raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
-    if distance not in ("distance_ratio", "planar_distance_ratio"):
-        raise ValueError(f"distance = {distance!r}; allowed: 'distance_ratio', 'planar_distance_ratio'")
+    if distance not in DISTANCE_READINGS:
+        raise ValueError(f"distance = {distance!r}; allowed: "
+                         + ", ".join(repr(d) for d in DISTANCE_READINGS))
     return pd.DataFrame({"frequency": m["freq_err_rel"] <= FREQ_TOL_REL,
                          "nrmse": m[nrmse] <= NRMSE_MAX,
                          "distance": m[distance] >= DISTANCE_RATIO_MIN,
@@ -386,7 +403,11 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
     free run) or ``"nrmse_windowed"`` (a lag per window of 3 target cycles). ``distance``:
     ``"distance_ratio"`` (forward, along x, against the open-loop CPG's) or
     ``"planar_distance_ratio"`` (the displacement in the ground plane, whatever its heading:
-    nothing in the loop steers, so a robot that turns while it keeps its gait still travels).
+    nothing in the loop steers, so a robot that turns while it keeps its gait still travels)
+    or ``"path_distance_ratio"`` (the length of the stride-averaged path,
+    :func:`metrics.path_length`: the distance travelled along a curve; a robot that walks in
+    a circle travels its circumference and is displaced by nothing). Each is against the same
+    measure of the open-loop CPG over the same span.
     """
     return criteria_met(m, nrmse, distance).all(axis=1)
 

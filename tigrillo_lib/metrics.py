@@ -54,6 +54,7 @@ __all__ = [
     "gait_reference",
     "cycles_to_recover",
     "distance_travelled",
+    "path_length",
     "distance_ratio",
     "LinearFit",
     "linear_fit",
@@ -479,6 +480,32 @@ def distance_travelled(positions) -> float:
     if not np.all(np.isfinite(p)):
         raise ValueError("positions contain NaN or inf")
     return math.hypot(p[-1, 0] - p[0, 0], p[-1, 1] - p[0, 1])  # (hypot: no overflow, last-bit exact)
+
+
+def path_length(positions, samples_per_cycle: int) -> float:
+    """Length of the planar path (x, y) of ``positions[T, 2 or 3]`` (m), stride-averaged.
+
+    The positions are averaged over consecutive windows of ``samples_per_cycle`` samples (one
+    gait cycle; a last partial window is dropped) and the path is the sum of the distances
+    between successive window means. Averaging over a cycle removes the torso's sway within
+    a stride, which would otherwise add to the length of a straight walk. A robot that turns
+    while it walks has a path longer than its displacement (:func:`distance_travelled`);
+    on a straight walk the two agree.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
+        raise ValueError(f"positions must have shape [T, 2 or 3], got {p.shape}")
+    if not (isinstance(samples_per_cycle, int | np.integer) and samples_per_cycle >= 1):
+        raise ValueError(f"samples_per_cycle = {samples_per_cycle!r}; allowed: an integer >= 1")
+    n = p.shape[0] // int(samples_per_cycle)
+    if n < 2:
+        raise ValueError(f"positions has {p.shape[0]} samples; path_length needs at least two "
+                         f"windows of samples_per_cycle = {samples_per_cycle}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("positions contain NaN or inf")
+    means = p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
+    step = np.diff(means, axis=0)
+    return float(np.hypot(step[:, 0], step[:, 1]).sum())
 
 
 def distance_ratio(closed, open_loop):

@@ -10,8 +10,10 @@ whole 200 s once. Per step the cost is constant (network, body, RLS), so linear
 extrapolation is sound; the machine is shared, so it prints wall and process CPU time (the
 CPU time is the better guess of the idle-machine wall time with one busy thread; with two
 threads the wall time lies between CPU/2 and CPU) and the load average. Target: <= 5 min.
-``--preset`` picks the reservoir preset (``control.control_loop``; the presets differ only
-in numbers, not in the work per step, so the timing should not depend on it).
+``--preset`` picks the reservoir preset (``control.control_loop``). The presets differ only in
+numbers, but the timing does depend on them: the ``tuned`` reservoir fires more, and the
+spike propagation costs with the spikes (measured: 141 s ``tuned`` against 93 s ``spec``
+for the full 200 s on 2 cores).
 """
 
 from __future__ import annotations
