@@ -37,13 +37,19 @@
 # the same body for the same time. Nothing in the loop steers, and a robot that turns while
 # keeping its gait travels sideways: the displacement in the ground plane against the CPG's
 # (`planar_distance_ratio`) is reported beside it, with a third pass count (windowed NRMSE
-# and planar distance, `free_run_pass_windowed_planar`). Phase relations
+# and planar distance, `free_run_pass_windowed_planar`). A robot that walks in an arc covers
+# more ground than it is displaced: the length of its path, averaged over each gait cycle so
+# that the torso's sway within a stride does not count (`metrics.path_length`), against the
+# CPG's path (`path_distance_ratio`), is the third reading of "travels", with a fourth pass
+# count (windowed NRMSE and path, `free_run_pass_windowed_path`). Every distance of the
+# closed loop and of the CPG is taken over the same span: the test after its first 2 s
+# (`experiments.TRANSIENT_S`). Phase relations
 # (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
 # Recovery: cycles after the disturbance until frequency (±5%) and phase relations (±30°) of
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
 # %% [markdown]
-# **Three conditions** (`experiments.condition_loop`). Two reservoirs
+# **Four conditions** (`experiments.condition_loop`). Two reservoirs
 # (`experiments.RESERVOIR_PRESETS`):
 # `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
 # unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
@@ -58,6 +64,16 @@
 # before the readout (`LoopConfig.monitor_filter_hz` = 3 Hz, a 3rd-order causal Butterworth, in
 # learning and testing alike). The readout then learns from a smoother state. This is not in the
 # paper: it is the most effective change found (it was measured against 2 and 5 Hz for walking).
+#
+# The fourth, `tuned+lp4 r120`, changes two more numbers, both stated deviations: the monitor
+# low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's 40 s (`long_ramp_s`;
+# the open-loop phase stays 40 s). It was chosen on runs of the free-running test outside this
+# notebook, on these same seeds 0-4, among ramps of 40, 80, 120 and 200 s and cut-offs of 3,
+# 4, 5 and 8 Hz: with 3 Hz the readout loses the walk's harmonics above 3 Hz (the target
+# has 5 % of its power there, the learned readout 1 %), which alone costs about 0.2 of
+# NRMSE; at 5 and 8 Hz the robot fell in some seeds; a longer ramp lets RLS learn on more of
+# the body's own closed-loop states. Since it was chosen on these seeds, the section "Held-out
+# seeds" runs it again on seeds the choice never saw.
 
 # %% tags=["parameters"]
 smoke = False
@@ -65,9 +81,12 @@ seed = 0
 n_seeds = 5
 gaits_to_run = ["walking", "bounding"]
 n_populations = 300
-conditions = ["spec", "tuned", "tuned+lp3"]  # experiments.condition_loop: "<preset>[+lp<Hz>]"
+conditions = ["spec", "tuned", "tuned+lp3", "tuned+lp4"]  # experiments.condition_loop
 open_loop_s = 40.0
 ramp_s = 40.0
+long_ramp_s = {"tuned+lp4": 120.0}  # conditions run with a longer mixing ramp (a deviation)
+held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
+held_out_seeds = [10, 11, 12, 13, 14]
 test_s = 30.0
 figures_dir = "figures"
 results_dir = "data/results"
@@ -88,22 +107,43 @@ torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
+    long_ramp_s = {c: 2 * ramp_s for c in long_ramp_s}
+    held_out_seeds = held_out_seeds[:1]
 seeds = [seed + i for i in range(n_seeds)]
+unknown = sorted(set(long_ramp_s) - set(conditions))
+if unknown:
+    raise ValueError(f"long_ramp_s names {unknown}; allowed: conditions run here, {conditions}")
+if held_out_condition is not None and held_out_condition not in conditions:
+    raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
+                     f"{conditions}")
+DISTURBANCES = (
+    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
+)
 
-results = {}  # "<condition>_<gait>" -> GaitResult
+
+def ramp_of(cond):
+    return long_ramp_s.get(cond, ramp_s)
+
+
+def label(cond):
+    """The condition's name in tables: with its ramp when that is not the paper's."""
+    return cond if ramp_of(cond) == ramp_s else f"{cond} r{ramp_of(cond):g}"
+
+
+def experiment(cond, g, **kw):
+    return experiments.GaitExperiment(
+        gait=g, loop=experiments.condition_loop(cond, n_populations=n_populations),
+        open_loop_s=open_loop_s, ramp_s=ramp_of(cond), test_s=test_s, **kw)
+
+
+results = {}  # "<condition label>_<gait>" -> GaitResult
 for cond in conditions:
     for g in gaits_to_run:
-        exp = experiments.GaitExperiment(
-            gait=g, loop=experiments.condition_loop(cond, n_populations=n_populations),
-            open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-            disturbances=(
-                {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
-                {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
-            ),
-        )
-        key = f"{cond}_{g}"
-        results[key] = r = experiments.cached_train_and_test(exp, seeds)
-        r.metrics["reservoir"] = cond
+        key = f"{label(cond)}_{g}"
+        results[key] = r = experiments.cached_train_and_test(
+            experiment(cond, g, disturbances=DISTURBANCES), seeds)
+        r.metrics["reservoir"] = label(cond)
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -120,30 +160,41 @@ for g, r in results.items():
     t0 = float(r.test["time_s"].iloc[0]) + 2.0
     fig = plots.target_vs_readout(r.test, t0, t0 + 4.0, learner=0,
                                   title=f"{g}: target (top) and closed-loop readout (bottom)")
-    plots.savefig(fig, FIG / f"05_{g.replace('+', '-')}_target_vs_readout.png")
+    plots.savefig(fig, FIG / f"05_{g.replace('+', '-').replace(' ', '-')}_target_vs_readout.png")
 
 # %% [markdown]
 # ## Free-running test: every seed
 
 # %%
-free = metrics_all[metrics_all["test"] == "free_run"].copy()
+#: The pass columns: (column, NRMSE reading, distance reading); the first is the criteria as
+#: stated (`experiments.passes`' defaults).
+READINGS = [("passes", "nrmse", "distance_ratio"),
+            ("passes_windowed", "nrmse_windowed", "distance_ratio"),
+            ("passes_windowed_planar", "nrmse_windowed", "planar_distance_ratio"),
+            ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio")]
+
+
+def with_passes(free):
+    free = free.copy()
+    for col, nr, dist in READINGS:
+        free[col] = experiments.passes(free, nrmse=nr, distance=dist) if len(free) else []
+    return free
+
+
+free = with_passes(metrics_all[metrics_all["test"] == "free_run"])
 groups = list(results)
-if len(free):
-    free["passes"] = experiments.passes(free)
-    free["passes_windowed"] = experiments.passes(free, nrmse="nrmse_windowed")
-    free["passes_windowed_planar"] = experiments.passes(free, nrmse="nrmse_windowed",
-                                                        distance="planar_distance_ratio")
 cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
         "nrmse_windowed", "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio",
-        "planar_distance_ratio", "upright_min", "passes", "passes_windowed", "passes_windowed_planar"]
+        "planar_distance_ratio", "path_distance_ratio", "upright_min"] + [c for c, _, _ in READINGS]
 free[[c for c in cols if c in free]]
 
 # %%
-fig, axes = plt.subplots(1, 6, figsize=(15, 2.6))
+fig, axes = plt.subplots(1, 7, figsize=(17, 2.8))
 crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
         ("nrmse_windowed", experiments.NRMSE_MAX, "≤"),
         ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
+        ("path_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
 for ax, (col, thr, op) in zip(axes, crit, strict=True):
     for i, key in enumerate(groups):
@@ -151,7 +202,7 @@ for ax, (col, thr, op) in zip(axes, crit, strict=True):
         v = free.loc[(free["gait"] == g) & (free["reservoir"] == pre), col].to_numpy(dtype=float)
         ax.scatter(np.full(len(v), i) + np.linspace(-0.1, 0.1, len(v)), v, s=14)
     ax.axhline(thr, color="k", ls="--", lw=0.8)
-    ax.set_xticks(range(len(groups)), [k.replace("_", "\n") for k in groups], fontsize=7)
+    ax.set_xticks(range(len(groups)), [k.replace("_", "\n") for k in groups], fontsize=6)
     ax.set_title(f"{col} (pass {op} {thr:g})", fontsize=8)
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
@@ -221,6 +272,25 @@ cut[[c for c in ["reservoir", "gait", "seed", "status", "diverged_after_s", "fre
                  "planar_distance_ratio"] if c in cut]]
 
 # %% [markdown]
+# ## Held-out seeds
+#
+# `held_out_condition` was picked on seeds 0-4 (above). Here it learns again, free run only
+# (no disturbances, no sensors cut), with reservoir, readout, sensor and teacher noise seeds
+# `held_out_seeds`, which took no part in that choice.
+
+# %%
+held_out = pd.DataFrame()
+if held_out_condition is not None:
+    rows = []
+    for g in gaits_to_run:
+        r = experiments.cached_train_and_test(
+            experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False), held_out_seeds)
+        rows.append(r.metrics.assign(reservoir=label(held_out_condition)))
+        print(g, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
+    held_out = with_passes(pd.concat(rows, ignore_index=True))
+held_out[[c for c in cols if c in held_out]]
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -229,32 +299,45 @@ thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
               "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
               "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
               "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "path_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
               "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
               "cycles_to_recover": ("<=", 5.0)}
-keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "planar_distance_ratio", "phase_err_deg",
-        "cycles_to_recover"]
+keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "planar_distance_ratio",
+        "path_distance_ratio", "phase_err_deg", "upright_min", "cycles_to_recover"]
 summary = metrics.summarise_over_seeds(
     metrics_all, metrics=[k for k in keep if k in metrics_all], by=["reservoir", "gait", "test"],
     thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
 
 
-def pass_counts(col):
-    """Seeds passing (``col`` of the free-run table) per condition and gait."""
-    return {k: int(free.loc[(free["reservoir"] == k.split("_", 1)[0])
-                            & (free["gait"] == k.split("_", 1)[1]), col].sum()) if len(free) else 0
-            for k in groups}
+def pass_counts(table, col, keys):
+    """Seeds passing (``col`` of a free-run table) for each "<condition label>_<gait>" key (0
+    for a run that left no free-run rows, learning having diverged for every seed)."""
+    got = table.groupby(["reservoir", "gait"])[col].sum() if len(table) else pd.Series(dtype=int)
+    return {k: int(got.get(tuple(k.split("_", 1)), 0)) for k in keys}
+
+
+held_out_keys = ([] if held_out_condition is None
+                 else [f"{label(held_out_condition)}_{g}" for g in gaits_to_run])
 
 
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
-    "conditions": {c: {"reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(c)[0]],
-                       "monitor_filter_hz": experiments.parse_condition(c)[1]} for c in conditions},
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
+    "conditions": {label(c): {
+        "reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(c)[0]],
+        "monitor_filter_hz": experiments.parse_condition(c)[1], "ramp_s": ramp_of(c)}
+        for c in conditions},
+    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
+                    "transient": experiments.TRANSIENT_S},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
-    "free_run_pass": pass_counts("passes"),
-    "free_run_pass_windowed": pass_counts("passes_windowed"),
-    "free_run_pass_windowed_planar": pass_counts("passes_windowed_planar"),
+    **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(free, col, groups)
+       for col, _, _ in READINGS},
+    "held_out": {
+        "condition": None if held_out_condition is None else label(held_out_condition),
+        "seeds": held_out_seeds,
+        "per_seed": held_out.replace({np.nan: None}).to_dict(orient="records"),
+        **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(held_out, col, held_out_keys)
+           for col, _, _ in READINGS}},
     "wall_s": {k: r.timing for k, r in results.items()},
 }
 io.write_json(RES / "05_gait_generation.json", out)
