@@ -393,7 +393,7 @@ _ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 # In the committed run no candidate's free run meets all five criteria for any check seed, so
 # the choice falls to the criteria met. The noise-aware seed 1 walk meets 14 of 25: frequency
 # and phase in 5 of 5 seeds, upright in 4 of 5; its windowed NRMSE is 0.41-0.55 and its
-# planar distance 14-48 % of the open-loop CPG's. The plain search's walks stay upright in
+# planar distance 15-51 % of the open-loop CPG's. The plain search's walks stay upright in
 # 2, 0 and 0 of 5 seeds. The written walk is not the safest open loop: from 2 of the 8
 # perturbed starts it falls without any noise (the table of candidates above). The closed
 # loop starts from home, and its free run from where learning left the robot.

@@ -67,13 +67,13 @@
 #
 # The fourth, `tuned+lp4 r120`, changes two more numbers, both stated deviations: the monitor
 # low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's 40 s (`long_ramp_s`;
-# the open-loop phase stays 40 s). It was chosen on runs of the free-running test outside this
-# notebook, on these same seeds 0-4, among ramps of 40, 80, 120 and 200 s and cut-offs of 3,
-# 4, 5 and 8 Hz: with 3 Hz the readout loses the walk's harmonics above 3 Hz (the target
-# has 5 % of its power there, the learned readout 1 %), which alone costs about 0.2 of
-# NRMSE; at 5 and 8 Hz the robot fell in some seeds; a longer ramp lets RLS learn on more of
-# the body's own closed-loop states. Since it was chosen on these seeds, the section "Held-out
-# seeds" runs it again on seeds the choice never saw.
+# the open-loop phase stays 40 s). It was chosen on walking free runs outside this notebook,
+# on these same seeds 0-4, among ramps of 40-200 s and cut-offs of 3-8 Hz (not a full grid;
+# RLS alpha 10 and 250, no teacher noise and 600 populations did no better). With 3 Hz the
+# readout loses the walk's harmonics above 3 Hz (the target has 5 % of its power there, the
+# learned readout 1 %), which alone can cost up to about 0.2 of NRMSE (√0.04); at 5 and
+# 8 Hz, and with ramps of 80 and 200 s, the robot fell in some seeds. Since it was chosen on
+# these seeds, the section "Held-out seeds" runs it again on seeds the choice never saw.
 
 # %% tags=["parameters"]
 smoke = False
@@ -189,21 +189,24 @@ cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_h
 free[[c for c in cols if c in free]]
 
 # %%
-fig, axes = plt.subplots(1, 7, figsize=(17, 2.8))
+fig, axes = plt.subplots(2, 4, figsize=(14, 7), sharex=True, constrained_layout=True)
 crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
         ("nrmse_windowed", experiments.NRMSE_MAX, "≤"),
+        ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤"),
         ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
         ("path_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
-        ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤")]
-for ax, (col, thr, op) in zip(axes, crit, strict=True):
+        ("upright_min", experiments.UPRIGHT_MIN, "≥")]
+for ax, (col, thr, op) in zip(axes.flat, crit, strict=True):
     for i, key in enumerate(groups):
         pre, g = key.split("_", 1)
         v = free.loc[(free["gait"] == g) & (free["reservoir"] == pre), col].to_numpy(dtype=float)
         ax.scatter(np.full(len(v), i) + np.linspace(-0.1, 0.1, len(v)), v, s=14)
     ax.axhline(thr, color="k", ls="--", lw=0.8)
-    ax.set_xticks(range(len(groups)), [k.replace("_", "\n") for k in groups], fontsize=6)
-    ax.set_title(f"{col} (pass {op} {thr:g})", fontsize=8)
+    ax.set_title(f"{col} (pass {op} {thr:g})", fontsize=9)
+for ax in axes[-1]:
+    ax.set_xticks(range(len(groups)), [k.replace("_", " ") for k in groups], fontsize=7,
+                  rotation=50, ha="right")
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
@@ -216,41 +219,72 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # noise and writes the walking candidate that a closed-loop check learns best (on reservoir
 # seeds 100-104, not the seeds here). In the committed run, with `tuned+lp3`, that walk
 # keeps its frequency (within 2.3 %) and phase relations (within 7°) in 5 of 5 seeds and
-# stays upright in 4 of 5 (the fifth tilts briefly to 62°). What it misses: the windowed NRMSE
-# is 0.37-0.47 (criterion 0.35), and it covers 16-74 % of the open-loop CPG's planar distance
-# (criterion 60 %): the learned walk is slower than its target played open loop.
+# stays upright in 4 of 5 (the fifth tilts briefly to 62°). Its windowed NRMSE is 0.37-0.47
+# (criterion 0.35). It is not slow: its path is 73-94 % of the open-loop CPG's. But it walks
+# in arcs, so its planar displacement is 17-79 % of the CPG's (1 of 5 at 60 % or more), and
+# along x it goes backwards in 4 of 5 seeds.
+#
+# With `tuned+lp4 r120` the walk keeps frequency (within 0.8 %) and phases (within 5.4°)
+# and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.28-0.32 (5 of 5) and a path
+# of 86-94 % of the CPG's (5 of 5); its displacement is 12-75 % (2 of 5). So it passes in 5
+# of 5 seeds on the windowed NRMSE and the path, 2 of 5 on the windowed NRMSE and the
+# displacement, and 0 of 5 as stated. It does not hold up: pushed, it falls in 4 of 5 seeds
+# (with `tuned+lp3` in 1 of 5), and on the held-out seeds 10-14 it falls in 3 of 5 free runs
+# and passes in 2 of 5 on the windowed NRMSE and the path. The cut-off and the ramp fitted
+# seeds 0-4; the walk's small margin is still the limit. The bound with the same condition
+# passes in 4 of 5 seeds on the windowed NRMSE with the forward distance (on the held-out
+# seeds in 1 of 5: the others turned), and in 5 of 5 on the windowed NRMSE with either the
+# displacement or the path, on seeds 0-4 and on the held-out seeds alike. After every push
+# and flip it is back in its gait within 1.25 cycles.
+#
+# Why the learned walk turns (measured outside the notebooks, on `tuned+lp4 r120`, seeds
+# 0-4): the target CPG played open loop from the very state where each free run starts goes
+# nearly straight (displacement 92-98 % of its path; one of the five falls), while the
+# learned free runs are displaced 14-83 % of their path. Each seed's readout averaged over
+# its cycles, played open loop from home, turns by 136-210° in 28 s in 4 of 5 seeds (the
+# target: 34°). So the arcs come from small per-seed differences between the learned left
+# and right legs' waveforms, and nothing in the loop senses the heading to correct them.
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
 #
-# The readout's front-left signal and the torso's uprightness around each disturbance, seed 0;
-# then the cycles to recover for every seed.
+# The readout's front-left signal and the torso's uprightness around each disturbance, seed 0,
+# one row per run (the first 12 s of each test; the disturbance is shaded, the dotted line is
+# the fall limit); then the cycles to recover for every seed.
 
 # %%
 tests_shown = [t for t in ("push", "flip") if any(t in r.tests for r in results.values())]
-fig, axes = plt.subplots(2, max(1, len(tests_shown)) * len(results), figsize=(11, 4),
-                         sharex=True, squeeze=False)
-col = 0
-for g, r in results.items():
-    for name in tests_shown:
+SHOWN_S = 12.0  # the first seconds of each test: the disturbance starts at 3 s
+# one row per run, two panels per test (FL hip, torso uprightness)
+fig, axes = plt.subplots(len(results), 2 * max(1, len(tests_shown)),
+                         figsize=(12, 1.5 * len(results) + 0.8), sharex=True, squeeze=False,
+                         constrained_layout=True)
+for row, (g, r) in enumerate(results.items()):
+    axes[row, 0].set_ylabel(g.replace("_", "\n"), fontsize=7)
+    for j, name in enumerate(tests_shown):
+        a_hip, a_up = axes[row, 2 * j], axes[row, 2 * j + 1]
+        a_up.set_ylim(-1.05, 1.05)
+        if row == 0:
+            a_hip.set_title(f"{name}: FL hip (deg)", fontsize=8)
+            a_up.set_title(f"{name}: torso upright", fontsize=8)
         if name not in r.tests:
             continue
         f = r.tests[name]
         f = f[f["learner"] == 0]
         t = f["time_s"].to_numpy() - f["time_s"].iloc[0]
-        axes[0, col].plot(t, f["target_FL"], "k", lw=0.8, label="target")
-        axes[0, col].plot(t, f["readout_FL"], color=plots.LEG_COLORS["FL"], label="readout")
-        axes[1, col].plot(t, f["torso_upright"], color="tab:purple")
-        for ax in axes[:, col]:
-            on = f["disturbance"].astype(str).str.len().to_numpy() > 0
-            if on.any():
+        keep = t <= SHOWN_S
+        a_hip.plot(t[keep], f["target_FL"].to_numpy()[keep], "k", lw=0.6, label="target")
+        a_hip.plot(t[keep], f["readout_FL"].to_numpy()[keep], color=plots.LEG_COLORS["FL"], lw=0.8,
+                   label="readout")
+        a_up.plot(t[keep], f["torso_upright"].to_numpy()[keep], color="tab:purple", lw=0.8)
+        a_up.axhline(experiments.UPRIGHT_MIN, color="k", ls=":", lw=0.6)
+        on = f["disturbance"].astype(str).str.len().to_numpy() > 0
+        if on.any():
+            for ax in (a_hip, a_up):
                 ax.axvspan(t[on].min(), t[on].max(), color="0.85", lw=0)
-        axes[0, col].set_title(f"{g}: {name}", fontsize=8)
-        axes[1, col].set_xlabel("time in test (s)")
-        col += 1
-axes[0, 0].set_ylabel("FL hip (deg)")
-axes[1, 0].set_ylabel("torso upright")
-axes[0, 0].legend(fontsize=7)
+for ax in axes[-1]:
+    ax.set_xlabel("time in test (s)", fontsize=8)
+axes[0, 0].legend(fontsize=6, loc="lower left")
 plots.savefig(fig, FIG / "05_disturbances.png")
 
 rec = metrics_all[metrics_all["test"].isin(["push", "flip"])]
