@@ -489,8 +489,10 @@ def path_length(positions, samples_per_cycle: int) -> float:
     gait cycle; a last partial window is dropped) and the path is the sum of the distances
     between successive window means. Averaging over a cycle removes the torso's sway within
     a stride, which would otherwise add to the length of a straight walk. A robot that turns
-    while it walks has a path longer than its displacement (:func:`distance_travelled`);
-    on a straight walk the two agree.
+    while it walks has a path longer than its displacement (:func:`distance_travelled`). On
+    a straight walk the path is about one cycle's travel shorter than the displacement (the
+    first and last window means sit half a cycle inside the ends); a ratio of two paths
+    measured the same way, over the same span, carries that in both.
     """
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] not in (2, 3):
