@@ -190,13 +190,18 @@ free[[c for c in cols if c in free]]
 
 # %%
 fig, axes = plt.subplots(2, 4, figsize=(14, 7), sharex=True, constrained_layout=True)
-crit = [("freq_err_rel", experiments.FREQ_TOL_REL, "≤"), ("nrmse", experiments.NRMSE_MAX, "≤"),
-        ("nrmse_windowed", experiments.NRMSE_MAX, "≤"),
-        ("phase_err_deg", experiments.PHASE_TOL_DEG, "≤"),
-        ("distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
-        ("planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
-        ("path_distance_ratio", experiments.DISTANCE_RATIO_MIN, "≥"),
-        ("upright_min", experiments.UPRIGHT_MIN, "≥")]
+#: Each measure's criterion (SPEC §6, issue 5), for the figure and the summary over seeds.
+THRESHOLDS = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
+              "nrmse": ("<=", experiments.NRMSE_MAX),
+              "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
+              "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
+              "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "path_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
+              "upright_min": (">=", experiments.UPRIGHT_MIN),
+              "cycles_to_recover": ("<=", 5.0)}
+crit = [(col, thr, op.replace("<=", "≤").replace(">=", "≥"))
+        for col, (op, thr) in THRESHOLDS.items() if col != "cycles_to_recover"]  # free-run panels
 for ax, (col, thr, op) in zip(axes.flat, crit, strict=True):
     for i, key in enumerate(groups):
         pre, g = key.split("_", 1)
@@ -328,19 +333,9 @@ held_out[[c for c in cols if c in held_out]]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
-thresholds = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
-              "nrmse": ("<=", experiments.NRMSE_MAX),
-              "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
-              "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "path_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
-              "cycles_to_recover": ("<=", 5.0)}
-keep = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio", "planar_distance_ratio",
-        "path_distance_ratio", "phase_err_deg", "upright_min", "cycles_to_recover"]
 summary = metrics.summarise_over_seeds(
-    metrics_all, metrics=[k for k in keep if k in metrics_all], by=["reservoir", "gait", "test"],
-    thresholds={k: v for k, v in thresholds.items() if k in metrics_all})
+    metrics_all, metrics=[k for k in THRESHOLDS if k in metrics_all], by=["reservoir", "gait", "test"],
+    thresholds={k: v for k, v in THRESHOLDS.items() if k in metrics_all})
 
 
 def pass_counts(table, col, keys):
