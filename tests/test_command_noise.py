@@ -102,3 +102,71 @@ def test_noisy_search_is_reproducible_resumable_and_keeps_its_own_checkpoint(tmp
     np.testing.assert_array_equal(plain.cma.population[0], a.cma.population[0])  # same first ask
     assert not np.array_equal(plain.cma.fitness[0], a.cma.fitness[0])  # judged under noise
     assert 0.0 <= a.best_evaluation["fell"] <= 1.0
+
+
+def test_cmaes_can_start_from_a_given_mean():
+    x0 = np.linspace(0.1, 0.9, 9)
+    es = gaits.make_es(9, seed=2, x0=x0, sigma0=0.05)
+    np.testing.assert_array_equal(es.mean, x0)
+    np.testing.assert_array_equal(gaits.make_es(9, seed=2, x0=0.3).mean, np.full(9, 0.3))
+    for bad in ([0.5] * 8, [1.2] + [0.5] * 8, 1.5):
+        with pytest.raises(ValueError, match=r"x0=.* must be a number or 9 numbers, each in \[0, 1\]"):
+            gaits.make_es(9, seed=2, x0=bad)
+    cfg = SearchConfig(gait="walking", x0=list(x0))
+    assert cfg.x0 == tuple(x0) and cfg.identity()["x0"] == list(x0)
+    assert SearchConfig(gait="walking").identity()["x0"] == 0.5  # a number stays a number
+    with pytest.raises(ValueError, match="x0="):
+        SearchConfig(gait="bounding", x0=tuple(x0))  # bounding has fewer free fields
+
+
+def test_margin_evaluator_plays_each_draw_from_its_start_and_penalises_falls():
+    P = _params(3, seed=5)
+    noise = cn.CommandNoise(sigma_deg=8.0, draws=2, seed=1)
+    starts = gaits.perturbed_starts(2, seed=4)
+    strict = RolloutConfig(duration_s=1.0, settle_s=0.2, upright_min=0.999)  # any tilt is a fall
+    with cn.NoisyEvaluator(noise, rollout=strict, starts=starts, fall_penalty_m=3.0) as ev:
+        got = ev.evaluate(P)
+        ctrl = ev.controls(P)
+        each = [ev.score(ev.rollout(ctrl + np.deg2rad(n)[None], initial_state=starts[d])).copy()
+                for d, n in enumerate(noise.sample_deg(ev.n_steps))]
+    fell = np.stack([e["fell"] for e in each], 1)
+    assert fell.any()  # the penalty is exercised
+    fit = np.stack([e["fitness"] - 3.0 * e["fell"] for e in each], 1)
+    np.testing.assert_allclose(got["fitness"], fit.mean(1), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(got["fitness_min"], fit.min(1))
+    np.testing.assert_allclose(got["dx_m"], np.stack([e["dx_m"] for e in each], 1).mean(1),
+                               rtol=0, atol=1e-15)  # distances are not penalised
+    with cn.NoisyEvaluator(noise, rollout=strict) as ev:  # from home: other scores
+        assert not np.array_equal(ev.evaluate(P)["upright_min"], got["upright_min"])
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"starts": np.zeros((3, 5))}, r"starts has shape \(3, 5\); allowed: \(2, "),
+    ({"fall_penalty_m": -1.0}, r"fall_penalty_m = -1.0; allowed: 0-1000 m"),
+    ({"fall_penalty_m": float("nan")}, r"fall_penalty_m = nan; allowed"),
+])
+def test_bad_margin_settings_name_the_field(kw, match):
+    with pytest.raises(ValueError, match=match):
+        cn.NoisyEvaluator(cn.CommandNoise(draws=2), rollout=SHORT, **kw)
+
+
+def test_refinement_searches_around_the_gait_reproducibly_and_resumes(tmp_path):
+    start = gaits.Gait(name="start", params=_params(1, seed=6)[0], fitness_m=0.0, seed=1)
+    noise = cn.CommandNoise(sigma_deg=4.0, draws=2)
+    kw = dict(generations=2, popsize=4, rollout=RolloutConfig(duration_s=0.6, settle_s=0.2),
+              progress=False)
+    a = cn.refine_gait(start, noise, checkpoint=False, **kw)
+    x0 = start.params.to_normalised()
+    np.testing.assert_allclose(a.config.x0, x0)
+    assert np.abs(a.cma.population[0] - x0).max() < 0.3  # sigma0 = 0.05 around the start
+    assert a.best.frequency_hz == start.params.frequency_hz
+    ck = tmp_path / "refine.pkl"
+    cn.refine_gait(start, noise, checkpoint=ck, **{**kw, "generations": 1})
+    b = cn.refine_gait(start, noise, checkpoint=ck, **kw)
+    np.testing.assert_array_equal(a.cma.fitness, b.cma.fitness)
+    assert a.best == b.best
+    with cn.margin_evaluator(start, noise, rollout=kw["rollout"]) as ev:
+        best = ev.evaluate([a.best])
+    assert best["fitness"][0] == pytest.approx(a.cma.best_fitness, abs=1e-12)
+    written = gaits.gait_from_search(a, name="refined")
+    assert written.search["x0"] == pytest.approx(list(x0))

@@ -14,6 +14,9 @@ always get the same score, and every individual of a search is judged on the sam
 
 :class:`NoisyEvaluator` plays every parameter set under each of the ``draws`` and averages
 the scores; it drops into :func:`tigrillo_lib.gaits.search_gait` as its ``evaluator``.
+:func:`refine_gait` searches around a found gait for one with a margin: every draw also
+from its own perturbed start, for 30 s, and a fall costs more than any distance walked
+(see ``notebooks/09_robust_walk.py``).
 """
 
 from __future__ import annotations
@@ -72,17 +75,43 @@ class NoisyEvaluator(gaits.RolloutEvaluator):
     draw) and returns, per parameter set: ``fitness`` and the distances averaged over the
     draws, ``fell`` as the fraction of draws that fell (``fell_any`` whether any did),
     ``upright_min`` the lowest over the draws, and ``fitness_min`` the worst draw's fitness.
+
+    Two options make the score demand a margin (both off by default, which gives the scores
+    above bit for bit):
+
+    - ``starts`` (``[draws, nstate]`` full physics states, e.g.
+      :func:`~tigrillo_lib.gaits.perturbed_starts`): draw ``d`` is played from ``starts[d]``
+      instead of the home pose, so a gait must not depend on the exact start either;
+    - ``fall_penalty_m``: a draw that falls scores its fitness minus this many metres, so
+      that no distance covered before a fall outweighs standing (``fitness`` and
+      ``fitness_min`` carry it; the distances do not).
     """
 
     def __init__(self, noise: CommandNoise, body_variant: Mapping[str, Any] | None = None,
-                 rollout: gaits.RolloutConfig | None = None, cpg_config: CPGConfig | None = None):
+                 rollout: gaits.RolloutConfig | None = None, cpg_config: CPGConfig | None = None,
+                 *, starts: np.ndarray | None = None, fall_penalty_m: float = 0.0):
         super().__init__(body_variant, rollout, cpg_config)
         self.noise = noise
         self._noise_rad = np.deg2rad(noise.sample_deg(self.n_steps, self.cpg_config.steps_per_loop))
+        if starts is not None:
+            starts = np.asarray(starts, dtype=float)
+            if starts.shape != (noise.draws, self.initial_state.size):
+                raise ValueError(f"starts has shape {starts.shape}; allowed: ({noise.draws}, "
+                                 f"{self.initial_state.size}), one full physics state per draw")
+        if not (math.isfinite(fall_penalty_m) and 0.0 <= fall_penalty_m <= 1000.0):
+            raise ValueError(f"fall_penalty_m = {fall_penalty_m!r}; allowed: 0-1000 m")
+        self.starts = starts
+        self.fall_penalty_m = float(fall_penalty_m)
 
     def evaluate(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         ctrl = self.controls(params)
-        per_draw = [self.score(self.rollout(ctrl + n[None])) for n in self._noise_rad]
+        per_draw = []
+        for d, n in enumerate(self._noise_rad):
+            sc = self.score(self.rollout(ctrl + n[None],
+                                         None if self.starts is None else self.starts[d]))
+            if self.fall_penalty_m:
+                sc["fitness"] = sc["fitness"] - self.fall_penalty_m * sc["fell"]
+            per_draw.append(sc)
         stack = {k: np.stack([d[k] for d in per_draw], axis=1) for k in per_draw[0]}  # [B, draws]
         out: dict[str, np.ndarray] = {}
         for k, v in stack.items():
@@ -137,3 +166,57 @@ def search_noisy_gait(config: gaits.SearchConfig, noise: CommandNoise, *,
         checkpoint = None
     with NoisyEvaluator(noise, config.body_variant, config.rollout, config.cpg_config) as ev:
         return gaits.search_gait(config, checkpoint=checkpoint, progress=progress, evaluator=ev)
+
+
+#: :func:`refine_gait`'s default plays: 30 s, longer than the search's 20 s, since the learned
+#: walks of notebook 05 fell 22-28 s into their free runs.
+REFINE_ROLLOUT = gaits.RolloutConfig(duration_s=30.0)
+
+
+def refine_gait(gait: gaits.Gait, noise: CommandNoise, *, starts_seed: int = 7,
+                fall_penalty_m: float = 5.0, generations: int = 20, popsize: int = 16,
+                sigma0: float = 0.05, seed: int = 1,
+                rollout: gaits.RolloutConfig = REFINE_ROLLOUT,
+                checkpoint: str | os.PathLike | None | bool = True,
+                progress: bool = True) -> gaits.SearchResult:
+    """A CMA-ES search started at ``gait`` (its normalised parameters as the initial mean,
+    a small ``sigma0``) that judges each individual for a margin of robustness.
+
+    Each individual is played ``noise.draws`` times, draw ``d`` under noise draw ``d`` from
+    perturbed start ``d`` (:func:`~tigrillo_lib.gaits.perturbed_starts` with ``starts_seed``),
+    for ``rollout.duration_s``; a draw that falls loses ``fall_penalty_m`` (see
+    :class:`NoisyEvaluator`). The fitness is the mean over the draws. The gait's own
+    frequency, body variant and CPG settings are kept. The start itself is not one of the
+    samples: score it with :func:`margin_evaluator` (the same evaluator) to compare.
+
+    ``checkpoint=True``: beside the other searches' checkpoints, under a name that holds the
+    gait's parameters, the noise, the starts and the penalty.
+    """
+    from .cache import config_hash
+
+    config = gaits.SearchConfig(gait=gait.params.gait, seed=seed, generations=generations,
+                                popsize=popsize, x0=tuple(gait.params.to_normalised()),
+                                sigma0=sigma0, frequency_hz=gait.params.frequency_hz,
+                                body_variant=dict(gait.body_variant), rollout=rollout,
+                                cpg_config=gait.cpg_config)
+    if checkpoint is True:
+        key = config_hash({"search": config.identity(), "noise": dataclasses.asdict(noise),
+                           "starts_seed": starts_seed, "fall_penalty_m": fall_penalty_m},
+                          code=("command_noise",))
+        checkpoint = gaits.default_checkpoint(config).with_name(
+            f"gaits-{config.gait}-refine-seed{config.seed}-{key}.pkl")
+    elif checkpoint is False:
+        checkpoint = None
+    with margin_evaluator(gait, noise, starts_seed=starts_seed, fall_penalty_m=fall_penalty_m,
+                          rollout=rollout) as ev:
+        return gaits.search_gait(config, checkpoint=checkpoint, progress=progress, evaluator=ev)
+
+
+def margin_evaluator(gait: gaits.Gait, noise: CommandNoise, *, starts_seed: int = 7,
+                     fall_penalty_m: float = 5.0, rollout: gaits.RolloutConfig = REFINE_ROLLOUT
+                     ) -> NoisyEvaluator:
+    """The evaluator :func:`refine_gait` judges with, for ``gait``'s body and CPG settings:
+    noise draw ``d`` from perturbed start ``d``, falls penalised. Use it as a context manager."""
+    starts = gaits.perturbed_starts(noise.draws, starts_seed, gait.body_variant)
+    return NoisyEvaluator(noise, gait.body_variant, rollout, gait.cpg_config, starts=starts,
+                          fall_penalty_m=fall_penalty_m)

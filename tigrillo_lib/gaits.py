@@ -21,8 +21,8 @@ Choices (also written down in ``notebooks/02_gait_search.py``):
   the distance covered until the fall (0 if before ``settle_s``), so a tumbling robot is not
   rewarded for sliding on its back. ``fitness="forward"`` uses the +x displacement instead
   of the distance (for gaits that go sideways or backwards).
-- **CMA-ES.** pycma ask/tell, 25 individuals, x0 = 0.5, sigma0 = 0.2, bounds [0, 1] in the
-  normalised space of :class:`~tigrillo_lib.cpg.CPGParams`, other options pycma defaults.
+- **CMA-ES.** pycma ask/tell, 25 individuals, x0 = 0.5 (or a given start, e.g. a known
+  gait's normalised parameters), sigma0 = 0.2, bounds [0, 1] in the normalised space of :class:`~tigrillo_lib.cpg.CPGParams`, other options pycma defaults.
   Its normal samples come from our own seeded ``numpy.random.Generator`` (pycma's ``randn``
   option), so pycma never reseeds or reads the global ``np.random`` and the generator's
   state travels with ``es.pickle_dumps()``: a resumed search equals an uninterrupted one.
@@ -73,7 +73,25 @@ def _check_seed(seed: Any) -> int:
     return int(seed)
 
 
-def make_es(dim: int, *, seed: int, popsize: int = 25, x0: float = 0.5, sigma0: float = 0.2):
+def x0_vector(x0: float | Sequence[float], dim: int) -> np.ndarray:
+    """CMA-ES's initial mean as a ``[dim]`` vector: one number for every coordinate (the
+    search box's centre, 0.5, by default) or ``dim`` numbers, say a known gait's
+    :meth:`~tigrillo_lib.cpg.CPGParams.to_normalised` to search around it; all in [0, 1]."""
+    x = np.asarray(x0, dtype=float)
+    if x.ndim == 0:
+        x = np.full(int(dim), float(x))
+    if x.shape != (int(dim),) or not np.all((x >= 0.0) & (x <= 1.0)):
+        raise ValueError(f"x0={x0!r} must be a number or {dim} numbers, each in [0, 1]")
+    return x
+
+
+def _x0_identity(x0: float | Sequence[float]) -> float | list[float]:
+    # a number stays a number, so the identities of searches from one x0 are as before
+    return float(x0) if np.ndim(x0) == 0 else [float(v) for v in np.asarray(x0, dtype=float)]
+
+
+def make_es(dim: int, *, seed: int, popsize: int = 25, x0: float | Sequence[float] = 0.5,
+            sigma0: float = 0.2):
     """A pycma ``CMAEvolutionStrategy`` in ``[0, 1]^dim``, seeded without global state."""
     import cma
 
@@ -82,8 +100,7 @@ def make_es(dim: int, *, seed: int, popsize: int = 25, x0: float = 0.5, sigma0: 
         raise ValueError(f"dim={dim!r} must be a positive integer")
     if not (isinstance(popsize, int | np.integer) and popsize >= 2):
         raise ValueError(f"popsize={popsize!r} must be an integer >= 2")
-    if not 0.0 <= x0 <= 1.0:
-        raise ValueError(f"x0={x0} is outside [0, 1]")
+    x = x0_vector(x0, dim)
     if not 0.0 < sigma0 <= 1.0:
         raise ValueError(f"sigma0={sigma0} is outside (0, 1]")
     opts = {
@@ -95,7 +112,7 @@ def make_es(dim: int, *, seed: int, popsize: int = 25, x0: float = 0.5, sigma0: 
         "verb_disp": 0,
         "verb_log": 0,
     }
-    return cma.CMAEvolutionStrategy(np.full(int(dim), float(x0)), float(sigma0), opts)
+    return cma.CMAEvolutionStrategy(x, float(sigma0), opts)
 
 
 @dataclass
@@ -124,7 +141,7 @@ def run_cmaes(
     seed: int,
     generations: int,
     popsize: int = 25,
-    x0: float = 0.5,
+    x0: float | Sequence[float] = 0.5,
     sigma0: float = 0.2,
     checkpoint: str | os.PathLike | None = None,
     identity: Mapping[str, Any] | None = None,
@@ -144,7 +161,7 @@ def run_cmaes(
     if not (isinstance(generations, int | np.integer) and generations >= 0):
         raise ValueError(f"generations={generations!r} must be a non-negative integer")
     ident = json.loads(json.dumps(
-        {"dim": int(dim), "seed": int(seed), "popsize": int(popsize), "x0": float(x0),
+        {"dim": int(dim), "seed": int(seed), "popsize": int(popsize), "x0": _x0_identity(x0),
          "sigma0": float(sigma0), **dict(identity or {})}, sort_keys=True, default=str))
     ckpt = Path(checkpoint) if checkpoint is not None else None
     rows: list[dict] = []
@@ -207,7 +224,7 @@ def run_cmaes(
                                             "best_so_far", "evaluations"]),
         population=np.array(pops[:n]).reshape(n, -1, dim_) if n else np.empty((0, popsize, dim_)),
         fitness=np.array(fits[:n]).reshape(n, -1) if n else np.empty((0, popsize)),
-        best_x=(np.asarray(best_x) if best_x is not None else np.full(dim_, float(x0))),
+        best_x=(np.asarray(best_x) if best_x is not None else x0_vector(x0, dim_)),
         best_fitness=float(best_f),
         mean_x=np.asarray(es.result.xfavorite, dtype=float).copy(),  # phenotype of the mean
         extras=extras[:n],
@@ -474,7 +491,9 @@ class SearchConfig:
     seed: int = 1
     generations: int = 60
     popsize: int = 25
-    x0: float = 0.5
+    #: CMA-ES's initial mean in the normalised space: a number for every coordinate, or one
+    #: per free field of ``gait`` (a tuple; e.g. a known gait's ``to_normalised()``).
+    x0: float | tuple[float, ...] = 0.5
     sigma0: float = 0.2
     frequency_hz: float = cpg.DEFAULT_FREQUENCY_HZ
     body_variant: Mapping[str, Any] = field(default_factory=dict)
@@ -491,6 +510,9 @@ class SearchConfig:
             raise ValueError(f"popsize={self.popsize!r} must be an integer >= 2")
         CPGParams.midpoint(self.gait).with_frequency(self.frequency_hz)  # validates frequency
         object.__setattr__(self, "body_variant", dict(self.body_variant))
+        x0_vector(self.x0, self.dim)  # validates x0
+        if np.ndim(self.x0):
+            object.__setattr__(self, "x0", tuple(float(v) for v in self.x0))
 
     @property
     def dim(self) -> int:
