@@ -71,7 +71,7 @@
 # on these same seeds 0-4, among ramps of 40-200 s and cut-offs of 3-8 Hz (not a full grid;
 # RLS alpha 10 and 250, no teacher noise and 600 populations did no better). With 3 Hz the
 # readout loses the walk's harmonics above 3 Hz (the target has 5 % of its power there, the
-# learned readout 1 %), which alone can cost up to about 0.2 of NRMSE (√0.04); at 5 and
+# learned readout 0.8-1.9 %), which alone can cost up to about 0.2 of NRMSE (√0.04); at 5 and
 # 8 Hz, and with ramps of 80 and 200 s, the robot fell in some seeds. Since it was chosen on
 # these seeds, the section "Held-out seeds" runs it again on seeds the choice never saw.
 
@@ -236,7 +236,9 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # displacement, and 0 of 5 as stated. It does not hold up: pushed, it falls in 4 of 5 seeds
 # (with `tuned+lp3` in 1 of 5), and on the held-out seeds 10-14 it falls in 3 of 5 free runs
 # and passes in 2 of 5 on the windowed NRMSE and the path. The cut-off and the ramp fitted
-# seeds 0-4; the walk's small margin is still the limit. The bound with the same condition
+# seeds 0-4; the walk's small margin is still the limit. (Notebook 09 refines the walk for a
+# margin: learned the same way, the refined walk stays upright after the push in 5 of 5 of
+# these seeds, and in 4 of 5 held-out free runs.) The bound with the same condition
 # passes in 4 of 5 seeds on the windowed NRMSE with the forward distance (on the held-out
 # seeds in 1 of 5: the others turned), and in 5 of 5 on the windowed NRMSE with either the
 # displacement or the path, on seeds 0-4 and on the held-out seeds alike. After every push
