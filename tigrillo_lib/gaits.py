@@ -22,7 +22,8 @@ Choices (also written down in ``notebooks/02_gait_search.py``):
   rewarded for sliding on its back. ``fitness="forward"`` uses the +x displacement instead
   of the distance (for gaits that go sideways or backwards).
 - **CMA-ES.** pycma ask/tell, 25 individuals, x0 = 0.5 (or a given start, e.g. a known
-  gait's normalised parameters), sigma0 = 0.2, bounds [0, 1] in the normalised space of :class:`~tigrillo_lib.cpg.CPGParams`, other options pycma defaults.
+  gait's normalised parameters), sigma0 = 0.2, bounds [0, 1] in the normalised space of
+  :class:`~tigrillo_lib.cpg.CPGParams`, other options pycma defaults.
   Its normal samples come from our own seeded ``numpy.random.Generator`` (pycma's ``randn``
   option), so pycma never reseeds or reads the global ``np.random`` and the generator's
   state travels with ``es.pickle_dumps()``: a resumed search equals an uninterrupted one.
