@@ -166,42 +166,20 @@ for g, r in results.items():
 # ## Free-running test: every seed
 
 # %%
-#: The pass columns: (column, NRMSE reading, distance reading); the first is the criteria as
-#: stated (`experiments.passes`' defaults).
-READINGS = [("passes", "nrmse", "distance_ratio"),
-            ("passes_windowed", "nrmse_windowed", "distance_ratio"),
-            ("passes_windowed_planar", "nrmse_windowed", "planar_distance_ratio"),
-            ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio")]
-
-
-def with_passes(free):
-    free = free.copy()
-    for col, nr, dist in READINGS:
-        free[col] = experiments.passes(free, nrmse=nr, distance=dist) if len(free) else []
-    return free
-
-
-free = with_passes(metrics_all[metrics_all["test"] == "free_run"])
+# the pass columns, one per reading (`experiments.PASS_READINGS`; the first is the criteria
+# as stated)
+free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
 groups = list(results)
 cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
         "nrmse_windowed", "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio",
-        "planar_distance_ratio", "path_distance_ratio", "upright_min"] + [c for c, _, _ in READINGS]
+        "planar_distance_ratio", "path_distance_ratio", "upright_min"] + [
+            c for c, _, _ in experiments.PASS_READINGS]
 free[[c for c in cols if c in free]]
 
 # %%
 fig, axes = plt.subplots(2, 4, figsize=(14, 7), sharex=True, constrained_layout=True)
-#: Each measure's criterion (SPEC §6, issue 5), for the figure and the summary over seeds.
-THRESHOLDS = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
-              "nrmse": ("<=", experiments.NRMSE_MAX),
-              "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
-              "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
-              "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "path_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "upright_min": (">=", experiments.UPRIGHT_MIN),
-              "cycles_to_recover": ("<=", 5.0)}
-crit = [(col, thr, op.replace("<=", "≤").replace(">=", "≥"))
-        for col, (op, thr) in THRESHOLDS.items() if col != "cycles_to_recover"]  # free-run panels
+crit = [(col, thr, op.replace("<=", "≤").replace(">=", "≥"))  # the free-run panels
+        for col, (op, thr) in experiments.CRITERIA.items() if col != "cycles_to_recover"]
 for ax, (col, thr, op) in zip(axes.flat, crit, strict=True):
     for i, key in enumerate(groups):
         pre, g = key.split("_", 1)
@@ -328,7 +306,7 @@ if held_out_condition is not None:
             experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False), held_out_seeds)
         rows.append(r.metrics.assign(reservoir=label(held_out_condition)))
         print(g, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
-    held_out = with_passes(pd.concat(rows, ignore_index=True))
+    held_out = experiments.with_passes(pd.concat(rows, ignore_index=True))
 held_out[[c for c in cols if c in held_out]]
 
 # %% [markdown]
@@ -336,8 +314,9 @@ held_out[[c for c in cols if c in held_out]]
 
 # %%
 summary = metrics.summarise_over_seeds(
-    metrics_all, metrics=[k for k in THRESHOLDS if k in metrics_all], by=["reservoir", "gait", "test"],
-    thresholds={k: v for k, v in THRESHOLDS.items() if k in metrics_all})
+    metrics_all, metrics=[k for k in experiments.CRITERIA if k in metrics_all],
+    by=["reservoir", "gait", "test"],
+    thresholds={k: v for k, v in experiments.CRITERIA.items() if k in metrics_all})
 
 
 def pass_counts(table, col, keys):
@@ -362,13 +341,13 @@ out = {
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(free, col, groups)
-       for col, _, _ in READINGS},
+       for col, _, _ in experiments.PASS_READINGS},
     "held_out": {
         "condition": None if held_out_condition is None else label(held_out_condition),
         "seeds": held_out_seeds,
         "per_seed": held_out.replace({np.nan: None}).to_dict(orient="records"),
         **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(held_out, col, held_out_keys)
-           for col, _, _ in READINGS}},
+           for col, _, _ in experiments.PASS_READINGS}},
     "wall_s": {k: r.timing for k, r in results.items()},
 }
 io.write_json(RES / "05_gait_generation.json", out)

@@ -311,18 +311,12 @@ for walk, gait in GAIT_OF.items():
         print(f"{walk:8s} {set_name:9s} {r.status}  learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat(rows, ignore_index=True)
 
-#: notebook 05's readings of the pass: (column, NRMSE reading, distance reading)
-READINGS = [("passes", "nrmse", "distance_ratio"),
-            ("passes_windowed", "nrmse_windowed", "distance_ratio"),
-            ("passes_windowed_planar", "nrmse_windowed", "planar_distance_ratio"),
-            ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio")]
-free = metrics_all[metrics_all["test"] == "free_run"].copy()
-for col, nr, dist in READINGS:
-    free[col] = experiments.passes(free, nrmse=nr, distance=dist)
+# notebook 05's readings of the pass, one column each (`experiments.PASS_READINGS`)
+free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
 free["upright"] = free["upright_min"] >= experiments.UPRIGHT_MIN
 cols = ["walk", "seed_set", "seed", "status", "freq_err_rel", "nrmse", "nrmse_windowed",
         "phase_err_deg", "upright_min", "distance_ratio", "planar_distance_ratio",
-        "path_distance_ratio"] + [c for c, _, _ in READINGS]
+        "path_distance_ratio"] + [c for c, _, _ in experiments.PASS_READINGS]
 free[cols]
 
 # %%
@@ -348,7 +342,7 @@ def count(table, col):
     return table.groupby(["walk", "seed_set"], sort=False)[col].sum().astype(int)
 
 
-counts = pd.concat({**{col: count(free, col) for col, _, _ in READINGS},
+counts = pd.concat({**{col: count(free, col) for col, _, _ in experiments.PASS_READINGS},
                     "upright (free run)": count(free, "upright"),
                     **{f"{t}: {c}": count(dist[dist["test"] == t], c)
                        for t in ("push", "flip") for c in ("recovered_5_cycles", "recovered_upright")}},
@@ -451,17 +445,9 @@ plots.savefig(fig, FIG / "09_free_run_paths.png")
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
-THRESHOLDS = {"freq_err_rel": ("<=", experiments.FREQ_TOL_REL),
-              "nrmse": ("<=", experiments.NRMSE_MAX),
-              "nrmse_windowed": ("<=", experiments.NRMSE_MAX),
-              "phase_err_deg": ("<=", experiments.PHASE_TOL_DEG),
-              "distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "planar_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "path_distance_ratio": (">=", experiments.DISTANCE_RATIO_MIN),
-              "upright_min": (">=", experiments.UPRIGHT_MIN),
-              "cycles_to_recover": ("<=", 5.0)}
-summary = metrics.summarise_over_seeds(metrics_all, metrics=list(THRESHOLDS),
-                                       by=["walk", "seed_set", "test"], thresholds=THRESHOLDS)
+summary = metrics.summarise_over_seeds(metrics_all, metrics=list(experiments.CRITERIA),
+                                       by=["walk", "seed_set", "test"],
+                                       thresholds=experiments.CRITERIA)
 
 out = {
     "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds,

@@ -169,6 +169,14 @@ def test_passes_judges_the_chosen_nrmse():
     assert not experiments.criteria_met(tipped).loc[2, "upright"]
     assert experiments.passes(tipped, nrmse="nrmse_windowed",
                               distance="planar_distance_ratio").tolist() == [True, False, False]
+    # the notebooks' pass columns: one per reading, each what passes() says of it
+    both = experiments.with_passes(m)
+    assert [c for c, _, _ in experiments.PASS_READINGS] == [
+        "passes", "passes_windowed", "passes_windowed_planar", "passes_windowed_path"]
+    for col, nrmse, distance in experiments.PASS_READINGS:
+        assert both[col].tolist() == experiments.passes(m, nrmse, distance).tolist()
+    assert "passes" not in m  # a copy
+    assert experiments.with_passes(m.iloc[:0])["passes_windowed"].tolist() == []
 
 
 def test_a_gait_is_a_name_or_the_path_of_a_gait_file(gait_dir, tmp_path):

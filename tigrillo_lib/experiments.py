@@ -63,6 +63,8 @@ NRMSE_MAX = 0.35
 DISTANCE_RATIO_MIN = 0.6
 PHASE_TOL_DEG = 30.0
 UPRIGHT_MIN = math.cos(math.radians(60.0))  # fallen: torso z axis more than 60° from vertical
+#: A disturbed gait has recovered when it is back within this many cycles.
+RECOVERY_CYCLES_MAX = 5.0
 #: Windows of the windowed NRMSE (``metrics.windowed_nrmse``), in target cycles.
 NRMSE_WINDOW_CYCLES = 3.0
 #: The start of every free-running test (and of the open-loop reference) left unmeasured.
@@ -270,7 +272,7 @@ def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitRefe
                                            freq_tol_rel=FREQ_TOL_REL)
     late = df[df["time_s"] >= t0_s + end + 1.0]
     return {"cycles_to_recover": float("nan") if cycles is None else float(cycles),
-            "recovered_5_cycles": bool(cycles is not None and cycles <= 5),
+            "recovered_5_cycles": bool(cycles is not None and cycles <= RECOVERY_CYCLES_MAX),
             "upright_end": float(late["torso_upright"].iloc[-1]) if len(late) else float("nan")}
 
 
@@ -377,6 +379,35 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
 
 #: The readings of "travels at least 60 % of the open-loop CPG's distance" (:func:`passes`).
 DISTANCE_READINGS = ("distance_ratio", "planar_distance_ratio", "path_distance_ratio")
+
+
+#: Each measured column's criterion as ``(operator, bound)``, the form
+#: :func:`metrics.summarise_over_seeds` takes as ``thresholds``.
+CRITERIA = {"freq_err_rel": ("<=", FREQ_TOL_REL),
+            "nrmse": ("<=", NRMSE_MAX),
+            "nrmse_windowed": ("<=", NRMSE_MAX),
+            "phase_err_deg": ("<=", PHASE_TOL_DEG),
+            "distance_ratio": (">=", DISTANCE_RATIO_MIN),
+            "planar_distance_ratio": (">=", DISTANCE_RATIO_MIN),
+            "path_distance_ratio": (">=", DISTANCE_RATIO_MIN),
+            "upright_min": (">=", UPRIGHT_MIN),
+            "cycles_to_recover": ("<=", RECOVERY_CYCLES_MAX)}
+
+#: The readings of the free-run pass the notebooks report, as ``(column, NRMSE reading,
+#: distance reading)`` for :func:`passes`; the first is the criteria as stated.
+PASS_READINGS = (("passes", "nrmse", "distance_ratio"),
+                 ("passes_windowed", "nrmse_windowed", "distance_ratio"),
+                 ("passes_windowed_planar", "nrmse_windowed", "planar_distance_ratio"),
+                 ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio"))
+
+
+def with_passes(free: pd.DataFrame) -> pd.DataFrame:
+    """A copy of free-run metrics with one boolean column per reading of
+    :data:`PASS_READINGS`."""
+    free = free.copy()
+    for col, nrmse, distance in PASS_READINGS:
+        free[col] = passes(free, nrmse=nrmse, distance=distance) if len(free) else []
+    return free
 
 
 def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_ratio"
