@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
-from tigrillo_lib import cpg, experiments, gaits, loop, paths
+from tigrillo_lib import cpg, experiments, gaits, loop, metrics, paths
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
@@ -244,3 +245,71 @@ def test_a_rewritten_gait_file_is_not_answered_from_the_cache(gait_dir, monkeypa
         assert experiments.cached_train_and_test(exp, [0]) == 2 and len(calls) == 2
     finally:
         gaits.save_gait(path, original)
+
+
+def test_band_limited_is_a_causal_butterworth_started_at_rest():
+    import scipy.signal
+
+    t = np.arange(500) / experiments.FS_HZ
+    x = np.stack([30.0 + 20.0 * np.sin(2 * np.pi * 1.0 * t), 5.0 * np.sin(2 * np.pi * 10.0 * t),
+                  np.full_like(t, -7.0), np.where(t >= 2.0, 10.0, 0.0)], axis=1)
+    y = experiments.band_limited(x, 3.0)
+    b, a = scipy.signal.butter(experiments.TARGET_FILTER_ORDER, 3.0, fs=experiments.FS_HZ)
+    np.testing.assert_allclose(y, scipy.signal.lfilter(b, a, x - x[0], axis=0) + x[0])
+    np.testing.assert_array_equal(y[0], x[0])  # no jump at the start
+    np.testing.assert_allclose(y[:, 2], -7.0)  # a constant passes unchanged
+    # causal: nothing of the step at 2 s shows before it; it settles to the step
+    assert np.all(y[t < 2.0, 3] == 0.0) and y[-1, 3] == pytest.approx(10.0, abs=1e-6)
+    late = t >= 3.0  # a 1 Hz wave passes, a 10 Hz wave is all but gone
+    assert np.ptp(y[late, 0]) == pytest.approx(40.0, rel=0.03)
+    assert np.ptp(y[late, 1]) < 0.05 * 10.0
+    for bad in (0.0, -1.0, 25.0, float("nan"), True, "3"):
+        with pytest.raises(ValueError, match=r"cutoff_hz = .*allowed: a cut-off in \(0, 25\) Hz"):
+            experiments.band_limited(x, bad)
+    with pytest.raises(ValueError, match=r"targets has shape \(500, 3\)"):
+        experiments.band_limited(x[:, :3], 3.0)
+
+
+def test_a_band_limited_target_is_taught_and_also_measured_against_the_cpg(result, gait_dir,
+                                                                           tmp_path):
+    with pytest.raises(ValueError, match=r"GaitExperiment.target_lowpass_hz = 30.0; allowed"):
+        experiments.GaitExperiment(gait="testgait", target_lowpass_hz=30.0)
+    exp = dataclasses.replace(result.experiment, target_lowpass_hz=3.0, sensors_cut_test=False,
+                              disturbances=())
+    lp = experiments.train_and_test(exp, [0, 1], progress=False)
+    g = gaits.load_gait(gait_dir / "testgait.json")
+    n = exp.schedule.total_steps + loop.steps(exp.test_s)
+    cpg_t = experiments.gait_targets(g, n)
+    taught = experiments.gait_targets(g, n, lowpass_hz=3.0)
+    np.testing.assert_allclose(taught, experiments.band_limited(cpg_t, 3.0))
+    legs = [f"target_{k}" for k in experiments.LEG_COLS]
+    for frame in (lp.learning, lp.test, lp.open_loop):  # every phase is taught the filtered one
+        np.testing.assert_allclose(frame[legs].to_numpy(), taught[frame["step"].to_numpy()])
+    m = lp.metrics
+    assert list(m["test"]) == ["free_run", "free_run"]
+    # against the CPG: the readout's NRMSE, and the CPG's own open-loop distances
+    # (the plain run's reference: same body, same seed, same CPG)
+    for b, seed in enumerate(lp.seeds):
+        row = m[m["seed"] == seed].iloc[0]
+        f = lp.test[lp.test["learner"] == b]
+        f = f[f["time_s"] >= f["time_s"].iloc[0] + experiments.TRANSIENT_S]
+        y = f[[f"readout_{k}" for k in experiments.LEG_COLS]].to_numpy()
+        c = cpg_t[f["step"].to_numpy()]
+        assert row["nrmse_vs_cpg"] == pytest.approx(
+            metrics.phase_aligned_nrmse(y, c, experiments.FS_HZ).value)
+        assert row["nrmse_vs_cpg"] != row["nrmse"] and np.isfinite(row["nrmse_windowed_vs_cpg"])
+    for k in ("distance", "planar_distance", "path_distance"):
+        ref = result.metrics[f"open_loop_{k}_m"].iloc[0]
+        assert m[f"open_loop_cpg_{k}_m"].iloc[0] == ref
+        assert m[f"open_loop_{k}_m"].iloc[0] != ref
+        np.testing.assert_allclose(m[f"{k}_ratio_vs_cpg"], m[f"{k}_m"] / ref)
+    both = experiments.with_passes(m, experiments.PASS_READINGS_VS_CPG)
+    for col, nrmse, distance in experiments.PASS_READINGS_VS_CPG:
+        assert both[col].tolist() == experiments.passes(m, nrmse, distance).tolist()
+    assert set(experiments.CRITERIA_VS_CPG) <= set(m.columns)
+    # a plain run has none of the _vs_cpg columns
+    assert not [c for c in result.metrics.columns if c.endswith("_vs_cpg")]
+    # a saved controller is replayed on the target it was taught
+    experiments.save_controller(tmp_path / "ctrl", lp)
+    tr = experiments.run_controller(tmp_path / "ctrl", 2.0, seed=1, warmup_s=0.4)
+    np.testing.assert_allclose(tr.frame[legs].to_numpy(), taught[tr.frame["step"].to_numpy()])

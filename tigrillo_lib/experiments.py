@@ -15,6 +15,11 @@ The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
 4. The reference: the target CPG played open loop on the same body for ``test_s`` from the
    home pose (the distance the closed loop is compared with).
 
+With ``GaitExperiment.target_lowpass_hz`` (beyond the paper; notebook 10) the target taught,
+tested against and played as the reference is the CPG through a causal low-pass
+(:func:`band_limited`); the free runs are then also measured against the CPG itself (the
+columns ending ``_vs_cpg``).
+
 Metrics, per seed (SPEC §6): the readout's dominant frequency against the target's,
 phase-aligned NRMSE of readout against target (one lag over the whole free run, and one per
 window of 3 target cycles), the gait's phase relations (FL-FR, FL-HL,
@@ -69,6 +74,8 @@ RECOVERY_CYCLES_MAX = 5.0
 NRMSE_WINDOW_CYCLES = 3.0
 #: The start of every free-running test (and of the open-loop reference) left unmeasured.
 TRANSIENT_S = 2.0
+#: Order of the causal Butterworth low-pass of a band-limited target (:func:`band_limited`).
+TARGET_FILTER_ORDER = 3
 
 
 #: Reservoir settings the notebooks compare (each a documented choice):
@@ -142,9 +149,14 @@ class GaitExperiment:
         {"kind": "flip", "start_s": 5.0, "duration_s": 3.0},
     )
     sensors_cut_test: bool = True
+    #: Beyond the paper (notebook 10): teach the gait's CPG targets low-passed at this
+    #: cut-off (:func:`band_limited`) instead of the CPG itself; None: the CPG (the paper).
+    target_lowpass_hz: float | None = None
 
     def __post_init__(self):
         gait_file(self.gait, where="GaitExperiment.gait")
+        if self.target_lowpass_hz is not None:
+            _check_cutoff(self.target_lowpass_hz, "GaitExperiment.target_lowpass_hz")
         for name in ("open_loop_s", "ramp_s", "test_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -206,10 +218,41 @@ def gait_fingerprint(name: str) -> str:
     return hashlib.sha256(json.dumps(used, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = None) -> np.ndarray:
-    """The gait's hip targets at 50 Hz, ``[n_steps + 1, 4]`` degrees, from t = 0."""
+def _check_cutoff(cutoff_hz: Any, where: str) -> None:
+    nyquist = FS_HZ / 2.0
+    ok = isinstance(cutoff_hz, int | float) and not isinstance(cutoff_hz, bool)
+    if not (ok and math.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
+        raise ValueError(f"{where} = {cutoff_hz!r}; allowed: a cut-off in (0, {nyquist:g}) Hz "
+                         f"({nyquist:g} Hz is the Nyquist frequency of the 50 Hz loop)")
+
+
+def band_limited(targets: np.ndarray, cutoff_hz: float, order: int = TARGET_FILTER_ORDER
+                 ) -> np.ndarray:
+    """Hip targets ``[T, 4]`` at 50 Hz through a causal Butterworth low-pass.
+
+    ``scipy.signal.butter`` of ``order`` at ``cutoff_hz``, run with ``lfilter`` along time
+    from rest at the first sample (the output starts there and follows without a jump). It
+    is the CPG followed by a filter, so a robot could run it online. Beyond the paper
+    (notebook 10): the learned readout does not follow the CPG's harmonics above about
+    3 Hz, and a target without them is one it can follow.
+    """
+    import scipy.signal
+
+    _check_cutoff(cutoff_hz, "cutoff_hz")
+    y = np.asarray(targets, dtype=np.float64)
+    if y.ndim != 2 or y.shape[1] != len(LEG_COLS) or len(y) == 0:
+        raise ValueError(f"targets has shape {y.shape}; allowed: (T >= 1, {len(LEG_COLS)})")
+    b, a = scipy.signal.butter(order, cutoff_hz, btype="low", fs=FS_HZ)
+    return scipy.signal.lfilter(b, a, y - y[0], axis=0) + y[0]
+
+
+def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = None,
+                 lowpass_hz: float | None = None) -> np.ndarray:
+    """The gait's hip targets at 50 Hz, ``[n_steps + 1, 4]`` degrees, from t = 0; with
+    ``lowpass_hz``, :func:`band_limited` at that cut-off."""
     duration = (n_steps + 1) * LOOP_DT_S
-    return gait.targets(duration, rate="50hz", frequency_hz=frequency_hz)[: n_steps + 1]
+    y = gait.targets(duration, rate="50hz", frequency_hz=frequency_hz)[: n_steps + 1]
+    return y if lowpass_hz is None else band_limited(y, lowpass_hz)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -217,10 +260,15 @@ def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = No
 
 
 def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | None = None,
-                     skip_s: float = TRANSIENT_S) -> dict[str, float]:
+                     skip_s: float = TRANSIENT_S, cpg_targets: np.ndarray | None = None
+                     ) -> dict[str, float]:
     """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance. A
     learner masked out of the run (``trace.diverged_at_s``) is measured on its steps before
-    that, as a run that stopped is on the steps it has."""
+    that, as a run that stopped is on the steps it has.
+
+    ``cpg_targets`` (``[steps, 4]``, row ``k`` the target of loop step ``k``, as the trace's
+    ``step`` column counts): when the run was taught a band-limited target, the gait's CPG
+    itself; adds ``nrmse_vs_cpg`` and ``nrmse_windowed_vs_cpg``, the readout against it."""
     df = trace.learner(b)
     if b in trace.diverged_at_s:
         df = df[df["time_s"] < trace.diverged_at_s[b] - 1e-9]
@@ -228,9 +276,10 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     out: dict[str, float] = {"test_s": float(len(df) * LOOP_DT_S)}
     nan = float("nan")
     if len(df) < int(5 * FS_HZ):
+        vs_cpg = {} if cpg_targets is None else {"nrmse_vs_cpg": nan, "nrmse_windowed_vs_cpg": nan}
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
                 "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan,
-                "planar_distance_m": nan, "path_distance_m": nan, "upright_min": nan}
+                "planar_distance_m": nan, "path_distance_m": nan, "upright_min": nan, **vs_cpg}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -252,6 +301,11 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
                                             cycle_samples(f_t)),
         upright_min=float(df["torso_upright"].min()),
     )
+    if cpg_targets is not None:
+        c = np.asarray(cpg_targets, dtype=np.float64)[df["step"].to_numpy()]
+        out["nrmse_vs_cpg"] = float(metrics.phase_aligned_nrmse(y, c, FS_HZ).value)
+        out["nrmse_windowed_vs_cpg"] = float(metrics.windowed_nrmse(
+            y, c, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t).value)
     return out
 
 
@@ -302,6 +356,22 @@ def _frame(trace: Trace, test: str) -> pd.DataFrame:
     return f
 
 
+def _open_loop_reference(exp: GaitExperiment, gait: gaits.Gait, targets: np.ndarray, seed: int,
+                         progress: bool) -> tuple[Trace, dict[str, float]]:
+    """``targets`` played open loop from home for ``exp.test_s`` (one body, network ``seed``);
+    its distances after the first :data:`TRANSIENT_S`."""
+    n = steps(exp.test_s)
+    ol = ClosedLoop(exp.loop, [seed])
+    _, tr = ol.run(ol.reset(), targets[: n + 1], np.zeros(n), np.zeros(n, dtype=bool),
+                   progress=f"{exp.gait}: open-loop CPG" if progress else False)
+    f = tr.frame
+    f = f[f["time_s"] >= f["time_s"].iloc[0] + TRANSIENT_S]
+    xy = f[["torso_x_m", "torso_y_m"]].to_numpy()
+    return tr, {"distance": float(xy[-1, 0] - xy[0, 0]),
+                "planar_distance": metrics.distance_travelled(xy),
+                "path_distance": metrics.path_length(xy, cycle_samples(gait.params.frequency_hz))}
+
+
 def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True) -> GaitResult:
     """Learn ``exp.gait`` for every seed in one batch, then run the tests (module docstring)."""
     gait = gaits.load_gait(gait_file(exp.gait))
@@ -309,7 +379,10 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     sched = exp.schedule
     F, learn, phase = schedule_arrays(sched)
     n_learn = sched.learn_steps
-    targets = gait_targets(gait, sched.total_steps + steps(exp.test_s))
+    n_all = sched.total_steps + steps(exp.test_s)
+    targets = gait_targets(gait, n_all, lowpass_hz=exp.target_lowpass_hz)
+    # a band-limited target is also measured against the CPG itself
+    cpg_targets = None if exp.target_lowpass_hz is None else gait_targets(gait, n_all)
     state = loop.reset()
     state, tr_learn = loop.run(state, targets[: n_learn + 1], F[:n_learn], learn[:n_learn],
                                phase_names=phase[:n_learn],
@@ -341,7 +414,7 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
                 row = {"gait": exp.gait, "seed": seed, "test": name, "status": tr.learner_status(b),
                        "diverged_after_s": (float("nan") if t_div is None
                                             else t_div - st.step * LOOP_DT_S),
-                       **free_run_metrics(tr, b)}
+                       **free_run_metrics(tr, b, cpg_targets=cpg_targets)}
                 if name == "free_run":
                     yb = tr.leg_array("readout", b)
                     try:
@@ -353,23 +426,20 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
                     t0 = float(tr.frame["time_s"].iloc[0]) - LOOP_DT_S
                     row.update(recovery_metrics(tr, b, dist[0], ref[b], t0))
                 rows.append(row)
-    # the reference: the target CPG played open loop on the same body, from home, measured
-    # over the same span as the free run (after its first TRANSIENT_S)
-    ol = ClosedLoop(exp.loop, loop.seeds[:1])
-    _, tr_ol = ol.run(ol.reset(), targets[: steps(exp.test_s) + 1], np.zeros(steps(exp.test_s)),
-                      np.zeros(steps(exp.test_s), dtype=bool),
-                      progress=f"{exp.gait}: open-loop CPG" if progress else False)
-    f_ol = tr_ol.frame
-    f_ol = f_ol[f_ol["time_s"] >= f_ol["time_s"].iloc[0] + TRANSIENT_S]
-    xy = f_ol[["torso_x_m", "torso_y_m"]].to_numpy()
-    ref_dist = {"distance": float(xy[-1, 0] - xy[0, 0]),
-                "planar_distance": metrics.distance_travelled(xy),
-                "path_distance": metrics.path_length(xy, cycle_samples(gait.params.frequency_hz))}
+    # the reference: the target played open loop on the same body, from home, measured over
+    # the same span as the free run (after its first TRANSIENT_S); a band-limited target is
+    # also against the CPG itself, played the same way
+    tr_ol, ref_dist = _open_loop_reference(exp, gait, targets, loop.seeds[0], progress)
+    refs = {"": ref_dist}
+    if cpg_targets is not None:
+        refs["_vs_cpg"] = _open_loop_reference(exp, gait, cpg_targets, loop.seeds[0], False)[1]
     mdf = pd.DataFrame(rows)
     if len(mdf):
-        for k, ref_m in ref_dist.items():
-            mdf[f"open_loop_{k}_m"] = ref_m
-            mdf[f"{k}_ratio"] = mdf[f"{k}_m"] / ref_m if ref_m > 0 else float("nan")
+        for suffix, ref in refs.items():
+            for k, ref_m in ref.items():
+                name = "open_loop_cpg" if suffix else "open_loop"
+                mdf[f"{name}_{k}_m"] = ref_m
+                mdf[f"{k}_ratio{suffix}"] = mdf[f"{k}_m"] / ref_m if ref_m > 0 else float("nan")
     return GaitResult(
         experiment=exp, seeds=list(loop.seeds), learning=_frame(tr_learn, "learning"),
         test=tests.get("free_run", pd.DataFrame()), tests=tests, open_loop=_frame(tr_ol, "open_loop"),
@@ -401,11 +471,19 @@ PASS_READINGS = (("passes", "nrmse", "distance_ratio"),
                  ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio"))
 
 
-def with_passes(free: pd.DataFrame) -> pd.DataFrame:
-    """A copy of free-run metrics with one boolean column per reading of
-    :data:`PASS_READINGS`."""
+#: A band-limited target's runs (``GaitExperiment.target_lowpass_hz``) measured against the
+#: gait's CPG itself: the columns and their criteria, and the readings of the pass.
+CRITERIA_VS_CPG = {f"{k}_vs_cpg": CRITERIA[k] for k in ("nrmse", "nrmse_windowed", *DISTANCE_READINGS)}
+PASS_READINGS_VS_CPG = tuple((f"{col}_vs_cpg", f"{nrmse}_vs_cpg", f"{distance}_vs_cpg")
+                             for col, nrmse, distance in PASS_READINGS)
+
+
+def with_passes(free: pd.DataFrame, readings: Sequence[tuple[str, str, str]] = PASS_READINGS
+                ) -> pd.DataFrame:
+    """A copy of free-run metrics with one boolean column per reading of ``readings``
+    (:data:`PASS_READINGS`, or :data:`PASS_READINGS_VS_CPG`)."""
     free = free.copy()
-    for col, nrmse, distance in PASS_READINGS:
+    for col, nrmse, distance in readings:
         free[col] = passes(free, nrmse=nrmse, distance=distance) if len(free) else []
     return free
 
@@ -415,11 +493,13 @@ def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distanc
     """Per row of free-run metrics, each criterion of the free-running test met or not: one
     boolean column each for ``frequency``, ``nrmse``, ``distance``, ``phase`` and
     ``upright``. ``nrmse`` and ``distance`` choose the reading, as in :func:`passes`."""
-    if nrmse not in ("nrmse", "nrmse_windowed"):
-        raise ValueError(f"nrmse = {nrmse!r}; allowed: 'nrmse', 'nrmse_windowed'")
-    if distance not in DISTANCE_READINGS:
+    nrmse_readings = ("nrmse", "nrmse_windowed", "nrmse_vs_cpg", "nrmse_windowed_vs_cpg")
+    distance_readings = (*DISTANCE_READINGS, *(f"{d}_vs_cpg" for d in DISTANCE_READINGS))
+    if nrmse not in nrmse_readings:
+        raise ValueError(f"nrmse = {nrmse!r}; allowed: " + ", ".join(map(repr, nrmse_readings)))
+    if distance not in distance_readings:
         raise ValueError(f"distance = {distance!r}; allowed: "
-                         + ", ".join(repr(d) for d in DISTANCE_READINGS))
+                         + ", ".join(map(repr, distance_readings)))
     return pd.DataFrame({"frequency": m["freq_err_rel"] <= FREQ_TOL_REL,
                          "nrmse": m[nrmse] <= NRMSE_MAX,
                          "distance": m[distance] >= DISTANCE_RATIO_MIN,
@@ -438,7 +518,8 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
     or ``"path_distance_ratio"`` (the length of the stride-averaged path,
     :func:`metrics.path_length`: the distance travelled along a curve; a robot that walks in
     a circle travels its circumference and is displaced by nothing). Each is against the same
-    measure of the open-loop CPG over the same span.
+    measure of the open-loop CPG over the same span. For a band-limited target, each reading
+    with ``_vs_cpg`` appended is against the gait's CPG itself instead of the taught target.
     """
     return criteria_met(m, nrmse, distance).all(axis=1)
 
@@ -461,7 +542,8 @@ def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
     exp = result.experiment
     extra = {"loop_config": exp.loop.as_dict(), "gait": exp.gait,
              "gait_file": gaits.load_gait(gait_file(exp.gait)).to_json(),
-             "learning_s": exp.open_loop_s + exp.ramp_s}
+             "learning_s": exp.open_loop_s + exp.ramp_s,
+             "target_lowpass_hz": exp.target_lowpass_hz}
     import torch
 
     return force.save_readout(path, torch.from_numpy(result.weights), exp.loop.rls,
@@ -477,7 +559,9 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     it was trained with; the network must be the one the readout was trained on), the body
     starts at home. For ``warmup_s`` the motors follow the gait's CPG (F = 0, no learning) so
     the reservoir and body entrain; then the controller runs alone (F = 1) for
-    ``duration_s``. Disturbance times count from the start of that free run.
+    ``duration_s``. Disturbance times count from the start of that free run. A controller
+    taught a band-limited target (``GaitExperiment.target_lowpass_hz``) is warmed up on and
+    compared with that target.
     """
     import json
 
@@ -505,7 +589,10 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
         gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))
     n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
-    targets = gait_targets(gait, n_w + n_run)
+    lowpass = meta.get("target_lowpass_hz")  # absent from readouts saved before it existed
+    if lowpass is not None:
+        _check_cutoff(lowpass, f"readout {readout_path}: target_lowpass_hz")
+    targets = gait_targets(gait, n_w + n_run, lowpass_hz=lowpass)
     state = loop.reset(w=w)
     if n_w:
         state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
@@ -522,5 +609,5 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
 __all__ = [
     "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "passes",
     "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
-    "Push", "Flip", "disturbance_to_dict",
+    "band_limited", "Push", "Flip", "disturbance_to_dict",
 ]

@@ -55,6 +55,7 @@ __all__ = [
     "cycles_to_recover",
     "distance_travelled",
     "path_length",
+    "heading_change_deg",
     "distance_ratio",
     "LinearFit",
     "linear_fit",
@@ -508,6 +509,25 @@ def path_length(positions, samples_per_cycle: int) -> float:
     means = p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
     step = np.diff(means, axis=0)
     return float(np.hypot(step[:, 0], step[:, 1]).sum())
+
+
+def heading_change_deg(positions, samples_per_cycle: int) -> float:
+    """How far the walking direction turns over ``positions[T, 2 or 3]`` (degrees,
+    counter-clockwise positive, may exceed 360), stride-averaged as :func:`path_length`:
+    the direction of the last step between window means against the first, unwrapped
+    along the steps between. The first step points along the path one window in and the last
+    one window before its end, so a steady turn is measured over all but two windows (a
+    quarter circle in 20 windows: 81 degrees). Needs at least three windows."""
+    p = np.asarray(positions, dtype=np.float64)
+    path_length(p, samples_per_cycle)  # the same checks
+    n = p.shape[0] // int(samples_per_cycle)
+    if n < 3:
+        raise ValueError(f"positions has {p.shape[0]} samples; heading_change_deg needs at "
+                         f"least three windows of samples_per_cycle = {samples_per_cycle}")
+    means = p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
+    step = np.diff(means, axis=0)
+    angle = np.unwrap(np.arctan2(step[:, 1], step[:, 0]))
+    return float(np.degrees(angle[-1] - angle[0]))
 
 
 def distance_ratio(closed, open_loop):
