@@ -359,14 +359,10 @@ class RolloutEvaluator:
         return state
 
     # ------------------------------------------------------------------ scoring
-    def torso_xy(self, states: np.ndarray) -> np.ndarray:
-        """The torso's ground-plane position (m) in rolled-out states: ``[B, T, 2]``."""
-        return states[:, :, self._qpos0:self._qpos0 + 2]
-
     def score(self, states: np.ndarray) -> dict[str, np.ndarray]:
         """Per-rollout measures from states ``[B, T, nstate]`` (see module doc)."""
         rc = self.rollout_config
-        xy = self.torso_xy(states)
+        xy = states[:, :, self._qpos0:self._qpos0 + 2]
         quat = states[:, :, self._qpos0 + 3:self._qpos0 + 7]
         upright = 1.0 - 2.0 * (quat[..., 1] ** 2 + quat[..., 2] ** 2)
         qvel = states[:, :, self._qvel0:self._qvel0 + 6]
