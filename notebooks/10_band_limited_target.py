@@ -1,0 +1,444 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 10 · A target the readout can follow: the CPG band-limited at 3 Hz (beyond the paper)
+#
+# In notebooks 05 and 09 the walk learned with `tuned+lp4 r120` keeps its frequency and its
+# phase relations in the free run, but it walks in arcs: its forward distance fails the
+# criterion in most seeds, although the target CPG, played open loop, goes nearly straight.
+# This notebook measures why, and tries one change.
+#
+# 1. **What the readout gets wrong.** The free run's readout and target are each averaged
+#    over their own cycle, and compared harmonic by harmonic (`tigrillo_lib.waveform`). The
+#    error splits into what the left and right leg of a pair share (*common*) and what
+#    differs between them (*asymmetric*).
+# 2. **Which part turns the robot.** Each part is put back on the target and played open loop
+#    on the body from home.
+# 3. **A band-limited target.** The gait's CPG output passed through a causal low-pass (3rd
+#    order Butterworth, `experiments.band_limited`) is taught instead of the CPG itself
+#    (`GaitExperiment.target_lowpass_hz`). The filter is causal, so a robot could run it
+#    online after its CPG. The cut-off is chosen among 2, 3, 4 and 6 Hz on reservoir seeds
+#    100-104, which the tests below do not use.
+# 4. **The tests of notebook 05** (30 s free run, push, flip, sensors cut on seeds 0-4; free
+#    run and push on held-out seeds 10-14) for the refined walk (notebook 09), the written
+#    walk and the bound, each taught the band-limited target, against the same runs taught the
+#    CPG. A band-limited run is judged against the target it was taught (the readout's NRMSE,
+#    and the distance the band-limited target walks open loop). It is also judged against the
+#    CPG itself (the columns ending `_vs_cpg`).
+#
+# This is not the paper's method. The paper teaches the CPG's output as it is.
+#
+# The idea came from the measurements of sections 1-2, made first outside the notebooks.
+# Before the rule below was fixed, 3 Hz and 4 Hz were tried on the refined walk with seeds
+# 0-4, and 3 Hz also on the held-out seeds 10-14, the bound and the written walk. The choice
+# in section 3 is made on seeds 100-104 by a rule fixed before it ran.
+
+# %% tags=["parameters"]
+smoke = False
+seed = 0
+n_seeds = 5
+held_out_seeds = [10, 11, 12, 13, 14]
+check_seeds = [100, 101, 102, 103, 104]  # the choice of cut-off (notebooks 02 and 09's)
+n_populations = 300
+condition = "tuned+lp4"        # experiments.condition_loop, as notebooks 05 and 09
+open_loop_s = 40.0
+ramp_s = 120.0                 # as notebooks 05 and 09 for that condition
+test_s = 30.0
+cutoffs_hz = [2.0, 3.0, 4.0, 6.0]  # band limits compared on check_seeds
+analysed_gait = "walking-refined"  # sections 1-3
+gaits_to_run = ["walking-refined", "walking", "bounding"]
+n_harmonics = 6
+bins = 50
+figures_dir = "figures"
+results_dir = "data/results"
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+
+from tigrillo_lib import cpg, experiments, gaits, io, metrics, paths, plots, waveform
+
+torch.set_num_threads(2)
+FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+if smoke:
+    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 8.0, 12.0
+    held_out_seeds, check_seeds, cutoffs_hz = held_out_seeds[:1], check_seeds[:1], [3.0]
+seeds = [seed + i for i in range(n_seeds)]
+LEGS = experiments.LEG_COLS
+FS = experiments.FS_HZ
+DISTURBANCES = (  # notebooks 05 and 09's
+    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
+)
+SEED_SETS = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, dict(disturbances=DISTURBANCES)),
+             "held-out": (held_out_seeds, dict(disturbances=DISTURBANCES[:1],
+                                               sensors_cut_test=False))}
+t_start = time.perf_counter()
+
+
+def experiment(gait, lowpass_hz=None, **kw):
+    """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
+    target optionally band-limited."""
+    return experiments.GaitExperiment(
+        gait=gait, loop=experiments.condition_loop(condition, n_populations=n_populations),
+        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
+
+
+def free_span(frame, learner):
+    """One learner's free run after its transient (what the metrics measure)."""
+    f = frame[frame["learner"] == learner]
+    return f[f["time_s"] >= f["time_s"].iloc[0] + experiments.TRANSIENT_S]
+
+
+print(f"smoke={smoke} seeds={seeds} held-out={held_out_seeds} check={check_seeds} "
+      f"condition={condition} ramp={ramp_s} s cut-offs={cutoffs_hz} Hz")
+
+# %% [markdown]
+# ## 1 · What the readout gets wrong, harmonic by harmonic
+#
+# The refined walk taught the CPG (notebook 09's runs, seeds 0-4). For each seed, the free
+# run's readout (folded on its own frequency) against the target (on its own). The table
+# gives each harmonic's error magnitude in degrees, as RMS over the seeds, for the pair of
+# front legs and the pair of hind legs. For scale, the target's own magnitudes are given too.
+
+# %%
+base = experiments.cached_train_and_test(experiment(analysed_gait, **SEED_SETS[
+    f"seeds {seeds[0]}-{seeds[-1]}"][1]), seeds)
+f_gait = gaits.load_gait(experiments.gait_file(analysed_gait)).params.frequency_hz
+
+
+def error_parts(frame, b):
+    f = free_span(frame, b)
+    r = waveform.harmonic_errors(f[[f"readout_{k}" for k in LEGS]].to_numpy(),
+                                 f[[f"target_{k}" for k in LEGS]].to_numpy(), FS,
+                                 n_harmonics=n_harmonics, bins=bins)
+    common, asym = waveform.left_right_split(r["error"])
+    return r, common, asym
+
+
+parts = {s: error_parts(base.test, b) for b, s in enumerate(base.seeds)}
+
+
+def rms_over_seeds(values):
+    return float(np.sqrt(np.mean(np.abs(np.stack(values)) ** 2)))
+
+
+rows = []
+for pair, cols in (("front", [0, 1]), ("hind", [2, 3])):
+    for h in range(n_harmonics + 1):
+        rows.append({
+            "pair": pair, "harmonic": h,
+            "frequency_hz": h * parts[base.seeds[0]][0]["f_target_hz"],
+            "target_deg": rms_over_seeds([r["target"][h, cols] for r, _, _ in parts.values()]),
+            "error_deg": rms_over_seeds([r["error"][h, cols] for r, _, _ in parts.values()]),
+            "common_deg": rms_over_seeds([c[h, cols] for _, c, _ in parts.values()]),
+            "asymmetric_deg": rms_over_seeds([a[h, cols] for _, _, a in parts.values()])})
+harm = pd.DataFrame(rows)
+harm.round(2)
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True, sharey=True)
+for ax, (pair, h) in zip(axes, harm.groupby("pair", sort=False), strict=True):
+    x = h["harmonic"].to_numpy()
+    ax.bar(x - 0.3, h["target_deg"], 0.2, color="0.75", label="target")
+    ax.bar(x - 0.1, h["error_deg"], 0.2, color="tab:red", label="readout error")
+    ax.bar(x + 0.1, h["common_deg"], 0.2, color="tab:purple", label="common to L and R")
+    ax.bar(x + 0.3, h["asymmetric_deg"], 0.2, color="tab:orange", label="L-R asymmetric")
+    ax.set_xticks(x, [f"{k}\n{f:.1f} Hz" for k, f in zip(x, h["frequency_hz"], strict=True)],
+                  fontsize=7)
+    ax.set_title(f"{pair} legs: magnitude per harmonic (RMS over seeds)", fontsize=9)
+    ax.set_yscale("log")
+    ax.set_ylim(0.05, 80)
+axes[0].set_ylabel("deg")
+axes[0].legend(fontsize=7)
+plots.savefig(fig, FIG / "10_harmonic_error.png")
+
+# %% [markdown]
+# ## 2 · Which part turns the robot: each part played open loop
+#
+# For each seed, 30 s played open loop from home (the search's body and controls, 50 Hz held),
+# with the heading change over the span after the first 2 s (`metrics.heading_change_deg`,
+# stride-averaged):
+#
+# - the target's cycle, played as it is;
+# - the target with the full periodic error (the readout's cycle);
+# - the target with only the common part of the error;
+# - the target with only the asymmetric part;
+# - the free run's recorded motor commands (from home, not from where the free run was).
+#
+# The closed loop's own heading change in its free run is given beside them.
+
+# %%
+n_play = int(round(test_s * FS)) + 1
+
+
+def play_50hz(signals_deg):
+    """Each ``[T, 4]`` 50 Hz signal (deg) played open loop from home for ``test_s``:
+    forward and planar displacement, heading change, fell."""
+    with gaits.RolloutEvaluator(None, gaits.RolloutConfig(duration_s=test_s)) as ev:
+        per = ev.cpg_config.steps_per_loop
+        ctrl = np.deg2rad(np.stack([cpg.hold(np.asarray(s)[None], per)[0][:ev.n_steps]
+                                    for s in signals_deg]))
+        states = ev.rollout(ctrl).copy()
+        sc = ev.score(states)
+        # the torso's x, y in mujoco's full physics state [time, qpos, ...]
+        m = ev.model
+        q = 1 + int(m.jnt_qposadr[m.body("torso").jntadr[0]])
+        xy = states[:, :, q:q + 2]
+    skip = int(experiments.TRANSIENT_S * 1000 / ev.cpg_config.dt_ms)
+    cyc = int(round(1000 / ev.cpg_config.dt_ms / f_gait))
+    return [{"forward_m": float(sc["dx_m"][i]), "planar_m": float(sc["distance_m"][i]),
+             "heading_change_deg": metrics.heading_change_deg(xy[i, skip:], cyc),
+             "fell": bool(sc["fell"][i])} for i in range(len(signals_deg))]
+
+
+variants = {}
+for s, (r, common, asym) in parts.items():
+    c_t = r["target"]
+    variants[s, "target"] = waveform.synthesise(c_t, r["f_target_hz"], FS, n_play)
+    variants[s, "target + full error"] = waveform.synthesise(
+        waveform.with_error(c_t, r["error"]), r["f_target_hz"], FS, n_play)
+    variants[s, "target + common"] = waveform.synthesise(
+        waveform.with_error(c_t, common), r["f_target_hz"], FS, n_play)
+    variants[s, "target + asymmetric"] = waveform.synthesise(
+        waveform.with_error(c_t, asym), r["f_target_hz"], FS, n_play)
+    f = base.test[base.test["learner"] == base.seeds.index(s)]
+    cmd = f[[f"command_{k}" for k in LEGS]].to_numpy()
+    variants[s, "recorded commands"] = np.concatenate(
+        [cmd, np.repeat(cmd[-1:], max(0, n_play - len(cmd)), axis=0)])[:n_play]
+replay = pd.DataFrame([{"seed": s, "played": v, **row} for (s, v), row in
+                       zip(variants, play_50hz(list(variants.values())), strict=True)])
+free_cl = base.metrics[base.metrics["test"] == "free_run"].set_index("seed")
+for b, s in enumerate(base.seeds):
+    f = free_span(base.test, b)
+    replay.loc[len(replay)] = {
+        "seed": s, "played": "closed loop (free run)",
+        "forward_m": float(free_cl.loc[s, "distance_m"]),
+        "planar_m": float(free_cl.loc[s, "planar_distance_m"]),
+        "heading_change_deg": metrics.heading_change_deg(
+            f[["torso_x_m", "torso_y_m"]].to_numpy(), experiments.cycle_samples(f_gait)),
+        "fell": bool(free_cl.loc[s, "upright_min"] < experiments.UPRIGHT_MIN)}
+replay_table = replay.pivot(index="played", columns="seed", values="heading_change_deg")
+replay_table = replay_table.loc[list(dict.fromkeys(replay["played"]))]
+replay_table.assign(median_abs=replay_table.abs().median(axis=1)).round(1)
+
+# %%
+fig, ax = plt.subplots(figsize=(8, 3.4), constrained_layout=True)
+order = list(dict.fromkeys(replay["played"]))
+for i, v in enumerate(order):
+    h = replay[replay["played"] == v]["heading_change_deg"].abs().to_numpy()
+    ax.plot(np.full(len(h), i) + np.linspace(-0.15, 0.15, len(h)), h, "o", ms=5)
+ax.set_xticks(range(len(order)), [o.replace(" + ", "\n+ ").replace(" (", "\n(") for o in order],
+              fontsize=7)
+ax.set_ylabel("|heading change| over 28 s (deg)")
+ax.set_title(f"{analysed_gait}: what turns the robot (one dot per seed)", fontsize=9)
+plots.savefig(fig, FIG / "10_what_turns.png")
+
+# %% [markdown]
+# ## 3 · The cut-off: chosen on seeds 100-104
+#
+# The refined walk is taught the CPG low-passed at each cut-off, on reservoir seeds 100-104,
+# free run only. The rule, fixed before the run: the cut-off with the most seeds passing as
+# stated, then the most passing on the windowed NRMSE with the planar displacement, then
+# the lowest median windowed NRMSE. (CPG: the same runs taught the CPG itself, for reference.)
+
+# %%
+sweep_rows = []
+for hz in [None, *cutoffs_hz]:
+    r = experiments.cached_train_and_test(
+        experiment(analysed_gait, hz, disturbances=(), sensors_cut_test=False), check_seeds,
+        progress=False)
+    fr = experiments.with_passes(r.metrics[r.metrics["test"] == "free_run"])
+    sweep_rows.append({
+        "taught": "CPG" if hz is None else f"low-pass {hz:g} Hz", "cutoff_hz": hz,
+        "status": dict(r.status),
+        **{c: int(fr[c].sum()) for c, _, _ in experiments.PASS_READINGS},
+        "upright": int((fr["upright_min"] >= experiments.UPRIGHT_MIN).sum()),
+        "median_nrmse": float(fr["nrmse"].median()),
+        "median_nrmse_windowed": float(fr["nrmse_windowed"].median()),
+        "median_planar_ratio": float(fr["planar_distance_ratio"].median()),
+        "open_loop_distance_m": float(fr["open_loop_distance_m"].iloc[0]),
+        "wall_s": r.timing.get("learning_wall_s")})
+sweep = pd.DataFrame(sweep_rows)
+ranked = sweep.dropna(subset=["cutoff_hz"]).sort_values(
+    ["passes", "passes_windowed_planar", "median_nrmse_windowed"],
+    ascending=[False, False, True], kind="stable")
+cutoff_hz = float(ranked["cutoff_hz"].iloc[0])
+print(f"chosen cut-off: {cutoff_hz:g} Hz")
+sweep.drop(columns=["status", "cutoff_hz"]).set_index("taught")
+
+# %% [markdown]
+# ## 4 · Taught the band-limited target: notebook 05's tests
+#
+# Each gait taught the CPG (notebooks 05 and 09's runs) and the CPG low-passed at the chosen
+# cut-off, on seeds 0-4 (free run, push, flip, sensors cut) and on held-out seeds 10-14
+# (free run, push).
+
+# %%
+runs, tables = {}, []
+for g in gaits_to_run:
+    for taught, hz in (("CPG", None), (f"low-pass {cutoff_hz:g} Hz", cutoff_hz)):
+        for set_name, (set_seeds, kw) in SEED_SETS.items():
+            r = experiments.cached_train_and_test(experiment(g, hz, **kw), set_seeds)
+            runs[g, taught, set_name] = r
+            tables.append(r.metrics.assign(gait=g, taught=taught, seed_set=set_name))
+            print(f"{g:16s} {taught:16s} {set_name:10s} {r.status}  "
+                  f"learning wall {r.timing['learning_wall_s']:.0f} s")
+metrics_all = pd.concat(tables, ignore_index=True)
+free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
+lowpassed = free["taught"] != "CPG"
+vs_cpg = experiments.with_passes(free[lowpassed], experiments.PASS_READINGS_VS_CPG)
+free = free.join(vs_cpg[[c for c, _, _ in experiments.PASS_READINGS_VS_CPG]])
+free["upright"] = free["upright_min"] >= experiments.UPRIGHT_MIN
+cols = ["gait", "taught", "seed_set", "seed", "status", "freq_err_rel", "nrmse", "nrmse_windowed",
+        "phase_err_deg", "upright_min", "distance_ratio", "planar_distance_ratio",
+        "path_distance_ratio", "nrmse_vs_cpg", "nrmse_windowed_vs_cpg", "distance_ratio_vs_cpg",
+        "planar_distance_ratio_vs_cpg"]
+free[cols].round(3)
+
+# %%
+dist = metrics_all[metrics_all["test"].isin(["push", "flip"])].copy()
+dist["upright"] = dist["upright_min"] >= experiments.UPRIGHT_MIN
+dist["recovered_upright"] = dist["recovered_5_cycles"].astype(bool) & dist["upright"]
+cut = metrics_all[metrics_all["test"] == "sensors_cut"]
+cut[["gait", "taught", "seed", "status", "diverged_after_s", "freq_err_rel", "phase_err_deg",
+     "upright_min"]]
+
+# %% [markdown]
+# ### Counts: seeds meeting each criterion (of 5 in each set in a full run)
+#
+# The readings of notebook 05 (`passes`: as stated; `_windowed`: a lag per 3 cycles;
+# `_planar`, `_path`: the displacement in the plane, the stride-averaged path), against the
+# taught target, and for the band-limited runs against the CPG (`_vs_cpg`). "recovered":
+# frequency and phase relations back within 5 cycles; "recovered upright": that, and never
+# more than 60° from upright.
+
+# %%
+def count(table, col):
+    return table.groupby(["gait", "taught", "seed_set"], sort=False)[col].sum().astype(int)
+
+
+pass_cols = [c for c, _, _ in experiments.PASS_READINGS + experiments.PASS_READINGS_VS_CPG]
+counts = pd.concat({**{c: count(free.fillna({c: False}), c) for c in pass_cols},
+                    "upright (free run)": count(free, "upright"),
+                    **{f"{t}: {c}": count(dist[dist["test"] == t], c)
+                       for t in ("push", "flip") for c in ("recovered_5_cycles", "recovered_upright")}},
+                   axis=1).fillna(0).astype(int)
+counts.loc[(slice(None), "CPG"), [c for c, _, _ in experiments.PASS_READINGS_VS_CPG]] = -1
+counts  # -1: not applicable (a run taught the CPG is judged against it already)
+
+# %%
+fig, axes = plt.subplots(len(gaits_to_run), 4, figsize=(14, 3.0 * len(gaits_to_run)),
+                         constrained_layout=True, squeeze=False)
+panels = [("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag)"),
+          ("free_run", "distance_ratio", experiments.DISTANCE_RATIO_MIN, "free run: forward ratio"),
+          ("free_run", "planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "free run: planar ratio"),
+          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
+colors = {"CPG": "tab:gray", f"low-pass {cutoff_hz:g} Hz": "tab:blue"}
+for row, g in zip(axes, gaits_to_run, strict=True):
+    for ax, (test, col, thr, title) in zip(row, panels, strict=True):
+        m = metrics_all[(metrics_all["test"] == test) & (metrics_all["gait"] == g)]
+        for i, set_name in enumerate(SEED_SETS):
+            for j, taught in enumerate(colors):
+                v = m[(m["taught"] == taught) & (m["seed_set"] == set_name)][col].to_numpy(float)
+                x = np.full(len(v), 2 * i + j) + np.linspace(-0.15, 0.15, max(len(v), 1))[:len(v)]
+                if col == "cycles_to_recover":  # never recovered: drawn at the top
+                    v = np.where(np.isnan(v), 12.0, v)
+                ax.plot(x, v, "o", color=colors[taught], ms=4,
+                        label=taught if (i == 0 and ax is row[0]) else None)
+        ax.axhline(thr, color="k", ls=":", lw=0.8)
+        ax.set_xticks([0.5, 2.5], list(SEED_SETS), fontsize=7)
+        ax.set_title(f"{g} · {title}", fontsize=8)
+        if col == "cycles_to_recover":
+            ax.set_ylim(-0.5, 12.5)
+    row[0].legend(fontsize=7)
+plots.savefig(fig, FIG / "10_closed_loop.png")
+
+# %%
+fig, axes = plt.subplots(2, len(gaits_to_run), figsize=(4.2 * len(gaits_to_run), 8),
+                         constrained_layout=True, squeeze=False)
+for col, g in enumerate(gaits_to_run):
+    for row, taught in enumerate(colors):
+        ax = axes[row, col]
+        for set_name in SEED_SETS:
+            f = runs[g, taught, set_name].test
+            for _, lf in f.groupby("learner"):
+                ax.plot(lf["torso_x_m"] - lf["torso_x_m"].iloc[0],
+                        lf["torso_y_m"] - lf["torso_y_m"].iloc[0], lw=0.8,
+                        ls="--" if set_name == "held-out" else "-")
+        ax.set_title(f"{g}, taught {taught}", fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (m)")
+    axes[0, col].set_ylabel("y (m)")
+fig.suptitle("torso in the free run, from where learning left it (dashed: held-out seeds)",
+             fontsize=10)
+plots.savefig(fig, FIG / "10_free_run_paths.png")
+
+# %%
+r = runs[analysed_gait, f"low-pass {cutoff_hz:g} Hz", f"seeds {seeds[0]}-{seeds[-1]}"]
+t0 = float(r.test["time_s"].iloc[0]) + experiments.TRANSIENT_S
+f = r.test[(r.test["learner"] == 0) & (r.test["time_s"] >= t0) & (r.test["time_s"] <= t0 + 3.0)]
+n_all = r.experiment.schedule.total_steps + experiments.steps(test_s)
+cpg_t = experiments.gait_targets(gaits.load_gait(experiments.gait_file(analysed_gait)), n_all)
+fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True, constrained_layout=True)
+for ax, k in zip(axes, LEGS, strict=True):
+    ax.plot(f["time_s"], cpg_t[f["step"].to_numpy(), LEGS.index(k)], color="0.6", lw=1,
+            label="CPG")
+    ax.plot(f["time_s"], f[f"target_{k}"], "k--", lw=1, label=f"taught: low-pass {cutoff_hz:g} Hz")
+    ax.plot(f["time_s"], f[f"readout_{k}"], color=plots.LEG_COLORS[k], lw=1.2, label="readout")
+    ax.set_ylabel(f"{k} (deg)")
+axes[0].legend(fontsize=7, ncol=3)
+axes[-1].set_xlabel("time (s)")
+axes[0].set_title(f"{analysed_gait}, seed {r.seeds[0]}: free run, closed loop", fontsize=9)
+plots.savefig(fig, FIG / "10_readout_vs_target.png")
+
+# %% [markdown]
+# ## Summary over seeds (mean, SD, count passing)
+
+# %%
+summary = metrics.summarise_over_seeds(
+    metrics_all, metrics=list(experiments.CRITERIA), by=["gait", "taught", "seed_set", "test"],
+    thresholds=experiments.CRITERIA)
+summary_vs_cpg = metrics.summarise_over_seeds(
+    metrics_all[metrics_all["taught"] != "CPG"], metrics=list(experiments.CRITERIA_VS_CPG),
+    by=["gait", "taught", "seed_set", "test"], thresholds=experiments.CRITERIA_VS_CPG)
+
+out = {
+    "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds, "check_seeds": check_seeds,
+    "n_populations": n_populations, "condition": f"{condition} r{ramp_s:g}",
+    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
+    "filter": {"kind": "causal Butterworth low-pass", "order": experiments.TARGET_FILTER_ORDER},
+    "harmonic_error": harm.to_dict(orient="records"),
+    "replays": replay.to_dict(orient="records"),
+    "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
+                      "gait": analysed_gait, "candidates": sweep.replace({np.nan: None})
+                      .to_dict(orient="records"), "chosen_hz": cutoff_hz},
+    "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
+    "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
+    "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
+    "pass_counts": [{"gait": g, "taught": t, "seed_set": s, **{k: int(v) for k, v in row.items()}}
+                    for (g, t, s), row in counts.iterrows()],
+    "wall_s": {" ".join(k): r.timing for k, r in runs.items()},
+    "total_wall_s": time.perf_counter() - t_start,
+}
+io.write_json(RES / "10_band_limited_target.json", out)
+summary
