@@ -12,7 +12,7 @@
 # ---
 
 # %% [markdown]
-# # 10 · A target the readout can follow: the CPG band-limited at 3 Hz (beyond the paper)
+# # 10 · A target the readout can follow: the CPG band-limited (beyond the paper)
 #
 # In notebooks 05 and 09 the walk learned with `tuned+lp4 r120` keeps its frequency and its
 # phase relations in the free run, but it walks in arcs: its forward distance fails the
@@ -317,7 +317,9 @@ free[cols].round(3)
 
 # %%
 dist = metrics_all[metrics_all["test"].isin(["push", "flip"])].copy()
-dist["upright"] = dist["upright_min"] >= experiments.UPRIGHT_MIN
+# upright: never past 60° in the test; the flip puts it on its back, so there: at the end
+dist["upright"] = np.where(dist["test"] == "flip", dist["upright_end"],
+                           dist["upright_min"]) >= experiments.UPRIGHT_MIN
 dist["recovered_upright"] = dist["recovered_5_cycles"].astype(bool) & dist["upright"]
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
 cut[["gait", "taught", "seed", "status", "diverged_after_s", "freq_err_rel", "phase_err_deg",
@@ -330,7 +332,9 @@ cut[["gait", "taught", "seed", "status", "diverged_after_s", "freq_err_rel", "ph
 # `_planar`, `_path`: the displacement in the plane, the stride-averaged path), against the
 # taught target, and for the band-limited runs against the CPG (`_vs_cpg`). "recovered":
 # frequency and phase relations back within 5 cycles; "recovered upright": that, and never
-# more than 60° from upright.
+# more than 60° from upright in the test (after the flip, which puts the robot on its back:
+# upright at the end of the test). Empty: not run (no flip on the held-out seeds) or not
+# applicable (a run taught the CPG is judged against it already).
 
 # %%
 def count(table, col):
@@ -342,9 +346,89 @@ counts = pd.concat({**{c: count(free.fillna({c: False}), c) for c in pass_cols},
                     "upright (free run)": count(free, "upright"),
                     **{f"{t}: {c}": count(dist[dist["test"] == t], c)
                        for t in ("push", "flip") for c in ("recovered_5_cycles", "recovered_upright")}},
-                   axis=1).fillna(0).astype(int)
-counts.loc[(slice(None), "CPG"), [c for c, _, _ in experiments.PASS_READINGS_VS_CPG]] = -1
-counts  # -1: not applicable (a run taught the CPG is judged against it already)
+                   axis=1).astype("Int64")
+counts.loc[(slice(None), "CPG"), [c for c, _, _ in experiments.PASS_READINGS_VS_CPG]] = pd.NA
+counts
+
+# %% [markdown]
+# ### What the committed run shows
+#
+# **The readout's error** (section 1, the refined walk taught the CPG, seeds 0-4). The
+# readout gets the fundamental nearly right: an error of 2.0° (front) and 3.1° (hind)
+# against the target's 49-50°. Above it, the error grows to 4.0-4.7° at the 2nd harmonic
+# (2.9 Hz, target 16-17°) and 6.6-6.7° at the 3rd (4.3 Hz, target 9.2-9.4°). From the 4th
+# (5.8 Hz) on, it equals the target's own magnitude: those harmonics are missing from the
+# readout. Nearly all of the error is common to the left and right legs. The asymmetric part
+# is at most 1.9° in any harmonic (0.6° in the offset).
+#
+# **What turns the robot** (section 2, played open loop from home, heading change over 28 s).
+# - The target's cycle: -8°.
+# - With the asymmetric part of the error: -16° to 6°.
+# - With the common part: -147° to 21° (median magnitude 32°); it also cuts the forward
+#   distance from 11.4 m to -0.3-9.1 m.
+# - With the full error: -33° to 302°; the recorded commands: 81-199°; the closed loop's own
+#   free runs: 95-201°.
+#
+# So the harmonics the readout loses turn this walk more than its left-right differences do.
+# The same loss on both sides turns it because the walk itself is not mirror-symmetric
+# (FR 161° after FL, not 180°). The open-loop replays start from home, not from where each
+# free run is, so they do not reproduce each seed's turn. They show which part of the error
+# can turn it. (Notebook 05 had put the arcs down to left-right differences. That was from
+# replays of the whole error, before it was split.)
+#
+# **The cut-off** (section 3, seeds 100-104, refined walk, free run). Passes as stated:
+#
+# | taught | passes as stated | windowed NRMSE (median) | target's open-loop distance |
+# |---|---|---|---|
+# | the CPG | 0 | 0.28 | 11.3 m |
+# | 2 Hz | 4 | 0.095 | 5.4 m |
+# | 3 Hz | 4 | 0.13 | 8.4 m |
+# | 4 Hz | 1 | 0.18 | 10.7 m |
+# | 6 Hz | 0 | 0.24 | 12.2 m |
+#
+# 2 Hz and 3 Hz tie on both counts, and the rule takes 2 Hz for its lower windowed NRMSE. The
+# lower the cut-off, the closer the readout stays to what it is taught, and the straighter
+# the robot walks. But the target also walks less far open loop.
+#
+# **Taught the CPG low-passed at 2 Hz** (section 4; CPG-taught in brackets):
+# - **The written walk** meets notebook 05's criteria on the windowed NRMSE with the planar
+#   displacement in 5 of 5 seeds and 5 of 5 held-out seeds (the CPG-taught walk: 2 and 1).
+#   - Its frequency is within 0.7 %, its phases within 1.4°.
+#   - Its windowed NRMSE is 0.10-0.13 (0.28-0.38).
+#   - Its planar displacement is 94-104 % of its target's (12-83 %). The target walks 8.3 m
+#     open loop in 28 s; the CPG walks 12.3 m.
+#   - Pushed, it is back in its gait within 1 cycle and stays upright in 5 of 5 seeds and 5
+#     of 5 held-out seeds (CPG-taught: 1 and 3). Flipped, it is back within 3 cycles in 5 of 5.
+#   - Against the CPG itself it passes on the windowed NRMSE (0.33-0.34) with the planar
+#     displacement (66-73 % of the CPG's) in 5 of 5 seeds and 5 of 5 held-out seeds.
+#   - It passes as stated in 2 of 5 seeds and 4 of 5 held-out seeds. Where it fails, the
+#     one-lag NRMSE is over 0.35 (0.41 and 0.56: a slow phase drift), or the forward
+#     distance along x is short (-0.13 and 0.05). Those two robots walk straight, but
+#     learning left them facing away from x.
+# - **The refined walk** (notebook 09) passes as stated in 4 of 5 seeds and 4 of 5 held-out
+#   seeds. Its one-lag NRMSE is 0.13-0.46, windowed 0.09-0.11, and its forward distance
+#   92-99 % of its target's in 9 of 10 (the tenth walks straight, facing away from x). But
+#   its target walks only 5.4 m open loop (its CPG: 11.3 m), so
+#   against the CPG it passes in none. It does not recover from disturbances: after the push
+#   its gait is back within 5 cycles in only 1 of 5 seeds and 1 of 5 held-out seeds, though it
+#   stays upright; after the flip, in 1 of 5.
+# - **The bound** passes on the windowed NRMSE with the forward distance in 5 of 5 seeds and
+#   4 of 5 held-out seeds (CPG-taught: 4 and 1). It passes as stated in none: its one-lag
+#   NRMSE is 0.41-1.21, from frequency errors of 0.1-2.2 %. Pushed, it recovers upright in
+#   5 of 5 seeds and 3 of 5 held-out seeds (CPG-taught: 5 and 4); flipped, in 5 of 5. Its
+#   2 Hz target bounds 13.0 m open loop against the CPG's 23.7 m, so against the CPG it
+#   passes in none (planar 41-49 %).
+# - **Sensors cut**: the band-limited walks keep running in 4 of 5 (refined) and 3 of 5
+#   (written) seeds, but 19-61 % off in frequency. The other band-limited walks and every
+#   band-limited bound diverge within 0.26 s.
+#
+# So teaching a target without the harmonics the readout cannot follow makes the learned
+# walk go straight and hold its waveform. With the written walk it also makes the walk
+# recover from the push, which the CPG-taught walk did not. The price is that the target
+# walks less far than the CPG. Passing as stated in at least 4 of 5 seeds, on both gaits,
+# is still not reached: the one-lag NRMSE charges the drift of a readout that runs 0.1-2 %
+# off the target's frequency, and the forward distance counts the heading the robot had
+# when learning ended.
 
 # %%
 fig, axes = plt.subplots(len(gaits_to_run), 4, figsize=(14, 3.0 * len(gaits_to_run)),
@@ -435,7 +519,8 @@ out = {
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
-    "pass_counts": [{"gait": g, "taught": t, "seed_set": s, **{k: int(v) for k, v in row.items()}}
+    "pass_counts": [{"gait": g, "taught": t, "seed_set": s,
+                     **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                     for (g, t, s), row in counts.iterrows()],
     "wall_s": {" ".join(k): r.timing for k, r in runs.items()},
     "total_wall_s": time.perf_counter() - t_start,
