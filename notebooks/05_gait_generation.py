@@ -227,8 +227,11 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # nearly straight (displacement 92-98 % of its path; one of the five falls), while the
 # learned free runs are displaced 14-83 % of their path. Each seed's readout averaged over
 # its cycles, played open loop from home, turns by 136-210° in 28 s in 4 of 5 seeds (the
-# target: 34°). So the arcs come from small per-seed differences between the learned left
-# and right legs' waveforms, and nothing in the loop senses the heading to correct them.
+# target: 34°). So the arcs come from the learned waveforms, and nothing in the loop senses
+# the heading to correct them. Notebook 10 splits that error: nearly all of it is the same on
+# the left and right legs (the readout loses the target's harmonics above about 3 Hz), and
+# that common part turns the walk more than the left-right differences do (the walk is not
+# mirror-symmetric). Taught the CPG low-passed at 2 Hz, the learned walks go straight.
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s

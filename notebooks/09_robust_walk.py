@@ -321,10 +321,12 @@ free[cols]
 
 # %%
 dist = metrics_all[metrics_all["test"].isin(["push", "flip"])].copy()
-dist["upright"] = dist["upright_min"] >= experiments.UPRIGHT_MIN
+# upright: never past 60° in the test; the flip puts it on its back, so there: at the end
+dist["upright"] = np.where(dist["test"] == "flip", dist["upright_end"],
+                           dist["upright_min"]) >= experiments.UPRIGHT_MIN
 dist["recovered_upright"] = dist["recovered_5_cycles"].astype(bool) & dist["upright"]
 dist[["walk", "seed_set", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
-      "upright_min", "recovered_upright"]]
+      "upright_min", "upright_end", "recovered_upright"]]
 
 # %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
@@ -335,7 +337,8 @@ cut[["walk", "seed", "status", "diverged_after_s", "freq_err_rel", "phase_err_de
 #
 # "recovered": frequency and phase relations back within tolerance within 5 cycles (issue 5's
 # criterion); "recovered upright": that, and the torso never more than 60° from upright in
-# the test.
+# the test (after the flip, which puts it on its back: upright at the end of the test). The
+# held-out seeds have no flip, so their flip counts are 0.
 
 # %%
 def count(table, col):
@@ -389,7 +392,9 @@ counts
 #
 # So a margin in the target gait helps the learned walk stay up (free runs upright in 9 of
 # 10 seeds against 7, upright after the push in 8 of 10 against 4), but it does not make
-# every learned walk hold its gait, and nothing in it makes the walk go straight.
+# every learned walk hold its gait, and nothing in it makes the walk go straight. (Notebook
+# 10 measures what turns it, the harmonics above about 3 Hz that the readout loses, and
+# teaches a target without them.)
 
 # %%
 fig, axes = plt.subplots(2, 4, figsize=(14, 6.5), constrained_layout=True)
