@@ -41,7 +41,12 @@
 # more ground than it is displaced: the length of its path, averaged over each gait cycle so
 # that the torso's sway within a stride does not count (`metrics.path_length`), against the
 # CPG's path (`path_distance_ratio`), is the third reading of "travels", with a fourth pass
-# count (windowed NRMSE and path, `free_run_pass_windowed_path`). Every distance of the
+# count (windowed NRMSE and path, `free_run_pass_windowed_path`). The forward distance
+# along x also counts where learning left the robot facing when the free run starts, which
+# is not the free run's doing: the displacement along the direction the robot walks in over
+# its first cycle (`metrics.distance_along_start_heading`), against the CPG's measured the
+# same way (`heading_distance_ratio`), gives a fifth count, the criteria as stated with that
+# distance (`free_run_pass_heading`). Every distance of the
 # closed loop and of the CPG is taken over the same span: the test after its first 2 s
 # (`experiments.TRANSIENT_S`). Phase relations
 # (FL-FR, FL-HL, FL-HR) within 30° of the target's; torso never more than 60° from upright.
@@ -116,10 +121,7 @@ if unknown:
 if held_out_condition is not None and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
                      f"{conditions}")
-DISTURBANCES = (
-    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
-    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
-)
+DISTURBANCES = experiments.NOTEBOOK_DISTURBANCES  # a push and a flip, each at 3 s
 
 
 def ramp_of(cond):
@@ -132,9 +134,9 @@ def label(cond):
 
 
 def experiment(cond, g, **kw):
-    return experiments.GaitExperiment(
-        gait=g, loop=experiments.condition_loop(cond, n_populations=n_populations),
-        open_loop_s=open_loop_s, ramp_s=ramp_of(cond), test_s=test_s, **kw)
+    return experiments.notebook_experiment(g, cond, n_populations=n_populations,
+                                           open_loop_s=open_loop_s, ramp_s=ramp_of(cond),
+                                           test_s=test_s, **kw)
 
 
 results = {}  # "<condition label>_<gait>" -> GaitResult
@@ -172,12 +174,12 @@ free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
 groups = list(results)
 cols = ["reservoir", "gait", "seed", "status", "freq_target_hz", "freq_readout_hz", "freq_err_rel", "nrmse",
         "nrmse_windowed", "phase_err_deg", "distance_m", "open_loop_distance_m", "distance_ratio",
-        "planar_distance_ratio", "path_distance_ratio", "upright_min"] + [
+        "planar_distance_ratio", "path_distance_ratio", "heading_distance_ratio", "upright_min"] + [
             c for c, _, _ in experiments.PASS_READINGS]
 free[[c for c in cols if c in free]]
 
 # %%
-fig, axes = plt.subplots(2, 4, figsize=(14, 7), sharex=True, constrained_layout=True)
+fig, axes = plt.subplots(3, 3, figsize=(12, 9.5), sharex=True, constrained_layout=True)
 crit = [(col, thr, op.replace("<=", "≤").replace(">=", "≥"))  # the free-run panels
         for col, (op, thr) in experiments.CRITERIA.items() if col != "cycles_to_recover"]
 for ax, (col, thr, op) in zip(axes.flat, crit, strict=True):
@@ -277,7 +279,7 @@ plots.savefig(fig, FIG / "05_disturbances.png")
 
 rec = metrics_all[metrics_all["test"].isin(["push", "flip"])]
 rec[[c for c in ["reservoir", "gait", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
-                 "upright_end"] if c in rec]]
+                 "upright_end", "recovered_upright"] if c in rec]]
 
 # %% [markdown]
 # ## Control: the sensors cut after learning

@@ -187,16 +187,13 @@ plots.savefig(fig, FIG / "09_refinement.png")
 # `data/results/gait_candidates/`.
 
 # %%
-DISTURBANCES = (
-    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
-    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
-)
+DISTURBANCES = experiments.NOTEBOOK_DISTURBANCES  # notebook 05's: a push and a flip, at 3 s
 
 
 def experiment(gait, **kw):
-    return experiments.GaitExperiment(
-        gait=gait, loop=experiments.condition_loop(condition, n_populations=n_populations),
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s, **kw)
+    return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
+                                           open_loop_s=open_loop_s, ramp_s=ramp_s,
+                                           test_s=test_s, **kw)
 
 
 def upright(table):
@@ -300,8 +297,7 @@ plots.savefig(fig, FIG / "09_open_loop_margin.png")
 # in data/gaits the refined walk is a gait name like the others; a smoke run's is a path
 GAIT_OF = {"written": "walking",
            "refined": str(refined_path) if smoke else refined_path.stem}
-SEED_SETS = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, dict(disturbances=DISTURBANCES)),
-             "held-out": (held_out_seeds, dict(disturbances=DISTURBANCES[:1], sensors_cut_test=False))}
+SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # 0-4 every test, held-out no flip
 runs, rows = {}, []
 for walk, gait in GAIT_OF.items():
     for set_name, (set_seeds, kw) in SEED_SETS.items():
@@ -313,18 +309,15 @@ metrics_all = pd.concat(rows, ignore_index=True)
 
 # notebook 05's readings of the pass, one column each (`experiments.PASS_READINGS`)
 free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
-free["upright"] = free["upright_min"] >= experiments.UPRIGHT_MIN
 cols = ["walk", "seed_set", "seed", "status", "freq_err_rel", "nrmse", "nrmse_windowed",
         "phase_err_deg", "upright_min", "distance_ratio", "planar_distance_ratio",
-        "path_distance_ratio"] + [c for c, _, _ in experiments.PASS_READINGS]
+        "path_distance_ratio", "heading_distance_ratio"] + [c for c, _, _ in experiments.PASS_READINGS]
 free[cols]
 
 # %%
-dist = metrics_all[metrics_all["test"].isin(["push", "flip"])].copy()
-# upright: never past 60° in the test; the flip puts it on its back, so there: at the end
-dist["upright"] = np.where(dist["test"] == "flip", dist["upright_end"],
-                           dist["upright_min"]) >= experiments.UPRIGHT_MIN
-dist["recovered_upright"] = dist["recovered_5_cycles"].astype(bool) & dist["upright"]
+# recovered_upright (`experiments.recovery_metrics`): back in its gait within 5 cycles and
+# upright (pushed: never past 60° in the test; flipped, on its back by design: at the end)
+dist = metrics_all[metrics_all["test"].isin(["push", "flip"])]
 dist[["walk", "seed_set", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
       "upright_min", "upright_end", "recovered_upright"]]
 
@@ -338,18 +331,10 @@ cut[["walk", "seed", "status", "diverged_after_s", "freq_err_rel", "phase_err_de
 # "recovered": frequency and phase relations back within tolerance within 5 cycles (issue 5's
 # criterion); "recovered upright": that, and the torso never more than 60° from upright in
 # the test (after the flip, which puts it on its back: upright at the end of the test). The
-# held-out seeds have no flip, so their flip counts are 0.
+# held-out seeds have no flip: their flip counts are empty.
 
 # %%
-def count(table, col):
-    return table.groupby(["walk", "seed_set"], sort=False)[col].sum().astype(int)
-
-
-counts = pd.concat({**{col: count(free, col) for col, _, _ in experiments.PASS_READINGS},
-                    "upright (free run)": count(free, "upright"),
-                    **{f"{t}: {c}": count(dist[dist["test"] == t], c)
-                       for t in ("push", "flip") for c in ("recovered_5_cycles", "recovered_upright")}},
-                   axis=1).fillna(0).astype(int)
+counts = experiments.criterion_counts(metrics_all, ["walk", "seed_set"])
 counts
 
 # %% [markdown]
@@ -397,46 +382,30 @@ counts
 # teaches a target without them.)
 
 # %%
-fig, axes = plt.subplots(2, 4, figsize=(14, 6.5), constrained_layout=True)
+fig, axes = plt.subplots(3, 3, figsize=(12, 9), constrained_layout=True)
 panels = [("free_run", "nrmse_windowed", experiments.NRMSE_MAX, "windowed NRMSE"),
           ("free_run", "path_distance_ratio", experiments.DISTANCE_RATIO_MIN, "path ratio"),
           ("free_run", "planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "planar ratio"),
           ("free_run", "distance_ratio", experiments.DISTANCE_RATIO_MIN, "forward ratio"),
+          ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
+           "along the start heading: ratio"),
           ("free_run", "upright_min", experiments.UPRIGHT_MIN, "free run: upright_min"),
           ("push", "upright_min", experiments.UPRIGHT_MIN, "push: upright_min"),
           ("push", "cycles_to_recover", 5.0, "push: cycles to recover"),
           ("flip", "cycles_to_recover", 5.0, "flip: cycles to recover (no flip on held-out)")]
 colors = {"written": "tab:gray", "refined": "tab:green"}
-for ax, (test, col, thr, title) in zip(axes.flat, panels, strict=True):
-    m = metrics_all[metrics_all["test"] == test]
-    for i, (set_name, _) in enumerate(SEED_SETS.items()):
-        for j, walk in enumerate(GAIT_OF):
-            v = m[(m["walk"] == walk) & (m["seed_set"] == set_name)][col].to_numpy(dtype=float)
-            x = np.full(len(v), 2 * i + j) + np.linspace(-0.15, 0.15, max(len(v), 1))[:len(v)]
-            # a gait that never recovers has no count: drawn above the plot's top
-            top = 12.0 if col == "cycles_to_recover" else None
-            v_shown = np.where(np.isnan(v), top, v) if top is not None else v
-            ax.plot(x, v_shown, "o", color=colors[walk], ms=4,
-                    label=walk if i == 0 and ax is axes.flat[0] else None)
-    ax.axhline(thr, color="k", ls=":", lw=0.8)
-    ax.set_xticks([0.5, 2.5], list(SEED_SETS))
-    ax.set_title(title, fontsize=9)
-    if col == "cycles_to_recover":
-        ax.set_ylim(-0.5, 12.5)
-        ax.set_ylabel("cycles (12: not recovered)", fontsize=7)
-axes.flat[0].legend(fontsize=7)
+for k, (ax, (test, col, thr, title)) in enumerate(zip(axes.flat, panels, strict=True)):
+    plots.per_seed_panel(ax, metrics_all[metrics_all["test"] == test], col, thr,
+                         set_col="seed_set", sets=SEED_SETS, group_col="walk", colors=colors,
+                         title=title, legend=k == 0)
 plots.savefig(fig, FIG / "09_closed_loop.png")
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
 for ax, walk in zip(axes, GAIT_OF, strict=True):
     for set_name in SEED_SETS:
-        f = runs[walk, set_name].test
-        for _, g in f.groupby("learner"):
-            ax.plot(g["torso_x_m"] - g["torso_x_m"].iloc[0], g["torso_y_m"] - g["torso_y_m"].iloc[0],
-                    lw=0.8, ls="--" if set_name == "held-out" else "-")
+        plots.torso_paths(ax, runs[walk, set_name].test, ls="--" if set_name == "held-out" else "-")
     ax.set_title(f"{walk} walk: torso in the free run (dashed: held-out seeds)", fontsize=9)
-    ax.set_xlabel("x (m)")
 lims = np.array([[*ax.get_xlim(), *ax.get_ylim()] for ax in axes])  # one scale for both panels
 lo, hi = lims.min(), lims.max()
 for ax in axes:
@@ -474,7 +443,8 @@ out = {
                         "perturbed_starts": starts_table.to_dict(orient="records")},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
-    "pass_counts": [{"walk": w, "seed_set": s, **{k: int(v) for k, v in row.items()}}
+    "pass_counts": [{"walk": w, "seed_set": s,
+                     **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                     for (w, s), row in counts.iterrows()],
     "wall_s": {f"{w} {s}": r.timing for (w, s), r in runs.items()},
     "total_wall_s": time.perf_counter() - t_start,

@@ -85,22 +85,16 @@ if smoke:
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
-DISTURBANCES = (  # notebooks 05 and 09's
-    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
-    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
-)
-SEED_SETS = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, dict(disturbances=DISTURBANCES)),
-             "held-out": (held_out_seeds, dict(disturbances=DISTURBANCES[:1],
-                                               sensors_cut_test=False))}
+SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # notebook 09's: held-out, no flip
 t_start = time.perf_counter()
 
 
 def experiment(gait, lowpass_hz=None, **kw):
     """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
     target optionally band-limited."""
-    return experiments.GaitExperiment(
-        gait=gait, loop=experiments.condition_loop(condition, n_populations=n_populations),
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
+    return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
+                                           open_loop_s=open_loop_s, ramp_s=ramp_s,
+                                           test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
 
 
 def free_span(frame, learner):
@@ -304,23 +298,19 @@ for g in gaits_to_run:
             print(f"{g:16s} {taught:16s} {set_name:10s} {r.status}  "
                   f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat(tables, ignore_index=True)
-free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
-lowpassed = free["taught"] != "CPG"
-vs_cpg = experiments.with_passes(free[lowpassed], experiments.PASS_READINGS_VS_CPG)
-free = free.join(vs_cpg[[c for c, _, _ in experiments.PASS_READINGS_VS_CPG]])
-free["upright"] = free["upright_min"] >= experiments.UPRIGHT_MIN
+free = metrics_all[metrics_all["test"] == "free_run"]
 cols = ["gait", "taught", "seed_set", "seed", "status", "freq_err_rel", "nrmse", "nrmse_windowed",
         "phase_err_deg", "upright_min", "distance_ratio", "planar_distance_ratio",
-        "path_distance_ratio", "nrmse_vs_cpg", "nrmse_windowed_vs_cpg", "distance_ratio_vs_cpg",
-        "planar_distance_ratio_vs_cpg"]
+        "path_distance_ratio", "heading_distance_ratio", "nrmse_vs_cpg", "nrmse_windowed_vs_cpg",
+        "distance_ratio_vs_cpg", "planar_distance_ratio_vs_cpg", "heading_distance_ratio_vs_cpg"]
 free[cols].round(3)
 
 # %%
-dist = metrics_all[metrics_all["test"].isin(["push", "flip"])].copy()
-# upright: never past 60° in the test; the flip puts it on its back, so there: at the end
-dist["upright"] = np.where(dist["test"] == "flip", dist["upright_end"],
-                           dist["upright_min"]) >= experiments.UPRIGHT_MIN
-dist["recovered_upright"] = dist["recovered_5_cycles"].astype(bool) & dist["upright"]
+dist = metrics_all[metrics_all["test"].isin(["push", "flip"])]
+dist[["gait", "taught", "seed_set", "seed", "test", "status", "cycles_to_recover",
+      "recovered_5_cycles", "upright_min", "upright_end", "recovered_upright"]]
+
+# %%
 cut = metrics_all[metrics_all["test"] == "sensors_cut"]
 cut[["gait", "taught", "seed", "status", "diverged_after_s", "freq_err_rel", "phase_err_deg",
      "upright_min"]]
@@ -329,25 +319,16 @@ cut[["gait", "taught", "seed", "status", "diverged_after_s", "freq_err_rel", "ph
 # ### Counts: seeds meeting each criterion (of 5 in each set in a full run)
 #
 # The readings of notebook 05 (`passes`: as stated; `_windowed`: a lag per 3 cycles;
-# `_planar`, `_path`: the displacement in the plane, the stride-averaged path), against the
-# taught target, and for the band-limited runs against the CPG (`_vs_cpg`). "recovered":
+# `_planar`, `_path`: the displacement in the plane, the stride-averaged path; `_heading`:
+# as stated, with the displacement along the heading of the free run's first cycle), against
+# the taught target, and for the band-limited runs against the CPG (`_vs_cpg`). "recovered":
 # frequency and phase relations back within 5 cycles; "recovered upright": that, and never
 # more than 60° from upright in the test (after the flip, which puts the robot on its back:
 # upright at the end of the test). Empty: not run (no flip on the held-out seeds) or not
 # applicable (a run taught the CPG is judged against it already).
 
 # %%
-def count(table, col):
-    return table.groupby(["gait", "taught", "seed_set"], sort=False)[col].sum().astype(int)
-
-
-pass_cols = [c for c, _, _ in experiments.PASS_READINGS + experiments.PASS_READINGS_VS_CPG]
-counts = pd.concat({**{c: count(free.fillna({c: False}), c) for c in pass_cols},
-                    "upright (free run)": count(free, "upright"),
-                    **{f"{t}: {c}": count(dist[dist["test"] == t], c)
-                       for t in ("push", "flip") for c in ("recovered_5_cycles", "recovered_upright")}},
-                   axis=1).astype("Int64")
-counts.loc[(slice(None), "CPG"), [c for c, _, _ in experiments.PASS_READINGS_VS_CPG]] = pd.NA
+counts = experiments.criterion_counts(metrics_all, ["gait", "taught", "seed_set"])
 counts
 
 # %% [markdown]
@@ -431,30 +412,20 @@ counts
 # when learning ended.
 
 # %%
-fig, axes = plt.subplots(len(gaits_to_run), 4, figsize=(14, 3.0 * len(gaits_to_run)),
+fig, axes = plt.subplots(len(gaits_to_run), 5, figsize=(17, 3.0 * len(gaits_to_run)),
                          constrained_layout=True, squeeze=False)
 panels = [("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag)"),
           ("free_run", "distance_ratio", experiments.DISTANCE_RATIO_MIN, "free run: forward ratio"),
           ("free_run", "planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "free run: planar ratio"),
+          ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
+           "free run: along start heading"),
           ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
 colors = {"CPG": "tab:gray", f"low-pass {cutoff_hz:g} Hz": "tab:blue"}
 for row, g in zip(axes, gaits_to_run, strict=True):
     for ax, (test, col, thr, title) in zip(row, panels, strict=True):
-        m = metrics_all[(metrics_all["test"] == test) & (metrics_all["gait"] == g)]
-        for i, set_name in enumerate(SEED_SETS):
-            for j, taught in enumerate(colors):
-                v = m[(m["taught"] == taught) & (m["seed_set"] == set_name)][col].to_numpy(float)
-                x = np.full(len(v), 2 * i + j) + np.linspace(-0.15, 0.15, max(len(v), 1))[:len(v)]
-                if col == "cycles_to_recover":  # never recovered: drawn at the top
-                    v = np.where(np.isnan(v), 12.0, v)
-                ax.plot(x, v, "o", color=colors[taught], ms=4,
-                        label=taught if (i == 0 and ax is row[0]) else None)
-        ax.axhline(thr, color="k", ls=":", lw=0.8)
-        ax.set_xticks([0.5, 2.5], list(SEED_SETS), fontsize=7)
-        ax.set_title(f"{g} · {title}", fontsize=8)
-        if col == "cycles_to_recover":
-            ax.set_ylim(-0.5, 12.5)
-    row[0].legend(fontsize=7)
+        plots.per_seed_panel(ax, metrics_all[(metrics_all["test"] == test) & (metrics_all["gait"] == g)],
+                             col, thr, set_col="seed_set", sets=SEED_SETS, group_col="taught",
+                             colors=colors, title=f"{g} · {title}", legend=ax is row[0])
 plots.savefig(fig, FIG / "10_closed_loop.png")
 
 # %%
@@ -464,14 +435,10 @@ for col, g in enumerate(gaits_to_run):
     for row, taught in enumerate(colors):
         ax = axes[row, col]
         for set_name in SEED_SETS:
-            f = runs[g, taught, set_name].test
-            for _, lf in f.groupby("learner"):
-                ax.plot(lf["torso_x_m"] - lf["torso_x_m"].iloc[0],
-                        lf["torso_y_m"] - lf["torso_y_m"].iloc[0], lw=0.8,
-                        ls="--" if set_name == "held-out" else "-")
+            plots.torso_paths(ax, runs[g, taught, set_name].test,
+                              ls="--" if set_name == "held-out" else "-")
         ax.set_title(f"{g}, taught {taught}", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x (m)")
     axes[0, col].set_ylabel("y (m)")
 fig.suptitle("torso in the free run, from where learning left it (dashed: held-out seeds)",
              fontsize=10)

@@ -6,6 +6,7 @@ import dataclasses
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from tigrillo_lib import cpg, experiments, gaits, loop, metrics, paths
@@ -42,8 +43,8 @@ def test_protocol_runs_every_test_for_every_seed(result):
     m = result.metrics
     assert sorted(m["test"].unique()) == ["flip", "free_run", "push", "sensors_cut"]
     assert len(m) == 8 and sorted(m["seed"].unique()) == [0, 1]
-    for col in ("freq_err_rel", "nrmse", "nrmse_windowed", "phase_err_deg", "distance_ratio",
-                "planar_distance_ratio", "path_distance_ratio", "upright_min"):
+    for col in ("freq_err_rel", *experiments.NRMSE_READINGS, "phase_err_deg",
+                *experiments.DISTANCE_READINGS, "upright_min"):
         assert col in m
     # every row says how its own learner ended: diverged ones when, the others not
     div = m["status"] == "diverged"
@@ -55,8 +56,10 @@ def test_protocol_runs_every_test_for_every_seed(result):
     assert ok.any() and (m.loc[ok, "planar_distance_m"] >= m.loc[ok, "distance_m"].abs() - 1e-12).all()
     assert (m["open_loop_planar_distance_m"] >= m["open_loop_distance_m"].abs()).all()
     # each reading's ratio is against the same reading of the open-loop CPG
-    for k in ("distance", "planar_distance", "path_distance"):
+    for k in ("distance", "planar_distance", "path_distance", "heading_distance"):
         np.testing.assert_allclose(m[f"{k}_ratio"], m[f"{k}_m"] / m[f"open_loop_{k}_m"])
+    # along the first cycle's heading: at most the whole displacement
+    assert (m.loc[ok, "heading_distance_m"] <= m.loc[ok, "planar_distance_m"] + 1e-12).all()
     assert (m.loc[ok, "path_distance_m"] >= 0).all()
     # the reference is measured over the free run's span: the test after its transient
     ol = result.open_loop
@@ -72,6 +75,52 @@ def test_protocol_runs_every_test_for_every_seed(result):
     assert not np.array_equal(a, b)
     assert result.weights.shape == (2, 18, 4)
     assert (m["open_loop_distance_m"] == m["open_loop_distance_m"].iloc[0]).all()
+
+
+def test_recovery_is_read_upright_as_the_disturbance_allows(result):
+    m = result.metrics
+    push, flip = m[m["test"] == "push"], m[m["test"] == "flip"]
+    # pushed: upright over the test; flipped (on its back by design): upright at the end
+    up = push["upright_min"] >= experiments.UPRIGHT_MIN
+    assert (push["recovered_upright"] == (push["recovered_5_cycles"].astype(bool) & up)).all()
+    up = flip["upright_end"] >= experiments.UPRIGHT_MIN
+    assert (flip["recovered_upright"] == (flip["recovered_5_cycles"].astype(bool) & up)).all()
+
+
+def test_criterion_counts(result):
+    m = pd.concat([result.metrics.assign(run="a"),
+                   result.metrics[result.metrics["test"].isin(["free_run", "push"])]
+                   .assign(run="b")], ignore_index=True)
+    c = experiments.criterion_counts(m, ["run"])
+    assert list(c.index) == ["a", "b"]
+    free = experiments.with_passes(m[m["test"] == "free_run"])
+    for col, _, _ in experiments.PASS_READINGS:
+        assert c[col].tolist() == free.groupby("run")[col].sum().tolist()
+    assert c["push: recovered_upright"].tolist() == (
+        m[m["test"] == "push"].groupby("run")["recovered_upright"].sum().tolist())
+    # run b has no flip: empty, not 0; nor any reading against the CPG (none was taught)
+    assert c.loc["a", "flip: recovered_5_cycles"] == m.loc[
+        m["test"] == "flip", "recovered_5_cycles"].sum()
+    assert pd.isna(c.loc["b", "flip: recovered_5_cycles"])
+    assert not [col for col in c.columns if col.endswith("_vs_cpg")]
+    with pytest.raises(ValueError, match=r"columns \['walk'\] not in the metrics"):
+        experiments.criterion_counts(m, ["walk"])
+
+
+def test_the_notebooks_protocol(gait_dir):
+    sets = experiments.seed_sets([0, 1, 2], [10, 11])
+    assert list(sets) == ["seeds 0-2", "held-out"]
+    assert sets["seeds 0-2"] == ([0, 1, 2], {"disturbances": experiments.NOTEBOOK_DISTURBANCES})
+    held, kw = sets["held-out"]
+    assert held == [10, 11] and kw["sensors_cut_test"] is False
+    assert [d["kind"] for d in kw["disturbances"]] == ["push"]
+    with pytest.raises(ValueError, match="seeds = \\[\\]"):
+        experiments.seed_sets([], [1])
+    exp = experiments.notebook_experiment("testgait", "tuned+lp4", n_populations=30,
+                                          open_loop_s=4.0, ramp_s=8.0, test_s=12.0, **kw)
+    assert exp.loop.monitor_filter_hz == 4.0 and exp.loop.reservoir.n_populations == 30
+    assert exp.loop.reservoir == experiments.condition_loop("tuned+lp4", n_populations=30).reservoir
+    assert (exp.ramp_s, exp.sensors_cut_test, exp.disturbances) == (8.0, False, kw["disturbances"])
 
 
 def test_flip_shows_in_the_trace(result):
@@ -150,7 +199,10 @@ def test_passes_judges_the_chosen_nrmse():
                       {**row, "nrmse": 0.3, "nrmse_windowed": 0.3, "distance_ratio": 0.01,
                        "planar_distance_ratio": 0.75}])  # turned 90 degrees, still bounding
     m["path_distance_ratio"] = [0.7, 0.2, 0.9]
+    # along the heading of the free run's first cycle: the turned bound went straight on
+    m["heading_distance_ratio"] = [0.9, 0.9, 0.75]
     assert experiments.passes(m).tolist() == [False, True, False]
+    assert experiments.passes(m, distance="heading_distance_ratio").tolist() == [False, True, True]
     assert experiments.passes(m, nrmse="nrmse_windowed").tolist() == [True, False, False]
     assert experiments.passes(m, nrmse="nrmse_windowed",
                               distance="planar_distance_ratio").tolist() == [True, False, True]
@@ -173,7 +225,8 @@ def test_passes_judges_the_chosen_nrmse():
     # the notebooks' pass columns: one per reading, each what passes() says of it
     both = experiments.with_passes(m)
     assert [c for c, _, _ in experiments.PASS_READINGS] == [
-        "passes", "passes_windowed", "passes_windowed_planar", "passes_windowed_path"]
+        "passes", "passes_windowed", "passes_windowed_planar", "passes_windowed_path",
+        "passes_heading"]
     for col, nrmse, distance in experiments.PASS_READINGS:
         assert both[col].tolist() == experiments.passes(m, nrmse, distance).tolist()
     assert "passes" not in m  # a copy
@@ -298,7 +351,7 @@ def test_a_band_limited_target_is_taught_and_also_measured_against_the_cpg(resul
         assert row["nrmse_vs_cpg"] == pytest.approx(
             metrics.phase_aligned_nrmse(y, c, experiments.FS_HZ).value)
         assert row["nrmse_vs_cpg"] != row["nrmse"] and np.isfinite(row["nrmse_windowed_vs_cpg"])
-    for k in ("distance", "planar_distance", "path_distance"):
+    for k in ("distance", "planar_distance", "path_distance", "heading_distance"):
         ref = result.metrics[f"open_loop_{k}_m"].iloc[0]
         assert m[f"open_loop_cpg_{k}_m"].iloc[0] == ref
         assert m[f"open_loop_{k}_m"].iloc[0] != ref

@@ -217,6 +217,34 @@ def test_path_length_is_stride_averaged():
         M.path_length(np.zeros(10), 2)
 
 
+def test_distance_along_start_heading():
+    t = np.arange(400) / 50.0
+    k = 35
+    sway = 0.05 * np.sin(2 * np.pi * t * 50.0 / k)
+    # a straight walk at 30 degrees from x, swaying across its heading: its whole displacement
+    # counts, whatever the heading, while the forward distance along x counts only cos(30)
+    a = np.radians(30.0)
+    along, across = 0.4 * t, sway
+    walk = np.column_stack([along * np.cos(a) - across * np.sin(a),
+                            along * np.sin(a) + across * np.cos(a)])
+    d = walk[-1] - walk[0]
+    assert M.distance_along_start_heading(walk, k) == pytest.approx(np.hypot(*d), rel=1e-3)
+    assert walk[-1, 0] - walk[0, 0] < 0.9 * M.distance_along_start_heading(walk, k)
+    # the same walk played backwards starts along the opposite heading: positive again
+    assert M.distance_along_start_heading(walk[::-1], k) == pytest.approx(np.hypot(*d), rel=1e-3)
+    # a robot that turns back and ends behind its start: negative
+    back = np.concatenate([np.linspace(0, 1, 100), np.linspace(1, -2, 300)])
+    assert M.distance_along_start_heading(np.column_stack([back, 0 * back]), 20) == -2.0
+    # a quarter turn: only the leg along the start heading counts
+    turn = np.vstack([np.column_stack([np.linspace(0, 2, 200), np.zeros(200)]),
+                      np.column_stack([np.full(200, 2.0), np.linspace(0, 3, 200)])])
+    assert M.distance_along_start_heading(turn, 20) == pytest.approx(2.0, rel=1e-9)
+    with pytest.raises(ValueError, match="no start heading"):
+        M.distance_along_start_heading(np.zeros((100, 2)), 20)
+    with pytest.raises(ValueError, match="distance_along_start_heading needs at least two"):
+        M.distance_along_start_heading(walk[:40], k)
+
+
 def test_linear_fit():
     c = np.linspace(0, 1, 6)
     fit = M.linear_fit(c, 1.0 + 0.8 * c)

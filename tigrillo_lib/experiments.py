@@ -24,7 +24,8 @@ Metrics, per seed (SPEC §6): the readout's dominant frequency against the targe
 phase-aligned NRMSE of readout against target (one lag over the whole free run, and one per
 window of 3 target cycles), the gait's phase relations (FL-FR, FL-HL,
 FL-HR) against the target's, the forward distance against the open-loop CPG's (and the
-planar displacement against its), uprightness,
+planar displacement, the stride-averaged path and the displacement along the first cycle's
+heading against its), uprightness,
 and cycles until the gait returns after each disturbance.
 """
 
@@ -259,9 +260,23 @@ def gait_targets(gait: gaits.Gait, n_steps: int, frequency_hz: float | None = No
 # Measurements of one learner's test run.
 
 
-def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | None = None,
-                     skip_s: float = TRANSIENT_S, cpg_targets: np.ndarray | None = None
-                     ) -> dict[str, float]:
+def _distances(xy: np.ndarray, freq_hz: float) -> dict[str, float]:
+    """The distance readings of a torso path ``[T, 2]`` (m): forward along world x, the
+    planar displacement, the stride-averaged path, and the displacement along the heading of
+    its first cycle (:data:`DISTANCE_READINGS`, without ``_ratio``)."""
+    window = cycle_samples(freq_hz)
+    try:
+        heading = metrics.distance_along_start_heading(xy, window)
+    except ValueError:  # too short, or no motion in the first cycle: no start heading
+        heading = float("nan")
+    return {"distance": float(xy[-1, 0] - xy[0, 0]),
+            "planar_distance": metrics.distance_travelled(xy),
+            "path_distance": metrics.path_length(xy, window),
+            "heading_distance": heading}
+
+
+def free_run_metrics(trace: Trace, b: int, skip_s: float = TRANSIENT_S,
+                     cpg_targets: np.ndarray | None = None) -> dict[str, float]:
     """SPEC §6 on learner ``b``'s free-running test: frequency, NRMSE, phases, distance. A
     learner masked out of the run (``trace.diverged_at_s``) is measured on its steps before
     that, as a run that stopped is on the steps it has.
@@ -275,11 +290,12 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     df = df[df["time_s"] >= df["time_s"].iloc[0] + skip_s] if len(df) else df
     out: dict[str, float] = {"test_s": float(len(df) * LOOP_DT_S)}
     nan = float("nan")
+    suffixes = ("",) if cpg_targets is None else ("", "_vs_cpg")
     if len(df) < int(5 * FS_HZ):
-        vs_cpg = {} if cpg_targets is None else {"nrmse_vs_cpg": nan, "nrmse_windowed_vs_cpg": nan}
         return {**out, "freq_target_hz": nan, "freq_readout_hz": nan, "freq_err_rel": nan,
-                "nrmse": nan, "nrmse_windowed": nan, "phase_err_deg": nan, "distance_m": nan,
-                "planar_distance_m": nan, "path_distance_m": nan, "upright_min": nan, **vs_cpg}
+                **{f"{k}{s}": nan for s in suffixes for k in NRMSE_READINGS},
+                "phase_err_deg": nan, **{f"{k}_m": nan for k in _DISTANCES},
+                "upright_min": nan}
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     t = df[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()
     f_t = float(metrics.dominant_frequency_hz(t[:, 0], FS_HZ))
@@ -287,25 +303,20 @@ def free_run_metrics(trace: Trace, b: int, target_ref: metrics.GaitReference | N
     ph_t = metrics.gait_phase_relations(t, FS_HZ)
     ph_y = metrics.gait_phase_relations(y, FS_HZ)
     err = max(float(metrics.circular_distance_deg(ph_y[k], ph_t[k])) for k in ph_t)
-    nr = metrics.phase_aligned_nrmse(y, t, FS_HZ)
-    nw = metrics.windowed_nrmse(y, t, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t)
-    x = df["torso_x_m"].to_numpy()
-    out.update(
-        freq_target_hz=f_t, freq_readout_hz=f_y,
-        freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan,
-        nrmse=float(nr.value), nrmse_windowed=float(nw.value), phase_err_deg=err,
-        **{f"phase_{k}_deg": v for k, v in ph_y.items()},
-        distance_m=float(x[-1] - x[0]),
-        planar_distance_m=metrics.distance_travelled(df[["torso_x_m", "torso_y_m"]].to_numpy()),
-        path_distance_m=metrics.path_length(df[["torso_x_m", "torso_y_m"]].to_numpy(),
-                                            cycle_samples(f_t)),
-        upright_min=float(df["torso_upright"].min()),
-    )
+    out.update(freq_target_hz=f_t, freq_readout_hz=f_y,
+               freq_err_rel=abs(f_y - f_t) / f_t if math.isfinite(f_y) else nan)
+    # the readout against the taught target, and (band-limited) against the CPG itself
+    refs = {"": t}
     if cpg_targets is not None:
-        c = np.asarray(cpg_targets, dtype=np.float64)[df["step"].to_numpy()]
-        out["nrmse_vs_cpg"] = float(metrics.phase_aligned_nrmse(y, c, FS_HZ).value)
-        out["nrmse_windowed_vs_cpg"] = float(metrics.windowed_nrmse(
-            y, c, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t).value)
+        refs["_vs_cpg"] = np.asarray(cpg_targets, dtype=np.float64)[df["step"].to_numpy()]
+    for suffix, ref in refs.items():
+        out[f"nrmse{suffix}"] = float(metrics.phase_aligned_nrmse(y, ref, FS_HZ).value)
+        out[f"nrmse_windowed{suffix}"] = float(metrics.windowed_nrmse(
+            y, ref, FS_HZ, window_cycles=NRMSE_WINDOW_CYCLES, freq_hz=f_t).value)
+    out.update(phase_err_deg=err, **{f"phase_{k}_deg": v for k, v in ph_y.items()},
+               **{f"{k}_m": v for k, v in _distances(
+                   df[["torso_x_m", "torso_y_m"]].to_numpy(), f_t).items()},
+               upright_min=float(df["torso_upright"].min()))
     return out
 
 
@@ -315,8 +326,16 @@ def cycle_samples(freq_hz: float) -> int:
 
 
 def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitReference,
-                     t0_s: float) -> dict[str, Any]:
-    """Cycles until learner b's readout gait is back after disturbance ``d`` (or NaN)."""
+                     t0_s: float, skip_s: float = TRANSIENT_S) -> dict[str, Any]:
+    """Learner b's recovery from disturbance ``d`` in a test that started at ``t0_s``.
+
+    ``cycles_to_recover``: cycles after ``d`` ends until the readout's frequency and phase
+    relations are back within tolerance of ``ref`` (NaN: never); ``recovered_5_cycles``:
+    within :data:`RECOVERY_CYCLES_MAX`. ``upright_end``: the torso's uprightness at the end of
+    the test. ``recovered_upright``: recovered within 5 cycles and upright, where upright is
+    what the disturbance allows: after a flip, which puts the robot on its back by design,
+    upright at the end of the test; after any other, never more than 60° from upright in the
+    test (after its first ``skip_s``, as :func:`free_run_metrics`' ``upright_min``)."""
     df = trace.learner(b)
     y = df[[f"readout_{leg}" for leg in LEG_COLS]].to_numpy()
     end = d.start_s + d.duration_s
@@ -325,9 +344,16 @@ def recovery_metrics(trace: Trace, b: int, d: Disturbance, ref: metrics.GaitRefe
         cycles = metrics.cycles_to_recover(y, FS_HZ, end, ref, phase_tol_deg=PHASE_TOL_DEG,
                                            freq_tol_rel=FREQ_TOL_REL)
     late = df[df["time_s"] >= t0_s + end + 1.0]
+    upright_end = float(late["torso_upright"].iloc[-1]) if len(late) else float("nan")
+    if isinstance(d, Flip):
+        upright = upright_end >= UPRIGHT_MIN
+    else:
+        span = df[df["time_s"] >= df["time_s"].iloc[0] + skip_s] if len(df) else df
+        upright = bool(len(span)) and float(span["torso_upright"].min()) >= UPRIGHT_MIN
+    recovered = cycles is not None and cycles <= RECOVERY_CYCLES_MAX
     return {"cycles_to_recover": float("nan") if cycles is None else float(cycles),
-            "recovered_5_cycles": bool(cycles is not None and cycles <= RECOVERY_CYCLES_MAX),
-            "upright_end": float(late["torso_upright"].iloc[-1]) if len(late) else float("nan")}
+            "recovered_5_cycles": bool(recovered), "upright_end": upright_end,
+            "recovered_upright": bool(recovered and upright)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -359,17 +385,14 @@ def _frame(trace: Trace, test: str) -> pd.DataFrame:
 def _open_loop_reference(exp: GaitExperiment, gait: gaits.Gait, targets: np.ndarray, seed: int,
                          progress: bool) -> tuple[Trace, dict[str, float]]:
     """``targets`` played open loop from home for ``exp.test_s`` (one body, network ``seed``);
-    its distances after the first :data:`TRANSIENT_S`."""
+    its distances (:func:`_distances`) after the first :data:`TRANSIENT_S`."""
     n = steps(exp.test_s)
     ol = ClosedLoop(exp.loop, [seed])
     _, tr = ol.run(ol.reset(), targets[: n + 1], np.zeros(n), np.zeros(n, dtype=bool),
                    progress=f"{exp.gait}: open-loop CPG" if progress else False)
     f = tr.frame
     f = f[f["time_s"] >= f["time_s"].iloc[0] + TRANSIENT_S]
-    xy = f[["torso_x_m", "torso_y_m"]].to_numpy()
-    return tr, {"distance": float(xy[-1, 0] - xy[0, 0]),
-                "planar_distance": metrics.distance_travelled(xy),
-                "path_distance": metrics.path_length(xy, cycle_samples(gait.params.frequency_hz))}
+    return tr, _distances(f[["torso_x_m", "torso_y_m"]].to_numpy(), gait.params.frequency_hz)
 
 
 def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True) -> GaitResult:
@@ -447,33 +470,39 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     )
 
 
-#: The readings of "travels at least 60 % of the open-loop CPG's distance" (:func:`passes`).
-DISTANCE_READINGS = ("distance_ratio", "planar_distance_ratio", "path_distance_ratio")
+#: The readings of "the phase-aligned NRMSE at most 0.35" (:func:`passes`): one lag over the
+#: whole free run (as stated), and one lag per window of :data:`NRMSE_WINDOW_CYCLES`.
+NRMSE_READINGS = ("nrmse", "nrmse_windowed")
+#: The distances measured on every free run and on the open-loop reference (``<name>_m``;
+#: :func:`_distances`), and the readings of "travels at least 60 % of the open-loop CPG's
+#: distance" (:func:`passes`), each the ratio of the two.
+_DISTANCES = ("distance", "planar_distance", "path_distance", "heading_distance")
+DISTANCE_READINGS = tuple(f"{k}_ratio" for k in _DISTANCES)
 
 
 #: Each measured column's criterion as ``(operator, bound)``, the form
 #: :func:`metrics.summarise_over_seeds` takes as ``thresholds``.
 CRITERIA = {"freq_err_rel": ("<=", FREQ_TOL_REL),
-            "nrmse": ("<=", NRMSE_MAX),
-            "nrmse_windowed": ("<=", NRMSE_MAX),
+            **{k: ("<=", NRMSE_MAX) for k in NRMSE_READINGS},
             "phase_err_deg": ("<=", PHASE_TOL_DEG),
-            "distance_ratio": (">=", DISTANCE_RATIO_MIN),
-            "planar_distance_ratio": (">=", DISTANCE_RATIO_MIN),
-            "path_distance_ratio": (">=", DISTANCE_RATIO_MIN),
+            **{k: (">=", DISTANCE_RATIO_MIN) for k in DISTANCE_READINGS},
             "upright_min": (">=", UPRIGHT_MIN),
             "cycles_to_recover": ("<=", RECOVERY_CYCLES_MAX)}
 
 #: The readings of the free-run pass the notebooks report, as ``(column, NRMSE reading,
-#: distance reading)`` for :func:`passes`; the first is the criteria as stated.
+#: distance reading)`` for :func:`passes`; the first is the criteria as stated. The last
+#: is the criteria as stated with the distance along the heading of the free run's first
+#: cycle (beyond the issue): it tells "went straight on" from "faced x when learning ended".
 PASS_READINGS = (("passes", "nrmse", "distance_ratio"),
                  ("passes_windowed", "nrmse_windowed", "distance_ratio"),
                  ("passes_windowed_planar", "nrmse_windowed", "planar_distance_ratio"),
-                 ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio"))
+                 ("passes_windowed_path", "nrmse_windowed", "path_distance_ratio"),
+                 ("passes_heading", "nrmse", "heading_distance_ratio"))
 
 
 #: A band-limited target's runs (``GaitExperiment.target_lowpass_hz``) measured against the
 #: gait's CPG itself: the columns and their criteria, and the readings of the pass.
-CRITERIA_VS_CPG = {f"{k}_vs_cpg": CRITERIA[k] for k in ("nrmse", "nrmse_windowed", *DISTANCE_READINGS)}
+CRITERIA_VS_CPG = {f"{k}_vs_cpg": CRITERIA[k] for k in (*NRMSE_READINGS, *DISTANCE_READINGS)}
 PASS_READINGS_VS_CPG = tuple((f"{col}_vs_cpg", f"{nrmse}_vs_cpg", f"{distance}_vs_cpg")
                              for col, nrmse, distance in PASS_READINGS)
 
@@ -493,7 +522,7 @@ def criteria_met(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distanc
     """Per row of free-run metrics, each criterion of the free-running test met or not: one
     boolean column each for ``frequency``, ``nrmse``, ``distance``, ``phase`` and
     ``upright``. ``nrmse`` and ``distance`` choose the reading, as in :func:`passes`."""
-    nrmse_readings = ("nrmse", "nrmse_windowed", "nrmse_vs_cpg", "nrmse_windowed_vs_cpg")
+    nrmse_readings = (*NRMSE_READINGS, *(f"{n}_vs_cpg" for n in NRMSE_READINGS))
     distance_readings = (*DISTANCE_READINGS, *(f"{d}_vs_cpg" for d in DISTANCE_READINGS))
     if nrmse not in nrmse_readings:
         raise ValueError(f"nrmse = {nrmse!r}; allowed: " + ", ".join(map(repr, nrmse_readings)))
@@ -517,8 +546,11 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
     nothing in the loop steers, so a robot that turns while it keeps its gait still travels)
     or ``"path_distance_ratio"`` (the length of the stride-averaged path,
     :func:`metrics.path_length`: the distance travelled along a curve; a robot that walks in
-    a circle travels its circumference and is displaced by nothing). Each is against the same
-    measure of the open-loop CPG over the same span. For a band-limited target, each reading
+    a circle travels its circumference and is displaced by nothing) or
+    ``"heading_distance_ratio"`` (the displacement along the direction of the free run's first
+    cycle, :func:`metrics.distance_along_start_heading`: "went straight on" wherever learning
+    left the robot facing). Each is against the same measure of the open-loop CPG over the
+    same span. For a band-limited target, each reading
     with ``_vs_cpg`` appended is against the gait's CPG itself instead of the taught target.
     """
     return criteria_met(m, nrmse, distance).all(axis=1)
@@ -531,6 +563,77 @@ def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: b
            "gait_file": gait_fingerprint(exp.gait)}
     return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress),
                   code=("experiments",))
+
+
+# ---------------------------------------------------------------------------------------------
+# The protocol the notebooks share (05, 09 and 10), so that the same run is the same cache
+# entry wherever it is made.
+
+
+#: The robustness tests of notebooks 05, 09 and 10, from the start of the free run: a push of
+#: 20 N sideways on the torso for 0.2 s, and a flip onto the back for 3 s, each at 3 s.
+NOTEBOOK_DISTURBANCES: tuple[dict, ...] = (
+    {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
+    {"kind": "flip", "start_s": 3.0, "duration_s": 3.0},
+)
+
+
+def notebook_experiment(gait: str, condition: str, *, n_populations: int, open_loop_s: float,
+                        ramp_s: float, test_s: float, **kw) -> GaitExperiment:
+    """The notebooks' experiment: ``gait`` learned on the loop of ``condition``
+    (:func:`condition_loop`) with ``n_populations``; ``kw`` are further
+    :class:`GaitExperiment` fields (``disturbances``, ``sensors_cut_test``,
+    ``target_lowpass_hz``)."""
+    return GaitExperiment(gait=gait, loop=condition_loop(condition, n_populations=n_populations),
+                          open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s, **kw)
+
+
+def seed_sets(seeds: Sequence[int], held_out_seeds: Sequence[int]
+              ) -> dict[str, tuple[list[int], dict[str, Any]]]:
+    """Notebooks 09 and 10's seed sets, ``{name: (seeds, GaitExperiment fields)}``:
+    ``"seeds <first>-<last>"`` with every test (the free run, :data:`NOTEBOOK_DISTURBANCES`,
+    sensors cut), and ``"held-out"`` with the free run and the push."""
+    seeds, held_out = [int(s) for s in seeds], [int(s) for s in held_out_seeds]
+    if not seeds:
+        raise ValueError("seeds = []; allowed: at least one seed")
+    return {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, {"disturbances": NOTEBOOK_DISTURBANCES}),
+            "held-out": (held_out, {"disturbances": NOTEBOOK_DISTURBANCES[:1],
+                                    "sensors_cut_test": False})}
+
+
+def criterion_counts(m: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+    """Seeds meeting each criterion, per group of ``by`` (columns of ``m``, the metrics rows
+    of one or more :func:`train_and_test` runs, one row per seed and test).
+
+    Columns: each free-run reading of :data:`PASS_READINGS`; for band-limited runs each of
+    :data:`PASS_READINGS_VS_CPG`; ``"upright (free run)"``; and for the push and the flip
+    ``"<test>: recovered_5_cycles"`` and ``"<test>: recovered_upright"``
+    (:func:`recovery_metrics`). Nullable integers: empty where the test was not run (a group
+    with no flip) or the reading does not apply (a run taught the CPG is not measured
+    against it a second time)."""
+    by = list(by)
+    missing = [c for c in [*by, "test", "seed"] if c not in m]
+    if missing:
+        raise ValueError(f"criterion_counts: columns {missing} not in the metrics; allowed: "
+                         f"columns of the metrics, {list(m.columns)}")
+    free = with_passes(m[m["test"] == "free_run"])
+    free["upright (free run)"] = free["upright_min"] >= UPRIGHT_MIN
+    cols = [c for c, _, _ in PASS_READINGS]
+    if "open_loop_cpg_distance_m" in free:  # measured against the CPG (band-limited runs)
+        vs = [c for c, _, _ in PASS_READINGS_VS_CPG]
+        measured = free["open_loop_cpg_distance_m"].notna()
+        free = free.join(with_passes(free[measured], PASS_READINGS_VS_CPG)[vs].astype(float))
+        cols += vs
+    cols.append("upright (free run)")
+    # sum(min_count=1): a group where a reading was never measured stays empty, not 0
+    counts = {c: free.groupby(by, sort=False)[c].sum(min_count=1 if c.endswith("_vs_cpg") else 0)
+              for c in cols}
+    for test in ("push", "flip"):
+        d = m[m["test"] == test]
+        for c in ("recovered_5_cycles", "recovered_upright"):
+            counts[f"{test}: {c}"] = (d[c].astype(float).groupby([d[k] for k in by], sort=False)
+                                      .sum() if len(d) else pd.Series(dtype=float))
+    return pd.concat(counts, axis=1).astype("Int64")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -609,5 +712,6 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
 __all__ = [
     "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "passes",
     "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
-    "band_limited", "Push", "Flip", "disturbance_to_dict",
+    "band_limited", "Push", "Flip", "disturbance_to_dict", "NOTEBOOK_DISTURBANCES",
+    "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
 ]

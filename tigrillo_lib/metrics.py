@@ -56,6 +56,7 @@ __all__ = [
     "distance_travelled",
     "path_length",
     "heading_change_deg",
+    "distance_along_start_heading",
     "distance_ratio",
     "LinearFit",
     "linear_fit",
@@ -483,6 +484,26 @@ def distance_travelled(positions) -> float:
     return math.hypot(p[-1, 0] - p[0, 0], p[-1, 1] - p[0, 1])  # (hypot: no overflow, last-bit exact)
 
 
+def _stride_means(positions, samples_per_cycle: int, min_windows: int, caller: str
+                  ) -> np.ndarray:
+    """``positions[T, 2 or 3]``'s planar (x, y) means over consecutive windows of
+    ``samples_per_cycle`` samples (a last partial window dropped), ``[n >= min_windows, 2]``;
+    the checks of :func:`path_length` and its kin, errors naming ``caller``."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
+        raise ValueError(f"positions must have shape [T, 2 or 3], got {p.shape}")
+    if not (isinstance(samples_per_cycle, int | np.integer) and samples_per_cycle >= 1):
+        raise ValueError(f"samples_per_cycle = {samples_per_cycle!r}; allowed: an integer >= 1")
+    n = p.shape[0] // int(samples_per_cycle)
+    if n < min_windows:
+        words = {2: "two", 3: "three"}.get(min_windows, str(min_windows))
+        raise ValueError(f"positions has {p.shape[0]} samples; {caller} needs at least {words} "
+                         f"windows of samples_per_cycle = {samples_per_cycle}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("positions contain NaN or inf")
+    return p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
+
+
 def path_length(positions, samples_per_cycle: int) -> float:
     """Length of the planar path (x, y) of ``positions[T, 2 or 3]`` (m), stride-averaged.
 
@@ -495,19 +516,7 @@ def path_length(positions, samples_per_cycle: int) -> float:
     first and last window means sit half a cycle inside the ends); a ratio of two paths
     measured the same way, over the same span, carries that in both.
     """
-    p = np.asarray(positions, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] not in (2, 3):
-        raise ValueError(f"positions must have shape [T, 2 or 3], got {p.shape}")
-    if not (isinstance(samples_per_cycle, int | np.integer) and samples_per_cycle >= 1):
-        raise ValueError(f"samples_per_cycle = {samples_per_cycle!r}; allowed: an integer >= 1")
-    n = p.shape[0] // int(samples_per_cycle)
-    if n < 2:
-        raise ValueError(f"positions has {p.shape[0]} samples; path_length needs at least two "
-                         f"windows of samples_per_cycle = {samples_per_cycle}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("positions contain NaN or inf")
-    means = p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
-    step = np.diff(means, axis=0)
+    step = np.diff(_stride_means(positions, samples_per_cycle, 2, "path_length"), axis=0)
     return float(np.hypot(step[:, 0], step[:, 1]).sum())
 
 
@@ -518,16 +527,26 @@ def heading_change_deg(positions, samples_per_cycle: int) -> float:
     along the steps between. The first step points along the path one window in and the last
     one window before its end, so a steady turn is measured over all but two windows (a
     quarter circle in 20 windows: 81 degrees). Needs at least three windows."""
-    p = np.asarray(positions, dtype=np.float64)
-    path_length(p, samples_per_cycle)  # the same checks
-    n = p.shape[0] // int(samples_per_cycle)
-    if n < 3:
-        raise ValueError(f"positions has {p.shape[0]} samples; heading_change_deg needs at "
-                         f"least three windows of samples_per_cycle = {samples_per_cycle}")
-    means = p[: n * samples_per_cycle, :2].reshape(n, samples_per_cycle, 2).mean(axis=1)
-    step = np.diff(means, axis=0)
+    step = np.diff(_stride_means(positions, samples_per_cycle, 3, "heading_change_deg"), axis=0)
     angle = np.unwrap(np.arctan2(step[:, 1], step[:, 0]))
     return float(np.degrees(angle[-1] - angle[0]))
+
+
+def distance_along_start_heading(positions, samples_per_cycle: int) -> float:
+    """The planar displacement of ``positions[T, 2 or 3]`` (first to last, m) along the
+    direction the robot walks in at the start: the first step between window means of
+    :func:`path_length` (one cycle's travel, stride-averaged so the sway within a stride does
+    not tilt it). It reads "went straight on" wherever the robot was facing when it started;
+    the forward distance along world x also counts that heading. Negative when the robot
+    ends behind where it started. Raises ``ValueError`` when that first step is zero (a
+    robot that does not move at the start has no heading)."""
+    means = _stride_means(positions, samples_per_cycle, 2, "distance_along_start_heading")
+    u = means[1] - means[0]
+    norm = math.hypot(u[0], u[1])
+    if norm == 0.0:
+        raise ValueError("positions do not move over their first two windows: no start heading")
+    p = np.asarray(positions, dtype=np.float64)
+    return float(((p[-1, 0] - p[0, 0]) * u[0] + (p[-1, 1] - p[0, 1]) * u[1]) / norm)
 
 
 def distance_ratio(closed, open_loop):

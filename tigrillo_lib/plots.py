@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use(os.environ.get("MPLBACKEND", "Agg"))
 import matplotlib.pyplot as plt  # noqa: E402
@@ -83,3 +84,47 @@ def shade_phases(ax, frame, learner: int = 0):
         t = f.loc[f["phase"] == phase, "time_s"]
         if len(t):
             ax.axvspan(t.min(), t.max(), color=colour, alpha=0.6, lw=0, label=phase.replace("_", " "))
+
+
+#: Where :func:`per_seed_panel` draws a disturbed gait that never recovered.
+NEVER_RECOVERED_CYCLES = 12.0
+
+
+def per_seed_panel(ax, m, col: str, threshold: float, *, set_col: str, sets, group_col: str,
+                   colors: dict, title: str = "", legend: bool = False):
+    """One dot per seed of column ``col`` of metrics rows ``m`` (one test's), side by side for
+    each seed set (values of ``set_col``, in the order of ``sets``) and, within it, each group
+    (values of ``group_col``, the keys of ``colors``, drawn in their colour), with the
+    criterion's ``threshold`` dotted. ``cycles_to_recover`` that is NaN (the gait never came
+    back) is drawn at :data:`NEVER_RECOVERED_CYCLES`, the top of the panel."""
+    sets, groups = list(sets), list(colors)
+    n = len(groups)
+    never = col == "cycles_to_recover"
+    for i, set_name in enumerate(sets):
+        for j, group in enumerate(groups):
+            v = m.loc[(m[set_col] == set_name) & (m[group_col] == group), col].to_numpy(float)
+            if never:
+                v = np.where(np.isnan(v), NEVER_RECOVERED_CYCLES, v)
+            x = n * i + j + np.linspace(-0.15, 0.15, max(len(v), 1))[: len(v)]
+            ax.plot(x, v, "o", color=colors[group], ms=4,
+                    label=group if legend and i == 0 else None)
+    ax.axhline(threshold, color="k", ls=":", lw=0.8)
+    ax.set_xticks([n * i + (n - 1) / 2 for i in range(len(sets))], sets, fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=8)
+    if never:
+        ax.set_ylim(-0.5, NEVER_RECOVERED_CYCLES + 0.5)
+        ax.set_ylabel(f"cycles ({NEVER_RECOVERED_CYCLES:g}: not recovered)", fontsize=7)
+    if legend:
+        ax.legend(fontsize=7)
+    return ax
+
+
+def torso_paths(ax, frame, **plot_kw):
+    """Each learner's torso path in the ground plane (x, y) in ``frame``, from where it
+    starts (so the paths of several seeds share an origin)."""
+    for _, f in frame.groupby("learner"):
+        ax.plot(f["torso_x_m"] - f["torso_x_m"].iloc[0], f["torso_y_m"] - f["torso_y_m"].iloc[0],
+                **{"lw": 0.8, **plot_kw})
+    ax.set_xlabel("x (m)")
+    return ax
