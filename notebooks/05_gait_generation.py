@@ -222,7 +222,12 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # passes in 4 of 5 seeds on the windowed NRMSE with the forward distance (on the held-out
 # seeds in 1 of 5: the others turned), and in 5 of 5 on the windowed NRMSE with either the
 # displacement or the path, on seeds 0-4 and on the held-out seeds alike. After every push
-# and flip it is back in its gait within 1.25 cycles.
+# and flip it is back in its gait within 1.25 cycles. Along the heading of its first cycle
+# the bound is displaced 63-77 % of the CPG's in 5 of 5 seeds (held-out: 45-75 %, 4 of 5):
+# the seed that falls short along x went straight on, facing away from x when learning
+# ended. As stated, with that distance, it still passes in none, for its one-lag NRMSE
+# (0.41-0.91; held-out 0.54-1.13). The walk's arcs show there too: along its first cycle's
+# heading it is displaced from -39 % to 72 % of the CPG's (1 of 5 at 60 % or more).
 #
 # Why the learned walk turns (measured outside the notebooks, on `tuned+lp4 r120`, seeds
 # 0-4): the target CPG played open loop from the very state where each free run starts goes

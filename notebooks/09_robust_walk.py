@@ -366,7 +366,9 @@ counts
 # - so on these seeds the walk meets the free-run criteria on the windowed NRMSE with the
 #   path (5 of 5) and the disturbance criterion (push 5, flip 4), but not as stated: its
 #   one-lag NRMSE is 0.29-1.20 and its forward distance at most 51 % of the CPG's (it walks
-#   in arcs, as the paths above show);
+#   in arcs, as the paths above show). Along the heading of its first cycle it is displaced
+#   from -42 % to 72 % (1 of 5 at 60 % or more; the written walk: -39 % to 72 %, 1 of 5), so
+#   it is the arcs, not the way learning left it facing, that cost the distance;
 # - with the sensors cut, the readout diverges within 0.14-0.26 s in 5 of 5 seeds.
 #
 # **Held-out seeds 10-14:** upright in 4 of 5 free runs (the written walk: 2 of 5); passes

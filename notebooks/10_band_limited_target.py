@@ -36,6 +36,8 @@
 #    CPG. A band-limited run is judged against the target it was taught (the readout's NRMSE,
 #    and the distance the band-limited target walks open loop). It is also judged against the
 #    CPG itself (the columns ending `_vs_cpg`).
+# 5. **What the one-lag NRMSE asks of the frequency.** A perfect copy of each target, run a
+#    little off its frequency, scored as the free runs are.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -463,6 +465,92 @@ axes[0].set_title(f"{analysed_gait}, seed {r.seeds[0]}: free run, closed loop", 
 plots.savefig(fig, FIG / "10_readout_vs_target.png")
 
 # %% [markdown]
+# ## 5 · What the one-lag NRMSE asks of the frequency
+#
+# The criteria allow the readout's frequency to be 5 % off the target's, and ask for a
+# phase-aligned NRMSE of at most 0.35. Measured with one lag over the whole free run (28 s
+# after the transient, about 40 cycles), a readout a little off in frequency drifts in phase
+# against its target, and the drift alone costs NRMSE. Here a perfect copy of each taught
+# target, run at a relative frequency error `e` (time-stretched by 1 + e), is scored against
+# the target over the free run's span, with one lag and with a lag per 3 cycles. The dots
+# are the free runs of section 4 (seeds 0-4 and held-out), at their measured frequency error.
+
+# %%
+drift_errs = np.array([0.0, 0.001, 0.002, 0.003, 0.004, 0.005, 0.0075, 0.01, 0.0125, 0.015, 0.02])
+span = int(round((test_s - experiments.TRANSIENT_S) * FS))
+
+
+def drifted(y, start, e):
+    """``y[start:start + span]`` played (1 + e) times as fast (linear interpolation)."""
+    at = start + np.arange(span) * (1.0 + e)
+    return np.stack([np.interp(at, np.arange(len(y)), y[:, k]) for k in range(y.shape[1])], axis=1)
+
+
+drift_rows = []
+for g in gaits_to_run:
+    gait = gaits.load_gait(experiments.gait_file(g))
+    f_g = gait.params.frequency_hz
+    for taught, hz in (("CPG", None), (f"low-pass {cutoff_hz:g} Hz", cutoff_hz)):
+        r = runs[g, taught, f"seeds {seeds[0]}-{seeds[-1]}"]
+        start = r.experiment.schedule.total_steps + int(round(experiments.TRANSIENT_S * FS))
+        y = experiments.gait_targets(gait, start + 2 * span, lowpass_hz=hz)
+        ref = y[start:start + span]
+        for e in drift_errs:
+            d = drifted(y, start, e)
+            drift_rows.append({
+                "gait": g, "taught": taught, "freq_err_rel": e,
+                "nrmse": float(metrics.phase_aligned_nrmse(d, ref, FS).value),
+                "nrmse_windowed": float(metrics.windowed_nrmse(
+                    d, ref, FS, window_cycles=experiments.NRMSE_WINDOW_CYCLES, freq_hz=f_g).value)})
+drift = pd.DataFrame(drift_rows)
+
+
+def largest_err(t):
+    """The frequency error at which a perfect waveform's one-lag NRMSE reaches NRMSE_MAX."""
+    v = t["nrmse"].to_numpy()
+    k = int(np.argmax(v > experiments.NRMSE_MAX))
+    return float(np.interp(experiments.NRMSE_MAX, v[k - 1:k + 1], t["freq_err_rel"].to_numpy()[k - 1:k + 1]))
+
+
+drift_limit = drift.groupby(["gait", "taught"], sort=False).apply(largest_err, include_groups=False)
+print("frequency error at which a perfect waveform's one-lag NRMSE reaches "
+      f"{experiments.NRMSE_MAX}:")
+print((100 * drift_limit).round(2).astype(str) + " %")
+drift.pivot_table(index=["gait", "taught"], columns="freq_err_rel", values="nrmse", sort=False).round(2)
+
+# %%
+fig, axes = plt.subplots(1, len(gaits_to_run), figsize=(4.2 * len(gaits_to_run), 3.6),
+                         constrained_layout=True, squeeze=False, sharey=True)
+for ax, g in zip(axes[0], gaits_to_run, strict=True):
+    for taught, c in colors.items():
+        t = drift[(drift["gait"] == g) & (drift["taught"] == taught)]
+        ax.plot(100 * t["freq_err_rel"], t["nrmse"], "-", color=c, lw=1,
+                label=f"perfect waveform, {taught}")
+        fr = free[(free["gait"] == g) & (free["taught"] == taught)]
+        ax.plot(100 * fr["freq_err_rel"], fr["nrmse"], "o", color=c, ms=4, alpha=0.8,
+                label=f"free runs, taught {taught}")
+    ax.axhline(experiments.NRMSE_MAX, color="k", ls=":", lw=0.8)
+    x_max = 100 * 1.25 * drift_errs.max()
+    beyond = int((100 * free.loc[free["gait"] == g, "freq_err_rel"] > x_max).sum())
+    ax.set_xlim(-0.05, x_max)
+    ax.set_xlabel("readout frequency error (%)")
+    ax.set_title(g + (f" ({beyond} free run(s) beyond the axis)" if beyond else ""), fontsize=9)
+axes[0, 0].set_ylabel("one-lag NRMSE over 28 s")
+axes[0, 0].legend(fontsize=6)
+plots.savefig(fig, FIG / "10_drift.png")
+
+# %% [markdown]
+# In the committed run, a perfect waveform reaches the one-lag NRMSE of 0.35 at a frequency
+# error of 0.48-0.49 % for the 2 Hz targets, and 0.36-0.46 % for the CPGs (their sharper
+# waveforms lose more to the same phase shift). Passing the NRMSE as stated therefore asks the
+# readout to hold its target's frequency about ten times more closely than the 5 % that the
+# frequency criterion allows. The bound's free runs lie near the perfect-waveform curve: its
+# one-lag failures are mostly drift from frequency errors of 0.5-2.2 %, on top of a waveform
+# error of 0.29-0.38 (its windowed NRMSE). The written walk's two failures taught the 2 Hz
+# target (0.66 % and 0.71 % off) are drift as well. A run can lie below the curve when its
+# frequency is not steady over the free run: the FFT peak gives one frequency for all 28 s.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -483,6 +571,10 @@ out = {
     "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
                       "gait": analysed_gait, "candidates": sweep.replace({np.nan: None})
                       .to_dict(orient="records"), "chosen_hz": cutoff_hz},
+    "drift": {"span_s": test_s - experiments.TRANSIENT_S,
+              "perfect_waveform": drift.to_dict(orient="records"),
+              "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
+                                            for (g, t), v in drift_limit.items()]},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
