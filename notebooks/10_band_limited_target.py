@@ -387,10 +387,15 @@ counts
 #   - It passes as stated in 2 of 5 seeds and 4 of 5 held-out seeds. Where it fails, the
 #     one-lag NRMSE is over 0.35 (0.41 and 0.56: a slow phase drift), or the forward
 #     distance along x is short (-0.13 and 0.05). Those two robots walk straight, but
-#     learning left them facing away from x.
+#     learning left them facing away from x: along the heading of their first cycle they
+#     are displaced 99 % and 101 % of their target's. With that distance (`passes_heading`)
+#     it passes in 3 of 5 seeds and 5 of 5 held-out seeds; the two that fail drift in phase
+#     (section 5).
 # - **The refined walk** (notebook 09) passes as stated in 4 of 5 seeds and 4 of 5 held-out
 #   seeds. Its one-lag NRMSE is 0.13-0.46, windowed 0.09-0.11, and its forward distance
-#   92-99 % of its target's in 9 of 10 (the tenth walks straight, facing away from x). But
+#   92-99 % of its target's in 9 of 10 (the tenth walks straight, facing away from x: along
+#   its first cycle's heading, 97 %). With that distance it passes in 5 of 5 seeds and 4 of 5
+#   held-out seeds (the fifth: one-lag NRMSE 0.46, 0.8 % off in frequency). But
 #   its target walks only 5.4 m open loop (its CPG: 11.3 m), so
 #   against the CPG it passes in none. It does not recover from disturbances: after the push
 #   its gait is back within 5 cycles in only 1 of 5 seeds and 1 of 5 held-out seeds, though it
@@ -410,8 +415,10 @@ counts
 # recover from the push, which the CPG-taught walk did not. The price is that the target
 # walks less far than the CPG. Passing as stated in at least 4 of 5 seeds, on both gaits,
 # is still not reached: the one-lag NRMSE charges the drift of a readout that runs 0.1-2 %
-# off the target's frequency, and the forward distance counts the heading the robot had
-# when learning ended.
+# off the target's frequency (section 5), and the forward distance counts the heading the
+# robot had when learning ended. Taught the CPG, no gait passes with the distance along the
+# first cycle's heading either: the walks walk in arcs (-42 % to 79 % along it), and the
+# bound fails on its one-lag NRMSE.
 
 # %%
 fig, axes = plt.subplots(len(gaits_to_run), 5, figsize=(17, 3.0 * len(gaits_to_run)),
