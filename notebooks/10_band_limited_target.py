@@ -38,6 +38,9 @@
 #    CPG itself (the columns ending `_vs_cpg`).
 # 5. **What the one-lag NRMSE asks of the frequency.** A perfect copy of each target, run a
 #    little off its frequency, scored as the free runs are.
+# 6. **A learning schedule for a tighter frequency.** A longer mixing ramp and a ramp to a
+#    higher final F, chosen on seeds 100-104 for the written walk and the bound, then tested
+#    as in section 4.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -60,6 +63,9 @@ test_s = 30.0
 cutoffs_hz = [2.0, 3.0, 4.0, 6.0]  # band limits compared on check_seeds
 analysed_gait = "walking-refined"  # sections 1-3
 gaits_to_run = ["walking-refined", "walking", "bounding"]
+schedule_gaits = ["walking", "bounding"]  # section 6
+schedule_ramps_s = [120.0, 240.0]          # section 6: mixing ramps compared on check_seeds
+schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
 n_harmonics = 6
 bins = 50
 figures_dir = "figures"
@@ -84,6 +90,7 @@ FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 8.0, 12.0
     held_out_seeds, check_seeds, cutoffs_hz = held_out_seeds[:1], check_seeds[:1], [3.0]
+    schedule_ramps_s = [ramp_s, 2 * ramp_s]
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
@@ -558,6 +565,107 @@ plots.savefig(fig, FIG / "10_drift.png")
 # frequency is not steady over the free run: the FFT peak gives one frequency for all 28 s.
 
 # %% [markdown]
+# ## 6 · A learning schedule for a tighter frequency: chosen on seeds 100-104
+#
+# Section 5 asks the readout to hold its target's frequency within about 0.5 %. Two settings
+# of the learning schedule could tighten it: a longer mixing ramp (240 s instead of 120 s,
+# `ramp_s`), so that RLS learns longer while the body is driven more and more by the readout;
+# and a ramp to F = 0.99 instead of 0.95 (`GaitExperiment.f_max`), so that the last step to
+# the free run, F = 1, is smaller. Both are deviations from the paper (its ramp is 40 s to
+# 0.95). The written walk and the bound, taught the 2 Hz target, are learned with each of the
+# four combinations on reservoir seeds 100-104, free run only. The rule, fixed before these
+# runs and before any run on seeds 0-4 or 10-14: for each gait, the most seeds passing as
+# stated, then the most passing as stated with the distance along the first cycle's heading
+# (`passes_heading`), then the lowest median one-lag NRMSE. (The idea and the rule came from
+# runs on these check seeds outside the notebook, of three of the four combinations.)
+# The chosen schedule is then tested as in section 4, on seeds 0-4 and the held-out seeds.
+
+# %%
+def schedule_experiment(gait, ramp, f_max, **kw):
+    return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
+                                           open_loop_s=open_loop_s, ramp_s=ramp, test_s=test_s,
+                                           target_lowpass_hz=cutoff_hz, f_max=f_max, **kw)
+
+
+def schedule_label(ramp, f_max):
+    return f"r{ramp:g} F{f_max:g}"
+
+
+sched_rows = []
+for g in schedule_gaits:
+    for ramp in schedule_ramps_s:
+        for f_max in schedule_f_max:
+            r = experiments.cached_train_and_test(
+                schedule_experiment(g, ramp, f_max, disturbances=(), sensors_cut_test=False),
+                check_seeds, progress=False)
+            fr = experiments.with_passes(r.metrics[r.metrics["test"] == "free_run"])
+            sched_rows.append({
+                "gait": g, "schedule": schedule_label(ramp, f_max), "ramp_s": ramp, "f_max": f_max,
+                "status": dict(r.status), "passes": int(fr["passes"].sum()),
+                "passes_heading": int(fr["passes_heading"].sum()),
+                "median_nrmse": float(fr["nrmse"].median()),
+                "median_nrmse_windowed": float(fr["nrmse_windowed"].median()),
+                "median_freq_err_rel": float(fr["freq_err_rel"].median()),
+                "freq_err_rel": [round(float(v), 4) for v in fr["freq_err_rel"]],
+                "upright": int((fr["upright_min"] >= experiments.UPRIGHT_MIN).sum())})
+sched = pd.DataFrame(sched_rows)
+chosen_schedule = {}
+for g, t in sched.groupby("gait", sort=False):
+    best = t.sort_values(["passes", "passes_heading", "median_nrmse"],
+                         ascending=[False, False, True], kind="stable").iloc[0]
+    chosen_schedule[g] = (float(best["ramp_s"]), float(best["f_max"]))
+    print(f"{g}: chosen {best['schedule']}")
+sched.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedule"]).round(4)
+
+# %% [markdown]
+# The chosen schedule on seeds 0-4 (free run, push, flip, sensors cut) and the held-out seeds
+# (free run, push), against section 4's runs (the 2 Hz target with `tuned+lp4 r120`, F to
+# 0.95).
+
+# %%
+sched_tables, sched_runs = [], {}
+for g, (ramp, f_max) in chosen_schedule.items():
+    for set_name, (set_seeds, kw) in SEED_SETS.items():
+        r = experiments.cached_train_and_test(schedule_experiment(g, ramp, f_max, **kw), set_seeds)
+        sched_runs[g, set_name] = r
+        sched_tables.append(r.metrics.assign(gait=g, schedule=schedule_label(ramp, f_max),
+                                             seed_set=set_name))
+        print(f"{g:10s} {schedule_label(ramp, f_max):12s} {set_name:10s} {r.status}  "
+              f"learning wall {r.timing['learning_wall_s']:.0f} s")
+base_label = schedule_label(ramp_s, 0.95)
+sched_metrics = pd.concat(
+    [metrics_all[(metrics_all["taught"] != "CPG") & metrics_all["gait"].isin(schedule_gaits)]
+     .drop(columns="taught").assign(schedule=base_label + " (section 4)"), *sched_tables],
+    ignore_index=True)
+sched_counts = experiments.criterion_counts(sched_metrics, ["gait", "schedule", "seed_set"])
+sched_free = sched_metrics[sched_metrics["test"] == "free_run"]
+sched_free[["gait", "schedule", "seed_set", "seed", "status", "freq_err_rel", "nrmse",
+            "nrmse_windowed", "phase_err_deg", "upright_min", "distance_ratio",
+            "heading_distance_ratio", "planar_distance_ratio"]].round(3)
+
+# %%
+sched_counts
+
+# %%
+panels6 = [("free_run", "freq_err_rel", experiments.FREQ_TOL_REL / 10, "free run: frequency error "
+            "(dotted: 0.5 %)"),
+           ("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag)"),
+           ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
+            "free run: along start heading"),
+           ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
+fig, axes = plt.subplots(len(schedule_gaits), len(panels6), figsize=(14, 3.0 * len(schedule_gaits)),
+                         constrained_layout=True, squeeze=False)
+for row, g in zip(axes, schedule_gaits, strict=True):
+    sched_colors = {base_label + " (section 4)": "tab:blue",
+                    schedule_label(*chosen_schedule[g]): "tab:purple"}
+    for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
+        m6 = sched_metrics[(sched_metrics["test"] == test) & (sched_metrics["gait"] == g)]
+        plots.per_seed_panel(ax, m6, col, thr, set_col="seed_set", sets=SEED_SETS,
+                             group_col="schedule", colors=sched_colors, title=f"{g} · {title}",
+                             legend=ax is row[0])
+plots.savefig(fig, FIG / "10_schedule.png")
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -582,13 +690,23 @@ out = {
               "perfect_waveform": drift.to_dict(orient="records"),
               "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
                                             for (g, t), v in drift_limit.items()]},
+    "schedule": {"rule": ["passes", "passes_heading", "-median_nrmse"], "seeds": check_seeds,
+                 "candidates": sched.replace({np.nan: None}).to_dict(orient="records"),
+                 "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in chosen_schedule.items()},
+                 "per_seed": pd.concat(sched_tables, ignore_index=True).replace({np.nan: None})
+                 .to_dict(orient="records"),
+                 "pass_counts": [{"gait": g, "schedule": sc, "seed_set": s,
+                                  **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
+                                 for (g, sc, s), row in sched_counts.iterrows()]},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
     "pass_counts": [{"gait": g, "taught": t, "seed_set": s,
                      **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                     for (g, t, s), row in counts.iterrows()],
-    "wall_s": {" ".join(k): r.timing for k, r in runs.items()},
+    "wall_s": {**{" ".join(k): r.timing for k, r in runs.items()},
+               **{f"{g} {schedule_label(*chosen_schedule[g])} {s}": r.timing
+                  for (g, s), r in sched_runs.items()}},
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "10_band_limited_target.json", out)
