@@ -666,6 +666,29 @@ for row, g in zip(axes, schedule_gaits, strict=True):
 plots.savefig(fig, FIG / "10_schedule.png")
 
 # %% [markdown]
+# **In the committed run.** On the check seeds the rule takes, for the written walk, the 240 s
+# ramp to 0.95: its frequency errors there were 0.06-0.10 % (120 s: 0.02-0.50 %), and it
+# passed as stated in 2 of 5, along the first cycle's heading in 5 of 5. For the bound it
+# takes the 120 s ramp to 0.99: frequency errors of 0.21-0.90 % (to 0.95: 0.51-2.6 %), though
+# no schedule passed as stated in any check seed.
+#
+# On the test seeds neither gain holds.
+# - **The written walk, 240 s ramp**: frequency errors of 0.1-0.6 % on seeds 0-4 and 0.2-0.6 %
+#   held-out, no closer than with the 120 s ramp (0.07-0.71 % and 0.04-0.27 %). As stated it
+#   passes in 2 of 5 and 2 of 5 (120 s: 2 and 4). Along the first cycle's heading it passes in
+#   4 of 5 and 3 of 5 (120 s: 3 and 5). The failures are one-lag NRMSEs of 0.38-0.39. Pushed,
+#   it recovers upright in 4 of 5 and 5 of 5 (one seed falls); flipped, in 5 of 5.
+# - **The bound, ramp to 0.99**: frequency errors of 0.2-3.3 % (0.05-2.2 % ramped to 0.95), one-lag
+#   NRMSE 0.48-1.19; as stated in none. On the windowed NRMSE with the forward distance it
+#   passes in 4 of 5 and 5 of 5 (to 0.95: 5 and 4). Pushed, upright in 4 of 5 and 5 of 5;
+#   flipped, 5 of 5. With the sensors cut, all five diverge within 0.18 s.
+#
+# So the frequency errors on five check seeds did not predict those on ten others: the
+# schedule does not tighten the readout's frequency in a way that carries over. Sections 4
+# and 6 together give, taught the 2 Hz target, a walk that passes as stated in 2-4 of 5
+# seeds and a bound that passes in none.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
