@@ -341,6 +341,67 @@ counts = experiments.criterion_counts(metrics_all, ["gait", "taught", "seed_set"
 counts
 
 # %% [markdown]
+# ### After the push: which of the recovery's conditions is missed
+#
+# `cycles_to_recover` asks each 3-cycle window after the push for the readout's frequency
+# within 5 % of its own free run's, its phase relations within 30°, and every leg's amplitude
+# (SD) at least half the free run's. Here are the three, per seed, in the window that starts
+# 5 cycles after the push ends (the last start that counts as recovered within 5 cycles).
+
+# %%
+PUSH_END_S = experiments.NOTEBOOK_DISTURBANCES[0]["start_s"] + experiments.NOTEBOOK_DISTURBANCES[0]["duration_s"]
+readout_cols = [f"readout_{k}" for k in LEGS]
+
+
+def after_push(r, cycles_after=experiments.RECOVERY_CYCLES_MAX):
+    """Per seed of run ``r``: the readout's amplitude, frequency and phase relations in the
+    3-cycle window ``cycles_after`` cycles after the push, against its own free run."""
+    out = []
+    for b, s in enumerate(r.seeds):
+        f0, f1 = r.tests["free_run"], r.tests["push"]
+        y0 = f0.loc[f0["learner"] == b, readout_cols].to_numpy()
+        y1 = f1.loc[f1["learner"] == b, readout_cols].to_numpy()
+        row = {"seed": s, "amplitude_min_frac": np.nan, "freq_err_rel": np.nan,
+               "phase_dev_max_deg": np.nan}
+        try:
+            ref = metrics.gait_reference(y0[int(experiments.TRANSIENT_S * FS):], FS)
+            win = int(round(experiments.NRMSE_WINDOW_CYCLES * FS / ref.freq_hz))
+            start = int(round((PUSH_END_S + cycles_after / ref.freq_hz) * FS))
+            x = y1[start:start + win]
+            if len(x) == win and np.isfinite(x).all():
+                f = metrics.dominant_frequency_hz(x[:, 0], FS, f_min_hz=ref.freq_hz / 4)
+                ph = metrics.gait_phase_relations(x, FS, f)
+                row.update(amplitude_min_frac=float((x.std(axis=0) / ref.amplitude).min()),
+                           freq_err_rel=float(f / ref.freq_hz - 1.0),
+                           phase_dev_max_deg=max(float(metrics.circular_distance_deg(ph[k], v))
+                                                 for k, v in ref.phases_deg.items()))
+        except ValueError:  # no free-run gait to compare with (a flat or diverged readout)
+            pass
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+push_state = pd.concat(
+    [after_push(r).assign(gait=g, taught=t, seed_set=sn) for (g, t, sn), r in runs.items()
+     if "push" in r.tests], ignore_index=True)
+push_state = push_state.merge(
+    metrics_all.loc[metrics_all["test"] == "push",
+                    ["gait", "taught", "seed_set", "seed", "cycles_to_recover", "recovered_upright"]],
+    on=["gait", "taught", "seed_set", "seed"])
+push_state[["gait", "taught", "seed_set", "seed", "cycles_to_recover", "recovered_upright",
+            "amplitude_min_frac", "freq_err_rel", "phase_dev_max_deg"]].round(3)
+
+# %% [markdown]
+# In the committed run, the refined walk taught the 2 Hz target keeps its phase relations
+# after the push (within 20° of its free run's in every seed), but in 8 of 10 seeds it
+# falls into a smaller, faster cycle: 5 cycles after the push its legs swing 45-58 % of
+# their free-run amplitude at a frequency 7-17 % higher. It is a second limit cycle of the
+# closed loop. In 3 of those seeds it never leaves it in the test, and in the other 5 it
+# grows back over 7-23 cycles. So the walk misses the recovery on its frequency: the issue
+# asks for phase relations and frequency both. The written walk taught the same target is
+# back at 93-101 % of its amplitude and within 2.6 % of its frequency in 10 of 10.
+
+# %% [markdown]
 # ### What the committed run shows
 #
 # **The readout's error** (section 1, the refined walk taught the CPG, seeds 0-4). The
@@ -709,6 +770,8 @@ out = {
     "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
                       "gait": analysed_gait, "candidates": sweep.replace({np.nan: None})
                       .to_dict(orient="records"), "chosen_hz": cutoff_hz},
+    "after_push": {"cycles_after": experiments.RECOVERY_CYCLES_MAX,
+                   "per_seed": push_state.replace({np.nan: None}).to_dict(orient="records")},
     "drift": {"span_s": test_s - experiments.TRANSIENT_S,
               "perfect_waveform": drift.to_dict(orient="records"),
               "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
