@@ -393,8 +393,9 @@ panels = [("free_run", "nrmse_windowed", experiments.NRMSE_MAX, "windowed NRMSE"
            "along the start heading: ratio"),
           ("free_run", "upright_min", experiments.UPRIGHT_MIN, "free run: upright_min"),
           ("push", "upright_min", experiments.UPRIGHT_MIN, "push: upright_min"),
-          ("push", "cycles_to_recover", 5.0, "push: cycles to recover"),
-          ("flip", "cycles_to_recover", 5.0, "flip: cycles to recover (no flip on held-out)")]
+          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover"),
+          ("flip", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
+           "flip: cycles to recover (no flip on held-out)")]
 colors = {"written": "tab:gray", "refined": "tab:green"}
 for k, (ax, (test, col, thr, title)) in enumerate(zip(axes.flat, panels, strict=True)):
     plots.per_seed_panel(ax, metrics_all[metrics_all["test"] == test], col, thr,
