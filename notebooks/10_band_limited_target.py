@@ -17,7 +17,8 @@
 # In notebooks 05 and 09 the walk learned with `tuned+lp4 r120` keeps its frequency and its
 # phase relations in the free run, but it walks in arcs: its forward distance fails the
 # criterion in most seeds, although the target CPG, played open loop, goes nearly straight.
-# This notebook measures why, and tries one change.
+# This notebook measures why, and tries a change of target (and then two of the learning
+# schedule).
 #
 # 1. **What the readout gets wrong.** The free run's readout and target are each averaged
 #    over their own cycle, and compared harmonic by harmonic (`tigrillo_lib.waveform`). The
