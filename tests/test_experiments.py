@@ -362,6 +362,12 @@ def test_a_band_limited_target_is_taught_and_also_measured_against_the_cpg(resul
     assert set(experiments.CRITERIA_VS_CPG) <= set(m.columns)
     # a plain run has none of the _vs_cpg columns
     assert not [c for c in result.metrics.columns if c.endswith("_vs_cpg")]
+    # counted beside a plain run: the readings against the CPG are counted for the
+    # band-limited run and empty for the plain one
+    c = experiments.criterion_counts(pd.concat([m.assign(run="lp"),
+                                                result.metrics.assign(run="plain")]), ["run"])
+    for col, _, _ in experiments.PASS_READINGS_VS_CPG:
+        assert c.loc["lp", col] == both[col].sum() and pd.isna(c.loc["plain", col])
     # a saved controller is replayed on the target it was taught
     experiments.save_controller(tmp_path / "ctrl", lp)
     tr = experiments.run_controller(tmp_path / "ctrl", 2.0, seed=1, warmup_s=0.4)

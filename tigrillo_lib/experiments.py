@@ -616,6 +616,9 @@ def criterion_counts(m: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
     if missing:
         raise ValueError(f"criterion_counts: columns {missing} not in the metrics; allowed: "
                          f"columns of the metrics, {list(m.columns)}")
+    # the readings against the CPG are joined back on the index: make it unique (metrics
+    # concatenated from several runs repeat theirs)
+    m = m.reset_index(drop=True)
     free = with_passes(m[m["test"] == "free_run"])
     free["upright (free run)"] = free["upright_min"] >= UPRIGHT_MIN
     cols = [c for c, _, _ in PASS_READINGS]
