@@ -77,6 +77,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import inspect
 import time
 
 import matplotlib.pyplot as plt
@@ -99,11 +100,12 @@ SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # notebook 09's: held-
 t_start = time.perf_counter()
 
 
-def experiment(gait, lowpass_hz=None, **kw):
+def experiment(gait, lowpass_hz=None, ramp=None, **kw):
     """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
-    target optionally band-limited."""
+    target optionally band-limited, and (section 6) another mixing ramp."""
     return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
-                                           open_loop_s=open_loop_s, ramp_s=ramp_s,
+                                           open_loop_s=open_loop_s,
+                                           ramp_s=ramp_s if ramp is None else ramp,
                                            test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
 
 
@@ -352,6 +354,9 @@ counts
 # %%
 PUSH_END_S = experiments.NOTEBOOK_DISTURBANCES[0]["start_s"] + experiments.NOTEBOOK_DISTURBANCES[0]["duration_s"]
 readout_cols = [f"readout_{k}" for k in LEGS]
+# the window `cycles_to_recover` judges (its default, which `recovery_metrics` uses)
+RECOVERY_WINDOW_CYCLES = inspect.signature(metrics.cycles_to_recover).parameters[
+    "window_cycles"].default
 
 
 def after_push(r, cycles_after=experiments.RECOVERY_CYCLES_MAX):
@@ -366,7 +371,7 @@ def after_push(r, cycles_after=experiments.RECOVERY_CYCLES_MAX):
                "phase_dev_max_deg": np.nan}
         try:
             ref = metrics.gait_reference(y0[int(experiments.TRANSIENT_S * FS):], FS)
-            win = int(round(experiments.NRMSE_WINDOW_CYCLES * FS / ref.freq_hz))
+            win = int(round(RECOVERY_WINDOW_CYCLES * FS / ref.freq_hz))
             start = int(round((PUSH_END_S + cycles_after / ref.freq_hz) * FS))
             x = y1[start:start + win]
             if len(x) == win and np.isfinite(x).all():
@@ -471,7 +476,7 @@ push_state[["gait", "taught", "seed_set", "seed", "cycles_to_recover", "recovere
 #   stays upright; after the flip, in 1 of 5.
 # - **The bound** passes on the windowed NRMSE with the forward distance in 5 of 5 seeds and
 #   4 of 5 held-out seeds (CPG-taught: 4 and 1). It passes as stated in none: its one-lag
-#   NRMSE is 0.41-1.21, from frequency errors of 0.1-2.2 %. Pushed, it recovers upright in
+#   NRMSE is 0.41-1.21, from frequency errors of 0.05-2.2 %. Pushed, it recovers upright in
 #   5 of 5 seeds and 3 of 5 held-out seeds (CPG-taught: 5 and 4); flipped, in 5 of 5. Its
 #   2 Hz target bounds 13.0 m open loop against the CPG's 23.7 m, so against the CPG it
 #   passes in none (planar 41-49 %).
@@ -584,6 +589,8 @@ drift = pd.DataFrame(drift_rows)
 def largest_err(t):
     """The frequency error at which a perfect waveform's one-lag NRMSE reaches NRMSE_MAX."""
     v = t["nrmse"].to_numpy()
+    if not (v > experiments.NRMSE_MAX).any():  # not reached within drift_errs
+        return float("nan")
     k = int(np.argmax(v > experiments.NRMSE_MAX))
     return float(np.interp(experiments.NRMSE_MAX, v[k - 1:k + 1], t["freq_err_rel"].to_numpy()[k - 1:k + 1]))
 
@@ -643,12 +650,6 @@ plots.savefig(fig, FIG / "10_drift.png")
 # The chosen schedule is then tested as in section 4, on seeds 0-4 and the held-out seeds.
 
 # %%
-def schedule_experiment(gait, ramp, f_max, **kw):
-    return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
-                                           open_loop_s=open_loop_s, ramp_s=ramp, test_s=test_s,
-                                           target_lowpass_hz=cutoff_hz, f_max=f_max, **kw)
-
-
 def schedule_label(ramp, f_max):
     return f"r{ramp:g} F{f_max:g}"
 
@@ -658,7 +659,8 @@ for g in schedule_gaits:
     for ramp in schedule_ramps_s:
         for f_max in schedule_f_max:
             r = experiments.cached_train_and_test(
-                schedule_experiment(g, ramp, f_max, disturbances=(), sensors_cut_test=False),
+                experiment(g, cutoff_hz, ramp, f_max=f_max, disturbances=(),
+                           sensors_cut_test=False),
                 check_seeds, progress=False)
             fr = experiments.with_passes(r.metrics[r.metrics["test"] == "free_run"])
             sched_rows.append({
@@ -688,7 +690,8 @@ sched.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedule"]
 sched_tables, sched_runs = [], {}
 for g, (ramp, f_max) in chosen_schedule.items():
     for set_name, (set_seeds, kw) in SEED_SETS.items():
-        r = experiments.cached_train_and_test(schedule_experiment(g, ramp, f_max, **kw), set_seeds)
+        r = experiments.cached_train_and_test(experiment(g, cutoff_hz, ramp, f_max=f_max, **kw),
+                                              set_seeds)
         sched_runs[g, set_name] = r
         sched_tables.append(r.metrics.assign(gait=g, schedule=schedule_label(ramp, f_max),
                                              seed_set=set_name))
