@@ -360,27 +360,22 @@ RECOVERY_WINDOW_CYCLES = inspect.signature(metrics.cycles_to_recover).parameters
 
 
 def after_push(r, cycles_after=experiments.RECOVERY_CYCLES_MAX):
-    """Per seed of run ``r``: the readout's amplitude, frequency and phase relations in the
-    3-cycle window ``cycles_after`` cycles after the push, against its own free run."""
+    """Per seed of run ``r``: the readout's amplitude, frequency and phase relations
+    (`metrics.gait_deviation`) in the 3-cycle window ``cycles_after`` cycles after the push,
+    against its own free run."""
     out = []
     for b, s in enumerate(r.seeds):
         f0, f1 = r.tests["free_run"], r.tests["push"]
         y0 = f0.loc[f0["learner"] == b, readout_cols].to_numpy()
         y1 = f1.loc[f1["learner"] == b, readout_cols].to_numpy()
-        row = {"seed": s, "amplitude_min_frac": np.nan, "freq_err_rel": np.nan,
-               "phase_dev_max_deg": np.nan}
+        row = {"seed": s, **dict.fromkeys(metrics.GaitDeviation._fields, np.nan)}
         try:
             ref = metrics.gait_reference(y0[int(experiments.TRANSIENT_S * FS):], FS)
             win = int(round(RECOVERY_WINDOW_CYCLES * FS / ref.freq_hz))
             start = int(round((PUSH_END_S + cycles_after / ref.freq_hz) * FS))
             x = y1[start:start + win]
             if len(x) == win and np.isfinite(x).all():
-                f = metrics.dominant_frequency_hz(x[:, 0], FS, f_min_hz=ref.freq_hz / 4)
-                ph = metrics.gait_phase_relations(x, FS, f)
-                row.update(amplitude_min_frac=float((x.std(axis=0) / ref.amplitude).min()),
-                           freq_err_rel=float(f / ref.freq_hz - 1.0),
-                           phase_dev_max_deg=max(float(metrics.circular_distance_deg(ph[k], v))
-                                                 for k, v in ref.phases_deg.items()))
+                row.update(metrics.gait_deviation(x, FS, ref)._asdict())
         except ValueError:  # no free-run gait to compare with (a flat or diverged readout)
             pass
         out.append(row)

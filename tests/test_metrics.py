@@ -181,6 +181,32 @@ def test_cycles_to_recover():
     assert M.cycles_to_recover(bound, FS, 30.0, M.gait_reference(bound, FS)) == 0.0
 
 
+def test_gait_deviation_reads_each_condition_of_the_recovery():
+    walk = _gait(T=3000)
+    ref = M.gait_reference(walk[:1000], FS)
+    win = slice(1500, 1500 + int(round(3 * FS / F0)))  # the 3-cycle window cycles_to_recover uses
+    same = M.gait_deviation(walk[win], FS, ref)
+    assert same.amplitude_min_frac == pytest.approx(1.0, abs=0.02)
+    assert abs(same.freq_err_rel) < 0.01 and same.phase_dev_max_deg < 2.0
+    # smaller and faster (a second limit cycle), phase relations kept
+    small_fast = _gait(T=3000, f=1.1 * F0, amp=(15, 15, 10, 10))
+    d = M.gait_deviation(small_fast[win], FS, ref)
+    assert d.amplitude_min_frac == pytest.approx(0.5, abs=0.02)
+    assert d.freq_err_rel == pytest.approx(0.1, abs=0.01) and d.phase_dev_max_deg < 5.0
+    # another gait: the hind legs half a cycle off (HL 270 -> 90, HR 90 -> 270)
+    bound = M.gait_deviation(_gait(T=3000, lags_deg=(0, 180, 90, 270))[win], FS, ref)
+    assert bound.phase_dev_max_deg == pytest.approx(180.0, abs=2.0)
+    # a flat FL leg has no frequency: NaN readings, and cycles_to_recover counts no match
+    flat = walk[win].copy()
+    flat[:, 0] = 10.0
+    d = M.gait_deviation(flat, FS, ref)
+    assert d.amplitude_min_frac == 0.0 and np.isnan(d.freq_err_rel) and np.isnan(d.phase_dev_max_deg)
+    assert not M._matches(flat, FS, ref, 30.0, 0.1, 0.0)
+    assert M._matches(walk[win], FS, ref, 30.0, 0.1, 0.5)
+    assert not M._matches(small_fast[win], FS, ref, 30.0, 0.05, 0.4)  # the frequency misses
+    assert M._matches(small_fast[win], FS, ref, 30.0, 0.15, 0.4)
+
+
 def test_distance_and_ratio():
     pos = np.array([[0.0, 0.0, 0.1], [0.5, 0.0, 0.1], [3.0, 4.0, 0.2]])
     assert M.distance_travelled(pos) == pytest.approx(5.0)

@@ -28,6 +28,8 @@ order [FL, FR, HL, HR]. Conventions, each a choice recorded here and in the note
   cycles; the gait is back at the first window (held for ``hold_windows`` windows) whose
   frequency, phase relations and amplitude are within tolerance of a reference measured on
   undisturbed gait; the answer is in reference cycles from the disturbance's end.
+  ``gait_deviation`` gives the three readings of one window (amplitude, frequency, phase
+  relations), to see which condition a window misses.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ __all__ = [
     "windowed_nrmse",
     "GaitReference",
     "gait_reference",
+    "GaitDeviation",
+    "gait_deviation",
     "cycles_to_recover",
     "distance_travelled",
     "path_length",
@@ -400,16 +404,39 @@ def gait_reference(signals, fs: float) -> GaitReference:
                          amplitude=x.std(axis=0))
 
 
+class GaitDeviation(NamedTuple):
+    """How far a window of gait signals is from a :class:`GaitReference`, in the three
+    conditions :func:`cycles_to_recover` judges."""
+
+    amplitude_min_frac: float  # the smallest leg's SD over the reference's
+    freq_err_rel: float  # FL's frequency over the reference's, minus 1 (NaN: FL is flat)
+    phase_dev_max_deg: float  # the largest circular deviation of a phase relation (NaN: no freq)
+
+
+def gait_deviation(signals, fs: float, reference: GaitReference) -> GaitDeviation:
+    """The :class:`GaitDeviation` of ``signals[T, 4]`` (a few cycles) from ``reference``.
+
+    FL's frequency is searched above a quarter of the reference's (so slow drift does not
+    count), and the phase relations are measured at it."""
+    fs = _check_fs(fs)
+    x = _legs(signals, "signals")
+    ref = reference
+    with np.errstate(divide="ignore", invalid="ignore"):
+        amp = float(np.min(x.std(axis=0) / ref.amplitude))
+    f = dominant_frequency_hz(x[:, 0], fs, f_min_hz=ref.freq_hz / 4)
+    if not math.isfinite(f):
+        return GaitDeviation(amp, float("nan"), float("nan"))
+    ph = gait_phase_relations(x, fs, f)
+    dev = np.max([circular_distance_deg(ph[k], v) for k, v in ref.phases_deg.items()])
+    return GaitDeviation(amp, float(f / ref.freq_hz - 1.0), float(dev))
+
+
 def _matches(x: np.ndarray, fs: float, ref: GaitReference, phase_tol_deg: float,
              freq_tol_rel: float, min_amplitude_frac: float) -> bool:
-    if np.any(x.std(axis=0) < min_amplitude_frac * ref.amplitude):
-        return False
-    f = dominant_frequency_hz(x[:, 0], fs, f_min_hz=ref.freq_hz / 4)
-    if not (math.isfinite(f) and abs(f - ref.freq_hz) <= freq_tol_rel * ref.freq_hz):
-        return False
-    ph = gait_phase_relations(x, fs, f)
-    return all(circular_distance_deg(ph[k], v) <= phase_tol_deg
-               for k, v in ref.phases_deg.items())
+    d = gait_deviation(x, fs, ref)  # NaN readings compare False: no match
+    return bool(d.amplitude_min_frac >= min_amplitude_frac
+                and abs(d.freq_err_rel) <= freq_tol_rel
+                and d.phase_dev_max_deg <= phase_tol_deg)
 
 
 def cycles_to_recover(
@@ -538,8 +565,10 @@ def distance_along_start_heading(positions, samples_per_cycle: int) -> float:
     :func:`path_length` (one cycle's travel, stride-averaged so the sway within a stride does
     not tilt it). It reads "went straight on" wherever the robot was facing when it started;
     the forward distance along world x also counts that heading. Negative when the robot
-    ends behind where it started. Raises ``ValueError`` when that first step is zero (a
-    robot that does not move at the start has no heading)."""
+    ends behind where it started. A robot that barely moves over its first cycle (one that
+    has fallen) gets its heading from whatever drift or sway is left, so read it only where
+    the robot walks. Raises ``ValueError`` when that first step is zero (a robot that does
+    not move at the start has no heading)."""
     means = _stride_means(positions, samples_per_cycle, 2, "distance_along_start_heading")
     u = means[1] - means[0]
     norm = math.hypot(u[0], u[1])
