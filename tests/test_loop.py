@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -194,6 +196,21 @@ def test_loop_config_round_trips_through_json():
     cfg = loop.LoopConfig(reservoir=SMALL, rls=force.RLSConfig(alpha=10.0))
     back = loop.LoopConfig.from_dict(json.loads(json.dumps(cfg.as_dict())))
     assert back == cfg
+    # every field away from its default comes back (a saved controller of the notebooks'
+    # condition, tuned+lp4, must be replayed with its monitor filter)
+    full = loop.LoopConfig(reservoir=SMALL, rls=force.RLSConfig(alpha=10.0),
+                           sensors=loop.SensorConfig(impulse_prob=0.02),
+                           body_variant={"knee_stiffness_scale": 1.2}, teacher_noise_var_deg2=0.5,
+                           max_abs_readout_deg=200.0, monitor_filter_hz=4.0, monitor_filter_order=2)
+    default = loop.LoopConfig()
+    assert all(getattr(full, f.name) != getattr(default, f.name)
+               for f in dataclasses.fields(loop.LoopConfig))
+    assert loop.LoopConfig.from_dict(json.loads(json.dumps(full.as_dict()))) == full
+    # an older file without the newer fields keeps their defaults; an unknown field is an error
+    old = {k: v for k, v in cfg.as_dict().items() if not k.startswith("monitor_filter")}
+    assert loop.LoopConfig.from_dict(old) == cfg
+    with pytest.raises(ValueError, match="monitor_filter_hertz"):
+        loop.LoopConfig.from_dict({**cfg.as_dict(), "monitor_filter_hertz": 4.0})
 
 
 # -- the network on its worker thread (ClosedLoop.overlap) gives the sequential order's bits ----

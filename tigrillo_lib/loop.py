@@ -205,17 +205,21 @@ class LoopConfig:
         from .snn.lif import LIFParams
 
         d = _from_json_safe(dict(d))
+        unknown = sorted(set(d) - {f.name for f in dataclasses.fields(cls)})
+        if unknown:
+            raise ValueError(f"loop config fields {unknown} are not LoopConfig fields; allowed: "
+                             f"{[f.name for f in dataclasses.fields(cls)]}")
         res = dict(d.get("reservoir", {}))
         for k in ("neuron", "monitor"):
             if k in res:
                 res[k] = LIFParams(**res[k])
         if isinstance(res.get("inter_delay_ms"), list):
             res["inter_delay_ms"] = tuple(res["inter_delay_ms"])
-        return cls(reservoir=ReservoirConfig(**res), rls=RLSConfig(**d.get("rls", {})),
-                   sensors=SensorConfig(**d.get("sensors", {})),
-                   body_variant=dict(d.get("body_variant", {})),
-                   teacher_noise_var_deg2=d.get("teacher_noise_var_deg2", 2.0),
-                   max_abs_readout_deg=d.get("max_abs_readout_deg", 360.0))
+        nested = {"reservoir": ReservoirConfig(**res), "rls": RLSConfig(**d.get("rls", {})),
+                  "sensors": SensorConfig(**d.get("sensors", {})),
+                  "body_variant": dict(d.get("body_variant", {}))}
+        # every other field as saved (a field missing from an older file keeps its default)
+        return cls(**{**{k: v for k, v in d.items() if k not in nested}, **nested})
 
 
 def _json_safe(obj):
