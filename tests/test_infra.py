@@ -113,3 +113,27 @@ def test_summary_lists_every_scalar(tmp_path):
     io.write_json(tmp_path / "01_sim.json", {"stand": {"height_m": 0.123456, "ok": True}})
     text = summary.render(tmp_path)
     assert "## 01_sim" in text and "`stand.height_m` | 0.1235" in text and "`stand.ok` | True" in text
+
+
+def test_a_notebook_stamp_follows_the_gait_files(tmp_path):
+    nb = reproduce.discover()[0]
+    folder = tmp_path / "gaits"
+    folder.mkdir()
+    gait = {"gait": "walking", "params": {"frequency_hz": 1.44}, "cpg_config": {},
+            "body_variant": {}, "search": {"wall_s": 1.0}}
+    (folder / "walking.json").write_text(json.dumps(gait))
+    fp = reproduce.gaits_fingerprint(folder)
+    a = reproduce.stamp_of(nb, {"smoke": False}, fp)
+    # the search log or timings of a rewritten file leave the stamp as it was ...
+    (folder / "walking.json").write_text(json.dumps({**gait, "search": {"wall_s": 2.0}}))
+    assert reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder)) == a
+    # ... what a learning run uses, a new gait file, or a broken one do not
+    (folder / "walking.json").write_text(json.dumps({**gait, "params": {"frequency_hz": 1.5}}))
+    b = reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder))
+    (folder / "walking.json").write_text(json.dumps(gait))
+    (folder / "bounding.json").write_text("{not json")
+    c = reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder))
+    assert len({a, b, c}) == 3
+    assert reproduce.gaits_fingerprint(folder)["bounding.json"].startswith("bytes:")
+    # the project's own gait files are read by default
+    assert set(reproduce.gaits_fingerprint()) >= {"walking.json", "bounding.json"}

@@ -5,8 +5,9 @@
 - Full mode (default) runs every notebook in ``notebooks/`` (or those named: ``01``,
   ``01_simulation`` or ``01_simulation.py``) with ``smoke=False``, writing figures to
   ``figures/``, metrics to ``data/results/`` and the executed notebooks to
-  ``data/results/notebooks/``. A notebook whose source, library code and parameters are
-  unchanged since its last successful run is skipped (its stamp in
+  ``data/results/notebooks/``. A notebook whose source, library code, parameters and the
+  gait files it may learn (``data/gaits/``) are unchanged since its last successful run is
+  skipped (its stamp in
   ``data/results/.stamps/``); library functions cache their heavy results too
   (:mod:`tigrillo_lib.cache`). ``--force`` re-executes and recomputes everything.
 - Smoke mode (``--smoke``) runs every notebook at small size into a scratch folder and
@@ -29,7 +30,7 @@ from pathlib import Path
 
 from . import paths
 from .cache import code_version_of_source
-from .io import atomic_path, write_json
+from .io import atomic_path, gait_fingerprint_json, write_json
 
 NOTEBOOKS = paths.ROOT / "notebooks"
 KERNEL = "tigrillo"
@@ -56,14 +57,36 @@ def select(names: list[str]) -> list[Path]:
     return chosen
 
 
-def stamp_of(notebook: Path, parameters: dict) -> str:
+def gaits_fingerprint(folder: Path | None = None) -> dict[str, str]:
+    """``{file name: fingerprint}`` of the gait files in ``folder`` (default ``data/gaits``):
+    what of each a learning run uses (:func:`tigrillo_lib.io.gait_fingerprint_json`), or the
+    hash of its bytes where it is not a gait file's JSON object."""
+    folder = paths.ROOT / "data" / "gaits" if folder is None else folder
+    out = {}
+    for f in sorted(folder.glob("*.json")):
+        raw = f.read_bytes()
+        try:
+            d = json.loads(raw)
+            out[f.name] = gait_fingerprint_json(d) if isinstance(d, dict) else None
+        except ValueError:
+            out[f.name] = None
+        if out[f.name] is None:
+            out[f.name] = "bytes:" + hashlib.sha256(raw).hexdigest()[:16]
+    return out
+
+
+def stamp_of(notebook: Path, parameters: dict, gaits: dict[str, str] | None = None) -> str:
     """What a notebook's outputs depend on: its text, the code of the library modules it
-    imports (and what they import) and its parameters."""
+    imports (and what they import), its parameters and the gait files in ``data/gaits``
+    (``gaits``: :func:`gaits_fingerprint`, read now when None). Notebooks 02 and 09 write
+    gait files that later notebooks learn: a rerun of 02 that changes a gait makes every
+    later notebook run again (and 02 itself once more, from its caches)."""
     h = hashlib.sha256()
     text = notebook.read_bytes()
     h.update(text)
     h.update(code_version_of_source(text.decode()).encode())
     h.update(json.dumps(parameters, sort_keys=True).encode())
+    h.update(json.dumps(gaits_fingerprint() if gaits is None else gaits, sort_keys=True).encode())
     return h.hexdigest()[:20]
 
 
