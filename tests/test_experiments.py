@@ -172,6 +172,38 @@ def test_bad_input(result, tmp_path, gait_dir):
         gaits.load_gait(bad)
 
 
+def test_a_saved_controller_keeps_the_gait_it_learned_and_refuses_failed_learning(result, tmp_path):
+    assert result.gait_json == gaits.load_gait(paths.GAITS / "testgait.json").to_json()
+    # saved from the result, not re-read from the gait file (which may have been rewritten)
+    other = {**result.gait_json, "params": {**result.gait_json["params"], "duty_front": 0.8}}
+    experiments.save_controller(tmp_path / "ctrl", dataclasses.replace(result, gait_json=other))
+    saved = json.loads((tmp_path / "ctrl.json").read_text())["extra"]["gait_file"]
+    assert saved["params"]["duty_front"] == 0.8
+    with pytest.raises(ValueError, match=r"status\['learning'\] = 'diverged'"):
+        experiments.save_controller(tmp_path / "x", dataclasses.replace(
+            result, status={**result.status, "learning": "diverged"}))
+    w = result.weights.copy()
+    w[1, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="weights are not all finite"):
+        experiments.save_controller(tmp_path / "x", dataclasses.replace(result, weights=w))
+    with pytest.raises(ValueError, match="gait_json is empty"):
+        experiments.save_controller(tmp_path / "x", dataclasses.replace(result, gait_json={}))
+    assert not list(tmp_path.glob("x*"))
+
+
+def test_a_disturbance_outside_the_run_is_an_error(result, tmp_path):
+    experiments.save_controller(tmp_path / "ctrl", result)
+    with pytest.raises(ValueError, match=r"push start_s \+ duration_s = 5.2 s; allowed: within"):
+        experiments.run_controller(tmp_path / "ctrl", 1.0, warmup_s=0.2,
+                                   disturbances=[{"kind": "push", "start_s": 5.0}])
+    cl = loop.ClosedLoop(SMALL, [0])
+    tg = experiments.gait_targets(gaits.load_gait(paths.GAITS / "testgait.json"), 20)
+    with pytest.raises(ValueError, match=r"flip start_s = 1 s; allowed: before the end of this "
+                                         r"run, 0.2 s \(10 steps\)"):
+        cl.run(cl.reset(), tg[:11], np.ones(10), np.zeros(10, bool),
+               disturbances=[loop.Flip(start_s=1.0)])
+
+
 def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
     plain = experiments.condition_loop("tuned", n_populations=30)
     assert plain.monitor_filter_hz is None and plain.reservoir.n_populations == 30

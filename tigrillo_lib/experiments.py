@@ -44,7 +44,7 @@ import pandas as pd
 
 from . import force, gaits, metrics
 from .cache import cached
-from .io import write_json
+from .io import gait_fingerprint_json, write_json
 from .loop import (
     LOOP_DT_S,
     ClosedLoop,
@@ -54,6 +54,7 @@ from .loop import (
     Push,
     Trace,
     disturbance_from_dict,
+    disturbance_name,
     disturbance_to_dict,
     free_run_arrays,
     schedule_arrays,
@@ -211,12 +212,7 @@ def gait_fingerprint(name: str) -> str:
     other parameters (say, notebook 02 rerun from scratch) is never answered from a result
     learned on the old one.
     """
-    import hashlib
-    import json
-
-    g = gaits.load_gait(gait_file(name)).to_json()
-    used = {k: g[k] for k in ("gait", "params", "cpg_config", "body_variant")}
-    return hashlib.sha256(json.dumps(used, sort_keys=True).encode()).hexdigest()[:16]
+    return gait_fingerprint_json(gaits.load_gait(gait_file(name)).to_json())
 
 
 def _check_cutoff(cutoff_hz: Any, where: str) -> None:
@@ -374,6 +370,9 @@ class GaitResult:
     weights: np.ndarray  # [B, N, 4] trained readouts
     status: dict[str, str] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
+    #: The gait file's JSON as it was learned (``Gait.to_json()``), saved with a controller
+    #: even if the file has been rewritten since.
+    gait_json: dict[str, Any] = field(default_factory=dict)
 
 
 def _frame(trace: Trace, test: str) -> pd.DataFrame:
@@ -467,6 +466,7 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
         experiment=exp, seeds=list(loop.seeds), learning=_frame(tr_learn, "learning"),
         test=tests.get("free_run", pd.DataFrame()), tests=tests, open_loop=_frame(tr_ol, "open_loop"),
         metrics=mdf, weights=state.rls.w.numpy().copy(), status=status, timing=timing,
+        gait_json=gait.to_json(),
     )
 
 
@@ -644,10 +644,20 @@ def criterion_counts(m: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
 
 
 def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
-    """The trained readouts as plain arrays + JSON, with what is needed to replay them."""
+    """The trained readouts as plain arrays + JSON, with what is needed to replay them: the
+    loop config, and the gait file as it was learned (``result.gait_json``). A result whose
+    learning did not finish, or whose weights are not finite, is refused."""
     exp = result.experiment
+    if result.status.get("learning") != "ok":
+        raise ValueError(f"result.status['learning'] = {result.status.get('learning')!r}; "
+                         "allowed: 'ok' (a controller whose learning stopped is not saved)")
+    if not np.isfinite(result.weights).all():
+        raise ValueError("result.weights are not all finite; allowed: finite trained weights")
+    if not result.gait_json:
+        raise ValueError("result.gait_json is empty; allowed: a result of train_and_test, "
+                         "which records the gait it learned")
     extra = {"loop_config": exp.loop.as_dict(), "gait": exp.gait,
-             "gait_file": gaits.load_gait(gait_file(exp.gait)).to_json(),
+             "gait_file": result.gait_json,
              "learning_s": exp.open_loop_s + exp.ramp_s,
              "target_lowpass_hz": exp.target_lowpass_hz}
     import torch
@@ -691,6 +701,11 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
         raise ValueError(f"readout has {w.shape[1]} inputs; its loop config has "
                          f"{cfg.reservoir.n_populations} populations")
     dist = [d if isinstance(d, Disturbance) else disturbance_from_dict(d) for d in disturbances]
+    for d in dist:  # times count from the start of the free run
+        if d.start_s + d.duration_s > duration_s:
+            raise ValueError(f"{disturbance_name(d)} start_s + duration_s = "
+                             f"{d.start_s + d.duration_s:g} s; allowed: within the replay's "
+                             f"duration_s = {duration_s:g} s")
     loop = ClosedLoop(cfg, [seed])
     with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
         gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))

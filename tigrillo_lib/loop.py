@@ -571,6 +571,9 @@ class ClosedLoop:
         for d in disturbances:
             if not isinstance(d, Disturbance):
                 raise ValueError(f"disturbance {d!r} is not one of {sorted(DISTURBANCES)}")
+            if d.start_s >= T * LOOP_DT_S:  # it would never act
+                raise ValueError(f"{disturbance_name(d)} start_s = {d.start_s:g} s; allowed: "
+                                 f"before the end of this run, {T * LOOP_DT_S:g} s ({T} steps)")
         teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
 
         rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
