@@ -512,7 +512,8 @@ _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
 # %%
 NOISE_ROLLOUT = ROLLOUT
 cand_params = {k: r.best for k, r in all_searches.items()}
-frag_cfg = {"params": {" ".join(map(str, k)): p.as_dict() for k, p in cand_params.items()},
+# an ordered list: the cached rows name each gait by its position (gait_index)
+frag_cfg = {"params": [[" ".join(map(str, k)), p.as_dict()] for k, p in cand_params.items()],
             "sigmas_deg": list(noise_sigmas_deg), "draws": noise_draws, "seed": noise_seed,
             "cutoff_hz": 3.0, "rollout": dataclasses.asdict(NOISE_ROLLOUT)}
 t0 = time.perf_counter()
