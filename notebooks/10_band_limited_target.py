@@ -17,7 +17,7 @@
 # In notebooks 05 and 09 the walk learned with `tuned+lp4 r120` keeps its frequency and its
 # phase relations in the free run, but it walks in arcs: its forward distance fails the
 # criterion in most seeds, although the target CPG, played open loop, goes nearly straight.
-# This notebook measures why, and tries a change of target (and then two of the learning
+# This notebook measures why, and tries a change of target (and then three of the learning
 # schedule).
 #
 # 1. **What the readout gets wrong.** The free run's readout and target are each averaged
@@ -42,6 +42,9 @@
 # 6. **A learning schedule for a tighter frequency.** A longer mixing ramp and a ramp to a
 #    higher final F, chosen on seeds 100-104 for the written walk and the bound, then tested
 #    as in section 4.
+# 7. **A longer open-loop phase.** RLS learns longer with the body driven by the target alone
+#    (F = 0) before the ramp: chosen on seeds 100-104 by section 6's rule, then tested as in
+#    section 4.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -67,6 +70,7 @@ gaits_to_run = ["walking-refined", "walking", "bounding"]
 schedule_gaits = ["walking", "bounding"]  # section 6
 schedule_ramps_s = [120.0, 240.0]          # section 6: mixing ramps compared on check_seeds
 schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
+open_loop_candidates_s = [40.0, 120.0, 240.0]  # section 7: open-loop phases on check_seeds
 n_harmonics = 6
 bins = 50
 figures_dir = "figures"
@@ -93,6 +97,7 @@ if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 8.0, 12.0
     held_out_seeds, check_seeds, cutoffs_hz = held_out_seeds[:1], check_seeds[:1], [3.0]
     schedule_ramps_s = [ramp_s, 2 * ramp_s]
+    open_loop_candidates_s = [open_loop_s, 3 * open_loop_s]
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
@@ -100,11 +105,12 @@ SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # notebook 09's: held-
 t_start = time.perf_counter()
 
 
-def experiment(gait, lowpass_hz=None, ramp=None, **kw):
+def experiment(gait, lowpass_hz=None, ramp=None, open_loop=None, **kw):
     """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
-    target optionally band-limited, and (section 6) another mixing ramp."""
+    target optionally band-limited, and another mixing ramp (section 6) or open-loop phase
+    (section 7)."""
     return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
-                                           open_loop_s=open_loop_s,
+                                           open_loop_s=open_loop_s if open_loop is None else open_loop,
                                            ramp_s=ramp_s if ramp is None else ramp,
                                            test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
 
@@ -649,29 +655,42 @@ def schedule_label(ramp, f_max):
     return f"r{ramp:g} F{f_max:g}"
 
 
-sched_rows = []
-for g in schedule_gaits:
-    for ramp in schedule_ramps_s:
-        for f_max in schedule_f_max:
-            r = experiments.cached_train_and_test(
-                experiment(g, cutoff_hz, ramp, f_max=f_max, disturbances=(),
-                           sensors_cut_test=False),
-                check_seeds, progress=False)
-            fr = experiments.with_passes(r.metrics[r.metrics["test"] == "free_run"])
-            sched_rows.append({
-                "gait": g, "schedule": schedule_label(ramp, f_max), "ramp_s": ramp, "f_max": f_max,
-                "status": dict(r.status), "passes": int(fr["passes"].sum()),
-                "passes_heading": int(fr["passes_heading"].sum()),
-                "median_nrmse": float(fr["nrmse"].median()),
-                "median_nrmse_windowed": float(fr["nrmse_windowed"].median()),
-                "median_freq_err_rel": float(fr["freq_err_rel"].median()),
-                "freq_err_rel": [round(float(v), 4) for v in fr["freq_err_rel"]],
-                "upright": int((fr["upright_min"] >= experiments.UPRIGHT_MIN).sum())})
-sched = pd.DataFrame(sched_rows)
+CHOICE_RULE = ["passes", "passes_heading", "-median_nrmse"]  # sections 6 and 7
+
+
+def check_row(g, r, **labels):
+    """A candidate's row on the check seeds (free run only): what the rule reads, and more."""
+    fr = experiments.with_passes(r.metrics[r.metrics["test"] == "free_run"])
+    return {"gait": g, **labels, "status": dict(r.status), "passes": int(fr["passes"].sum()),
+            "passes_heading": int(fr["passes_heading"].sum()),
+            "median_nrmse": float(fr["nrmse"].median()),
+            "median_nrmse_windowed": float(fr["nrmse_windowed"].median()),
+            "median_freq_err_rel": float(fr["freq_err_rel"].median()),
+            "freq_err_rel": [round(float(v), 4) for v in fr["freq_err_rel"]],
+            "upright": int((fr["upright_min"] >= experiments.UPRIGHT_MIN).sum())}
+
+
+def choose(table):
+    """Per gait, the candidate row first by :data:`CHOICE_RULE`, in the table's order on ties."""
+    cols = [c.lstrip("-") for c in CHOICE_RULE]
+    return {g: t.sort_values(cols, ascending=[c.startswith("-") for c in CHOICE_RULE],
+                             kind="stable").iloc[0]
+            for g, t in table.groupby("gait", sort=False)}
+
+
+def check_run(g, **exp_kw):
+    """Gait ``g`` (taught the chosen cut-off) learned on the check seeds, free run only."""
+    return experiments.cached_train_and_test(
+        experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, **exp_kw),
+        check_seeds, progress=False)
+
+
+sched = pd.DataFrame([check_row(g, check_run(g, ramp=ramp, f_max=f_max),
+                                schedule=schedule_label(ramp, f_max), ramp_s=ramp, f_max=f_max)
+                      for g in schedule_gaits for ramp in schedule_ramps_s
+                      for f_max in schedule_f_max])
 chosen_schedule = {}
-for g, t in sched.groupby("gait", sort=False):
-    best = t.sort_values(["passes", "passes_heading", "median_nrmse"],
-                         ascending=[False, False, True], kind="stable").iloc[0]
+for g, best in choose(sched).items():
     chosen_schedule[g] = (float(best["ramp_s"]), float(best["f_max"]))
     print(f"{g}: chosen {best['schedule']}")
 sched.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedule"]).round(4)
@@ -682,21 +701,34 @@ sched.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedule"]
 # 0.95).
 
 # %%
+def test_chosen(g, group_col, label, **exp_kw):
+    """Gait ``g`` taught the chosen cut-off with ``exp_kw``, on each seed set as in section 4;
+    ``({seed set: run}, metrics rows labelled group_col = label)``."""
+    got, tables = {}, []
+    for set_name, (set_seeds, kw) in SEED_SETS.items():
+        r = experiments.cached_train_and_test(experiment(g, cutoff_hz, **exp_kw, **kw), set_seeds)
+        got[set_name] = r
+        tables.append(r.metrics.assign(gait=g, seed_set=set_name, **{group_col: label}))
+        print(f"{g:10s} {label:12s} {set_name:10s} {r.status}  "
+              f"learning wall {r.timing['learning_wall_s']:.0f} s")
+    return got, tables
+
+
+def beside_section4(tables, group_col, label):
+    """``tables`` after section 4's runs of the same gaits taught the cut-off (labelled
+    ``label`` in ``group_col``)."""
+    base = metrics_all[(metrics_all["taught"] != "CPG") & metrics_all["gait"].isin(schedule_gaits)]
+    return pd.concat([base.drop(columns="taught").assign(**{group_col: label}), *tables],
+                     ignore_index=True)
+
+
 sched_tables, sched_runs = [], {}
 for g, (ramp, f_max) in chosen_schedule.items():
-    for set_name, (set_seeds, kw) in SEED_SETS.items():
-        r = experiments.cached_train_and_test(experiment(g, cutoff_hz, ramp, f_max=f_max, **kw),
-                                              set_seeds)
-        sched_runs[g, set_name] = r
-        sched_tables.append(r.metrics.assign(gait=g, schedule=schedule_label(ramp, f_max),
-                                             seed_set=set_name))
-        print(f"{g:10s} {schedule_label(ramp, f_max):12s} {set_name:10s} {r.status}  "
-              f"learning wall {r.timing['learning_wall_s']:.0f} s")
+    got, tables = test_chosen(g, "schedule", schedule_label(ramp, f_max), ramp=ramp, f_max=f_max)
+    sched_runs.update({(g, k): r for k, r in got.items()})
+    sched_tables += tables
 base_label = schedule_label(ramp_s, 0.95)
-sched_metrics = pd.concat(
-    [metrics_all[(metrics_all["taught"] != "CPG") & metrics_all["gait"].isin(schedule_gaits)]
-     .drop(columns="taught").assign(schedule=base_label + " (section 4)"), *sched_tables],
-    ignore_index=True)
+sched_metrics = beside_section4(sched_tables, "schedule", base_label + " (section 4)")
 sched_counts = experiments.criterion_counts(sched_metrics, ["gait", "schedule", "seed_set"])
 sched_free = sched_metrics[sched_metrics["test"] == "free_run"]
 sched_free[["gait", "schedule", "seed_set", "seed", "status", "freq_err_rel", "nrmse",
@@ -713,17 +745,27 @@ panels6 = [("free_run", "freq_err_rel", experiments.FREQ_TOL_REL / 10, "free run
            ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
             "free run: along start heading"),
            ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
-fig, axes = plt.subplots(len(schedule_gaits), len(panels6), figsize=(14, 3.0 * len(schedule_gaits)),
-                         constrained_layout=True, squeeze=False)
-for row, g in zip(axes, schedule_gaits, strict=True):
-    sched_colors = {base_label + " (section 4)": "tab:blue",
-                    schedule_label(*chosen_schedule[g]): "tab:purple"}
-    for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
-        m6 = sched_metrics[(sched_metrics["test"] == test) & (sched_metrics["gait"] == g)]
-        plots.per_seed_panel(ax, m6, col, thr, set_col="seed_set", sets=SEED_SETS,
-                             group_col="schedule", colors=sched_colors, title=f"{g} · {title}",
-                             legend=ax is row[0])
-plots.savefig(fig, FIG / "10_schedule.png")
+
+
+def against_section4_figure(m, group_col, colors, path):
+    """Section 6 or 7's figure: per gait (a row), the panels of ``panels6``, each seed of
+    ``m`` coloured by its ``group_col`` (``colors[gait]``: label -> colour)."""
+    fig, axes = plt.subplots(len(schedule_gaits), len(panels6),
+                             figsize=(14, 3.0 * len(schedule_gaits)), constrained_layout=True,
+                             squeeze=False)
+    for row, g in zip(axes, schedule_gaits, strict=True):
+        for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
+            mg = m[(m["test"] == test) & (m["gait"] == g)]
+            plots.per_seed_panel(ax, mg, col, thr, set_col="seed_set", sets=SEED_SETS,
+                                 group_col=group_col, colors=colors[g], title=f"{g} · {title}",
+                                 legend=ax is row[0])
+    plots.savefig(fig, path)
+
+
+against_section4_figure(
+    sched_metrics, "schedule",
+    {g: {base_label + " (section 4)": "tab:blue", schedule_label(*chosen_schedule[g]): "tab:purple"}
+     for g in schedule_gaits}, FIG / "10_schedule.png")
 
 # %% [markdown]
 # **In the committed run.** On the check seeds the rule takes, for the written walk, the 240 s
@@ -747,6 +789,60 @@ plots.savefig(fig, FIG / "10_schedule.png")
 # schedule does not tighten the readout's frequency in a way that carries over. Sections 4
 # and 6 together give, taught the 2 Hz target, a walk that passes as stated in 2-4 of 5
 # seeds and a bound that passes in none.
+
+# %% [markdown]
+# ## 7 · A longer open-loop phase: chosen on seeds 100-104
+#
+# Before the ramp, RLS learns for `open_loop_s` (40 s, the paper's) with F = 0: the body is
+# driven by the target alone and the readout learns the state that gives. Here that phase
+# lasts 40, 120 or 240 s (a deviation from the paper), the ramp as in section 4 (120 s to
+# 0.95), for the written walk and the bound taught the 2 Hz target, on seeds 100-104, free run
+# only. The choice is section 6's rule (fixed there); a choice of 40 s is section 4's runs.
+# (The idea came from runs of these check seeds outside the notebook, of all six candidates.)
+
+# %%
+def open_loop_label(ol):
+    return f"open loop {ol:g} s"
+
+
+ol_sched = pd.DataFrame([check_row(g, check_run(g, open_loop=ol), open_loop=open_loop_label(ol),
+                                   open_loop_s=ol)
+                         for g in schedule_gaits for ol in open_loop_candidates_s])
+chosen_open_loop = {}
+for g, best in choose(ol_sched).items():
+    chosen_open_loop[g] = float(best["open_loop_s"])
+    print(f"{g}: chosen {best['open_loop']}")
+ol_sched.drop(columns=["status", "open_loop_s"]).set_index(["gait", "open_loop"]).round(4)
+
+# %% [markdown]
+# The chosen open-loop phase on seeds 0-4 and the held-out seeds, against section 4's runs.
+
+# %%
+ol_tables, ol_runs = [], {}
+for g, ol in chosen_open_loop.items():
+    if ol == open_loop_s:
+        print(f"{g}: chosen {open_loop_label(ol)}, section 4's runs")
+        continue
+    got, tables = test_chosen(g, "open_loop", open_loop_label(ol), open_loop=ol)
+    ol_runs.update({(g, k): r for k, r in got.items()})
+    ol_tables += tables
+ol_metrics = beside_section4(ol_tables, "open_loop", open_loop_label(open_loop_s) + " (section 4)")
+ol_counts = experiments.criterion_counts(ol_metrics, ["gait", "open_loop", "seed_set"])
+ol_free = ol_metrics[ol_metrics["test"] == "free_run"]
+ol_free[["gait", "open_loop", "seed_set", "seed", "status", "freq_err_rel", "nrmse",
+         "nrmse_windowed", "phase_err_deg", "upright_min", "distance_ratio",
+         "heading_distance_ratio", "planar_distance_ratio"]].round(3)
+
+# %%
+ol_counts
+
+# %%
+against_section4_figure(
+    ol_metrics, "open_loop",
+    {g: {open_loop_label(open_loop_s) + " (section 4)": "tab:blue",
+         **({open_loop_label(chosen_open_loop[g]): "tab:green"}
+            if chosen_open_loop[g] != open_loop_s else {})} for g in schedule_gaits},
+    FIG / "10_open_loop.png")
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -775,7 +871,7 @@ out = {
               "perfect_waveform": drift.to_dict(orient="records"),
               "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
                                             for (g, t), v in drift_limit.items()]},
-    "schedule": {"rule": ["passes", "passes_heading", "-median_nrmse"], "seeds": check_seeds,
+    "schedule": {"rule": CHOICE_RULE, "seeds": check_seeds,
                  "candidates": sched.replace({np.nan: None}).to_dict(orient="records"),
                  "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in chosen_schedule.items()},
                  "per_seed": pd.concat(sched_tables, ignore_index=True).replace({np.nan: None})
@@ -783,6 +879,14 @@ out = {
                  "pass_counts": [{"gait": g, "schedule": sc, "seed_set": s,
                                   **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                                  for (g, sc, s), row in sched_counts.iterrows()]},
+    "open_loop": {"rule": CHOICE_RULE, "seeds": check_seeds,
+                  "candidates": ol_sched.replace({np.nan: None}).to_dict(orient="records"),
+                  "chosen_s": chosen_open_loop,
+                  "per_seed": (pd.concat(ol_tables, ignore_index=True).replace({np.nan: None})
+                               .to_dict(orient="records") if ol_tables else []),
+                  "pass_counts": [{"gait": g, "open_loop": o, "seed_set": s,
+                                   **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
+                                  for (g, o, s), row in ol_counts.iterrows()]},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
@@ -791,7 +895,9 @@ out = {
                     for (g, t, s), row in counts.iterrows()],
     "wall_s": {**{" ".join(k): r.timing for k, r in runs.items()},
                **{f"{g} {schedule_label(*chosen_schedule[g])} {s}": r.timing
-                  for (g, s), r in sched_runs.items()}},
+                  for (g, s), r in sched_runs.items()},
+               **{f"{g} {open_loop_label(chosen_open_loop[g])} {s}": r.timing
+                  for (g, s), r in ol_runs.items()}},
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "10_band_limited_target.json", out)
