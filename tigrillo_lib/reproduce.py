@@ -61,7 +61,7 @@ def gaits_fingerprint(folder: Path | None = None) -> dict[str, str]:
     """``{file name: fingerprint}`` of the gait files in ``folder`` (default ``data/gaits``):
     what of each a learning run uses (:func:`tigrillo_lib.io.gait_fingerprint_json`), or the
     hash of its bytes where it is not a gait file's JSON object."""
-    folder = paths.ROOT / "data" / "gaits" if folder is None else folder
+    folder = paths.GAITS if folder is None else folder
     out = {}
     for f in sorted(folder.glob("*.json")):
         raw = f.read_bytes()
