@@ -731,9 +731,10 @@ base_label = schedule_label(ramp_s, 0.95)
 sched_metrics = beside_section4(sched_tables, "schedule", base_label + " (section 4)")
 sched_counts = experiments.criterion_counts(sched_metrics, ["gait", "schedule", "seed_set"])
 sched_free = sched_metrics[sched_metrics["test"] == "free_run"]
-sched_free[["gait", "schedule", "seed_set", "seed", "status", "freq_err_rel", "nrmse",
-            "nrmse_windowed", "phase_err_deg", "upright_min", "distance_ratio",
-            "heading_distance_ratio", "planar_distance_ratio"]].round(3)
+COMPARED = ["seed_set", "seed", "status", "freq_err_rel", "nrmse", "nrmse_windowed",
+            "phase_err_deg", "upright_min", "distance_ratio", "heading_distance_ratio",
+            "planar_distance_ratio"]  # the free-run columns sections 6 and 7 show
+sched_free[["gait", "schedule", *COMPARED]].round(3)
 
 # %%
 sched_counts
@@ -829,9 +830,7 @@ for g, ol in chosen_open_loop.items():
 ol_metrics = beside_section4(ol_tables, "open_loop", open_loop_label(open_loop_s) + " (section 4)")
 ol_counts = experiments.criterion_counts(ol_metrics, ["gait", "open_loop", "seed_set"])
 ol_free = ol_metrics[ol_metrics["test"] == "free_run"]
-ol_free[["gait", "open_loop", "seed_set", "seed", "status", "freq_err_rel", "nrmse",
-         "nrmse_windowed", "phase_err_deg", "upright_min", "distance_ratio",
-         "heading_distance_ratio", "planar_distance_ratio"]].round(3)
+ol_free[["gait", "open_loop", *COMPARED]].round(3)
 
 # %%
 ol_counts
