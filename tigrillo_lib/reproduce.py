@@ -67,11 +67,10 @@ def gaits_fingerprint(folder: Path | None = None) -> dict[str, str]:
         raw = f.read_bytes()
         try:
             d = json.loads(raw)
-            out[f.name] = gait_fingerprint_json(d) if isinstance(d, dict) else None
         except ValueError:
-            out[f.name] = None
-        if out[f.name] is None:
-            out[f.name] = "bytes:" + hashlib.sha256(raw).hexdigest()[:16]
+            d = None
+        out[f.name] = (gait_fingerprint_json(d) if isinstance(d, dict)
+                       else "bytes:" + hashlib.sha256(raw).hexdigest()[:16])
     return out
 
 
