@@ -115,6 +115,18 @@ def test_summary_lists_every_scalar(tmp_path):
     assert "## 01_sim" in text and "`stand.height_m` | 0.1235" in text and "`stand.ok` | True" in text
 
 
+def test_summary_names_list_elements_by_their_labels(tmp_path):
+    # candidates whose status is a dict are not a table: each is named by its string fields
+    cands = [{"gait": "walking", "schedule": "r120", "status": {"learning": "ok"}, "passes": 2},
+             {"gait": "walking", "schedule": "r240", "status": {"learning": "ok"}, "passes": 5}]
+    same = [{"gait": "walking", "status": {}, "passes": 1}, {"gait": "walking", "status": {}, "passes": 3}]
+    io.write_json(tmp_path / "10_x.json", {"candidates": cands, "same": same})
+    text = summary.render(tmp_path)
+    assert "`candidates[walking r240].passes` = 5" in text  # the overview
+    assert "`candidates[walking r120].passes` | 2" in text  # the section
+    assert "`same[1].passes` = 3" in text  # labels that do not tell elements apart: indices
+
+
 def test_a_notebook_stamp_follows_the_gait_files(tmp_path):
     nb = reproduce.discover()[0]
     folder = tmp_path / "gaits"

@@ -124,6 +124,17 @@ def _table(rows: list[dict], first: str | None = None) -> list[str]:
     return out
 
 
+def _element_labels(items: list) -> list[str]:
+    """Names for the elements of a list that is not a table (say, candidates whose ``status``
+    is a dict): each dict's string fields other than ``status`` joined, when every element
+    has some and no two share them; else the elements' indices."""
+    labels = [" ".join(v for k, v in item.items() if isinstance(v, str) and k != "status")
+              if isinstance(item, dict) else "" for item in items]
+    if all(labels) and len(set(labels)) == len(labels):
+        return [_fmt(label) for label in labels]
+    return [str(i) for i in range(len(items))]
+
+
 def _walk(obj: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
     """(dotted path, node) for every scalar, short list, record list and table.
 
@@ -140,8 +151,8 @@ def _walk(obj: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
     elif isinstance(obj, list) and all(_is_scalar(v) for v in obj):
         yield prefix, obj
     elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            yield from _walk(v, f"{prefix}[{i}]")
+        for label, v in zip(_element_labels(obj), obj, strict=True):
+            yield from _walk(v, f"{prefix}[{label}]")
     else:
         yield prefix, obj
 
