@@ -45,6 +45,8 @@
 # 7. **A longer open-loop phase.** RLS learns longer with the body driven by the target alone
 #    (F = 0) before the ramp: chosen on seeds 100-104 by section 6's rule, then tested as in
 #    section 4.
+# 8. **Is a seed's frequency error its own?** Whether the seeds rank alike, nearest to farthest
+#    from the target's frequency, under every learning of sections 4, 6 and 7.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -85,6 +87,7 @@ import inspect
 import time
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker as mticker
 import numpy as np
 import pandas as pd
 import torch
@@ -678,11 +681,15 @@ def choose(table):
             for g, t in table.groupby("gait", sort=False)}
 
 
+check_results = {}  # (gait, open_loop_s, ramp_s, f_max) -> run: each check learning once (section 8)
+
+
 def check_run(g, **exp_kw):
     """Gait ``g`` (taught the chosen cut-off) learned on the check seeds, free run only."""
-    return experiments.cached_train_and_test(
-        experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, **exp_kw),
-        check_seeds, progress=False)
+    exp = experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, **exp_kw)
+    r = experiments.cached_train_and_test(exp, check_seeds, progress=False)
+    check_results[(g, exp.open_loop_s, exp.ramp_s, exp.f_max)] = r
+    return r
 
 
 sched = pd.DataFrame([check_row(g, check_run(g, ramp=ramp, f_max=f_max),
@@ -844,6 +851,149 @@ against_section4_figure(
     FIG / "10_open_loop.png")
 
 # %% [markdown]
+# **In the committed run.** On the check seeds the rule takes, for the written walk, 240 s of
+# open loop: its frequency errors there were 0.22-0.33 % (40 s: 0.02-0.50 %; 120 s:
+# 0.01-0.89 %), and it passed as stated in 1 of 5 and along the first cycle's heading in 5 of 5
+# (40 s: 1 and 2; 120 s: 0 and 4). For the bound it keeps 40 s, section 4's runs: a longer
+# open-loop phase made its frequency worse there (0.51-2.57 % at 40 s, 0.78-2.99 % at 120 s,
+# 1.32-2.65 % at 240 s), and none passed as stated in any check seed.
+#
+# The written walk with 240 s, on seeds 0-4 and the held-out seeds (section 4's 40 s in
+# brackets):
+# - frequency errors of 0.13-1.23 % and 0.05-0.34 % (0.07-0.71 % and 0.04-0.27 %); one-lag
+#   NRMSE 0.19-0.75 and 0.17-0.31 (0.14-0.56 and 0.16-0.20);
+# - as stated it passes in 0 of 5 and 2 of 5 (2 and 4); along the first cycle's heading in 3
+#   of 5 and 5 of 5 (3 and 5): every free run walks straight on at 95-105 % of its target's
+#   distance, but after 360 s of learning more robots face away from x when it ends;
+# - pushed, it recovers upright in 4 of 5 and 3 of 5 (5 and 5); flipped, in 4 of 5 (5).
+#
+# So the check seeds' tight frequency did not carry over to seeds 0-4, as section 6's schedules
+# did not; on the held-out seeds it is as tight as with 40 s. A longer open-loop phase does not
+# give a walk that passes as stated more often, and it recovers from the push less often.
+
+# %% [markdown]
+# ## 8 · Is a seed's frequency error its own?
+#
+# Sections 6 and 7 each chose, on the five check seeds, a learning that tightened the frequency
+# there; on the ten test seeds it did not. One reading: each seed's network has a frequency
+# error of its own, which no learning chosen on other seeds can remove. Then the seeds would
+# rank alike, from nearest the target's frequency to farthest, under every learning they were
+# run with. Below: each seed's free-run frequency error under each learning of this notebook,
+# and how well the ranks agree. The measure is the mean, over the pairs of learnings, of the
+# rank (Spearman) correlation between them, with a one-sided permutation p-value: how often
+# the seeds, shuffled within each learning on their own (10 000 times), agree at least as
+# well. No new runs: these are the runs of sections 4, 6 and 7.
+
+# %%
+N_PERMUTATIONS = 10_000
+
+
+def rank_agreement(wide, n_perm=N_PERMUTATIONS, rng_seed=0):
+    """``(mean Spearman correlation over the pairs of columns, one-sided permutation p)`` of
+    ``wide`` (seeds x learnings, no gaps); NaN with fewer than 3 seeds or 2 learnings."""
+    if len(wide) < 3 or wide.shape[1] < 2:
+        return float("nan"), float("nan")
+    ranks = wide.rank().to_numpy()
+    pairs = np.triu_indices(ranks.shape[1], 1)
+
+    def mean_rho(r):
+        return float(np.corrcoef(r, rowvar=False)[pairs].mean())
+
+    observed = mean_rho(ranks)
+    rng = np.random.default_rng(rng_seed)
+    null = np.array([mean_rho(np.column_stack([rng.permutation(c) for c in ranks.T]))
+                     for _ in range(n_perm)])
+    return observed, float((1 + np.sum(null >= observed - 1e-12)) / (1 + n_perm))
+
+
+def free_errors(frame, learning):
+    """The free runs of ``frame``: gait, learning, seed, |frequency error| and the readout's
+    frequency against the target's (+ faster), in %."""
+    fr = frame[frame["test"] == "free_run"]
+    return pd.DataFrame({"gait": fr["gait"], "learning": learning, "seed": fr["seed"],
+                         "freq_err_pct": 100 * fr["freq_err_rel"].abs(),
+                         "faster_pct": 100 * (fr["freq_readout_hz"] / fr["freq_target_hz"] - 1)})
+
+
+test_errs = pd.concat(
+    [free_errors(metrics_all[metrics_all["taught"] == t], f"4: taught {t}")
+     for t in metrics_all["taught"].unique()]
+    + [free_errors(t, f"6: {t['schedule'].iloc[0]}") for t in sched_tables
+       if t["schedule"].iloc[0] != base_label]  # a schedule chosen as section 4's is its runs
+    + [free_errors(t, f"7: {t['open_loop'].iloc[0]}") for t in ol_tables], ignore_index=True)
+check_errs = pd.concat(
+    [free_errors(r.metrics.assign(gait=g), f"{open_loop_label(ol)}, {schedule_label(ramp, f)}")
+     for (g, ol, ramp, f), r in check_results.items()], ignore_index=True)
+agreement = []
+for seed_group, errs in (("test seeds", test_errs), ("check seeds", check_errs)):
+    for g, e in errs.groupby("gait", sort=False):
+        wide = e.pivot(index="seed", columns="learning", values="freq_err_pct").dropna()
+        rho, p = rank_agreement(wide)
+        agreement.append({"gait": g, "seeds": seed_group, "n_seeds": len(wide),
+                          "n_learnings": wide.shape[1], "mean_spearman": rho, "p_permutation": p})
+agreement = pd.DataFrame(agreement)
+agreement.round(3)
+
+# %% [markdown]
+# Whether the errors have a common direction as well (a bias every seed shares, which a rank
+# does not see): the readout's frequency against the target's, on the test seeds.
+
+# %%
+bias = test_errs.groupby(["gait", "learning"], sort=False)["faster_pct"].agg(
+    mean_pct="mean", sd_pct="std", n_faster=lambda v: int((v > 0).sum()), n="count")
+bias.round(2)
+
+# %% [markdown]
+# The test seeds' frequency errors, one line per seed across the learnings (log scale). The
+# dashed line is the error at which a perfect copy of the band-limited target reaches the
+# one-lag NRMSE of 0.35 (section 5).
+
+# %%
+n_gaits = test_errs["gait"].nunique()
+fig, axes = plt.subplots(1, n_gaits, figsize=(4.6 * n_gaits, 3.8), squeeze=False)
+for ax, (g, e) in zip(axes[0], test_errs.groupby("gait", sort=False), strict=True):
+    wide = e.pivot(index="seed", columns="learning", values="freq_err_pct")[e["learning"].unique()]
+    for s_, row in wide.iterrows():
+        ax.plot(range(wide.shape[1]), row.to_numpy(), marker="o", lw=1,
+                color="tab:blue" if s_ in seeds else "tab:orange", alpha=0.8)
+    limit = drift_limit.get((g, f"low-pass {cutoff_hz:g} Hz"), np.nan)
+    if np.isfinite(limit):
+        ax.axhline(100 * limit, color="k", ls="--", lw=0.8)
+    ax.set_xticks(range(wide.shape[1]), wide.columns, rotation=20, ha="right", fontsize=8)
+    ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(mticker.StrMethodFormatter("{x:g}"))
+    ax.yaxis.set_minor_formatter(mticker.NullFormatter())
+    ax.set_title(g)
+axes[0][0].set_ylabel("|frequency error| (%)")
+axes[0][0].plot([], [], color="tab:blue", label=f"seeds {seeds[0]}-{seeds[-1]}")
+axes[0][0].plot([], [], color="tab:orange", label="held-out")
+axes[0][0].plot([], [], color="k", ls="--", lw=0.8, label="a perfect copy's one-lag NRMSE = 0.35")
+axes[0][0].legend(fontsize=8)
+plots.savefig(fig, FIG / "10_seed_effect.png")
+
+# %% [markdown]
+# **In the committed run.** The ranks do not agree. Over the ten test seeds the mean rank
+# correlation between learnings is 0.08 for the refined walk (2 learnings, p = 0.42), -0.04
+# for the written walk (4 learnings, p = 0.60) and 0.14 for the bound (3 learnings, p = 0.24);
+# over the five check seeds, 0.21 for the walk (6 learnings, p = 0.08) and 0.04 for the bound
+# (p = 0.32). One pair agrees: the walk taught the 2 Hz target with the 120 s and with the
+# 240 s ramp (0.64). With 240 s of open loop instead of a longer ramp, the same walk ranks its
+# seeds otherwise (-0.14 against section 4's). A seed close to the target's frequency under
+# one learning is no closer than the others under the next. So the frequency error is not a
+# property of a seed's network that a choice on other seeds failed to see: it is set anew by
+# each learning, and five check seeds cannot tell a learning that tightens it from one that
+# was lucky there.
+#
+# The direction is shared where the target is hard to follow. Taught the CPG, the readout runs
+# faster than its target in 10 of 10 seeds for the written walk (+0.85 % ± 0.62) and 8 of 10
+# for the bound (+0.87 % ± 0.84). Taught the 2 Hz target, the walk has no bias (-0.13 % ±
+# 0.34, 4 of 10 faster), but the bound still runs faster (+0.65 % ± 0.88, 7 of 10; ramped to
+# F = 0.99, +1.18 % ± 1.11, 9 of 10; with a longer open-loop phase, 10 of 10 check seeds, by
+# 0.8-3.0 %). The bound's spread alone, an SD of 0.9 %, is twice the 0.48 % at which a perfect
+# copy of its target reaches the one-lag NRMSE of 0.35 (section 5), so removing the bias would
+# not be enough.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -886,6 +1036,11 @@ out = {
                   "pass_counts": [{"gait": g, "open_loop": o, "seed_set": s,
                                    **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                                   for (g, o, s), row in ol_counts.iterrows()]},
+    "seed_effect": {"n_permutations": N_PERMUTATIONS,
+                    "agreement": agreement.replace({np.nan: None}).to_dict(orient="records"),
+                    "faster": bias.reset_index().replace({np.nan: None}).to_dict(orient="records"),
+                    "test_seeds": test_errs.replace({np.nan: None}).to_dict(orient="records"),
+                    "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
