@@ -681,7 +681,8 @@ def choose(table):
             for g, t in table.groupby("gait", sort=False)}
 
 
-check_results = {}  # (gait, open_loop_s, ramp_s, f_max) -> run: each check learning once (section 8)
+# (gait, open_loop_s, ramp_s, f_max) -> run: each check-seed learning once (section 8)
+check_results = {}
 
 
 def check_run(g, **exp_kw):
@@ -989,9 +990,9 @@ plots.savefig(fig, FIG / "10_seed_effect.png")
 # for the bound (+0.87 % ± 0.84). Taught the 2 Hz target, the walk has no bias (-0.13 % ±
 # 0.34, 4 of 10 faster), but the bound still runs faster (+0.65 % ± 0.88, 7 of 10; ramped to
 # F = 0.99, +1.18 % ± 1.11, 9 of 10; with a longer open-loop phase, 10 of 10 check seeds, by
-# 0.8-3.0 %). The bound's spread alone, an SD of 0.9 %, is twice the 0.48 % at which a perfect
-# copy of its target reaches the one-lag NRMSE of 0.35 (section 5), so removing the bias would
-# not be enough.
+# 0.8-3.0 %). The bound's spread alone, an SD of 0.9 %, is about twice the 0.48 % at which a
+# perfect copy of its target reaches the one-lag NRMSE of 0.35 (section 5), so removing the
+# bias would not be enough.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
