@@ -47,6 +47,8 @@
 #    section 4.
 # 8. **Is a seed's frequency error its own?** Whether the seeds rank alike, nearest to farthest
 #    from the target's frequency, under every learning of sections 4, 6 and 7.
+# 9. **The pass rate over 20 more seeds.** Section 4's learning of the written walk and the
+#    bound, free run only, on seeds 200-219: how often each reading of the pass is met.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -73,6 +75,8 @@ schedule_gaits = ["walking", "bounding"]  # section 6
 schedule_ramps_s = [120.0, 240.0]          # section 6: mixing ramps compared on check_seeds
 schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
 open_loop_candidates_s = [40.0, 120.0, 240.0]  # section 7: open-loop phases on check_seeds
+rate_seeds = list(range(200, 220))  # section 9: seeds for the pass rate, learned in batches of
+rate_batch = 10                     # rate_batch
 n_harmonics = 6
 bins = 50
 figures_dir = "figures"
@@ -84,6 +88,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import inspect
+import math
 import time
 
 import matplotlib.pyplot as plt
@@ -101,6 +106,7 @@ if smoke:
     held_out_seeds, check_seeds, cutoffs_hz = held_out_seeds[:1], check_seeds[:1], [3.0]
     schedule_ramps_s = [ramp_s, 2 * ramp_s]
     open_loop_candidates_s = [open_loop_s, 3 * open_loop_s]
+    rate_seeds, rate_batch = rate_seeds[:2], 2
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
@@ -995,6 +1001,85 @@ plots.savefig(fig, FIG / "10_seed_effect.png")
 # bias would not be enough.
 
 # %% [markdown]
+# ## 9 · The pass rate over 20 more seeds
+#
+# The counts above are of 5 seeds, and section 8 says that each learning draws a seed's
+# frequency error anew. A count of 5 is then a draw from a pass rate. Here is section 4's
+# learning of the written walk and the bound, taught the 2 Hz target, free run only, on seeds
+# not used above (`rate_seeds`, learned in batches of `rate_batch`). For each reading of the
+# pass: the rate with its Wilson 95 % interval, and the chance that 5 seeds drawn at that
+# rate give at least 4 passes, the issue's "4 of 5". Below it, how many seeds miss each
+# criterion as stated.
+
+# %%
+def wilson(k, n, z=1.96):
+    """The Wilson score interval of a rate of ``k`` in ``n``."""
+    p, d = k / n, 1 + z * z / n
+    centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, (centre - half) / d), min(1.0, (centre + half) / d)
+
+
+def at_least(k, n, p):
+    """The chance of at least ``k`` passes in ``n`` seeds at the rate ``p``."""
+    return float(sum(math.comb(n, j) * p ** j * (1 - p) ** (n - j) for j in range(k, n + 1)))
+
+
+#: the criteria as stated whose misses are counted (and the heading reading of the distance)
+MISSABLE = ["freq_err_rel", "nrmse", "phase_err_deg", "distance_ratio", "heading_distance_ratio"]
+
+
+def missed(fr, col):
+    """Seeds of ``fr`` that miss ``col``'s criterion (:data:`experiments.CRITERIA`; NaN misses)."""
+    op, bound = experiments.CRITERIA[col]
+    return int((~(fr[col] <= bound if op == "<=" else fr[col] >= bound)).sum())
+
+
+rate_free = {}
+for g in schedule_gaits:
+    batches = [rate_seeds[i:i + rate_batch] for i in range(0, len(rate_seeds), rate_batch)]
+    runs_g = [experiments.cached_train_and_test(
+        experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False), b) for b in batches]
+    fr = pd.concat([r.metrics for r in runs_g], ignore_index=True)
+    rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+rate_rows, miss_rows = [], []
+for g, fr in rate_free.items():
+    for col, _, _ in experiments.PASS_READINGS:
+        k, n = int(fr[col].sum()), len(fr)
+        lo, hi = wilson(k, n)
+        rate_rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
+                          "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
+    miss_rows.append({"gait": g, "n": len(fr), **{col: missed(fr, col) for col in MISSABLE}})
+pass_rate = pd.DataFrame(rate_rows)
+misses = pd.DataFrame(miss_rows).set_index("gait")
+pass_rate.round(3)
+
+# %%
+misses
+
+# %%
+pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
+                  "heading_distance_ratio", "planar_distance_ratio"]]
+           for g, fr in rate_free.items()}).round(3)
+
+# %% [markdown]
+# **In the committed run.** Over seeds 200-219:
+# - **The written walk** passes as stated in 9 of 20, a rate of 0.45 (95 % interval
+#   0.26-0.66). At that rate, 5 seeds give 4 or 5 passes with a chance of 0.13. It misses
+#   mostly on the distance along x (10 seeds), not on the one-lag NRMSE (4; 3 miss both).
+#   Every one of the 20 walks straight on at 90-102 % of its target's distance along its
+#   first cycle's heading. Along x it goes 98-105 % in 10 seeds, -15 % to 4 % in 9 (it walks
+#   across x) and -106 % in 1, depending on which way it faces when learning ends. Along the heading
+#   it passes in 16 of 20 (0.80, 0.58-0.92; 4 of 5 with a chance of 0.74). On the windowed
+#   NRMSE with the planar distance it passes in 20 of 20.
+# - **The bound** passes as stated in none of the 20 (0-0.16): its one-lag NRMSE is above
+#   0.35 in all 20. On the windowed NRMSE with the planar distance it passes in 16 of 20.
+#
+# So sections 4-7's counts of 5 are draws. The walk's 2 and 4 of 5 (section 4) sit either
+# side of a rate near one half, and what keeps it from passing as stated is the direction it
+# faces, more than its frequency. For the bound the one-lag NRMSE stands in the way on every
+# seed.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -1042,6 +1127,11 @@ out = {
                     "faster": bias.reset_index().replace({np.nan: None}).to_dict(orient="records"),
                     "test_seeds": test_errs.replace({np.nan: None}).to_dict(orient="records"),
                     "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
+    "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
+                  "misses": misses.reset_index().to_dict(orient="records"),
+                  "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
+                                        ignore_index=True).replace({np.nan: None})
+                  .to_dict(orient="records")},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
     "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
     "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
