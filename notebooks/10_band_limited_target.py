@@ -1024,19 +1024,9 @@ def at_least(k, n, p):
     return float(sum(math.comb(n, j) * p ** j * (1 - p) ** (n - j) for j in range(k, n + 1)))
 
 
-#: the criteria as stated whose misses are counted (and the heading reading of the distance)
-MISSABLE = ["freq_err_rel", "nrmse", "phase_err_deg", "distance_ratio", "heading_distance_ratio"]
-
-
-def missed(fr, col):
-    """Seeds of ``fr`` that miss ``col``'s criterion (:data:`experiments.CRITERIA`; NaN misses)."""
-    op, bound = experiments.CRITERIA[col]
-    return int((~(fr[col] <= bound if op == "<=" else fr[col] >= bound)).sum())
-
-
 rate_free = {}
+batches = [rate_seeds[i:i + rate_batch] for i in range(0, len(rate_seeds), rate_batch)]
 for g in schedule_gaits:
-    batches = [rate_seeds[i:i + rate_batch] for i in range(0, len(rate_seeds), rate_batch)]
     runs_g = [experiments.cached_train_and_test(
         experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False), b) for b in batches]
     fr = pd.concat([r.metrics for r in runs_g], ignore_index=True)
@@ -1048,7 +1038,11 @@ for g, fr in rate_free.items():
         lo, hi = wilson(k, n)
         rate_rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
                           "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
-    miss_rows.append({"gait": g, "n": len(fr), **{col: missed(fr, col) for col in MISSABLE}})
+    # seeds missing each criterion as stated (a NaN misses), and the distance along the heading
+    missed = ~experiments.criteria_met(fr)
+    missed["distance along the heading"] = ~experiments.criteria_met(
+        fr, distance="heading_distance_ratio")["distance"]
+    miss_rows.append({"gait": g, "n": len(fr), **missed.sum().astype(int).to_dict()})
 pass_rate = pd.DataFrame(rate_rows)
 misses = pd.DataFrame(miss_rows).set_index("gait")
 pass_rate.round(3)
