@@ -149,3 +149,28 @@ def test_a_notebook_stamp_follows_the_gait_files(tmp_path):
     assert reproduce.gaits_fingerprint(folder)["bounding.json"].startswith("bytes:")
     # the project's own gait files are read by default
     assert set(reproduce.gaits_fingerprint()) >= {"walking.json", "bounding.json"}
+
+
+def test_list_says_what_a_full_run_would_run_without_running_it(tmp_path, capsys):
+    nb = reproduce.discover()[0]
+    assert reproduce.full_run_state(nb, tmp_path) == ("new", None)
+    stamps, executed = tmp_path / ".stamps", tmp_path / "notebooks"
+    stamps.mkdir()
+    executed.mkdir()
+    io.write_json(stamps / f"{nb.stem}.json",
+                  {"stamp": reproduce.stamp_of(nb, {"smoke": False}), "seconds": 120.0})
+    assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)  # its executed copy is gone
+    (executed / f"{nb.stem}.ipynb").write_text("{}")
+    assert reproduce.full_run_state(nb, tmp_path) == ("skip", 120.0)
+    assert reproduce.list_full_run([nb], tmp_path) == [
+        f"{nb.name}: unchanged, would be skipped (its last run here: 2.0 min)"]
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": "something else", "seconds": 90.0})
+    assert reproduce.list_full_run([nb], tmp_path) == [
+        f"{nb.name}: changed since its last run, would run (its last run here: 1.5 min)"]
+    # the command runs nothing and says so for each notebook named
+    assert reproduce.main(["--list", nb.stem[:2]]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"[reproduce] {nb.name}: ") and "would" in out and "notebooks ok" not in out
+    with pytest.raises(SystemExit):
+        reproduce.main(["--list", "--smoke"])
+    assert "neither --smoke nor --force" in capsys.readouterr().err

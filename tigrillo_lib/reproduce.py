@@ -1,6 +1,6 @@
 """Execute the notebooks: the engine behind ``nox -s reproduce`` and ``nox -s smoke``.
 
-``python -m tigrillo_lib.reproduce [NAMES ...] [--force] [--smoke] [--out DIR]``
+``python -m tigrillo_lib.reproduce [NAMES ...] [--force] [--smoke] [--out DIR] [--list]``
 
 - Full mode (default) runs every notebook in ``notebooks/`` (or those named: ``01``,
   ``01_simulation`` or ``01_simulation.py``) with ``smoke=False``, writing figures to
@@ -12,6 +12,9 @@
   (:mod:`tigrillo_lib.cache`). ``--force`` re-executes and recomputes everything.
 - Smoke mode (``--smoke``) runs every notebook at small size into a scratch folder and
   never skips, so CI sees every cell run.
+- ``--list`` runs nothing: it says which of the notebooks a full run would execute and which
+  it would skip, with how long each took when it last ran here (a notebook that runs again
+  may take far less, its library calls being cached), so a long job can be planned.
 
 A notebook failing does not stop the others; the exit status is non-zero if any failed.
 At the end it writes ``data/results/SUMMARY.md`` (full mode) and prints the total time.
@@ -89,6 +92,35 @@ def stamp_of(notebook: Path, parameters: dict, gaits: dict[str, str] | None = No
     return h.hexdigest()[:20]
 
 
+def full_run_state(notebook: Path, results: Path | None = None) -> tuple[str, float | None]:
+    """What a full run would do with ``notebook``: ``("skip", s)`` when its stamp matches (its
+    source, library code, parameters and gait files unchanged since it last succeeded, and its
+    executed copy present), ``("run", s)`` when something changed, ``("new", None)`` when it
+    never succeeded in ``results`` (default ``data/results``). ``s``: the seconds its last
+    successful run took."""
+    results = paths.RESULTS if results is None else results
+    stamp_file = results / ".stamps" / f"{notebook.stem}.json"
+    if not stamp_file.exists():
+        return "new", None
+    saved = json.loads(stamp_file.read_text())
+    seconds = saved.get("seconds")
+    up_to_date = (saved.get("stamp") == stamp_of(notebook, {"smoke": False})
+                  and (results / "notebooks" / f"{notebook.stem}.ipynb").exists())
+    return ("skip" if up_to_date else "run"), seconds
+
+
+def list_full_run(notebooks: list[Path], results: Path | None = None) -> list[str]:
+    """Lines saying, for each notebook, what a full run would do (:func:`full_run_state`)."""
+    lines = []
+    for nb in notebooks:
+        state, seconds = full_run_state(nb, results)
+        last = "" if seconds is None else f" (its last run here: {seconds / 60:.1f} min)"
+        lines.append({"skip": f"{nb.name}: unchanged, would be skipped{last}",
+                      "run": f"{nb.name}: changed since its last run, would run{last}",
+                      "new": f"{nb.name}: never run here, would run"}[state])
+    return lines
+
+
 def execute(notebook: Path, output: Path, parameters: dict, kernel: str) -> None:
     """Convert a py:percent notebook and execute it with papermill into ``output``.
 
@@ -123,11 +155,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--smoke", action="store_true", help="small runs into a scratch folder")
     parser.add_argument("--out", type=Path, default=None, help="scratch folder for --smoke")
     parser.add_argument("--kernel", default=KERNEL, help=f"Jupyter kernel (default {KERNEL})")
+    parser.add_argument("--list", action="store_true",
+                        help="run nothing: say what a full run would run or skip")
     args = parser.parse_args(argv)
     try:
         notebooks = select(args.names)
     except ValueError as err:
         parser.error(str(err))
+    if args.list:
+        if args.smoke or args.force:
+            parser.error("--list says what a full run would do; it takes neither --smoke nor "
+                         "--force (--force runs every notebook)")
+        for line in list_full_run(notebooks):
+            print(f"[reproduce] {line}")
+        return 0
 
     if args.smoke:
         out = (args.out or paths.ROOT / ".nox" / "smoke-out").resolve()
@@ -148,8 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         stamp_file = results / ".stamps" / f"{nb.stem}.json"
         stamp = stamp_of(nb, {k: v for k, v in params.items() if k == "smoke"})
         output = executed_dir / f"{nb.stem}.ipynb"
-        if (not args.smoke and not args.force and stamp_file.exists() and output.exists()
-                and json.loads(stamp_file.read_text()).get("stamp") == stamp):
+        if not args.smoke and not args.force and full_run_state(nb, results)[0] == "skip":
             print(f"[reproduce] {nb.name}: unchanged, skipped (use --force to rerun)", flush=True)
             continue
         print(f"[reproduce] {nb.name}: running ({'smoke' if args.smoke else 'full'})", flush=True)
