@@ -92,19 +92,28 @@ def stamp_of(notebook: Path, parameters: dict, gaits: dict[str, str] | None = No
     return h.hexdigest()[:20]
 
 
-def full_run_state(notebook: Path, results: Path | None = None) -> tuple[str, float | None]:
+def stamp_path(results: Path, notebook: Path) -> Path:
+    """Where a full run keeps ``notebook``'s stamp (and the seconds it took)."""
+    return results / ".stamps" / f"{notebook.stem}.json"
+
+
+def full_run_state(notebook: Path, results: Path | None = None, stamp: str | None = None
+                   ) -> tuple[str, float | None]:
     """What a full run would do with ``notebook``: ``("skip", s)`` when its stamp matches (its
     source, library code, parameters and gait files unchanged since it last succeeded, and its
     executed copy present), ``("run", s)`` when something changed, ``("new", None)`` when it
     never succeeded in ``results`` (default ``data/results``). ``s``: the seconds its last
-    successful run took."""
+    successful run took. ``stamp``: its current full-run stamp, if the caller has it
+    (:func:`stamp_of` otherwise)."""
     results = paths.RESULTS if results is None else results
-    stamp_file = results / ".stamps" / f"{notebook.stem}.json"
+    stamp_file = stamp_path(results, notebook)
     if not stamp_file.exists():
         return "new", None
     saved = json.loads(stamp_file.read_text())
     seconds = saved.get("seconds")
-    up_to_date = (saved.get("stamp") == stamp_of(notebook, {"smoke": False})
+    if stamp is None:
+        stamp = stamp_of(notebook, {"smoke": False})
+    up_to_date = (saved.get("stamp") == stamp
                   and (results / "notebooks" / f"{notebook.stem}.ipynb").exists())
     return ("skip" if up_to_date else "run"), seconds
 
@@ -186,10 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     for nb in notebooks:
         params = {"smoke": bool(args.smoke), "figures_dir": str(figures),
                   "results_dir": str(results)}
-        stamp_file = results / ".stamps" / f"{nb.stem}.json"
         stamp = stamp_of(nb, {k: v for k, v in params.items() if k == "smoke"})
         output = executed_dir / f"{nb.stem}.ipynb"
-        if not args.smoke and not args.force and full_run_state(nb, results)[0] == "skip":
+        if not args.smoke and not args.force and full_run_state(nb, results, stamp)[0] == "skip":
             print(f"[reproduce] {nb.name}: unchanged, skipped (use --force to rerun)", flush=True)
             continue
         print(f"[reproduce] {nb.name}: running ({'smoke' if args.smoke else 'full'})", flush=True)
@@ -208,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         timings[nb.stem] = round(time.perf_counter() - t0, 1)
         print(f"[reproduce] {nb.name}: done in {timings[nb.stem]:.0f} s", flush=True)
         if not args.smoke:
-            write_json(stamp_file, {"stamp": stamp, "seconds": timings[nb.stem]})
+            write_json(stamp_path(results, nb), {"stamp": stamp, "seconds": timings[nb.stem]})
 
     if not args.smoke:
         from .summary import write_summary
