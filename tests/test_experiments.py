@@ -193,15 +193,24 @@ def test_a_saved_controller_keeps_the_gait_it_learned_and_refuses_failed_learnin
 
 def test_a_disturbance_outside_the_run_is_an_error(result, tmp_path):
     experiments.save_controller(tmp_path / "ctrl", result)
-    with pytest.raises(ValueError, match=r"push start_s \+ duration_s = 5.2 s; allowed: within"):
+    with pytest.raises(ValueError, match=r"push start_s \+ duration_s = 5.2 s; allowed: within "
+                                         r"the run, at most 1 s \(50 steps\)"):
         experiments.run_controller(tmp_path / "ctrl", 1.0, warmup_s=0.2,
                                    disturbances=[{"kind": "push", "start_s": 5.0}])
     cl = loop.ClosedLoop(SMALL, [0])
     tg = experiments.gait_targets(gaits.load_gait(paths.GAITS / "testgait.json"), 20)
-    with pytest.raises(ValueError, match=r"flip start_s = 1 s; allowed: before the end of this "
-                                         r"run, 0.2 s \(10 steps\)"):
+    with pytest.raises(ValueError, match=r"flip start_s \+ duration_s = 4 s; allowed: within "
+                                         r"the run, at most 0.2 s \(10 steps\)"):
         cl.run(cl.reset(), tg[:11], np.ones(10), np.zeros(10, bool),
                disturbances=[loop.Flip(start_s=1.0)])
+    # starting within the run is not enough: a flip that would end after it is refused ...
+    with pytest.raises(ValueError, match=r"flip start_s \+ duration_s = 0.3 s"):
+        cl.run(cl.reset(), tg[:11], np.ones(10), np.zeros(10, bool),
+               disturbances=[loop.Flip(start_s=0.1, duration_s=0.2)])
+    # ... one that ends with the last step is run
+    _, tr = cl.run(cl.reset(), tg[:11], np.ones(10), np.zeros(10, bool),
+                   disturbances=[loop.Flip(start_s=0.1, duration_s=0.1)])
+    assert tr.status == "ok" and (tr.frame["disturbance"] == "flip").any()
 
 
 def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
@@ -330,6 +339,34 @@ def test_a_rewritten_gait_file_is_not_answered_from_the_cache(gait_dir, monkeypa
         assert experiments.cached_train_and_test(exp, [0]) == 2 and len(calls) == 2
     finally:
         gaits.save_gait(path, original)
+
+
+def test_metrics_in_batches_are_each_batch_learned_once_in_seed_order(gait_dir, monkeypatch,
+                                                                       tmp_path):
+    monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
+    calls = []
+
+    def fake(exp, seeds, progress=True):
+        calls.append(list(seeds))
+        m = pd.DataFrame({"seed": seeds, "test": "free_run"})
+        return dataclasses.replace(result_stub, metrics=m)
+
+    result_stub = experiments.GaitResult(None, [], *(pd.DataFrame(),) * 2, {}, pd.DataFrame(),
+                                         pd.DataFrame(), np.zeros(0))
+    monkeypatch.setattr(experiments, "train_and_test", fake)
+    exp = experiments.GaitExperiment(gait="testgait", loop=SMALL, test_s=10.0, disturbances=())
+    m = experiments.cached_metrics(exp, [7, 3, 5, 9, 1], batch=2, progress=False)
+    assert calls == [[7, 3], [5, 9], [1]] and m["seed"].tolist() == [7, 3, 5, 9, 1]
+    # more seeds at the end: the earlier batches come from the cache
+    experiments.cached_metrics(exp, [7, 3, 5, 9, 1, 4], batch=2, progress=False)
+    assert calls[3:] == [[1, 4]]
+    assert experiments.cached_metrics(exp, [7, 3], progress=False)["seed"].tolist() == [7, 3]
+    assert len(calls) == 4  # the whole list is one batch by default: [7, 3], cached
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match=f"batch = {bad!r}; allowed: a whole number"):
+            experiments.cached_metrics(exp, [0], batch=bad)
+    with pytest.raises(ValueError, match=r"seeds = \[\]; allowed"):
+        experiments.cached_metrics(exp, [])
 
 
 def test_band_limited_is_a_causal_butterworth_started_at_rest():

@@ -170,6 +170,17 @@ def test_snapshot_restore_branches_identically(loop1):
     assert a.equals(b)
 
 
+def test_a_run_from_a_snapshot_is_the_run_that_would_have_gone_on(loop1):
+    """The restored bodies carry the solver's warm start: the branch is, to the bit, the
+    continuation (without it the contact solver starts cold and the state drifts by ~1e-10)."""
+    st, _ = _run(loop1, 20)
+    snap = loop1.snapshot(st)
+    F, L = loop.free_run_arrays(0.4)
+    on = loop1.run(st, TARGETS[20:41], F, L)[1].frame
+    branch = loop1.run(loop1.restore(snap), TARGETS[20:41], F, L)[1].frame
+    assert branch.equals(on)
+
+
 def test_bad_input_gets_clear_errors(loop1):
     st = loop1.reset()
     with pytest.raises(ValueError, match="targets_deg"):

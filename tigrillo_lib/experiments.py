@@ -53,8 +53,8 @@ from .loop import (
     LoopConfig,
     Push,
     Trace,
+    check_within_run,
     disturbance_from_dict,
-    disturbance_name,
     disturbance_to_dict,
     free_run_arrays,
     schedule_arrays,
@@ -565,6 +565,26 @@ def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: b
                   code=("experiments",))
 
 
+def cached_metrics(exp: GaitExperiment, seeds: Sequence[int], batch: int | None = None,
+                   progress: bool = True) -> pd.DataFrame:
+    """The metrics of :func:`cached_train_and_test` for ``seeds``, learned ``batch`` seeds at
+    a time (default: all in one run); one row per (seed, test), in the order of ``seeds``.
+
+    Each batch is its own cache entry (the seeds in order, sliced from the front), so more
+    seeds added at the end reuse every batch learned before; a batch holds ``batch`` bodies
+    and reservoirs in memory at once. A batch whose learning diverged for every seed
+    contributes no rows."""
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds = []; allowed: one reservoir seed or more")
+    batch = len(seeds) if batch is None else batch
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch = {batch!r}; allowed: a whole number of seeds, at least 1")
+    parts = [cached_train_and_test(exp, seeds[i: i + batch], progress=progress).metrics
+             for i in range(0, len(seeds), batch)]
+    return pd.concat(parts, ignore_index=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # The protocol the notebooks share (05, 09 and 10), so that the same run is the same cache
 # entry wherever it is made.
@@ -701,15 +721,11 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
         raise ValueError(f"readout has {w.shape[1]} inputs; its loop config has "
                          f"{cfg.reservoir.n_populations} populations")
     dist = [d if isinstance(d, Disturbance) else disturbance_from_dict(d) for d in disturbances]
-    for d in dist:  # times count from the start of the free run
-        if d.start_s + d.duration_s > duration_s:
-            raise ValueError(f"{disturbance_name(d)} start_s + duration_s = "
-                             f"{d.start_s + d.duration_s:g} s; allowed: within the replay's "
-                             f"duration_s = {duration_s:g} s")
+    n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
+    check_within_run(dist, n_run)  # times count from the start of the free run
     loop = ClosedLoop(cfg, [seed])
     with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
         gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))
-    n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
     lowpass = meta.get("target_lowpass_hz")  # absent from readouts saved before it existed
     if lowpass is not None:
         _check_cutoff(lowpass, f"readout {readout_path}: target_lowpass_hz")
@@ -728,8 +744,8 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
 
 
 __all__ = [
-    "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "passes",
-    "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
+    "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "cached_metrics",
+    "passes", "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
     "band_limited", "Push", "Flip", "disturbance_to_dict", "NOTEBOOK_DISTURBANCES",
     "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
 ]

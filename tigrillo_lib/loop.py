@@ -130,6 +130,19 @@ def disturbance_name(d: Disturbance) -> str:
     return type(d).__name__.lower()
 
 
+def check_within_run(disturbances: Sequence[Disturbance], n_steps: int) -> None:
+    """Every disturbance must end within a run of ``n_steps`` loop steps (times from its start).
+
+    One that ran past the end would leave the bodies disturbed for whatever runs next: a
+    push's force still applied, a flipped body never set back."""
+    end_s = n_steps * LOOP_DT_S
+    for d in disturbances:
+        stop_s = d.start_s + d.duration_s
+        if stop_s > end_s + 1e-9:
+            raise ValueError(f"{disturbance_name(d)} start_s + duration_s = {stop_s:g} s; "
+                             f"allowed: within the run, at most {end_s:g} s ({n_steps} steps)")
+
+
 def disturbance_from_dict(spec: Mapping[str, Any]) -> Disturbance:
     """``{"kind": "push", "start_s": 5, ...}`` -> a disturbance (for JSON configs)."""
     spec = dict(spec)
@@ -430,21 +443,26 @@ class ClosedLoop:
         return LoopState(self.net.initial_state(), sens, rls, values, hips, 0)
 
     def snapshot(self, state: LoopState) -> tuple[LoopState, list[tuple]]:
-        """A copy of ``state`` and of every body, to branch several tests from one point."""
+        """A copy of ``state`` and of every body, to branch several tests from one point.
+
+        A body's copy includes the constraint solver's warm start (``qacc_warmstart``), so a
+        run from the restored snapshot is, to the bit, the run that would have gone on."""
         rls = RLSState(state.rls.w.clone(), state.rls.P.clone())
-        bodies = [(ph.get_state().copy(), float(ph.data.time), ph.data.ctrl.copy())
-                  for ph in self.physics]
+        bodies = [(ph.get_state().copy(), float(ph.data.time), ph.data.ctrl.copy(),
+                   ph.data.qacc_warmstart.copy()) for ph in self.physics]
         mf = None if state.monitor_filter is None else state.monitor_filter.clone()
         return state._replace(rls=rls, command_deg=state.command_deg.copy(), monitor_filter=mf), bodies
 
     def restore(self, snap: tuple[LoopState, list[tuple]]) -> LoopState:
         """Set the bodies back to a :meth:`snapshot` and return (a copy of) its loop state."""
         state, bodies = snap
-        for ph, (qstate, t, ctrl) in zip(self.physics, bodies, strict=True):
+        for ph, (qstate, t, ctrl, warmstart) in zip(self.physics, bodies, strict=True):
             with ph.reset_context():
                 ph.set_state(qstate)
                 ph.data.time = t
                 ph.data.ctrl[:] = ctrl
+            # after the block: the reset zeroes the warm start and its forward pass needs none
+            ph.data.qacc_warmstart[:] = warmstart
             ph.data.xfrc_applied[:] = 0.0
         rls = RLSState(state.rls.w.clone(), state.rls.P.clone())
         return state._replace(rls=rls, command_deg=state.command_deg.copy())
@@ -571,9 +589,7 @@ class ClosedLoop:
         for d in disturbances:
             if not isinstance(d, Disturbance):
                 raise ValueError(f"disturbance {d!r} is not one of {sorted(DISTURBANCES)}")
-            if d.start_s >= T * LOOP_DT_S:  # it would never act
-                raise ValueError(f"{disturbance_name(d)} start_s = {d.start_s:g} s; allowed: "
-                                 f"before the end of this run, {T * LOOP_DT_S:g} s ({T} steps)")
+        check_within_run(disturbances, T)
         teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
 
         rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
