@@ -55,8 +55,9 @@ def register_kernel(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON)
 def tests(session: nox.Session) -> None:
-    """Unit and integration tests (not the NEST or Brian2 comparisons)."""
-    install(session, "test")
+    """Unit and integration tests (not the NEST or Brian2 comparisons); with the notebook
+    tools, for the test that runs a notebook in a kernel."""
+    install(session, "test", "notebooks")
     session.run("pytest", "-m", "not nest and not brian2", *session.posargs, env=THREAD_ENV)
 
 

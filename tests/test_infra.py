@@ -127,46 +127,94 @@ def test_summary_names_list_elements_by_their_labels(tmp_path):
     assert "`same[1].passes` = 3" in text  # labels that do not tell elements apart: indices
 
 
-def test_a_notebook_stamp_follows_the_gait_files(tmp_path):
-    nb = reproduce.discover()[0]
+def test_a_gait_file_is_fingerprinted_by_what_learning_uses(tmp_path):
     folder = tmp_path / "gaits"
     folder.mkdir()
     gait = {"gait": "walking", "params": {"frequency_hz": 1.44}, "cpg_config": {},
             "body_variant": {}, "search": {"wall_s": 1.0}}
-    (folder / "walking.json").write_text(json.dumps(gait))
-    fp = reproduce.gaits_fingerprint(folder)
-    a = reproduce.stamp_of(nb, {"smoke": False}, fp)
-    # the search log or timings of a rewritten file leave the stamp as it was ...
-    (folder / "walking.json").write_text(json.dumps({**gait, "search": {"wall_s": 2.0}}))
-    assert reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder)) == a
-    # ... what a learning run uses, a new gait file, or a broken one do not
-    (folder / "walking.json").write_text(json.dumps({**gait, "params": {"frequency_hz": 1.5}}))
-    b = reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder))
-    (folder / "walking.json").write_text(json.dumps(gait))
+    f = folder / "walking.json"
+    f.write_text(json.dumps(gait))
+    a = reproduce.file_fingerprint(f)
+    # the search log or timings of a rewritten file leave the fingerprint as it was ...
+    f.write_text(json.dumps({**gait, "search": {"wall_s": 2.0}}))
+    assert reproduce.file_fingerprint(f) == a
+    # ... what a learning run uses, a broken file or none at all do not
+    f.write_text(json.dumps({**gait, "params": {"frequency_hz": 1.5}}))
+    b = reproduce.file_fingerprint(f)
     (folder / "bounding.json").write_text("{not json")
-    c = reproduce.stamp_of(nb, {"smoke": False}, reproduce.gaits_fingerprint(folder))
-    assert len({a, b, c}) == 3
-    assert reproduce.gaits_fingerprint(folder)["bounding.json"].startswith("bytes:")
+    assert len({a, b}) == 2 and reproduce.file_fingerprint(folder / "bounding.json").startswith("bytes:")
+    assert reproduce.file_fingerprint(folder / "nope.json") == "missing"
+    assert reproduce.gaits_fingerprint(folder) == {"bounding.json": reproduce.file_fingerprint(
+        folder / "bounding.json"), "walking.json": b}
     # the project's own gait files are read by default
     assert set(reproduce.gaits_fingerprint()) >= {"walking.json", "bounding.json"}
 
 
-def test_list_says_what_a_full_run_would_run_without_running_it(tmp_path, capsys):
+def test_the_kernel_records_the_gait_files_it_reads_and_not_those_it_writes(tmp_path, monkeypatch):
+    pytest.importorskip("papermill")
+    import nbformat
+
+    gaits_dir = tmp_path / "gaits"
+    gaits_dir.mkdir()
+    for name in ("walking", "bounding", "unread"):
+        (gaits_dir / f"{name}.json").write_text("{}")
+    (tmp_path / "elsewhere.json").write_text("{}")
+    monkeypatch.setattr(reproduce.paths, "GAITS", gaits_dir)
+    code = (f"import json, pathlib\n"
+            f"g = pathlib.Path({str(gaits_dir)!r})\n"
+            f"json.loads((g / 'walking.json').read_text())\n"
+            f"open(g / 'bounding.json', 'rb').read()\n"
+            f"open(g / 'written.json', 'w').write('{{}}')\n"
+            f"pathlib.Path({str(tmp_path / 'elsewhere.json')!r}).read_text()\n")
+    nb = tmp_path / "99_probe.py"
+    nb.write_text("# %%\n" + code)
+    reads = tmp_path / "reads.tmp"
+    env_before = {k: reproduce.os.environ.get(k) for k in ("IPYTHONDIR", reproduce.READS_ENV)}
+    reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3", reads=reads)
+    assert sorted(reads.read_text().split()) == [str(gaits_dir / "bounding.json"),
+                                                 str(gaits_dir / "walking.json")]
+    assert nbformat.read(tmp_path / "out.ipynb", as_version=4).cells
+    assert {k: reproduce.os.environ.get(k) for k in env_before} == env_before  # set back
+    # without `reads` nothing is recorded
+    reads.unlink()
+    reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3")
+    assert not reads.exists()
+
+
+def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path, capsys,
+                                                                        monkeypatch):
     nb = reproduce.discover()[0]
     assert reproduce.full_run_state(nb, tmp_path) == ("new", None)
+    assert reproduce.stale_reasons(nb, tmp_path) is None
     stamps, executed = tmp_path / ".stamps", tmp_path / "notebooks"
     stamps.mkdir()
     executed.mkdir()
-    io.write_json(stamps / f"{nb.stem}.json",
-                  {"stamp": reproduce.stamp_of(nb, {"smoke": False}), "seconds": 120.0})
+    monkeypatch.setattr(reproduce.paths, "ROOT", tmp_path)  # stamps name gait files from here
+    gait = tmp_path / "walking.json"
+    gait.write_text(json.dumps({"params": {"frequency_hz": 1.44}}))
+    stamp = reproduce.stamp_of(nb, {"smoke": False})
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": stamp, "seconds": 120.0,
+                                               "gaits_read": {"walking.json": reproduce.file_fingerprint(gait)}})
+    assert reproduce.stale_reasons(nb, tmp_path) == []
     assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)  # its executed copy is gone
+    assert reproduce.list_full_run([nb], tmp_path) == [
+        f"{nb.name}: its results are up to date, its executed copy is not here, would run "
+        f"(its last run: 2.0 min)"]
     (executed / f"{nb.stem}.ipynb").write_text("{}")
     assert reproduce.full_run_state(nb, tmp_path) == ("skip", 120.0)
     assert reproduce.list_full_run([nb], tmp_path) == [
-        f"{nb.name}: unchanged, would be skipped (its last run here: 2.0 min)"]
+        f"{nb.name}: unchanged, would be skipped (its last run: 2.0 min)"]
+    # a gait file it read is rewritten with other parameters, or removed
+    gait.write_text(json.dumps({"params": {"frequency_hz": 1.5}}))
+    assert reproduce.stale_reasons(nb, tmp_path) == ["walking.json changed"]
+    assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)
+    gait.unlink()
+    assert reproduce.stale_reasons(nb, tmp_path) == ["walking.json is gone"]
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "something else", "seconds": 90.0})
     assert reproduce.list_full_run([nb], tmp_path) == [
-        f"{nb.name}: changed since its last run, would run (its last run here: 1.5 min)"]
+        f"{nb.name}: its results are stale (the notebook, its library code or its parameters "
+        f"changed; its stamp predates the record of the gait files read), would run (its last "
+        f"run: 1.5 min)"]
     # the command runs nothing and says so for each notebook named
     assert reproduce.main(["--list", nb.stem[:2]]) == 0
     out = capsys.readouterr().out
@@ -174,3 +222,17 @@ def test_list_says_what_a_full_run_would_run_without_running_it(tmp_path, capsys
     with pytest.raises(SystemExit):
         reproduce.main(["--list", "--smoke"])
     assert "neither --smoke nor --force" in capsys.readouterr().err
+
+
+def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_path):
+    nb = reproduce.discover()[0]
+    io.write_json(tmp_path / f"{nb.stem}.json", {"smoke": False, "x": 1})
+    stamps = tmp_path / ".stamps"
+    stamps.mkdir()
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": reproduce.stamp_of(nb, {"smoke": False}),
+                                               "gaits_read": {}, "seconds": 12.0})
+    row = f"| [{nb.stem}](#{nb.stem.lower()}) | full | yes | 12 |"
+    assert row in summary.render(tmp_path)
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "seconds": 12.0})
+    assert (f"| full | **no**: the notebook, its library code or its parameters changed | 12 |"
+            in summary.render(tmp_path))

@@ -6,15 +6,20 @@
   ``01_simulation`` or ``01_simulation.py``) with ``smoke=False``, writing figures to
   ``figures/``, metrics to ``data/results/`` and the executed notebooks to
   ``data/results/notebooks/``. A notebook whose source, library code, parameters and the
-  gait files it may learn (``data/gaits/``) are unchanged since its last successful run is
-  skipped (its stamp in
-  ``data/results/.stamps/``); library functions cache their heavy results too
-  (:mod:`tigrillo_lib.cache`). ``--force`` re-executes and recomputes everything.
+  gait files it read (in ``data/gaits/``) are unchanged since its last successful run is
+  skipped; library functions cache their heavy results too (:mod:`tigrillo_lib.cache`).
+  ``--force`` re-executes and recomputes everything.
+- Each successful full run writes the notebook's stamp to ``data/results/.stamps/``, which
+  is committed with the results: what the notebook's text, library code and parameters
+  hash to, and the fingerprint of each gait file its kernel read, taken after the run (so a
+  notebook that writes a gait file is stamped with what it wrote). A fresh clone can
+  therefore tell which committed results are still what the code computes.
 - Smoke mode (``--smoke``) runs every notebook at small size into a scratch folder and
   never skips, so CI sees every cell run.
 - ``--list`` runs nothing: it says which of the notebooks a full run would execute and which
-  it would skip, with how long each took when it last ran here (a notebook that runs again
-  may take far less, its library calls being cached), so a long job can be planned.
+  it would skip, and why (what changed since its results were made, or that only its
+  executed copy is missing), with how long each took when it last ran (a notebook that runs
+  again may take far less, its library calls being cached), so a long job can be planned.
 
 A notebook failing does not stop the others; the exit status is non-zero if any failed.
 At the end it writes ``data/results/SUMMARY.md`` (full mode) and prints the total time.
@@ -38,6 +43,48 @@ from .io import atomic_path, gait_fingerprint_json, write_json
 NOTEBOOKS = paths.ROOT / "notebooks"
 KERNEL = "tigrillo"
 
+#: A full run's kernel appends the gait files it opens for reading to the file this names,
+#: one absolute path a line, for those below the folder named by ``READS_UNDER_ENV``.
+READS_ENV, READS_UNDER_ENV = "TIGRILLO_GAIT_READS", "TIGRILLO_GAIT_READS_UNDER"
+
+#: The IPython startup file that records them (an audit hook on ``open``; it writes with
+#: ``os.open``, whose own audit event names a file outside the folder, and ignores writes).
+READS_STARTUP = """\
+# Written by tigrillo_lib.reproduce: records the gait files this kernel reads.
+def _tigrillo_record_gait_reads():
+    import os
+    import sys
+
+    out, under = os.environ.get("TIGRILLO_GAIT_READS"), os.environ.get("TIGRILLO_GAIT_READS_UNDER")
+    if not out or not under:
+        return
+    under = os.path.join(os.path.abspath(under), "")
+    seen = set()
+
+    def hook(event, args):
+        if event != "open" or len(args) < 3 or not isinstance(args[0], (str, bytes, os.PathLike)):
+            return
+        mode, flags = args[1], args[2]
+        if isinstance(flags, int) and flags & (os.O_WRONLY | os.O_RDWR):
+            return
+        if isinstance(mode, str) and any(c in mode for c in "wax+"):
+            return
+        path = os.path.abspath(os.fsdecode(args[0]))
+        if path.startswith(under) and path.endswith(".json") and path not in seen:
+            seen.add(path)
+            fd = os.open(out, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            try:
+                os.write(fd, (path + "\\n").encode())
+            finally:
+                os.close(fd)
+
+    sys.addaudithook(hook)
+
+
+_tigrillo_record_gait_reads()
+del _tigrillo_record_gait_reads
+"""
+
 
 def discover() -> list[Path]:
     """The project's notebooks, ``NN_name.py`` in ``notebooks/``, in section order."""
@@ -60,36 +107,75 @@ def select(names: list[str]) -> list[Path]:
     return chosen
 
 
+def file_fingerprint(path: Path) -> str:
+    """What of a gait file a learning run uses (:func:`tigrillo_lib.io.gait_fingerprint_json`),
+    the hash of its bytes where it is not a gait file's JSON object, ``"missing"`` if absent."""
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        return "missing"
+    try:
+        d = json.loads(raw)
+    except ValueError:
+        d = None
+    return (gait_fingerprint_json(d) if isinstance(d, dict)
+            else "bytes:" + hashlib.sha256(raw).hexdigest()[:16])
+
+
 def gaits_fingerprint(folder: Path | None = None) -> dict[str, str]:
-    """``{file name: fingerprint}`` of the gait files in ``folder`` (default ``data/gaits``):
-    what of each a learning run uses (:func:`tigrillo_lib.io.gait_fingerprint_json`), or the
-    hash of its bytes where it is not a gait file's JSON object."""
+    """``{file name: fingerprint}`` (:func:`file_fingerprint`) of the gait files in
+    ``folder`` (default ``data/gaits``)."""
     folder = paths.GAITS if folder is None else folder
-    out = {}
-    for f in sorted(folder.glob("*.json")):
-        raw = f.read_bytes()
-        try:
-            d = json.loads(raw)
-        except ValueError:
-            d = None
-        out[f.name] = (gait_fingerprint_json(d) if isinstance(d, dict)
-                       else "bytes:" + hashlib.sha256(raw).hexdigest()[:16])
-    return out
+    return {f.name: file_fingerprint(f) for f in sorted(folder.glob("*.json"))}
 
 
-def stamp_of(notebook: Path, parameters: dict, gaits: dict[str, str] | None = None) -> str:
-    """What a notebook's outputs depend on: its text, the code of the library modules it
-    imports (and what they import), its parameters and the gait files in ``data/gaits``
-    (``gaits``: :func:`gaits_fingerprint`, read now when None). Notebooks 02 and 09 write
-    gait files that later notebooks learn: a rerun of 02 that changes a gait makes every
-    later notebook run again (and 02 itself once more, from its caches)."""
+def stamp_of(notebook: Path, parameters: dict) -> str:
+    """What a notebook's outputs depend on besides the gait files it reads: its text, the
+    code of the library modules it imports (and what they import) and its parameters."""
     h = hashlib.sha256()
     text = notebook.read_bytes()
     h.update(text)
     h.update(code_version_of_source(text.decode()).encode())
     h.update(json.dumps(parameters, sort_keys=True).encode())
-    h.update(json.dumps(gaits_fingerprint() if gaits is None else gaits, sort_keys=True).encode())
     return h.hexdigest()[:20]
+
+
+def _rel(path: Path) -> str:
+    """``path`` relative to the repository where it lies inside it (stamps name files so)."""
+    path = Path(path).resolve()
+    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
+
+
+def gait_reads(reads_file: Path) -> dict[str, str]:
+    """``{path: fingerprint now}`` of the gait files a kernel recorded in ``reads_file``."""
+    lines = reads_file.read_text().splitlines() if reads_file.exists() else []
+    return {_rel(Path(p)): file_fingerprint(Path(p)) for p in sorted(set(lines)) if p}
+
+
+def stale_reasons(notebook: Path, results: Path | None = None, stamp: str | None = None
+                  ) -> list[str] | None:
+    """Why ``notebook``'s results in ``results`` (default ``data/results``) are no longer what
+    a full run would compute now: ``[]`` if they are, ``None`` if it never succeeded there.
+    ``stamp``: its current full-run stamp, if the caller has it (:func:`stamp_of`)."""
+    results = paths.RESULTS if results is None else results
+    stamp_file = stamp_path(results, notebook)
+    if not stamp_file.exists():
+        return None
+    saved = json.loads(stamp_file.read_text())
+    if stamp is None:
+        stamp = stamp_of(notebook, {"smoke": False})
+    reasons = []
+    if saved.get("stamp") != stamp:
+        reasons.append("the notebook, its library code or its parameters changed")
+    read = saved.get("gaits_read")
+    if not isinstance(read, dict):
+        reasons.append("its stamp predates the record of the gait files read")
+    else:
+        for p, fp in sorted(read.items()):
+            now = file_fingerprint(paths.ROOT / p)
+            if now != fp:
+                reasons.append(f"{p} is gone" if now == "missing" else f"{p} changed")
+    return reasons
 
 
 def stamp_path(results: Path, notebook: Path) -> Path:
@@ -99,51 +185,64 @@ def stamp_path(results: Path, notebook: Path) -> Path:
 
 def full_run_state(notebook: Path, results: Path | None = None, stamp: str | None = None
                    ) -> tuple[str, float | None]:
-    """What a full run would do with ``notebook``: ``("skip", s)`` when its stamp matches (its
-    source, library code, parameters and gait files unchanged since it last succeeded, and its
-    executed copy present), ``("run", s)`` when something changed, ``("new", None)`` when it
-    never succeeded in ``results`` (default ``data/results``). ``s``: the seconds its last
-    successful run took. ``stamp``: its current full-run stamp, if the caller has it
-    (:func:`stamp_of` otherwise)."""
+    """What a full run would do with ``notebook``: ``("skip", s)`` when its results are what
+    the code computes now (:func:`stale_reasons` finds nothing) and its executed copy is
+    present, ``("run", s)`` otherwise, ``("new", None)`` when it never succeeded in
+    ``results`` (default ``data/results``). ``s``: the seconds its last successful run took.
+    ``stamp``: its current full-run stamp, if the caller has it."""
     results = paths.RESULTS if results is None else results
-    stamp_file = stamp_path(results, notebook)
-    if not stamp_file.exists():
+    reasons = stale_reasons(notebook, results, stamp)
+    if reasons is None:
         return "new", None
-    saved = json.loads(stamp_file.read_text())
-    seconds = saved.get("seconds")
-    if stamp is None:
-        stamp = stamp_of(notebook, {"smoke": False})
-    up_to_date = (saved.get("stamp") == stamp
-                  and (results / "notebooks" / f"{notebook.stem}.ipynb").exists())
-    return ("skip" if up_to_date else "run"), seconds
+    seconds = json.loads(stamp_path(results, notebook).read_text()).get("seconds")
+    executed = (results / "notebooks" / f"{notebook.stem}.ipynb").exists()
+    return ("skip" if executed and not reasons else "run"), seconds
 
 
 def list_full_run(notebooks: list[Path], results: Path | None = None) -> list[str]:
-    """Lines saying, for each notebook, what a full run would do (:func:`full_run_state`)."""
+    """Lines saying, for each notebook, what a full run would do (:func:`full_run_state`)
+    and why (:func:`stale_reasons`)."""
     lines = []
     for nb in notebooks:
         state, seconds = full_run_state(nb, results)
-        last = "" if seconds is None else f" (its last run here: {seconds / 60:.1f} min)"
-        lines.append({"skip": f"{nb.name}: unchanged, would be skipped{last}",
-                      "run": f"{nb.name}: changed since its last run, would run{last}",
-                      "new": f"{nb.name}: never run here, would run"}[state])
+        last = "" if seconds is None else f" (its last run: {seconds / 60:.1f} min)"
+        if state == "new":
+            lines.append(f"{nb.name}: never run, would run")
+        elif state == "skip":
+            lines.append(f"{nb.name}: unchanged, would be skipped{last}")
+        elif reasons := stale_reasons(nb, results):
+            lines.append(f"{nb.name}: its results are stale ({'; '.join(reasons)}), "
+                         f"would run{last}")
+        else:
+            lines.append(f"{nb.name}: its results are up to date, its executed copy is not "
+                         f"here, would run{last}")
     return lines
 
 
-def execute(notebook: Path, output: Path, parameters: dict, kernel: str) -> None:
+def execute(notebook: Path, output: Path, parameters: dict, kernel: str,
+            reads: Path | None = None) -> None:
     """Convert a py:percent notebook and execute it with papermill into ``output``.
 
     The executed notebook replaces ``output`` only on success; a failed run is kept as
-    ``<output stem>.failed.ipynb`` (with the traceback in its cells) for reading.
+    ``<output stem>.failed.ipynb`` (with the traceback in its cells) for reading. ``reads``:
+    a file the kernel appends the gait files it reads to (:data:`READS_STARTUP`, run from a
+    scratch ``IPYTHONDIR``, so the kernel sees no IPython profile of the user's).
     """
     import jupytext
     import papermill
 
     nb = jupytext.read(notebook)
     failed = output.with_suffix(".failed.ipynb")
+    saved_env = {k: os.environ.get(k) for k in ("IPYTHONDIR", READS_ENV, READS_UNDER_ENV)}
     with tempfile.TemporaryDirectory() as tmpdir, atomic_path(output) as out:
         src = Path(tmpdir) / notebook.with_suffix(".ipynb").name
         jupytext.write(nb, src, fmt="ipynb")
+        if reads is not None:
+            startup = Path(tmpdir) / "ipython" / "profile_default" / "startup"
+            startup.mkdir(parents=True)
+            (startup / "00-tigrillo-gait-reads.py").write_text(READS_STARTUP)
+            os.environ.update({"IPYTHONDIR": str(startup.parents[1]), READS_ENV: str(reads),
+                               READS_UNDER_ENV: str(paths.GAITS)})
         try:
             papermill.execute_notebook(
                 str(src), str(out), parameters=parameters, kernel_name=kernel,
@@ -153,6 +252,12 @@ def execute(notebook: Path, output: Path, parameters: dict, kernel: str) -> None
             if out.exists():
                 os.replace(out, failed)
             raise
+        finally:
+            for k, v in saved_env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
     failed.unlink(missing_ok=True)
 
 
@@ -202,8 +307,12 @@ def main(argv: list[str] | None = None) -> int:
             continue
         print(f"[reproduce] {nb.name}: running ({'smoke' if args.smoke else 'full'})", flush=True)
         t0 = time.perf_counter()
+        reads = None if args.smoke else stamp_path(results, nb).with_suffix(".reads.tmp")
+        if reads is not None:
+            reads.parent.mkdir(parents=True, exist_ok=True)
+            reads.unlink(missing_ok=True)
         try:
-            execute(nb, output, params, args.kernel)
+            execute(nb, output, params, args.kernel, reads=reads)
         except Exception as err:  # report and go on with the other notebooks
             failed.append(nb.name)
             # papermill's error names the failing cell's exception; the executed notebook
@@ -215,8 +324,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         timings[nb.stem] = round(time.perf_counter() - t0, 1)
         print(f"[reproduce] {nb.name}: done in {timings[nb.stem]:.0f} s", flush=True)
-        if not args.smoke:
-            write_json(stamp_path(results, nb), {"stamp": stamp, "seconds": timings[nb.stem]})
+        if reads is not None:
+            write_json(stamp_path(results, nb), {"stamp": stamp, "gaits_read": gait_reads(reads),
+                                                 "seconds": timings[nb.stem]})
+            reads.unlink(missing_ok=True)
 
     if not args.smoke:
         from .summary import write_summary

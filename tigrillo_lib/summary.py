@@ -1,7 +1,9 @@
 """A generated markdown summary of every measured metric in ``data/results/NN_*.json``.
 
 Layout (``render``): first an overview (each notebook's results file, whether it was a smoke
-run, its last run time from ``.stamps/``, and every pass/success count found in it), then
+run, whether it is still what the code computes and its last run time, both from its stamp
+in ``.stamps/`` (:func:`tigrillo_lib.reproduce.stale_reasons`), and every pass/success
+count found in it), then
 one section per results file. Inside a section, scalars are a ``metric | value`` table,
 lists of records (per-seed rows, summaries) and dicts of same-shaped dicts (per leg, per
 variant) become tables with one row per record, and long number lists are abbreviated to
@@ -225,19 +227,27 @@ def render(results: Path) -> str:
             loaded[f.stem] = json.loads(f.read_text())
         except ValueError as err:
             loaded[f.stem] = {"unreadable": f"{type(err).__name__}: {err}"}
-    lines += ["## Overview", "", "| results | run | last run (s) | pass counts |", "|---|---|---|---|"]
+    from .reproduce import discover, stale_reasons
+
+    notebooks = {nb.stem: nb for nb in discover()}
+    lines += ["## Overview", "",
+              "| results | run | up to date with the code | last run (s) | pass counts |",
+              "|---|---|---|---|---|"]
     for stem, data in loaded.items():
         smoke = isinstance(data, dict) and data.get("smoke") is True
         stamp = results / ".stamps" / f"{stem}.json"
-        secs = ""
+        secs = current = ""
         if stamp.exists():
             try:
                 secs = _fmt(float(json.loads(stamp.read_text()).get("seconds")))
             except (ValueError, TypeError):
                 secs = ""
+            if stem in notebooks and not smoke:
+                reasons = stale_reasons(notebooks[stem], results)
+                current = "yes" if not reasons else "**no**: " + "; ".join(reasons)
         counts = "<br>".join(_pass_counts(data)) or "—"
         lines.append(f"| [{stem}](#{stem.lower()}) | {'**smoke**' if smoke else 'full'} | "
-                     f"{secs} | {counts} |")
+                     f"{current} | {secs} | {counts} |")
     lines.append("")
     for stem, data in loaded.items():
         lines += _section(stem, data)
