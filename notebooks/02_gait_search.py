@@ -80,13 +80,14 @@
 #   - Bounding: the candidate with the highest mean forward speed among those that never fell
 #     (else the highest mean) is written.
 #   - Walking: every candidate (3 plain, 3 noise-aware) is learned closed loop, as notebook 05
-#     does, on reservoir seeds that no later notebook uses (`check_seeds`); the candidate
-#     that meets the most free-run criteria over those seeds is written (section 3).
+#     does, on 20 reservoir seeds that notebooks 04-08 do not use (`check_seeds`, learned 5 at
+#     a time); the candidate whose free runs pass most often is written, ties going to the
+#     most criteria met (section 3).
 # - *Budget*: 3 seeds x 2 gaits x `generations` (20) generations + a 10-generation search with
 #   the paper's fitness, 25 x 20 s rollouts each (about 6 s a generation on 2 idle cores; a
 #   full 60-generation search is timed by `python -m tigrillo_lib.bench gaits`); the three
 #   noise-aware walking searches, 40 generations of 25 x 4 rollouts (about 9 min each); and
-#   six closed-loop checks of about a minute each.
+#   six closed-loop checks of 20 seeds, about 6 min each.
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
@@ -105,7 +106,8 @@ walk_noise_sigma_deg = 4.0     # the noise-aware walking searches (section 2)
 walk_noise_draws = 4           # draws per individual
 walk_noise_generations = 40
 check_condition = "tuned+lp3"  # the closed-loop check that chooses the walk (section 3)
-check_seeds = [100, 101, 102, 103, 104]  # reservoir seeds no later notebook uses
+check_seeds = list(range(100, 120))  # reservoir seeds no later notebook uses (09, 10: 100-104)
+check_batch = 5                # learned this many at a time
 
 # %%
 import os
@@ -131,7 +133,7 @@ GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
 if smoke:
     generations, paper_fitness_generations, n_search_seeds, n_starts = 2, 1, 3, 2
     noise_sigmas_deg, noise_draws = [0.0, 8.0], 2
-    walk_noise_draws, walk_noise_generations, check_seeds = 1, 2, check_seeds[:2]
+    walk_noise_draws, walk_noise_generations, check_seeds, check_batch = 1, 2, check_seeds[:2], 2
     ROLLOUT = gaits.RolloutConfig(duration_s=2.0, settle_s=0.5)
     CHECK = experiments.GaitExperiment(loop=experiments.condition_loop(check_condition, n_populations=30),
                                        open_loop_s=4.0, ramp_s=4.0, test_s=12.0, disturbances=(),
@@ -311,14 +313,17 @@ candidates
 # **The walk: a closed-loop check.** A walk that the body carries open loop can still fall
 # under the learned readout's error (section 4, notebook 05). So each walking candidate is
 # learned closed loop here, as notebook 05 learns the written gaits: condition
-# `check_condition`, 40 s open loop + 40 s ramp, then a 30 s free run, for the reservoir seeds
-# `check_seeds`, which no later notebook uses (05-08 use seeds from 0). Each free run is
+# `check_condition`, 40 s open loop + 40 s ramp, then a 30 s free run, for the 20 reservoir
+# seeds `check_seeds` (100-119, learned `check_batch` = 5 at a time). Notebooks 04-08 use
+# seeds from 0; 09 and 10 check their own candidates on 100-104, the first five. Each free run is
 # judged by #5's five criteria (`experiments.criteria_met`): frequency within 5 %, NRMSE at
 # most 0.35, distance at least 60 % of the open-loop CPG's, phase relations within 30°,
 # upright. NRMSE and distance are read as notebook 05 reads them beside the stated ones: the
 # lag found per window of 3 cycles, and the planar displacement. The candidate with the most
 # free runs that meet all five is written; ties go to the most criteria met, then the lowest
-# median NRMSE.
+# median NRMSE. Twenty seeds, not five: on five the choice is a draw (a perturbation of
+# 1e-10 in the bodies' state reorders the candidates; notebook 10, section 9, finds the same
+# for pass counts). The table also gives what the first five seeds alone would have chosen.
 
 # %%
 CAND_DIR = RES / "gait_candidates"
@@ -336,35 +341,73 @@ def candidate_gait(g, kind, s, name):
 # what experiments.criteria_met and the summary below read of a free run
 FREE_RUN_COLS = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
                  "planar_distance_ratio", "phase_err_deg", "upright_min"]
-check_rows, check_runs = [], []
+RULE = ["pass", "criteria_met", "nrmse_windowed_median"]  # the order the candidates are ranked in
+first = check_seeds[:check_batch]  # what a check on the first batch alone would have said
+check_rows, check_runs, met_per_seed = [], [], {}
 t0 = time.perf_counter()
 for (g, kind, s) in all_searches:
     if g != "walking":
         continue
     name = f"walking-{kind}-seed{s}"
     path = gaits.save_gait(CAND_DIR / f"{name}.json", candidate_gait(g, kind, s, name))
-    out = experiments.cached_train_and_test(dataclasses.replace(CHECK, gait=str(path)), check_seeds,
-                                            progress=False)
-    free = out.metrics[out.metrics.test == "free_run"] if len(out.metrics) else pd.DataFrame()
-    if not len(free):  # learning diverged for every seed: a row of NaN per seed, nothing met
-        free = pd.DataFrame(np.nan, index=range(len(check_seeds)), columns=FREE_RUN_COLS)
+    m = experiments.cached_metrics(dataclasses.replace(CHECK, gait=str(path)), check_seeds,
+                                   batch=check_batch, progress=False)
+    free = m[m.test == "free_run"] if len(m) else pd.DataFrame(columns=["seed", *FREE_RUN_COLS])
+    # a seed whose learning diverged has no free run: a row of NaN, nothing met
+    free = free.set_index("seed").reindex(check_seeds).rename_axis("seed").reset_index()
     met = experiments.criteria_met(free, nrmse="nrmse_windowed", distance="planar_distance_ratio")
+    met_per_seed[kind, s] = met.sum(axis=1).set_axis(check_seeds)
+    in_first = free.seed.isin(first).to_numpy()
     check_rows.append({"gait": g, "search": kind, "seed": s, "runs": len(check_seeds),
                        "pass": int(met.all(axis=1).sum()), "criteria_met": int(met.to_numpy().sum()),
                        **{f"{c}_ok": int(met[c].sum()) for c in met.columns},
                        "pass_stated": int(experiments.passes(free).sum()),
                        "nrmse_windowed_median": float(free.nrmse_windowed.median()),
-                       "planar_ratio_median": float(free.planar_distance_ratio.median())})
+                       "planar_ratio_median": float(free.planar_distance_ratio.median()),
+                       "pass_first_batch": int(met[in_first].all(axis=1).sum()),
+                       "criteria_met_first_batch": int(met[in_first].to_numpy().sum()),
+                       "nrmse_windowed_median_first_batch": float(
+                           free.nrmse_windowed[in_first].median())})
     check_runs.append(free.assign(search=kind, search_seed=s, gait="walking"))
 walk_check = pd.DataFrame(check_rows)
 check_runs = pd.concat(check_runs, ignore_index=True)
-best = walk_check.sort_values(["pass", "criteria_met", "nrmse_windowed_median"],
-                              ascending=[False, False, True]).iloc[0]
+ranked = walk_check.sort_values(RULE, ascending=[False, False, True])
+best, runner_up = ranked.iloc[0], ranked.iloc[1]
 chosen["walking"] = (best.search, int(best.seed))
+first_best = walk_check.sort_values([f"{k}_first_batch" for k in RULE],  # the same rule
+                                    ascending=[False, False, True]).iloc[0]
 print(f"{len(walk_check)} walking candidates x {len(check_seeds)} seeds, closed loop "
       f"({check_condition}), in {time.perf_counter() - t0:.0f} s; written: the "
-      f"{best.search} search's seed {int(best.seed)}")
+      f"{best.search} search's seed {int(best.seed)} (on the first {len(first)} seeds alone: "
+      f"the {first_best.search} search's seed {int(first_best.seed)})")
 walk_check
+
+# %% [markdown]
+# **How clear the choice is.** Passes are rare, so the rule often falls to the criteria met.
+# Below, the criteria met per seed by the written walk minus the runner-up's (by the rule),
+# paired over the same check seeds: its mean with a bootstrap 95 % interval (10 000 resamples
+# of the seeds), and in how many seeds each is ahead.
+
+# %%
+def margin(a, b, n_boot=10_000):
+    """Criteria met per seed, candidate ``a`` minus ``b`` (keys of met_per_seed)."""
+    d = (met_per_seed[a] - met_per_seed[b]).to_numpy(float)
+    boot = np.random.default_rng(seed).choice(d, (n_boot, d.size)).mean(axis=1)
+    lo, hi = np.quantile(boot, [0.025, 0.975])
+    return {"against": f"{b[0]} {b[1]}", "mean_diff": float(d.mean()), "ci95": [float(lo), float(hi)],
+            "ahead": int((d > 0).sum()), "behind": int((d < 0).sum()), "level": int((d == 0).sum())}
+
+
+def key(r):
+    return r.search, int(r.seed)
+
+
+most_met = walk_check.sort_values("criteria_met", ascending=False)
+most_met = most_met[most_met.apply(key, axis=1) != key(best)].iloc[0]  # next by criteria met
+margins = [margin(key(best), key(runner_up))]
+if key(most_met) != key(runner_up):
+    margins.append(margin(key(best), key(most_met)))
+pd.DataFrame(margins).round(2)
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
@@ -584,7 +627,10 @@ metrics_out = {
     "noise_aware_walking": {"sigma_deg": walk_noise_sigma_deg, "draws": walk_noise_draws,
                             "cutoff_hz": WALK_NOISE.cutoff_hz, "noise_seed": WALK_NOISE.seed,
                             "generations": walk_noise_generations},
-    "walk_check": {"condition": check_condition, "seeds": list(check_seeds),
+    "walk_check": {"condition": check_condition, "seeds": list(check_seeds), "batch": check_batch,
+                   "rule": RULE, "written": f"{best.search} {int(best.seed)}",
+                   "written_on_first_batch": f"{first_best.search} {int(first_best.seed)}",
+                   "margin": margins,
                    "open_loop_s": CHECK.open_loop_s, "ramp_s": CHECK.ramp_s, "test_s": CHECK.test_s,
                    "reading": {"nrmse": "nrmse_windowed", "distance": "planar_distance_ratio"},
                    "candidates": walk_check.replace({np.nan: None}).to_dict(orient="records"),

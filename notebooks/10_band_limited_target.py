@@ -1025,11 +1025,9 @@ def at_least(k, n, p):
 
 
 rate_free = {}
-batches = [rate_seeds[i:i + rate_batch] for i in range(0, len(rate_seeds), rate_batch)]
 for g in schedule_gaits:
-    runs_g = [experiments.cached_train_and_test(
-        experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False), b) for b in batches]
-    fr = pd.concat([r.metrics for r in runs_g], ignore_index=True)
+    fr = experiments.cached_metrics(experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False),
+                                    rate_seeds, batch=rate_batch)
     rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
 rate_rows, miss_rows = [], []
 for g, fr in rate_free.items():
