@@ -186,6 +186,10 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
     nb = reproduce.discover()[0]
     assert reproduce.full_run_state(nb, tmp_path) == ("new", None)
     assert reproduce.stale_reasons(nb, tmp_path) is None
+    assert reproduce.list_full_run([nb], tmp_path) == [f"{nb.name}: never run, would run"]
+    io.write_json(tmp_path / f"{nb.stem}.json", {"x": 1})  # results from before the stamps
+    assert reproduce.list_full_run([nb], tmp_path) == [
+        f"{nb.name}: its results have no stamp (made before stamps were recorded), would run"]
     stamps, executed = tmp_path / ".stamps", tmp_path / "notebooks"
     stamps.mkdir()
     executed.mkdir()
@@ -227,12 +231,13 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
 def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_path):
     nb = reproduce.discover()[0]
     io.write_json(tmp_path / f"{nb.stem}.json", {"smoke": False, "x": 1})
+    assert f"| [{nb.stem}](#{nb.stem.lower()}) | full | not known: no stamp |  |" in summary.render(
+        tmp_path)
     stamps = tmp_path / ".stamps"
-    stamps.mkdir()
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": reproduce.stamp_of(nb, {"smoke": False}),
                                                "gaits_read": {}, "seconds": 12.0})
     row = f"| [{nb.stem}](#{nb.stem.lower()}) | full | yes | 12 |"
     assert row in summary.render(tmp_path)
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "seconds": 12.0})
-    assert (f"| full | **no**: the notebook, its library code or its parameters changed | 12 |"
+    assert ("| full | **no**: the notebook, its library code or its parameters changed | 12 |"
             in summary.render(tmp_path))

@@ -207,7 +207,10 @@ def list_full_run(notebooks: list[Path], results: Path | None = None) -> list[st
         state, seconds = full_run_state(nb, results)
         last = "" if seconds is None else f" (its last run: {seconds / 60:.1f} min)"
         if state == "new":
-            lines.append(f"{nb.name}: never run, would run")
+            made = (results or paths.RESULTS) / f"{nb.stem}.json"
+            lines.append(f"{nb.name}: its results have no stamp (made before stamps were "
+                         f"recorded), would run" if made.exists() else f"{nb.name}: never run, "
+                         f"would run")
         elif state == "skip":
             lines.append(f"{nb.name}: unchanged, would be skipped{last}")
         elif reasons := stale_reasons(nb, results):

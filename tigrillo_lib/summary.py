@@ -236,7 +236,8 @@ def render(results: Path) -> str:
     for stem, data in loaded.items():
         smoke = isinstance(data, dict) and data.get("smoke") is True
         stamp = results / ".stamps" / f"{stem}.json"
-        secs = current = ""
+        secs = ""
+        current = "" if smoke or stem not in notebooks else "not known: no stamp"
         if stamp.exists():
             try:
                 secs = _fmt(float(json.loads(stamp.read_text()).get("seconds")))
