@@ -210,7 +210,11 @@ def test_a_disturbance_outside_the_run_is_an_error(result, tmp_path):
     # ... one that ends with the last step is run
     _, tr = cl.run(cl.reset(), tg[:11], np.ones(10), np.zeros(10, bool),
                    disturbances=[loop.Flip(start_s=0.1, duration_s=0.1)])
-    assert tr.status == "ok" and (tr.frame["disturbance"] == "flip").any()
+    flip = tr.frame["disturbance"] == "flip"
+    assert tr.status == "ok" and flip.any()
+    # ... and ended within it: on its back while flipped, set back upright at the end
+    assert (tr.frame.loc[flip, "torso_upright"].iloc[:-1] < 0).all()
+    assert tr.frame["torso_upright"].iloc[-1] > 0.9
 
 
 def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():

@@ -169,16 +169,31 @@ def test_the_kernel_records_the_gait_files_it_reads_and_not_those_it_writes(tmp_
     nb = tmp_path / "99_probe.py"
     nb.write_text("# %%\n" + code)
     reads = tmp_path / "reads.tmp"
-    env_before = {k: reproduce.os.environ.get(k) for k in ("IPYTHONDIR", reproduce.READS_ENV)}
+    env_before = {k: reproduce.os.environ.get(k)
+                  for k in ("IPYTHONDIR", reproduce.READS_ENV, reproduce.READS_UNDER_ENV)}
     reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3", reads=reads)
-    assert sorted(reads.read_text().split()) == [str(gaits_dir / "bounding.json"),
-                                                 str(gaits_dir / "walking.json")]
+    header, *lines = reads.read_text().splitlines()
+    assert header == reproduce.READS_HEADER
+    real = gaits_dir.resolve()  # recorded with symlinks resolved
+    assert sorted(lines) == [str(real / "bounding.json"), str(real / "walking.json")]
+    monkeypatch.setattr(reproduce.paths, "ROOT", tmp_path)
+    assert reproduce.gait_reads(reads) == {
+        "gaits/bounding.json": reproduce.file_fingerprint(gaits_dir / "bounding.json"),
+        "gaits/walking.json": reproduce.file_fingerprint(gaits_dir / "walking.json")}
     assert nbformat.read(tmp_path / "out.ipynb", as_version=4).cells
     assert {k: reproduce.os.environ.get(k) for k in env_before} == env_before  # set back
-    # without `reads` nothing is recorded
+    # without `reads` nothing is recorded; a kernel that recorded nothing is an error, not
+    # "read no gait file"
     reads.unlink()
     reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3")
     assert not reads.exists()
+    with pytest.raises(RuntimeError, match="did not record the gait files it read"):
+        reproduce.gait_reads(reads)
+    # a failing notebook sets the environment back too
+    nb.write_text("# %%\nraise SystemError('boom')\n")
+    with pytest.raises(Exception, match="boom"):
+        reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3", reads=reads)
+    assert {k: reproduce.os.environ.get(k) for k in env_before} == env_before
 
 
 def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path, capsys,
@@ -241,3 +256,6 @@ def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_pat
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "seconds": 12.0})
     assert ("| full | **no**: the notebook, its library code or its parameters changed | 12 |"
             in summary.render(tmp_path))
+    (stamps / f"{nb.stem}.json").write_text("{broken")
+    assert "| full | not known: its stamp is unreadable (JSONDecodeError) |  |" in summary.render(
+        tmp_path)

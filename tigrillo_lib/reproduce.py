@@ -44,8 +44,11 @@ NOTEBOOKS = paths.ROOT / "notebooks"
 KERNEL = "tigrillo"
 
 #: A full run's kernel appends the gait files it opens for reading to the file this names,
-#: one absolute path a line, for those below the folder named by ``READS_UNDER_ENV``.
+#: one absolute path (symlinks resolved) a line, for those below the folder named by
+#: ``READS_UNDER_ENV``. It writes :data:`READS_HEADER` first, when it installs its hook, so
+#: a kernel that never ran the hook is told from one that read no gait file.
 READS_ENV, READS_UNDER_ENV = "TIGRILLO_GAIT_READS", "TIGRILLO_GAIT_READS_UNDER"
+READS_HEADER = "# gait files read by this kernel"
 
 #: The IPython startup file that records them (an audit hook on ``open``; it writes with
 #: ``os.open``, whose own audit event names a file outside the folder, and ignores writes).
@@ -58,8 +61,10 @@ def _tigrillo_record_gait_reads():
     out, under = os.environ.get("TIGRILLO_GAIT_READS"), os.environ.get("TIGRILLO_GAIT_READS_UNDER")
     if not out or not under:
         return
-    under = os.path.join(os.path.abspath(under), "")
+    under = os.path.join(os.path.realpath(under), "")
     seen = set()
+    with open(out, "a") as f:
+        f.write(__HEADER__ + "\\n")
 
     def hook(event, args):
         if event != "open" or len(args) < 3 or not isinstance(args[0], (str, bytes, os.PathLike)):
@@ -69,7 +74,7 @@ def _tigrillo_record_gait_reads():
             return
         if isinstance(mode, str) and any(c in mode for c in "wax+"):
             return
-        path = os.path.abspath(os.fsdecode(args[0]))
+        path = os.path.realpath(os.fsdecode(args[0]))
         if path.startswith(under) and path.endswith(".json") and path not in seen:
             seen.add(path)
             fd = os.open(out, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -83,7 +88,7 @@ def _tigrillo_record_gait_reads():
 
 _tigrillo_record_gait_reads()
 del _tigrillo_record_gait_reads
-"""
+""".replace("__HEADER__", repr(READS_HEADER))
 
 
 def discover() -> list[Path]:
@@ -142,14 +147,22 @@ def stamp_of(notebook: Path, parameters: dict) -> str:
 
 def _rel(path: Path) -> str:
     """``path`` relative to the repository where it lies inside it (stamps name files so)."""
-    path = Path(path).resolve()
-    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
+    path, root = Path(path).resolve(), paths.ROOT.resolve()
+    return str(path.relative_to(root)) if path.is_relative_to(root) else str(path)
 
 
 def gait_reads(reads_file: Path) -> dict[str, str]:
-    """``{path: fingerprint now}`` of the gait files a kernel recorded in ``reads_file``."""
+    """``{path: fingerprint now}`` of the gait files a kernel recorded in ``reads_file``.
+
+    Fingerprints are taken after the run, so a gait file the notebook wrote is stamped with
+    what it wrote. (A file read and then overwritten by the same notebook would be stamped
+    with its new contents; no notebook does that.)"""
     lines = reads_file.read_text().splitlines() if reads_file.exists() else []
-    return {_rel(Path(p)): file_fingerprint(Path(p)) for p in sorted(set(lines)) if p}
+    if not lines or lines[0] != READS_HEADER:
+        raise RuntimeError(f"{reads_file}: the kernel did not record the gait files it read "
+                           f"(its IPython startup file did not run: is the kernel IPython's, "
+                           f"and does it honour IPYTHONDIR?)")
+    return {_rel(Path(p)): file_fingerprint(Path(p)) for p in sorted(set(lines[1:])) if p}
 
 
 def stale_reasons(notebook: Path, results: Path | None = None, stamp: str | None = None
@@ -183,15 +196,17 @@ def stamp_path(results: Path, notebook: Path) -> Path:
     return results / ".stamps" / f"{notebook.stem}.json"
 
 
-def full_run_state(notebook: Path, results: Path | None = None, stamp: str | None = None
-                   ) -> tuple[str, float | None]:
+def full_run_state(notebook: Path, results: Path | None = None, stamp: str | None = None,
+                   reasons: list[str] | None = None) -> tuple[str, float | None]:
     """What a full run would do with ``notebook``: ``("skip", s)`` when its results are what
     the code computes now (:func:`stale_reasons` finds nothing) and its executed copy is
     present, ``("run", s)`` otherwise, ``("new", None)`` when it never succeeded in
     ``results`` (default ``data/results``). ``s``: the seconds its last successful run took.
-    ``stamp``: its current full-run stamp, if the caller has it."""
+    ``stamp``: its current full-run stamp, or ``reasons``: its :func:`stale_reasons`, if the
+    caller has them."""
     results = paths.RESULTS if results is None else results
-    reasons = stale_reasons(notebook, results, stamp)
+    if reasons is None:
+        reasons = stale_reasons(notebook, results, stamp)
     if reasons is None:
         return "new", None
     seconds = json.loads(stamp_path(results, notebook).read_text()).get("seconds")
@@ -202,18 +217,20 @@ def full_run_state(notebook: Path, results: Path | None = None, stamp: str | Non
 def list_full_run(notebooks: list[Path], results: Path | None = None) -> list[str]:
     """Lines saying, for each notebook, what a full run would do (:func:`full_run_state`)
     and why (:func:`stale_reasons`)."""
+    results = paths.RESULTS if results is None else results
     lines = []
     for nb in notebooks:
-        state, seconds = full_run_state(nb, results)
+        reasons = stale_reasons(nb, results)
+        state, seconds = full_run_state(nb, results, reasons=reasons)
         last = "" if seconds is None else f" (its last run: {seconds / 60:.1f} min)"
         if state == "new":
-            made = (results or paths.RESULTS) / f"{nb.stem}.json"
+            made = results / f"{nb.stem}.json"
             lines.append(f"{nb.name}: its results have no stamp (made before stamps were "
                          f"recorded), would run" if made.exists() else f"{nb.name}: never run, "
                          f"would run")
         elif state == "skip":
             lines.append(f"{nb.name}: unchanged, would be skipped{last}")
-        elif reasons := stale_reasons(nb, results):
+        elif reasons:
             lines.append(f"{nb.name}: its results are stale ({'; '.join(reasons)}), "
                          f"would run{last}")
         else:

@@ -244,8 +244,11 @@ def render(results: Path) -> str:
             except (ValueError, TypeError):
                 secs = ""
             if stem in notebooks and not smoke:
-                reasons = stale_reasons(notebooks[stem], results)
-                current = "yes" if not reasons else "**no**: " + "; ".join(reasons)
+                try:
+                    reasons = stale_reasons(notebooks[stem], results)
+                    current = "yes" if not reasons else "**no**: " + "; ".join(reasons)
+                except ValueError as err:  # a stamp that does not parse
+                    current = f"not known: its stamp is unreadable ({type(err).__name__})"
         counts = "<br>".join(_pass_counts(data)) or "—"
         lines.append(f"| [{stem}](#{stem.lower()}) | {'**smoke**' if smoke else 'full'} | "
                      f"{current} | {secs} | {counts} |")
