@@ -106,7 +106,7 @@ walk_noise_sigma_deg = 4.0     # the noise-aware walking searches (section 2)
 walk_noise_draws = 4           # draws per individual
 walk_noise_generations = 40
 check_condition = "tuned+lp3"  # the closed-loop check that chooses the walk (section 3)
-check_seeds = list(range(100, 120))  # reservoir seeds no later notebook uses (09, 10: 100-104)
+check_seeds = list(range(100, 120))  # seeds 04-08 do not use (09 and 10 check on 100-104)
 check_batch = 5                # learned this many at a time
 
 # %%
@@ -115,6 +115,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import dataclasses
+import math
 import time
 
 import matplotlib.pyplot as plt
@@ -343,7 +344,7 @@ FREE_RUN_COLS = ["freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
                  "planar_distance_ratio", "phase_err_deg", "upright_min"]
 RULE = ["pass", "criteria_met", "nrmse_windowed_median"]  # the order the candidates are ranked in
 first = check_seeds[:check_batch]  # what a check on the first batch alone would have said
-check_rows, check_runs, met_per_seed = [], [], {}
+check_rows, check_runs, met_per_seed, pass_per_seed = [], [], {}, {}
 t0 = time.perf_counter()
 for (g, kind, s) in all_searches:
     if g != "walking":
@@ -357,6 +358,7 @@ for (g, kind, s) in all_searches:
     free = free.set_index("seed").reindex(check_seeds).rename_axis("seed").reset_index()
     met = experiments.criteria_met(free, nrmse="nrmse_windowed", distance="planar_distance_ratio")
     met_per_seed[kind, s] = met.sum(axis=1).set_axis(check_seeds)
+    pass_per_seed[kind, s] = met.all(axis=1).set_axis(check_seeds)
     in_first = free.seed.isin(first).to_numpy()
     check_rows.append({"gait": g, "search": kind, "seed": s, "runs": len(check_seeds),
                        "pass": int(met.all(axis=1).sum()), "criteria_met": int(met.to_numpy().sum()),
@@ -383,18 +385,30 @@ print(f"{len(walk_check)} walking candidates x {len(check_seeds)} seeds, closed 
 walk_check
 
 # %% [markdown]
-# **How clear the choice is.** Passes are rare, so the rule often falls to the criteria met.
-# Below, the criteria met per seed by the written walk minus the runner-up's (by the rule),
-# paired over the same check seeds: its mean with a bootstrap 95 % interval (10 000 resamples
-# of the seeds), and in how many seeds each is ahead.
+# **How clear the choice is.** The written walk against the runner-up by the rule, paired
+# over the same check seeds. Passes, the rule's first key: the seeds in which only one of
+# the two passes, and the two-sided sign test on them. Criteria met, its second key: the
+# written walk's count per seed minus the runner-up's, its mean with a bootstrap 95 %
+# interval (10 000 resamples of the seeds), and in how many seeds each is ahead. If the
+# candidate with the next-most criteria met is another, the same against it.
 
 # %%
+def sign_test_p(k, n):
+    """Two-sided exact sign test: ``k`` of ``n`` discordant seeds go one way."""
+    tail = sum(math.comb(n, j) for j in range(max(k, n - k), n + 1)) / 2 ** n
+    return min(1.0, 2 * tail) if n else 1.0
+
+
 def margin(a, b, n_boot=10_000):
-    """Criteria met per seed, candidate ``a`` minus ``b`` (keys of met_per_seed)."""
+    """Candidate ``a`` against ``b`` (keys of met_per_seed), paired over the check seeds."""
+    only_a = int((pass_per_seed[a] & ~pass_per_seed[b]).sum())
+    only_b = int((pass_per_seed[b] & ~pass_per_seed[a]).sum())
     d = (met_per_seed[a] - met_per_seed[b]).to_numpy(float)
     boot = np.random.default_rng(seed).choice(d, (n_boot, d.size)).mean(axis=1)
     lo, hi = np.quantile(boot, [0.025, 0.975])
-    return {"against": f"{b[0]} {b[1]}", "mean_diff": float(d.mean()), "ci95": [float(lo), float(hi)],
+    return {"against": f"{b[0]} {b[1]}", "passes_only_written": only_a, "passes_only_other": only_b,
+            "passes_sign_test_p": sign_test_p(only_a, only_a + only_b),
+            "criteria_mean_diff": float(d.mean()), "criteria_ci95": [float(lo), float(hi)],
             "ahead": int((d > 0).sum()), "behind": int((d < 0).sum()), "level": int((d == 0).sum())}
 
 
@@ -402,8 +416,9 @@ def key(r):
     return r.search, int(r.seed)
 
 
-most_met = walk_check.sort_values("criteria_met", ascending=False)
-most_met = most_met[most_met.apply(key, axis=1) != key(best)].iloc[0]  # next by criteria met
+# the next by criteria met; ties in the rule's order
+most_met = ranked.sort_values("criteria_met", ascending=False, kind="stable")
+most_met = most_met[most_met.apply(key, axis=1) != key(best)].iloc[0]
 margins = [margin(key(best), key(runner_up))]
 if key(most_met) != key(runner_up):
     margins.append(margin(key(best), key(most_met)))
