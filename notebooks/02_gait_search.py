@@ -448,13 +448,21 @@ axes[0].legend(fontsize=8)
 _ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 
 # %% [markdown]
-# In the committed run no candidate's free run meets all five criteria for any check seed, so
-# the choice falls to the criteria met. The noise-aware seed 1 walk meets 14 of 25: frequency
-# and phase in 5 of 5 seeds, upright in 4 of 5; its windowed NRMSE is 0.41-0.55 and its
-# planar distance 15-51 % of the open-loop CPG's. The plain search's walks stay upright in
-# 2, 0 and 0 of 5 seeds. The written walk is not the safest open loop: from 2 of the 8
-# perturbed starts it falls without any noise (the table of candidates above). The closed
-# loop starts from home, and its free run from where learning left the robot.
+# In the committed run no candidate passes as stated (one-lag NRMSE, distance along x) in any
+# of the 120 free runs. Read with the windowed NRMSE and the planar distance, the noise-aware
+# seed 3 walk passes in 5 of the 20 seeds, plain seed 3 in 2, the others in none: noise-aware
+# seed 3 is written. It meets 66 of 100 criteria: frequency in 19 seeds, phase in 19, planar
+# distance in 11, windowed NRMSE in 9, upright in 8 (it falls in 12 of 20 free runs).
+# Noise-aware seed 1 meets 59 and stays upright in 15, but never passes: its planar distance
+# reaches 60 % in 4 seeds and its windowed NRMSE 0.35 in 1. On the first five seeds alone the
+# rule would have chosen noise-aware seed 3 too (1 pass, 17 of 25 criteria, against seed 1's
+# 0 and 16). The margin below: the choice is not clear. Against plain seed 3, the runner-up,
+# it passes in 4 seeds where plain 3 fails and fails in 1 where plain 3 passes (sign test
+# p = 0.38), and meets 0.55 more criteria per seed (bootstrap 95 % from -0.3 to 1.4; ahead
+# in 10 seeds, behind in 5). Against noise-aware seed 1: 5 passes to none (p = 0.06), 0.35
+# more criteria (-0.25 to 0.95). The written walk is not the safest open loop either
+# (section 4: under 4° of hip-command noise it falls in half of the draws). The closed loop
+# starts from home, and its free run from where learning left the robot.
 
 # %%
 runs, summary = {}, {}
@@ -624,9 +632,10 @@ print("largest noise level with no fall in any draw (deg):", tolerance)
 # hip-command error than the bounds do, and closed loop they fall while their readouts keep
 # the target's frequency and phase relations. The noise-aware searches give walks that stay
 # upright closed loop more often. But this open-loop test ranks the walks only roughly: in
-# the committed run the written walk (noise-aware, seed 1) falls in a quarter of the draws at
-# 4°, yet stays upright closed loop in 4 of 5 check seeds, while noise-aware seed 2, which
-# falls in none of them at 4°, stays upright in 1 of 5. Hence the closed-loop check.
+# the committed run noise-aware seed 1 falls in a quarter of the draws at 4°, yet stays
+# upright closed loop in 15 of 20 check seeds, while noise-aware seed 2, which falls in none
+# of them at 4°, stays upright in 8 of 20, and the written walk (seed 3), which falls in half,
+# in 8 too. Hence the closed-loop check.
 
 # %%
 metrics_out = {
