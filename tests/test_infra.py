@@ -259,3 +259,22 @@ def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_pat
     (stamps / f"{nb.stem}.json").write_text("{broken")
     assert "| full | not known: its stamp is unreadable (JSONDecodeError) |  |" in summary.render(
         tmp_path)
+
+
+def test_a_run_whose_kernel_recorded_no_reads_is_reported_and_left_unstamped(tmp_path, monkeypatch,
+                                                                             capsys):
+    monkeypatch.setattr(reproduce.paths, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(reproduce.paths, "FIGURES", tmp_path / "figures")
+    nb = reproduce.discover()[0]
+    old = reproduce.stamp_path(tmp_path / "results", nb)
+    io.write_json(old, {"stamp": "an earlier run", "gaits_read": {}, "seconds": 1.0})
+
+    def kernel_without_hook(notebook, output, parameters, kernel, reads=None):
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text("{}")  # it ran, but its startup file did not
+
+    monkeypatch.setattr(reproduce, "execute", kernel_without_hook)
+    assert reproduce.main([nb.stem[:2]]) == 1  # its stamp is stale: it runs
+    out = capsys.readouterr().out
+    assert f"{nb.name}: not stamped:" in out and "did not record the gait files" in out
+    assert not old.exists() and not list(old.parent.glob("*.tmp"))

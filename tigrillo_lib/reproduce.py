@@ -345,9 +345,17 @@ def main(argv: list[str] | None = None) -> int:
         timings[nb.stem] = round(time.perf_counter() - t0, 1)
         print(f"[reproduce] {nb.name}: done in {timings[nb.stem]:.0f} s", flush=True)
         if reads is not None:
-            write_json(stamp_path(results, nb), {"stamp": stamp, "gaits_read": gait_reads(reads),
+            try:
+                read = gait_reads(reads)
+            except RuntimeError as err:  # its results stand, but unstamped: it runs again
+                failed.append(nb.name)
+                stamp_path(results, nb).unlink(missing_ok=True)
+                print(f"[reproduce] {nb.name}: not stamped: {err}", flush=True)
+                continue
+            finally:
+                reads.unlink(missing_ok=True)
+            write_json(stamp_path(results, nb), {"stamp": stamp, "gaits_read": read,
                                                  "seconds": timings[nb.stem]})
-            reads.unlink(missing_ok=True)
 
     if not args.smoke:
         from .summary import write_summary
