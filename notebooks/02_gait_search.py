@@ -373,11 +373,17 @@ for (g, kind, s) in all_searches:
     check_runs.append(free.assign(search=kind, search_seed=s, gait="walking"))
 walk_check = pd.DataFrame(check_rows)
 check_runs = pd.concat(check_runs, ignore_index=True)
-ranked = walk_check.sort_values(RULE, ascending=[False, False, True])
+
+
+def rank(table, suffix=""):
+    """The candidates in the rule's order, on the columns ``<key><suffix>``."""
+    return table.sort_values([k + suffix for k in RULE], ascending=[False, False, True])
+
+
+ranked = rank(walk_check)
 best, runner_up = ranked.iloc[0], ranked.iloc[1]
 chosen["walking"] = (best.search, int(best.seed))
-first_best = walk_check.sort_values([f"{k}_first_batch" for k in RULE],  # the same rule
-                                    ascending=[False, False, True]).iloc[0]
+first_best = rank(walk_check, "_first_batch").iloc[0]
 print(f"{len(walk_check)} walking candidates x {len(check_seeds)} seeds, closed loop "
       f"({check_condition}), in {time.perf_counter() - t0:.0f} s; written: the "
       f"{best.search} search's seed {int(best.seed)} (on the first {len(first)} seeds alone: "
