@@ -74,11 +74,13 @@
 # low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's 40 s (`long_ramp_s`;
 # the open-loop phase stays 40 s). It was chosen on walking free runs outside this notebook,
 # on these same seeds 0-4, among ramps of 40-200 s and cut-offs of 3-8 Hz (not a full grid;
-# RLS alpha 10 and 250, no teacher noise and 600 populations did no better). With 3 Hz the
-# readout loses the walk's harmonics above 3 Hz (the target has 5 % of its power there, the
-# learned readout 0.8-1.9 %), which alone can cost up to about 0.2 of NRMSE (√0.04); at 5 and
-# 8 Hz, and with ramps of 80 and 200 s, the robot fell in some seeds. Since it was chosen on
-# these seeds, the section "Held-out seeds" runs it again on seeds the choice never saw.
+# RLS alpha 10 and 250, no teacher noise and 600 populations did no better), for the walk
+# written before (the noise-aware search's seed 1); it was not chosen again for the present
+# walk. For that walk, with 3 Hz the readout lost the harmonics above 3 Hz (the target had
+# 5 % of its power there, the learned readout 0.8-1.9 %), which alone can cost up to about
+# 0.2 of NRMSE (√0.04); at 5 and 8 Hz, and with ramps of 80 and 200 s, the robot fell in
+# some seeds. Since it was chosen on these seeds, the section "Held-out seeds" runs it again on
+# seeds the choice never saw.
 
 # %% tags=["parameters"]
 smoke = False
@@ -195,50 +197,61 @@ for ax in axes[-1]:
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
-# **The walk and its margin.** The plain search's walks fell closed loop in every seed and
-# condition, while their readouts followed the target's frequency and phase relations until
-# the robot went over (`upright_min` below cos 60° = 0.5). Played open loop with smooth noise
+# **The walk and its margin.** When the plain search's walk was the one written, it fell
+# closed loop in every seed and condition of this notebook, while its readouts followed the
+# target's frequency and phase relations until the robot went over (`upright_min` below
+# cos 60° = 0.5; in notebook 02's check on seeds 100-119 the plain walks stay up in 4 of 60
+# runs). Played open loop with smooth noise
 # on the hip targets (notebook 02, section 4), those walks fall in 12-100 % of the draws at
 # 4° RMS, the bounds in at most 6 % up to 6°: a learned readout errs by several degrees, so
 # the walk's small margin was the limit. Notebook 02 now also searches walks judged under 4° of
 # noise and writes the walking candidate that a closed-loop check learns best (on reservoir
-# seeds 100-104, not the seeds here). In the committed run, with `tuned+lp3`, that walk
-# keeps its frequency (within 2.3 %) and phase relations (within 7°) in 5 of 5 seeds and
-# stays upright in 4 of 5 (the fifth tilts briefly to 62°). Its windowed NRMSE is 0.37-0.47
-# (criterion 0.35). It is not slow: its path is 73-94 % of the open-loop CPG's. But it walks
-# in arcs, so its planar displacement is 17-79 % of the CPG's (1 of 5 at 60 % or more), and
-# along x it goes backwards in 4 of 5 seeds.
+# seeds 100-119, not the seeds here): the noise-aware search's seed 3.
 #
-# With `tuned+lp4 r120` the walk keeps frequency (within 0.8 %) and phases (within 5.4°)
-# and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.28-0.32 (5 of 5) and a path
-# of 86-94 % of the CPG's (5 of 5); its displacement is 12-75 % (2 of 5). So it passes in 5
-# of 5 seeds on the windowed NRMSE and the path, 2 of 5 on the windowed NRMSE and the
-# displacement, and 0 of 5 as stated. It does not hold up: pushed, it falls in 4 of 5 seeds
-# (with `tuned+lp3` in 1 of 5), and on the held-out seeds 10-14 it falls in 3 of 5 free runs
-# and passes in 2 of 5 on the windowed NRMSE and the path. The cut-off and the ramp fitted
-# seeds 0-4; the walk's small margin is still the limit. (Notebook 09 refines the walk for a
-# margin: learned the same way, the refined walk stays upright after the push in 5 of 5 of
-# these seeds, and in 4 of 5 held-out free runs.) The bound with the same condition
-# passes in 4 of 5 seeds on the windowed NRMSE with the forward distance (on the held-out
-# seeds in 1 of 5: the others turned), and in 5 of 5 on the windowed NRMSE with either the
-# displacement or the path, on seeds 0-4 and on the held-out seeds alike. After every push
-# and flip it is back in its gait within 1.25 cycles. Along the heading of its first cycle
-# the bound is displaced 63-77 % of the CPG's in 5 of 5 seeds (held-out: 45-75 %, 4 of 5):
-# the seed that falls short along x went straight on, facing away from x when learning
-# ended. As stated, with that distance, it still passes in none, for its one-lag NRMSE
-# (0.41-0.91; held-out 0.54-1.13). The walk's arcs show there too: along its first cycle's
-# heading it is displaced from -39 % to 72 % of the CPG's (1 of 5 at 60 % or more).
+# With `tuned+lp3` that walk keeps its frequency (within 1.7 %) and phase relations (within
+# 6.6°) in 5 of 5 seeds, but falls in 2 of 5. Its windowed NRMSE is 0.29-0.41 (3 of 5 at 0.35
+# or less), its path 76-87 % of the open-loop CPG's, its planar displacement 16-77 % (3 of 5
+# at 60 % or more): it passes in 1 of 5 seeds on the windowed NRMSE with the displacement or
+# the path. Pushed, its gait is back within half a cycle in 4 of 5 seeds, but the robot tilts
+# past 60° in every push test (in 4 of 5 it is upright again at the end); flipped and set
+# back, it is back in its gait within half a cycle and ends upright in 5 of 5.
 #
-# Why the learned walk turns (measured outside the notebooks, on `tuned+lp4 r120`, seeds
-# 0-4): the target CPG played open loop from the very state where each free run starts goes
-# nearly straight (displacement 92-98 % of its path; one of the five falls), while the
-# learned free runs are displaced 14-83 % of their path. Each seed's readout averaged over
-# its cycles, played open loop from home, turns by 136-210° in 28 s in 4 of 5 seeds (the
-# target: 34°). So the arcs come from the learned waveforms, and nothing in the loop senses
-# the heading to correct them. Notebook 10 splits that error: nearly all of it is the same on
-# the left and right legs (the readout loses the target's harmonics above about 3 Hz), and
-# that common part turns the walk more than the left-right differences do (the walk is not
-# mirror-symmetric). Taught the CPG low-passed at 2 Hz, the learned walks go straight.
+# With `tuned+lp4 r120` the walk keeps its frequency (within 1.2 %) and phases (within 3.2°)
+# and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.22-0.26, a planar
+# displacement of 65-81 % and a path of 80-87 % of the CPG's, each in 5 of 5. So it passes in
+# 5 of 5 seeds on the windowed NRMSE with the displacement or the path. As stated it passes in
+# none: its one-lag NRMSE is 0.37-0.69, and along x it goes 80 % of the CPG's distance in one
+# seed and -18 % to 26 % in the others. It walks nearly straight (displaced 75-101 % of its
+# stride-averaged path; the walk written before, 14-83 %), but not along x; along its first cycle's heading it
+# is displaced -37 % to 78 % of the CPG's (2 of 5 at 60 % or more). It does not hold up
+# against the push: it falls in 4 of 5 seeds (its gait is back within 0.75 cycles in 2 of 5).
+# Flipped and set back, its gait is back at once in 5 of 5 and it ends upright in 3 of 5. On
+# the held-out seeds 10-14 it falls in 2 of 5 free runs and passes in 3 of 5 on the windowed
+# NRMSE with the displacement or the path (the walk written before: fell in 3, passed in 2 on
+# the path). One held-out seed has a one-lag NRMSE of 0.28, within the criterion, but walks
+# away from x.
+#
+# The bound with `tuned+lp3` keeps frequency (within 2.3 %) and phases (within 1.7°) and
+# stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.24-0.30, a planar displacement of
+# 73-82 % and a path of 76-81 % of its CPG's: it passes in 5 of 5 seeds on the windowed NRMSE
+# with the displacement or the path, and in 3 of 5 with the distance along x (two seeds
+# turned; along their first cycle's heading one is displaced 80 % of the CPG's, the other
+# 10 %). After every push it is back in its gait at once and upright, after every flip within
+# 1.25 cycles. With `tuned+lp4 r120` it passes in 4 of 5 seeds on each windowed reading,
+# along x too (the fifth has a windowed NRMSE of 0.354 and turned away from x), and after every push and flip it is
+# back within 1.5 cycles and upright. On the held-out seeds it stays upright in 5 of 5 and
+# passes in 4 of 5 on the windowed NRMSE with the path, 2 of 5 with the displacement (46-73 %)
+# and 1 of 5 along x. As stated it passes in none, for its one-lag NRMSE (0.77-1.22 with
+# `tuned+lp3`, 0.65-1.24 with `tuned+lp4 r120`, 0.69-1.24 held out).
+#
+# The walk written before walked in arcs. Measured outside the notebooks on `tuned+lp4 r120`,
+# seeds 0-4, that came from its learned waveforms, not from where the free runs started: its
+# target CPG played open loop from the state where each free run starts went nearly straight
+# (displacement 92-98 % of its path), while each seed's readout averaged over its cycles,
+# played open loop from home, turned by 136-210° in 28 s in 4 of 5 seeds (the target: 34°).
+# Notebook 10 splits a learned walk's waveform error into the part that is the same on the
+# left and right legs and the part that differs, and teaches a band-limited target instead
+# (its committed results are for the walk written before, until it is rerun).
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
