@@ -24,13 +24,14 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Seven runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
-#   "the same gait" without naming it. Walking is run with both reservoirs, and with the
-#   tuned one with the monitor low-pass (below), over the full span (the written walk has
-#   no viable span, see Levels). Bounding is run with the tuned reservoir, without
-#   and with the monitor low-pass of notebook 05 (`tuned+lp3`: the monitor state low-passed
-#   at 3 Hz before the readout, `control.control_loop("tuned+lp3", ...)`), each over the full
-#   span and over the span the bound can be played at (see Levels).
+# - **Eight runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
+#   "the same gait" without naming it. Walking is run over the full span with both
+#   reservoirs and with the tuned one with the monitor low-pass of notebook 05 (`tuned+lp3`:
+#   the monitor state low-passed at 3 Hz before the readout,
+#   `control.control_loop("tuned+lp3", ...)`), and with `tuned+lp3` over the span the walk
+#   can be played at (see Levels). Bounding is run with the tuned reservoir, without and
+#   with the monitor low-pass, each over the full span and over the span the bound can be
+#   played at.
 # - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-05):
 #   `spec`, SPEC §3's numbers literally (noise SD 2 nA, sensor DC 40 pA per unit,
 #   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
@@ -52,11 +53,11 @@
 #   played open loop from 8 perturbed starts, should not fall at the trained frequencies: a
 #   target that falls on its own is no goal for the closed loop. Section 1 plays each gait
 #   over 0.70-1.30 × 1.44 Hz in steps of 0.05; the `viable` range is the contiguous part
-#   around 1.0 in which no start falls, with the 5 levels spread evenly over it. The bound
-#   falls open loop above about 1.6 Hz, so its `viable` runs train a narrower span than
-#   `full`; both are run. The written walk (notebook 02) falls from 2 of the 8 starts at
-#   1.44 Hz itself (and from none at 1.01-1.37 Hz), so it has no viable span; its runs use the
-#   full one.
+#   around 1.0 in which no start falls, with the 5 levels spread evenly over it. Played open
+#   loop, the bound falls from some start above about 1.6 Hz and the written walk (notebook
+#   02) above about 1.5 Hz, so their `viable` runs train a narrower span than `full`
+#   (1.01-1.58 and 1.01-1.51 Hz); both spans are run. A gait that falls from some start at
+#   its own frequency has no viable span (the walk written before did, from 2 of 8 starts).
 # - **Training.** A rising staircase, 10 s per level, repeated: 4 sweeps of 50 s = 200 s
 #   (paper's total). Split: 100 s open loop (F = 0, RLS on) then 100 s of mixing (F 0 → 0.95,
 #   RLS on), so every level is seen twice open loop and twice while mixing (one rising
@@ -85,7 +86,7 @@ n_seeds = 3
 # (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait, frequency
 # range "full" | "viable"), each run
 conditions = [["spec", "walking", "full"], ["tuned", "walking", "full"],
-              ["tuned+lp3", "walking", "full"],
+              ["tuned+lp3", "walking", "full"], ["tuned+lp3", "walking", "viable"],
               ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
               ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]]
 frequency_factors = [0.7, 0.85, 1.0, 1.15, 1.3]  # range "full": x 1.44 Hz at control 0..4
@@ -326,16 +327,14 @@ over
 # %% [markdown]
 # ## Metrics file and budget
 #
-# The full run (300 × 40, 3 seeds in one batch, 200 s learning + 90 s test = 290 s simulated)
-# was measured on 2026-12-13 on the shared 2-core machine at load average 7-11 (SPEC
-# reservoir, before the kernel's GIL release): learning 1370 s wall (network 996 s, RLS
-# 335 s), test 448 s, 31 min in all. Both presets cost the same per step (only numbers
-# differ), so this notebook's full run is about twice that. Measured again later that day
-# (tuned preset, 3 seeds in one batch, one thread, the kernel releasing the GIL): 265-302 s
-# CPU per run of 290 s simulated, 936-1476 s wall at load average 4-10; on an idle machine
-# about 5 min per preset. `python -m tigrillo_lib.bench control --populations 300 --neurons
-# 40 --batch 3 --preset tuned` measures the learning's cost. Smoke (both presets): 50 s wall
-# at load 4-5. The measured wall time of this run is written beside the metrics.
+# One run (300 × 40, 3 seeds in one batch, 200 s of learning + 90 s of test = 290 s
+# simulated) took 291-419 s wall from an empty cache on the 2-core machine on 2026-12-18
+# (nothing else running but, for 4 min, a smoke run): learning 199-292 s (of it network
+# 62-147 s, physics 51-94 s, RLS 41-79 s), test 70-133 s. The seven runs other than the walk's
+# viable span took 42 min in all; each run is cached on its own, so a run added to
+# `conditions` costs only its own time. `python -m tigrillo_lib.bench control --populations 300 --neurons 40 --batch 3
+# --preset tuned` measures the learning's cost. Smoke (every run at toy size): 133 s wall,
+# beside a full run. The measured wall time of this run is written beside the metrics.
 
 # %%
 first = next(iter(runs.values())).experiment
