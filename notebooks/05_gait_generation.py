@@ -197,48 +197,48 @@ for ax in axes[-1]:
 plots.savefig(fig, FIG / "05_free_run_metrics.png")
 
 # %% [markdown]
-# **The walk and its margin.** When the plain search's walk was the one written, it fell
-# closed loop in every seed and condition of this notebook, while its readouts followed the
-# target's frequency and phase relations until the robot went over (`upright_min` below
-# cos 60° = 0.5; in notebook 02's check on seeds 100-119 the plain walks stay up in 4 of 60
-# runs). Played open loop with smooth noise
-# on the hip targets (notebook 02, section 4), those walks fall in 12-100 % of the draws at
-# 4° RMS, the bounds in at most 6 % up to 6°: a learned readout errs by several degrees, so
-# the walk's small margin was the limit. Notebook 02 now also searches walks judged under 4° of
-# noise and writes the walking candidate that a closed-loop check learns best (on reservoir
-# seeds 100-119, not the seeds here): the noise-aware search's seed 3.
+# **The walk and its margin.** When the plain search's walk was the one written, it fell closed
+# loop in every seed and condition of this notebook, while its readouts followed the target's
+# frequency and phase relations until the robot went over (`upright_min` below cos 60° = 0.5;
+# in notebook 02's check on seeds 100-119 the plain walks stay up in 4 of 60 runs). Played open
+# loop with smooth noise on the hip targets (notebook 02, section 4), those walks fall in
+# 12-100 % of the draws at 4° RMS, the bounds in at most 6 % up to 6°: a learned readout errs
+# by several degrees, so the walk's small margin was the limit. Notebook 02 now also searches
+# walks judged under 4° of noise and writes the walking candidate that a closed-loop check
+# learns best (on reservoir seeds 100-119, not the seeds here): the noise-aware search's
+# seed 3.
 #
 # With `tuned+lp3` that walk keeps its frequency (within 1.7 %) and phase relations (within
 # 6.6°) in 5 of 5 seeds, but falls in 2 of 5. Its windowed NRMSE is 0.29-0.41 (3 of 5 at 0.35
-# or less), its path 76-87 % of the open-loop CPG's, its planar displacement 16-77 % (3 of 5
-# at 60 % or more): it passes in 1 of 5 seeds on the windowed NRMSE with the displacement or
-# the path. Pushed, its gait is back within half a cycle in 4 of 5 seeds, but the robot tilts
-# past 60° in every push test (in 4 of 5 it is upright again at the end); flipped and set
-# back, it is back in its gait within half a cycle and ends upright in 5 of 5.
+# or less), its path 76-87 % of the open-loop CPG's, its planar displacement 16-77 % (3 of 5 at
+# 60 % or more): it passes in 1 of 5 seeds on the windowed NRMSE with the displacement or the
+# path. Pushed, its gait is back within half a cycle in 4 of 5 seeds, but the robot tilts past
+# 60° in every push test (in 4 of 5 it is upright again at the end); flipped and set back, it
+# is back in its gait within half a cycle and ends upright in 5 of 5.
 #
 # With `tuned+lp4 r120` the walk keeps its frequency (within 1.2 %) and phases (within 3.2°)
-# and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.22-0.26, a planar
-# displacement of 65-81 % and a path of 80-87 % of the CPG's, each in 5 of 5. So it passes in
-# 5 of 5 seeds on the windowed NRMSE with the displacement or the path. As stated it passes in
-# none: its one-lag NRMSE is 0.37-0.69, and along x it goes 80 % of the CPG's distance in one
-# seed and -18 % to 26 % in the others. It walks nearly straight (displaced 75-101 % of its
-# stride-averaged path; the walk written before, 14-83 %), but not along x; along its first cycle's heading it
-# is displaced -37 % to 78 % of the CPG's (2 of 5 at 60 % or more). It does not hold up
-# against the push: it falls in 4 of 5 seeds (its gait is back within 0.75 cycles in 2 of 5).
-# Flipped and set back, its gait is back at once in 5 of 5 and it ends upright in 3 of 5. On
-# the held-out seeds 10-14 it falls in 2 of 5 free runs and passes in 3 of 5 on the windowed
-# NRMSE with the displacement or the path (the walk written before: fell in 3, passed in 2 on
-# the path). One held-out seed has a one-lag NRMSE of 0.28, within the criterion, but walks
-# away from x.
+# and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.22-0.26, a planar displacement
+# of 65-81 % and a path of 80-87 % of the CPG's, each in 5 of 5. So it passes in 5 of 5 seeds
+# on the windowed NRMSE with the displacement or the path. As stated it passes in none: its
+# one-lag NRMSE is 0.37-0.69, and along x it goes 80 % of the CPG's distance in one seed and
+# -18 % to 26 % in the others. It walks nearly straight (displaced 75-101 % of its
+# stride-averaged path; the walk written before, 14-83 %), but not along x; along its first
+# cycle's heading it is displaced -37 % to 78 % of the CPG's (2 of 5 at 60 % or more). It does
+# not hold up against the push: it falls in 4 of 5 seeds (its gait is back within 0.75 cycles
+# in 2 of 5). Flipped and set back, its gait is back at once in 5 of 5 and it ends upright in
+# 3 of 5. On the held-out seeds 10-14 it falls in 2 of 5 free runs and passes in 3 of 5 on the
+# windowed NRMSE with the displacement or the path (the walk written before: fell in 3, passed
+# in 2 on the path). One held-out seed has a one-lag NRMSE of 0.28, within the criterion, but
+# walks away from x.
 #
-# The bound with `tuned+lp3` keeps frequency (within 2.3 %) and phases (within 1.7°) and
-# stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.24-0.30, a planar displacement of
-# 73-82 % and a path of 76-81 % of its CPG's: it passes in 5 of 5 seeds on the windowed NRMSE
-# with the displacement or the path, and in 3 of 5 with the distance along x (two seeds
-# turned; along their first cycle's heading one is displaced 80 % of the CPG's, the other
-# 10 %). After every push it is back in its gait at once and upright, after every flip within
-# 1.25 cycles. With `tuned+lp4 r120` it passes in 4 of 5 seeds on each windowed reading,
-# along x too (the fifth has a windowed NRMSE of 0.354 and turned away from x), and after every push and flip it is
+# The bound with `tuned+lp3` keeps frequency (within 2.3 %) and phases (within 1.7°) and stays
+# upright in 5 of 5 seeds, with a windowed NRMSE of 0.24-0.30, a planar displacement of 73-82 %
+# and a path of 76-81 % of its CPG's: it passes in 5 of 5 seeds on the windowed NRMSE with the
+# displacement or the path, and in 3 of 5 with the distance along x (two seeds turned; along
+# their first cycle's heading one is displaced 80 % of the CPG's, the other 10 %). After every
+# push it is back in its gait at once and upright, after every flip within 1.25 cycles. With
+# `tuned+lp4 r120` it passes in 4 of 5 seeds on each windowed reading, along x too (the fifth
+# has a windowed NRMSE of 0.354 and turned away from x), and after every push and flip it is
 # back within 1.5 cycles and upright. On the held-out seeds it stays upright in 5 of 5 and
 # passes in 4 of 5 on the windowed NRMSE with the path, 2 of 5 with the displacement (46-73 %)
 # and 1 of 5 along x. As stated it passes in none, for its one-lag NRMSE (0.77-1.22 with
@@ -249,9 +249,9 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # target CPG played open loop from the state where each free run starts went nearly straight
 # (displacement 92-98 % of its path), while each seed's readout averaged over its cycles,
 # played open loop from home, turned by 136-210° in 28 s in 4 of 5 seeds (the target: 34°).
-# Notebook 10 splits a learned walk's waveform error into the part that is the same on the
-# left and right legs and the part that differs, and teaches a band-limited target instead
-# (its committed results are for the walk written before, until it is rerun).
+# Notebook 10 splits a learned walk's waveform error into the part that is the same on the left
+# and right legs and the part that differs, and teaches a band-limited target instead (its
+# committed results are for the walk written before, until it is rerun).
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
