@@ -332,9 +332,9 @@ over
 # (nothing else running but, for 4 min, a smoke run): learning 199-292 s (of it network
 # 62-147 s, physics 51-94 s, RLS 41-79 s), test 70-133 s. The seven runs other than the walk's
 # viable span took 42 min in all; each run is cached on its own, so a run added to
-# `conditions` costs only its own time. `python -m tigrillo_lib.bench control --populations 300 --neurons 40 --batch 3
-# --preset tuned` measures the learning's cost. Smoke (every run at toy size): 133 s wall,
-# beside a full run. The measured wall time of this run is written beside the metrics.
+# `conditions` costs only its own time. `python -m tigrillo_lib.bench control --populations
+# 300 --neurons 40 --batch 3 --preset tuned` measures the learning's cost. Smoke (every run at
+# toy size): 133 s wall, beside a full run. The measured wall time of this run is written beside the metrics.
 
 # %%
 first = next(iter(runs.values())).experiment
