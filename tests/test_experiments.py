@@ -352,7 +352,9 @@ def test_metrics_in_batches_are_each_batch_learned_once_in_seed_order(gait_dir, 
 
     def fake(exp, seeds, progress=True):
         calls.append(list(seeds))
-        m = pd.DataFrame({"seed": seeds, "test": "free_run"})
+        # as train_and_test: one row per (seed, test), the batch's seeds test by test
+        m = pd.DataFrame({"seed": list(seeds) * 2,
+                          "test": ["free_run"] * len(seeds) + ["push"] * len(seeds)})
         return dataclasses.replace(result_stub, metrics=m)
 
     result_stub = experiments.GaitResult(None, [], *(pd.DataFrame(),) * 2, {}, pd.DataFrame(),
@@ -360,11 +362,15 @@ def test_metrics_in_batches_are_each_batch_learned_once_in_seed_order(gait_dir, 
     monkeypatch.setattr(experiments, "train_and_test", fake)
     exp = experiments.GaitExperiment(gait="testgait", loop=SMALL, test_s=10.0, disturbances=())
     m = experiments.cached_metrics(exp, [7, 3, 5, 9, 1], batch=2, progress=False)
-    assert calls == [[7, 3], [5, 9], [1]] and m["seed"].tolist() == [7, 3, 5, 9, 1]
+    assert calls == [[7, 3], [5, 9], [1]]
+    # rows batch by batch, each batch's test by test (not one seed's tests together)
+    assert list(zip(m["seed"], m["test"], strict=True)) == [
+        (7, "free_run"), (3, "free_run"), (7, "push"), (3, "push"),
+        (5, "free_run"), (9, "free_run"), (5, "push"), (9, "push"), (1, "free_run"), (1, "push")]
     # more seeds at the end: the earlier batches come from the cache
     experiments.cached_metrics(exp, [7, 3, 5, 9, 1, 4], batch=2, progress=False)
     assert calls[3:] == [[1, 4]]
-    assert experiments.cached_metrics(exp, [7, 3], progress=False)["seed"].tolist() == [7, 3]
+    assert experiments.cached_metrics(exp, [7, 3], progress=False)["seed"].tolist() == [7, 3] * 2
     assert len(calls) == 4  # the whole list is one batch by default: [7, 3], cached
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match=f"batch = {bad!r}; allowed: a whole number"):
