@@ -217,17 +217,26 @@ per_seed
 # %% [markdown]
 # ## Metrics file and budget
 #
-# `python -m tigrillo_lib.bench control` times the 600 × 100 training (a short measured
-# run and its extrapolation to 200 s); the measured wall time of this run is written below.
-# Measured 2026-12-13 on the shared 2-core machine (load average 9-12), SPEC reservoir,
-# before the kernel's GIL release: 4 s of learning took 70.7 s wall, 15.9 s CPU (one thread:
-# the reservoir kernel gives each thread whole networks), i.e. 200 s of learning ≈ 13 min
-# CPU per seed, plus 45 s of test (≈ 3 min CPU per seed); both presets cost the same per
-# step, so the default run (2 presets × 3 seeds) is ≈ 100 CPU-min, ≈ 50 min wall on an idle
-# 2-core machine. The target (≤ 5 min for the training) is not met. At 300 × 40
-# (tuned, 3 seeds in one batch, one thread, after the GIL release) the whole run (200 s
-# learning + 45 s test) took 264 s CPU, 846 s wall at load average 3-5. Smoke (both
-# presets): 44 s wall at load 4-5.
+# `python -m tigrillo_lib.bench control --full [--preset tuned]` times the 600 × 100
+# training of one reservoir (200 s of learning); the README's "Speed of the closed loop"
+# gives its figures. Below is this run's own cost per condition, each condition training its
+# seeds in one batch: the wall time of the 200 s of learning and of the 45 s test, and where
+# the learning's time went (the main thread waiting on the network, the bodies, readout and RLS
+# updates; the network's own time runs beside the bodies on a worker thread). A condition
+# loaded from the cache shows the timing of the run that computed it; `notebook wall` is
+# this notebook's time for it (about 0 when cached).
+
+# %%
+budget = pd.DataFrame({p: {"seeds in the batch": len(seeds), **r.timing} for p, r in runs.items()}).T
+budget = budget.reindex(columns=["seeds in the batch", "learning_wall_s", "test_wall_s",
+                                 "learning_network_s", "learning_network_busy_s",
+                                 "learning_physics_s", "learning_learning_s"]).rename(columns={
+    "learning_wall_s": "learning wall (s)", "test_wall_s": "test wall (s)",
+    "learning_network_s": "learning: waiting on the network (s)",
+    "learning_network_busy_s": "learning: network busy (s)",
+    "learning_physics_s": "learning: bodies (s)", "learning_learning_s": "learning: readout and RLS (s)"})
+budget["notebook wall (s)"] = pd.Series(wall_s)
+budget.round(1)
 
 # %%
 first = next(iter(runs.values())).experiment
