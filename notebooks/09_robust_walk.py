@@ -15,11 +15,11 @@
 # # 09 · A walk with a margin: the written walk refined for robustness (beyond the paper)
 #
 # In notebook 05 the walk learned with `tuned+lp4 r120` keeps its gait in the free run on
-# seeds 0-4, but it falls on 3 of 5 held-out seeds and after 4 of 5 pushes. The learned
+# seeds 0-4, but it falls on 2 of 5 held-out seeds and after 4 of 5 pushes. The learned
 # readout is the target plus an error of a few degrees, and the written walk
 # (`data/gaits/walking.json`, notebook 02) has little room for that: played open loop for
-# 20 s in notebook 02, it falls in a quarter of the 4° command-noise draws and from 2 of 8
-# perturbed starts.
+# 20 s in notebook 02, it falls in 2 of 16 command-noise draws at 2° and in half of them at
+# 4° (though from none of 8 perturbed starts without noise).
 #
 # This notebook searches around the written walk for one with a margin
 # (`command_noise.refine_gait`). CMA-ES starts at the written walk's parameters (σ0 = 0.05
@@ -340,48 +340,57 @@ counts
 # %% [markdown]
 # ### What the committed run shows
 #
-# **The refinement.** All three searches end near 10.3-10.7 m on their own score (the
-# written walk: 7.0, with 2 of the 8 plays falling), none of their best plays falling. The
-# closed-loop check on seeds 100-104 chooses seed 3: it stays upright in the free run and
-# after the push in 5 of 5 seeds and passes the free run on the windowed NRMSE and the path
-# in 5 of 5 (the other two refinements: 4 and 4 upright, 5 and 5 passes; the written walk:
-# 2 upright, 3 passes). All three refinements move the same way from the written walk: the
-# front hips' offset up by 7-9° and the hind hips' down by 2-3°, amplitudes down by 1-8°,
-# phase offsets by at most 6°, duty factors unchanged (table above).
+# **The refinement.** The three searches end at 8.6-9.5 m on their own score, none of their
+# best walk's 8 plays falling; the written walk scores -3.3 there, every one of its 8 plays
+# falling. The closed-loop check on seeds 100-104 chooses seed 2: it stays upright in the
+# free run and after the push in 4 of 5 seeds and passes the free run on the windowed NRMSE
+# and the path in 5 of 5 (refinement seed 1: 2 and 4; seed 3: 0 and 1; the written walk: 1
+# and 3). All three refinements raise the hips' offsets, the front by 14-32° and the hind by
+# 7-13°; the chosen one most in front (from 27° to 59°), with its amplitudes up by 7° (front)
+# and 10° (hind). Duty factors change by at most 0.045 and phase offsets by at most 9°
+# (table above).
 #
 # **Open loop**, on draws and starts none of the searches saw, the chosen walk falls in 0,
-# 2 and 1 of 16 draws at 4°, 6° and 8° (the written walk: 7, 9 and 14) and from none of 8
-# perturbed starts (the written walk: 1), walking 10.9 m in 30 s from home without
-# noise (the written walk: 12.1 m). Refinement seed 1's walk shows that the score does not
-# pin the heading: from home without noise it goes 1.9 m forward, since it turns by about
-# 90° after 10 s, though it walks 9.1 m forward under 4° of noise.
+# 2 and 8 of 16 draws at 4°, 6° and 8° (the written walk: 7, 16 and 16) and, like the
+# written walk, from none of 8 perturbed starts. From home it walks 9.7 m in 30 s without
+# noise and 9.6 m under 4° (the written walk: 9.3 and 3.4 m). The score does not pin the
+# heading: refinement seed 3's walk stays up from every perturbed start but gets only 0.1 m
+# forward from one of them (10.1 m from home).
 #
 # **Closed loop, seeds 0-4** (the refined walk against the written one):
-# - free run: frequency within 2 %, phases within 4.8°, upright, windowed NRMSE 0.27-0.28
-#   and path 84-92 % of the CPG's in 5 of 5 seeds (the written walk: also 5 of 5), planar
-#   displacement 48-78 % (3 of 5 at 60 % or more; the written walk: 2);
-# - pushed, it is back in its gait within 3.25 cycles and upright in 5 of 5 seeds (the
-#   written walk: 1 of 5); flipped, within 5 cycles in 4 of 5 (5.25 cycles in the fifth; the
-#   written walk: 5 of 5);
-# - so on these seeds the walk meets the free-run criteria on the windowed NRMSE with the
-#   path (5 of 5) and the disturbance criterion (push 5, flip 4), but not as stated: its
-#   one-lag NRMSE is 0.29-1.20 and its forward distance at most 51 % of the CPG's (it walks
-#   in arcs, as the paths above show). Along the heading of its first cycle it is displaced
-#   from -42 % to 72 % (1 of 5 at 60 % or more; the written walk: -39 % to 72 %, 1 of 5), so
-#   it is the arcs, not the way learning left it facing, that cost the distance;
-# - with the sensors cut, the readout diverges within 0.14-0.26 s in 5 of 5 seeds.
+# - free run: frequency within 1.1 % (the written walk: 1.1 %), phases within 2.4° (3.2°),
+#   upright in 5 of 5 (5), windowed NRMSE 0.24-0.31 (0.22-0.26) and a path of 93-98 % of
+#   the CPG's (80-87 %), so it passes on the windowed NRMSE with the path in 5 of 5 (the
+#   written walk: also 5 of 5). But it is displaced only 17-85 % of the CPG's displacement
+#   (3 of 5 at 60 % or more; the written walk 65-81 %, 5 of 5): it walks the stride's
+#   length and turns (the paths below);
+# - pushed, it is back in its gait at once and upright in 3 of 5 seeds (the written walk: 1
+#   of 5); in the other two it tilts past 60° and its gait takes 29 and 34 cycles to come
+#   back. Flipped, it is back within 1.25 cycles and upright at the end in 5 of 5 (the
+#   written walk: back at once in 5, upright at the end in 3);
+# - as stated it passes in none (the written walk: none): one-lag NRMSE 0.52-0.99, forward
+#   distance -85 % to 36 % of the CPG's, and along the heading of its first cycle -56 % to
+#   58 %;
+# - with the sensors cut, the readout diverges within 0.16-0.30 s in 4 of 5 seeds; the fifth
+#   runs 18 % off in frequency and 22° off in phase (the written walk: 3 of 5 diverge
+#   within 0.12-0.16 s, the other two run 39-85 % off in frequency).
 #
-# **Held-out seeds 10-14:** upright in 4 of 5 free runs (the written walk: 2 of 5); passes
-# on the windowed NRMSE and the path in 3 of 5 (the written walk: 2); after the push, back
-# in its gait and upright in 3 of 5 (the written walk: 3). Seed 12 loses its gait in the
-# free run and falls; seed 11 keeps upright but drifts off its waveform (windowed NRMSE
-# 0.59).
+# **Held-out seeds 10-14:** upright in 5 of 5 free runs (the written walk: 3 of 5), windowed
+# NRMSE 0.21-0.24 and path 98-105 %, so it passes on the windowed NRMSE with the path in 5
+# of 5 (the written walk: 3) and with the displacement in 4 of 5 (3). After the push its
+# gait is back within half a cycle in 5 of 5, but the robot tilts past 60° in two of them:
+# back and upright in 3 of 5 (the written walk: 4 of 5).
 #
-# So a margin in the target gait helps the learned walk stay up (free runs upright in 9 of
-# 10 seeds against 7, upright after the push in 8 of 10 against 4), but it does not make
-# every learned walk hold its gait, and nothing in it makes the walk go straight. (Notebook
-# 10 measures what turns it, the harmonics above about 3 Hz that the readout loses, and
-# teaches a target without them.)
+# So over the ten seeds the margin keeps every free run up (10 of 10, against 8 for the
+# written walk) and passing on the windowed NRMSE with the path (10 against 8), and every
+# flipped robot ends upright (5 against 3). After the push it is not clearly better (back
+# and upright in 6 of 10 against 5), and as stated it passes in none, like the written walk:
+# it turns more than the written walk does (its displacement 17-97 % of the CPG's against
+# 23-84 %, while its path is 93-105 % against 25-87 %). These are counts of 5 and 10 seeds;
+# a difference of one or two is within what another draw of seeds gives (10 of 10 against 8
+# of 10: Fisher's exact test p = 0.47). (Notebook 10
+# measured what turned the walk refined before, the harmonics above about 3 Hz that the
+# readout loses, and teaches a target without them; it has not been rerun for this walk.)
 
 # %%
 fig, axes = plt.subplots(3, 3, figsize=(12, 9), constrained_layout=True)
@@ -393,12 +402,17 @@ panels = [("free_run", "nrmse_windowed", experiments.NRMSE_MAX, "windowed NRMSE"
            "along the start heading: ratio"),
           ("free_run", "upright_min", experiments.UPRIGHT_MIN, "free run: upright_min"),
           ("push", "upright_min", experiments.UPRIGHT_MIN, "push: upright_min"),
-          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover"),
+          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
+           f"push: cycles to recover (later than {plots.NEVER_RECOVERED_CYCLES:g}: at the top)"),
           ("flip", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
            "flip: cycles to recover (no flip on held-out)")]
 colors = {"written": "tab:gray", "refined": "tab:green"}
+# a gait back only after more cycles than the panel's top is drawn at the top with the ones
+# that never came back (else it would fall off the panel)
+shown_metrics = metrics_all.assign(cycles_to_recover=metrics_all["cycles_to_recover"].clip(
+    upper=plots.NEVER_RECOVERED_CYCLES))
 for k, (ax, (test, col, thr, title)) in enumerate(zip(axes.flat, panels, strict=True)):
-    plots.per_seed_panel(ax, metrics_all[metrics_all["test"] == test], col, thr,
+    plots.per_seed_panel(ax, shown_metrics[shown_metrics["test"] == test], col, thr,
                          set_col="seed_set", sets=SEED_SETS, group_col="walk", colors=colors,
                          title=title, legend=k == 0)
 plots.savefig(fig, FIG / "09_closed_loop.png")
