@@ -353,7 +353,7 @@ counts
 # **Open loop**, on draws and starts none of the searches saw, the chosen walk falls in 0,
 # 2 and 8 of 16 draws at 4°, 6° and 8° (the written walk: 7, 16 and 16) and, like the
 # written walk, from none of 8 perturbed starts. From home it walks 9.7 m in 30 s without
-# noise and 9.6 m under 4° (the written walk: 9.3 and 3.4 m). The score does not pin the
+# noise and 9.5 m under 4° (the written walk: 9.3 and 3.4 m). The score does not pin the
 # heading: refinement seed 3's walk stays up from every perturbed start but gets only 0.1 m
 # forward from one of them (10.1 m from home).
 #
