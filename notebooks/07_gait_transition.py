@@ -173,7 +173,7 @@ if len(sw):
         ax[i, 0].set_ylabel(f"{preset}: readout FL-FR lag (deg)", fontsize=8)
         ax[i, 0].set_xlabel("window centre, time in test (s)")
         ax[i, 0].legend(fontsize=7)
-        lab = [f"{r['from'][:4]}→{r['to'][:4]}" for _, r in d_sw.drop_duplicates("switch").iterrows()]
+        lab = [f"{r['from']} → {r['to']}" for _, r in d_sw.drop_duplicates("switch").iterrows()]
         for s in seeds:
             d = d_sw[d_sw["seed"] == s]
             ax[i, 1].plot(d["switch"] - 0.1, d["before_err_deg"], "o", label=f"seed {s} before")
@@ -215,6 +215,31 @@ over
 per_seed
 
 # %% [markdown]
+# ### What the committed run shows
+#
+# The gaits' FL-FR, measured on their CPGs: walking 192.8°, bounding 0°. Both run at 1.44 Hz.
+#
+# - **`tuned+lp3`** (monitors low-passed at 3 Hz): in 3 of 3 seeds the readout switches
+#   walk → bound → walk by the control value alone, and the robot stays upright after both
+#   switches (the torso never more than 38° from vertical). Before each switch the readout's
+#   FL-FR is within 0.2-7.5° of the old gait's. Each switch comes within 45° of the new
+#   gait's in 0.5-1.25 cycles and holds; over the second half of the new segment it is within
+#   0.4-6.7° of it, with the FL readout at 1.42-1.48 Hz. So issue 6's transition criteria
+#   (both switches within 45° within 5 cycles in at least 2 of 3 seeds, the robot upright)
+#   are met in 3 of 3.
+# - **`tuned`** without the low-pass: no switch is done (0 of 6), and the robot tilts past
+#   60° after every switch. Before the first switch the readout is within 12° of the walk's
+#   FL-FR in 2 of 3 seeds; after it, none holds the new gait's relation at the gait's
+#   frequency (the FL readout runs at 1.1-3.9 Hz).
+# - **`spec`** (SPEC §3 literally): no switch is done (0 of 6); the readout's FL-FR is 28-133°
+#   from the old gait's before the switches, as expected of a reservoir whose monitors carry
+#   no information about the inputs. The robot stays upright after 4 of the 6 switches.
+#
+# With the walk written before (noise-aware seed 1) `tuned+lp3` switched in 2 of 3 seeds
+# (the third fell in the bound); with the plain search's walk, no seed did both switches
+# upright.
+
+# %% [markdown]
 # ## Metrics file and budget
 #
 # `python -m tigrillo_lib.bench control --full [--preset tuned]` times the 600 × 100
@@ -236,7 +261,7 @@ budget = budget.reindex(columns=["seeds in the batch", "learning_wall_s", "test_
     "learning_network_busy_s": "learning: network busy (s)",
     "learning_physics_s": "learning: bodies (s)", "learning_learning_s": "learning: readout and RLS (s)"})
 budget["notebook wall (s)"] = pd.Series(wall_s)
-budget.round(1)
+budget.round(1).astype({"seeds in the batch": int})
 
 # %%
 first = next(iter(runs.values())).experiment
