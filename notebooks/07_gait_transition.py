@@ -236,8 +236,8 @@ per_seed
 #   no information about the inputs. The robot stays upright after 4 of the 6 switches.
 #
 # With the walk written before (noise-aware seed 1) `tuned+lp3` switched in 2 of 3 seeds
-# (the third fell in the bound); with the plain search's walk, no seed did both switches
-# upright.
+# (the third tilted past 60° in the bound and did not walk again); with the plain search's
+# walk, no seed did both switches upright.
 
 # %% [markdown]
 # ## Metrics file and budget
