@@ -246,10 +246,10 @@ per_seed
 # training of one reservoir (200 s of learning); the README's "Speed of the closed loop"
 # gives its figures. Below is this run's own cost per condition, each condition training its
 # seeds in one batch: the wall time of the 200 s of learning and of the 45 s test, and where
-# the learning's time went (the main thread waiting on the network, the bodies, readout and RLS
-# updates; the network's own time runs beside the bodies on a worker thread). A condition
-# loaded from the cache shows the timing of the run that computed it; `notebook wall` is
-# this notebook's time for it (about 0 when cached).
+# the learning's time went (the main thread waiting on the network, the bodies, the readout
+# and RLS updates; the network's own time runs beside the bodies on a worker thread). A
+# condition loaded from the cache shows the timing of the run that computed it; `notebook
+# wall` is this notebook's time for it (about 0 when cached).
 
 # %%
 budget = pd.DataFrame({p: {"seeds in the batch": len(seeds), **r.timing} for p, r in runs.items()}).T
