@@ -252,16 +252,17 @@ per_seed
 # wall` is this notebook's time for it (about 0 when cached).
 
 # %%
-budget = pd.DataFrame({p: {"seeds in the batch": len(seeds), **r.timing} for p, r in runs.items()}).T
-budget = budget.reindex(columns=["seeds in the batch", "learning_wall_s", "test_wall_s",
-                                 "learning_network_s", "learning_network_busy_s",
-                                 "learning_physics_s", "learning_learning_s"]).rename(columns={
+BUDGET_COLUMNS = {  # timing key -> the table's column
     "learning_wall_s": "learning wall (s)", "test_wall_s": "test wall (s)",
     "learning_network_s": "learning: waiting on the network (s)",
     "learning_network_busy_s": "learning: network busy (s)",
-    "learning_physics_s": "learning: bodies (s)", "learning_learning_s": "learning: readout and RLS (s)"})
-budget["notebook wall (s)"] = pd.Series(wall_s)
-budget.round(1).astype({"seeds in the batch": int})
+    "learning_physics_s": "learning: bodies (s)",
+    "learning_learning_s": "learning: readout and RLS (s)"}
+budget = (pd.DataFrame({p: r.timing for p, r in runs.items()}).T
+          .reindex(columns=list(BUDGET_COLUMNS)).rename(columns=BUDGET_COLUMNS).round(1))
+budget.insert(0, "seeds in the batch", len(seeds))
+budget["notebook wall (s)"] = pd.Series(wall_s).round(1)
+budget
 
 # %%
 first = next(iter(runs.values())).experiment
