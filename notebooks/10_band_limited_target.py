@@ -75,7 +75,8 @@ schedule_gaits = ["walking", "bounding"]  # section 6
 schedule_ramps_s = [120.0, 240.0]          # section 6: mixing ramps compared on check_seeds
 schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
 open_loop_candidates_s = [40.0, 120.0, 240.0]  # section 7: open-loop phases on check_seeds
-rate_seeds = list(range(200, 220))  # section 9: seeds for the pass rate,
+rate_gaits = ["walking-refined", "walking", "bounding"]  # section 9: the pass rate of these
+rate_seeds = list(range(200, 220))  # on these seeds,
 rate_batch = 10                     # learned in batches of this many
 n_harmonics = 6
 bins = 50
@@ -512,11 +513,22 @@ panels = [("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag
           ("free_run", "planar_distance_ratio", experiments.DISTANCE_RATIO_MIN, "free run: planar ratio"),
           ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
            "free run: along start heading"),
-          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
+          ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
+           f"push: cycles to recover (>{plots.NEVER_RECOVERED_CYCLES:g}: at the top)")]
 colors = {"CPG": "tab:gray", f"low-pass {cutoff_hz:g} Hz": "tab:blue"}
+
+
+def shown(m):
+    """``m`` with a gait back only after more cycles than the panel's top drawn at the top,
+    with the ones that never came back (else it would fall off the panel), as notebook 09."""
+    return m.assign(cycles_to_recover=m["cycles_to_recover"].clip(
+        upper=plots.NEVER_RECOVERED_CYCLES))
+
+
+shown_all = shown(metrics_all)
 for row, g in zip(axes, gaits_to_run, strict=True):
     for ax, (test, col, thr, title) in zip(row, panels, strict=True):
-        plots.per_seed_panel(ax, metrics_all[(metrics_all["test"] == test) & (metrics_all["gait"] == g)],
+        plots.per_seed_panel(ax, shown_all[(shown_all["test"] == test) & (shown_all["gait"] == g)],
                              col, thr, set_col="seed_set", sets=SEED_SETS, group_col="taught",
                              colors=colors, title=f"{g} · {title}", legend=ax is row[0])
 plots.savefig(fig, FIG / "10_closed_loop.png")
@@ -759,7 +771,8 @@ panels6 = [("free_run", "freq_err_rel", experiments.FREQ_TOL_REL / 10, "free run
            ("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag)"),
            ("free_run", "heading_distance_ratio", experiments.DISTANCE_RATIO_MIN,
             "free run: along start heading"),
-           ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX, "push: cycles to recover")]
+           ("push", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
+            f"push: cycles to recover (>{plots.NEVER_RECOVERED_CYCLES:g}: at the top)")]
 
 
 def against_section4_figure(m, group_col, colors, path):
@@ -768,6 +781,7 @@ def against_section4_figure(m, group_col, colors, path):
     fig, axes = plt.subplots(len(schedule_gaits), len(panels6),
                              figsize=(14, 3.0 * len(schedule_gaits)), constrained_layout=True,
                              squeeze=False)
+    m = shown(m)
     for row, g in zip(axes, schedule_gaits, strict=True):
         for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
             mg = m[(m["test"] == test) & (m["gait"] == g)]
@@ -1025,7 +1039,7 @@ def at_least(k, n, p):
 
 
 rate_free = {}
-for g in schedule_gaits:
+for g in rate_gaits:
     fr = experiments.cached_metrics(experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False),
                                     rate_seeds, batch=rate_batch)
     rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
