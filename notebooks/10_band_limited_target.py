@@ -53,9 +53,10 @@
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
 # The idea came from the measurements of sections 1-2, made first outside the notebooks.
-# Before the rule below was fixed, 3 Hz and 4 Hz were tried on the refined walk with seeds
-# 0-4, and 3 Hz also on the held-out seeds 10-14, the bound and the written walk. The choice
-# in section 3 is made on seeds 100-104 by a rule fixed before it ran.
+# Before the rule below was fixed, 3 Hz and 4 Hz were tried on the refined walk of that time
+# (notebook 09 has since refined another, from another written walk) with seeds 0-4, and
+# 3 Hz also on the held-out seeds 10-14, the bound and the written walk. The choice in
+# section 3 is made on seeds 100-104 by a rule fixed before it ran.
 
 # %% tags=["parameters"]
 smoke = False
@@ -409,101 +410,102 @@ push_state[["gait", "taught", "seed_set", "seed", "cycles_to_recover", "recovere
             "amplitude_min_frac", "freq_err_rel", "phase_dev_max_deg"]].round(3)
 
 # %% [markdown]
-# In the committed run, the refined walk taught the 2 Hz target keeps its phase relations
-# after the push (within 20° of its free run's in every seed), but in 8 of 10 seeds it
-# falls into a smaller, faster cycle: 5 cycles after the push its legs swing 45-58 % of
-# their free-run amplitude at a frequency 7-17 % higher. It is a second limit cycle of the
-# closed loop. In 3 of those seeds it never leaves it in the test, and in the other 5 it
-# grows back over 7-23 cycles. So the walk misses the recovery on its frequency: the issue
-# asks for phase relations and frequency both. The written walk taught the same target is
-# back at 93-101 % of its amplitude and within 2.6 % of its frequency in 10 of 10.
+# In the committed run, 5 cycles after the push both walks taught the 2 Hz target are back in
+# their gait in 10 of 10 seeds: their legs swing 93-104 % of their free-run amplitude, within
+# 2.8 % of its frequency and 2.7° of its phase relations. (The walk refined before this one
+# did not: taught the same target, it fell into a second, smaller and faster limit cycle of
+# the closed loop in 8 of 10 seeds.) Where a walk misses the recovery here, it has tipped
+# over: taught the CPG, the written walk's seeds 0-2 and the refined walk's seeds 2 and 4
+# swing 8-12 % of their amplitude 5 cycles after the push, and of them only the refined
+# walk's two get up and back into their gait, after 29 and 34 cycles. The bound taught the
+# 2 Hz target misses it on held-out seeds 13 and 14 the same way, as does the bound taught
+# the CPG on held-out seed 13.
 
 # %% [markdown]
 # ### What the committed run shows
 #
-# **The readout's error** (section 1, the refined walk taught the CPG, seeds 0-4). The
-# readout gets the fundamental nearly right: an error of 2.0° (front) and 3.1° (hind)
-# against the target's 49-50°. Above it, the error grows to 4.0-4.7° at the 2nd harmonic
-# (2.9 Hz, target 16-17°) and 6.6-6.7° at the 3rd (4.3 Hz, target 9.2-9.4°). From the 4th
-# (5.8 Hz) on, it equals the target's own magnitude: those harmonics are missing from the
-# readout. Nearly all of the error is common to the left and right legs. The asymmetric part
-# is at most 1.9° in any harmonic (0.6° in the offset).
+# **The readout's error** (section 1, the refined walk taught the CPG, seeds 0-4). At the
+# fundamental (1.44 Hz) the error is 8.0° (front) and 6.0° (hind), against the target's 60°
+# and 47°. At the 2nd harmonic (2.9 Hz) it is 4.9° and 6.7° (target 11° and 16°), at the 3rd
+# (4.3 Hz) 3.4° and 7.1° (target 3.7° and 9.0°). From the 4th (5.8 Hz) on, it is as large as
+# the target's own magnitude or larger: those harmonics are missing from the readout. Nearly
+# all of the error is common to the left and right legs. The asymmetric part is at most 1.2°
+# in any harmonic (0.7-0.8° in the offset).
 #
 # **What turns the robot** (section 2, played open loop from home, heading change over 28 s).
-# - The target's cycle: -8°.
-# - With the asymmetric part of the error: -16° to 6°.
-# - With the common part: -147° to 21° (median magnitude 32°); it also cuts the forward
-#   distance from 11.4 m to -0.3-9.1 m.
-# - With the full error: -33° to 302°; the recorded commands: 81-199°; the closed loop's own
-#   free runs: 95-201°.
+# - The target's cycle: -7°.
+# - With the asymmetric part of the error: -17° to 12°.
+# - With the common part: -11° to 96° (median magnitude 82°); it also cuts the forward
+#   distance from 9.2 m to 2.4-8.0 m.
+# - With the full error: -3° to 221°; the recorded commands: 6-204°; the closed loop's own
+#   free runs: 74-269°.
 #
 # So the harmonics the readout loses turn this walk more than its left-right differences do.
-# The same loss on both sides turns it because the walk itself is not mirror-symmetric
-# (FR 161° after FL, not 180°). The open-loop replays start from home, not from where each
-# free run is, so they do not reproduce each seed's turn. They show which part of the error
-# can turn it. (Notebook 05 had put the arcs down to left-right differences. That was from
-# replays of the whole error, before it was split.)
+# The same loss on both sides can turn it because the walk is not exactly mirror-symmetric
+# (FR 174° after FL; the hind leg leads the front one by 62° on the left, by 54° on the
+# right). The open-loop replays start from home, not from where each free run is, so they do
+# not reproduce each seed's turn. They show which part of the error can turn it. (Notebook 05
+# had put the arcs down to left-right differences. That was from replays of the whole error,
+# before it was split.)
 #
-# **The cut-off** (section 3, seeds 100-104, refined walk, free run). Passes as stated:
+# **The cut-off** (section 3, seeds 100-104, refined walk, free run):
 #
 # | taught | passes as stated | windowed NRMSE (median) | target's open-loop distance |
 # |---|---|---|---|
-# | the CPG | 0 | 0.28 | 11.3 m |
-# | 2 Hz | 4 | 0.095 | 5.4 m |
-# | 3 Hz | 4 | 0.13 | 8.4 m |
-# | 4 Hz | 1 | 0.18 | 10.7 m |
-# | 6 Hz | 0 | 0.24 | 12.2 m |
+# | the CPG | 0 | 0.27 | 9.8 m |
+# | 2 Hz | 2 | 0.13 | 7.5 m |
+# | 3 Hz | 0 | 0.14 | 8.1 m |
+# | 4 Hz | 0 | 0.18 | 9.3 m |
+# | 6 Hz | 0 | 0.27 | 9.5 m |
 #
-# 2 Hz and 3 Hz tie on both counts, and the rule takes 2 Hz for its lower windowed NRMSE. The
-# lower the cut-off, the closer the readout stays to what it is taught, and the straighter
-# the robot walks. But the target also walks less far open loop.
+# The rule takes 2 Hz, the only cut-off with passes as stated. The lower the cut-off, the
+# closer the readout stays to what it is taught, and the straighter the robot walks (the
+# median planar displacement rises from 62 % of the target's, taught the CPG, to 95 % at
+# 2 Hz). But the target also walks less far open loop.
 #
 # **Taught the CPG low-passed at 2 Hz** (section 4; CPG-taught in brackets):
-# - **The written walk** meets notebook 05's criteria on the windowed NRMSE with the planar
-#   displacement in 5 of 5 seeds and 5 of 5 held-out seeds (the CPG-taught walk: 2 and 1).
-#   - Its frequency is within 0.7 %, its phases within 1.4°.
-#   - Its windowed NRMSE is 0.10-0.13 (0.28-0.38).
-#   - Its planar displacement is 94-104 % of its target's (12-83 %). The target walks 8.3 m
-#     open loop in 28 s; the CPG walks 12.3 m.
-#   - Pushed, it is back in its gait within 1 cycle and stays upright in 5 of 5 seeds and 5
-#     of 5 held-out seeds (CPG-taught: 1 and 3). Flipped, it is back within 3 cycles in 5 of 5.
-#   - Against the CPG itself it passes on the windowed NRMSE (0.33-0.34) with the planar
-#     displacement (66-73 % of the CPG's) in 5 of 5 seeds and 5 of 5 held-out seeds.
-#   - It passes as stated in 2 of 5 seeds and 4 of 5 held-out seeds. Where it fails, the
-#     one-lag NRMSE is over 0.35 (0.41 and 0.56: a slow phase drift), or the forward
-#     distance along x is short (-0.13 and 0.05). Those two robots walk straight, but
-#     learning left them facing away from x: along the heading of their first cycle they
-#     are displaced 99 % and 101 % of their target's. With that distance (`passes_heading`)
-#     it passes in 3 of 5 seeds and 5 of 5 held-out seeds; the two that fail drift in phase
-#     (section 5).
-# - **The refined walk** (notebook 09) passes as stated in 4 of 5 seeds and 4 of 5 held-out
-#   seeds. Its one-lag NRMSE is 0.13-0.46, windowed 0.09-0.11, and its forward distance
-#   92-99 % of its target's in 9 of 10 (the tenth walks straight, facing away from x: along
-#   its first cycle's heading, 97 %). With that distance it passes in 5 of 5 seeds and 4 of 5
-#   held-out seeds (the fifth: one-lag NRMSE 0.46, 0.8 % off in frequency). But
-#   its target walks only 5.4 m open loop (its CPG: 11.3 m), so
-#   against the CPG it passes in none. It does not recover from disturbances: after the push
-#   its gait is back within 5 cycles in only 1 of 5 seeds and 1 of 5 held-out seeds, though it
-#   stays upright; after the flip, in 1 of 5.
+# - **The refined walk** (notebook 09) passes as stated in 5 of 5 seeds (0) and 1 of 5
+#   held-out seeds (0).
+#   - On seeds 0-4: its frequency within 0.5 %, its phases within 0.9°, one-lag NRMSE
+#     0.23-0.33, windowed 0.13-0.14, forward distance along x 92-103 % of its target's.
+#     Against the CPG itself it passes in 4 of 5 (one-lag NRMSE 0.32-0.40, distance 70-79 %
+#     of the CPG's).
+#   - On the held-out seeds it walks as straight (planar displacement 90-96 %, along its first
+#     cycle's heading 89-97 %), but four of the five robots face away from x when learning
+#     ends (along x -11 % to 35 %). Along the first cycle's heading (`passes_heading`) it
+#     passes in 4 of 5 (the fifth: one-lag NRMSE 0.39).
+#   - Pushed, it is back in its gait within half a cycle and upright in 5 of 5 seeds and 5 of
+#     5 held-out seeds (3 and 3). Flipped, back and upright in 5 of 5 (5).
+#   - Taught the CPG it turns (planar displacement 17-97 % of the CPG's) and its one-lag NRMSE
+#     is 0.44-0.99. Its 2 Hz target walks 7.5 m open loop in 28 s, its CPG 9.8 m.
+# - **The written walk** passes as stated in none (0 and 0).
+#   - It holds its waveform: windowed NRMSE 0.12-0.14 (0.22-0.78), frequency within 1.1 %.
+#     Its 2 Hz target walks 4.9 m open loop in 28 s, its CPG 9.6 m.
+#   - But it walks in arcs: its path is 100-112 % of its target's, its planar displacement
+#     17-87 %, along x -86 % to 86 %. On the windowed NRMSE with the planar displacement it
+#     passes in 2 of 5 and 3 of 5 (5 and 3). (The walk written before went straight taught
+#     the same target: planar displacement 94-104 %.)
+#   - Pushed, back in its gait within a quarter of a cycle in 10 of 10, upright in 4 of 5 and
+#     5 of 5 (1 and 4); flipped, in 5 of 5 (3).
 # - **The bound** passes on the windowed NRMSE with the forward distance in 5 of 5 seeds and
-#   4 of 5 held-out seeds (CPG-taught: 4 and 1). It passes as stated in none: its one-lag
-#   NRMSE is 0.41-1.21, from frequency errors of 0.05-2.2 %. Pushed, it recovers upright in
-#   5 of 5 seeds and 3 of 5 held-out seeds (CPG-taught: 5 and 4); flipped, in 5 of 5. Its
-#   2 Hz target bounds 13.0 m open loop against the CPG's 23.7 m, so against the CPG it
-#   passes in none (planar 41-49 %).
-# - **Sensors cut**: the band-limited walks keep running in 4 of 5 (refined) and 3 of 5
-#   (written) seeds, but 19-61 % off in frequency. The other band-limited walks and every
-#   band-limited bound diverge within 0.26 s.
+#   4 of 5 held-out seeds (4 and 1), forward 75-89 % of its target's. It passes as stated in
+#   none: its one-lag NRMSE is 0.37-1.21, from frequency errors of up to 2.2 %. Pushed, it
+#   recovers upright in 5 of 5 and 3 of 5 (5 and 4); flipped, in 5 of 5. Its 2 Hz target
+#   bounds 13.0 m open loop against the CPG's 23.7 m, so against the CPG it passes in none
+#   (planar 41-49 %).
+# - **Sensors cut**: the readout keeps running in 2 of 5 seeds for the refined walk and 4 of 5
+#   for the written walk taught the 2 Hz target, but 20-79 % off in frequency. The others, and
+#   every bound, diverge within 0.26 s.
 #
-# So teaching a target without the harmonics the readout cannot follow makes the learned
-# walk go straight and hold its waveform. With the written walk it also makes the walk
-# recover from the push, which the CPG-taught walk did not. The price is that the target
-# walks less far than the CPG. Passing as stated in at least 4 of 5 seeds, on both gaits,
-# is still not reached: the one-lag NRMSE charges the drift of a readout that runs 0.1-2 %
-# off the target's frequency (section 5), and the forward distance counts the heading the
-# robot had when learning ended. Taught the CPG, no gait passes with the distance along the
-# first cycle's heading either: the walks walk in arcs (-42 % to 79 % along it), and the
-# bound fails on its one-lag NRMSE.
+# So teaching a target without the harmonics the readout cannot follow makes the refined walk
+# hold its waveform, go straight and recover: on seeds 0-4 it meets every free-run criterion
+# as stated and recovers from every push and flip, which are the issue's criteria for a walk.
+# On the held-out seeds it walks as straight, but it passes as stated in only 1 of 5, because
+# the distance is counted along x and four robots face away from it when learning ends.
+# Section 9 measures its pass rate over 20 more seeds. For the written walk the band-limited
+# target gives the waveform but not a straight walk, so the harmonics are not all that turns
+# it. The bound fails the one-lag NRMSE in every seed (section 5). The price of the band limit
+# is a target that walks less far than its CPG.
 
 # %%
 fig, axes = plt.subplots(len(gaits_to_run), 5, figsize=(17, 3.0 * len(gaits_to_run)),
@@ -646,14 +648,16 @@ plots.savefig(fig, FIG / "10_drift.png")
 
 # %% [markdown]
 # In the committed run, a perfect waveform reaches the one-lag NRMSE of 0.35 at a frequency
-# error of 0.48-0.49 % for the 2 Hz targets, and 0.36-0.46 % for the CPGs (their sharper
+# error of 0.48-0.49 % for the 2 Hz targets, and 0.41-0.46 % for the CPGs (their sharper
 # waveforms lose more to the same phase shift). Passing the NRMSE as stated therefore asks the
 # readout to hold its target's frequency about ten times more closely than the 5 % that the
 # frequency criterion allows. The bound's free runs lie near the perfect-waveform curve: its
-# one-lag failures are mostly drift from frequency errors of 0.5-2.2 %, on top of a waveform
-# error of 0.29-0.38 (its windowed NRMSE). The written walk's two failures taught the 2 Hz
-# target (0.66 % and 0.71 % off) are drift as well. A run can lie below the curve when its
-# frequency is not steady over the free run: the FFT peak gives one frequency for all 28 s.
+# one-lag failures are mostly drift from frequency errors of up to 2.2 %, on top of a
+# waveform error of 0.29-0.38 (its windowed NRMSE). The walks taught the 2 Hz target that
+# fail the one-lag NRMSE drift as well: the refined walk's held-out seed 10 (0.39, 0.5 %
+# off) and the written walk's seeds 1, 10 and 13 (0.60-0.75, 0.8-1.1 % off). A run can lie
+# below the curve when its frequency is not steady over the free run: the FFT peak gives one
+# frequency for all 28 s.
 
 # %% [markdown]
 # ## 6 · A learning schedule for a tighter frequency: chosen on seeds 100-104
@@ -798,26 +802,29 @@ against_section4_figure(
 
 # %% [markdown]
 # **In the committed run.** On the check seeds the rule takes, for the written walk, the 240 s
-# ramp to 0.95: its frequency errors there were 0.06-0.10 % (120 s: 0.02-0.50 %), and it
-# passed as stated in 2 of 5, along the first cycle's heading in 5 of 5. For the bound it
-# takes the 120 s ramp to 0.99: frequency errors of 0.21-0.90 % (to 0.95: 0.51-2.6 %), though
-# no schedule passed as stated in any check seed.
+# ramp to 0.95: it passed as stated in 1 of 5 there (as did the 120 s ramp to 0.95; along the
+# first cycle's heading no schedule passed in any), with the lowest median one-lag NRMSE
+# (0.31) and frequency errors of 0.26-0.50 % (120 s: 0.07-1.57 %). For the bound it takes
+# the 120 s ramp to 0.99: frequency errors of 0.21-0.90 % (to 0.95: 0.51-2.57 %), though no
+# schedule passed as stated in any check seed.
 #
-# On the test seeds neither gain holds.
-# - **The written walk, 240 s ramp**: frequency errors of 0.1-0.6 % on seeds 0-4 and 0.2-0.6 %
-#   held-out, no closer than with the 120 s ramp (0.07-0.71 % and 0.04-0.27 %). As stated it
-#   passes in 2 of 5 and 2 of 5 (120 s: 2 and 4). Along the first cycle's heading it passes in
-#   4 of 5 and 3 of 5 (120 s: 3 and 5). The failures are one-lag NRMSEs of 0.38-0.39. Pushed,
-#   it recovers upright in 4 of 5 and 5 of 5 (one seed falls); flipped, in 5 of 5.
-# - **The bound, ramp to 0.99**: frequency errors of 0.2-3.3 % (0.05-2.2 % ramped to 0.95), one-lag
-#   NRMSE 0.48-1.19; as stated in none. On the windowed NRMSE with the forward distance it
-#   passes in 4 of 5 and 5 of 5 (to 0.95: 5 and 4). Pushed, upright in 4 of 5 and 5 of 5;
-#   flipped, 5 of 5. With the sensors cut, all five diverge within 0.18 s.
+# On the test seeds neither gain holds (section 4's runs in brackets).
+# - **The written walk, 240 s ramp**: frequency errors of 0.00-0.62 % on seeds 0-4 and
+#   0.23-1.02 % held-out (0.04-0.94 % and 0.04-1.13 %). As stated it passes in 1 of 5 and 0
+#   of 5 (0 and 0), along the first cycle's heading in none (none). It still walks in arcs:
+#   planar displacement 37-90 % of its target's, passing on the windowed NRMSE with it in 5
+#   of 5 and 2 of 5 (2 and 3). Pushed, it recovers upright in 3 of 5 and 2 of 5 (4 and 5);
+#   flipped, in 5 of 5. With the sensors cut all five keep running, 19-86 % off in frequency.
+# - **The bound, ramp to 0.99**: frequency errors of 0.24-3.34 % and 0.84-1.54 % (0.00-2.22 %
+#   and 0.59-1.03 %), one-lag NRMSE 0.47-1.19; as stated in none. On the windowed NRMSE with
+#   the forward distance it passes in 4 of 5 and 5 of 5 (5 and 4). Pushed, upright in 4 of 5
+#   and 5 of 5 (5 and 3); flipped, 5 of 5. With the sensors cut, all five diverge within
+#   0.18 s.
 #
 # So the frequency errors on five check seeds did not predict those on ten others: the
 # schedule does not tighten the readout's frequency in a way that carries over. Sections 4
-# and 6 together give, taught the 2 Hz target, a walk that passes as stated in 2-4 of 5
-# seeds and a bound that passes in none.
+# and 6 together give, taught the 2 Hz target, a written walk that passes as stated in at
+# most 1 of 5 seeds and a bound that passes in none.
 
 # %% [markdown]
 # ## 7 · A longer open-loop phase: chosen on seeds 100-104
@@ -873,24 +880,23 @@ against_section4_figure(
 
 # %% [markdown]
 # **In the committed run.** On the check seeds the rule takes, for the written walk, 240 s of
-# open loop: its frequency errors there were 0.22-0.33 % (40 s: 0.02-0.50 %; 120 s:
-# 0.01-0.89 %), and it passed as stated in 1 of 5 and along the first cycle's heading in 5 of 5
-# (40 s: 1 and 2; 120 s: 0 and 4). For the bound it keeps 40 s, section 4's runs: a longer
-# open-loop phase made its frequency worse there (0.51-2.57 % at 40 s, 0.78-2.99 % at 120 s,
-# 1.32-2.65 % at 240 s), and none passed as stated in any check seed.
+# open loop: it passed as stated in 1 of 5 there and along the first cycle's heading in 1 of 5
+# (40 s: 1 and 0; 120 s: 0 and 0), with frequency errors of 0.06-0.63 % (40 s: 0.07-1.57 %;
+# 120 s: 0.17-0.84 %). For the bound it keeps 40 s, section 4's runs: a longer open-loop phase
+# made its frequency worse there (0.51-2.57 % at 40 s, 0.78-2.99 % at 120 s, 1.32-2.65 % at
+# 240 s), and none passed as stated in any check seed.
 #
 # The written walk with 240 s, on seeds 0-4 and the held-out seeds (section 4's 40 s in
 # brackets):
-# - frequency errors of 0.13-1.23 % and 0.05-0.34 % (0.07-0.71 % and 0.04-0.27 %); one-lag
-#   NRMSE 0.19-0.75 and 0.17-0.31 (0.14-0.56 and 0.16-0.20);
-# - as stated it passes in 0 of 5 and 2 of 5 (2 and 4); along the first cycle's heading in 3
-#   of 5 and 5 of 5 (3 and 5): every free run walks straight on at 95-105 % of its target's
-#   distance, but after 360 s of learning more robots face away from x when it ends;
-# - pushed, it recovers upright in 4 of 5 and 3 of 5 (5 and 5); flipped, in 4 of 5 (5).
+# - frequency errors of 0.03-0.38 % and 0.10-0.86 % (0.04-0.94 % and 0.04-1.13 %); one-lag
+#   NRMSE 0.27-0.39 and 0.21-0.49 (0.20-0.62 and 0.21-0.75);
+# - as stated it passes in 0 of 5 and 0 of 5 (0 and 0); along the first cycle's heading in 0
+#   of 5 and 2 of 5 (0 and 0): it still walks in arcs (planar displacement 33-106 % of its
+#   target's);
+# - pushed, it recovers upright in 4 of 5 and 4 of 5 (4 and 5); flipped, in 5 of 5 (5).
 #
-# So the check seeds' tight frequency did not carry over to seeds 0-4, as section 6's schedules
-# did not; on the held-out seeds it is as tight as with 40 s. A longer open-loop phase does not
-# give a walk that passes as stated more often, and it recovers from the push less often.
+# So on seeds 0-4 the frequency is a little tighter than with 40 s, but what keeps this walk
+# from passing is that it turns, and a longer open-loop phase does not change that.
 
 # %% [markdown]
 # ## 8 · Is a seed's frequency error its own?
@@ -994,33 +1000,37 @@ plots.savefig(fig, FIG / "10_seed_effect.png")
 
 # %% [markdown]
 # **In the committed run.** The ranks do not agree. Over the ten test seeds the mean rank
-# correlation between learnings is 0.08 for the refined walk (2 learnings, p = 0.42), -0.04
-# for the written walk (4 learnings, p = 0.60) and 0.14 for the bound (3 learnings, p = 0.24);
-# over the five check seeds, 0.21 for the walk (6 learnings, p = 0.08) and 0.04 for the bound
-# (p = 0.32). One pair agrees: the walk taught the 2 Hz target with the 120 s and with the
-# 240 s ramp (0.64). With 240 s of open loop instead of a longer ramp, the same walk ranks its
-# seeds otherwise (-0.14 against section 4's). A seed close to the target's frequency under
-# one learning is no closer than the others under the next. So the frequency error is not a
+# correlation between learnings is 0.36 for the refined walk (2 learnings, p = 0.16), -0.09
+# for the written walk (4 learnings, p = 0.73) and -0.03 for the bound (3 learnings,
+# p = 0.53); over the five check seeds, -0.15 for the walk (6 learnings, p = 0.94) and 0.12
+# for the bound (p = 0.17). Over the test seeds no pair of learnings agrees well: the
+# closest are the refined walk taught the CPG and the 2 Hz target (0.36) and the written walk
+# taught the CPG and learned with 240 s of open loop (0.26). (Over the five check seeds some
+# of the 15 pairs reach 0.9 and one -1.0; with five seeds such values come by chance.) A seed
+# close to the target's frequency under one learning is no closer than the others under the
+# next. So the frequency error is not a
 # property of a seed's network that a choice on other seeds failed to see: it is set anew by
 # each learning, and five check seeds cannot tell a learning that tightens it from one that
 # was lucky there.
 #
 # The direction is shared where the target is hard to follow. Taught the CPG, the readout runs
-# faster than its target in 10 of 10 seeds for the written walk (+0.85 % ± 0.62) and 8 of 10
-# for the bound (+0.87 % ± 0.84). Taught the 2 Hz target, the walk has no bias (-0.13 % ±
-# 0.34, 4 of 10 faster), but the bound still runs faster (+0.65 % ± 0.88, 7 of 10; ramped to
-# F = 0.99, +1.18 % ± 1.11, 9 of 10; with a longer open-loop phase, 10 of 10 check seeds, by
-# 0.8-3.0 %). The bound's spread alone, an SD of 0.9 %, is about twice the 0.48 % at which a
-# perfect copy of its target reaches the one-lag NRMSE of 0.35 (section 5), so removing the
-# bias would not be enough.
+# faster than its target in 9 of 10 seeds for the refined walk (+0.59 % ± 0.64) and 10 of 10
+# for the bound (+1.37 % ± 0.97); the written walk, in 6 of 10 (+0.27 % ± 1.04). Taught the
+# 2 Hz target, the refined walk has no bias (-0.08 % ± 0.33, 3 of 10 faster), but the bound
+# still runs faster (+0.65 % ± 0.87, 7 of 10; ramped to F = 0.99, +1.18 % ± 1.11, 9 of 10;
+# with a longer open-loop phase, 10 of 10 check seeds, by 0.8-3.0 %). The bound's spread
+# alone, an SD of 0.9 %, is about twice the 0.49 % at which a perfect copy of its target
+# reaches the one-lag NRMSE of 0.35 (section 5), so removing the bias would not be enough.
 
 # %% [markdown]
 # ## 9 · The pass rate over 20 more seeds
 #
 # The counts above are of 5 seeds, and section 8 says that each learning draws a seed's
 # frequency error anew. A count of 5 is then a draw from a pass rate. Here is section 4's
-# learning of the written walk and the bound, taught the 2 Hz target, free run only, on seeds
-# not used above (`rate_seeds`, learned in batches of `rate_batch`). For each reading of the
+# learning of the refined walk, the written walk and the bound (`rate_gaits`), taught the
+# 2 Hz target, free run only, on seeds not used above (`rate_seeds`, learned in batches of
+# `rate_batch`). (The refined walk was added after section 4's runs of 2026-12-19, in which
+# it passed in 5 of 5 seeds but 1 of 5 held-out seeds.) For each reading of the
 # pass: the rate with its Wilson 95 % interval, and the chance that 5 seeds drawn at that
 # rate give at least 4 passes, the issue's "4 of 5". Below it, how many seeds miss each
 # criterion as stated.
@@ -1069,21 +1079,28 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 
 # %% [markdown]
 # **In the committed run.** Over seeds 200-219:
-# - **The written walk** passes as stated in 9 of 20, a rate of 0.45 (95 % interval
-#   0.26-0.66). At that rate, 5 seeds give 4 or 5 passes with a chance of 0.13. It misses
-#   mostly on the distance along x (10 seeds), not on the one-lag NRMSE (4; 3 miss both).
-#   Every one of the 20 walks straight on at 90-102 % of its target's distance along its
-#   first cycle's heading. Along x it goes 98-105 % in 10 seeds, -15 % to 4 % in 9 (it walks
-#   across x) and -106 % in 1, depending on which way it faces when learning ends. Along the heading
-#   it passes in 16 of 20 (0.80, 0.58-0.92; 4 of 5 with a chance of 0.74). On the windowed
-#   NRMSE with the planar distance it passes in 20 of 20.
-# - **The bound** passes as stated in none of the 20 (0-0.16): its one-lag NRMSE is above
-#   0.35 in all 20. On the windowed NRMSE with the planar distance it passes in 16 of 20.
+# - **The refined walk** passes as stated in 15 of 20, a rate of 0.75 (95 % interval
+#   0.53-0.89). At that rate, 5 seeds give 4 or 5 passes with a chance of 0.63. It misses on
+#   the distance along x in 3 seeds and on the one-lag NRMSE in 3 (0.39-0.47; one seed misses
+#   both). All 20 walk straight on: 79-103 % of their target's distance along the first
+#   cycle's heading, planar displacement 90-101 %. Along x 17 go 80-107 % and 3 go -18 % to
+#   -4 % (they face across x when learning ends). Along the heading it passes in 17 of 20
+#   (0.85, 0.64-0.95; 4 of 5 with a chance of 0.84); on the windowed NRMSE with the planar
+#   distance in 20 of 20.
+# - **The written walk** passes as stated in none of the 20 (0-0.16). It misses on the
+#   distance along x in all 20 (-83 % to 56 % of its target's) and on the one-lag NRMSE in
+#   11. It holds its waveform (windowed NRMSE 0.12-0.15) but walks in arcs: on the windowed
+#   NRMSE with the planar distance it passes in 8 of 20.
+# - **The bound** passes as stated in none of the 20: its one-lag NRMSE is above 0.35 in
+#   all 20 (0.57-1.18). On the windowed NRMSE with the planar distance it passes in 16 of 20.
 #
-# So sections 4-7's counts of 5 are draws. The walk's 2 and 4 of 5 (section 4) sit either
-# side of a rate near one half, and what keeps it from passing as stated is the direction it
-# faces, more than its frequency. For the bound the one-lag NRMSE stands in the way on every
-# seed.
+# So sections 4-7's counts of 5 are draws. The refined walk's 5 of 5 and 1 of 5 (section 4)
+# sit either side of a rate of about three quarters: taught the 2 Hz target it passes the
+# issue's free-run criteria as stated in 23 of the 35 seeds learned in this notebook (2 of 5
+# check seeds in section 3, 6 of 10 in section 4, 15 of 20 here). Of the 9 that fail in
+# sections 4 and 9, 7 miss on the distance along x (they face away from x) and 4 on the
+# one-lag NRMSE (2 miss both); none misses the frequency criterion. The written walk turns
+# whatever the target, and for the bound the one-lag NRMSE stands in the way on every seed.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
