@@ -47,8 +47,9 @@
 #    section 4.
 # 8. **Is a seed's frequency error its own?** Whether the seeds rank alike, nearest to farthest
 #    from the target's frequency, under every learning of sections 4, 6 and 7.
-# 9. **The pass rate over 20 more seeds.** Section 4's learning of the written walk and the
-#    bound, free run only, on seeds 200-219: how often each reading of the pass is met.
+# 9. **The pass rate over 20 more seeds.** Section 4's learning of both walks and the bound,
+#    taught the band-limited target, free run only, on seeds 200-219: how often each reading
+#    of the pass is met.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -1008,10 +1009,9 @@ plots.savefig(fig, FIG / "10_seed_effect.png")
 # taught the CPG and learned with 240 s of open loop (0.26). (Over the five check seeds some
 # of the 15 pairs reach 0.9 and one -1.0; with five seeds such values come by chance.) A seed
 # close to the target's frequency under one learning is no closer than the others under the
-# next. So the frequency error is not a
-# property of a seed's network that a choice on other seeds failed to see: it is set anew by
-# each learning, and five check seeds cannot tell a learning that tightens it from one that
-# was lucky there.
+# next. So the frequency error is not a property of a seed's network that a choice on other
+# seeds failed to see: it is set anew by each learning, and five check seeds cannot tell a
+# learning that tightens it from one that was lucky there.
 #
 # The direction is shared where the target is hard to follow. Taught the CPG, the readout runs
 # faster than its target in 9 of 10 seeds for the refined walk (+0.59 % ± 0.64) and 10 of 10
