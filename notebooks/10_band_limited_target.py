@@ -50,6 +50,9 @@
 # 9. **The pass rate over 20 more seeds.** Section 4's learning of both walks and the bound,
 #    taught the band-limited target, free run only, on seeds 200-219: how often each reading
 #    of the pass is met.
+# 10. **What the one-lag NRMSE measures.** The free run's phase against its target, cycle by
+#     cycle, and a copy of the target perfect in waveform played with the readout's timing,
+#     scored as the readout is.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -1103,6 +1106,79 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # whatever the target, and for the bound the one-lag NRMSE stands in the way on every seed.
 
 # %% [markdown]
+# ## 10 · What the one-lag NRMSE measures: the free run's timing
+#
+# Section 5 asked what a steady frequency error costs. A free run's phase need not be steady.
+# Here the readout's phase against its target is measured cycle by cycle over each free run
+# of section 4 (28 s after the transient, 40 cycles; `waveform.phase_path`: the phase of the
+# fundamental, over all four legs). The target's own cycle is then played along that path
+# (`waveform.on_phase_path`): a copy perfect in waveform that keeps the readout's timing. Its
+# one-lag NRMSE is what the timing alone costs. Per gait and taught target, over the free
+# runs of seeds 0-4 and the held-out seeds: how many readouts and how many of their perfect
+# copies reach a one-lag NRMSE of at most 0.35, and the medians of the readout's and the
+# copy's NRMSE, of the phase's spread over the run (largest minus smallest), of its wander
+# about a straight line (the SD of what a steady frequency error leaves), and of its change
+# from one cycle to the next (SD).
+
+# %%
+timing_rows, phase_paths = [], {}
+for (g, taught, set_name), r in runs.items():
+    f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
+    m = r.metrics[r.metrics["test"] == "free_run"].set_index("seed")
+    for b, s in enumerate(r.seeds):
+        f = free_span(r.test, b)
+        y = f[[f"readout_{leg}" for leg in LEGS]].to_numpy()
+        tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
+        if m.loc[s, "status"] != "ok" or not np.isfinite(y).all():
+            continue  # a learner that diverged has no free run to time
+        path = waveform.phase_path(y, tgt, FS, f_g)
+        copy = waveform.on_phase_path(tgt, FS, f_g, path)
+        cycle = np.arange(len(path))
+        slope, icpt = np.polyfit(cycle, path, 1)
+        phase_paths[g, taught, set_name, s] = path
+        timing_rows.append({
+            "gait": g, "taught": taught, "seed_set": set_name, "seed": s,
+            "nrmse": float(m.loc[s, "nrmse"]), "nrmse_windowed": float(m.loc[s, "nrmse_windowed"]),
+            "copy_nrmse": float(metrics.phase_aligned_nrmse(copy, tgt, FS).value),
+            "copy_nrmse_windowed": float(metrics.windowed_nrmse(
+                copy, tgt, FS, window_cycles=experiments.NRMSE_WINDOW_CYCLES, freq_hz=f_g).value),
+            "drift_deg_per_cycle": float(slope), "spread_deg": float(np.ptp(path)),
+            "wander_deg": float(np.std(path - (slope * cycle + icpt))),
+            "step_sd_deg": float(np.std(np.diff(path)))})
+timing = pd.DataFrame(timing_rows, columns=[
+    "gait", "taught", "seed_set", "seed", "nrmse", "nrmse_windowed", "copy_nrmse",
+    "copy_nrmse_windowed", "drift_deg_per_cycle", "spread_deg", "wander_deg", "step_sd_deg"])
+timing_summary = timing.groupby(["gait", "taught"], sort=False).agg(
+    runs=("seed", "size"),
+    readout_passes=("nrmse", lambda v: int((v <= experiments.NRMSE_MAX).sum())),
+    copy_passes=("copy_nrmse", lambda v: int((v <= experiments.NRMSE_MAX).sum())),
+    nrmse=("nrmse", "median"), copy_nrmse=("copy_nrmse", "median"),
+    copy_nrmse_windowed=("copy_nrmse_windowed", "median"), spread_deg=("spread_deg", "median"),
+    wander_deg=("wander_deg", "median"), step_sd_deg=("step_sd_deg", "median"))
+timing_summary.round(3)
+
+# %%
+timing.round(3)
+
+# %%
+fig, axes = plt.subplots(1, len(gaits_to_run), figsize=(4.2 * len(gaits_to_run), 3.6),
+                         constrained_layout=True, squeeze=False, sharey=True)
+band = f"low-pass {cutoff_hz:g} Hz"
+for ax, g in zip(axes[0], gaits_to_run, strict=True):
+    for (g_, taught, set_name, s), path in phase_paths.items():
+        if g_ != g or taught != band:
+            continue
+        held = set_name == "held-out"
+        ax.plot(path, ls="--" if held else "-", lw=1, alpha=0.8,
+                label=f"{'held-out ' if held else ''}seed {s}")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("cycle of the free run")
+    ax.set_title(f"{g}, taught {band}", fontsize=9)
+axes[0, 0].set_ylabel("readout phase against target (°)")
+axes[0, 0].legend(fontsize=6, ncol=2)
+plots.savefig(fig, FIG / "10_phase_paths.png")
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -1150,6 +1226,8 @@ out = {
                     "faster": bias.reset_index().replace({np.nan: None}).to_dict(orient="records"),
                     "test_seeds": test_errs.replace({np.nan: None}).to_dict(orient="records"),
                     "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
+    "timing": {"summary": timing_summary.reset_index().to_dict(orient="records"),
+               "per_seed": timing.to_dict(orient="records")},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],

@@ -81,3 +81,46 @@ def test_heading_change_of_an_arc_and_of_a_straight_line():
     assert metrics.heading_change_deg(circles, 10) == pytest.approx(720.0 * 198 / 200, abs=0.5)
     with pytest.raises(ValueError, match="at least three windows"):
         metrics.heading_change_deg(line[:50], 20)
+
+
+def test_phase_path_reads_a_lead_a_frequency_error_and_unwraps():
+    f = 1.44
+    t = np.arange(1400) / FS  # 28 s, 40 whole cycles
+    y = gait(t, f)
+    ahead = gait(t + 30.0 / 360.0 / f, f)  # the same gait a twelfth of a cycle early
+    p = waveform.phase_path(ahead, y, FS, f)
+    assert p.shape == (40,)
+    # (a cycle is not a whole number of samples: its harmonics leak a little)
+    np.testing.assert_allclose(p, 30.0, atol=0.1)
+    np.testing.assert_allclose(waveform.phase_path(y, ahead, FS, f), -30.0, atol=0.1)
+    # 2 % slow: it falls 7.2 degrees a cycle behind, past -180 without a jump
+    slow = gait(t * 0.98, f)
+    p = waveform.phase_path(slow, y, FS, f)
+    assert np.polyfit(np.arange(40), p, 1)[0] == pytest.approx(-0.02 * 360.0, abs=0.02)
+    np.testing.assert_allclose(np.diff(p), -0.02 * 360.0, atol=0.6)  # leakage, cycle by cycle
+    assert p[-1] < -250.0
+    with pytest.raises(ValueError, match="hold 1 whole cycle"):
+        waveform.phase_path(y[:50], y[:50], FS, f)
+    with pytest.raises(ValueError, match="readout has shape"):
+        waveform.phase_path(y[:, :3], y, FS, f)
+
+
+def test_on_phase_path_keeps_the_waveform_and_takes_the_timing():
+    f = 1.44
+    t = np.arange(1400) / FS
+    y = gait(t, f)
+    # a constant path is the target shifted (the cycle average's bins smear a little)
+    shifted = waveform.on_phase_path(y, FS, f, np.full(40, 45.0))
+    assert np.abs(shifted - gait(t + 45.0 / 360.0 / f, f)).max() < 0.5  # of 30-degree swings
+    np.testing.assert_allclose(waveform.on_phase_path(y, FS, f, np.zeros(40)), y, atol=0.5)
+    # a wandering path comes back from the copy it made
+    path = 40.0 * np.sin(np.arange(40) / 6.0) + 2.0 * np.arange(40)
+    copy = waveform.on_phase_path(y, FS, f, path)
+    np.testing.assert_allclose(waveform.phase_path(copy, y, FS, f), path, atol=3.0)
+    # the copy's NRMSE is all timing: zero with the lag of each window, not with one lag
+    assert metrics.windowed_nrmse(copy, y, FS, window_cycles=3.0, freq_hz=f).value < 0.1
+    assert metrics.phase_aligned_nrmse(copy, y, FS).value > 0.35  # fails the criterion
+    with pytest.raises(ValueError, match=r"one phase per whole cycle, shape \(40,\); got shape \(39,\)"):
+        waveform.on_phase_path(y, FS, f, path[:-1])
+    with pytest.raises(ValueError, match="phase_deg must be finite"):
+        waveform.on_phase_path(y, FS, f, np.full(40, np.nan))

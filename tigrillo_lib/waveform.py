@@ -15,6 +15,11 @@ coefficients, so :func:`left_right_split` can split the error into the part a pa
 (``common``: the same mistake on both sides) and the part in which its two legs differ
 (``asymmetric``). :func:`with_error` puts an error back on a target's harmonics and
 :func:`synthesise` plays harmonics as a signal, so each part can be played on the body.
+
+The timing of a free run apart from its waveform: :func:`phase_path` measures the readout's
+phase against the target's cycle by cycle (on the fundamental), and :func:`on_phase_path`
+plays the target's own cycle along such a path: a copy perfect in waveform that keeps the
+readout's timing. Scored as the readout is, it tells what the timing alone costs.
 """
 
 from __future__ import annotations
@@ -134,5 +139,64 @@ def with_error(target_c, error) -> np.ndarray:
     return c + np.asarray(error, dtype=np.complex128) / _own_frame(c)
 
 
+def _whole_cycles(n_samples: int, fs: float, freq_hz: float) -> int:
+    n = int(math.floor((n_samples - 1) / fs * freq_hz + 1e-9))
+    if n < 2:
+        raise ValueError(f"{n_samples} samples at fs = {fs} Hz hold {n} whole cycle(s) at "
+                         f"{freq_hz} Hz; allowed: at least 2")
+    return n
+
+
+def phase_path(readout, target, fs: float, freq_hz: float) -> np.ndarray:
+    """The readout's phase against the target's in each whole cycle, degrees (positive: the
+    readout is ahead), unwrapped from cycle to cycle.
+
+    ``readout`` and ``target`` ``[T, C]`` at ``fs``; ``freq_hz`` the target's frequency. Cycle
+    ``c`` holds the samples with ``t * freq_hz`` in ``[c, c + 1)`` (t from sample 0); in it,
+    each leg's fundamental at ``freq_hz`` (its mean removed) is taken from readout (``a``) and
+    target (``b``), and the phase is that of ``sum_legs a conj(b)``: one phase for the gait,
+    the legs weighted by the product of their amplitudes. A readout at a steady frequency
+    error ``e`` gains ``360 e`` degrees a cycle; one that wanders, a random walk about that.
+    """
+    y, t = _signal(readout, "readout"), _signal(target, "target")
+    if y.shape != t.shape:
+        raise ValueError(f"readout has shape {y.shape} and target {t.shape}; allowed: the same")
+    fs, freq_hz = _positive(fs, "fs"), _positive(freq_hz, "freq_hz")
+    n = _whole_cycles(len(t), fs, freq_hz)
+    cyc = np.floor(np.arange(len(t)) / fs * freq_hz + 1e-9).astype(int)
+    basis = np.exp(-2j * np.pi * freq_hz * np.arange(len(t)) / fs)
+    out = np.empty(n)
+    for c in range(n):
+        m = cyc == c
+        a = (y[m] - y[m].mean(axis=0)).T @ basis[m]
+        b = (t[m] - t[m].mean(axis=0)).T @ basis[m]
+        out[c] = np.angle(np.sum(a * np.conj(b)))
+    return np.degrees(np.unwrap(out))
+
+
+def on_phase_path(target, fs: float, freq_hz: float, phase_deg, bins: int = 50) -> np.ndarray:
+    """``[T, C]``: the target's cycle (:func:`cycle_average` at ``freq_hz``, from sample 0)
+    played along ``phase_deg``, one phase per whole cycle as :func:`phase_path` gives them.
+
+    The phase is ``phase_deg[c]`` at the middle of cycle ``c``, linear between middles and
+    held before the first and after the last; sample ``k`` plays the cycle at
+    ``k / fs * freq_hz + phase / 360`` (periodic linear interpolation between bin centres).
+    A readout's own path gives a copy with the readout's timing and the target's waveform.
+    """
+    t = _signal(target, "target")
+    fs, freq_hz = _positive(fs, "fs"), _positive(freq_hz, "freq_hz")
+    p = np.asarray(phase_deg, dtype=np.float64)
+    n = _whole_cycles(len(t), fs, freq_hz)
+    if p.shape != (n,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"phase_deg must be finite with one phase per whole cycle, shape "
+                         f"({n},); got shape {p.shape}")
+    w = cycle_average(t, fs, freq_hz, bins)
+    k = np.arange(len(t)) / fs * freq_hz
+    at = k + np.interp(k, np.arange(n) + 0.5, p) / 360.0
+    centres = (np.arange(bins) + 0.5) / bins
+    return np.stack([np.interp(at % 1.0, centres, w[:, c], period=1.0)
+                     for c in range(t.shape[1])], axis=1)
+
+
 __all__ = ["PAIRS", "cycle_average", "harmonics", "synthesise", "harmonic_errors",
-           "left_right_split", "with_error"]
+           "left_right_split", "with_error", "phase_path", "on_phase_path"]
