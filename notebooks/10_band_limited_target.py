@@ -1179,6 +1179,68 @@ axes[0, 0].legend(fontsize=6, ncol=2)
 plots.savefig(fig, FIG / "10_phase_paths.png")
 
 # %% [markdown]
+# **In the committed run.** The one-lag NRMSE is, to within about 0.1, what the readout's
+# timing alone costs: the perfect copy on each free run's phase path scores from 0.12 below
+# to 0.07 above the readout in 59 of the 60 runs. (The exception, the written walk taught
+# the CPG on held-out seed 12, runs 2.5 % off and falls; its phase moves too far in a cycle
+# to be followed.) Every readout that meets the one-lag NRMSE has a copy that does. Two
+# copies meet it whose readouts do not (the bound's seed 2 taught the 2 Hz target, 0.25
+# against 0.37, and the written walk's seed 1 taught the CPG, 0.32 against 0.37): there the
+# waveform error tips the balance. With a lag per 3 cycles the copies score 0.04-0.21
+# (0.67 for the exception): the copy's waveform is right, and only its timing is the
+# readout's.
+#
+# Taught the 2 Hz target, the walks' phase changes from one cycle to the next with an SD of
+# 3.8-6.9° and wanders 3.4-14.0° (SD) about a steady drift; over the 28 s it spans 38-62°
+# for the refined walk and 37-145° for the written walk. The bound's changes by 11.8-19.6°
+# a cycle, wanders 13.9-46.2° and spans 64-233°: its copies meet the NRMSE in 1 of 10, its
+# readouts in none. Taught the CPG the bound's phase does the same (10.5-32.6°, 13.9-76.3°,
+# 133-330°; no copy meets it). So the bound's one-lag failures are its timing: its phase
+# wanders two to three times as much per cycle as the walks' does, and a steady frequency
+# would not save it. Its seed 2, whose phase drifts by only 0.3° a cycle, still spans 64°.
+
+# %% [markdown]
+# ### Under the teacher's drive: how precisely the readout tracks the phase
+#
+# The same timing over the last 20 s of the open-loop phase of each learning of section 4
+# (F = 0: the body is driven by the teacher, the target plus noise, and RLS learns): of the
+# readout and of the knee angles (the sensors' source) against the target. Nothing here can
+# drift, so the cycle-to-cycle SD is the jitter of each signal's phase around the clock it
+# is driven by; medians over the learnings.
+
+# %%
+drive_rows = []
+for (g, taught, set_name), r in runs.items():
+    f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
+    t_ol = r.experiment.open_loop_s
+    for b, s in enumerate(r.seeds):
+        f = r.learning[r.learning["learner"] == b]
+        f = f[(f["time_s"] > t_ol - 20.0) & (f["time_s"] <= t_ol)]
+        tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
+        signals = {c: f[[f"{c}_{leg}" for leg in LEGS]].to_numpy() for c in ("readout", "knee")}
+        if not np.isfinite(signals["readout"]).all():
+            continue  # a learner that diverged already
+        row = {"gait": g, "taught": taught, "seed_set": set_name, "seed": s}
+        for col, y in signals.items():
+            path = waveform.phase_path(y, tgt, FS, f_g)
+            row[f"{col}_step_sd_deg"] = float(np.std(np.diff(path)))
+        drive_rows.append(row)
+drive = pd.DataFrame(drive_rows)
+drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step_sd_deg"]].agg(
+    ["median", "min", "max"]).round(1)
+
+# %% [markdown]
+# **In the committed run.** Driven by the teacher, the bound's readout already holds its
+# phase less closely than the walks' do: a cycle-to-cycle SD of 4.8-8.2° taught the 2 Hz
+# target (4.1-9.3° taught the CPG), against 2.6-4.2° (2.9-5.5°) for the walks. Yet its knee
+# angles follow the drive more regularly than the walks' do: 2.0-3.0° against 3.4-6.8°
+# (taught the CPG 1.3-2.1° against 5.3-19.9°). So the bound's extra jitter does not come
+# from how its body follows the drive: the readout's estimate of its phase is noisier. In the free run nothing holds the phase to a
+# clock, so the steps grow (to 11.8-19.6°) and add up. Why the reservoir reads the bound's
+# phase less well is not measured here. One candidate is that the bound's left and right legs
+# move together, so its four knees carry two phases where the walks' carry four.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -1227,7 +1289,8 @@ out = {
                     "test_seeds": test_errs.replace({np.nan: None}).to_dict(orient="records"),
                     "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
     "timing": {"summary": timing_summary.reset_index().to_dict(orient="records"),
-               "per_seed": timing.to_dict(orient="records")},
+               "per_seed": timing.to_dict(orient="records"),
+               "under_teacher": drive.to_dict(orient="records")},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
