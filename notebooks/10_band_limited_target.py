@@ -1195,9 +1195,11 @@ plots.savefig(fig, FIG / "10_phase_paths.png")
 # for the refined walk and 37-145° for the written walk. The bound's changes by 11.8-19.6°
 # a cycle, wanders 13.9-46.2° and spans 64-233°: its copies meet the NRMSE in 1 of 10, its
 # readouts in none. Taught the CPG the bound's phase does the same (10.5-32.6°, 13.9-76.3°,
-# 133-330°; no copy meets it). So the bound's one-lag failures are its timing: its phase
-# wanders two to three times as much per cycle as the walks' does, and a steady frequency
-# would not save it. Its seed 2, whose phase drifts by only 0.3° a cycle, still spans 64°.
+# 133-330°; no copy meets it). So the bound's one-lag failures are its timing. Its phase
+# changes from cycle to cycle two to three times as much as the walks' taught the 2 Hz target
+# (medians 13.9° against 4.8° and 6.3°), and 1.6-2.1 times as much taught the CPG (13.9°
+# against 6.7° and 8.7°). A steady frequency would not save it: its seed 2, whose phase drifts
+# by only 0.3° a cycle, still spans 64°.
 
 # %% [markdown]
 # ### Under the teacher's drive: how precisely the readout tracks the phase
@@ -1232,7 +1234,8 @@ drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step
 # %% [markdown]
 # **In the committed run.** Driven by the teacher, the bound's readout already holds its
 # phase less closely than the walks' do: a cycle-to-cycle SD of 4.8-8.2° taught the 2 Hz
-# target (4.1-9.3° taught the CPG), against 2.6-4.2° (2.9-5.5°) for the walks. Yet its knee
+# target, against 2.6-4.2° for the walks. (Taught the CPG the ranges overlap, 4.1-9.3°
+# against 2.9-5.5°, and the medians differ: 5.9° against 3.8° and 4.3°.) Yet its knee
 # angles follow the drive more regularly than the walks' do: 2.0-3.0° against 3.4-6.8°
 # (taught the CPG 1.3-2.1° against 5.3-19.9°). So the bound's extra jitter does not come
 # from how its body follows the drive: the readout's estimate of its phase is noisier. In the free run nothing holds the phase to a
