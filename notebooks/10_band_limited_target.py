@@ -52,7 +52,8 @@
 #    of the pass is met.
 # 10. **What the one-lag NRMSE measures.** The free run's phase against its target, cycle by
 #     cycle, and a copy of the target perfect in waveform played with the readout's timing,
-#     scored as the readout is.
+#     scored as the readout is; and for the bound, whether a reservoir twice as large or
+#     with half the noise holds the phase more steadily.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -81,6 +82,7 @@ schedule_ramps_s = [120.0, 240.0]          # section 6: mixing ramps compared on
 schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
 open_loop_candidates_s = [40.0, 120.0, 240.0]  # section 7: open-loop phases on check_seeds
 rate_gaits = ["walking-refined", "walking", "bounding"]  # section 9: the pass rate of these
+variant_gait = "bounding"  # section 10: learned with a larger reservoir and with less noise
 rate_seeds = list(range(200, 220))  # on these seeds,
 rate_batch = 10                     # learned in batches of this many
 n_harmonics = 6
@@ -93,6 +95,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import dataclasses
 import inspect
 import math
 import time
@@ -1121,30 +1124,37 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # from one cycle to the next (SD).
 
 # %%
+def free_run_timing(r, b, f_g):
+    """Learner ``b``'s free-run phase path (``waveform.phase_path``) and its measures, with
+    the one-lag NRMSE of the target's cycle played along it; None if it has no free run."""
+    f = free_span(r.test, b)
+    y = f[[f"readout_{leg}" for leg in LEGS]].to_numpy()
+    tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
+    m = r.metrics[(r.metrics["test"] == "free_run") & (r.metrics["seed"] == r.seeds[b])].iloc[0]
+    if m["status"] != "ok" or not np.isfinite(y).all():
+        return None  # a learner that diverged has no free run to time
+    path = waveform.phase_path(y, tgt, FS, f_g)
+    copy = waveform.on_phase_path(tgt, FS, f_g, path)
+    cycle = np.arange(len(path))
+    slope, icpt = np.polyfit(cycle, path, 1)
+    return path, {
+        "nrmse": float(m["nrmse"]), "nrmse_windowed": float(m["nrmse_windowed"]),
+        "copy_nrmse": float(metrics.phase_aligned_nrmse(copy, tgt, FS).value),
+        "copy_nrmse_windowed": float(metrics.windowed_nrmse(
+            copy, tgt, FS, window_cycles=experiments.NRMSE_WINDOW_CYCLES, freq_hz=f_g).value),
+        "drift_deg_per_cycle": float(slope), "spread_deg": float(np.ptp(path)),
+        "wander_deg": float(np.std(path - (slope * cycle + icpt))),
+        "step_sd_deg": float(np.std(np.diff(path)))}
+
+
 timing_rows, phase_paths = [], {}
 for (g, taught, set_name), r in runs.items():
     f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
-    m = r.metrics[r.metrics["test"] == "free_run"].set_index("seed")
     for b, s in enumerate(r.seeds):
-        f = free_span(r.test, b)
-        y = f[[f"readout_{leg}" for leg in LEGS]].to_numpy()
-        tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
-        if m.loc[s, "status"] != "ok" or not np.isfinite(y).all():
-            continue  # a learner that diverged has no free run to time
-        path = waveform.phase_path(y, tgt, FS, f_g)
-        copy = waveform.on_phase_path(tgt, FS, f_g, path)
-        cycle = np.arange(len(path))
-        slope, icpt = np.polyfit(cycle, path, 1)
-        phase_paths[g, taught, set_name, s] = path
-        timing_rows.append({
-            "gait": g, "taught": taught, "seed_set": set_name, "seed": s,
-            "nrmse": float(m.loc[s, "nrmse"]), "nrmse_windowed": float(m.loc[s, "nrmse_windowed"]),
-            "copy_nrmse": float(metrics.phase_aligned_nrmse(copy, tgt, FS).value),
-            "copy_nrmse_windowed": float(metrics.windowed_nrmse(
-                copy, tgt, FS, window_cycles=experiments.NRMSE_WINDOW_CYCLES, freq_hz=f_g).value),
-            "drift_deg_per_cycle": float(slope), "spread_deg": float(np.ptp(path)),
-            "wander_deg": float(np.std(path - (slope * cycle + icpt))),
-            "step_sd_deg": float(np.std(np.diff(path)))})
+        if (timed := free_run_timing(r, b, f_g)) is None:
+            continue
+        phase_paths[g, taught, set_name, s] = timed[0]
+        timing_rows.append({"gait": g, "taught": taught, "seed_set": set_name, "seed": s, **timed[1]})
 timing = pd.DataFrame(timing_rows, columns=[
     "gait", "taught", "seed_set", "seed", "nrmse", "nrmse_windowed", "copy_nrmse",
     "copy_nrmse_windowed", "drift_deg_per_cycle", "spread_deg", "wander_deg", "step_sd_deg"])
@@ -1211,22 +1221,26 @@ plots.savefig(fig, FIG / "10_phase_paths.png")
 # is driven by; medians over the learnings.
 
 # %%
+def teacher_jitter(r, b, f_g, span_s=20.0):
+    """The cycle-to-cycle SD of the readout's and the knees' phase against the target over the
+    last ``span_s`` of learner ``b``'s open-loop phase; None if its readout diverged there."""
+    t_ol = r.experiment.open_loop_s
+    f = r.learning[r.learning["learner"] == b]
+    f = f[(f["time_s"] > t_ol - span_s) & (f["time_s"] <= t_ol)]
+    tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
+    signals = {c: f[[f"{c}_{leg}" for leg in LEGS]].to_numpy() for c in ("readout", "knee")}
+    if not np.isfinite(signals["readout"]).all():
+        return None
+    return {f"{c}_step_sd_deg": float(np.std(np.diff(waveform.phase_path(y, tgt, FS, f_g))))
+            for c, y in signals.items()}
+
+
 drive_rows = []
 for (g, taught, set_name), r in runs.items():
     f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
-    t_ol = r.experiment.open_loop_s
     for b, s in enumerate(r.seeds):
-        f = r.learning[r.learning["learner"] == b]
-        f = f[(f["time_s"] > t_ol - 20.0) & (f["time_s"] <= t_ol)]
-        tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
-        signals = {c: f[[f"{c}_{leg}" for leg in LEGS]].to_numpy() for c in ("readout", "knee")}
-        if not np.isfinite(signals["readout"]).all():
-            continue  # a learner that diverged already
-        row = {"gait": g, "taught": taught, "seed_set": set_name, "seed": s}
-        for col, y in signals.items():
-            path = waveform.phase_path(y, tgt, FS, f_g)
-            row[f"{col}_step_sd_deg"] = float(np.std(np.diff(path)))
-        drive_rows.append(row)
+        if (jit := teacher_jitter(r, b, f_g)) is not None:
+            drive_rows.append({"gait": g, "taught": taught, "seed_set": set_name, "seed": s, **jit})
 drive = pd.DataFrame(drive_rows)
 drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step_sd_deg"]].agg(
     ["median", "min", "max"]).round(1)
@@ -1237,11 +1251,64 @@ drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step
 # target, against 2.6-4.2° for the walks. (Taught the CPG the ranges overlap, 4.1-9.3°
 # against 2.9-5.5°, and the medians differ: 5.9° against 3.8° and 4.3°.) Yet its knee
 # angles follow the drive more regularly than the walks' do: 2.0-3.0° against 3.4-6.8°
-# (taught the CPG 1.3-2.1° against 5.3-19.9°). So the bound's extra jitter does not come
-# from how its body follows the drive: the readout's estimate of its phase is noisier. In the free run nothing holds the phase to a
-# clock, so the steps grow (to 11.8-19.6°) and add up. Why the reservoir reads the bound's
-# phase less well is not measured here. One candidate is that the bound's left and right legs
-# move together, so its four knees carry two phases where the walks' carry four.
+# (taught the CPG 1.3-2.1° against 5.3-19.9°). So the bound's extra jitter under the teacher
+# does not come from how its body follows the drive: the readout's reading of its phase is
+# noisier. Whether that noisier reading is what makes the free run wander is tested next.
+
+# %% [markdown]
+# ### Is it the reading? A reservoir twice as large, and half the noise (check seeds 100-104)
+#
+# If the free run's wander came from a noisy reading of the phase, a reservoir that reads it
+# better should wander less. The bound taught the 2 Hz target on check seeds 100-104 (free
+# run only): with section 4's reservoir (section 6's runs), with twice the populations, and
+# with the reservoir's noise halved (SD 0.1 nA, while learning and after). Per variant, over
+# the five seeds: the readout's cycle-to-cycle phase SD under the teacher (as above) and in
+# the free run, the phase's span in the free run, and the free-run measures.
+
+# %%
+base_exp = experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False)
+reservoir = base_exp.loop.reservoir
+variants = {
+    f"{n_populations} populations": base_exp,
+    f"{2 * n_populations} populations": dataclasses.replace(
+        base_exp, loop=experiments.condition_loop(condition, n_populations=2 * n_populations)),
+    f"noise SD {reservoir.noise_sd_pA / 2000:g} nA": dataclasses.replace(
+        base_exp, loop=dataclasses.replace(base_exp.loop, reservoir=dataclasses.replace(
+            reservoir, noise_sd_pA=reservoir.noise_sd_pA / 2))),
+}
+f_v = gaits.load_gait(experiments.gait_file(variant_gait)).params.frequency_hz
+variant_rows = []
+for name, exp in variants.items():
+    r = experiments.cached_train_and_test(exp, check_seeds, progress=False)
+    for b, s in enumerate(r.seeds):
+        m = r.metrics[(r.metrics["test"] == "free_run") & (r.metrics["seed"] == s)].iloc[0]
+        timed, jit = free_run_timing(r, b, f_v), teacher_jitter(r, b, f_v)
+        variant_rows.append({
+            "variant": name, "seed": s, "status": m["status"],
+            "teacher_step_sd_deg": np.nan if jit is None else jit["readout_step_sd_deg"],
+            "step_sd_deg": np.nan if timed is None else timed[1]["step_sd_deg"],
+            "spread_deg": np.nan if timed is None else timed[1]["spread_deg"],
+            **{k: float(m[k]) for k in ("freq_err_rel", "nrmse", "nrmse_windowed",
+                                        "distance_ratio", "upright_min")}})
+variant_table = pd.DataFrame(variant_rows)
+variant_table.groupby("variant", sort=False)[[
+    "teacher_step_sd_deg", "step_sd_deg", "spread_deg", "freq_err_rel", "nrmse",
+    "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+
+# %%
+variant_table.round(3)
+
+# %% [markdown]
+# **In the committed run.** No. Twice the populations read the bound's phase under the
+# teacher three times as steadily (a cycle-to-cycle SD of 1.6-3.0° against 3.5-9.2°, median
+# 1.8° against 5.4°). Yet in the free run the phase moves as much or more (13.2-25.7° a cycle
+# against 10.6-15.4°, a span of 89-353° against 111-287°), and the windowed NRMSE is worse
+# (0.33-0.41 against 0.28-0.34). Half the noise changes neither (5.4-6.9° under the teacher;
+# 11.7-18.0° a cycle and a span of 101-272° in the free run), though its windowed NRMSE is a
+# little lower (0.26-0.33). No variant meets the one-lag NRMSE in any seed (0.49-1.36). So
+# the bound's wander is made in the closed loop itself, not by how noisily the reservoir
+# reads the phase under the teacher. What in the loop makes it (the body's contacts fed back
+# through the sensors, or a loop that holds its phase only weakly) is not measured here.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -1293,7 +1360,10 @@ out = {
                     "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
     "timing": {"summary": timing_summary.reset_index().to_dict(orient="records"),
                "per_seed": timing.to_dict(orient="records"),
-               "under_teacher": drive.to_dict(orient="records")},
+               "under_teacher": drive.to_dict(orient="records"),
+               "variants": {"gait": variant_gait, "seeds": check_seeds,
+                            "per_seed": variant_table.replace({np.nan: None})
+                            .to_dict(orient="records")}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
