@@ -1301,13 +1301,14 @@ variant_table.round(3)
 # %% [markdown]
 # **In the committed run.** No. Twice the populations read the bound's phase under the
 # teacher three times as steadily (a cycle-to-cycle SD of 1.6-3.0° against 3.5-9.2°, median
-# 1.8° against 5.4°). Yet in the free run the phase moves as much or more (13.2-25.7° a cycle
-# against 10.6-15.4°, a span of 89-353° against 111-287°), and the windowed NRMSE is worse
-# (0.33-0.41 against 0.28-0.34). Half the noise changes neither (5.4-6.9° under the teacher;
-# 11.7-18.0° a cycle and a span of 101-272° in the free run), though its windowed NRMSE is a
-# little lower (0.26-0.33). No variant meets the one-lag NRMSE in any seed (0.49-1.36). So
-# the bound's wander is made in the closed loop itself, not by how noisily the reservoir
-# reads the phase under the teacher. What in the loop makes it (the body's contacts fed back
+# 1.8° against 5.4°). Yet in the free run its phase moves about as much (13.2-25.7° a cycle
+# against 10.6-15.4°, medians 14.6° and 13.4°; a span of 89-353° against 111-287°), and the
+# windowed NRMSE is a little worse (0.33-0.41 against 0.28-0.34, medians 0.36 and 0.32).
+# Half the noise changes neither (5.4-6.9° under the teacher; 11.7-18.0° a cycle and a span
+# of 101-272° in the free run), though its windowed NRMSE is a little lower (0.26-0.33). No
+# variant meets the one-lag NRMSE in any seed (0.49-1.36). So on these five seeds the bound's
+# wander does not follow how noisily the reservoir reads its phase under the teacher: it is
+# made once the loop is closed. What in the loop makes it (the body's contacts fed back
 # through the sensors, or a loop that holds its phase only weakly) is not measured here.
 
 # %% [markdown]

@@ -156,7 +156,9 @@ def phase_path(readout, target, fs: float, freq_hz: float) -> np.ndarray:
     each leg's fundamental at ``freq_hz`` (its mean removed) is taken from readout (``a``) and
     target (``b``), and the phase is that of ``sum_legs a conj(b)``: one phase for the gait,
     the legs weighted by the product of their amplitudes. A readout at a steady frequency
-    error ``e`` gains ``360 e`` degrees a cycle; one that wanders, a random walk about that.
+    error ``e`` gains ``360 e`` degrees a cycle. Unwrapping takes the change from one cycle
+    to the next to be less than 180° (a readout more than half a cycle off per cycle, or one
+    with no fundamental, has no phase path worth the name).
     """
     y, t = _signal(readout, "readout"), _signal(target, "target")
     if y.shape != t.shape:
