@@ -1218,7 +1218,7 @@ plots.savefig(fig, FIG / "10_phase_paths.png")
 # (F = 0: the body is driven by the teacher, the target plus noise, and RLS learns): of the
 # readout and of the knee angles (the sensors' source) against the target. Nothing here can
 # drift, so the cycle-to-cycle SD is the jitter of each signal's phase around the clock it
-# is driven by; medians over the learnings.
+# is driven by; the median and range over the learnings.
 
 # %%
 def teacher_jitter(r, b, f_g, span_s=20.0):
