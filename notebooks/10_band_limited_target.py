@@ -1267,14 +1267,14 @@ drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step
 
 # %%
 base_exp = experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False)
-reservoir = base_exp.loop.reservoir
+half_noise_pA = base_exp.loop.reservoir.noise_sd_pA / 2
 variants = {
     f"{n_populations} populations": base_exp,
     f"{2 * n_populations} populations": dataclasses.replace(
         base_exp, loop=experiments.condition_loop(condition, n_populations=2 * n_populations)),
-    f"noise SD {reservoir.noise_sd_pA / 2000:g} nA": dataclasses.replace(
-        base_exp, loop=dataclasses.replace(base_exp.loop, reservoir=dataclasses.replace(
-            reservoir, noise_sd_pA=reservoir.noise_sd_pA / 2))),
+    f"noise SD {half_noise_pA / 1000:g} nA": dataclasses.replace(
+        base_exp, loop=experiments.condition_loop(condition, n_populations=n_populations,
+                                                  noise_sd_pA=half_noise_pA)),
 }
 f_v = gaits.load_gait(experiments.gait_file(variant_gait)).params.frequency_hz
 variant_rows = []
