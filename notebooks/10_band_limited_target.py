@@ -1124,9 +1124,15 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # from one cycle to the next (SD).
 
 # %%
-def free_run_timing(r, b, f_g):
+def learned_frequency_hz(r):
+    """The frequency of the gait ``r`` learned (its gait file as it was then)."""
+    return r.gait_json["params"]["frequency_hz"]
+
+
+def free_run_timing(r, b):
     """Learner ``b``'s free-run phase path (``waveform.phase_path``) and its measures, with
     the one-lag NRMSE of the target's cycle played along it; None if it has no free run."""
+    f_g = learned_frequency_hz(r)
     f = free_span(r.test, b)
     y = f[[f"readout_{leg}" for leg in LEGS]].to_numpy()
     tgt = f[[f"target_{leg}" for leg in LEGS]].to_numpy()
@@ -1149,9 +1155,8 @@ def free_run_timing(r, b, f_g):
 
 timing_rows, phase_paths = [], {}
 for (g, taught, set_name), r in runs.items():
-    f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
     for b, s in enumerate(r.seeds):
-        if (timed := free_run_timing(r, b, f_g)) is None:
+        if (timed := free_run_timing(r, b)) is None:
             continue
         phase_paths[g, taught, set_name, s] = timed[0]
         timing_rows.append({"gait": g, "taught": taught, "seed_set": set_name, "seed": s, **timed[1]})
@@ -1221,9 +1226,10 @@ plots.savefig(fig, FIG / "10_phase_paths.png")
 # is driven by; the median and range over the learnings.
 
 # %%
-def teacher_jitter(r, b, f_g, span_s=20.0):
+def teacher_jitter(r, b, span_s=20.0):
     """The cycle-to-cycle SD of the readout's and the knees' phase against the target over the
     last ``span_s`` of learner ``b``'s open-loop phase; None if its readout diverged there."""
+    f_g = learned_frequency_hz(r)
     t_ol = r.experiment.open_loop_s
     f = r.learning[r.learning["learner"] == b]
     f = f[(f["time_s"] > t_ol - span_s) & (f["time_s"] <= t_ol)]
@@ -1237,9 +1243,8 @@ def teacher_jitter(r, b, f_g, span_s=20.0):
 
 drive_rows = []
 for (g, taught, set_name), r in runs.items():
-    f_g = gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
     for b, s in enumerate(r.seeds):
-        if (jit := teacher_jitter(r, b, f_g)) is not None:
+        if (jit := teacher_jitter(r, b)) is not None:
             drive_rows.append({"gait": g, "taught": taught, "seed_set": set_name, "seed": s, **jit})
 drive = pd.DataFrame(drive_rows)
 drive.groupby(["gait", "taught"], sort=False)[["readout_step_sd_deg", "knee_step_sd_deg"]].agg(
@@ -1276,13 +1281,12 @@ variants = {
         base_exp, loop=experiments.condition_loop(condition, n_populations=n_populations,
                                                   noise_sd_pA=half_noise_pA)),
 }
-f_v = gaits.load_gait(experiments.gait_file(variant_gait)).params.frequency_hz
 variant_rows = []
 for name, exp in variants.items():
     r = experiments.cached_train_and_test(exp, check_seeds, progress=False)
     for b, s in enumerate(r.seeds):
         m = r.metrics[(r.metrics["test"] == "free_run") & (r.metrics["seed"] == s)].iloc[0]
-        timed, jit = free_run_timing(r, b, f_v), teacher_jitter(r, b, f_v)
+        timed, jit = free_run_timing(r, b), teacher_jitter(r, b)
         variant_rows.append({
             "variant": name, "seed": s, "status": m["status"],
             "teacher_step_sd_deg": np.nan if jit is None else jit["readout_step_sd_deg"],
