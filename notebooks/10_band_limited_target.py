@@ -54,6 +54,8 @@
 #     cycle, and a copy of the target perfect in waveform played with the readout's timing,
 #     scored as the readout is; and for the bound, whether a reservoir twice as large or
 #     with half the noise holds the phase more steadily.
+# 11. **A steadier loop.** The sensor path's and the monitors' low-pass cut-offs, chosen for
+#     the bound on seeds 100-104, then tested on all three gaits as in section 4.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -83,6 +85,9 @@ schedule_f_max = [0.95, 0.99]              # section 6: F at the end of the ramp
 open_loop_candidates_s = [40.0, 120.0, 240.0]  # section 7: open-loop phases on check_seeds
 rate_gaits = ["walking-refined", "walking", "bounding"]  # section 9: the pass rate of these
 variant_gait = "bounding"  # section 10: learned with a larger reservoir and with less noise
+sensor_cutoffs_hz = [3.0, 2.5, 2.0]   # section 11: the sensor path's low-pass (3 Hz: SPEC)
+monitor_cutoffs_hz = [4.0, 3.0, 2.0]  # section 11: the monitors' low-pass (4 Hz: `condition`)
+filter_gaits = ["walking-refined", "walking", "bounding"]  # section 11: tested with the choice
 rate_seeds = list(range(200, 220))  # on these seeds,
 rate_batch = 10                     # learned in batches of this many
 n_harmonics = 6
@@ -116,6 +121,7 @@ if smoke:
     schedule_ramps_s = [ramp_s, 2 * ramp_s]
     open_loop_candidates_s = [open_loop_s, 3 * open_loop_s]
     rate_seeds, rate_batch = rate_seeds[:2], 2
+    sensor_cutoffs_hz, monitor_cutoffs_hz = [3.0, 2.0], [4.0]
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
@@ -123,14 +129,22 @@ SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # notebook 09's: held-
 t_start = time.perf_counter()
 
 
-def experiment(gait, lowpass_hz=None, ramp=None, open_loop=None, **kw):
+def experiment(gait, lowpass_hz=None, ramp=None, open_loop=None, filters=None, **kw):
     """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
-    target optionally band-limited, and another mixing ramp (section 6) or open-loop phase
-    (section 7)."""
-    return experiments.notebook_experiment(gait, condition, n_populations=n_populations,
-                                           open_loop_s=open_loop_s if open_loop is None else open_loop,
-                                           ramp_s=ramp_s if ramp is None else ramp,
-                                           test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
+    target optionally band-limited, and another mixing ramp (section 6), open-loop phase
+    (section 7) or ``filters = (sensor cut-off, monitor cut-off)`` in Hz (section 11: the
+    sensor path's low-pass, ``SensorConfig.cutoff_hz``, and the monitors',
+    ``LoopConfig.monitor_filter_hz``)."""
+    exp = experiments.notebook_experiment(gait, condition, n_populations=n_populations,
+                                          open_loop_s=open_loop_s if open_loop is None else open_loop,
+                                          ramp_s=ramp_s if ramp is None else ramp,
+                                          test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
+    if filters is None:
+        return exp
+    sensor_hz, monitor_hz = filters
+    loop = dataclasses.replace(exp.loop, monitor_filter_hz=monitor_hz, sensors=dataclasses.replace(
+        exp.loop.sensors, cutoff_hz=sensor_hz))
+    return dataclasses.replace(exp, loop=loop)
 
 
 def free_span(frame, learner):
@@ -751,10 +765,10 @@ def test_chosen(g, group_col, label, **exp_kw):
     return got, tables
 
 
-def beside_section4(tables, group_col, label):
-    """``tables`` after section 4's runs of the same gaits taught the cut-off (labelled
+def beside_section4(tables, group_col, label, gaits_shown=schedule_gaits):
+    """``tables`` after section 4's runs of ``gaits_shown`` taught the cut-off (labelled
     ``label`` in ``group_col``)."""
-    base = metrics_all[(metrics_all["taught"] != "CPG") & metrics_all["gait"].isin(schedule_gaits)]
+    base = metrics_all[(metrics_all["taught"] != "CPG") & metrics_all["gait"].isin(gaits_shown)]
     return pd.concat([base.drop(columns="taught").assign(**{group_col: label}), *tables],
                      ignore_index=True)
 
@@ -786,14 +800,15 @@ panels6 = [("free_run", "freq_err_rel", experiments.FREQ_TOL_REL / 10, "free run
             f"push: cycles to recover (>{plots.NEVER_RECOVERED_CYCLES:g}: at the top)")]
 
 
-def against_section4_figure(m, group_col, colors, path):
-    """Section 6 or 7's figure: per gait (a row), the panels of ``panels6``, each seed of
-    ``m`` coloured by its ``group_col`` (``colors[gait]``: label -> colour)."""
-    fig, axes = plt.subplots(len(schedule_gaits), len(panels6),
-                             figsize=(14, 3.0 * len(schedule_gaits)), constrained_layout=True,
+def against_section4_figure(m, group_col, colors, path, gaits_shown=schedule_gaits):
+    """Section 6, 7 or 11's figure: per gait of ``gaits_shown`` (a row), the panels of
+    ``panels6``, each seed of ``m`` coloured by its ``group_col`` (``colors[gait]``: label ->
+    colour)."""
+    fig, axes = plt.subplots(len(gaits_shown), len(panels6),
+                             figsize=(14, 3.0 * len(gaits_shown)), constrained_layout=True,
                              squeeze=False)
     m = shown(m)
-    for row, g in zip(axes, schedule_gaits, strict=True):
+    for row, g in zip(axes, gaits_shown, strict=True):
         for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
             mg = m[(m["test"] == test) & (m["gait"] == g)]
             plots.per_seed_panel(ax, mg, col, thr, set_col="seed_set", sets=SEED_SETS,
@@ -1313,7 +1328,127 @@ variant_table.round(3)
 # variant meets the one-lag NRMSE in any seed (0.49-1.36). So on these five seeds the bound's
 # wander does not follow how noisily the reservoir reads its phase under the teacher: it is
 # made once the loop is closed. What in the loop makes it (the body's contacts fed back
-# through the sensors, or a loop that holds its phase only weakly) is not measured here.
+# through the sensors, or a loop that holds its phase only weakly) is not measured here;
+# section 11 changes the filters the loop passes its signals through.
+
+# %% [markdown]
+# ## 11 · A steadier loop: the sensors' and the monitors' low-pass, chosen on seeds 100-104
+#
+# Two low-pass filters sit in the loop. The sensor path filters the knee angles (3rd-order
+# Butterworth, 3 Hz in SPEC §4, from the authors' code), and `condition` filters the monitor
+# state before the readout (3rd order, 4 Hz; notebook 05's deviation). The taught target
+# carries nothing above 2 Hz (section 3), so the loop need not pass more. Here the bound,
+# taught the 2 Hz target, is learned on check seeds 100-104 (free run only) with each pair
+# of cut-offs below, and the pair is chosen by section 6's rule (fixed there): the most seeds
+# passing as stated, then the most passing as stated along the first cycle's heading, then
+# the lowest median one-lag NRMSE. (The idea, and these candidates, came from runs on these
+# check seeds outside the notebook: of the bound with 6 of the 9 pairs, with other sensor
+# cut-offs, 1.5-6 Hz, with other sensor gains and RLS alphas, and of both walks with the
+# sensors at 2 Hz.) Each candidate's row also gives the timing measures of section 10. The
+# chosen pair is then tested on all three gaits as in section 4 (seeds 0-4 and the held-out
+# seeds), against section 4's runs.
+
+# %%
+def filters_label(sensor_hz, monitor_hz):
+    return f"sensors {sensor_hz:g} Hz, monitors {monitor_hz:g} Hz"
+
+
+base_filters = (float(base_exp.loop.sensors.cutoff_hz), float(base_exp.loop.monitor_filter_hz))
+filter_rows, filter_check = [], {}
+for sensor_hz in sensor_cutoffs_hz:
+    for monitor_hz in monitor_cutoffs_hz:
+        r = experiments.cached_train_and_test(
+            experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False,
+                       filters=(sensor_hz, monitor_hz)), check_seeds, progress=False)
+        filter_check[sensor_hz, monitor_hz] = r
+        timed = [t[1] for b in range(len(r.seeds)) if (t := free_run_timing(r, b)) is not None]
+        jit = [j for b in range(len(r.seeds)) if (j := teacher_jitter(r, b)) is not None]
+        filter_rows.append({
+            **check_row(variant_gait, r, filters=filters_label(sensor_hz, monitor_hz),
+                        sensor_hz=sensor_hz, monitor_hz=monitor_hz),
+            "median_step_sd_deg": float(np.median([t["step_sd_deg"] for t in timed])) if timed else np.nan,
+            "median_spread_deg": float(np.median([t["spread_deg"] for t in timed])) if timed else np.nan,
+            "median_teacher_step_sd_deg": (float(np.median([j["readout_step_sd_deg"] for j in jit]))
+                                           if jit else np.nan)})
+filter_sweep = pd.DataFrame(filter_rows)
+best = choose(filter_sweep)[variant_gait]
+chosen_filters = (float(best["sensor_hz"]), float(best["monitor_hz"]))
+print(f"{variant_gait}: chosen {best['filters']} (section 4: {filters_label(*base_filters)})")
+filter_sweep.drop(columns=["gait", "status", "sensor_hz", "monitor_hz"]).set_index("filters").round(4)
+
+# %% [markdown]
+# The chosen pair on seeds 0-4 (free run, push, flip, sensors cut) and the held-out seeds
+# (free run, push), for each gait, against section 4's runs (the same learning with the
+# sensors at 3 Hz and the monitors at 4 Hz); and the free runs' timing as in section 10.
+
+# %%
+filter_tables, filter_runs = [], {}
+if chosen_filters != base_filters:
+    for g in filter_gaits:
+        got, tables = test_chosen(g, "filters", filters_label(*chosen_filters), filters=chosen_filters)
+        filter_runs.update({(g, k): r for k, r in got.items()})
+        filter_tables += tables
+base_filters_label = filters_label(*base_filters) + " (section 4)"
+filter_metrics = beside_section4(filter_tables, "filters", base_filters_label, filter_gaits)
+filter_counts = experiments.criterion_counts(filter_metrics, ["gait", "filters", "seed_set"])
+filter_free = filter_metrics[filter_metrics["test"] == "free_run"]
+filter_free[["gait", "filters", *COMPARED]].round(3)
+
+# %%
+filter_counts
+
+# %%
+# section 10's timing rows of section 4's runs taught the cut-off, then the chosen pair's
+filter_timing = pd.concat(
+    [timing[(timing["taught"] != "CPG") & timing["gait"].isin(filter_gaits)].drop(
+        columns="taught").assign(filters=base_filters_label),
+     pd.DataFrame([{"gait": g, "seed_set": set_name, "seed": s, **t[1],
+                    "filters": filters_label(*chosen_filters)}
+                   for (g, set_name), r in filter_runs.items() for b, s in enumerate(r.seeds)
+                   if (t := free_run_timing(r, b)) is not None])], ignore_index=True)
+filter_timing.groupby(["gait", "filters"], sort=False)[[
+    "step_sd_deg", "spread_deg", "nrmse", "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+
+# %%
+against_section4_figure(
+    filter_metrics, "filters",
+    {g: {base_filters_label: "tab:blue",
+         **({filters_label(*chosen_filters): "tab:red"} if chosen_filters != base_filters else {})}
+     for g in filter_gaits}, FIG / "10_filters.png", gaits_shown=filter_gaits)
+
+# %% [markdown]
+# **In the committed run.** On the check seeds every pair with a lower cut-off than section
+# 4's steadies the bound's phase: the median cycle-to-cycle SD falls from 13.4° to 6.9-9.4°,
+# and the median windowed NRMSE from 0.32 to 0.19-0.29. The rule takes the sensors at 2 Hz
+# with the monitors at 3 Hz. It passed as stated in 3 of 5 there (median one-lag NRMSE 0.34);
+# two other pairs passed in 2 and section 4's pair in none.
+#
+# On the test seeds (section 4's runs in brackets; seeds 0-4 and held-out together):
+# - **The bound's phase moves about half as much**: 6.7-9.1° a cycle (11.8-19.6°), a span of
+#   45-148° over the 28 s (64-233°). Its one-lag NRMSE is 0.26-0.78 (0.37-1.21), its
+#   windowed NRMSE 0.15-0.22 (0.29-0.38). It travels 96-105 % of its target's distance along
+#   x (75-89 %), within 0.2-1.1 % of its frequency (0.0-2.2 %). **It passes as stated in 1
+#   of 5 and 2 of 5** (0 and 0): every miss is the one-lag NRMSE alone. Pushed, it recovers
+#   upright in 5 of 5 and 5 of 5 (5 and 3); flipped, in 5 of 5. With the sensors cut, 2 of
+#   5 diverge within 0.18 s and 3 keep running 3-57 % off in frequency (all 5 diverged).
+# - **The refined walk's phase moves a little more**: 4.5-7.4° a cycle (3.8-5.5°), one-lag
+#   NRMSE 0.16-0.40 (0.23-0.39), windowed 0.13-0.18 (0.13-0.15). It passes as stated in 2
+#   of 5 and 3 of 5 (5 and 1). Of its five misses, three are the distance along x of a
+#   robot that faces away when learning ends (3 %, 9 % and 59 %; along the first cycle's
+#   heading 81-96 %) and two the one-lag NRMSE (0.38 and 0.40).
+# - **The written walk** is much as it was: one-lag NRMSE 0.16-0.54 (0.20-0.75), passing as
+#   stated in 1 of 5 and 0 of 5 (0 and 0). It still walks in arcs (planar displacement
+#   20-93 % of its target's). Pushed on the held-out seeds it recovers upright in 2 of 5
+#   (5).
+#
+# So filtering the loop below the authors' 3 Hz helps the bound most, the gait whose phase
+# wandered most, and lets it pass as stated for the first time, in 3 of 10 seeds. That is
+# still short of 4 of 5. For the refined walk the authors' filters remain the better choice
+# here (6 of 10 against 5 of 10). Why the lower cut-offs steady the bound's loop is not
+# measured here. Outside the notebook, the knees' and the sensors' harmonic content under the
+# teacher was measured on the check seeds: the bound's is no richer than the walks'
+# (harmonic 2 at 0.58 of the fundamental in its knees, against 0.53-0.69 for the walks). So
+# the lower cut-offs do not work by removing a content only the bound has.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -1369,6 +1504,16 @@ out = {
                "variants": {"gait": variant_gait, "seeds": check_seeds,
                             "per_seed": variant_table.replace({np.nan: None})
                             .to_dict(orient="records")}},
+    "filters": {"rule": CHOICE_RULE, "gait": variant_gait, "seeds": check_seeds,
+                "section4": {"sensor_hz": base_filters[0], "monitor_hz": base_filters[1]},
+                "candidates": filter_sweep.replace({np.nan: None}).to_dict(orient="records"),
+                "chosen": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
+                "per_seed": (pd.concat(filter_tables, ignore_index=True).replace({np.nan: None})
+                             .to_dict(orient="records") if filter_tables else []),
+                "pass_counts": [{"gait": g, "filters": f, "seed_set": s,
+                                 **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
+                                for (g, f, s), row in filter_counts.iterrows()],
+                "timing": filter_timing.to_dict(orient="records")},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
@@ -1384,7 +1529,9 @@ out = {
                **{f"{g} {schedule_label(*chosen_schedule[g])} {s}": r.timing
                   for (g, s), r in sched_runs.items()},
                **{f"{g} {open_loop_label(chosen_open_loop[g])} {s}": r.timing
-                  for (g, s), r in ol_runs.items()}},
+                  for (g, s), r in ol_runs.items()},
+               **{f"{g} {filters_label(*chosen_filters)} {s}": r.timing
+                  for (g, s), r in filter_runs.items()}},
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "10_band_limited_target.json", out)
