@@ -55,7 +55,8 @@
 #     scored as the readout is; and for the bound, whether a reservoir twice as large or
 #     with half the noise holds the phase more steadily.
 # 11. **A steadier loop.** The sensor path's and the monitors' low-pass cut-offs, chosen for
-#     the bound on seeds 100-104, then tested on all three gaits as in section 4.
+#     the bound on seeds 100-104, then tested on all three gaits as in section 4, and the
+#     pass rate with them over section 9's seeds.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -88,6 +89,7 @@ variant_gait = "bounding"  # section 10: learned with a larger reservoir and wit
 sensor_cutoffs_hz = [3.0, 2.5, 2.0]   # section 11: the sensor path's low-pass (3 Hz: SPEC)
 monitor_cutoffs_hz = [4.0, 3.0, 2.0]  # section 11: the monitors' low-pass (4 Hz: `condition`)
 filter_gaits = ["walking-refined", "walking", "bounding"]  # section 11: tested with the choice
+filter_rate_gaits = ["walking-refined", "bounding"]  # section 11: and their pass rate on rate_seeds
 rate_seeds = list(range(200, 220))  # on these seeds,
 rate_batch = 10                     # learned in batches of this many
 n_harmonics = 6
@@ -1346,7 +1348,8 @@ variant_table.round(3)
 # cut-offs, 1.5-6 Hz, with other sensor gains and RLS alphas, and of both walks with the
 # sensors at 2 Hz.) Each candidate's row also gives the timing measures of section 10. The
 # chosen pair is then tested on all three gaits as in section 4 (seeds 0-4 and the held-out
-# seeds), against section 4's runs.
+# seeds), against section 4's runs, and for the refined walk and the bound over section 9's
+# seeds.
 
 # %%
 def filters_label(sensor_hz, monitor_hz):
@@ -1417,14 +1420,64 @@ against_section4_figure(
      for g in filter_gaits}, FIG / "10_filters.png", gaits_shown=filter_gaits)
 
 # %% [markdown]
+# ### The pass rate with the chosen filters over section 9's 20 seeds
+#
+# As in section 9 (seeds 200-219, free run only), with the chosen pair, for the refined walk
+# and the bound; section 9's rates (section 4's filters) beside them.
+
+# %%
+filter_rate_free = {}
+if chosen_filters != base_filters:
+    for g in filter_rate_gaits:
+        fr = experiments.cached_metrics(
+            experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, filters=chosen_filters),
+            rate_seeds, batch=rate_batch)
+        filter_rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+filter_rate_rows = []
+for g, fr in filter_rate_free.items():
+    for col, _, _ in experiments.PASS_READINGS:
+        k, n = int(fr[col].sum()), len(fr)
+        lo, hi = wilson(k, n)
+        filter_rate_rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
+                                 "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
+filter_rate = pd.DataFrame(filter_rate_rows, columns=list(pass_rate.columns))
+pd.concat({filters_label(*chosen_filters): filter_rate.set_index(["gait", "reading"]),
+           base_filters_label: pass_rate[pass_rate["gait"].isin(filter_rate_gaits)].set_index(
+               ["gait", "reading"])}, names=["filters"]).round(3)
+
+# %%
+pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
+                  "heading_distance_ratio", "planar_distance_ratio"]]
+           for g, fr in filter_rate_free.items()}).round(3) if filter_rate_free else None
+
+# %% [markdown]
+# **In the committed run.** Over seeds 200-219 with the sensors at 2 Hz and the monitors at
+# 3 Hz:
+# - **The bound passes as stated in 9 of 20**, a rate of 0.45 (95 % interval 0.26-0.66;
+#   section 9, with section 4's filters: 0 of 20). Every one of the 11 misses is the
+#   one-lag NRMSE alone (0.40-0.96; the passes 0.24-0.34). All 20 keep their frequency
+#   within 1.6 % and travel 92-107 % of their target's distance along x, and all pass on
+#   the windowed NRMSE (0.17-0.23). At a rate of 0.45, 5 seeds give 4 or 5 passes with a
+#   chance of 0.13.
+# - **The refined walk passes in 15 of 20**, as in section 9. It misses on the distance
+#   along x in 4 seeds (5-24 %; they face away when learning ends) and on the one-lag NRMSE
+#   in 2 (0.44 and 0.47; one seed misses both).
+#
+# Over the 30 test seeds of this section the bound passes as stated in 12, against none of
+# 30 with section 4's filters. The lower cut-offs make the bound a gait that passes in about
+# two seeds of five; the issue's 4 of 5 asks for more than that.
+
+# %% [markdown]
 # **In the committed run.** On the check seeds every pair with a lower cut-off than section
-# 4's steadies the bound's phase: the median cycle-to-cycle SD falls from 13.4° to 6.9-9.4°,
-# and the median windowed NRMSE from 0.32 to 0.19-0.29. The rule takes the sensors at 2 Hz
+# 4's lowers the bound's median cycle-to-cycle phase SD, from 13.4° to 6.9-9.4°, and its
+# median windowed NRMSE, from 0.32 to 0.19-0.29. Not every one lowers the median one-lag
+# NRMSE (0.81; sensors 3 Hz with monitors 3 Hz: 1.01) or the phase's span. The rule takes the sensors at 2 Hz
 # with the monitors at 3 Hz. It passed as stated in 3 of 5 there (median one-lag NRMSE 0.34);
 # two other pairs passed in 2 and section 4's pair in none.
 #
 # On the test seeds (section 4's runs in brackets; seeds 0-4 and held-out together):
-# - **The bound's phase moves about half as much**: 6.7-9.1° a cycle (11.8-19.6°), a span of
+# - **The bound's phase moves about 40 % less** (median 8.5° a cycle against 13.9°; seed by
+#   seed 0.44-0.66 of section 4's): 6.7-9.1° a cycle (11.8-19.6°), a span of
 #   45-148° over the 28 s (64-233°). Its one-lag NRMSE is 0.26-0.78 (0.37-1.21), its
 #   windowed NRMSE 0.15-0.22 (0.29-0.38). It travels 96-105 % of its target's distance along
 #   x (75-89 %), within 0.2-1.1 % of its frequency (0.0-2.2 %). **It passes as stated in 1
@@ -1436,19 +1489,21 @@ against_section4_figure(
 #   of 5 and 3 of 5 (5 and 1). Of its five misses, three are the distance along x of a
 #   robot that faces away when learning ends (3 %, 9 % and 59 %; along the first cycle's
 #   heading 81-96 %) and two the one-lag NRMSE (0.38 and 0.40).
-# - **The written walk** is much as it was: one-lag NRMSE 0.16-0.54 (0.20-0.75), passing as
-#   stated in 1 of 5 and 0 of 5 (0 and 0). It still walks in arcs (planar displacement
-#   20-93 % of its target's). Pushed on the held-out seeds it recovers upright in 2 of 5
-#   (5).
+# - **The written walk**'s free run is much as it was: one-lag NRMSE 0.16-0.54 (0.20-0.75),
+#   passing as stated in 1 of 5 and 0 of 5 (0 and 0). It still walks in arcs (planar
+#   displacement 20-93 % of its target's). But pushed it recovers upright less often: in 5
+#   of 5 and 2 of 5 (4 and 5).
 #
 # So filtering the loop below the authors' 3 Hz helps the bound most, the gait whose phase
 # wandered most, and lets it pass as stated for the first time, in 3 of 10 seeds. That is
-# still short of 4 of 5. For the refined walk the authors' filters remain the better choice
-# here (6 of 10 against 5 of 10). Why the lower cut-offs steady the bound's loop is not
-# measured here. Outside the notebook, the knees' and the sensors' harmonic content under the
-# teacher was measured on the check seeds: the bound's is no richer than the walks'
-# (harmonic 2 at 0.58 of the fundamental in its knees, against 0.53-0.69 for the walks). So
-# the lower cut-offs do not work by removing a content only the bound has.
+# still short of 4 of 5. The refined walk gains nothing from them: it passes in 5 of 10
+# against 6 of 10, one seed, and the difference runs both ways (2 against 5 on seeds 0-4, 3
+# against 1 held-out); its windowed NRMSE is a little worse (median 0.16 against 0.14). Why
+# the lower cut-offs steady the bound's loop is not measured here. Outside the notebook, on
+# the check seeds under the teacher, the bound's knees and sensors carried no more harmonic
+# content than the walks' (harmonic 2 at 0.58 of the fundamental in the knees and 0.44 in
+# the sensors, against 0.53-0.69 and 0.40-0.52 for the walks). So the lower cut-offs do not
+# work by removing a second harmonic only the bound has.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -1513,7 +1568,11 @@ out = {
                 "pass_counts": [{"gait": g, "filters": f, "seed_set": s,
                                  **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                                 for (g, f, s), row in filter_counts.iterrows()],
-                "timing": filter_timing.to_dict(orient="records")},
+                "timing": filter_timing.to_dict(orient="records"),
+                "pass_rate": {"seeds": rate_seeds, "rates": filter_rate.to_dict(orient="records"),
+                              "per_seed": [r for g, fr in filter_rate_free.items() for r in
+                                           fr.assign(gait=g).replace({np.nan: None})
+                                           .to_dict(orient="records")]}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
