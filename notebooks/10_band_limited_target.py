@@ -1071,24 +1071,34 @@ def at_least(k, n, p):
     return float(sum(math.comb(n, j) * p ** j * (1 - p) ** (n - j) for j in range(k, n + 1)))
 
 
+def pass_rates(free_by_gait):
+    """Per gait (``{gait: free-run rows with the passes}``) and reading of the pass: the rate
+    with its Wilson interval, and the chance of at least 4 passes in 5 seeds at that rate."""
+    rows = []
+    for g, fr in free_by_gait.items():
+        for col, _, _ in experiments.PASS_READINGS:
+            k, n = int(fr[col].sum()), len(fr)
+            lo, hi = wilson(k, n)
+            rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
+                         "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
+    return pd.DataFrame(rows, columns=["gait", "reading", "passes", "n", "rate", "ci_low",
+                                       "ci_high", "p_4_of_5"])
+
+
 rate_free = {}
 for g in rate_gaits:
     fr = experiments.cached_metrics(experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False),
                                     rate_seeds, batch=rate_batch)
     rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
-rate_rows, miss_rows = [], []
+
+pass_rate = pass_rates(rate_free)
+miss_rows = []
 for g, fr in rate_free.items():
-    for col, _, _ in experiments.PASS_READINGS:
-        k, n = int(fr[col].sum()), len(fr)
-        lo, hi = wilson(k, n)
-        rate_rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
-                          "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
     # seeds missing each criterion as stated (a NaN misses), and the distance along the heading
     missed = ~experiments.criteria_met(fr)
     missed["distance along the heading"] = ~experiments.criteria_met(
         fr, distance="heading_distance_ratio")["distance"]
     miss_rows.append({"gait": g, "n": len(fr), **missed.sum().astype(int).to_dict()})
-pass_rate = pd.DataFrame(rate_rows)
 misses = pd.DataFrame(miss_rows).set_index("gait")
 pass_rate.round(3)
 
@@ -1433,14 +1443,7 @@ if chosen_filters != base_filters:
             experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, filters=chosen_filters),
             rate_seeds, batch=rate_batch)
         filter_rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
-filter_rate_rows = []
-for g, fr in filter_rate_free.items():
-    for col, _, _ in experiments.PASS_READINGS:
-        k, n = int(fr[col].sum()), len(fr)
-        lo, hi = wilson(k, n)
-        filter_rate_rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
-                                 "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
-filter_rate = pd.DataFrame(filter_rate_rows, columns=list(pass_rate.columns))
+filter_rate = pass_rates(filter_rate_free)
 pd.concat({filters_label(*chosen_filters): filter_rate.set_index(["gait", "reading"]),
            base_filters_label: pass_rate[pass_rate["gait"].isin(filter_rate_gaits)].set_index(
                ["gait", "reading"])}, names=["filters"]).round(3)
