@@ -1348,8 +1348,8 @@ variant_table.round(3)
 #
 # Two low-pass filters sit in the loop. The sensor path filters the knee angles (3rd-order
 # Butterworth, 3 Hz in SPEC §4, from the authors' code), and `condition` filters the monitor
-# state before the readout (3rd order, 4 Hz; notebook 05's deviation). The taught target
-# carries nothing above 2 Hz (section 3), so the loop need not pass more. Here the bound,
+# state before the readout (3rd order, 4 Hz; notebook 05's deviation). The taught target is
+# low-passed at 2 Hz (section 3), so the loop need pass little above that. Here the bound,
 # taught the 2 Hz target, is learned on check seeds 100-104 (free run only) with each pair
 # of cut-offs below, and the pair is chosen by section 6's rule (fixed there): the most seeds
 # passing as stated, then the most passing as stated along the first cycle's heading, then
@@ -1367,13 +1367,12 @@ def filters_label(sensor_hz, monitor_hz):
 
 
 base_filters = (float(base_exp.loop.sensors.cutoff_hz), float(base_exp.loop.monitor_filter_hz))
-filter_rows, filter_check = [], {}
+filter_rows = []
 for sensor_hz in sensor_cutoffs_hz:
     for monitor_hz in monitor_cutoffs_hz:
         r = experiments.cached_train_and_test(
             experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False,
                        filters=(sensor_hz, monitor_hz)), check_seeds, progress=False)
-        filter_check[sensor_hz, monitor_hz] = r
         timed = [t[1] for b in range(len(r.seeds)) if (t := free_run_timing(r, b)) is not None]
         jit = [j for b in range(len(r.seeds)) if (j := teacher_jitter(r, b)) is not None]
         filter_rows.append({
@@ -1430,6 +1429,44 @@ against_section4_figure(
      for g in filter_gaits}, FIG / "10_filters.png", gaits_shown=filter_gaits)
 
 # %% [markdown]
+# **In the committed run.** On the check seeds every pair with a lower cut-off than section
+# 4's lowers the bound's median cycle-to-cycle phase SD, from 13.4° to 6.9-9.4°, and its
+# median windowed NRMSE, from 0.32 to 0.19-0.29. Not every one lowers the median one-lag
+# NRMSE (0.81; sensors 3 Hz with monitors 3 Hz: 1.01, sensors 2.5 Hz with monitors 4 Hz:
+# 0.90). The rule takes the sensors at 2 Hz with the monitors at 3 Hz. It passed as stated in 3 of 5 there (median
+# one-lag NRMSE 0.34); two other pairs passed in 2 and section 4's pair in none.
+#
+# On the test seeds (section 4's runs in brackets; seeds 0-4 and held-out together):
+# - **The bound's phase moves about 40 % less** (median 8.5° a cycle against 13.9°; seed by
+#   seed 0.44-0.66 of section 4's): 6.7-9.1° a cycle (11.8-19.6°), a span of
+#   45-148° over the 28 s (64-233°). Its one-lag NRMSE is 0.26-0.78 (0.37-1.21), its
+#   windowed NRMSE 0.15-0.22 (0.29-0.38). It travels 96-105 % of its target's distance along
+#   x (75-89 %), within 0.2-1.1 % of its frequency (0.0-2.2 %). **It passes as stated in 1
+#   of 5 and 2 of 5** (0 and 0): every miss is the one-lag NRMSE alone. Pushed, it recovers
+#   upright in 5 of 5 and 5 of 5 (5 and 3); flipped, in 5 of 5. With the sensors cut, 2 of
+#   5 diverge within 0.18 s and 3 keep running 3-57 % off in frequency (all 5 diverged).
+# - **The refined walk's phase moves a little more**: 4.5-7.4° a cycle (3.8-5.5°), one-lag
+#   NRMSE 0.16-0.40 (0.23-0.39), windowed 0.13-0.18 (0.13-0.15). It passes as stated in 2
+#   of 5 and 3 of 5 (5 and 1). Of its five misses, three are the distance along x of a
+#   robot that faces away when learning ends (3 %, 9 % and 59 %; along the first cycle's
+#   heading 81-96 %) and two the one-lag NRMSE (0.38 and 0.40).
+# - **The written walk**'s free run is much as it was: one-lag NRMSE 0.16-0.54 (0.20-0.75),
+#   passing as stated in 1 of 5 and 0 of 5 (0 and 0). It still walks in arcs (planar
+#   displacement 20-93 % of its target's). Pushed, it recovers upright in 5 of 5 and 2 of 5
+#   (4 and 5): 7 of 10 against 9 of 10.
+#
+# So filtering the loop below the authors' 3 Hz helps the bound most, the gait whose phase
+# wandered most, and lets it pass as stated for the first time, in 3 of 10 seeds. That is
+# still short of 4 of 5. The refined walk gains nothing from them: it passes in 5 of 10
+# against 6 of 10, one seed, and the difference runs both ways (2 against 5 on seeds 0-4, 3
+# against 1 held-out); its windowed NRMSE is a little worse (median 0.16 against 0.14). Why
+# the lower cut-offs steady the bound's loop is not measured here. Outside the notebook, on
+# the check seeds under the teacher, the bound's knees and sensors carried no more harmonic
+# content than the walks' (harmonic 2 at 0.58 of the fundamental in the knees and 0.44 in
+# the sensors, against 0.53-0.69 and 0.40-0.52 for the walks). So the lower cut-offs do not
+# work by removing a second harmonic only the bound has.
+
+# %% [markdown]
 # ### The pass rate with the chosen filters over section 9's 20 seeds
 #
 # As in section 9 (seeds 200-219, free run only), with the chosen pair, for the refined walk
@@ -1462,51 +1499,14 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 #   within 1.6 % and travel 92-107 % of their target's distance along x, and all pass on
 #   the windowed NRMSE (0.17-0.23). At a rate of 0.45, 5 seeds give 4 or 5 passes with a
 #   chance of 0.13.
-# - **The refined walk passes in 15 of 20**, as in section 9. It misses on the distance
+# - **The refined walk passes in 15 of 20**, the same count as in section 9, though only 2
+#   of the 5 seeds that miss are the same (202 and 218). It misses on the distance
 #   along x in 4 seeds (5-24 %; they face away when learning ends) and on the one-lag NRMSE
 #   in 2 (0.44 and 0.47; one seed misses both).
 #
 # Over the 30 test seeds of this section the bound passes as stated in 12, against none of
 # 30 with section 4's filters. The lower cut-offs make the bound a gait that passes in about
 # two seeds of five; the issue's 4 of 5 asks for more than that.
-
-# %% [markdown]
-# **In the committed run.** On the check seeds every pair with a lower cut-off than section
-# 4's lowers the bound's median cycle-to-cycle phase SD, from 13.4° to 6.9-9.4°, and its
-# median windowed NRMSE, from 0.32 to 0.19-0.29. Not every one lowers the median one-lag
-# NRMSE (0.81; sensors 3 Hz with monitors 3 Hz: 1.01) or the phase's span. The rule takes the sensors at 2 Hz
-# with the monitors at 3 Hz. It passed as stated in 3 of 5 there (median one-lag NRMSE 0.34);
-# two other pairs passed in 2 and section 4's pair in none.
-#
-# On the test seeds (section 4's runs in brackets; seeds 0-4 and held-out together):
-# - **The bound's phase moves about 40 % less** (median 8.5° a cycle against 13.9°; seed by
-#   seed 0.44-0.66 of section 4's): 6.7-9.1° a cycle (11.8-19.6°), a span of
-#   45-148° over the 28 s (64-233°). Its one-lag NRMSE is 0.26-0.78 (0.37-1.21), its
-#   windowed NRMSE 0.15-0.22 (0.29-0.38). It travels 96-105 % of its target's distance along
-#   x (75-89 %), within 0.2-1.1 % of its frequency (0.0-2.2 %). **It passes as stated in 1
-#   of 5 and 2 of 5** (0 and 0): every miss is the one-lag NRMSE alone. Pushed, it recovers
-#   upright in 5 of 5 and 5 of 5 (5 and 3); flipped, in 5 of 5. With the sensors cut, 2 of
-#   5 diverge within 0.18 s and 3 keep running 3-57 % off in frequency (all 5 diverged).
-# - **The refined walk's phase moves a little more**: 4.5-7.4° a cycle (3.8-5.5°), one-lag
-#   NRMSE 0.16-0.40 (0.23-0.39), windowed 0.13-0.18 (0.13-0.15). It passes as stated in 2
-#   of 5 and 3 of 5 (5 and 1). Of its five misses, three are the distance along x of a
-#   robot that faces away when learning ends (3 %, 9 % and 59 %; along the first cycle's
-#   heading 81-96 %) and two the one-lag NRMSE (0.38 and 0.40).
-# - **The written walk**'s free run is much as it was: one-lag NRMSE 0.16-0.54 (0.20-0.75),
-#   passing as stated in 1 of 5 and 0 of 5 (0 and 0). It still walks in arcs (planar
-#   displacement 20-93 % of its target's). But pushed it recovers upright less often: in 5
-#   of 5 and 2 of 5 (4 and 5).
-#
-# So filtering the loop below the authors' 3 Hz helps the bound most, the gait whose phase
-# wandered most, and lets it pass as stated for the first time, in 3 of 10 seeds. That is
-# still short of 4 of 5. The refined walk gains nothing from them: it passes in 5 of 10
-# against 6 of 10, one seed, and the difference runs both ways (2 against 5 on seeds 0-4, 3
-# against 1 held-out); its windowed NRMSE is a little worse (median 0.16 against 0.14). Why
-# the lower cut-offs steady the bound's loop is not measured here. Outside the notebook, on
-# the check seeds under the teacher, the bound's knees and sensors carried no more harmonic
-# content than the walks' (harmonic 2 at 0.58 of the fundamental in the knees and 0.44 in
-# the sensors, against 0.53-0.69 and 0.40-0.52 for the walks). So the lower cut-offs do not
-# work by removing a second harmonic only the bound has.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
