@@ -1308,17 +1308,27 @@ variants = {
         base_exp, loop=experiments.condition_loop(condition, n_populations=n_populations,
                                                   noise_sd_pA=half_noise_pA)),
 }
+def learner_timing(r):
+    """Per seed of run ``r`` (indexed by seed): the readout's cycle-to-cycle phase SD under the
+    teacher (:func:`teacher_jitter`) and in the free run, and the free run's phase span
+    (:func:`free_run_timing`); NaN where a learner has none."""
+    rows = {}
+    for b, s in enumerate(r.seeds):
+        timed, jit = free_run_timing(r, b), teacher_jitter(r, b)
+        rows[s] = {"teacher_step_sd_deg": np.nan if jit is None else jit["readout_step_sd_deg"],
+                   "step_sd_deg": np.nan if timed is None else timed[1]["step_sd_deg"],
+                   "spread_deg": np.nan if timed is None else timed[1]["spread_deg"]}
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
 variant_rows = []
 for name, exp in variants.items():
     r = experiments.cached_train_and_test(exp, check_seeds, progress=False)
-    for b, s in enumerate(r.seeds):
+    timed = learner_timing(r)
+    for s in r.seeds:
         m = r.metrics[(r.metrics["test"] == "free_run") & (r.metrics["seed"] == s)].iloc[0]
-        timed, jit = free_run_timing(r, b), teacher_jitter(r, b)
         variant_rows.append({
-            "variant": name, "seed": s, "status": m["status"],
-            "teacher_step_sd_deg": np.nan if jit is None else jit["readout_step_sd_deg"],
-            "step_sd_deg": np.nan if timed is None else timed[1]["step_sd_deg"],
-            "spread_deg": np.nan if timed is None else timed[1]["spread_deg"],
+            "variant": name, "seed": s, "status": m["status"], **timed.loc[s].to_dict(),
             **{k: float(m[k]) for k in ("freq_err_rel", "nrmse", "nrmse_windowed",
                                         "distance_ratio", "upright_min")}})
 variant_table = pd.DataFrame(variant_rows)
@@ -1373,15 +1383,10 @@ for sensor_hz in sensor_cutoffs_hz:
         r = experiments.cached_train_and_test(
             experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False,
                        filters=(sensor_hz, monitor_hz)), check_seeds, progress=False)
-        timed = [t[1] for b in range(len(r.seeds)) if (t := free_run_timing(r, b)) is not None]
-        jit = [j for b in range(len(r.seeds)) if (j := teacher_jitter(r, b)) is not None]
         filter_rows.append({
             **check_row(variant_gait, r, filters=filters_label(sensor_hz, monitor_hz),
                         sensor_hz=sensor_hz, monitor_hz=monitor_hz),
-            "median_step_sd_deg": float(np.median([t["step_sd_deg"] for t in timed])) if timed else np.nan,
-            "median_spread_deg": float(np.median([t["spread_deg"] for t in timed])) if timed else np.nan,
-            "median_teacher_step_sd_deg": (float(np.median([j["readout_step_sd_deg"] for j in jit]))
-                                           if jit else np.nan)})
+            **{f"median_{k}": float(v) for k, v in learner_timing(r).median().items()}})
 filter_sweep = pd.DataFrame(filter_rows)
 best = choose(filter_sweep)[variant_gait]
 chosen_filters = (float(best["sensor_hz"]), float(best["monitor_hz"]))
