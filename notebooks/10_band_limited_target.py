@@ -57,6 +57,9 @@
 # 11. **A steadier loop.** The sensor path's and the monitors' low-pass cut-offs, chosen for
 #     the bound on seeds 100-104, then tested on all three gaits as in section 4, and the
 #     pass rate with them over section 9's seeds.
+# 12. **Section 11's filters with section 6's schedules.** The readout's frequency in section
+#     11's pass-rate runs, then section 6's schedules again with section 11's filters, chosen
+#     for the refined walk and the bound on seeds 100-104 and tested as in section 11.
 #
 # This is not the paper's method. The paper teaches the CPG's output as it is.
 #
@@ -1514,6 +1517,185 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # two seeds of five; the issue's 4 of 5 asks for more than that.
 
 # %% [markdown]
+# ## 12 · Section 11's filters with section 6's schedules, chosen again on seeds 100-104
+#
+# With section 11's filters the bound holds its waveform over seeds 200-219 (every seed
+# passes on the windowed NRMSE), and every miss is the one-lag NRMSE, which section 5 reads
+# as the frequency. Below, for the 20 free runs of each gait there, the readout's frequency
+# against the target's (section 8's measure, + faster), the seeds that pass as stated and
+# those that miss apart.
+
+# %%
+def faster_rows(free_by_gait, learning):
+    """Section 8's ``free_errors`` of each gait's free runs (``{gait: rows with the
+    passes}``), with whether each passes as stated."""
+    return pd.concat([free_errors(fr.assign(gait=g), learning).assign(passes=fr["passes"])
+                      for g, fr in free_by_gait.items()], ignore_index=True)
+
+
+def faster_table(rows):
+    """Per gait and learning: the mean and SD of ``faster_pct`` and how many run faster; and
+    the range of ``faster_pct`` over the seeds that pass as stated and over those that miss."""
+    by = ["gait", "learning"]
+    out = rows.groupby(by, sort=False)["faster_pct"].agg(
+        mean_pct="mean", sd_pct="std", n_faster=lambda v: int((v > 0).sum()), n="count")
+    for passed, name in ((True, "passing"), (False, "missing")):
+        part = rows[rows["passes"] == passed].groupby(by, sort=False)["faster_pct"]
+        out[f"n_{name}"] = part.count().reindex(out.index).fillna(0).astype(int)
+        out[f"{name}_min_pct"], out[f"{name}_max_pct"] = part.min(), part.max()
+    return out
+
+
+label11 = filters_label(*chosen_filters) if chosen_filters != base_filters else base_filters_label
+faster11 = faster_rows(filter_rate_free, f"11: {label11}") if filter_rate_free else None
+faster_table(faster11).round(2) if faster11 is not None else None
+
+# %% [markdown]
+# Section 6's schedules (ramps of `schedule_ramps_s` to F = `schedule_f_max`), now with
+# section 11's filters, for the refined walk and the bound (`filter_rate_gaits`) taught the
+# 2 Hz target, on check seeds 100-104, free run only, chosen by section 6's rule. The 120 s
+# ramp to 0.95 is section 11's learning. (The idea came from runs of the bound on these check
+# seeds outside the notebook, with these filters: the 240 s ramp to 0.95, a 120 s ramp to
+# F = 1 and RLS alpha 200.) The chosen schedule is then tested as in section 4 and over
+# section 9's seeds, against section 11's runs.
+
+# %%
+def filters_experiment(g, ramp, f_max, **kw):
+    """Gait ``g`` taught the chosen cut-off, with section 11's chosen filters and this
+    schedule."""
+    return experiment(g, cutoff_hz, ramp=ramp, f_max=f_max, filters=chosen_filters, **kw)
+
+
+fs_rows = []
+for g in filter_rate_gaits:
+    for ramp in schedule_ramps_s:
+        for f_max in schedule_f_max:
+            r = experiments.cached_train_and_test(
+                filters_experiment(g, ramp, f_max, disturbances=(), sensors_cut_test=False),
+                check_seeds, progress=False)
+            fs_rows.append({
+                **check_row(g, r, schedule=schedule_label(ramp, f_max), ramp_s=ramp, f_max=f_max),
+                **{f"median_{k}": float(v) for k, v in learner_timing(r).median().items()}})
+fs_sweep = pd.DataFrame(fs_rows)
+fs_chosen = {}
+for g, best in choose(fs_sweep).items():
+    fs_chosen[g] = (float(best["ramp_s"]), float(best["f_max"]))
+    print(f"{g}: chosen {best['schedule']}")
+fs_sweep.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedule"]).round(4)
+
+# %% [markdown]
+# The chosen schedule with section 11's filters on seeds 0-4 (free run, push, flip, sensors
+# cut) and the held-out seeds (free run, push), against section 11's runs (the 120 s ramp to
+# 0.95), and the free runs' timing as in section 10.
+
+# %%
+label11_schedule = f"{schedule_label(ramp_s, 0.95)} (section 11)"
+fs_tables, fs_runs = [], {}
+for g, sched_g in fs_chosen.items():
+    if sched_g != (ramp_s, 0.95):
+        got, tables = test_chosen(g, "schedule", schedule_label(*sched_g), ramp=sched_g[0],
+                                  f_max=sched_g[1], filters=chosen_filters)
+        fs_runs.update({(g, k): r for k, r in got.items()})
+        fs_tables += tables
+fs_metrics = pd.concat(
+    [filter_metrics[(filter_metrics["filters"] == label11)
+                    & filter_metrics["gait"].isin(filter_rate_gaits)]
+     .drop(columns="filters").assign(schedule=label11_schedule), *fs_tables], ignore_index=True)
+fs_counts = experiments.criterion_counts(fs_metrics, ["gait", "schedule", "seed_set"])
+fs_metrics[fs_metrics["test"] == "free_run"][["gait", "schedule", *COMPARED]].round(3)
+
+# %%
+fs_counts
+
+# %%
+fs_timing = pd.concat(
+    [filter_timing[(filter_timing["filters"] == label11)
+                   & filter_timing["gait"].isin(filter_rate_gaits)]
+     .drop(columns="filters").assign(schedule=label11_schedule),
+     *([pd.DataFrame([{"gait": g, "seed_set": set_name, "seed": s, **t[1],
+                       "schedule": schedule_label(*fs_chosen[g])}
+                      for (g, set_name), r in fs_runs.items() for b, s in enumerate(r.seeds)
+                      if (t := free_run_timing(r, b)) is not None])] if fs_runs else [])],
+    ignore_index=True)
+fs_timing.groupby(["gait", "schedule"], sort=False)[[
+    "step_sd_deg", "spread_deg", "nrmse", "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+
+# %%
+against_section4_figure(
+    fs_metrics, "schedule",
+    {g: {label11_schedule: "tab:red",
+         **({schedule_label(*fs_chosen[g]): "tab:green"} if fs_chosen[g] != (ramp_s, 0.95)
+            else {})}
+     for g in filter_rate_gaits}, FIG / "10_filters_schedule.png", gaits_shown=filter_rate_gaits)
+
+# %% [markdown]
+# ### The pass rate over section 9's 20 seeds
+#
+# As in sections 9 and 11 (seeds 200-219, free run only), with section 11's filters and the
+# chosen schedule; section 11's rates beside them, and the frequencies as above.
+
+# %%
+fs_rate_free = {}
+for g, sched_g in fs_chosen.items():
+    if sched_g != (ramp_s, 0.95):
+        fr = experiments.cached_metrics(
+            filters_experiment(g, *sched_g, disturbances=(), sensors_cut_test=False),
+            rate_seeds, batch=rate_batch)
+        fs_rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+fs_rate = pass_rates(fs_rate_free)
+pd.concat({"chosen schedule": fs_rate.set_index(["gait", "reading"]),
+           label11_schedule: filter_rate.set_index(["gait", "reading"])},
+          names=["schedule"]).round(3)
+
+# %%
+fs_faster = [f for f in (faster11, *(faster_rows({g: fr}, f"12: {schedule_label(*fs_chosen[g])}")
+                                     for g, fr in fs_rate_free.items())) if f is not None]
+fs_faster = (pd.concat(fs_faster, ignore_index=True) if fs_faster else pd.DataFrame(
+    columns=["gait", "learning", "seed", "freq_err_pct", "faster_pct", "passes"]))
+faster_table(fs_faster).round(2)
+
+# %%
+pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_ratio",
+                  "heading_distance_ratio", "planar_distance_ratio"]]
+           for g, fr in fs_rate_free.items()}).round(3) if fs_rate_free else None
+
+# %% [markdown]
+# **In the committed run.** With section 11's learning (the 120 s ramp to 0.95), the bound
+# runs faster than its target over seeds 200-219 by +0.45 % ± 0.52 (mean ± SD; 15 of 20
+# faster). The 9 seeds that pass as stated lie within -0.26 % to +0.27 %; the 11 that miss
+# all run faster, by 0.38-1.59 %. The refined walk has no such bias (-0.00 % ± 0.28).
+#
+# On the check seeds the rule takes the 240 s ramp to F = 0.99 for both gaits. There the
+# bound passed as stated in 5 of 5 (section 11's schedule: 3 of 5), the refined walk in 4 of
+# 5 (3 of 5).
+#
+# On the test seeds (section 11's runs in brackets; seeds 0-4 and held-out):
+# - **The bound's frequency** is within 0.02-0.87 % (0.22-1.08 %), and its phase moves a
+#   little less: 6.0-8.9° a cycle (6.7-9.1°). Its one-lag NRMSE is 0.20-0.67 (0.26-0.78),
+#   its windowed NRMSE 0.15-0.20 (0.15-0.22).
+#   - **It passes as stated in 1 of 5 and 2 of 5, as before** (1 and 2).
+#   - **Pushed, it stays upright in 1 of 5 and 2 of 5** (5 and 5): three robots of seeds 0-4
+#     turn over onto their backs. Flipped, it recovers in 5 of 5 (5).
+#   - With the sensors cut, 4 of 5 diverge (2 of 5).
+# - **The refined walk** passes as stated in 3 of 5 and 3 of 5 (2 and 3). Its one-lag NRMSE
+#   is 0.19-0.50 (0.16-0.40), its windowed NRMSE 0.13-0.16 (0.13-0.18). Pushed, it stays
+#   upright in 4 of 5 and 0 of 5 (4 and 5); flipped, it recovers in 5 of 5 (5).
+#
+# Over seeds 200-219:
+# - **The bound passes as stated in 10 of 20**: 0.50, 95 % interval 0.30-0.70 (section 11:
+#   9 of 20). Every miss is the one-lag NRMSE alone (0.36-0.56). Its bias is smaller,
+#   +0.14 % ± 0.42 (14 of 20 faster). At 0.50, 5 seeds give 4 or 5 passes with a chance of
+#   0.19.
+# - **The refined walk passes in 11 of 20** (section 11: 15 of 20). Of its 9 misses, 8 are
+#   the distance along x (robots facing away when learning ends) and 1 the one-lag NRMSE
+#   (0.35). Along the first cycle's heading it passes in 19 of 20 (18 of 20).
+#
+# So the schedule that passed in 5 of 5 check seeds does not carry over, as in section 6. On
+# the 30 test seeds the bound passes as stated in 13 (section 11's schedule: 12), and both
+# gaits now fall after far more pushes. Section 11's 120 s ramp to 0.95 stays the better
+# learning. The bound's rate stays at about one half.
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -1581,6 +1763,24 @@ out = {
                               "per_seed": [r for g, fr in filter_rate_free.items() for r in
                                            fr.assign(gait=g).replace({np.nan: None})
                                            .to_dict(orient="records")]}},
+    "filters_schedule": {
+        "rule": CHOICE_RULE, "gaits": filter_rate_gaits, "seeds": check_seeds,
+        "filters": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
+        "candidates": fs_sweep.replace({np.nan: None}).to_dict(orient="records"),
+        "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in fs_chosen.items()},
+        "per_seed": (pd.concat(fs_tables, ignore_index=True).replace({np.nan: None})
+                     .to_dict(orient="records") if fs_tables else []),
+        "pass_counts": [{"gait": g, "schedule": sc, "seed_set": s,
+                         **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
+                        for (g, sc, s), row in fs_counts.iterrows()],
+        "timing": fs_timing.to_dict(orient="records"),
+        "pass_rate": {"seeds": rate_seeds, "rates": fs_rate.to_dict(orient="records"),
+                      "per_seed": [r for g, fr in fs_rate_free.items() for r in
+                                   fr.assign(gait=g).replace({np.nan: None})
+                                   .to_dict(orient="records")]},
+        "faster": {"per_seed": fs_faster.replace({np.nan: None}).to_dict(orient="records"),
+                   "summary": faster_table(fs_faster).reset_index().replace({np.nan: None})
+                   .to_dict(orient="records")}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
                   "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
@@ -1598,7 +1798,9 @@ out = {
                **{f"{g} {open_loop_label(chosen_open_loop[g])} {s}": r.timing
                   for (g, s), r in ol_runs.items()},
                **{f"{g} {filters_label(*chosen_filters)} {s}": r.timing
-                  for (g, s), r in filter_runs.items()}},
+                  for (g, s), r in filter_runs.items()},
+               **{f"{g} {filters_label(*chosen_filters)} {schedule_label(*fs_chosen[g])} {s}":
+                  r.timing for (g, s), r in fs_runs.items()}},
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "10_band_limited_target.json", out)
