@@ -1673,9 +1673,11 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # - **The bound's frequency** is within 0.02-0.87 % (0.22-1.08 %), and its phase moves a
 #   little less: 6.0-8.9° a cycle (6.7-9.1°). Its one-lag NRMSE is 0.20-0.67 (0.26-0.78),
 #   its windowed NRMSE 0.15-0.20 (0.15-0.22).
-#   - **It passes as stated in 1 of 5 and 2 of 5, as before** (1 and 2).
+#   - **It passes as stated in 1 of 5 and 2 of 5**, the same counts as section 11's (1 and
+#     2), on other seeds.
 #   - **Pushed, it stays upright in 1 of 5 and 2 of 5** (5 and 5): three robots of seeds 0-4
-#     turn over onto their backs. Flipped, it recovers in 5 of 5 (5).
+#     turn over onto their backs, and a fourth tips past its side and takes 13.5 cycles to
+#     get its gait back. Flipped, it recovers in 5 of 5 (5).
 #   - With the sensors cut, 4 of 5 diverge (2 of 5).
 # - **The refined walk** passes as stated in 3 of 5 and 3 of 5 (2 and 3). Its one-lag NRMSE
 #   is 0.19-0.50 (0.16-0.40), its windowed NRMSE 0.13-0.16 (0.13-0.18). Pushed, it stays
@@ -1684,16 +1686,20 @@ pd.concat({g: fr[["seed", "freq_err_rel", "nrmse", "nrmse_windowed", "distance_r
 # Over seeds 200-219:
 # - **The bound passes as stated in 10 of 20**: 0.50, 95 % interval 0.30-0.70 (section 11:
 #   9 of 20). Every miss is the one-lag NRMSE alone (0.36-0.56). Its bias is smaller,
-#   +0.14 % ± 0.42 (14 of 20 faster). At 0.50, 5 seeds give 4 or 5 passes with a chance of
-#   0.19.
+#   +0.14 % ± 0.42 (14 of 20 faster). Under this schedule the seeds that pass and those
+#   that miss overlap in frequency (-0.36 % to +0.40 % against -0.78 % to +0.76 %). At 0.50,
+#   5 seeds give 4 or 5 passes with a chance of 0.19.
 # - **The refined walk passes in 11 of 20** (section 11: 15 of 20). Of its 9 misses, 8 are
 #   the distance along x (robots facing away when learning ends) and 1 the one-lag NRMSE
 #   (0.35). Along the first cycle's heading it passes in 19 of 20 (18 of 20).
 #
 # So the schedule that passed in 5 of 5 check seeds does not carry over, as in section 6. On
-# the 30 test seeds the bound passes as stated in 13 (section 11's schedule: 12), and both
-# gaits now fall after far more pushes. Section 11's 120 s ramp to 0.95 stays the better
-# learning. The bound's rate stays at about one half.
+# the 30 test seeds the bound passes as stated in 13 (section 11's schedule: 12). Both gaits
+# now fall after far more pushes: upright after 3 and 4 of 10 (10 and 9), back in their gait
+# within 5 cycles after 5 and 8 of 10 (10 and 10). On balance section 11's 120 s ramp to
+# 0.95 stays the better learning: with it the bound passes in about as many seeds and stays
+# upright after far more pushes, and the refined walk passes more often. The bound's rate
+# stays at about one half.
 
 # %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
@@ -1706,6 +1712,25 @@ summary_vs_cpg = metrics.summarise_over_seeds(
     metrics_all[metrics_all["taught"] != "CPG"], metrics=list(experiments.CRITERIA_VS_CPG),
     by=["gait", "taught", "seed_set", "test"], thresholds=experiments.CRITERIA_VS_CPG)
 
+def records(frame):
+    """A frame's rows as JSON records, NaN as null."""
+    return frame.replace({np.nan: None}).to_dict(orient="records")
+
+
+def count_records(counts, names):
+    """``experiments.criterion_counts`` rows as JSON records: the index levels by ``names``,
+    the counts as ints (null where the test was not run)."""
+    return [{**dict(zip(names, key, strict=True)),
+             **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
+            for key, row in counts.iterrows()]
+
+
+def rate_record(rates, free_by_gait):
+    """A pass rate as JSON: the seeds, the rates and each gait's free runs."""
+    return {"seeds": rate_seeds, "rates": rates.to_dict(orient="records"),
+            "per_seed": [r for g, fr in free_by_gait.items() for r in records(fr.assign(gait=g))]}
+
+
 out = {
     "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds, "check_seeds": check_seeds,
     "n_populations": n_populations, "condition": f"{condition} r{ramp_s:g}",
@@ -1714,84 +1739,61 @@ out = {
     "harmonic_error": harm.to_dict(orient="records"),
     "replays": replay.to_dict(orient="records"),
     "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
-                      "gait": analysed_gait, "candidates": sweep.replace({np.nan: None})
-                      .to_dict(orient="records"), "chosen_hz": cutoff_hz},
+                      "gait": analysed_gait, "candidates": records(sweep), "chosen_hz": cutoff_hz},
     "after_push": {"cycles_after": experiments.RECOVERY_CYCLES_MAX,
-                   "per_seed": push_state.replace({np.nan: None}).to_dict(orient="records")},
+                   "per_seed": records(push_state)},
     "drift": {"span_s": test_s - experiments.TRANSIENT_S,
               "perfect_waveform": drift.to_dict(orient="records"),
               "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
                                             for (g, t), v in drift_limit.items()]},
     "schedule": {"rule": CHOICE_RULE, "seeds": check_seeds,
-                 "candidates": sched.replace({np.nan: None}).to_dict(orient="records"),
+                 "candidates": records(sched),
                  "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in chosen_schedule.items()},
-                 "per_seed": pd.concat(sched_tables, ignore_index=True).replace({np.nan: None})
-                 .to_dict(orient="records"),
-                 "pass_counts": [{"gait": g, "schedule": sc, "seed_set": s,
-                                  **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
-                                 for (g, sc, s), row in sched_counts.iterrows()]},
+                 "per_seed": records(pd.concat(sched_tables, ignore_index=True)),
+                 "pass_counts": count_records(sched_counts, ["gait", "schedule", "seed_set"])},
     "open_loop": {"rule": CHOICE_RULE, "seeds": check_seeds,
-                  "candidates": ol_sched.replace({np.nan: None}).to_dict(orient="records"),
+                  "candidates": records(ol_sched),
                   "chosen_s": chosen_open_loop,
-                  "per_seed": (pd.concat(ol_tables, ignore_index=True).replace({np.nan: None})
-                               .to_dict(orient="records") if ol_tables else []),
-                  "pass_counts": [{"gait": g, "open_loop": o, "seed_set": s,
-                                   **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
-                                  for (g, o, s), row in ol_counts.iterrows()]},
+                  "per_seed": records(pd.concat(ol_tables, ignore_index=True)) if ol_tables else [],
+                  "pass_counts": count_records(ol_counts, ["gait", "open_loop", "seed_set"])},
     "seed_effect": {"n_permutations": N_PERMUTATIONS,
-                    "agreement": agreement.replace({np.nan: None}).to_dict(orient="records"),
-                    "faster": bias.reset_index().replace({np.nan: None}).to_dict(orient="records"),
-                    "test_seeds": test_errs.replace({np.nan: None}).to_dict(orient="records"),
-                    "check_seeds": check_errs.replace({np.nan: None}).to_dict(orient="records")},
+                    "agreement": records(agreement),
+                    "faster": records(bias.reset_index()),
+                    "test_seeds": records(test_errs),
+                    "check_seeds": records(check_errs)},
     "timing": {"summary": timing_summary.reset_index().to_dict(orient="records"),
                "per_seed": timing.to_dict(orient="records"),
                "under_teacher": drive.to_dict(orient="records"),
                "variants": {"gait": variant_gait, "seeds": check_seeds,
-                            "per_seed": variant_table.replace({np.nan: None})
-                            .to_dict(orient="records")}},
+                            "per_seed": records(variant_table)}},
     "filters": {"rule": CHOICE_RULE, "gait": variant_gait, "seeds": check_seeds,
                 "section4": {"sensor_hz": base_filters[0], "monitor_hz": base_filters[1]},
-                "candidates": filter_sweep.replace({np.nan: None}).to_dict(orient="records"),
+                "candidates": records(filter_sweep),
                 "chosen": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
-                "per_seed": (pd.concat(filter_tables, ignore_index=True).replace({np.nan: None})
-                             .to_dict(orient="records") if filter_tables else []),
-                "pass_counts": [{"gait": g, "filters": f, "seed_set": s,
-                                 **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
-                                for (g, f, s), row in filter_counts.iterrows()],
+                "per_seed": (records(pd.concat(filter_tables, ignore_index=True))
+                             if filter_tables else []),
+                "pass_counts": count_records(filter_counts, ["gait", "filters", "seed_set"]),
                 "timing": filter_timing.to_dict(orient="records"),
-                "pass_rate": {"seeds": rate_seeds, "rates": filter_rate.to_dict(orient="records"),
-                              "per_seed": [r for g, fr in filter_rate_free.items() for r in
-                                           fr.assign(gait=g).replace({np.nan: None})
-                                           .to_dict(orient="records")]}},
+                "pass_rate": rate_record(filter_rate, filter_rate_free)},
     "filters_schedule": {
         "rule": CHOICE_RULE, "gaits": filter_rate_gaits, "seeds": check_seeds,
         "filters": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
-        "candidates": fs_sweep.replace({np.nan: None}).to_dict(orient="records"),
+        "candidates": records(fs_sweep),
         "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in fs_chosen.items()},
-        "per_seed": (pd.concat(fs_tables, ignore_index=True).replace({np.nan: None})
-                     .to_dict(orient="records") if fs_tables else []),
-        "pass_counts": [{"gait": g, "schedule": sc, "seed_set": s,
-                         **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
-                        for (g, sc, s), row in fs_counts.iterrows()],
+        "per_seed": records(pd.concat(fs_tables, ignore_index=True)) if fs_tables else [],
+        "pass_counts": count_records(fs_counts, ["gait", "schedule", "seed_set"]),
         "timing": fs_timing.to_dict(orient="records"),
-        "pass_rate": {"seeds": rate_seeds, "rates": fs_rate.to_dict(orient="records"),
-                      "per_seed": [r for g, fr in fs_rate_free.items() for r in
-                                   fr.assign(gait=g).replace({np.nan: None})
-                                   .to_dict(orient="records")]},
-        "faster": {"per_seed": fs_faster.replace({np.nan: None}).to_dict(orient="records"),
-                   "summary": faster_table(fs_faster).reset_index().replace({np.nan: None})
-                   .to_dict(orient="records")}},
+        "pass_rate": rate_record(fs_rate, fs_rate_free),
+        "faster": {"per_seed": records(fs_faster),
+                   "summary": records(faster_table(fs_faster).reset_index())}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
-                  "per_seed": pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
-                                        ignore_index=True).replace({np.nan: None})
-                  .to_dict(orient="records")},
-    "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
-    "summary": summary.replace({np.nan: None}).to_dict(orient="records"),
-    "summary_vs_cpg": summary_vs_cpg.replace({np.nan: None}).to_dict(orient="records"),
-    "pass_counts": [{"gait": g, "taught": t, "seed_set": s,
-                     **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
-                    for (g, t, s), row in counts.iterrows()],
+                  "per_seed": records(pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
+                                                ignore_index=True))},
+    "per_seed": records(metrics_all),
+    "summary": records(summary),
+    "summary_vs_cpg": records(summary_vs_cpg),
+    "pass_counts": count_records(counts, ["gait", "taught", "seed_set"]),
     "wall_s": {**{" ".join(k): r.timing for k, r in runs.items()},
                **{f"{g} {schedule_label(*chosen_schedule[g])} {s}": r.timing
                   for (g, s), r in sched_runs.items()},
