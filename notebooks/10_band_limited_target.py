@@ -1712,6 +1712,7 @@ summary_vs_cpg = metrics.summarise_over_seeds(
     metrics_all[metrics_all["taught"] != "CPG"], metrics=list(experiments.CRITERIA_VS_CPG),
     by=["gait", "taught", "seed_set", "test"], thresholds=experiments.CRITERIA_VS_CPG)
 
+
 def records(frame):
     """A frame's rows as JSON records, NaN as null."""
     return frame.replace({np.nan: None}).to_dict(orient="records")
