@@ -1088,11 +1088,17 @@ def pass_rates(free_by_gait):
                                        "ci_high", "p_4_of_5"])
 
 
-rate_free = {}
-for g in rate_gaits:
-    fr = experiments.cached_metrics(experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False),
-                                    rate_seeds, batch=rate_batch)
-    rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+def free_rate_runs(g, **exp_kw):
+    """Gait ``g`` taught the chosen cut-off (:func:`experiment` with ``exp_kw``) on
+    ``rate_seeds``, free run only, learned in batches of ``rate_batch``: its free-run rows
+    with the passes."""
+    fr = experiments.cached_metrics(
+        experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, **exp_kw),
+        rate_seeds, batch=rate_batch)
+    return experiments.with_passes(fr[fr["test"] == "free_run"])
+
+
+rate_free = {g: free_rate_runs(g) for g in rate_gaits}
 
 pass_rate = pass_rates(rate_free)
 miss_rows = []
@@ -1379,6 +1385,28 @@ def filters_label(sensor_hz, monitor_hz):
     return f"sensors {sensor_hz:g} Hz, monitors {monitor_hz:g} Hz"
 
 
+def timed_check_row(g, r, **labels):
+    """:func:`check_row` with the medians over the seeds of section 10's timing
+    (:func:`learner_timing`)."""
+    return {**check_row(g, r, **labels),
+            **{f"median_{k}": float(v) for k, v in learner_timing(r).median().items()}}
+
+
+def tested_timing(runs, label_col, label_of):
+    """Section 10's free-run timing (as ``timing``) of every learner of ``runs`` (``{(gait,
+    seed set): run}``, as :func:`test_chosen` gives), labelled ``label_col = label_of(gait)``."""
+    columns = [c for c in timing.columns if c != "taught"]
+    return pd.DataFrame([{"gait": g, "seed_set": set_name, "seed": s, **t[1], label_col: label_of(g)}
+                         for (g, set_name), r in runs.items() for b, s in enumerate(r.seeds)
+                         if (t := free_run_timing(r, b)) is not None], columns=[*columns, label_col])
+
+
+def timing_table(rows, group_col):
+    """Median, min and max of the free runs' timing and NRMSEs, per gait and ``group_col``."""
+    return rows.groupby(["gait", group_col], sort=False)[[
+        "step_sd_deg", "spread_deg", "nrmse", "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+
+
 base_filters = (float(base_exp.loop.sensors.cutoff_hz), float(base_exp.loop.monitor_filter_hz))
 filter_rows = []
 for sensor_hz in sensor_cutoffs_hz:
@@ -1386,10 +1414,9 @@ for sensor_hz in sensor_cutoffs_hz:
         r = experiments.cached_train_and_test(
             experiment(variant_gait, cutoff_hz, disturbances=(), sensors_cut_test=False,
                        filters=(sensor_hz, monitor_hz)), check_seeds, progress=False)
-        filter_rows.append({
-            **check_row(variant_gait, r, filters=filters_label(sensor_hz, monitor_hz),
-                        sensor_hz=sensor_hz, monitor_hz=monitor_hz),
-            **{f"median_{k}": float(v) for k, v in learner_timing(r).median().items()}})
+        filter_rows.append(timed_check_row(variant_gait, r,
+                                           filters=filters_label(sensor_hz, monitor_hz),
+                                           sensor_hz=sensor_hz, monitor_hz=monitor_hz))
 filter_sweep = pd.DataFrame(filter_rows)
 best = choose(filter_sweep)[variant_gait]
 chosen_filters = (float(best["sensor_hz"]), float(best["monitor_hz"]))
@@ -1422,12 +1449,9 @@ filter_counts
 filter_timing = pd.concat(
     [timing[(timing["taught"] != "CPG") & timing["gait"].isin(filter_gaits)].drop(
         columns="taught").assign(filters=base_filters_label),
-     pd.DataFrame([{"gait": g, "seed_set": set_name, "seed": s, **t[1],
-                    "filters": filters_label(*chosen_filters)}
-                   for (g, set_name), r in filter_runs.items() for b, s in enumerate(r.seeds)
-                   if (t := free_run_timing(r, b)) is not None])], ignore_index=True)
-filter_timing.groupby(["gait", "filters"], sort=False)[[
-    "step_sd_deg", "spread_deg", "nrmse", "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+     tested_timing(filter_runs, "filters", lambda g: filters_label(*chosen_filters))],
+    ignore_index=True)
+timing_table(filter_timing, "filters")
 
 # %%
 against_section4_figure(
@@ -1481,13 +1505,8 @@ against_section4_figure(
 # and the bound; section 9's rates (section 4's filters) beside them.
 
 # %%
-filter_rate_free = {}
-if chosen_filters != base_filters:
-    for g in filter_rate_gaits:
-        fr = experiments.cached_metrics(
-            experiment(g, cutoff_hz, disturbances=(), sensors_cut_test=False, filters=chosen_filters),
-            rate_seeds, batch=rate_batch)
-        filter_rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+filter_rate_free = ({g: free_rate_runs(g, filters=chosen_filters) for g in filter_rate_gaits}
+                    if chosen_filters != base_filters else {})
 filter_rate = pass_rates(filter_rate_free)
 pd.concat({filters_label(*chosen_filters): filter_rate.set_index(["gait", "reading"]),
            base_filters_label: pass_rate[pass_rate["gait"].isin(filter_rate_gaits)].set_index(
@@ -1560,22 +1579,16 @@ faster_table(faster11).round(2) if faster11 is not None else None
 # section 9's seeds, against section 11's runs.
 
 # %%
-def filters_experiment(g, ramp, f_max, **kw):
-    """Gait ``g`` taught the chosen cut-off, with section 11's chosen filters and this
-    schedule."""
-    return experiment(g, cutoff_hz, ramp=ramp, f_max=f_max, filters=chosen_filters, **kw)
-
-
+base_schedule = (base_exp.ramp_s, base_exp.f_max)  # section 11's (and section 4's) schedule
 fs_rows = []
 for g in filter_rate_gaits:
     for ramp in schedule_ramps_s:
         for f_max in schedule_f_max:
             r = experiments.cached_train_and_test(
-                filters_experiment(g, ramp, f_max, disturbances=(), sensors_cut_test=False),
-                check_seeds, progress=False)
-            fs_rows.append({
-                **check_row(g, r, schedule=schedule_label(ramp, f_max), ramp_s=ramp, f_max=f_max),
-                **{f"median_{k}": float(v) for k, v in learner_timing(r).median().items()}})
+                experiment(g, cutoff_hz, ramp=ramp, f_max=f_max, filters=chosen_filters,
+                           disturbances=(), sensors_cut_test=False), check_seeds, progress=False)
+            fs_rows.append(timed_check_row(g, r, schedule=schedule_label(ramp, f_max),
+                                           ramp_s=ramp, f_max=f_max))
 fs_sweep = pd.DataFrame(fs_rows)
 fs_chosen = {}
 for g, best in choose(fs_sweep).items():
@@ -1589,10 +1602,10 @@ fs_sweep.drop(columns=["status", "ramp_s", "f_max"]).set_index(["gait", "schedul
 # 0.95), and the free runs' timing as in section 10.
 
 # %%
-label11_schedule = f"{schedule_label(ramp_s, 0.95)} (section 11)"
+label11_schedule = f"{schedule_label(*base_schedule)} (section 11)"
 fs_tables, fs_runs = [], {}
 for g, sched_g in fs_chosen.items():
-    if sched_g != (ramp_s, 0.95):
+    if sched_g != base_schedule:
         got, tables = test_chosen(g, "schedule", schedule_label(*sched_g), ramp=sched_g[0],
                                   f_max=sched_g[1], filters=chosen_filters)
         fs_runs.update({(g, k): r for k, r in got.items()})
@@ -1612,19 +1625,15 @@ fs_timing = pd.concat(
     [filter_timing[(filter_timing["filters"] == label11)
                    & filter_timing["gait"].isin(filter_rate_gaits)]
      .drop(columns="filters").assign(schedule=label11_schedule),
-     *([pd.DataFrame([{"gait": g, "seed_set": set_name, "seed": s, **t[1],
-                       "schedule": schedule_label(*fs_chosen[g])}
-                      for (g, set_name), r in fs_runs.items() for b, s in enumerate(r.seeds)
-                      if (t := free_run_timing(r, b)) is not None])] if fs_runs else [])],
+     tested_timing(fs_runs, "schedule", lambda g: schedule_label(*fs_chosen[g]))],
     ignore_index=True)
-fs_timing.groupby(["gait", "schedule"], sort=False)[[
-    "step_sd_deg", "spread_deg", "nrmse", "nrmse_windowed"]].agg(["median", "min", "max"]).round(3)
+timing_table(fs_timing, "schedule")
 
 # %%
 against_section4_figure(
     fs_metrics, "schedule",
     {g: {label11_schedule: "tab:red",
-         **({schedule_label(*fs_chosen[g]): "tab:green"} if fs_chosen[g] != (ramp_s, 0.95)
+         **({schedule_label(*fs_chosen[g]): "tab:green"} if fs_chosen[g] != base_schedule
             else {})}
      for g in filter_rate_gaits}, FIG / "10_filters_schedule.png", gaits_shown=filter_rate_gaits)
 
@@ -1635,13 +1644,8 @@ against_section4_figure(
 # chosen schedule; section 11's rates beside them, and the frequencies as above.
 
 # %%
-fs_rate_free = {}
-for g, sched_g in fs_chosen.items():
-    if sched_g != (ramp_s, 0.95):
-        fr = experiments.cached_metrics(
-            filters_experiment(g, *sched_g, disturbances=(), sensors_cut_test=False),
-            rate_seeds, batch=rate_batch)
-        fs_rate_free[g] = experiments.with_passes(fr[fr["test"] == "free_run"])
+fs_rate_free = {g: free_rate_runs(g, ramp=ramp, f_max=f_max, filters=chosen_filters)
+                for g, (ramp, f_max) in fs_chosen.items() if (ramp, f_max) != base_schedule}
 fs_rate = pass_rates(fs_rate_free)
 pd.concat({"chosen schedule": fs_rate.set_index(["gait", "reading"]),
            label11_schedule: filter_rate.set_index(["gait", "reading"])},
