@@ -391,6 +391,9 @@ def test_control_loop_takes_a_condition_name_like_experiments():
     assert lp.reservoir == control.control_reservoir("tuned", n_populations=30, neurons_per_population=10)
     plain = control.control_loop("tuned", 30, 10)
     assert plain.monitor_filter_hz is None and plain.reservoir == lp.reservoir
-    assert experiments.parse_condition("spec+lp2.5") == ("spec", 2.5)
-    with pytest.raises(ValueError, match=r"'<preset>' or '<preset>\+lp<Hz>'"):
+    assert experiments.parse_condition("spec+lp2.5")[:2] == ("spec", 2.5)
+    with pytest.raises(ValueError, match=r"'<preset>' followed by any of '\+lp<Hz>'"):
         control.control_loop("tuned+hp3")
+    assert control.control_loop("tuned+lp3+s2", 30, 10).sensors.cutoff_hz == 2.0
+    with pytest.raises(ValueError, match="without '\\+hip'"):
+        control.control_loop("tuned+hip", 30, 10)

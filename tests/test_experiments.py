@@ -166,6 +166,11 @@ def test_bad_input(result, tmp_path, gait_dir):
     experiments.save_controller(tmp_path / "ctrl", result)
     with pytest.raises(ValueError, match="seed"):
         experiments.run_controller(tmp_path / "ctrl", 1.0, seed=7)
+    for kw, msg in (({"duration_s": float("nan")}, "duration_s = nan"),
+                    ({"duration_s": 0.0}, "duration_s = 0.0"),
+                    ({"duration_s": 1.0, "warmup_s": -1.0}, "warmup_s = -1.0")):
+        with pytest.raises(ValueError, match=f"{msg}; allowed: a finite number of seconds"):
+            experiments.run_controller(tmp_path / "ctrl", **kw)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(ValueError, match="JSON"):
@@ -224,13 +229,53 @@ def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
     lp = experiments.condition_loop("tuned+lp3")
     assert lp.monitor_filter_hz == 3.0 and lp.reservoir == experiments.reservoir_preset("tuned")
     assert experiments.condition_loop("spec+lp2.5").monitor_filter_hz == 2.5
-    for bad in ("tuned+hp3", "tuned+lp", "tuned+lpx"):
-        with pytest.raises(ValueError, match="'<preset>' or '<preset>\\+lp<Hz>'"):
+    for bad in ("tuned+hp3", "tuned+lp", "tuned+lpx", "tuned+lp3+lp4", "tuned+hip2", "tuned+s"):
+        with pytest.raises(ValueError, match="'<preset>' followed by any of '\\+lp<Hz>'"):
             experiments.condition_loop(bad)
     with pytest.raises(ValueError, match="reservoir preset = 'nope'"):
         experiments.condition_loop("nope+lp3")
     with pytest.raises(ValueError, match="monitor_filter_hz"):
         experiments.condition_loop("tuned+lp0")
+    # the sensor path's cutoff, in any order; the settings unpack as (preset, monitor cutoff, ...)
+    both = experiments.condition_loop("tuned+s2+lp3", n_populations=30)
+    assert both == dataclasses.replace(plain, monitor_filter_hz=3.0, sensors=dataclasses.replace(
+        plain.sensors, cutoff_hz=2.0))
+    assert experiments.parse_condition("tuned+lp3+s2") == ("tuned", 3.0, 2.0, "knee")
+    with pytest.raises(ValueError, match="SensorConfig.cutoff_hz"):
+        experiments.condition_loop("tuned+s30")
+    # the hips: their map to the knees' range is a gait's
+    with pytest.raises(ValueError, match="give gait="):
+        experiments.condition_loop("tuned+hip")
+
+
+def test_the_hip_map_gives_the_hips_the_knees_mean_and_sd(gait_dir, monkeypatch, tmp_path):
+    monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
+    span = (2.0, 6.0)
+    m = experiments.hip_sensor_map("testgait", SMALL, span_s=span)
+    # measured again from the same open-loop play of the gait's CPG
+    g = gaits.load_gait(experiments.gait_file("testgait"))
+    cl = loop.ClosedLoop(loop.LoopConfig(), [0])
+    n = loop.steps(span[1])
+    _, tr = cl.run(cl.reset(), experiments.gait_targets(g, n), np.zeros(n), np.zeros(n, bool))
+    f = tr.frame[tr.frame["time_s"] >= span[0]]
+    hips = f[[f"hip_{leg}" for leg in loop.LEGS]].to_numpy()
+    knees = f[[f"knee_{leg}" for leg in loop.LEGS]].to_numpy()
+    equiv = loop.SensorPath(loop.SensorConfig(joint="hip", hip_gain=m["hip_gain"],
+                                              hip_shift_deg=m["hip_shift_deg"])).knee_equivalent(hips)
+    np.testing.assert_allclose(equiv.mean(0), knees.mean(0), atol=1e-4)
+    np.testing.assert_allclose(equiv.std(0), knees.std(0), rtol=1e-5)
+    assert (np.asarray(m["hip_gain"]) > 0).all()  # knee and hip swing together: a positive gain
+    # the notebooks' experiment with '+hip' carries that map; from the cache the second time
+    exp = experiments.notebook_experiment("testgait", "tuned+lp4+hip", n_populations=18,
+                                          open_loop_s=4.0, ramp_s=8.0, test_s=12.0,
+                                          disturbances=())
+    assert exp.loop.sensors.joint == "hip" and exp.loop.monitor_filter_hz == 4.0
+    full = experiments.hip_sensor_map("testgait", exp.loop)
+    assert (exp.loop.sensors.hip_gain, exp.loop.sensors.hip_shift_deg) == (
+        full["hip_gain"], full["hip_shift_deg"])
+    assert len(list((tmp_path / "cache" / "hip_sensor_map").glob("*.pkl"))) == 2
+    with pytest.raises(ValueError, match="span_s"):
+        experiments.hip_sensor_map("testgait", span_s=(3.0, 4.0))
 
 
 def test_passes_judges_the_chosen_nrmse():
@@ -377,6 +422,10 @@ def test_metrics_in_batches_are_each_batch_learned_once_in_seed_order(gait_dir, 
             experiments.cached_metrics(exp, [0], batch=bad)
     with pytest.raises(ValueError, match=r"seeds = \[\]; allowed"):
         experiments.cached_metrics(exp, [])
+    with pytest.raises(ValueError, match=r"seeds\[i\] = 1.5; allowed: a whole number"):
+        experiments.cached_metrics(exp, [7, 1.5])
+    assert experiments.cached_metrics(exp, [np.int64(7), 3], batch=np.int64(2),
+                                      progress=False)["seed"].tolist() == [7, 3] * 2
 
 
 def test_band_limited_is_a_causal_butterworth_started_at_rest():

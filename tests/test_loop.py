@@ -432,3 +432,25 @@ def test_monitor_filter_low_passes_the_state_the_readout_sees():
     for bad in (0.0, 25.0, "3"):
         with pytest.raises(ValueError, match="monitor_filter_hz"):
             loop.LoopConfig(reservoir=SMALL, monitor_filter_hz=bad)
+
+
+def test_hip_sensors_read_the_hips_and_the_trace_still_records_the_knees():
+    gain, shift = (0.25, 0.17, 0.28, 0.24), (44.7, 52.1, 66.1, 68.5)
+    cfg = dataclasses.replace(CFG, sensors=loop.SensorConfig(joint="hip", hip_gain=gain,
+                                                             hip_shift_deg=shift))
+    hip_cl, knee_cl = loop.ClosedLoop(cfg, [3]), loop.ClosedLoop(CFG, [3])
+    _, tr = _run(hip_cl, 40, learn=False)
+    _, tr_k = _run(knee_cl, 40, learn=False)
+    # F = 0, no learning: the bodies move the same whatever the sensors read
+    for col in ("hip", "knee"):
+        np.testing.assert_array_equal(tr.leg_array(col), tr_k.leg_array(col))
+    # the sensor values are the sensor path of the hips' knee-equivalent angles, step by step
+    path = loop.SensorPath(cfg.sensors)
+    equiv = torch.as_tensor(shift) + torch.as_tensor(gain) * torch.from_numpy(tr.leg_array("hip").copy())
+    home = hip_cl.reset()  # the path starts from the home pose's hips, as the run did
+    state, want = home.sensors, []
+    for row in equiv:
+        state, v = path.step(state, row[None], learning=False)
+        want.append(v[0])
+    np.testing.assert_allclose(tr.leg_array("sensor"), torch.stack(want).numpy(), atol=1e-12)
+    assert not np.allclose(tr.leg_array("sensor"), tr_k.leg_array("sensor"))

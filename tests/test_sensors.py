@@ -185,3 +185,39 @@ def test_predrawn_impulse_uniforms_give_the_same_values():
         assert torch.equal(va, vb) and torch.equal(a.z, b.z)
         fired += sp.impulse_noise(b, True, draws.at(b.step)) is not None
     assert fired > 50
+
+
+# -- the sensed joint (beyond the paper: SensorConfig.joint) -------------------------------------
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"joint": "ankle"}, "joint"),
+     ({"joint": "hip", "hip_gain": (1.0, 1.0, 0.0, 1.0)}, "hip_gain"),
+     ({"joint": "hip", "hip_gain": (1.0, 1.0, 1.0)}, "hip_gain"),
+     ({"joint": "hip", "hip_gain": 2.0}, "hip_gain"),
+     ({"joint": "hip", "hip_gain": (1.0, True, 1.0, 1.0)}, "hip_gain"),
+     ({"joint": "hip", "hip_shift_deg": (0.0, float("nan"), 0.0, 0.0)}, "hip_shift_deg"),
+     # the map belongs to the hips: with the knees it must stay the identity
+     ({"hip_gain": (0.5, 0.5, 0.5, 0.5)}, "hip_gain"),
+     ({"hip_shift_deg": (1.0, 0.0, 0.0, 0.0)}, "hip_shift_deg")],
+)
+def test_joint_and_hip_map_validation(kwargs, field):
+    with pytest.raises(ValueError, match=f"SensorConfig.{field} must be"):
+        SensorConfig(**kwargs)
+
+
+def test_hip_path_is_the_knee_path_of_the_knee_equivalent_angle():
+    gain, shift = (0.25, 0.17, 0.28, 0.24), (44.7, 52.1, 66.1, 68.5)
+    hip = SensorPath(SensorConfig(joint="hip", hip_gain=list(gain), hip_shift_deg=list(shift)))
+    assert hip.config.hip_gain == gain  # lists (a JSON round trip) come back as tuples
+    knee = SensorPath()
+    rng = np.random.default_rng(4)
+    hips = rng.uniform(-60, 90, size=(40, 3, 4))
+    equiv = hip.knee_equivalent(hips)
+    np.testing.assert_allclose(equiv, np.asarray(shift) + np.asarray(gain) * hips, rtol=0, atol=1e-12)
+    assert knee.knee_equivalent(hips) is hips  # the knees are taken as they are
+    s_h = hip.init_state(3, seeds=5, knee_deg=torch.as_tensor(equiv[0]))
+    s_k = knee.init_state(3, seeds=5, knee_deg=torch.as_tensor(equiv[0]))
+    _, v_h = _stream(hip, s_h, torch.as_tensor(equiv), learning=True)
+    _, v_k = _stream(knee, s_k, torch.as_tensor(equiv), learning=True)
+    assert torch.equal(v_h, v_k)

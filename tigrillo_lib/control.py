@@ -354,13 +354,23 @@ def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_pop
                  **reservoir_overrides) -> LoopConfig:
     """A ``LoopConfig`` whose reservoir is :func:`control_reservoir` (``preset``, sizes,
     further reservoir field overrides); everything else default. ``preset`` may also be a
-    condition ``"<preset>+lp<Hz>"`` (:func:`tigrillo_lib.experiments.parse_condition`): the
-    monitor state is then low-passed at that cutoff before the readout. The preset's numbers
-    end up in the experiment's config, hence in its cache key."""
-    name, hz = parse_condition(preset)
-    return LoopConfig(reservoir=control_reservoir(
-        name, n_populations=n_populations, neurons_per_population=neurons_per_population,
-        **reservoir_overrides), monitor_filter_hz=hz)
+    condition (:func:`tigrillo_lib.experiments.parse_condition`): ``"<preset>+lp<Hz>"``
+    low-passes the monitor state at that cutoff before the readout, ``+s<Hz>`` sets the sensor
+    path's cutoff. The sensors read the knees (``+hip`` needs one gait's map:
+    :func:`tigrillo_lib.experiments.condition_loop`). The preset's numbers end up in the
+    experiment's config, hence in its cache key."""
+    cond = parse_condition(preset)
+    if cond.joint != "knee":
+        raise ValueError(f"preset = {preset!r}; allowed: a condition without '+hip' (a control "
+                         "loop learns several gaits, a hip map is one gait's: use "
+                         "experiments.condition_loop)")
+    loop = LoopConfig(reservoir=control_reservoir(
+        cond.preset, n_populations=n_populations, neurons_per_population=neurons_per_population,
+        **reservoir_overrides), monitor_filter_hz=cond.monitor_filter_hz)
+    if cond.sensor_filter_hz is not None:
+        loop = dataclasses.replace(loop, sensors=dataclasses.replace(
+            loop.sensors, cutoff_hz=cond.sensor_filter_hz))
+    return loop
 
 
 def reservoir_preset_name(cfg: ReservoirConfig) -> str:

@@ -33,11 +33,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -108,29 +109,127 @@ def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
     return ReservoirConfig(**{**RESERVOIR_PRESETS[name], **overrides})
 
 
-def parse_condition(name: str) -> tuple[str, float | None]:
-    """A condition name, ``"<preset>"`` or ``"<preset>+lp<Hz>"`` (e.g. ``"tuned+lp3"``), as
-    ``(preset, monitor low-pass cutoff in Hz or None)``. The preset is checked where it is
-    used (:func:`reservoir_preset`), the cutoff by ``LoopConfig``."""
-    preset, _, lp = name.partition("+")
-    if not lp:
-        return preset, None
-    try:
-        if not lp.startswith("lp"):
-            raise ValueError
-        return preset, float(lp[2:])
-    except ValueError:
-        raise ValueError(f"condition = {name!r}; allowed: '<preset>' or '<preset>+lp<Hz>' "
-                         f"(e.g. 'tuned+lp3'), presets {sorted(RESERVOIR_PRESETS)}") from None
+class Condition(NamedTuple):
+    """A parsed condition name (:func:`parse_condition`)."""
+
+    preset: str
+    monitor_filter_hz: float | None = None  # "+lp<Hz>": LoopConfig.monitor_filter_hz
+    sensor_filter_hz: float | None = None  # "+s<Hz>": SensorConfig.cutoff_hz (None: SPEC's 3 Hz)
+    joint: str = "knee"  # "+hip": SensorConfig.joint
 
 
-def condition_loop(name: str, **reservoir_overrides) -> LoopConfig:
+_CONDITION_HELP = ("'<preset>' followed by any of '+lp<Hz>' (the monitors' low-pass), "
+                   "'+s<Hz>' (the sensor path's low-pass) and '+hip' (sensors on the hips), "
+                   "e.g. 'tuned+lp3' or 'tuned+lp3+s2+hip'")
+
+
+_CUTOFF_TOKENS = {"lp": "monitor_filter_hz", "s": "sensor_filter_hz"}
+
+
+def parse_condition(name: str) -> Condition:
+    """A condition name, ``"<preset>"`` and optional ``+``-joined settings, as a
+    :class:`Condition` (it unpacks as ``(preset, monitor cutoff, ...)``):
+
+    - ``+lp<Hz>``: the monitor state low-passed at that cutoff before the readout
+      (``LoopConfig.monitor_filter_hz``; notebook 05's deviation);
+    - ``+s<Hz>``: the sensor path's low-pass at that cutoff (``SensorConfig.cutoff_hz``,
+      SPEC: 3 Hz; notebook 10 section 11);
+    - ``+hip``: the sensors read the hips (``SensorConfig.joint``; notebook 11).
+
+    E.g. ``"tuned+lp3"``, ``"tuned+lp3+s2+hip"``. The preset is checked where it is used
+    (:func:`reservoir_preset`), the cutoffs by ``LoopConfig`` and ``SensorConfig``."""
+    preset, *settings = name.split("+")
+    found: dict[str, Any] = {}
+    for token in settings:
+        head = token.rstrip("0123456789.")
+        key = "joint" if token == "hip" else _CUTOFF_TOKENS.get(head)
+        try:
+            if key is None or key in found:
+                raise ValueError
+            found[key] = "hip" if key == "joint" else float(token[len(head):])
+        except ValueError:
+            raise ValueError(f"condition = {name!r}; allowed: {_CONDITION_HELP}; presets "
+                             f"{sorted(RESERVOIR_PRESETS)}") from None
+    return Condition(preset, **found)
+
+
+def condition_loop(name: str, gait: str | None = None, target_lowpass_hz: float | None = None,
+                   **reservoir_overrides) -> LoopConfig:
     """The closed loop of a named condition (:func:`parse_condition`): the preset's reservoir
-    and, with ``+lp<Hz>``, the monitor state low-passed at that cutoff before the readout
-    (``LoopConfig.monitor_filter_hz``, 3rd-order causal Butterworth). ``reservoir_overrides``
-    go to :func:`reservoir_preset`."""
-    preset, hz = parse_condition(name)
-    return LoopConfig(reservoir=reservoir_preset(preset, **reservoir_overrides), monitor_filter_hz=hz)
+    (``reservoir_overrides`` go to :func:`reservoir_preset`), the monitors' and the sensor
+    path's low-pass cutoffs, and the sensed joint. With ``+hip`` the hips' map to the knees'
+    range is the one of ``gait`` (taught ``target_lowpass_hz``; :func:`hip_sensor_map`), so
+    ``gait`` is then required."""
+    cond = parse_condition(name)
+    loop = LoopConfig(reservoir=reservoir_preset(cond.preset, **reservoir_overrides),
+                      monitor_filter_hz=cond.monitor_filter_hz)
+    if cond.sensor_filter_hz is not None:
+        loop = dataclasses.replace(loop, sensors=dataclasses.replace(
+            loop.sensors, cutoff_hz=cond.sensor_filter_hz))
+    if cond.joint == "hip":
+        if gait is None:
+            raise ValueError(f"condition = {name!r} senses the hips, whose map to the knees' "
+                             "range is fixed per gait: give gait= (a name or gait file)")
+        hip = hip_sensor_map(gait, loop, target_lowpass_hz)
+        loop = dataclasses.replace(loop, sensors=dataclasses.replace(
+            loop.sensors, joint="hip", hip_gain=hip["hip_gain"],
+            hip_shift_deg=hip["hip_shift_deg"]))
+    return loop
+
+
+#: The span of the teacher played open loop that :func:`hip_sensor_map` measures (seconds
+#: from home; the first 20 s let the body settle into the gait).
+HIP_MAP_SPAN_S = (20.0, 40.0)
+
+
+def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
+                   target_lowpass_hz: float | None = None,
+                   span_s: tuple[float, float] = HIP_MAP_SPAN_S) -> dict[str, Any]:
+    """The per-leg map of a hip angle onto the knee's range for ``gait`` (beyond the paper;
+    ``SensorConfig.joint = "hip"``).
+
+    The gait's targets (the CPG, or band-limited at ``target_lowpass_hz``, without the
+    teacher's noise) are played open loop on the body of ``loop`` (default: the SPEC loop)
+    from home, and each leg's knee and hip angles measured over ``span_s``: their means
+    ``knee_mean_deg``, ``hip_mean_deg`` and SDs ``knee_sd_deg``, ``hip_sd_deg``. The map
+    ``knee-equivalent = hip_shift_deg + hip_gain * hip`` with ``hip_gain = knee SD / hip SD``
+    and ``hip_shift_deg = knee mean - hip_gain * hip mean`` gives the hip signal the knee's
+    mean and SD there, so the sensor path (its offset, scale and leg map are the knees')
+    drives the sensor populations over the range the knees would. Returns those per-leg
+    tuples (leg order [FL, FR, HL, HR]). Cached (a 40 s run of one body and network)."""
+    loop = LoopConfig() if loop is None else loop
+    t0, t1 = (float(t) for t in span_s)
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 and t1 - t0 >= 2.0):
+        raise ValueError(f"span_s = {span_s!r}; allowed: (start, end) in seconds, start >= 0 and "
+                         "end at least 2 s after start")
+    if target_lowpass_hz is not None:
+        _check_cutoff(target_lowpass_hz, "target_lowpass_hz")
+    # the network does not act on the body here (F = 0): a small one keeps the run short, the
+    # sensors' own settings do not matter, and the body variant does
+    play = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_population=10,
+                                                neurons_per_input=8),
+                      body_variant=dict(loop.body_variant))
+    cfg = {"gait_file": gait_fingerprint(gait), "loop": play.as_dict(),
+           "target_lowpass_hz": target_lowpass_hz, "span_s": [t0, t1]}
+
+    def measure() -> dict[str, Any]:
+        g = gaits.load_gait(gait_file(gait))
+        n = steps(t1)
+        targets = gait_targets(g, n, lowpass_hz=target_lowpass_hz)  # [n + 1, 4]
+        ol = ClosedLoop(play, [0])
+        _, tr = ol.run(ol.reset(), targets, np.zeros(n), np.zeros(n, dtype=bool), progress=False)
+        f = tr.frame[tr.frame["time_s"] >= t0]
+        knee, hip = (f[[f"{j}_{leg}" for leg in LEG_COLS]].to_numpy() for j in ("knee", "hip"))
+        out = {"knee_mean_deg": knee.mean(0), "knee_sd_deg": knee.std(0),
+               "hip_mean_deg": hip.mean(0), "hip_sd_deg": hip.std(0)}
+        if not (out["hip_sd_deg"] > 1e-6).all():
+            raise ValueError(f"gait {gait!r}: a hip barely moves under the teacher "
+                             f"(SD {out['hip_sd_deg'].round(4).tolist()} deg); no map to the knees")
+        gain = out["knee_sd_deg"] / out["hip_sd_deg"]
+        out["hip_gain"], out["hip_shift_deg"] = gain, out["knee_mean_deg"] - gain * out["hip_mean_deg"]
+        return {k: tuple(round(float(x), 6) for x in v) for k, v in out.items()}
+
+    return cached("hip_sensor_map", cfg, measure, code=("experiments",))
 
 
 @dataclass(frozen=True)
@@ -572,13 +671,22 @@ def cached_metrics(exp: GaitExperiment, seeds: Sequence[int], batch: int | None 
 
     Each batch is its own cache entry (the seeds in order, sliced from the front), so more
     seeds added at the end reuse every batch learned before; a batch holds ``batch`` bodies
-    and reservoirs in memory at once. A batch whose learning diverged for every seed
-    contributes no rows."""
-    seeds = [int(s) for s in seeds]
+    and reservoirs in memory at once. Learning stops for the whole batch when one of its
+    learners diverges (:meth:`ClosedLoop.run`'s default), so such a batch contributes no rows.
+    Seeds and ``batch`` are whole numbers (ints, numpy ints; not floats or bools)."""
+    def whole(name, v):
+        try:
+            if isinstance(v, bool):
+                raise TypeError
+            return operator.index(v)
+        except TypeError:
+            raise ValueError(f"{name} = {v!r}; allowed: a whole number") from None
+
+    seeds = [whole("seeds[i]", s) for s in seeds]
     if not seeds:
         raise ValueError("seeds = []; allowed: one reservoir seed or more")
-    batch = len(seeds) if batch is None else batch
-    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+    batch = len(seeds) if batch is None else whole("batch", batch)
+    if batch < 1:
         raise ValueError(f"batch = {batch!r}; allowed: a whole number of seeds, at least 1")
     parts = [cached_train_and_test(exp, seeds[i: i + batch], progress=progress).metrics
              for i in range(0, len(seeds), batch)]
@@ -604,8 +712,10 @@ def notebook_experiment(gait: str, condition: str, *, n_populations: int, open_l
     (:func:`condition_loop`) with ``n_populations``; ``kw`` are further
     :class:`GaitExperiment` fields (``disturbances``, ``sensors_cut_test``,
     ``target_lowpass_hz``)."""
-    return GaitExperiment(gait=gait, loop=condition_loop(condition, n_populations=n_populations),
-                          open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s, **kw)
+    loop = condition_loop(condition, gait=gait, target_lowpass_hz=kw.get("target_lowpass_hz"),
+                          n_populations=n_populations)
+    return GaitExperiment(gait=gait, loop=loop, open_loop_s=open_loop_s, ramp_s=ramp_s,
+                          test_s=test_s, **kw)
 
 
 def seed_sets(seeds: Sequence[int], held_out_seeds: Sequence[int]
@@ -703,6 +813,10 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
 
     from .loop import LoopConfig as _LC
 
+    for name, v, least in (("duration_s", duration_s, LOOP_DT_S), ("warmup_s", warmup_s, 0.0)):
+        number = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        if not (number and v >= least):
+            raise ValueError(f"{name} = {v!r}; allowed: a finite number of seconds >= {least:g}")
     readout = force.load_readout(readout_path)
     meta = readout.meta.get("extra", {})
     for key in ("loop_config", "gait_file"):

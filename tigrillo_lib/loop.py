@@ -8,7 +8,8 @@ Paper §2.4-2.5, SPEC §4. One loop step ``k`` covers ``[t_k, t_k + 20 ms)`` wit
    sensor and control DC set at ``t_k``.
 2. At ``t_{k+1}`` the knee angles are read and pass the sensor path (normalise, causal
    low-pass, per-leg affine, impulse noise while learning; :mod:`tigrillo_lib.sensors`) to
-   become the sensor populations' DC for the next step.
+   become the sensor populations' DC for the next step (beyond the paper, the hip angles
+   instead: ``SensorConfig.joint``).
 3. The monitor potentials ``x`` (the reservoir state) give the readout ``y = w^T x``. While
    learning, RLS takes the error before its update against the teacher
    ``f = target(t_{k+1}) + N(0, 2 deg^2)`` (:mod:`tigrillo_lib.force`).
@@ -192,7 +193,7 @@ class LoopConfig:
     def __post_init__(self):
         if self.reservoir.n_sensors != 4:
             raise ValueError(f"LoopConfig.reservoir.n_sensors = {self.reservoir.n_sensors}; "
-                             "allowed: 4 (one per knee)")
+                             "allowed: 4 (one per leg)")
         body.BodyVariant.from_kwargs(dict(self.body_variant))  # validates fields and ranges
         if not (math.isfinite(self.teacher_noise_var_deg2) and self.teacher_noise_var_deg2 >= 0):
             raise ValueError(f"LoopConfig.teacher_noise_var_deg2 = {self.teacher_noise_var_deg2!r};"
@@ -420,6 +421,14 @@ class ClosedLoop:
                               threads=n_threads)
         return new, x, time.perf_counter() - tic
 
+    def _sensed(self, knees: np.ndarray) -> np.ndarray:
+        """The angles ``[B, 4]`` the sensor path takes (``SensorConfig.joint``): the knees
+        (read by the caller, which records them), or the hips as knee-equivalent angles."""
+        if self.config.sensors.joint == "knee":
+            return knees
+        hips = np.stack([ph.hip_angles_deg() for ph in self.physics])
+        return self.sensor_path.knee_equivalent(hips)
+
     # -- state ---------------------------------------------------------------------------
     def reset(self, w: torch.Tensor | None = None) -> LoopState:
         """Bodies at the home pose, fresh networks and sensor filters, RLS at ``P = I/alpha``.
@@ -429,8 +438,9 @@ class ClosedLoop:
         for ph in self.physics:
             ph.reset()
         knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
-        sens = self.sensor_path.init_state(self.batch, self.seeds, knee_deg=torch.as_tensor(knees))
-        sens, values = self.sensor_path.step(sens, torch.as_tensor(knees), learning=False)
+        sensed = torch.as_tensor(self._sensed(knees))
+        sens = self.sensor_path.init_state(self.batch, self.seeds, knee_deg=sensed)
+        sens, values = self.sensor_path.step(sens, sensed, learning=False)
         sens = sens._replace(step=0)
         rls = force.init_rls(self.config.rls, self.n_inputs, 4, self.seeds)
         if w is not None:
@@ -682,7 +692,8 @@ class ClosedLoop:
                 # 2. sensors at t_{k+1}
                 knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
                 learn_k = bool(learning[k])
-                sens, values = self.sensor_path.step(sens, torch.from_numpy(knees), learn_k,
+                sens, values = self.sensor_path.step(sens, torch.from_numpy(self._sensed(knees)),
+                                                     learn_k,
                                                      sensor_u.at(sens.step) if learn_k else None)
                 # 3. readout, teacher, RLS
                 target = tgt[:, k + 1]

@@ -11,6 +11,13 @@ SPEC §4 (the authors' code), every 20 ms loop step, for each of the four knees 
 5. the result is the DC value of the sensor population (the reservoir converts it to a current,
    0.04 nA per unit, in its own config).
 
+Beyond the paper (notebook 11), ``SensorConfig.joint = "hip"`` reads the four hips instead:
+each hip angle ``a`` first becomes a knee-equivalent angle ``hip_shift_deg + hip_gain * a``
+(per leg), then takes the path above unchanged. The map is fixed per gait so that, under the
+teacher, the knee-equivalent angle has the knee's mean and SD
+(``experiments.hip_sensor_map``): the sensor populations then work at the operating point
+the paper's knees give them.
+
 The filter is designed once with ``scipy.signal.butter`` and streamed in the transposed direct
 form II of ``scipy.signal.lfilter``, written as a state-space step ``z' = z A^T + k b_z``,
 ``y = b_0 k + z_0``, so a streamed run equals ``lfilter`` on the whole signal (to rounding;
@@ -50,10 +57,13 @@ import torch
 
 from . import counter_noise
 
-__all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS"]
+__all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS", "JOINTS"]
 
-#: One sensor per knee, leg order [FL, FR, HL, HR].
+#: One sensor per leg, leg order [FL, FR, HL, HR].
 N_SENSORS = 4
+LEG_ORDER = ("FL", "FR", "HL", "HR")
+#: The joints a sensor can read (``SensorConfig.joint``); "knee" is the paper's.
+JOINTS = ("knee", "hip")
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
 
 
@@ -73,6 +83,12 @@ class SensorConfig:
     impulse_half_width: float = 0.5  # the impulse is uniform in [-w, w] ...
     impulse_gauss_sd: float = 0.05  # ... plus N(0, sd^2) (choice: "small Gaussian")
     dtype: str = "float64"
+    #: The joints the sensors read: "knee" (the paper) or "hip" (beyond the paper: each hip
+    #: angle a as the knee-equivalent ``hip_shift_deg + hip_gain * a``, per leg [FL, FR, HL,
+    #: HR]; the map applies only to "hip" and is left at its identity default for "knee").
+    joint: str = "knee"
+    hip_gain: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    hip_shift_deg: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
         def check(name, ok, allowed):
@@ -98,6 +114,26 @@ class SensorConfig:
         check("impulse_gauss_sd", finite("impulse_gauss_sd") and self.impulse_gauss_sd >= 0,
               "a finite number >= 0")
         check("dtype", self.dtype in _DTYPES, f"one of {sorted(_DTYPES)}")
+        check("joint", self.joint in JOINTS, f"one of {list(JOINTS)}")
+
+        def legs(name, ok, allowed):
+            v = getattr(self, name)
+            try:
+                vals = tuple(float(x) for x in v if not isinstance(x, bool | str))
+                good = len(vals) == len(v) == N_SENSORS and all(math.isfinite(x) and ok(x)
+                                                                for x in vals)
+            except (TypeError, ValueError):
+                good = False
+            check(name, good, f"{N_SENSORS} {allowed}, one per leg {list(LEG_ORDER)}")
+            object.__setattr__(self, name, vals)  # lists (a JSON round trip) as tuples
+
+        legs("hip_gain", lambda x: x != 0, "finite non-zero numbers")
+        legs("hip_shift_deg", lambda x: True, "finite numbers")
+        if self.joint == "knee":
+            for name in ("hip_gain", "hip_shift_deg"):
+                default = SensorConfig.__dataclass_fields__[name].default
+                check(name, getattr(self, name) == default,
+                      f"the default {default} when joint = 'knee' (the map applies to 'hip' only)")
 
     def butter(self) -> tuple[np.ndarray, np.ndarray]:
         """The filter's ``(b, a)`` from ``scipy.signal.butter`` (low-pass, digital)."""
@@ -166,7 +202,18 @@ class SensorPath:
         self._out_gain = torch.tensor(gain / scale, dtype=self.dtype)
         self._out_shift = torch.tensor(shift - gain * off / scale, dtype=self.dtype)
 
+        self._hip_gain = np.asarray(cfg.hip_gain, dtype=float)
+        self._hip_shift = np.asarray(cfg.hip_shift_deg, dtype=float)
+
     # -- pieces, each usable alone ----------------------------------------------------------
+    def knee_equivalent(self, angle_deg: np.ndarray) -> np.ndarray:
+        """The sensed joints' angles ``[..., 4]`` (degrees) as the knee angles the path takes:
+        the knees as they are (``joint = "knee"``), or each hip ``a`` as
+        ``hip_shift_deg + hip_gain * a`` (``joint = "hip"``)."""
+        if self.config.joint == "knee":
+            return angle_deg
+        return self._hip_shift + self._hip_gain * np.asarray(angle_deg, dtype=float)
+
     def normalise(self, knee_deg: torch.Tensor) -> torch.Tensor:
         """``x = (angle - knee_offset_deg) / knee_scale_deg``."""
         return (knee_deg.to(self.dtype) - self.config.knee_offset_deg) / self.config.knee_scale_deg
