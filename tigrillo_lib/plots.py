@@ -96,7 +96,8 @@ def per_seed_panel(ax, m, col: str, threshold: float, *, set_col: str, sets, gro
     each seed set (values of ``set_col``, in the order of ``sets``) and, within it, each group
     (values of ``group_col``, the keys of ``colors``, drawn in their colour), with the
     criterion's ``threshold`` dotted. ``cycles_to_recover`` that is NaN (the gait never came
-    back) is drawn at :data:`NEVER_RECOVERED_CYCLES`, the top of the panel."""
+    back), or later than :data:`NEVER_RECOVERED_CYCLES`, is drawn there, at the top of the
+    panel (not off it)."""
     sets, groups = list(sets), list(colors)
     n = len(groups)
     never = col == "cycles_to_recover"
@@ -104,7 +105,8 @@ def per_seed_panel(ax, m, col: str, threshold: float, *, set_col: str, sets, gro
         for j, group in enumerate(groups):
             v = m.loc[(m[set_col] == set_name) & (m[group_col] == group), col].to_numpy(float)
             if never:
-                v = np.where(np.isnan(v), NEVER_RECOVERED_CYCLES, v)
+                v = np.minimum(np.where(np.isnan(v), NEVER_RECOVERED_CYCLES, v),
+                               NEVER_RECOVERED_CYCLES)
             x = n * i + j + np.linspace(-0.15, 0.15, max(len(v), 1))[: len(v)]
             ax.plot(x, v, "o", color=colors[group], ms=4,
                     label=group if legend and i == 0 else None)
@@ -114,7 +116,7 @@ def per_seed_panel(ax, m, col: str, threshold: float, *, set_col: str, sets, gro
         ax.set_title(title, fontsize=8)
     if never:
         ax.set_ylim(-0.5, NEVER_RECOVERED_CYCLES + 0.5)
-        ax.set_ylabel(f"cycles ({NEVER_RECOVERED_CYCLES:g}: not recovered)", fontsize=7)
+        ax.set_ylabel(f"cycles ({NEVER_RECOVERED_CYCLES:g}: later or never)", fontsize=7)
     if legend:
         ax.legend(fontsize=7)
     return ax
