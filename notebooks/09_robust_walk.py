@@ -407,12 +407,8 @@ panels = [("free_run", "nrmse_windowed", experiments.NRMSE_MAX, "windowed NRMSE"
           ("flip", "cycles_to_recover", experiments.RECOVERY_CYCLES_MAX,
            "flip: cycles to recover (no flip on held-out)")]
 colors = {"written": "tab:gray", "refined": "tab:green"}
-# a gait back only after more cycles than the panel's top is drawn at the top with the ones
-# that never came back (else it would fall off the panel)
-shown_metrics = metrics_all.assign(cycles_to_recover=metrics_all["cycles_to_recover"].clip(
-    upper=plots.NEVER_RECOVERED_CYCLES))
 for k, (ax, (test, col, thr, title)) in enumerate(zip(axes.flat, panels, strict=True)):
-    plots.per_seed_panel(ax, shown_metrics[shown_metrics["test"] == test], col, thr,
+    plots.per_seed_panel(ax, metrics_all[metrics_all["test"] == test], col, thr,
                          set_col="seed_set", sets=SEED_SETS, group_col="walk", colors=colors,
                          title=title, legend=k == 0)
 plots.savefig(fig, FIG / "09_closed_loop.png")

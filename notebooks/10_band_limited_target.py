@@ -138,18 +138,16 @@ def experiment(gait, lowpass_hz=None, ramp=None, open_loop=None, filters=None, *
     """Notebook 09's experiment (so a CPG-taught run is the same cache entry), with the
     target optionally band-limited, and another mixing ramp (section 6), open-loop phase
     (section 7) or ``filters = (sensor cut-off, monitor cut-off)`` in Hz (section 11: the
-    sensor path's low-pass, ``SensorConfig.cutoff_hz``, and the monitors',
-    ``LoopConfig.monitor_filter_hz``)."""
-    exp = experiments.notebook_experiment(gait, condition, n_populations=n_populations,
-                                          open_loop_s=open_loop_s if open_loop is None else open_loop,
-                                          ramp_s=ramp_s if ramp is None else ramp,
-                                          test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
-    if filters is None:
-        return exp
-    sensor_hz, monitor_hz = filters
-    loop = dataclasses.replace(exp.loop, monitor_filter_hz=monitor_hz, sensors=dataclasses.replace(
-        exp.loop.sensors, cutoff_hz=sensor_hz))
-    return dataclasses.replace(exp, loop=loop)
+    condition's preset with ``+lp<monitor>+s<sensor>``, the monitors' low-pass
+    ``LoopConfig.monitor_filter_hz`` and the sensor path's ``SensorConfig.cutoff_hz``)."""
+    cond = condition
+    if filters is not None:
+        sensor_hz, monitor_hz = filters
+        cond = f"{experiments.parse_condition(condition).preset}+lp{monitor_hz:g}+s{sensor_hz:g}"
+    return experiments.notebook_experiment(gait, cond, n_populations=n_populations,
+                                           open_loop_s=open_loop_s if open_loop is None else open_loop,
+                                           ramp_s=ramp_s if ramp is None else ramp,
+                                           test_s=test_s, target_lowpass_hz=lowpass_hz, **kw)
 
 
 def free_span(frame, learner):
@@ -545,18 +543,10 @@ panels = [("free_run", "nrmse", experiments.NRMSE_MAX, "free run: NRMSE (one lag
            f"push: cycles to recover (>{plots.NEVER_RECOVERED_CYCLES:g}: at the top)")]
 colors = {"CPG": "tab:gray", f"low-pass {cutoff_hz:g} Hz": "tab:blue"}
 
-
-def shown(m):
-    """``m`` with a gait back only after more cycles than the panel's top drawn at the top,
-    with the ones that never came back (else it would fall off the panel), as notebook 09."""
-    return m.assign(cycles_to_recover=m["cycles_to_recover"].clip(
-        upper=plots.NEVER_RECOVERED_CYCLES))
-
-
-shown_all = shown(metrics_all)
 for row, g in zip(axes, gaits_to_run, strict=True):
     for ax, (test, col, thr, title) in zip(row, panels, strict=True):
-        plots.per_seed_panel(ax, shown_all[(shown_all["test"] == test) & (shown_all["gait"] == g)],
+        plots.per_seed_panel(ax, metrics_all[(metrics_all["test"] == test)
+                                             & (metrics_all["gait"] == g)],
                              col, thr, set_col="seed_set", sets=SEED_SETS, group_col="taught",
                              colors=colors, title=f"{g} · {title}", legend=ax is row[0])
 plots.savefig(fig, FIG / "10_closed_loop.png")
@@ -812,7 +802,6 @@ def against_section4_figure(m, group_col, colors, path, gaits_shown=schedule_gai
     fig, axes = plt.subplots(len(gaits_shown), len(panels6),
                              figsize=(14, 3.0 * len(gaits_shown)), constrained_layout=True,
                              squeeze=False)
-    m = shown(m)
     for row, g in zip(axes, gaits_shown, strict=True):
         for ax, (test, col, thr, title) in zip(row, panels6, strict=True):
             mg = m[(m["test"] == test) & (m["gait"] == g)]
