@@ -17,9 +17,10 @@
 # In the paper the four sensor populations are driven by the knee angles: the knees are
 # passive and compliant, so they carry what the body does. With notebook 10's best learning
 # (section 11: the CPG band-limited at 2 Hz, the sensor path's low-pass at 2 Hz, the monitors'
-# at 3 Hz) the bound still passes as stated in only about half the seeds, and its misses are
-# small frequency errors, mostly fast (notebook 10, section 12). Here the sensor populations
-# read the four hip angles instead, with everything else as that learning.
+# at 3 Hz) the bound still passes as stated in only 12 of 30 seeds, and its misses are all
+# the one-lag NRMSE, its readout running a little off its target's frequency, mostly fast
+# (notebook 10, section 12). Here the sensor populations read the four hip angles instead,
+# with everything else as that learning.
 #
 # 1. **The hip map.** A hip swings over a wider range than a knee and about another mean. The
 #    sensor path was made for knees (SPEC §4: normalise, low-pass, per-leg map), so each hip
@@ -58,7 +59,8 @@ target_lowpass_hz = 2.0     # notebook 10's band-limited target
 gaits_to_run = ["walking-refined", "walking", "bounding"]
 rate_seeds = list(range(200, 220))  # notebook 10 section 9's seeds
 rate_batch = 10                     # learned in batches of this many
-command_lags = 10                   # section 4: lags (loop steps) searched for the best fit
+command_lags = 50                   # section 4: lags searched for the best fit (loop steps:
+                                    # 1 s, more than a cycle of every gait)
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -122,12 +124,17 @@ hip_map_table.set_index(["gait", "leg"]).round(3)
 # %% [markdown]
 # A hip swings 1.3 to 6 times as far as its knee (SD 26-65° against 6-20°), so the gains
 # are 0.17-0.79. The map differs between gaits: the bound swings its hind hips over 65° (SD),
-# the walks over 26-32°.
+# the walks over 26-35°.
 
 # %% [markdown]
 # ## 2 · The tests of notebook 10 section 4, with the hips and with the knees
 
 # %%
+def faster_pct(m):
+    """The readout's frequency against its target's, in % (positive: faster)."""
+    return 100 * (m["freq_readout_hz"] / m["freq_target_hz"] - 1)
+
+
 runs, tables = {}, []
 for g in gaits_to_run:
     for joint in JOINTS:
@@ -138,7 +145,7 @@ for g in gaits_to_run:
             print(f"{g:16s} {joint:5s} {set_name:10s} {r.status}  "
                   f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat(tables, ignore_index=True)
-metrics_all["faster_pct"] = 100 * (metrics_all["freq_readout_hz"] / metrics_all["freq_target_hz"] - 1)
+metrics_all["faster_pct"] = faster_pct(metrics_all)
 counts = experiments.criterion_counts(metrics_all, ["gait", "sensors", "seed_set"])
 free = experiments.with_passes(metrics_all[metrics_all["test"] == "free_run"])
 COMPARED = ["seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse", "nrmse_windowed",
@@ -180,24 +187,26 @@ plots.savefig(fig, FIG / "11_hip_tests.png")
 # %% [markdown]
 # **The bound passes every free-run criterion as stated in 5 of 5 seeds 0-4 and 5 of 5
 # held-out seeds** with the hips (with the knees: 1 and 2). Its one-lag NRMSE is 0.06-0.15
-# (knees 0.27-0.78) and its windowed NRMSE 0.05-0.06 (0.15-0.22); it runs within 0.23 % of
+# (knees 0.26-0.78) and its windowed NRMSE 0.05-0.06 (0.15-0.22); it runs within 0.23 % of
 # its target's frequency (knees: up to 1.08 % off) and travels 106-113 % of its target's
 # distance along x. Pushed, its gait is back at once and it stays upright in 10 of 10
 # (knees: back within a cycle, upright in 10 of 10); flipped, its gait is back at once in 5
 # of 5 (knees: after 0.25-3.25 cycles). Measured against the CPG itself rather than the
 # band-limited target it was taught, it passes in 3 and 2 of 5 (knees: none).
 #
-# **The walks gain little or lose.** The written walk holds its waveform more closely
-# (one-lag NRMSE at most 0.35 in 8 of 10 seeds, windowed 0.06-0.08 in 7 of 10; knees 0.12-0.13
-# in all 10), but still walks in arcs: the distance along x fails in 8 of 10, and it passes as stated in 2
-# of 5 and none of 5 (knees: 1 and 0). The refined walk passes in none of 5 and 3 of 5
+# **The walks gain little or lose.** The written walk's waveform is closer in 7 of 10 seeds
+# (windowed NRMSE 0.06-0.08, knees 0.12-0.13 in all 10) and worse in 3 (0.15-0.88); its
+# one-lag NRMSE meets 0.35 in 8 of 10, as with the knees. It still walks in arcs: the
+# distance along x fails in 8 of 10, and it passes as stated in 2 of 5 and none of 5 (knees:
+# 1 and 0). The refined walk passes in none of 5 and 3 of 5
 # (knees: 2 and 3): in its free run it falls (torso more than 60° from vertical) in 3 of 5
 # seeds 0-4 and 1 of 5 held-out seeds, which it never does with the knees, and after the
 # push it is upright in 6 of 10 (knees 9 of 10).
 #
 # With the sensors cut (DC held at 0) no gait survives, with the hips as with the knees:
 # each run diverges (5 of 15 with the knees, 3 of 15 with the hips) or its robot nearly stands
-# still (one-lag NRMSE 1.13-1.44, at most 8 % of its target's distance along x).
+# still (one-lag NRMSE 1.13-1.44, at most 8 % of its target's distance along x; 4 of those
+# 22 robots fall).
 
 # %% [markdown]
 # ## 3 · The pass rate over seeds 200-219
@@ -213,8 +222,7 @@ def free_rate_runs(g, joint):
     fr = experiments.cached_metrics(experiment(g, joint, disturbances=(), sensors_cut_test=False),
                                     rate_seeds, batch=rate_batch)
     fr = experiments.with_passes(fr[fr["test"] == "free_run"])
-    return fr.assign(gait=g, sensors=joint,
-                     faster_pct=100 * (fr["freq_readout_hz"] / fr["freq_target_hz"] - 1))
+    return fr.assign(gait=g, sensors=joint, faster_pct=faster_pct(fr))
 
 
 rate_free = pd.concat([free_rate_runs(g, joint) for g in gaits_to_run for joint in JOINTS],
@@ -275,8 +283,9 @@ plots.savefig(fig, FIG / "11_hip_rate.png")
 # had been used for the bound with hip sensors before this notebook (with another map); on
 # the 20 that had not (0-4, 10-14, 210-219) it passes in 20.
 #
-# **The walks do not gain.** The refined walk passes in 11 of 20 (knees 15 of 20): 8 misses
-# are the distance along x, 3 the one-lag NRMSE, and 2 of its free runs fall (knees none).
+# **The walks do not gain.** The refined walk passes in 11 of 20 (knees 15 of 20): of its 9
+# misses, 8 fail the distance along x and 3 the one-lag NRMSE; 2 of these free runs fall and
+# fail all three (with the knees none falls).
 # The written walk passes in 2 of 20 (knees 4 of 20): it keeps its frequency (-0.06 % ±
 # 0.22) but walks in arcs (17 misses on the distance along x).
 
@@ -285,10 +294,9 @@ plots.savefig(fig, FIG / "11_hip_rate.png")
 #
 # In the free run of seeds 0-4 (the sensors' input and the motor command are both in the
 # trace): each leg's sensed angle (the knee, or the hip as knee-equivalent) fitted linearly by
-# the same leg's motor command some loop steps earlier (the best of 0-10 steps, 0-200 ms),
-# after the first 2 s. R² near 1: the sensor carries the readout's own command, delayed; the
-# loop then closes mostly through the readout's output, as in Sussillo and Abbott's FORCE,
-# rather than through the body.
+# the same leg's motor command some loop steps earlier (the best of 0-50 steps, up to 1 s,
+# more than one cycle of every gait), after the first 2 s. R² near 1: the sensor carries the
+# readout's own command, delayed.
 
 # %%
 def command_fit(frame, b, sensed_cols, max_lag):
@@ -332,13 +340,14 @@ fit_summary.round(3)
 # %% [markdown]
 # A hip sensor is the command: one loop step (20 ms) later, the command explains 98-100 %
 # of a hip's variance in every leg and seed of every gait (R² 0.984-0.999). A knee sensor is
-# not: R² 0.16-0.84 (median 0.42-0.57). With the hips the readout reads back its own output,
-# delayed and low-passed by the servo and the sensor path, much as in Sussillo and Abbott's
-# FORCE network, whose output is fed back to it; the body enters only through the small part
-# of a hip's motion the servo does not command (the load on the leg). That would explain why
-# the bound's frequency holds (not measured further here). It does not keep the walks from
-# walking in arcs, and with the hips the refined walk falls more often. The knees, the
-# paper's sensors, carry the body's answer to the command: that is the loop the paper meant.
+# not, at any delay up to 1 s: R² 0.22-0.89. So with the hips the readout mostly reads back
+# its own output, delayed and low-passed by the servo and the sensor path, much as in
+# Sussillo and Abbott's FORCE network, whose output is fed back to it; what is left of the
+# body is the 0.1-1.6 % of a hip's variance the command does not explain. We read this as
+# the loop closing mostly through the readout's output rather than through the body, which
+# may be why the bound's frequency holds; that reading is not tested further here. It does
+# not keep the walks from walking in arcs, and with the hips the refined walk falls more
+# often. The knees, the paper's sensors, carry far more of the body's answer to the command.
 
 # %%
 fig, axes = plt.subplots(len(gaits_to_run), 2, figsize=(10, 2.3 * len(gaits_to_run)),
@@ -369,8 +378,9 @@ plots.savefig(fig, FIG / "11_hip_signals.png")
 #   flip, and stays upright after every push.
 # - The walks do not gain: the refined walk passes in 14 of 30 (knees 20 of 30) and falls
 #   more often, the written walk in 4 of 30 (knees 5 of 30).
-# - A hip sensor carries the readout's own command (R² above 0.98 one step later), so the
-#   loop closes mostly through the readout's output rather than through the body.
+# - A hip sensor carries the readout's own command (R² above 0.98 one step later; a knee at
+#   most 0.89 at any delay up to 1 s): with the hips the loop feeds the readout mostly its own
+#   output back.
 # - With the sensors cut no gait survives, with either sensor.
 #
 # ## Summary over seeds (mean, SD, count passing)
