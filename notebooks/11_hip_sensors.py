@@ -19,7 +19,7 @@
 # (section 11: the CPG band-limited at 2 Hz, the sensor path's low-pass at 2 Hz, the monitors'
 # at 3 Hz) the bound still passes as stated in only 12 of 30 seeds, and its misses are all
 # the one-lag NRMSE, its readout running a little off its target's frequency, mostly fast
-# (notebook 10, section 12). Here the sensor populations read the four hip angles instead,
+# (notebook 10, sections 11 and 12). Here the sensor populations read the four hip angles instead,
 # with everything else as that learning.
 #
 # 1. **The hip map.** A hip swings over a wider range than a knee and about another mean. The
@@ -123,8 +123,8 @@ hip_map_table.set_index(["gait", "leg"]).round(3)
 
 # %% [markdown]
 # A hip swings 1.3 to 6 times as far as its knee (SD 26-65° against 6-20°), so the gains
-# are 0.17-0.79. The map differs between gaits: the bound swings its hind hips over 65° (SD),
-# the walks over 26-35°.
+# are 0.17-0.79. The map differs between gaits: the bound swings its hind hips with an SD of
+# 65°, the walks theirs with 26-32°.
 
 # %% [markdown]
 # ## 2 · The tests of notebook 10 section 4, with the hips and with the knees
@@ -198,10 +198,10 @@ plots.savefig(fig, FIG / "11_hip_tests.png")
 # (windowed NRMSE 0.06-0.08, knees 0.12-0.13 in all 10) and worse in 3 (0.15-0.88); its
 # one-lag NRMSE meets 0.35 in 8 of 10, as with the knees. It still walks in arcs: the
 # distance along x fails in 8 of 10, and it passes as stated in 2 of 5 and none of 5 (knees:
-# 1 and 0). The refined walk passes in none of 5 and 3 of 5
-# (knees: 2 and 3): in its free run it falls (torso more than 60° from vertical) in 3 of 5
-# seeds 0-4 and 1 of 5 held-out seeds, which it never does with the knees, and after the
-# push it is upright in 6 of 10 (knees 9 of 10).
+# 1 and 0). The refined walk passes in none of 5 and 3 of 5 (knees: 2 and 3): in its free
+# run it falls (torso more than 60° from vertical) in 3 of 5 seeds 0-4 and 1 of 5 held-out
+# seeds, which it never does with the knees, and after the push it is upright in 6 of 10
+# (knees 9 of 10).
 #
 # With the sensors cut (DC held at 0) no gait survives, with the hips as with the knees:
 # each run diverges (5 of 15 with the knees, 3 of 15 with the hips) or its robot nearly stands
@@ -285,9 +285,9 @@ plots.savefig(fig, FIG / "11_hip_rate.png")
 #
 # **The walks do not gain.** The refined walk passes in 11 of 20 (knees 15 of 20): of its 9
 # misses, 8 fail the distance along x and 3 the one-lag NRMSE; 2 of these free runs fall and
-# fail all three (with the knees none falls).
-# The written walk passes in 2 of 20 (knees 4 of 20): it keeps its frequency (-0.06 % ±
-# 0.22) but walks in arcs (17 misses on the distance along x).
+# fail all three (with the knees none falls). The written walk passes in 2 of 20 (knees 4
+# of 20): it keeps its frequency (-0.06 % ± 0.22) but walks in arcs (17 misses on the
+# distance along x).
 
 # %% [markdown]
 # ## 4 · What a hip sensor carries
@@ -342,8 +342,8 @@ fit_summary.round(3)
 # of a hip's variance in every leg and seed of every gait (R² 0.984-0.999). A knee sensor is
 # not, at any delay up to 1 s: R² 0.22-0.89. So with the hips the readout mostly reads back
 # its own output, delayed and low-passed by the servo and the sensor path, much as in
-# Sussillo and Abbott's FORCE network, whose output is fed back to it; what is left of the
-# body is the 0.1-1.6 % of a hip's variance the command does not explain. We read this as
+# Sussillo and Abbott's FORCE network, whose output is fed back to it; what is left for the
+# body is at most the 0.1-1.6 % of a hip's variance the command does not explain. We read this as
 # the loop closing mostly through the readout's output rather than through the body, which
 # may be why the bound's frequency holds; that reading is not tested further here. It does
 # not keep the walks from walking in arcs, and with the hips the refined walk falls more
