@@ -217,6 +217,10 @@ def test_loop_config_round_trips_through_json():
     assert all(getattr(full, f.name) != getattr(default, f.name)
                for f in dataclasses.fields(loop.LoopConfig))
     assert loop.LoopConfig.from_dict(json.loads(json.dumps(full.as_dict()))) == full
+    # a controller with hip sensors comes back with its map (lists in JSON, tuples again)
+    hips = dataclasses.replace(cfg, sensors=loop.SensorConfig(
+        joint="hip", hip_gain=(0.25, 0.17, 0.28, 0.24), hip_shift_deg=(44.7, 52.1, 66.1, 68.5)))
+    assert loop.LoopConfig.from_dict(json.loads(json.dumps(hips.as_dict()))) == hips
     # an older file without the newer fields keeps their defaults; an unknown field is an error
     old = {k: v for k, v in cfg.as_dict().items() if not k.startswith("monitor_filter")}
     assert loop.LoopConfig.from_dict(old) == cfg
