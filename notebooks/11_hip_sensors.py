@@ -299,14 +299,21 @@ plots.savefig(fig, FIG / "11_hip_rate.png")
 # readout's own command, delayed.
 
 # %%
-def command_fit(frame, b, sensed_cols, max_lag):
-    """Per leg: the best R² of a sensed column on the command ``lag`` steps before, and
-    that lag (learner ``b``'s free run after its transient)."""
-    f = frame[frame["learner"] == b]
+def sensed(r, f):
+    """The angles ``[T, 4]`` run ``r``'s sensor path took in frame ``f``: the knees, or the
+    hips as knee-equivalent angles (``SensorPath.knee_equivalent``, the identity for knees)."""
+    cfg = r.experiment.loop.sensors
+    return SensorPath(cfg).knee_equivalent(f[[f"{cfg.joint}_{leg}" for leg in LEGS]].to_numpy())
+
+
+def command_fit(r, b, max_lag):
+    """Per leg: the best R² of run ``r``'s sensed angle on the command ``lag`` steps before,
+    and that lag (learner ``b``'s free run after its transient)."""
+    f = r.tests["free_run"].query("learner == @b")
     f = f[f["time_s"] >= f["time_s"].iloc[0] + experiments.TRANSIENT_S]
     out = []
-    for leg, col in zip(LEGS, sensed_cols, strict=True):
-        u, s = f[f"command_{leg}"].to_numpy(), f[col].to_numpy()
+    for leg, s in zip(LEGS, sensed(r, f).T, strict=True):
+        u = f[f"command_{leg}"].to_numpy()
         fits = [(np.corrcoef(u[: len(u) - lag], s[lag:])[0, 1] ** 2, lag)
                 for lag in range(max_lag + 1)]
         out.append(max(fits))
@@ -317,18 +324,10 @@ fit_rows = []
 for g in gaits_to_run:
     for joint in JOINTS:
         r = runs[g, joint, next(iter(SEED_SETS))]
-        frame = r.tests["free_run"].copy()
-        for leg in LEGS:  # the knee-equivalent hip, as the sensor path took it
-            frame[f"sensed_{leg}"] = frame[f"{joint}_{leg}"]
-        if joint == "hip":
-            path = SensorPath(r.experiment.loop.sensors)
-            frame[[f"sensed_{leg}" for leg in LEGS]] = path.knee_equivalent(
-                frame[[f"hip_{leg}" for leg in LEGS]].to_numpy())
         for b, s in enumerate(r.seeds):
             if r.tests["free_run"].query("learner == @b").empty:
                 continue
-            for leg, (r2, lag) in zip(LEGS, command_fit(frame, b, [f"sensed_{k}" for k in LEGS],
-                                                          command_lags), strict=True):
+            for leg, (r2, lag) in zip(LEGS, command_fit(r, b, command_lags), strict=True):
                 fit_rows.append({"gait": g, "sensors": joint, "seed": s, "leg": leg,
                                  "r2": r2, "lag_steps": lag})
 command_fits = pd.DataFrame(fit_rows)
@@ -358,10 +357,7 @@ for row, g in zip(axes, gaits_to_run, strict=True):
         f = r.tests["free_run"].query("learner == 0")
         t = f["time_s"].to_numpy() - f["time_s"].iloc[0]
         keep = (t >= 10) & (t <= 13)
-        sensed = f[[f"{joint}_{leg}" for leg in LEGS]].to_numpy()
-        if joint == "hip":
-            sensed = SensorPath(r.experiment.loop.sensors).knee_equivalent(sensed)
-        plots.leg_lines(ax, t[keep], sensed[keep])
+        plots.leg_lines(ax, t[keep], sensed(r, f)[keep])
         ax.set_title(f"{g}, seed {r.seeds[0]}: sensors on the {joint}s "
                      f"({'knee-equivalent ' if joint == 'hip' else ''}deg)", fontsize=8)
     row[0].legend(ncol=4, fontsize=6, loc="upper right")
