@@ -107,7 +107,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import dataclasses
 import inspect
-import math
 import time
 
 import matplotlib.pyplot as plt
@@ -116,7 +115,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import cpg, experiments, gaits, io, metrics, paths, plots, waveform
+from tigrillo_lib import cpg, experiments, gaits, io, metrics, paths, plots, stats, waveform
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -1051,30 +1050,17 @@ plots.savefig(fig, FIG / "10_seed_effect.png")
 # criterion as stated.
 
 # %%
-def wilson(k, n, z=1.96):
-    """The Wilson score interval of a rate of ``k`` in ``n``."""
-    p, d = k / n, 1 + z * z / n
-    centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, (centre - half) / d), min(1.0, (centre + half) / d)
-
-
-def at_least(k, n, p):
-    """The chance of at least ``k`` passes in ``n`` seeds at the rate ``p``."""
-    return float(sum(math.comb(n, j) * p ** j * (1 - p) ** (n - j) for j in range(k, n + 1)))
+READINGS = [c for c, _, _ in experiments.PASS_READINGS]  # the pass columns
 
 
 def pass_rates(free_by_gait):
     """Per gait (``{gait: free-run rows with the passes}``) and reading of the pass: the rate
-    with its Wilson interval, and the chance of at least 4 passes in 5 seeds at that rate."""
-    rows = []
-    for g, fr in free_by_gait.items():
-        for col, _, _ in experiments.PASS_READINGS:
-            k, n = int(fr[col].sum()), len(fr)
-            lo, hi = wilson(k, n)
-            rows.append({"gait": g, "reading": col, "passes": k, "n": n, "rate": k / n,
-                         "ci_low": lo, "ci_high": hi, "p_4_of_5": at_least(4, 5, k / n)})
-    return pd.DataFrame(rows, columns=["gait", "reading", "passes", "n", "rate", "ci_low",
-                                       "ci_high", "p_4_of_5"])
+    with its Wilson interval, and the chance of at least 4 passes in 5 seeds at that rate
+    (`stats.pass_rates`)."""
+    frames = [fr.assign(gait=g) for g, fr in free_by_gait.items()]
+    free = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+        columns=["gait", *READINGS])
+    return stats.pass_rates(free, ["gait"], READINGS)
 
 
 def free_rate_runs(g, **exp_kw):

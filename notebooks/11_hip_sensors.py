@@ -74,10 +74,9 @@ import time
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import scipy.stats
 import torch
 
-from tigrillo_lib import experiments, io, metrics, paths, plots
+from tigrillo_lib import experiments, io, metrics, paths, plots, stats
 from tigrillo_lib.sensors import SensorPath
 
 torch.set_num_threads(2)
@@ -227,15 +226,8 @@ def free_rate_runs(g, joint):
 
 rate_free = pd.concat([free_rate_runs(g, joint) for g in gaits_to_run for joint in JOINTS],
                       ignore_index=True)
-rate_rows = []
-for (g, joint), fr in rate_free.groupby(["gait", "sensors"], sort=False):
-    for col, _, _ in experiments.PASS_READINGS:
-        k, n = int(fr[col].sum()), len(fr)
-        ci = scipy.stats.binomtest(k, n).proportion_ci(method="wilson")
-        rate_rows.append({"gait": g, "sensors": joint, "reading": col, "passes": k, "n": n,
-                          "rate": k / n, "ci_low": ci.low, "ci_high": ci.high,
-                          "p_4_of_5": float(scipy.stats.binom.sf(3, 5, k / n))})
-pass_rate = pd.DataFrame(rate_rows)
+pass_rate = stats.pass_rates(rate_free, ["gait", "sensors"],
+                             [c for c, _, _ in experiments.PASS_READINGS])
 pass_rate.set_index(["gait", "sensors", "reading"]).round(3)
 
 # %% [markdown]
