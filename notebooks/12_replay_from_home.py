@@ -17,9 +17,9 @@
 # In notebooks 05 and 09-11 a controller's tests go on from where its learning ended: after
 # 160 s of walking under the mixing schedule the robot faces wherever its walk turned it, and
 # the free run's distance along world x counts that heading. The refined walk taught its CPG
-# low-passed at 2 Hz (notebook 10 section 11) misses as stated mostly on that distance, while
-# along the heading of its free run's first cycle it passes (notebook 10: 15 and 18 of 20
-# seeds). Here:
+# low-passed at 2 Hz (notebook 10 section 11) misses as stated mostly on that distance: over
+# 20 seeds it passes as stated in 15, and with the distance along the heading of its free
+# run's first cycle in 18 (notebook 10). Here:
 #
 # 1. **Where the robot faces when learning ends**, and when it turned: at the end of the
 #    open-loop phase (F = 0: the readout does not act yet, the motors follow the noisy
@@ -62,7 +62,8 @@ test_s = 30.0
 target_lowpass_hz = 2.0     # notebook 10's band-limited target
 warmup_s = 4.0              # experiments.run_controller's default
 late_push_s = 10.0          # section 2: the push again, this far into the replayed free run
-push_phases = 8              # section 2: the open-loop target pushed at this many points of its cycle
+push_phases = 8              # section 2: the open-loop target pushed at this many points
+                             # of its cycle
 gaits_to_run = ["walking-refined", "walking", "bounding"]
 rate_seeds = list(range(200, 220))  # notebook 10 section 9's seeds
 rate_batch = 10                     # learned in batches of this many (notebook 11's)
@@ -220,10 +221,12 @@ plots.savefig(fig, FIG / "12_heading.png")
 # they turned while the readout took over. The written walk turns under its teacher
 # already: at the end of the open-loop phase, before the readout acts, it faces more than 45°
 # away in 26 of 30 (median 111°). The bound stays near x (median 3-7°, never past 45°).
-# Going on from there, the free run's distance along x is its distance along its first
+# Going on from there, the free run's distance along x follows its distance along its first
 # heading times the cosine of that direction (left panel: the refined walk's direction over
-# learning, knees, seeds 200-219; right: every free run going on, r = 0.90). So where the distance along x misses going on, it measures
-# where learning left the robot, not how far the controller walks.
+# learning, knees, seeds 200-219; right: every free run going on; r = 0.90 over the 180, the
+# bound's near-1 cosines weighing in; per gait and sensor 0.45 for the written walk with the
+# knees to 0.98). So where the distance along x misses going on, it mostly measures where
+# learning left the robot, not how far the controller walks.
 
 # %% [markdown]
 # ## 2 · Replayed from home: the tests of notebook 05
@@ -397,7 +400,8 @@ push_summary
 push_phase = pd.DataFrame([
     {"gait": g, "pushed": name, "time_since_home_s": t, "target_cycles": t * frequency_hz(g)}
     for g in gaits_to_run
-    for name, t in {"going on, at 3 s": GOING_ON_PUSH_S, "from home, at 3 s": warmup_s + PUSH["start_s"],
+    for name, t in {"going on, at 3 s": GOING_ON_PUSH_S,
+                    "from home, at 3 s": warmup_s + PUSH["start_s"],
                     **{k: warmup_s + v for k, v in replay_pushes(g).items()}}.items()])
 push_phase["target_phase"] = push_phase["target_cycles"] % 1.0
 push_phase.round(3)
@@ -456,34 +460,39 @@ plots.savefig(fig, FIG / "12_replay_tests.png")
 # held-out seeds, with the knees as with the hips** (going on: 2 and 3 with the knees, 0 and
 # 3 with the hips). With the knees it keeps to x (distance along x 90-106 % of its target's)
 # and every miss is the one-lag NRMSE (0.37-0.70); with the hips one robot falls in each
-# set. The bound with the hips passes in 5 of 5 and 5 of 5 again (knees: 2 and 1, every miss
-# the one-lag NRMSE). The written walk still walks in arcs (0 and 1 with the knees, 1 and 1
-# with the hips; distance along x -50 % to 110 %).
+# set (and held-out seed 11 misses the one-lag NRMSE, 0.355). The bound with the hips passes
+# in 5 of 5 and 5 of 5 again (knees: 2 and 1, every miss the one-lag NRMSE). The written
+# walk still walks in arcs (0 and 1 with the knees, 1 and 1 with the hips; distance along x
+# -50 % to 110 %).
 #
-# **Pushed 3 s into the replayed free run, the walks fall.** The refined walk is upright after
-# none of its 10 pushes, with the knees or the hips (going on: 9 and 6 of 10); its gait is
-# back within 5 cycles after 3 of 10 with the knees and 10 of 10 with the hips (whose
-# readout goes on reading its own command with the robot on its side). The written walk is
-# upright after 2 of 10 with either sensor; the bound after 7 (knees) and 9 (hips) of 10.
-# Pushed later, at 10 s, the refined walk still falls every time. Pushed at the point of the
-# cycle where the push going on came, it stays up with its gait back in 10 of 10 with the
-# knees (8 of 10 with the hips), and so do the written walk with the knees and the bound
-# with either sensor (10 of 10). So whether the 20 N push topples a walk depends on where in
-# its cycle it lands: the replays' pushes land at 0.08 and 0.16 of the target's cycle, the
-# push going on at 0.72. The target itself, played open loop and pushed once at each of 8
-# points of its cycle, stays up at 3 of 8 for the refined walk (0.46-0.71) and 4 of 8 for
-# the written walk (0.46-0.83), and falls at 0.08 and 0.21 as the replayed walks do; the
-# bound's target falls at 0.33 and 0.46 only. Where the replayed walks fall, their own
-# target falls too: this push is more than the body can take at that point of the walk,
-# whoever drives it. The push's direction does not tell the going-on outcomes apart: 8 of the
-# refined walk's 10 pushes going on came within 45° of sideways, and 7 of those 8 robots
-# stayed up.
+# **Pushed 3 s into the replayed free run, the walks fall.** ("Upright" after a push: never
+# more than 60° from upright in the test.) The refined walk is upright with its gait back
+# after none of its 10 pushes, with the knees or the hips (going on: 9 and 6 of 10); its
+# gait is back within 5 cycles after 3 of 10 with the knees and 10 of 10 with the hips, and
+# 3 of the 10 robots with the knees and 9 with the hips end the run upright again. The
+# written walk is upright after 2 of 10 with either sensor; the bound after 7 (knees) and 9
+# (hips) of 10. Pushed later, at 10 s, the refined walk is upright after none of its pushes
+# either (gait back in 6 of 10 with the knees, 10 with the hips), the written walk with the
+# knees after 6 of 10. Pushed at the point of the cycle where the push going on came, the
+# refined walk is upright with its gait back in 10 of 10 with the knees (8 of 10 with the
+# hips), and so are the written walk with the knees and the bound with either sensor (10
+# of 10). So whether the 20 N push topples a walk depends on where in its cycle it lands:
+# the replays' pushes land at 0.08 and 0.16 of the target's cycle, the push going on at
+# 0.72. The target itself, played open loop and pushed once at each of 8 points of its
+# cycle (one run per point), stays up at 3 of 8 for the refined walk (0.46-0.71) and 4 of 8
+# for the written walk (0.46-0.83); both fall at 0.08, where the replays first push, and at
+# 0.21 (0.16, the second, lies between two points where the target falls). The bound's
+# target falls at 0.33 and 0.46 only. So where the replayed walks fall, the body walking its
+# own target open loop falls too. The push's direction does not tell the going-on outcomes
+# apart: with the knees 8 of the refined walk's 10 pushes going on came within 45° of
+# sideways, and 7 of those 8 robots stayed up (with the hips 5 of 7 across, 1 of 3 along).
 #
 # Flipped (replayed), the gait is back within 5 cycles and the robot upright in 5 of 5 for
 # the refined walk with the knees (upright 4 of 5 with the hips), 4 of 5 and 5 of 5 for the
 # bound with the knees and the hips. With the sensors cut no gait survives, from home as
-# going on: each readout diverges (10 of 30 runs) or its robot stands still (one-lag NRMSE
-# 1.13-1.43, at most 1 % of its target's distance along x).
+# going on: each readout diverges (10 of 30 runs) or its robot goes nowhere (one-lag NRMSE
+# 1.13-1.43; none moves forward more than 1 % of its target's distance along x, one bound
+# 10 % backwards; 6 of these 20 robots tip past 60°).
 
 # %% [markdown]
 # ## 3 · The pass rate over seeds 200-219, replayed
@@ -571,11 +580,12 @@ verdict
 # - **The refined walk with the knees** (the paper's sensors) meets the free-run criteria in 4
 #   of 5 seeds 0-4 and at a rate of 0.90 over seeds 200-219, but in 3 of 5 held-out seeds.
 #   After the flip its gait is back within 5 cycles in 5 of 5. After the push at 3 s it is
-#   back in 1 of 5 seeds 0-4 (2 of 5 held-out) and the robot falls every time; pushed at the
-#   point of the cycle where the push going on came, it is back and upright in 10 of 10.
-# - **The bound with the hips** meets every criterion: the free run in 5 of 5, 5 of 5 and 20 of
-#   20; its gait back after every push and flip, the robot upright after 9 of 10 pushes and
-#   every flip.
+#   back in 1 of 5 seeds 0-4 (2 of 5 held-out) and the robot tips past 60° every time; pushed
+#   at the point of the cycle where the push going on came, it is back and upright in 10 of
+#   10.
+# - **The bound with the hips** meets every criterion of the issue: the free run in 5 of 5, 5
+#   of 5 and 20 of 20; its gait back within 5 cycles after every push and flip. Its robot
+#   stays upright after 9 of 10 pushes and every flip.
 #
 # So a start facing x removes the walks' misses along x. What is left between the refined
 # walk and the issue is the one-lag NRMSE in some seeds and a push at a point of the cycle
@@ -591,8 +601,10 @@ verdict
 #   refined walk passes every free-run criterion as stated in 25 of 30 seeds with the knees
 #   (going on 20) and 25 with the hips (14); the bound with the hips in 30 of 30.
 # - The 20 N push at a fixed time lands at a fixed point of the cycle. Where the replays
-#   push, the walks fall, as their own target played open loop does; where the tests going
-#   on push, they stay up in 10 of 10.
+#   push at 3 s (0.08 of the cycle), the walks fall (the refined walk in 10 of 10), as the
+#   body walking their own target open loop does; pushed at the point of the cycle where the
+#   tests going on push (0.72), both walks with the knees stay up with their gait back in
+#   10 of 10 (8 of 10 with the hips).
 # - With the sensors cut no gait survives.
 #
 # ## Summary over seeds (mean, SD, count passing), replayed
@@ -622,7 +634,9 @@ out = {
                     for (g, j, s), row in counts.iterrows()],
     "pass_rate": {"rates": records(pass_rate), "misses": records(misses.rename_axis(
         ["gait", "sensors"]).reset_index())},
-    "pushes": {"late_push_s": late_push_s, "replay_pushes_s": {g: replay_pushes(g) for g in gaits_to_run}, "summary": records(push_summary.reset_index()),
+    "pushes": {"late_push_s": late_push_s,
+               "replay_pushes_s": {g: replay_pushes(g) for g in gaits_to_run},
+               "summary": records(push_summary.reset_index()),
                "phase": records(push_phase), "per_seed": records(pushes),
                "open_loop_target": records(open_loop_pushed)},
     "verdict": records(verdict.reset_index()),
