@@ -285,12 +285,17 @@ def replay_rows(r, exp):
 
 def cached_replays(g, joint, set_name, exp, set_seeds):
     """:func:`replay_rows` of one learning run, cached on the run, the replay and the text of
-    :func:`replay_rows` (an edit of it replays again)."""
+    :func:`replay_rows` (an edit of it replays again). A run whose learning stopped (its
+    batch diverged) saved no controller: no rows, and a line says so."""
+    r = results[g, joint, set_name, set_seeds[0]]
+    if r.status.get("learning") != "ok":
+        print(f"{g}, {joint}s, {set_name} {list(set_seeds)}: learning "
+              f"{r.status.get('learning')!r}, nothing to replay")
+        return pd.DataFrame(columns=["gait", "seed", "test", "sensors", "seed_set"])
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in set_seeds],
            "gait_file": experiments.gait_fingerprint(g), "warmup_s": warmup_s,
            "replay_rows": hashlib.sha256(inspect.getsource(replay_rows).encode()).hexdigest()}
-    m = cache.cached("controller_replay", cfg, lambda: replay_rows(
-        results[g, joint, set_name, set_seeds[0]], exp), code=("experiments",))
+    m = cache.cached("controller_replay", cfg, lambda: replay_rows(r, exp), code=("experiments",))
     return m.assign(sensors=joint, seed_set=set_name)
 
 
