@@ -114,6 +114,11 @@ def experiment(g, joint, **kw):
                                            target_lowpass_hz=target_lowpass_hz, **kw)
 
 
+def frequency_hz(g):
+    """Gait ``g``'s frequency (its gait file's)."""
+    return gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
+
+
 def batches():
     """Every learning run: ``(gait, joint, seed set, experiment, seeds)``; the pass-rate seeds
     in notebook 11's batches, free run only."""
@@ -161,7 +166,7 @@ for g, joint, set_name, exp, set_seeds in tqdm(RUNS, desc="learning runs"):
     r = experiments.cached_train_and_test(exp, set_seeds, progress=False)
     results[g, joint, set_name, set_seeds[0]] = r
     going_on.append(r.metrics.assign(gait=g, sensors=joint, seed_set=set_name))
-    cycle_s = 1.0 / gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
+    cycle_s = 1.0 / frequency_hz(g)
     for b, s in enumerate(r.seeds):
         f = r.learning[r.learning["learner"] == b]
         tracks[g, joint, s] = direction_track(f, cycle_s)
@@ -345,10 +350,6 @@ PUSH = experiments.NOTEBOOK_DISTURBANCES[0]
 GOING_ON_PUSH_S = open_loop_s + ramp_s + PUSH["start_s"]  # since home, going on
 
 
-def frequency_hz(g):
-    return gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
-
-
 def replay_pushes(g):
     """The further pushes of gait ``g``'s replays, ``{name: start in the free run (s)}``:
     later, and at the target's phase of the push going on."""
@@ -372,7 +373,7 @@ for (g, joint, set_name, _), r in results.items():
     if "push" not in r.tests:
         continue
     push = next(d for d in r.experiment.disturbance_events() if d.__class__.__name__ == "Push")
-    cycle_s = 1.0 / gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
+    cycle_s = 1.0 / frequency_hz(g)
     rec = r.metrics[r.metrics["test"] == "push"].set_index("seed")
     for b, s in enumerate(r.seeds):
         f = r.tests["push"][r.tests["push"]["learner"] == b]
