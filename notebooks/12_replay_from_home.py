@@ -35,7 +35,8 @@
 # 4. **Issue #5's criteria on the replays.**
 #
 # Section 2 also asks when and where a push topples a walk: replays pushed later and at
-# another point of the cycle, and the target itself pushed open loop.
+# another point of the cycle, the target itself pushed open loop at 8 points of its cycle,
+# and the replays pushed at those same 8 points.
 #
 # The controllers are notebook 11's (the same cache entries): notebook 10 section 11's
 # learning (`tuned`, 300 populations, sensors low-passed at 2 Hz, monitors at 3 Hz, the CPG
@@ -359,6 +360,14 @@ def replay_pushes(g):
             "from home, at the going-on phase": round(same_phase, 6)}
 
 
+def phase_push_starts(g):
+    """Gait ``g``'s pushes around its cycle: starts in the free run (s), ``k / push_phases``
+    of the target's cycle after the replays' first push, for k = 0 .. push_phases - 1 (where
+    the target itself is pushed open loop below, and the replays in section 2's sweep)."""
+    f = frequency_hz(g)
+    return [PUSH["start_s"] + k / (push_phases * f) for k in range(push_phases)]
+
+
 extra_pushes = []
 for g, joint, set_name, exp, set_seeds in tqdm(RUNS, desc="more pushes"):
     if set_name == RATE:
@@ -426,8 +435,8 @@ for g in gaits_to_run:
     loop_cfg = experiment(g, "knee", disturbances=()).loop
     gait = gaits.load_gait(experiments.gait_file(g))
     f = frequency_hz(g)
-    for k in range(push_phases):
-        t = warmup_s + PUSH["start_s"] + k / (push_phases * f)  # since home
+    for k, start in enumerate(phase_push_starts(g)):
+        t = warmup_s + start  # since home
         n = experiments.steps(t + 5.0)
         targets = experiments.gait_targets(gait, n, lowpass_hz=target_lowpass_hz)  # n + 1 rows
         ol = ClosedLoop(loop_cfg, [seeds[0]])
@@ -435,7 +444,8 @@ for g in gaits_to_run:
                        disturbances=[experiments.Push(start_s=t, duration_s=PUSH["duration_s"],
                                                       force_N=tuple(PUSH["force_N"]))])
         up = tr.frame.loc[tr.frame["time_s"] >= t, "torso_upright"].min()
-        ol_rows.append({"gait": g, "time_since_home_s": t, "target_phase": (t * f) % 1.0,
+        ol_rows.append({"gait": g, "point": k, "time_since_home_s": t,
+                        "target_phase": (t * f) % 1.0,
                         "upright_min_after": float(up),
                         "upright": bool(up >= experiments.UPRIGHT_MIN)})
 open_loop_pushed = pd.DataFrame(ol_rows)
@@ -499,6 +509,146 @@ plots.savefig(fig, FIG / "12_replay_tests.png")
 # going on: each readout diverges (10 of 30 runs) or its robot goes nowhere (one-lag NRMSE
 # 1.13-1.43; none moves forward more than 1 % of its target's distance along x, one bound
 # 10 % backwards; 6 of these 20 robots tip past 60°).
+
+# %% [markdown]
+# **The push at every point of the cycle, replayed.** Each controller of seeds 0-4 and
+# held-out 10-14 replayed from home and pushed once at each of the `push_phases` points where
+# its target was pushed open loop (the same times since home: `phase_push_starts`), one
+# replay per push, cached per seed set (the free run and its pushes). Per gait, sensors and
+# point, over the 10 seeds: the gait back within 5 cycles (the issue's criterion), the robot
+# never more than 60° from upright (`upright`, gait back or not), and both; beside it whether
+# the target itself, open loop, stayed up there.
+
+# %%
+around_rows = []
+for g, joint, set_name, exp, set_seeds in tqdm(RUNS, desc="pushes around the cycle"):
+    if set_name == RATE:
+        continue
+    starts = phase_push_starts(g)
+    swept = dataclasses.replace(exp, disturbances=tuple({**PUSH, "start_s": t} for t in starts),
+                                sensors_cut_test=False)
+    m = cached_replays(g, joint, set_name, swept, set_seeds)
+    p = m[m["test"] == "push"].copy()
+    p["point"] = p.groupby("seed").cumcount()  # replay_rows keeps the disturbances' order
+    if len(p) and (p.groupby("seed").size() != len(starts)).any():
+        raise RuntimeError(f"{g}, {joint}s, {set_name}: not one row per push and seed")
+    p["start_s"] = [starts[k] for k in p["point"]]
+    around_rows.append(p)
+around = pd.concat(around_rows, ignore_index=True)
+around["target_phase"] = ((warmup_s + around["start_s"])
+                          * around["gait"].map(frequency_hz)) % 1.0
+target_up = open_loop_pushed.set_index(["gait", "point"])["upright"].rename("target_upright")
+around = around.join(target_up, on=["gait", "point"])
+around["upright"] = around["upright_min"] >= experiments.UPRIGHT_MIN  # gait back or not
+around_summary = around.groupby(["gait", "sensors", "point"], sort=False).agg(
+    target_phase=("target_phase", "first"), target_upright=("target_upright", "first"),
+    n=("seed", "size"), recovered_5_cycles=("recovered_5_cycles", "sum"),
+    upright=("upright", "sum"), recovered_upright=("recovered_upright", "sum")).reset_index()
+around_summary.round(3)
+
+# %% [markdown]
+# A check: the first point is section 2's push at 3 s, each replay run again, and the free
+# runs are section 2's: the same outcomes seed by seed.
+
+# %%
+KEYS = ["gait", "sensors", "seed_set", "seed"]
+first = around[around["point"] == 0].set_index(KEYS)
+at_3s = pushes[pushes["pushed"] == "from home, at 3 s"].set_index(KEYS)
+same = (first[["recovered_5_cycles", "recovered_upright"]]
+        == at_3s.loc[first.index, ["recovered_5_cycles", "recovered_upright"]]).all(axis=1)
+print(f"the first point's outcomes equal section 2's push at 3 s in {int(same.sum())} of "
+      f"{len(same)} replays")
+
+# %% [markdown]
+# Per gait and sensors, over the points where the target itself stays up and where it falls:
+# the replays back within 5 cycles, and back and upright, of all pushes there; and the points
+# where at least 4 in 5 of the seeds are back (the issue's criterion), and back and upright.
+
+# %%
+for col in ("recovered_5_cycles", "recovered_upright"):
+    around_summary[f"{col}_4_of_5"] = around_summary[col] >= 0.8 * around_summary["n"]
+where = around_summary.assign(
+    target=np.where(around_summary["target_upright"], "target stays up", "target falls"))
+around_by_target = where.groupby(["gait", "sensors", "target"], sort=False).agg(
+    points=("point", "size"), pushes=("n", "sum"),
+    recovered_5_cycles=("recovered_5_cycles", "sum"),
+    recovered_upright=("recovered_upright", "sum"),
+    points_back_4_of_5=("recovered_5_cycles_4_of_5", "sum"),
+    points_upright_4_of_5=("recovered_upright_4_of_5", "sum"))
+around_by_target
+
+# %%
+fig, axes = plt.subplots(1, len(gaits_to_run), figsize=(4.2 * len(gaits_to_run), 3.2),
+                         constrained_layout=True, squeeze=False)
+SENSOR_COLORS = {"knee": "tab:blue", "hip": "tab:orange"}
+for ax, g in zip(axes[0], gaits_to_run, strict=True):
+    sub = around_summary[around_summary["gait"] == g]
+    width = 1.0 / push_phases
+    for _, r in sub.drop_duplicates("point").iterrows():
+        if not r["target_upright"]:
+            ax.axvspan(r["target_phase"] - width / 2, r["target_phase"] + width / 2,
+                       color="0.88", lw=0)
+    for joint, color in SENSOR_COLORS.items():
+        s = sub[sub["sensors"] == joint].sort_values("target_phase")
+        if s.empty:
+            continue
+        ax.plot(s["target_phase"], s["recovered_5_cycles"] / s["n"], "o--", color=color,
+                mfc="none", label=f"{joint}s: gait back")
+        ax.plot(s["target_phase"], s["recovered_upright"] / s["n"], "o-", color=color,
+                label=f"{joint}s: back and upright")
+    going_on = push_phase[(push_phase["gait"] == g) & (push_phase["pushed"] == "going on, at 3 s")]
+    for ph in going_on["target_phase"]:
+        ax.axvline(ph, color="k", ls=":", lw=0.8)
+    ax.axhline(0.8, color="k", lw=0.5)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("the target's phase at the push")
+    ax.set_title(f"{g}: pushed replays ({int(sub['n'].max()) if len(sub) else 0} seeds)",
+                 fontsize=9)
+axes[0][0].set_ylabel("share of seeds")
+fig.legend(*axes[0][0].get_legend_handles_labels(), loc="outside lower center", ncol=4,
+           fontsize=7)
+fig.suptitle("20 N push around the cycle; grey: the target open loop falls there; "
+             "dotted: the push going on", fontsize=9)
+plots.savefig(fig, FIG / "12_push_phase.png")
+
+# %% [markdown]
+# **Around the cycle, the replays take the push where their target does.** Over the 10 seeds
+# per point (0-4 and 10-14; the first point repeats section 2's push at 3 s, with the same
+# outcome in 60 of 60 replays):
+#
+# | back within 5 cycles (back and upright), of 10 | 0.08 | 0.21 | 0.33 | 0.46 | 0.58 | 0.71 | 0.83 | 0.96 |
+# |---|---|---|---|---|---|---|---|---|
+# | refined walk, knees | 3 (0) | 7 (0) | 8 (0) | 10 (4) | 10 (10) | 10 (10) | 9 (7) | 4 (1) |
+# | refined walk, hips | 10 (0) | 10 (0) | 10 (0) | 10 (4) | 10 (8) | 10 (8) | 10 (4) | 10 (1) |
+# | written walk, knees | 2 (2) | 7 (2) | 10 (6) | 10 (10) | 10 (10) | 10 (10) | 10 (10) | 6 (6) |
+# | written walk, hips | 9 (2) | 8 (0) | 9 (1) | 8 (6) | 9 (9) | 8 (8) | 8 (8) | 9 (2) |
+# | bound, knees | 9 (7) | 6 (3) | 3 (0) | 5 (1) | 9 (9) | 10 (10) | 9 (9) | 8 (7) |
+# | bound, hips | 10 (9) | 10 (4) | 10 (0) | 10 (0) | 10 (9) | 10 (10) | 10 (10) | 10 (9) |
+#
+# The target open loop falls at 0.08-0.33 and 0.83-0.96 (refined walk), 0.08-0.33 and 0.96
+# (written walk), 0.33-0.46 (bound). Where it stays up, the replays' gait is back within 5
+# cycles in 30 of 30 pushes for the refined walk (knees or hips), 40 of 40 and 33 of 40 for
+# the written walk (knees, hips), 51 of 60 and 60 of 60 for the bound (knees, hips); the
+# robot is back and upright in 24, 20, 40, 31, 45 and 51 of them. Where it falls, the
+# robots mostly fall too (back and upright 8 of 50 and 5 of 50 for the refined walk, 16 of
+# 40 and 5 of 40 for the written walk, 1 and 0 of 20 for the bound), while with the hips the
+# readout's gait comes back all the same (50 of 50, 35 of 40, 20 of 20): a hip reads back
+# the readout's own command, whether the robot stands or lies. Neither way round is exact:
+# pushed at 0.83, where its target falls, the refined walk with the knees stays up in 7 of
+# 10, and the written walk at 0.33 and 0.96 in 6 of 10; at 0.46, where its target stays up,
+# the refined walk falls in 6 of 10 with either sensor, and the bound at 0.21 in 7 (knees)
+# and 6 (hips) of 10. The issue's criterion at a point (the gait back in at least 4 of 5
+# seeds, here 8 of 10) holds at every one of the 8 points with the hips, for each gait; with
+# the knees at 5 of 8 (the refined walk 0.33-0.83, the written walk 0.33-0.83, the bound
+# 0.08 and 0.58-0.96), among them every point where the target stays up but the bound's
+# 0.21. Back and upright in 8 of 10: the refined walk at 2 of 8 points with either sensor
+# (0.58, 0.71), the written walk at 4 (knees) and 3 (hips), the bound at 3 (knees) and 5
+# (hips). The points are the target's clock since home; over these free runs the readouts
+# run within 1 % of the target's frequency (the refined walk and the bound; the written walk
+# with the hips up to 6.5 %), so by the last point, about 5 cycles after the readout took
+# over, the clock has drifted from the readout by less than 0.05 of a cycle (the lag the
+# readout starts with is not measured).
 
 # %% [markdown]
 # ## 3 · The pass rate over seeds 200-219, replayed
@@ -588,15 +738,20 @@ verdict
 #   After the flip its gait is back within 5 cycles in 5 of 5. After the push at 3 s it is
 #   back in 1 of 5 seeds 0-4 (2 of 5 held-out) and the robot tips past 60° every time; pushed
 #   at the point of the cycle where the push going on came, it is back and upright in 10 of
-#   10.
+#   10. Pushed at each of 8 points of its cycle (10 seeds each), its gait is back in at
+#   least 8 of 10 at 5 of them (0.33-0.83), every point where its target open loop stays up
+#   among them; the robot back and upright in 8 of 10 at 2 (0.58, 0.71).
 # - **The bound with the hips** meets every criterion of the issue: the free run in 5 of 5, 5
 #   of 5 and 20 of 20; its gait back within 5 cycles after every push and flip. Its robot
-#   stays upright after 9 of 10 pushes and every flip.
+#   stays upright after 9 of 10 pushes and every flip. Around the cycle its gait is back
+#   after all 80 pushes; the robot falls where its target does (0.33, 0.46) and at 0.21 in
+#   6 of 10.
 #
 # So a start facing x removes the walks' misses along x. What is left between the refined
 # walk and the issue is the one-lag NRMSE in some seeds and a push at a point of the cycle
 # where its own target falls too. The issue does not say where in the cycle the push
-# comes; a push at one fixed phase is one draw of it.
+# comes; a push at one fixed phase is one draw of it, and around the cycle the refined walk
+# with the knees takes the push (gait back in 8 of 10) at 5 of 8 points.
 #
 # ## In short
 #
@@ -611,6 +766,11 @@ verdict
 #   body walking their own target open loop does; pushed at the point of the cycle where the
 #   tests going on push (0.72), both walks with the knees stay up with their gait back in
 #   10 of 10 (8 of 10 with the hips).
+# - Pushed at 8 points of the cycle, the replays take the push where their target played
+#   open loop does and mostly fall where it falls: where the target stays up the refined
+#   walk's gait is back in 30 of 30 pushes (knees), the robot also upright in 24; where it
+#   falls, upright in 8 of 50. With the hips the readout's gait comes back at every point,
+#   the robot standing or not.
 # - With the sensors cut no gait survives.
 #
 # ## Summary over seeds (mean, SD, count passing), replayed
@@ -644,7 +804,17 @@ out = {
                "replay_pushes_s": {g: replay_pushes(g) for g in gaits_to_run},
                "summary": records(push_summary.reset_index()),
                "phase": records(push_phase), "per_seed": records(pushes),
-               "open_loop_target": records(open_loop_pushed)},
+               "open_loop_target": records(open_loop_pushed),
+               "around_the_cycle": {
+                   "starts_s": {g: phase_push_starts(g) for g in gaits_to_run},
+                   "summary": records(around_summary),
+                   "by_target": records(around_by_target.reset_index()),
+                   "first_point_as_section_2": {"same": int(same.sum()), "n": len(same)},
+                   "per_seed": records(around[[*KEYS, "point", "start_s", "target_phase",
+                                               "target_upright", "cycles_to_recover",
+                                               "recovered_5_cycles", "upright_min",
+                                               "upright", "recovered_upright",
+                                               "upright_end"]])}},
     "verdict": records(verdict.reset_index()),
     "summary": records(summary),
     "total_wall_s": time.perf_counter() - t_start,
