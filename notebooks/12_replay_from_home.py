@@ -613,7 +613,8 @@ fig.suptitle("20 N push around the cycle; grey: the target open loop falls there
 plots.savefig(fig, FIG / "12_push_phase.png")
 
 # %% [markdown]
-# **Around the cycle, the replays take the push where their target does.** Over the 10 seeds
+# **Around the cycle, the replays' gait comes back where their target stays up, and most
+# robots fall where it falls.** Over the 10 seeds
 # per point (0-4 and 10-14; the first point repeats section 2's push at 3 s, with the same
 # outcome in 60 of 60 replays):
 #
@@ -630,13 +631,14 @@ plots.savefig(fig, FIG / "12_push_phase.png")
 # (written walk), 0.33-0.46 (bound). Where it stays up, the replays' gait is back within 5
 # cycles in 30 of 30 pushes for the refined walk (knees or hips), 40 of 40 and 33 of 40 for
 # the written walk (knees, hips), 51 of 60 and 60 of 60 for the bound (knees, hips); the
-# robot is back and upright in 24, 20, 40, 31, 45 and 51 of them. Where it falls, the
-# robots mostly fall too (back and upright 8 of 50 and 5 of 50 for the refined walk, 16 of
-# 40 and 5 of 40 for the written walk, 1 and 0 of 20 for the bound), while with the hips the
+# robot is back and upright in 24, 20, 40, 31, 45 and 51 of them. Where it falls, most
+# robots fall too (upright after 8 of 50 and 5 of 50 pushes for the refined walk, 16 of 40
+# and 7 of 40 for the written walk, 1 and 0 of 20 for the bound), while with the hips the
 # readout's gait comes back all the same (50 of 50, 35 of 40, 20 of 20): a hip reads back
 # the readout's own command, whether the robot stands or lies. Neither way round is exact:
 # pushed at 0.83, where its target falls, the refined walk with the knees stays up in 7 of
-# 10, and the written walk at 0.33 and 0.96 in 6 of 10; at 0.46, where its target stays up,
+# 10, and the written walk with the knees at 0.33 and 0.96 in 6 of 10; at 0.46, where its
+# target stays up,
 # the refined walk falls in 6 of 10 with either sensor, and the bound at 0.21 in 7 (knees)
 # and 6 (hips) of 10. The issue's criterion at a point (the gait back in at least 4 of 5
 # seeds, here 8 of 10) holds at every one of the 8 points with the hips, for each gait; with
@@ -644,11 +646,12 @@ plots.savefig(fig, FIG / "12_push_phase.png")
 # 0.08 and 0.58-0.96), among them every point where the target stays up but the bound's
 # 0.21. Back and upright in 8 of 10: the refined walk at 2 of 8 points with either sensor
 # (0.58, 0.71), the written walk at 4 (knees) and 3 (hips), the bound at 3 (knees) and 5
-# (hips). The points are the target's clock since home; over these free runs the readouts
-# run within 1 % of the target's frequency (the refined walk and the bound; the written walk
-# with the hips up to 6.5 %), so by the last point, about 5 cycles after the readout took
-# over, the clock has drifted from the readout by less than 0.05 of a cycle (the lag the
-# readout starts with is not measured).
+# (hips). The points are the target's clock since home. Over these free runs the refined
+# walk's and the bound's readouts run within 1 % of the target's frequency, so by the last
+# point, about 5 cycles after the readout took over, the clock has drifted from them by less
+# than 0.05 of a cycle; the written walk's run up to 1.5 % off (knees) and 6.5 % (hips, one
+# seed), up to about 0.08 and 0.34 of a cycle by then. The lag a readout starts with is not
+# measured.
 
 # %% [markdown]
 # ## 3 · The pass rate over seeds 200-219, replayed
@@ -740,18 +743,19 @@ verdict
 #   at the point of the cycle where the push going on came, it is back and upright in 10 of
 #   10. Pushed at each of 8 points of its cycle (10 seeds each), its gait is back in at
 #   least 8 of 10 at 5 of them (0.33-0.83), every point where its target open loop stays up
-#   among them; the robot back and upright in 8 of 10 at 2 (0.58, 0.71).
+#   among them (at 0.33 every robot falls, as its target does); the robot back and upright
+#   in 8 of 10 at 2 (0.58, 0.71; at 0.46 it falls in 6 of 10).
 # - **The bound with the hips** meets every criterion of the issue: the free run in 5 of 5, 5
 #   of 5 and 20 of 20; its gait back within 5 cycles after every push and flip. Its robot
 #   stays upright after 9 of 10 pushes and every flip. Around the cycle its gait is back
-#   after all 80 pushes; the robot falls where its target does (0.33, 0.46) and at 0.21 in
-#   6 of 10.
+#   after all 80 pushes; the robot falls where its target does (0.33, 0.46), at 0.21 in 6 of
+#   10, and in 1 of 10 at 0.08, 0.58 and 0.96.
 #
 # So a start facing x removes the walks' misses along x. What is left between the refined
 # walk and the issue is the one-lag NRMSE in some seeds and a push at a point of the cycle
 # where its own target falls too. The issue does not say where in the cycle the push
-# comes; a push at one fixed phase is one draw of it, and around the cycle the refined walk
-# with the knees takes the push (gait back in 8 of 10) at 5 of 8 points.
+# comes; a push at one fixed phase is one draw of it, and around the cycle the refined walk's
+# gait with the knees comes back (in 8 of 10) at 5 of 8 points, its robot upright too at 2.
 #
 # ## In short
 #
@@ -766,10 +770,11 @@ verdict
 #   body walking their own target open loop does; pushed at the point of the cycle where the
 #   tests going on push (0.72), both walks with the knees stay up with their gait back in
 #   10 of 10 (8 of 10 with the hips).
-# - Pushed at 8 points of the cycle, the replays take the push where their target played
-#   open loop does and mostly fall where it falls: where the target stays up the refined
-#   walk's gait is back in 30 of 30 pushes (knees), the robot also upright in 24; where it
-#   falls, upright in 8 of 50. With the hips the readout's gait comes back at every point,
+# - Pushed at 8 points of the cycle, the replays' gait comes back where their target played
+#   open loop stays up (in 8 of 10 seeds at every such point but one, the bound's with the
+#   knees at 0.21), and most robots fall where it falls: where the target stays up the
+#   refined walk's gait is back in 30 of 30 pushes (knees), the robot also upright in 24
+#   (at 0.46 it falls in 6 of 10); where it falls, upright in 8 of 50. With the hips the readout's gait comes back at every point,
 #   the robot standing or not.
 # - With the sensors cut no gait survives.
 #
