@@ -100,6 +100,9 @@ if smoke:
     gaits_to_run = gaits_to_run[-1:]  # every cell runs with one gait
     late_push_s = 5.0  # ends 4 s before the short free run does
     push_phases = 2
+for name, value in (("push_phases", push_phases), ("rate_batch", rate_batch)):
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
 seeds = [seed + i for i in range(n_seeds)]
 SEED_SETS = experiments.seed_sets(seeds, held_out_seeds)  # notebooks 09-11's
 JOINTS = {"knee": condition, "hip": f"{condition}+hip"}  # the sensors' condition names
