@@ -292,10 +292,12 @@ def replay_rows(r, exp):
     return m
 
 
-def cached_replays(g, joint, set_name, exp, set_seeds):
-    """:func:`replay_rows` of one learning run, cached on the run, the replay and the text of
-    :func:`replay_rows` (an edit of it replays again). A run whose learning stopped (its
-    batch diverged) saved no controller: no rows, and a line says so."""
+def cached_replays(g, joint, set_name, exp, set_seeds, rows=replay_rows,
+                   store="controller_replay"):
+    """``rows(r, exp)`` (default :func:`replay_rows`) of one learning run ``r``, cached in
+    ``store`` on the run, the replay and the text of ``rows`` (an edit of it replays again).
+    A run whose learning stopped (its batch diverged) saved no controller: no rows, and a
+    line says so."""
     r = results[g, joint, set_name, set_seeds[0]]
     if r.status.get("learning") != "ok":
         print(f"{g}, {joint}s, {set_name} {list(set_seeds)}: learning "
@@ -303,8 +305,8 @@ def cached_replays(g, joint, set_name, exp, set_seeds):
         return pd.DataFrame(columns=["gait", "seed", "test", "sensors", "seed_set"])
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in set_seeds],
            "gait_file": experiments.gait_fingerprint(g), "warmup_s": warmup_s,
-           "replay_rows": hashlib.sha256(inspect.getsource(replay_rows).encode()).hexdigest()}
-    m = cache.cached("controller_replay", cfg, lambda: replay_rows(r, exp), code=("experiments",))
+           rows.__name__: hashlib.sha256(inspect.getsource(rows).encode()).hexdigest()}
+    m = cache.cached(store, cfg, lambda: rows(r, exp), code=("experiments",))
     return m.assign(sensors=joint, seed_set=set_name)
 
 
@@ -550,8 +552,8 @@ around_summary = around.groupby(["gait", "sensors", "point"], sort=False).agg(
 around_summary.round(3)
 
 # %% [markdown]
-# A check: the first point is section 2's push at 3 s, each replay run again, and the free
-# runs are section 2's: the same outcomes seed by seed.
+# A check: the first point is section 2's push at 3 s, each replay run again: the same
+# outcomes seed by seed.
 
 # %%
 KEYS = ["gait", "sensors", "seed_set", "seed"]
@@ -561,6 +563,44 @@ same = (first[["recovered_5_cycles", "recovered_upright"]]
         == at_3s.loc[first.index, ["recovered_5_cycles", "recovered_upright"]]).all(axis=1)
 print(f"the first point's outcomes equal section 2's push at 3 s in {int(same.sum())} of "
       f"{len(same)} replays")
+
+# %% [markdown]
+# The points are the target's clock since home. Is the readout at that point of its own
+# cycle? Per controller, replayed from home: the lag at which its readout best matches the
+# taught target (least mean squared difference over the four legs) over the free run's first
+# 3 s, before any push (from half a cycle in; lags up to half a cycle either way, in loop
+# steps of 20 ms, 0.029 of a cycle); positive: the readout trails the clock. Cached per seed
+# set.
+
+
+# %%
+def takeover_lags(r, exp):
+    """Per seed of run ``r``: the lag (cycles) by which its readout, replayed from home, trails
+    the taught target over the free run's first ``PUSH["start_s"]`` seconds."""
+    f, fs = frequency_hz(exp.gait), experiments.FS_HZ
+    half = int(round(fs / f / 2))
+    a, b = half, int(PUSH["start_s"] * fs)
+    lags = np.arange(-half, half + 1)  # the readout trails by L steps: y[k] ~ target[k - L]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        npz, _ = experiments.save_controller(f"{tmp}/controller", r)
+        for s in r.seeds:
+            tr = experiments.run_controller(npz, PUSH["start_s"] + 1.0, seed=s,
+                                            warmup_s=warmup_s)
+            y, target = tr.leg_array("readout", 0), tr.leg_array("target", 0)
+            err = [float(np.mean((y[a:b] - target[a - L:b - L]) ** 2)) for L in lags]
+            out.append({"gait": exp.gait, "seed": s,
+                        "lag_cycles": float(lags[int(np.argmin(err))]) * f / fs})
+    return pd.DataFrame(out)
+
+
+lag_rows = [cached_replays(g, joint, set_name, exp, set_seeds, rows=takeover_lags,
+                           store="controller_lag")
+            for g, joint, set_name, exp, set_seeds in RUNS if set_name != RATE]
+takeover = pd.concat(lag_rows, ignore_index=True)
+lag_summary = takeover.groupby(["gait", "sensors"], sort=False)["lag_cycles"].agg(
+    ["min", "median", "max", "size"])
+lag_summary.round(3)
 
 # %% [markdown]
 # Per gait and sensors, over the points where the target itself stays up and where it falls:
@@ -649,12 +689,14 @@ plots.savefig(fig, FIG / "12_push_phase.png")
 # 0.08 and 0.58-0.96), among them every point where the target stays up but the bound's
 # 0.21. Back and upright in 8 of 10: the refined walk at 2 of 8 points with either sensor
 # (0.58, 0.71), the written walk at 4 (knees) and 3 (hips), the bound at 3 (knees) and 5
-# (hips). The points are the target's clock since home. Over these free runs the refined
-# walk's and the bound's readouts run within 1 % of the target's frequency, so by the last
-# point, about 5 cycles after the readout took over, the clock has drifted from them by less
-# than 0.05 of a cycle; the written walk's run up to 1.5 % off (knees) and 6.5 % (hips, one
-# seed), up to about 0.08 and 0.34 of a cycle by then. The lag a readout starts with is not
-# measured.
+# (hips). The points are the target's clock since home, and the readouts keep to it: over
+# the free run's first 3 s each readout best matches its target within one loop step (0.029
+# of a cycle) for the refined walk and the bound, within two (0.058) for the written walk
+# with the knees, at no lag with the hips. Over these free runs the refined walk's and the
+# bound's readouts run within 1 % of the target's frequency, so by the last point, about 5
+# cycles after the readout took over, the clock has drifted from them by less than 0.05 of a
+# cycle; the written walk's run up to 1.5 % off (knees) and 6.5 % (hips, one seed), up to
+# about 0.08 and 0.34 of a cycle by then.
 
 # %% [markdown]
 # ## 3 · The pass rate over seeds 200-219, replayed
@@ -818,6 +860,8 @@ out = {
                    "summary": records(around_summary),
                    "by_target": records(around_by_target.reset_index()),
                    "first_point_as_section_2": {"same": int(same.sum()), "n": len(same)},
+                   "takeover_lag_cycles": {"summary": records(lag_summary.reset_index()),
+                                           "per_seed": records(takeover)},
                    "per_seed": records(around[[*KEYS, "point", "start_s", "target_phase",
                                                "target_upright", "cycles_to_recover",
                                                "recovered_5_cycles", "upright_min",
