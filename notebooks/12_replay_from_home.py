@@ -657,9 +657,8 @@ plots.savefig(fig, FIG / "12_push_phase.png")
 
 # %% [markdown]
 # **Around the cycle, the replays' gait comes back where their target stays up, and most
-# robots fall where it falls.** Over the 10 seeds
-# per point (0-4 and 10-14; the first point repeats section 2's push at 3 s, with the same
-# outcome in 60 of 60 replays):
+# robots fall where it falls.** Over the 10 seeds per point (0-4 and 10-14; the first point
+# repeats section 2's push at 3 s, with the same outcome in 60 of 60 replays):
 #
 # | back within 5 cycles (back and upright), of 10 | 0.08 | 0.21 | 0.33 | 0.46 | 0.58 | 0.71 | 0.83 | 0.96 |
 # |---|---|---|---|---|---|---|---|---|
@@ -681,9 +680,8 @@ plots.savefig(fig, FIG / "12_push_phase.png")
 # the readout's own command, whether the robot stands or lies. Neither way round is exact:
 # pushed at 0.83, where its target falls, the refined walk with the knees stays up in 7 of
 # 10, and the written walk with the knees at 0.33 and 0.96 in 6 of 10; at 0.46, where its
-# target stays up,
-# the refined walk falls in 6 of 10 with either sensor, and the bound at 0.21 in 7 (knees)
-# and 6 (hips) of 10. The issue's criterion at a point (the gait back in at least 4 of 5
+# target stays up, the refined walk falls in 6 of 10 with either sensor, and the bound at
+# 0.21 in 7 (knees) and 6 (hips) of 10. The issue's criterion at a point (the gait back in at least 4 of 5
 # seeds, here 8 of 10) holds at every one of the 8 points with the hips, for each gait; with
 # the knees at 5 of 8 (the refined walk 0.33-0.83, the written walk 0.33-0.83, the bound
 # 0.08 and 0.58-0.96), among them every point where the target stays up but the bound's
