@@ -84,10 +84,11 @@
 #     a time); the candidate whose free runs pass most often is written, ties going to the
 #     most criteria met (section 3).
 # - *Budget*: 3 seeds x 2 gaits x `generations` (20) generations + a 10-generation search with
-#   the paper's fitness, 25 x 20 s rollouts each (about 6 s a generation on 2 idle cores; a
+#   the paper's fitness, 25 x 20 s rollouts each (about 5 s a generation on 2 idle cores; a
 #   full 60-generation search is timed by `python -m tigrillo_lib.bench gaits`); the three
-#   noise-aware walking searches, 40 generations of 25 x 4 rollouts (about 9 min each); and
-#   six closed-loop checks of 20 seeds, about 6 min each.
+#   noise-aware walking searches, 40 generations of 25 x 4 rollouts (about 11 min each); and
+#   six closed-loop checks of 20 seeds, about 3.5 min each (67 min in all from empty caches,
+#   measured December 2026).
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
