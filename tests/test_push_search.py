@@ -1,0 +1,146 @@
+"""Push-aware gait search: the trials, the pushed rollouts, their scores, the loop's check."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from tigrillo_lib import cpg, experiments, gaits, loop
+from tigrillo_lib import push_search as ps
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0, frequency_hz=1.5)
+# short rollouts: pushes in the cycle from 1.33 s, 0.8 s on after it
+SHORT = ps.PushTrials(after_s=1.0, recover_s=0.8, points=3)
+
+
+@pytest.fixture(scope="module")
+def evaluator():
+    with ps.PushedEvaluator(SHORT, PARAMS.frequency_hz) as ev:
+        yield ev
+
+
+@pytest.mark.parametrize("field, value", [
+    ("force_N", (0.0, 1e4, 0.0)), ("force_N", (1.0, 2.0)), ("duration_s", 0.0),
+    ("after_s", -1.0), ("recover_s", float("nan")), ("fall_penalty_m", -5.0),
+    ("points", 0), ("points", 2.5), ("points", True), ("target_lowpass_hz", 30.0),
+    ("target_lowpass_hz", 0.0), ("seed", -1)])
+def test_bad_trials_name_the_field_and_its_value(field, value):
+    with pytest.raises(ValueError, match=rf"PushTrials\.{field} = {re.escape(repr(value))}; "
+                                         "allowed"):
+        ps.PushTrials(**{field: value})
+
+
+def test_push_times_land_at_their_phase_in_the_first_cycle_after_after_s():
+    t = ps.PushTrials(after_s=7.0)
+    for f in (0.8, 1.44, 2.0):
+        c = t.first_cycle(f)
+        assert (c - 1) / f < 7.0 <= c / f + 1e-12
+        for ph in (0.0, 0.25, 0.9):
+            s = t.start_s(ph, f)
+            assert s >= 7.0 - 1e-12 and (s * f) % 1.0 == pytest.approx(ph, abs=1e-9)
+        end = t.rollout_s(f)
+        assert end >= (c + 1) / f + t.recover_s - 1e-9
+        assert round(end / 0.02) * 0.02 == pytest.approx(end, abs=1e-12)  # whole loop steps
+
+
+def test_falling_spans_merge_the_span_that_wraps_round():
+    ph = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    assert ps.falling_spans(ph, [True] * 6) == []
+    assert ps.falling_spans(ph, [False] * 6) == [[0.1, 0.6]]
+    assert ps.falling_spans(ph, [False, True, True, False, True, False]) == [
+        [0.6, 0.1], [0.4, 0.4]]
+    assert ps.falling_spans(ph, [True, False, False, True, True, True]) == [[0.2, 0.3]]
+    with pytest.raises(ValueError, match="phases has 6 values, upright 2"):
+        ps.falling_spans(ph, [True, False])
+
+
+def test_an_unforced_push_scores_as_the_plain_rollout(evaluator):
+    """The controls-and-forces path (xfrc_applied) with no force gives the rollout of the
+    plain path bit for bit; the controls are the CPG low-passed as taught."""
+    still = ps.PushTrials(**{**SHORT.__dict__, "force_N": (0.0, 0.0, 0.0)})
+    params = [PARAMS, PARAMS.with_frequency(1.5)]
+    with ps.PushedEvaluator(still, PARAMS.frequency_hz) as ev:
+        ctrl = ev.controls(params)
+        plain = ev.score(ev.rollout(ctrl))
+        pushed = ev.pushed(ctrl, 0.3)
+    for k in ("dx_m", "dy_m", "upright_min", "final_dy_m"):
+        np.testing.assert_array_equal(pushed[k], plain[k])
+    n = ctrl.shape[1] // 20
+    taught = experiments.gait_targets(gaits.Gait(name="t", params=PARAMS, fitness_m=0.0, seed=1),
+                                      n - 1, lowpass_hz=SHORT.target_lowpass_hz)
+    np.testing.assert_allclose(ctrl[0], np.deg2rad(cpg.hold(taught, 20)), atol=1e-12)
+
+
+def test_the_push_acts_on_the_torso_from_its_start(evaluator):
+    ctrl = evaluator.controls([PARAMS])
+    hard = ps.PushTrials(**{**SHORT.__dict__, "force_N": (0.0, 300.0, 0.0)})
+    with ps.PushedEvaluator(hard, PARAMS.frequency_hz) as ev:
+        ev.pushed(ctrl, 0.5)
+        states = ev._buffer.copy()
+    plain = evaluator.rollout(ctrl).copy()
+    k0 = int(round(hard.start_s(0.5, PARAMS.frequency_hz) / 0.001))
+    np.testing.assert_array_equal(states[0, :k0], plain[0, :k0])  # nothing before the push
+    y = evaluator._qpos0 + 1
+    assert states[0, k0 + 150, y] - plain[0, k0 + 150, y] > 0.01  # pushed along +y
+
+
+def test_evaluate_is_a_mean_over_pushes_at_points_fixed_by_the_population(evaluator):
+    params = [PARAMS, PARAMS.with_frequency(1.5)]
+    phases = evaluator.phases(params)
+    assert len(phases) == SHORT.points and np.all((phases >= 0) & (phases < 1))
+    np.testing.assert_allclose(np.diff(phases), 1.0 / SHORT.points)
+    np.testing.assert_array_equal(evaluator.phases(params), phases)  # the same population
+    other = [PARAMS.with_frequency(1.5),
+             cpg.CPGParams(**{**PARAMS.as_dict(), "duty_front": 0.65})]
+    assert not np.array_equal(evaluator.phases(other), phases)
+    sc = evaluator.evaluate(params)
+    sw = evaluator.sweep(params, phases)
+    np.testing.assert_allclose(sc["fitness"], (sw["dx_m"] - SHORT.fall_penalty_m * sw["fell"])
+                               .mean(axis=1))
+    np.testing.assert_allclose(sc["fell"], sw["fell"].mean(axis=1))
+    np.testing.assert_allclose(sc["upright_min"], sw["upright_min"].min(axis=1))
+    np.testing.assert_allclose(sc["fitness_min"], sw["fitness"].min(axis=1))
+
+
+def test_parameters_at_another_frequency_and_bad_phases_are_refused(evaluator):
+    with pytest.raises(ValueError, match=r"params\[0\]\.frequency_hz = 1\.2; allowed"):
+        evaluator.sweep([PARAMS.with_frequency(1.2)], [0.0])
+    with pytest.raises(ValueError, match=r"phase = 1\.0; allowed: \[0, 1\)"):
+        evaluator.sweep([PARAMS], [1.0])
+    with pytest.raises(ValueError, match=r"frequency_hz = 0; allowed"):
+        ps.PushedEvaluator(SHORT, 0)
+
+
+def test_search_push_gait_resumes_from_its_checkpoint(tmp_path):
+    gait = gaits.Gait(name="t", params=PARAMS, fitness_m=0.0, seed=1)
+    trials = ps.PushTrials(after_s=0.5, recover_s=0.3, points=2)
+    kw = dict(popsize=4, sigma0=0.05, seed=3, settle_s=0.2, progress=False)
+    whole = ps.search_push_gait(gait, trials, generations=2, checkpoint=False, **kw)
+    ck = tmp_path / "ck.pkl"
+    ps.search_push_gait(gait, trials, generations=1, checkpoint=ck, **kw)
+    resumed = ps.search_push_gait(gait, trials, generations=2, checkpoint=ck, **kw)
+    np.testing.assert_array_equal(resumed.cma.best_x, whole.cma.best_x)
+    assert resumed.best.frequency_hz == PARAMS.frequency_hz
+    assert resumed.config.x0 == tuple(PARAMS.to_normalised())
+
+
+def test_the_loop_sweep_pushes_the_taught_target_at_its_phases():
+    small = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=9, neurons_per_population=10,
+                                                      neurons_per_input=8))
+    gait = gaits.Gait(name="t", params=PARAMS, fitness_m=0.0, seed=1)
+    trials = ps.PushTrials(after_s=1.0, recover_s=0.5)
+    hard = ps.PushTrials(after_s=1.0, recover_s=0.5, force_N=(0.0, 400.0, 0.0))
+    soft = ps.loop_push_sweep(gait, [0.25], small, trials)
+    assert list(soft.columns) == ["point", "phase", "start_s", "upright_min_after", "upright",
+                                  "dx_m"]
+    r = soft.iloc[0]
+    assert r["start_s"] == pytest.approx(trials.start_s(0.25, 1.5))
+    assert r["upright"] and experiments.UPRIGHT_MIN <= r["upright_min_after"] <= 1.0
+    assert not ps.loop_push_sweep(gait, [0.25], small, hard).iloc[0]["upright"]
+    with pytest.raises(ValueError, match=r"phases\[0\] = -0\.1; allowed"):
+        ps.loop_push_sweep(gait, [-0.1], small, trials)

@@ -1,0 +1,322 @@
+"""Gaits searched with a push in their fitness: a walk that takes the push anywhere in its cycle.
+
+Issue #5 asks that after a push the gait be back within 5 cycles; the push of notebooks 05-12
+is 20 N sideways on the torso for 0.2 s (:data:`tigrillo_lib.experiments.NOTEBOOK_DISTURBANCES`).
+Notebook 12 found that whether it topples a walk depends on where in the cycle it lands, and
+that the walks of notebooks 02 and 09, played open loop, fall over one span of their cycle
+whoever drives them. The paper's CMA-ES fitness is the distance walked, without pushes. This
+module (beyond the paper; ``notebooks/13_push_walk.py``) searches gaits whose fitness holds
+the push at several points of the cycle.
+
+:class:`PushTrials` says how each individual is pushed: once per trial, at ``points`` points
+of one cycle (the cycle that starts at or after ``after_s`` since home), a rollout per point,
+played on from home for ``recover_s`` after the cycle. The hip targets are what a learned
+controller is taught: the CPG low-passed at ``target_lowpass_hz``
+(:func:`tigrillo_lib.experiments.band_limited`, held over the 20 ms loop steps); a walk found
+on the raw CPG can fall where its taught target is played.
+
+:class:`PushedEvaluator` scores each individual as the mean over its pushes of the forward
+displacement until a fall (from ``settle_s``, as :class:`~tigrillo_lib.gaits.RolloutEvaluator`)
+minus ``fall_penalty_m`` per fall; it drops into :func:`tigrillo_lib.gaits.search_gait`.
+Each call draws one offset for the points, ``(k + u) / points`` of the cycle, so that over a
+search the points cover the cycle; ``u`` is a hash of the call's parameters and ``seed``, so
+the same population always gets the same points (a search resumed from a checkpoint goes on
+exactly as one that was not stopped). :func:`search_push_gait` searches around a known gait.
+
+The rollouts are body only (``mujoco.rollout``, the force put in through ``xfrc_applied``).
+The closed loop of :mod:`tigrillo_lib.loop` runs the body the same way but not bit for bit (its
+own stepping of the controls and the push), so a found gait is checked there:
+:func:`loop_push_sweep` plays a gait's taught target open loop in
+:class:`~tigrillo_lib.loop.ClosedLoop` (F = 0, as notebook 12's open-loop reference) pushed at
+each of a number of points of its cycle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import cpg, gaits
+from .cpg import CPGConfig, CPGParams
+
+
+@dataclass(frozen=True)
+class PushTrials:
+    """How each individual of a push-aware search is pushed (module doc)."""
+
+    force_N: tuple[float, float, float] = (0.0, 20.0, 0.0)
+    duration_s: float = 0.2
+    #: The pushes come in the first cycle of the target that starts at or after this time
+    #: since home (the replays of notebook 12 push 7 s from home: 4 s warm-up + 3 s).
+    after_s: float = 7.0
+    #: Pushes per individual and call, each in a rollout of its own.
+    points: int = 6
+    #: The rollout goes on this long after the cycle of the pushes.
+    recover_s: float = 5.0
+    #: Metres taken off a push's displacement when the robot falls (torso more than 60°
+    #: from upright) within its rollout.
+    fall_penalty_m: float = 20.0
+    #: The hip targets as taught: the CPG low-passed at this cut-off; None: the CPG itself.
+    target_lowpass_hz: float | None = 2.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        f = np.asarray(self.force_N, dtype=float)
+        if f.shape != (3,) or not np.isfinite(f).all() or np.abs(f).max() > 500.0:
+            raise ValueError(f"PushTrials.force_N = {self.force_N!r}; allowed: 3 finite "
+                             "values, |F| <= 500 N")
+        object.__setattr__(self, "force_N", tuple(float(v) for v in f))
+        for name, lo, hi in (("duration_s", 0.001, 5.0), ("after_s", 0.0, 300.0),
+                             ("recover_s", 0.1, 300.0), ("fall_penalty_m", 0.0, 1000.0)):
+            v = getattr(self, name)
+            number = isinstance(v, int | float) and not isinstance(v, bool)
+            if not (number and math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {lo:g}-{hi:g}")
+        if isinstance(self.points, bool) or not isinstance(self.points, int) or not (
+                1 <= self.points <= 256):
+            raise ValueError(f"PushTrials.points = {self.points!r}; allowed: an integer 1-256")
+        if self.target_lowpass_hz is not None:
+            v = self.target_lowpass_hz
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                    math.isfinite(v) and 0.0 < v < 25.0):
+                raise ValueError(f"PushTrials.target_lowpass_hz = {v!r}; allowed: None or "
+                                 "(0, 25) Hz (25 Hz is the Nyquist frequency of the 50 Hz loop)")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"PushTrials.seed = {self.seed!r}; allowed: an integer >= 0")
+
+    def first_cycle(self, frequency_hz: float) -> int:
+        """The index of the cycle the pushes come in: the first to start at or after
+        ``after_s``."""
+        return math.ceil(self.after_s * frequency_hz - 1e-9)
+
+    def start_s(self, phase: float, frequency_hz: float) -> float:
+        """When (s since home) the push at ``phase`` (of the target's cycle, 0-1) starts."""
+        return (self.first_cycle(frequency_hz) + phase) / frequency_hz
+
+    def rollout_s(self, frequency_hz: float) -> float:
+        """How long each pushed rollout runs: to ``recover_s`` after the pushes' cycle, in
+        whole 20 ms loop steps."""
+        end = (self.first_cycle(frequency_hz) + 1) / frequency_hz + self.recover_s
+        return math.ceil(end / 0.02 - 1e-9) * 0.02
+
+
+def _phase_offset(params: Sequence[CPGParams], seed: int) -> float:
+    """A number in [0, 1) fixed by the parameter sets and ``seed`` (module doc)."""
+    text = json.dumps([p.as_dict() for p in params], sort_keys=True) + f"/{seed}"
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little") / 2.0 ** 64
+
+
+class PushedEvaluator(gaits.RolloutEvaluator):
+    """A :class:`~tigrillo_lib.gaits.RolloutEvaluator` whose score is a mean over pushes.
+
+    ``evaluate(params)`` pushes every parameter set at ``trials.points`` points of its
+    cycle (one offset per call, module doc) and returns, per parameter set: ``fitness`` (the
+    mean over the pushes of the displacement along x until a fall, less
+    ``trials.fall_penalty_m`` per fall), ``fell`` (the fraction of pushes it fell after),
+    ``fell_any``, ``upright_min`` (the lowest over the pushes), ``fitness_min`` and the
+    other scores averaged over the pushes. :meth:`sweep` pushes at given phases.
+    All parameter sets must share ``frequency_hz`` (a search keeps the frequency fixed).
+    """
+
+    def __init__(self, trials: PushTrials, frequency_hz: float,
+                 body_variant: Mapping[str, Any] | None = None,
+                 cpg_config: CPGConfig | None = None, *, settle_s: float = 2.0,
+                 nthread: int = 2):
+        import mujoco
+
+        if not (isinstance(frequency_hz, int | float) and math.isfinite(frequency_hz)
+                and frequency_hz > 0):
+            raise ValueError(f"frequency_hz = {frequency_hz!r}; allowed: a number > 0 Hz")
+        rollout = gaits.RolloutConfig(duration_s=trials.rollout_s(frequency_hz),
+                                      settle_s=settle_s, nthread=nthread)
+        super().__init__(body_variant, rollout, cpg_config)
+        self.trials = trials
+        self.frequency_hz = float(frequency_hz)
+        m = self.model
+        self._spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+        self._torso = 6 * m.body("torso").id  # its six values in xfrc_applied
+        self._pushed: np.ndarray | None = None  # the controls-and-forces buffer
+
+    def controls(self, params: Sequence[CPGParams]) -> np.ndarray:
+        """Hip ctrl (radians) for every physics step, ``[B, n_steps, 4]``: the taught target
+        (the CPG low-passed at ``trials.target_lowpass_hz``), held over each 20 ms step."""
+        lowpass = self.trials.target_lowpass_hz
+        if lowpass is None:
+            return super().controls(params)
+        from .experiments import band_limited
+
+        t50 = cpg.targets(params, self.rollout_config.duration_s, rate="50hz",
+                          config=self.cpg_config)
+        t50 = np.stack([band_limited(y, lowpass) for y in t50])
+        return np.deg2rad(cpg.hold(t50, self.cpg_config.steps_per_loop))
+
+    def _check_frequency(self, params: Sequence[CPGParams]) -> None:
+        for i, p in enumerate(params):
+            if abs(p.frequency_hz - self.frequency_hz) > 1e-9:
+                raise ValueError(f"params[{i}].frequency_hz = {p.frequency_hz!r}; allowed: "
+                                 f"the evaluator's frequency_hz = {self.frequency_hz!r}")
+
+    def pushed(self, ctrl: np.ndarray, phase: float) -> dict[str, np.ndarray]:
+        """Scores (:meth:`~tigrillo_lib.gaits.RolloutEvaluator.score`) of ``ctrl``
+        ``[B, T, 4]`` played from home and pushed once, at ``phase`` of the cycle."""
+        b, t, nu = ctrl.shape
+        width = nu + 6 * self.model.nbody
+        if self._pushed is None or self._pushed.shape != (b, t, width):
+            self._pushed = np.zeros((b, t, width))
+        buf = self._pushed
+        buf[:, :, :nu] = ctrl
+        buf[:, :, nu:] = 0.0
+        dt = self.model.opt.timestep
+        t0 = self.trials.start_s(phase, self.frequency_hz)
+        # physics step k advances the time from k dt: the force acts over [t0, t0 + duration)
+        k0 = int(round(t0 / dt))
+        k1 = min(t, k0 + max(1, int(round(self.trials.duration_s / dt))))
+        buf[:, k0:k1, nu + self._torso: nu + self._torso + 3] = self.trials.force_N
+        s0 = np.ascontiguousarray(np.broadcast_to(self.initial_state,
+                                                  (b, self.initial_state.size)))
+        w0 = np.ascontiguousarray(np.broadcast_to(self.initial_warmstart, (b, self.model.nv)))
+        if self._buffer is None or self._buffer.shape != (b, t, s0.shape[1]):
+            self._buffer = np.empty((b, t, s0.shape[1]))
+        nthread = max(1, self.rollout_config.nthread)
+        self.pool.rollout([self.model] * b, self.datas, s0, buf, control_spec=self._spec,
+                          skip_checks=True, nstep=t, initial_warmstart=w0, state=self._buffer,
+                          sensordata=None, chunk_size=max(1, b // (10 * nthread)))
+        return self.score(self._buffer)
+
+    def sweep(self, params: Sequence[CPGParams], phases: Sequence[float]
+              ) -> dict[str, np.ndarray]:
+        """Scores of each parameter set pushed at each of ``phases``: ``{name: [B, P]}``, with
+        ``fitness`` carrying the fall penalty."""
+        self._check_frequency(params)
+        phases = [float(p) for p in phases]
+        for p in phases:
+            if not (math.isfinite(p) and 0.0 <= p < 1.0):
+                raise ValueError(f"phase = {p!r}; allowed: [0, 1) of the cycle")
+        ctrl = self.controls(params)
+        per = []
+        for ph in phases:
+            sc = self.pushed(ctrl, ph)
+            sc["fitness"] = sc["dx_m"] - self.trials.fall_penalty_m * sc["fell"]
+            per.append(sc)
+        return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
+
+    def phases(self, params: Sequence[CPGParams]) -> np.ndarray:
+        """The points of the cycle ``evaluate(params)`` pushes at."""
+        u = _phase_offset(params, self.trials.seed)
+        return (np.arange(self.trials.points) + u) / self.trials.points
+
+    def evaluate(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
+        stack = self.sweep(params, self.phases(params))
+        out: dict[str, np.ndarray] = {}
+        for k, v in stack.items():
+            if k in ("fell", "diverged"):
+                out[k] = v.mean(axis=1)
+                out[f"{k}_any"] = v.any(axis=1)
+            elif k == "upright_min":
+                out[k] = v.min(axis=1)
+            elif k == "fall_time_s":  # the earliest fall; NaN when none fell
+                first = np.where(np.isnan(v), np.inf, v).min(axis=1)
+                out[k] = np.where(np.isinf(first), np.nan, first)
+            else:
+                out[k] = v.mean(axis=1)
+        out["fitness_min"] = stack["fitness"].min(axis=1)
+        return out
+
+
+def search_push_gait(gait: gaits.Gait, trials: PushTrials, *, generations: int = 30,
+                     popsize: int = 25, sigma0: float = 0.1, seed: int = 1,
+                     settle_s: float = 2.0,
+                     checkpoint: str | os.PathLike | None | bool = True,
+                     progress: bool = True) -> gaits.SearchResult:
+    """A CMA-ES search started at ``gait`` (its normalised parameters as the initial mean)
+    that judges each individual pushed (:class:`PushedEvaluator`, displacements from
+    ``settle_s``). The gait's frequency, body variant and CPG settings are kept.
+
+    ``checkpoint=True``: beside the other searches' checkpoints, under a name that holds the
+    gait's parameters and the trials; an interrupted search resumes there.
+    """
+    from .cache import config_hash
+
+    f = gait.params.frequency_hz
+    with PushedEvaluator(trials, f, gait.body_variant, gait.cpg_config, settle_s=settle_s) as ev:
+        config = gaits.SearchConfig(gait=gait.params.gait, seed=seed, generations=generations,
+                                    popsize=popsize, x0=tuple(gait.params.to_normalised()),
+                                    sigma0=sigma0, frequency_hz=f,
+                                    body_variant=dict(gait.body_variant),
+                                    rollout=ev.rollout_config, cpg_config=gait.cpg_config)
+        if checkpoint is True:
+            key = config_hash({"search": config.identity(),
+                               "trials": dataclasses.asdict(trials)}, code=("push_search",))
+            checkpoint = gaits.default_checkpoint(config).with_name(
+                f"gaits-{config.gait}-push-seed{config.seed}-{key}.pkl")
+        elif checkpoint is False:
+            checkpoint = None
+        return gaits.search_gait(config, checkpoint=checkpoint, progress=progress, evaluator=ev)
+
+
+def loop_push_sweep(gait: gaits.Gait, phases: Sequence[float], loop, trials: PushTrials, *,
+                    seed: int = 0) -> pd.DataFrame:
+    """``gait``'s taught target (low-passed as ``trials`` say) played open loop from home in
+    :class:`~tigrillo_lib.loop.ClosedLoop` on ``loop`` (F = 0: the network does not act),
+    pushed once, as ``trials`` say, at each of ``phases`` of the target's cycle; one run per
+    phase, ``recover_s`` after the push. A row per push: ``phase``, ``start_s`` (since home),
+    ``upright_min_after`` (the least uprightness from the push on), ``upright`` (never more
+    than 60° from upright after it) and ``dx_m`` (the torso's displacement along x from the
+    run's first 2 s to its end)."""
+    from . import experiments
+    from .loop import ClosedLoop
+
+    f = gait.params.frequency_hz
+    rows = []
+    for k, ph in enumerate(phases):
+        ph = float(ph)
+        if not (math.isfinite(ph) and 0.0 <= ph < 1.0):
+            raise ValueError(f"phases[{k}] = {ph!r}; allowed: [0, 1) of the cycle")
+        t = trials.start_s(ph, f)
+        n = experiments.steps(t + trials.duration_s + trials.recover_s)
+        targets = experiments.gait_targets(gait, n, lowpass_hz=trials.target_lowpass_hz)
+        ol = ClosedLoop(loop, [seed])
+        _, tr = ol.run(ol.reset(), targets, np.zeros(n), np.zeros(n, dtype=bool),
+                       disturbances=[experiments.Push(start_s=t, duration_s=trials.duration_s,
+                                                      force_N=trials.force_N)])
+        fr = tr.frame
+        up = float(fr.loc[fr["time_s"] >= t, "torso_upright"].min())
+        x = fr["torso_x_m"].to_numpy()
+        x0 = x[np.searchsorted(fr["time_s"].to_numpy(), experiments.TRANSIENT_S)]
+        rows.append({"point": k, "phase": ph, "start_s": t, "upright_min_after": up,
+                     "upright": bool(up >= experiments.UPRIGHT_MIN),
+                     "dx_m": float(x[-1] - x0)})
+    return pd.DataFrame(rows)
+
+
+def falling_spans(phases: Sequence[float], upright: Sequence[bool]) -> list[list[float]]:
+    """The spans of the cycle where a gait falls: each run of consecutive points (in the
+    order given, which goes once round the cycle) where it does not stay up, as its first
+    and last phase. The cycle wraps round: a run through the last point goes on into one
+    from the first."""
+    phases, upright = list(phases), [bool(u) for u in upright]
+    if len(phases) != len(upright):
+        raise ValueError(f"phases has {len(phases)} values, upright {len(upright)}; allowed: "
+                         "as many of each")
+    runs: list[tuple[bool, list[float]]] = []
+    for ph, up in zip(phases, upright, strict=True):
+        if runs and runs[-1][0] == (not up):
+            runs[-1][1].append(ph)
+        else:
+            runs.append((not up, [ph]))
+    if len(runs) > 1 and runs[0][0] and runs[-1][0]:
+        runs = [(True, runs[-1][1] + runs[0][1]), *runs[1:-1]]
+    return [[ph[0], ph[-1]] for down, ph in runs if down]
+
+
+__all__ = ["PushTrials", "PushedEvaluator", "search_push_gait", "loop_push_sweep",
+           "falling_spans"]
