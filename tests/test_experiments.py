@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tigrillo_lib import cpg, experiments, gaits, loop, metrics, paths
+from tigrillo_lib import cpg, experiments, gaits, loop, metrics, paths, replay
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
@@ -500,3 +500,33 @@ def test_a_band_limited_target_is_taught_and_also_measured_against_the_cpg(resul
     experiments.save_controller(tmp_path / "ctrl", lp)
     tr = experiments.run_controller(tmp_path / "ctrl", 2.0, seed=1, warmup_s=0.4)
     np.testing.assert_allclose(tr.frame[legs].to_numpy(), taught[tr.frame["step"].to_numpy()])
+
+
+def test_replay_tests_measure_each_seed_under_each_test(result, tmp_path, gait_dir):
+    push = {"kind": "push", "start_s": 1.0, "duration_s": 0.2}
+    tests = [replay.ReplayTest("free_run"), replay.ReplayTest("push", (push,)),
+             replay.ReplayTest("sensors_cut", sensors_cut=True)]
+    m = replay.replay_tests(result, tests, duration_s=5.0, warmup_s=0.4)
+    assert list(m["test"]) == ["free_run", "push", "sensors_cut"] * 2
+    assert list(m["seed"]) == [0, 0, 0, 1, 1, 1] and (m["gait"] == "testgait").all()
+    # each row is run_controller's replay of its seed, measured by free_run_metrics
+    experiments.save_controller(tmp_path / "ctrl", result)
+    tr = experiments.run_controller(tmp_path / "ctrl", 5.0, seed=1, sensors_cut=True,
+                                    warmup_s=0.4)
+    cpg_targets = experiments.gait_targets(gaits.load_gait(gait_dir / "testgait.json"),
+                                           experiments.steps(5.4) + 1)
+    direct = experiments.free_run_metrics(tr, 0, cpg_targets=cpg_targets)
+    row = m[(m["seed"] == 1) & (m["test"] == "sensors_cut")].iloc[0]
+    for k in ("freq_err_rel", "nrmse", "distance_m", "upright_min"):
+        assert row[k] == direct[k] or (np.isnan(row[k]) and np.isnan(direct[k]))
+    # recovery readings only after a disturbance; distances against learning's reference
+    rec = m["cycles_to_recover"].notna() if "cycles_to_recover" in m else m["seed"] < 0
+    assert set(m.loc[rec, "test"]) <= {"push"}
+    np.testing.assert_allclose(m["distance_ratio"], m["distance_m"]
+                               / result.metrics["open_loop_distance_m"].iloc[0])
+    with pytest.raises(ValueError, match=r"tests\[0\] = .*allowed: the free run"):
+        replay.replay_tests(result, tests[1:])
+    with pytest.raises(ValueError, match="repeat"):
+        replay.replay_tests(result, [tests[0], tests[0]])
+    with pytest.raises(ValueError, match="kind"):
+        replay.ReplayTest("bad", ({"kind": "kick", "start_s": 1.0},))
