@@ -524,6 +524,9 @@ def test_replay_tests_measure_each_seed_under_each_test(result, tmp_path, gait_d
     assert set(m.loc[rec, "test"]) <= {"push"}
     np.testing.assert_allclose(m["distance_ratio"], m["distance_m"]
                                / result.metrics["open_loop_distance_m"].iloc[0])
+    # a reference that does not go forward gives no ratio (as the learning run's metrics)
+    ratio = replay._ratio(pd.Series([2.0, -3.0, 1.0]), pd.Series([4.0, -6.0, 0.0]))
+    assert ratio.iloc[0] == 0.5 and ratio.iloc[1:].isna().all()
     with pytest.raises(ValueError, match=r"tests\[0\] = .*allowed: the free run"):
         replay.replay_tests(result, tests[1:])
     with pytest.raises(ValueError, match="repeat"):

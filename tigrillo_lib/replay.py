@@ -7,7 +7,8 @@ target with F = 0, then the readout alone) once per :class:`ReplayTest`. The fir
 the free run: its readout gives the gait reference each disturbed replay's recovery is
 measured against (:func:`~tigrillo_lib.experiments.recovery_metrics`, after the test's first
 disturbance). Distances are measured against the learning run's own open-loop references
-(the taught target played open loop from home), as the tests that go on from learning are.
+(the taught target played open loop from home), as the tests that go on from learning are
+(no ratio where the reference does not go forward).
 Notebook 12's section 2 measures its replays this way; notebook 13 uses this function.
 """
 
@@ -93,10 +94,17 @@ def replay_tests(result: experiments.GaitResult, tests: Sequence[ReplayTest], *,
     m = pd.DataFrame(rows)
     for k in experiments.DISTANCE_READINGS:  # e.g. distance_ratio = distance_m / its reference
         base = k.removesuffix("_ratio")
-        m[k] = m[f"{base}_m"] / m[f"open_loop_{base}_m"]
+        m[k] = _ratio(m[f"{base}_m"], m[f"open_loop_{base}_m"])
         if f"open_loop_cpg_{base}_m" in m:  # taught a band-limited target: against the CPG too
-            m[f"{k}_vs_cpg"] = m[f"{base}_m"] / m[f"open_loop_cpg_{base}_m"]
+            m[f"{k}_vs_cpg"] = _ratio(m[f"{base}_m"], m[f"open_loop_cpg_{base}_m"])
     return m
+
+
+def _ratio(distance: pd.Series, reference: pd.Series) -> pd.Series:
+    """``distance / reference``, NaN where the reference does not go forward (<= 0): as
+    :func:`tigrillo_lib.experiments.train_and_test` gives it, so a target that walks
+    backwards gives no "share of its distance" for a copy that walks backwards too."""
+    return (distance / reference).where(reference > 0)
 
 
 __all__ = ["ReplayTest", "replay_tests"]
