@@ -1,0 +1,525 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 13 · A walk that takes the push anywhere in its cycle (beyond the paper)
+#
+# Issue #5 asks that after a push the gait be back within 5 cycles, in 4 of 5 seeds; it does
+# not say where in the cycle the push comes. Notebook 12 pushed the learned controllers,
+# replayed from home, at 8 points of their cycle (20 N sideways for 0.2 s, as notebook 05):
+# the refined walk's gait comes back where its own target, played open loop, stays up, and
+# most robots fall where it falls; and every walk our searches found (notebooks 02 and 09),
+# its taught target played open loop, falls over one span of its cycle. So the push at any
+# point of the cycle asks for a gait the body can walk through a push at any point. The
+# paper's CMA-ES fitness is the distance walked. Here:
+#
+# 1. **A push-aware search** (`push_search.search_push_gait`): CMA-ES from the refined walk
+#    (notebook 09), each individual played from home with the hip targets as taught (the
+#    CPG low-passed at 2 Hz), pushed at `search_points` points of one cycle after 7 s (the
+#    time since home of the replays' push), a rollout per point; its fitness the mean over
+#    the pushes of the distance along x until a fall, less `search_fall_penalty_m` per fall.
+#    The points move from generation to generation (one random offset each, fixed by the
+#    population), so over a search they cover the cycle. Three search seeds.
+# 2. **Checked in the loop**: each found walk and the refined walk, their taught targets
+#    played open loop in the closed loop's body (F = 0, notebook 12's open-loop reference),
+#    pushed at each of `check_points` points of the cycle; and under hip-command noise
+#    (notebook 09's check). The rule: among the walks that go straight on (their taught
+#    target, unpushed, played from home in the loop for 30 s as the learning run's open-loop
+#    reference is, goes along x at least `walk_min_dx_share` of the refined walk's), the one
+#    up after the push at the most points, then the fewest falls under noise, then the
+#    farthest along x. It is written to `data/gaits/walking-push.json`; every candidate is
+#    kept in `data/results/gait_candidates/`. The first condition was added after two full
+#    runs of this notebook (December 22) chose walks that turn:
+#    - without it the rule chose search seed 3, up after the push at all 24 points, which
+#      played as taught turns left, half round within about 15 s, and walks back along -x
+#      (x 0.6, 1.7, 1.1, -1.6 and -4.7 m at 2, 8, 12, 20 and 30 s; y up to 3.7 m). Learned,
+#      it held every push (160 of 160 replays back in their gait within 5 cycles and upright,
+#      both sensors, 8 points, 20 seeds) and every flip (10 of 10), but its target going
+#      backwards, no free run could pass on the distance along x;
+#    - with the condition read over the pushed runs of the check (their median distance
+#      along x, 2 s to about 13 s from home), search seed 1 (up at 15 of 24), which turns
+#      left later (x 2.2 m at 15 s, 0.6 m at 30 s; y 4.4 m): its target goes 0.39 m along x in
+#      30 s (the refined walk's 7.5 m). Learned, its gait came back within 5 cycles after 97
+#      of 100 pushes where its target stays up (5 of the 8 points; upright too in 89) and 55 of
+#      60 where it falls (upright in 34); 1 of 5 free runs passed as stated in three of the
+#      four seed sets (none in the fourth), one-lag NRMSE 0.07-1.02.
+#
+#    The search's rollouts last 13.3 s from home (7.6 s to the pushes' cycle, the cycle, 5 s
+#    to recover): a walk that turns later, or turns slowly, still scores its distance along x.
+# 3. **Learned closed loop and replayed from home**, as notebooks 11 and 12: notebook 10
+#    section 11's learning (`tuned`, 300 populations, sensors low-passed at 2 Hz, monitors at
+#    3 Hz, the 2 Hz target taught, 40 s open loop + 120 s ramp), with the sensors on the
+#    knees (the paper) and on the hips, seeds 0-4 and held-out 10-14. Each controller
+#    replayed (`experiments.run_controller`, through `replay.replay_tests`): the free run,
+#    the flip and the sensors cut (seeds 0-4), and a push at each of `push_points` points of
+#    its target's cycle (every seed), a replay per push.
+# 4. **Issue #5's criteria** on those replays.
+#
+# The search's settings are those of one scratch search (from the refined walk, seed 1, 30
+# generations) that found a walk up after the push at 18 of 24 points of notebook 12's open-loop
+# check; a fall penalty of 3 m there gave a faster walk up at 10 of 24, and the raw CPG in
+# the rollouts a walk up at 17 of 24 in them but 6 of 24 played as taught. No setting was tuned on the
+# learned runs.
+
+# %% tags=["parameters"]
+smoke = False
+seed = 0
+n_seeds = 5
+held_out_seeds = [10, 11, 12, 13, 14]
+n_populations = 300
+condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11 and 12)
+open_loop_s = 40.0
+ramp_s = 120.0
+test_s = 30.0
+target_lowpass_hz = 2.0      # notebook 10's band-limited target
+warmup_s = 4.0               # experiments.run_controller's default
+search_seeds = [1, 2, 3]     # one search per CMA-ES seed; one walk is chosen
+search_points = 6            # pushes per individual and generation
+search_fall_penalty_m = 20.0
+search_generations = 30
+search_popsize = 25
+search_sigma0 = 0.1
+recover_s = 5.0              # each pushed run goes on this long after the pushes' cycle
+check_points = 24            # section 2: the taught targets pushed at this many points
+check_sigmas_deg = [0.0, 4.0, 6.0, 8.0]  # notebook 09's command-noise check
+check_draws = 16
+check_noise_seed = 1
+noise_check_s = 30.0         # each noisy play's length (notebook 09's)
+noise_rank_sigma_deg = 6.0   # the rule's noise level (notebook 02's walk noise)
+walk_min_dx_share = 0.5      # the rule: a walk goes this share of the refined's along x
+push_points = 8              # section 3: the replays pushed at this many points
+gaits_dir = "data/gaits"
+figures_dir = "figures"
+results_dir = "data/results"
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from tqdm.auto import tqdm
+
+from tigrillo_lib import (
+    cache,
+    command_noise,
+    experiments,
+    gaits,
+    io,
+    paths,
+    plots,
+    push_search,
+    replay,
+)
+from tigrillo_lib.loop import ClosedLoop, LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+torch.set_num_threads(2)
+FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+if smoke:
+    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
+    held_out_seeds = held_out_seeds[:1]
+    search_seeds, search_generations, search_popsize, search_points = search_seeds[:1], 1, 4, 2
+    check_points, check_sigmas_deg, check_draws, push_points = 2, [0.0, 6.0], 2, 2
+    recover_s, noise_check_s = 1.0, 5.0
+for name, value in (("search_points", search_points), ("check_points", check_points),
+                    ("push_points", push_points), ("check_draws", check_draws)):
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
+if check_points % push_points:
+    raise ValueError(f"check_points = {check_points} is not a multiple of push_points = "
+                     f"{push_points}; allowed: a multiple, so the replays' points are checked")
+if 0.0 not in check_sigmas_deg:
+    raise ValueError(f"check_sigmas_deg = {check_sigmas_deg!r}; allowed: a list with 0.0 in it "
+                     "(the unpushed distance without noise)")
+if not 0.0 < walk_min_dx_share <= 1.0:
+    raise ValueError(f"walk_min_dx_share = {walk_min_dx_share!r}; allowed: (0, 1]")
+if noise_rank_sigma_deg not in check_sigmas_deg:
+    raise ValueError(f"noise_rank_sigma_deg = {noise_rank_sigma_deg!r}; allowed: one of "
+                     f"check_sigmas_deg = {check_sigmas_deg}")
+seeds = [seed + i for i in range(n_seeds)]
+# the refined walk is read from gaits_dir; a smoke run writes its walk beside its results
+GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
+JOINTS = {"knee": condition, "hip": f"{condition}+hip"}  # the sensors' condition names
+PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
+t_start = time.perf_counter()
+
+
+def shown(path):
+    """A path as the tables show it: relative to the repository when inside it."""
+    path = paths.resolve(path)
+    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
+
+
+def records(frame):
+    """A frame's rows as JSON records, NaN as null."""
+    return frame.replace({np.nan: None}).to_dict(orient="records")
+
+
+# %% [markdown]
+# ## 1 · The push-aware search, from three search seeds
+#
+# Each search is cached on its settings, the refined walk's fingerprint and the code of
+# `push_search` (and what it imports); an interrupted one resumes from its checkpoint.
+
+# %%
+refined_path = paths.resolve(gaits_dir) / "walking-refined.json"
+refined = gaits.load_gait(refined_path)
+TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
+                                after_s=warmup_s + PUSH["start_s"], points=search_points,
+                                recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
+                                target_lowpass_hz=target_lowpass_hz)
+
+
+def search(search_seed):
+    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=search_sigma0,
+               seed=search_seed)
+    t0 = time.perf_counter()
+    res = cache.cached("push_search", {"gait": experiments.gait_fingerprint(str(refined_path)),
+                                       "trials": TRIALS, **cfg},
+                       lambda: push_search.search_push_gait(refined, TRIALS, progress=False,
+                                                            **cfg),
+                       code=("push_search",))
+    print(f"search seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
+          f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
+    return res
+
+
+searches = {s: search(s) for s in search_seeds}
+with push_search.PushedEvaluator(TRIALS, refined.params.frequency_hz, refined.body_variant,
+                                 refined.cpg_config) as ev:
+    # the refined walk scored the same way (at the points its own parameters fix)
+    start_score = float(ev.evaluate([refined.params])["fitness"][0])
+search_table = pd.DataFrame([{"search seed": s, "best fitness (m)": r.cma.best_fitness,
+                              "its pushes fell": r.best_evaluation["fell"],
+                              "its upright_min": r.best_evaluation["upright_min"],
+                              "wall_s": r.wall_s} for s, r in searches.items()])
+search_table
+
+# %%
+fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
+for s, r in searches.items():
+    line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-", label=f"seed {s}: best so far")
+    ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(), label=f"seed {s}: mean")
+ax.axhline(start_score, color="k", ls="--", lw=0.8, label="refined walk")
+ax.set_xlabel("generation")
+ax.set_ylabel(f"fitness (m; a fall costs {search_fall_penalty_m:g} m)")
+ax.set_title(f"push-aware search: {search_points} pushes of {TRIALS.force_N[1]:g} N per "
+             "individual, the 2 Hz target", fontsize=9)
+ax.legend(fontsize=6, ncol=2)
+plots.savefig(fig, FIG / "13_search.png")
+
+# %% [markdown]
+# Each search raised its best fitness from where it started (the refined walk scores -11.2 m:
+# it falls after most of its pushes) to 1.9-2.3 m, a walk none of whose six pushes topples
+# in the search's rollouts (about 9 min a search on 2 cores).
+
+# %% [markdown]
+# ## 2 · Checked in the loop, and under command noise
+#
+# Each walk's taught target played open loop from home in `loop.ClosedLoop` (F = 0: the
+# network does not act, so a small one keeps the runs short; the motors follow the target,
+# without the teacher's noise) and pushed once at each of `check_points` points of its
+# cycle, `k / check_points` after the start of its first cycle after 7 s, one run per point
+# (`push_search.loop_push_sweep`): the least uprightness from the push on and whether it
+# stays within 60° of upright, and its distance along x from 2 s to the run's end (about 13 s
+# from home). Then each played open loop for 30 s under hip-command noise
+# (`command_noise.fragility`, draws of notebook 09's check seed; the raw CPG, as there).
+
+# %%
+CAND_DIR = RES / "gait_candidates"
+candidates = {}  # name -> (gait, path of its file)
+for s, r in searches.items():
+    name = f"walking-push-seed{s}"
+    g = gaits.gait_from_search(r, name=name)
+    g = dataclasses.replace(g, evaluation={
+        **g.evaluation, "search_kind": "push", "searched_from": shown(refined_path),
+        "push_trials": dataclasses.asdict(TRIALS)})
+    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+walks = {"walking-refined": refined, **{n: g for n, (g, _) in candidates.items()}}
+PLAY = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_population=10,
+                                                 neurons_per_input=8))
+CHECK_PHASES = np.arange(check_points) / check_points
+sweep = pd.concat([push_search.loop_push_sweep(g, CHECK_PHASES, PLAY, TRIALS).assign(walk=n)
+                   for n, g in tqdm(walks.items(), desc="loop check")], ignore_index=True)
+
+
+def unpushed(g):
+    """``g``'s taught target played open loop from home in the loop for ``test_s`` (as the
+    learning run's open-loop reference): the torso's displacement along x and y after the
+    first 2 s."""
+    n = experiments.steps(test_s)
+    ol = ClosedLoop(PLAY, [0])
+    _, tr = ol.run(ol.reset(), experiments.gait_targets(g, n, lowpass_hz=target_lowpass_hz),
+                   np.zeros(n), np.zeros(n, dtype=bool))
+    fr = tr.frame[tr.frame["time_s"] >= experiments.TRANSIENT_S]
+    return {"forward_m_taught": float(fr["torso_x_m"].iloc[-1] - fr["torso_x_m"].iloc[0]),
+            "sideways_m_taught": float(fr["torso_y_m"].iloc[-1] - fr["torso_y_m"].iloc[0])}
+
+
+straight = pd.DataFrame({n: unpushed(g) for n, g in walks.items()}).T
+spans = {n: [[round(a, 3), round(b, 3)] for a, b in push_search.falling_spans(
+    d["phase"], d["upright"])] for n, d in sweep.groupby("walk", sort=False)}
+frag = pd.DataFrame(command_noise.fragility([g.params for g in walks.values()],
+                                            check_sigmas_deg, draws=check_draws,
+                                            seed=check_noise_seed,
+                                            rollout=gaits.RolloutConfig(duration_s=noise_check_s)))
+frag["walk"] = [list(walks)[i] for i in frag["gait_index"]]
+check = pd.DataFrame([{"walk": n, "up_after_push": int(d["upright"].sum()),
+                       "of": len(d), "falls_over": spans[n],
+                       "lowest_upright_where_up": float(d.loc[d["upright"], "upright_min_after"]
+                                                        .min()) if d["upright"].any() else None,
+                       "dx_m_pushed_median": float(d["dx_m"].median())}
+                      for n, d in sweep.groupby("walk", sort=False)]).set_index("walk")
+noise_falls = frag.pivot(index="walk", columns="sigma_deg", values="fell_fraction")
+check = check.join(noise_falls.rename(columns=lambda s: f"falls at {s:g}°"))
+check = check.join(frag[frag["sigma_deg"] == 0.0].set_index("walk")["forward_m"].rename(
+    "forward_m_raw_cpg")).join(straight)
+cands = check.drop(index="walking-refined").reset_index()
+min_dx = walk_min_dx_share * check.loc["walking-refined", "forward_m_taught"]
+cands = cands[cands["forward_m_taught"] >= min_dx]
+if cands.empty:
+    raise RuntimeError(f"no candidate goes forward: each one's taught target, unpushed, goes "
+                       f"less than {min_dx:.2f} m along x in {test_s:g} s (walk_min_dx_share = "
+                       f"{walk_min_dx_share} of the refined walk's); see the check table")
+cands["noise_rank"] = cands[f"falls at {noise_rank_sigma_deg:g}°"]
+chosen = cands.sort_values(["up_after_push", "noise_rank", "forward_m_taught"],
+                           ascending=[False, True, False], kind="stable")["walk"].iloc[0]
+chosen_gait = dataclasses.replace(candidates[chosen][0], name="walking-push", evaluation={
+    **candidates[chosen][0].evaluation, "chosen_from": list(candidates),
+    "loop_check": {"points": check_points, "up_after_push": int(check.loc[chosen, "up_after_push"]),
+                   "falls_over": spans[chosen],
+                   "forward_m_taught": float(check.loc[chosen, "forward_m_taught"])}})
+push_path = gaits.save_gait(GAITS_OUT / "walking-push.json", chosen_gait)
+print(f"chosen: {chosen}; wrote {shown(push_path)}")
+check
+
+# %%
+params = pd.DataFrame({n: dataclasses.asdict(g.params) for n, g in walks.items()}).drop(["gait"])
+params
+
+# %%
+fig, ax = plt.subplots(figsize=(7, 3.4), constrained_layout=True)
+for n, d in sweep.groupby("walk", sort=False):
+    ax.plot(d["phase"], d["upright_min_after"], "o-", ms=3,
+            label=f"{n} (chosen)" if n == chosen else n, lw=2 if n == chosen else 1)
+ax.axhline(experiments.UPRIGHT_MIN, color="k", ls=":", lw=0.8, label="60° from upright")
+ax.set_xlabel("phase of the target's cycle at the push")
+ax.set_ylabel("least uprightness after the push")
+ax.set_title(f"each walk's taught target open loop, pushed {TRIALS.force_N[1]:g} N for "
+             f"{TRIALS.duration_s:g} s at {check_points} points", fontsize=9)
+ax.legend(fontsize=7)
+plots.savefig(fig, FIG / "13_loop_check.png")
+
+# %% [markdown]
+# In the loop, pushed at 24 points of its cycle, the refined walk's target stays up at 9
+# (it falls from 0.875 round to 0.458), search seed 1's at 15, seed 2's at 8 and seed 3's at
+# all 24. Played unpushed for 30 s, only the refined walk's and seed 2's targets go straight
+# on along x (7.5 and 7.2 m; seed 2 drifts 0.4 m sideways, the refined walk 2.8 m); seeds 1
+# and 3 turn left (0.4 and -5.3 m along x, 4.4 and 1.8 m sideways). Under 6° of command
+# noise the refined walk and seed 1 fall in 2 of 16 draws, seed 3 in 3, seed 2 in 10. So
+# the rule writes seed 2, the one straight walk, and it holds the push at fewer points than
+# the refined walk: **of these three searches, the walks that hold the push at more of the
+# cycle are the ones that turn.**
+
+# %% [markdown]
+# ## 3 · Learned closed loop, replayed from home
+#
+# The chosen walk learned as in notebooks 11 and 12 on seeds 0-4 and held-out 10-14 (the
+# learning run's own tests, going on from learning: the free run only). Each controller
+# replayed from home: the free run, and one replay per push at each of `push_points` points
+# of the target's cycle (the points of section 2's check, every
+# `check_points / push_points`-th); on seeds 0-4 also the flip at 3 s and the sensors cut.
+# Measured as notebook 12 measures its replays. Each seed set's replays are cached.
+
+# %%
+GAIT = str(push_path) if smoke else push_path.stem  # a name in data/gaits; a smoke run's path
+F_HZ = chosen_gait.params.frequency_hz
+REPLAY_PHASES = np.arange(push_points) / push_points
+PUSH_TESTS = [replay.ReplayTest(f"push {ph:.3f}", ({
+    **PUSH, "start_s": round(TRIALS.start_s(ph, F_HZ) - warmup_s, 6)},)) for ph in REPLAY_PHASES]
+SETS = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
+            replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,)),
+            replay.ReplayTest("sensors_cut", sensors_cut=True), *PUSH_TESTS]),
+        "held-out": (held_out_seeds, [replay.ReplayTest("free_run"), *PUSH_TESTS])}
+
+
+def experiment(joint):
+    return experiments.notebook_experiment(GAIT, JOINTS[joint], n_populations=n_populations,
+                                           open_loop_s=open_loop_s, ramp_s=ramp_s,
+                                           test_s=test_s, target_lowpass_hz=target_lowpass_hz,
+                                           disturbances=(), sensors_cut_test=False)
+
+
+def replays(r, tests):
+    """``replay.replay_tests`` of learning run ``r``, cached on the run and the tests."""
+    if r.status.get("learning") != "ok":
+        print(f"{r.experiment.gait}, seeds {list(r.seeds)}: learning "
+              f"{r.status.get('learning')!r}, nothing to replay")
+        return pd.DataFrame(columns=["gait", "seed", "test"])
+    cfg = {"experiment": dataclasses.asdict(r.experiment), "seeds": [int(s) for s in r.seeds],
+           "gait_file": experiments.gait_fingerprint(r.experiment.gait), "warmup_s": warmup_s,
+           "tests": [dataclasses.asdict(t) for t in tests]}
+    return cache.cached("push_walk_replay", cfg,
+                        lambda: replay.replay_tests(r, tests, warmup_s=warmup_s),
+                        code=("replay",))
+
+
+learned, going_on, replayed = {}, [], []
+for joint in tqdm(JOINTS, desc="sensors"):
+    exp = experiment(joint)
+    for set_name, (set_seeds, tests) in SETS.items():
+        r = experiments.cached_train_and_test(exp, set_seeds, progress=False)
+        learned[joint, set_name] = r
+        going_on.append(r.metrics.assign(sensors=joint, seed_set=set_name))
+        replayed.append(replays(r, tests).assign(sensors=joint, seed_set=set_name))
+going_on = experiments.with_passes(pd.concat(going_on, ignore_index=True).query(
+    "test == 'free_run'"))
+replayed = pd.concat(replayed, ignore_index=True)
+free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
+free[["sensors", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
+      "phase_err_deg", "distance_ratio", "upright_min"]].round(3)
+
+# %% [markdown]
+# After each push (by its point of the target's cycle), the flip, and with the sensors cut:
+# cycles until the gait is back and whether the robot stays upright.
+
+# %%
+pushed = replayed[replayed["test"].str.startswith("push ")].copy()
+pushed["phase"] = pushed["test"].str.removeprefix("push ").astype(float)
+pushed["upright"] = pushed["upright_min"] >= experiments.UPRIGHT_MIN
+target_up = sweep[sweep["walk"] == chosen].set_index("phase")["upright"]
+pushed["target_upright"] = [bool(target_up.loc[min(target_up.index, key=lambda p: abs(p - ph))])
+                            for ph in pushed["phase"]]
+around = pushed.groupby(["sensors", "phase"], sort=False).agg(
+    target_upright=("target_upright", "first"), n=("seed", "size"),
+    recovered_5_cycles=("recovered_5_cycles", "sum"), upright=("upright", "sum"),
+    recovered_upright=("recovered_upright", "sum")).reset_index()
+others = replayed[replayed["test"].isin(["flip", "sensors_cut"])]
+around
+
+# %%
+others[["sensors", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
+        "recovered_upright", "freq_err_rel", "nrmse", "distance_ratio"]].round(3)
+
+# %%
+fig, axes = plt.subplots(1, len(JOINTS), figsize=(5 * len(JOINTS), 3.2), sharey=True,
+                         constrained_layout=True, squeeze=False)
+for ax, joint in zip(axes[0], JOINTS, strict=True):
+    d = sweep[sweep["walk"] == chosen]
+    for ph, up in zip(d["phase"], d["upright"], strict=True):
+        if not up:
+            ax.axvspan(ph - 0.5 / check_points, ph + 0.5 / check_points, color="0.88", lw=0)
+    s = around[around["sensors"] == joint]
+    if not s.empty:
+        ax.plot(s["phase"], s["recovered_5_cycles"] / s["n"], "o--", label="gait back in 5 cycles")
+        ax.plot(s["phase"], s["recovered_upright"] / s["n"], "o-", label="back and upright")
+    ax.axhline(0.8, color="k", ls=":", lw=0.8)
+    ax.set_xlim(-0.5 / check_points, 1 - 0.5 / check_points)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("phase of the target's cycle at the push")
+    ax.set_title(f"walking-push, sensors on the {joint}s", fontsize=9)
+axes[0][0].set_ylabel("share of seeds")
+axes[0][0].legend(fontsize=7)
+fig.suptitle("20 N push around the cycle, replayed from home; grey: the target open loop "
+             "falls there; dotted: 8 of 10", fontsize=9)
+plots.savefig(fig, FIG / "13_push_around.png")
+
+# %% [markdown]
+# The chosen walk (search seed 2) learned with the knees, replayed from home: the free run
+# passes as stated in 2 of 5 seeds (0-4) and 3 of 5 held-out; the misses are the one-lag
+# NRMSE (0.36-1.03), three with the distance along x too. That is fewer than the refined
+# walk's 4 and 3 (notebook 12, the same learning and replays). With the hips it passes in 0 and 2 of 5,
+# and 6 of the 10 free runs fall over unpushed (their phases 6-17° off). Pushed with the
+# knees, where its target stays up (0, 0.125 and 0.25 of the cycle) its gait is back within
+# 5 cycles after 29 of 30 pushes and upright too after 19 (2 of 10 at 0); where its target
+# falls, back after 29 of 50, upright after 4. With the hips the gait is back after all 80
+# pushes (as in notebook 12, a hip reads back the readout's command, lying or standing) but
+# the robot upright after 9. Flipped, the gait is back in 5 of 5 with either sensor, upright
+# in 5 of 5 with the knees and 2 of 5 with the hips. With the sensors cut no gait survives
+# (one-lag NRMSE 1.42-1.44, or the readout diverges: 3 of 10).
+
+# %% [markdown]
+# ## 4 · Issue #5's criteria on the replays
+#
+# Per sensors and seed set: the seeds whose free run passes as stated (frequency within 5 %,
+# one-lag NRMSE at most 0.35, distance along x at least 60 % of the taught target's open
+# loop, phase relations within 30°); the flip (seeds 0-4): gait back within 5 cycles; the
+# pushes: the points of the cycle where the gait is back in at least 80 % of the seeds
+# (4 of 5), and where it is back with the robot upright too.
+
+# %%
+verdict_rows = []
+for (joint, set_name), fr in free.groupby(["sensors", "seed_set"], sort=False):
+    p = pushed[(pushed["sensors"] == joint) & (pushed["seed_set"] == set_name)]
+    by_point = p.groupby("phase").agg(n=("seed", "size"), back=("recovered_5_cycles", "sum"),
+                                      back_up=("recovered_upright", "sum"))
+    fl = others[(others["sensors"] == joint) & (others["seed_set"] == set_name)
+                & (others["test"] == "flip")]
+    verdict_rows.append({
+        "sensors": joint, "seed_set": set_name, "n": len(fr),
+        "free_run_passes": int(fr["passes"].sum()),
+        "flip_back": int(fl["recovered_5_cycles"].sum()) if len(fl) else None,
+        "points": len(by_point),
+        "points_back_in_80pct": int((by_point["back"] >= 0.8 * by_point["n"]).sum()),
+        "points_back_upright_in_80pct": int((by_point["back_up"] >= 0.8 * by_point["n"]).sum()),
+        "pushes_back": int(by_point["back"].sum()), "pushes_back_upright":
+            int(by_point["back_up"].sum()), "pushes": int(by_point["n"].sum())})
+verdict = pd.DataFrame(verdict_rows).set_index(["sensors", "seed_set"])
+verdict
+
+# %% [markdown]
+# **Issue #5's push at any point of the cycle is not met.** With the knees, the chosen walk's
+# gait is back in at least 4 of 5 seeds at 5 of the 8 points in each seed set, and back with
+# the robot upright at 2 and 1; with the hips the gait is back at all 8 but the robot lies
+# there. The search found walks that hold the push at more of the cycle (seed 3's target at
+# all 24 points, and learned, 160 of 160 pushes back and upright), but those walks turn, so
+# they fail the free run's distance along x; the one straight walk it found holds the push
+# at 8 of 24 points, fewer than the refined walk's 9. What this points to: a fitness that sees
+# the whole free run as well as the pushes, such as the pushed rollouts' distance plus that
+# of an unpushed rollout as long as the free run (30 s), so that a walk holding the push must
+# also go straight.
+
+# %%
+out = {
+    "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds,
+    "n_populations": n_populations, "conditions": JOINTS,
+    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
+                    "warmup": warmup_s},
+    "target_lowpass_hz": target_lowpass_hz,
+    "search": {"trials": dataclasses.asdict(TRIALS), "generations": search_generations,
+               "popsize": search_popsize, "sigma0": search_sigma0,
+               "table": records(search_table),
+               "refined_walk_score": start_score,
+               "best_params": {n: dataclasses.asdict(g.params) for n, (g, _) in
+                               candidates.items()}},
+    "loop_check": {"points": check_points, "phases_of": "the target's cycle",
+                   "walk_min_dx_share": walk_min_dx_share, "walk_min_dx_m": min_dx,
+                   "summary": records(check.reset_index()), "falls_over": spans,
+                   "per_point": records(sweep), "fragility": records(frag)},
+    "chosen": chosen, "gait_file": shown(push_path),
+    "replays": {"per_seed": records(replayed), "around_the_cycle": records(around),
+                "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS]},
+    "going_on_free_run": records(going_on[["sensors", "seed_set", "seed", "passes", "nrmse",
+                                           "freq_err_rel", "distance_ratio"]]),
+    "verdict": records(verdict.reset_index()),
+    "total_wall_s": time.perf_counter() - t_start,
+}
+io.write_json(RES / "13_push_walk.json", out)
+verdict
