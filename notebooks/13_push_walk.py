@@ -404,11 +404,13 @@ free[["sensors", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse"
 
 # %%
 pushed = replayed[replayed["test"].str.startswith("push ")].copy()
-pushed["phase"] = pushed["test"].str.removeprefix("push ").astype(float)
+# each push test's phase, as it was set (a check point: check_points is a multiple of
+# push_points, so k / push_points is exactly one of CHECK_PHASES)
+pushed["phase"] = pushed["test"].map({t.name: ph for t, ph in zip(PUSH_TESTS, REPLAY_PHASES,
+                                                                  strict=True)})
 pushed["upright"] = pushed["upright_min"] >= experiments.UPRIGHT_MIN
 target_up = sweep[sweep["walk"] == chosen].set_index("phase")["upright"]
-pushed["target_upright"] = [bool(target_up.loc[min(target_up.index, key=lambda p: abs(p - ph))])
-                            for ph in pushed["phase"]]
+pushed["target_upright"] = target_up.loc[pushed["phase"]].to_numpy()
 around = pushed.groupby(["sensors", "phase"], sort=False).agg(
     target_upright=("target_upright", "first"), n=("seed", "size"),
     recovered_5_cycles=("recovered_5_cycles", "sum"), upright=("upright", "sum"),
