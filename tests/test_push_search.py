@@ -28,7 +28,8 @@ def evaluator():
     ("force_N", (0.0, 1e4, 0.0)), ("force_N", (1.0, 2.0)), ("duration_s", 0.0),
     ("after_s", -1.0), ("recover_s", float("nan")), ("fall_penalty_m", -5.0),
     ("points", 0), ("points", 2.5), ("points", True), ("target_lowpass_hz", 30.0),
-    ("target_lowpass_hz", 0.0), ("seed", -1)])
+    ("target_lowpass_hz", 0.0), ("seed", -1), ("straight_s", 0.5), ("straight_s", True),
+    ("straight_weight", -1.0), ("straight_weight", float("inf"))])
 def test_bad_trials_name_the_field_and_its_value(field, value):
     with pytest.raises(ValueError, match=rf"PushTrials\.{field} = {re.escape(repr(value))}; "
                                          "allowed"):
@@ -105,6 +106,35 @@ def test_evaluate_is_a_mean_over_pushes_at_points_fixed_by_the_population(evalua
     np.testing.assert_allclose(sc["fell"], sw["fell"].mean(axis=1))
     np.testing.assert_allclose(sc["upright_min"], sw["upright_min"].min(axis=1))
     np.testing.assert_allclose(sc["fitness_min"], sw["fitness"].min(axis=1))
+
+
+def test_the_straight_rollout_adds_its_rescaled_distance_to_the_pushes_mean(evaluator):
+    """With straight_s, each individual is also played unpushed that long: its distance along
+    x until a fall, rescaled to the pushed rollouts' length, less the penalty if it fell,
+    times straight_weight, goes into the fitness; the pushes' points and mean are as without."""
+    trials = ps.PushTrials(**{**SHORT.__dict__, "straight_s": 4.0, "straight_weight": 0.5})
+    params = [PARAMS, cpg.CPGParams(**{**PARAMS.as_dict(), "duty_front": 0.65})]
+    plain = evaluator.evaluate(params)
+    with ps.PushedEvaluator(trials, PARAMS.frequency_hz) as ev:
+        sc = ev.evaluate(params)
+        st = ev.straight(params)
+        ctrl = ev.controls(params, 4.0)
+        long = ev.score(ev.rollout(ctrl))
+    assert ctrl.shape[1] == 4000
+    for k in ("dx_m", "dy_m", "fell", "upright_min"):
+        np.testing.assert_array_equal(st[k], long[k])
+        np.testing.assert_array_equal(sc[f"straight_{k}"], st[k])
+    np.testing.assert_array_equal(sc["pushed_fitness"], plain["fitness"])
+    np.testing.assert_array_equal(sc["fell"], plain["fell"])
+    scale = (SHORT.rollout_s(PARAMS.frequency_hz) - 2.0) / (4.0 - 2.0)
+    np.testing.assert_allclose(sc["fitness"], plain["fitness"] + 0.5 * (
+        scale * st["dx_m"] - SHORT.fall_penalty_m * st["fell"]))
+    assert np.all(st["dx_m"] != 0.0)
+    with pytest.raises(ValueError, match=r"PushTrials\.straight_s = 2\.0; allowed: longer than "
+                                         r"settle_s = 2\.0"):
+        ps.PushedEvaluator(ps.PushTrials(straight_s=2.0), PARAMS.frequency_hz)
+    with pytest.raises(ValueError, match=r"straight_s = None: these trials have no unpushed"):
+        evaluator.straight(params)
 
 
 def test_parameters_at_another_frequency_and_bad_phases_are_refused(evaluator):

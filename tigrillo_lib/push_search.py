@@ -18,6 +18,11 @@ on the raw CPG can fall where its taught target is played.
 :class:`PushedEvaluator` scores each individual as the mean over its pushes of the forward
 displacement until a fall (from ``settle_s``, as :class:`~tigrillo_lib.gaits.RolloutEvaluator`)
 minus ``fall_penalty_m`` per fall; it drops into :func:`tigrillo_lib.gaits.search_gait`.
+The pushed rollouts end 5 s after the pushes' cycle, too soon to see a walk that turns (the
+search's first runs found walks that hold the push and turn round within 30 s); with
+``PushTrials.straight_s`` each individual is also played unpushed that long (as the learning
+run's free run, 30 s) and its distance along x, rescaled to the pushed rollouts' length, is
+added to the fitness (less the penalty if it falls).
 Each call draws one offset for the points, ``(k + u) / points`` of the cycle, so that over a
 search the points cover the cycle; ``u`` is a hash of the call's parameters and ``seed``, so
 the same population always gets the same points (a search resumed from a checkpoint goes on
@@ -68,6 +73,12 @@ class PushTrials:
     #: The hip targets as taught: the CPG low-passed at this cut-off; None: the CPG itself.
     target_lowpass_hz: float | None = 2.0
     seed: int = 0
+    #: One more rollout per individual, unpushed, from home, this long (s; None: none): its
+    #: distance along x until a fall, rescaled to the pushed rollouts' length, less
+    #: ``fall_penalty_m`` if it falls, times ``straight_weight``, is added to the pushes' mean.
+    #: A walk that turns or falls late, which the pushed rollouts are too short to see, loses.
+    straight_s: float | None = None
+    straight_weight: float = 1.0
 
     def __post_init__(self) -> None:
         f = np.asarray(self.force_N, dtype=float)
@@ -92,6 +103,14 @@ class PushTrials:
                                  "(0, 25) Hz (25 Hz is the Nyquist frequency of the 50 Hz loop)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"PushTrials.seed = {self.seed!r}; allowed: an integer >= 0")
+        for name, lo, hi in (("straight_s", 1.0, 600.0), ("straight_weight", 0.0, 100.0)):
+            v = getattr(self, name)
+            if name == "straight_s" and v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                    math.isfinite(v) and lo <= v <= hi):
+                allowed = f"None or {lo:g}-{hi:g} s" if name == "straight_s" else f"{lo:g}-{hi:g}"
+                raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {allowed}")
 
     def first_cycle(self, frequency_hz: float) -> int:
         """The index of the cycle the pushes come in: the first to start at or after
@@ -123,7 +142,11 @@ class PushedEvaluator(gaits.RolloutEvaluator):
     mean over the pushes of the displacement along x until a fall, less
     ``trials.fall_penalty_m`` per fall), ``fell`` (the fraction of pushes it fell after),
     ``fell_any``, ``upright_min`` (the lowest over the pushes), ``fitness_min`` and the
-    other scores averaged over the pushes. :meth:`sweep` pushes at given phases.
+    other scores averaged over the pushes. With ``trials.straight_s``, one more unpushed
+    rollout that long (:meth:`straight`): ``fitness`` then adds its term (:class:`PushTrials`),
+    ``pushed_fitness`` is the pushes' mean alone, and ``straight_dx_m``, ``straight_dy_m``,
+    ``straight_fell``, ``straight_upright_min`` its scores. :meth:`sweep` pushes at given
+    phases.
     All parameter sets must share ``frequency_hz`` (a search keeps the frequency fixed).
     """
 
@@ -136,6 +159,9 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         if not (isinstance(frequency_hz, int | float) and math.isfinite(frequency_hz)
                 and frequency_hz > 0):
             raise ValueError(f"frequency_hz = {frequency_hz!r}; allowed: a number > 0 Hz")
+        if trials.straight_s is not None and not trials.straight_s > settle_s:
+            raise ValueError(f"PushTrials.straight_s = {trials.straight_s!r}; allowed: longer "
+                             f"than settle_s = {settle_s!r}")
         rollout = gaits.RolloutConfig(duration_s=trials.rollout_s(frequency_hz),
                                       settle_s=settle_s, nthread=nthread)
         super().__init__(body_variant, rollout, cpg_config)
@@ -146,17 +172,22 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         self._torso = 6 * m.body("torso").id  # its six values in xfrc_applied
         self._pushed: np.ndarray | None = None  # the controls-and-forces buffer
 
-    def controls(self, params: Sequence[CPGParams]) -> np.ndarray:
-        """Hip ctrl (radians) for every physics step, ``[B, n_steps, 4]``: the taught target
-        (the CPG low-passed at ``trials.target_lowpass_hz``), held over each 20 ms step."""
+    def controls(self, params: Sequence[CPGParams], duration_s: float | None = None
+                 ) -> np.ndarray:
+        """Hip ctrl (radians) for every physics step of ``duration_s`` (default: a pushed
+        rollout's), ``[B, n_steps, 4]``: the taught target (the CPG low-passed at
+        ``trials.target_lowpass_hz``), held over each 20 ms step."""
         lowpass = self.trials.target_lowpass_hz
-        if lowpass is None:
-            return super().controls(params)
+        if duration_s is None:
+            if lowpass is None:
+                return super().controls(params)
+            duration_s = self.rollout_config.duration_s
         from .experiments import band_limited
 
-        t50 = cpg.targets(params, self.rollout_config.duration_s, rate="50hz",
-                          config=self.cpg_config)
-        t50 = np.stack([band_limited(y, lowpass) for y in t50])
+        # zoh50, as the base class plays a RolloutConfig's default control
+        t50 = cpg.targets(params, duration_s, rate="50hz", config=self.cpg_config)
+        if lowpass is not None:
+            t50 = np.stack([band_limited(y, lowpass) for y in t50])
         return np.deg2rad(cpg.hold(t50, self.cpg_config.steps_per_loop))
 
     def _check_frequency(self, params: Sequence[CPGParams]) -> None:
@@ -209,6 +240,15 @@ class PushedEvaluator(gaits.RolloutEvaluator):
             per.append(sc)
         return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
 
+    def straight(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
+        """Scores of each parameter set played unpushed from home for ``trials.straight_s``
+        (its taught target), ``{name: [B]}``."""
+        if self.trials.straight_s is None:
+            raise ValueError("PushTrials.straight_s = None: these trials have no unpushed "
+                             "rollout")
+        self._check_frequency(params)
+        return self.score(self.rollout(self.controls(params, self.trials.straight_s)))
+
     def phases(self, params: Sequence[CPGParams]) -> np.ndarray:
         """The points of the cycle ``evaluate(params)`` pushes at."""
         u = _phase_offset(params, self.trials.seed)
@@ -229,6 +269,16 @@ class PushedEvaluator(gaits.RolloutEvaluator):
             else:
                 out[k] = v.mean(axis=1)
         out["fitness_min"] = stack["fitness"].min(axis=1)
+        tr = self.trials
+        if tr.straight_s is not None:
+            st = self.straight(params)
+            scale = (self.rollout_config.duration_s - self.rollout_config.settle_s) / (
+                tr.straight_s - self.rollout_config.settle_s)
+            term = scale * st["dx_m"] - tr.fall_penalty_m * st["fell"]
+            out["pushed_fitness"] = out["fitness"]
+            out["fitness"] = out["fitness"] + tr.straight_weight * term
+            for k in ("dx_m", "dy_m", "fell", "upright_min"):
+                out[f"straight_{k}"] = st[k]
         return out
 
 
