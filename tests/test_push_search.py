@@ -110,8 +110,9 @@ def test_evaluate_is_a_mean_over_pushes_at_points_fixed_by_the_population(evalua
 
 def test_the_straight_rollout_adds_its_rescaled_distance_to_the_pushes_mean(evaluator):
     """With straight_s, each individual is also played unpushed that long: its distance along
-    x until a fall, rescaled to the pushed rollouts' length, less the penalty if it fell,
-    times straight_weight, goes into the fitness; the pushes' points and mean are as without."""
+    x less its drift sideways, until a fall, rescaled to the pushed rollouts' length, less the
+    penalty if it fell, times straight_weight, goes into the fitness; the pushes' points and
+    mean are as without."""
     trials = ps.PushTrials(**{**SHORT.__dict__, "straight_s": 4.0, "straight_weight": 0.5})
     params = [PARAMS, cpg.CPGParams(**{**PARAMS.as_dict(), "duty_front": 0.65})]
     plain = evaluator.evaluate(params)
@@ -128,8 +129,8 @@ def test_the_straight_rollout_adds_its_rescaled_distance_to_the_pushes_mean(eval
     np.testing.assert_array_equal(sc["fell"], plain["fell"])
     scale = (SHORT.rollout_s(PARAMS.frequency_hz) - 2.0) / (4.0 - 2.0)
     np.testing.assert_allclose(sc["fitness"], plain["fitness"] + 0.5 * (
-        scale * st["dx_m"] - SHORT.fall_penalty_m * st["fell"]))
-    assert np.all(st["dx_m"] != 0.0)
+        scale * (st["dx_m"] - np.abs(st["dy_m"])) - SHORT.fall_penalty_m * st["fell"]))
+    assert np.all(st["dx_m"] != 0.0) and np.all(st["dy_m"] != 0.0)
     with pytest.raises(ValueError, match=r"PushTrials\.straight_s = 2\.0; allowed: longer than "
                                          r"settle_s = 2\.0"):
         ps.PushedEvaluator(ps.PushTrials(straight_s=2.0), PARAMS.frequency_hz)

@@ -21,8 +21,10 @@ minus ``fall_penalty_m`` per fall; it drops into :func:`tigrillo_lib.gaits.searc
 The pushed rollouts end 5 s after the pushes' cycle, too soon to see a walk that turns (the
 search's first runs found walks that hold the push and turn round within 30 s); with
 ``PushTrials.straight_s`` each individual is also played unpushed that long (as the learning
-run's free run, 30 s) and its distance along x, rescaled to the pushed rollouts' length, is
-added to the fitness (less the penalty if it falls).
+run's free run, 30 s) and its distance along x less its drift sideways, rescaled to the pushed
+rollouts' length, is added to the fitness (less the penalty if it falls). The distance along
+x alone is not enough: searches with it found walks that hold the push and curve off x (45-55°
+over 30 s), scoring the x part of a longer path.
 Each call draws one offset for the points, ``(k + u) / points`` of the cycle, so that over a
 search the points cover the cycle; ``u`` is a hash of the call's parameters and ``seed``, so
 the same population always gets the same points (a search resumed from a checkpoint goes on
@@ -74,9 +76,10 @@ class PushTrials:
     target_lowpass_hz: float | None = 2.0
     seed: int = 0
     #: One more rollout per individual, unpushed, from home, this long (s; None: none): its
-    #: distance along x until a fall, rescaled to the pushed rollouts' length, less
-    #: ``fall_penalty_m`` if it falls, times ``straight_weight``, is added to the pushes' mean.
-    #: A walk that turns or falls late, which the pushed rollouts are too short to see, loses.
+    #: distance along x less its drift sideways (``|y|``), until a fall, rescaled to the
+    #: pushed rollouts' length, less ``fall_penalty_m`` if it falls, times
+    #: ``straight_weight``, is added to the pushes' mean. A walk that turns or falls late,
+    #: which the pushed rollouts are too short to see, loses; a path 45° off x scores 0.
     straight_s: float | None = None
     straight_weight: float = 1.0
 
@@ -274,7 +277,7 @@ class PushedEvaluator(gaits.RolloutEvaluator):
             st = self.straight(params)
             scale = (self.rollout_config.duration_s - self.rollout_config.settle_s) / (
                 tr.straight_s - self.rollout_config.settle_s)
-            term = scale * st["dx_m"] - tr.fall_penalty_m * st["fell"]
+            term = scale * (st["dx_m"] - np.abs(st["dy_m"])) - tr.fall_penalty_m * st["fell"]
             out["pushed_fitness"] = out["fitness"]
             out["fitness"] = out["fitness"] + tr.straight_weight * term
             for k in ("dx_m", "dy_m", "fell", "upright_min"):
