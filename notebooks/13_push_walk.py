@@ -26,8 +26,11 @@
 # 1. **A push-aware search** (`push_search.search_push_gait`): CMA-ES from the refined walk
 #    (notebook 09), each individual played from home with the hip targets as taught (the
 #    CPG low-passed at 2 Hz), pushed at `search_points` points of one cycle after 7 s (the
-#    time since home of the replays' push), a rollout per point; its fitness the mean over
-#    the pushes of the distance along x until a fall, less `search_fall_penalty_m` per fall.
+#    time since home of the replays' push), a rollout per point, and once more unpushed for
+#    `search_straight_s` (30 s, as the free run). Its fitness: the mean over the pushes of
+#    the distance along x until a fall, less `search_fall_penalty_m` per fall, plus
+#    `search_straight_weight` times the unpushed rollout's distance along x less its drift
+#    sideways (|y|), rescaled to the pushed rollouts' length, less the penalty if it falls.
 #    The points move from generation to generation (one random offset each, fixed by the
 #    population), so over a search they cover the cycle. Three search seeds.
 # 2. **Checked in the loop**: each found walk and the refined walk, their taught targets
@@ -35,27 +38,38 @@
 #    pushed at each of `check_points` points of the cycle; and under hip-command noise
 #    (notebook 09's check). The rule: among the walks that go straight on (their taught
 #    target, unpushed, played from home in the loop for 30 s as the learning run's open-loop
-#    reference is, goes along x at least `walk_min_dx_share` of the refined walk's), the one
-#    up after the push at the most points, then the fewest falls under noise, then the
-#    farthest along x. It is written to `data/gaits/walking-push.json`; every candidate is
-#    kept in `data/results/gait_candidates/`. The first condition was added after two full
-#    runs of this notebook (December 22) chose walks that turn:
-#    - without it the rule chose search seed 3, up after the push at all 24 points, which
-#      played as taught turns left, half round within about 15 s, and walks back along -x
-#      (x 0.6, 1.7, 1.1, -1.6 and -4.7 m at 2, 8, 12, 20 and 30 s; y up to 3.7 m). Learned,
-#      it held every push (160 of 160 replays back in their gait within 5 cycles and upright,
-#      both sensors, 8 points, 20 seeds) and every flip (10 of 10), but its target going
-#      backwards, no free run could pass on the distance along x;
-#    - with the condition read over the pushed runs of the check (their median distance
-#      along x, 2 s to about 13 s from home), search seed 1 (up at 15 of 24), which turns
-#      left later (x 2.2 m at 15 s, 0.6 m at 30 s; y 4.4 m): its target goes 0.39 m along x in
-#      30 s (the refined walk's 7.5 m). Learned, its gait came back within 5 cycles after 97
-#      of 100 pushes where its target stays up (5 of the 8 points; upright too in 89) and 55 of
-#      60 where it falls (upright in 34); 1 of 5 free runs passed as stated in three of the
-#      four seed sets (none in the fourth), one-lag NRMSE 0.07-1.02.
+#    reference is: a path within `walk_max_heading_deg` of x, and along x at least
+#    `walk_min_dx_share` of the refined walk's), the one up after the push at the most
+#    points, then the fewest falls under noise, then the farthest along x. It is written to
+#    `data/gaits/walking-push.json`; every candidate is kept in
+#    `data/results/gait_candidates/`.
 #
-#    The search's rollouts last 13.3 s from home (7.6 s to the pushes' cycle, the cycle, 5 s
-#    to recover): a walk that turns later, or turns slowly, still scores its distance along x.
+#    **How the fitness and the rule came to be.** Earlier full runs of this notebook
+#    (December 22; the git history holds them, the third as commit 3ad172c) searched with
+#    the pushes alone, in rollouts of 13.3 s from home (7.6 s to the pushes' cycle, the
+#    cycle, 5 s to recover), too short to see a walk turn:
+#    - with no straight-on condition the rule chose search seed 3, up after the push at all
+#      24 points, whose target turns left, half round within about 15 s (-5.3 m along x in
+#      30 s). Learned, it held every push (160 of 160 replays back in their gait within 5
+#      cycles and upright, both sensors, 8 points, 20 seeds) and every flip (10 of 10), but
+#      its target going backwards, no free run could pass on the distance along x;
+#    - with the condition read over the pushed runs of the check (13 s), search seed 1 (up
+#      at 15 of 24), which turns later (0.39 m along x in 30 s). Learned, its gait came
+#      back within 5 cycles after 97 of 100 pushes where its target stays up and 55 of 60
+#      where it falls; 1 of 5 free runs passed as stated in three of four seed sets;
+#    - with the condition over 30 s unpushed (at least half the refined walk's 7.5 m along
+#      x), search seed 2, the one straight walk (7.2 m), up after the push at 8 of 24 (the
+#      refined walk 9). Learned with the knees, its free run passed as stated in 2 and 3 of 5
+#      seeds and its gait came back in at least 8 of 10 seeds at 5 of 8 push points; with the
+#      hips, 6 of 10 free runs fell over;
+#    - a fourth set of searches put the 30 s unpushed rollout in the fitness, its distance
+#      along x alone: they found walks that curve off x (body only, over 30 s: seeds 2 and 3
+#      3.6 and 4.6 m along x, 4.9 and 5.5 m sideways) or go straight slowly (seed 1, 2.7 m);
+#      not checked further. So the drift sideways is now taken off, and the rule asks for a
+#      heading within 30° of x (the refined walk's path is 20° off) and a quarter of the
+#      refined walk's distance (lowered from a half after the fourth searches' walks all
+#      went slower; the free run's distance criterion measures a walk against its own
+#      target, so a slow straight walk is not out).
 # 3. **Learned closed loop and replayed from home**, as notebooks 11 and 12: notebook 10
 #    section 11's learning (`tuned`, 300 populations, sensors low-passed at 2 Hz, monitors at
 #    3 Hz, the 2 Hz target taught, 40 s open loop + 120 s ramp), with the sensors on the
@@ -65,11 +79,12 @@
 #    its target's cycle (every seed), a replay per push.
 # 4. **Issue #5's criteria** on those replays.
 #
-# The search's settings are those of one scratch search (from the refined walk, seed 1, 30
+# The pushes' settings are those of one scratch search (from the refined walk, seed 1, 30
 # generations) that found a walk up after the push at 18 of 24 points of notebook 12's open-loop
 # check; a fall penalty of 3 m there gave a faster walk up at 10 of 24, and the raw CPG in
-# the rollouts a walk up at 17 of 24 in them but 6 of 24 played as taught. No setting was tuned on the
-# learned runs.
+# the rollouts a walk up at 17 of 24 in them but 6 of 24 played as taught. The unpushed
+# rollout's weight (1: it counts as much as the pushes' mean) was set once, not tuned. No
+# setting was tuned on the learned runs.
 
 # %% tags=["parameters"]
 smoke = False
@@ -86,6 +101,8 @@ warmup_s = 4.0               # experiments.run_controller's default
 search_seeds = [1, 2, 3]     # one search per CMA-ES seed; one walk is chosen
 search_points = 6            # pushes per individual and generation
 search_fall_penalty_m = 20.0
+search_straight_s = 30.0     # an unpushed rollout this long in the fitness too (None: none)
+search_straight_weight = 1.0
 search_generations = 30
 search_popsize = 25
 search_sigma0 = 0.1
@@ -96,7 +113,8 @@ check_draws = 16
 check_noise_seed = 1
 noise_check_s = 30.0         # each noisy play's length (notebook 09's)
 noise_rank_sigma_deg = 6.0   # the rule's noise level (notebook 02's walk noise)
-walk_min_dx_share = 0.5      # the rule: a walk goes this share of the refined's along x
+walk_max_heading_deg = 30.0  # the rule: a walk's 30 s path within this of x (refined: 20°)
+walk_min_dx_share = 0.25     # and along x at least this share of the refined walk's
 push_points = 8              # section 3: the replays pushed at this many points
 gaits_dir = "data/gaits"
 figures_dir = "figures"
@@ -138,6 +156,7 @@ if smoke:
     search_seeds, search_generations, search_popsize, search_points = search_seeds[:1], 1, 4, 2
     check_points, check_sigmas_deg, check_draws, push_points = 2, [0.0, 6.0], 2, 2
     recover_s, noise_check_s = 1.0, 5.0
+    search_straight_s = None if search_straight_s is None else test_s
 for name, value in (("search_points", search_points), ("check_points", check_points),
                     ("push_points", push_points), ("check_draws", check_draws)):
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -150,6 +169,8 @@ if 0.0 not in check_sigmas_deg:
                      "(the unpushed distance without noise)")
 if not 0.0 < walk_min_dx_share <= 1.0:
     raise ValueError(f"walk_min_dx_share = {walk_min_dx_share!r}; allowed: (0, 1]")
+if not 0.0 < walk_max_heading_deg < 90.0:
+    raise ValueError(f"walk_max_heading_deg = {walk_max_heading_deg!r}; allowed: (0, 90)")
 if noise_rank_sigma_deg not in check_sigmas_deg:
     raise ValueError(f"noise_rank_sigma_deg = {noise_rank_sigma_deg!r}; allowed: one of "
                      f"check_sigmas_deg = {check_sigmas_deg}")
@@ -184,7 +205,9 @@ refined = gaits.load_gait(refined_path)
 TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
                                 after_s=warmup_s + PUSH["start_s"], points=search_points,
                                 recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
-                                target_lowpass_hz=target_lowpass_hz)
+                                target_lowpass_hz=target_lowpass_hz,
+                                straight_s=search_straight_s,
+                                straight_weight=search_straight_weight)
 
 
 def search(search_seed):
@@ -205,10 +228,15 @@ searches = {s: search(s) for s in search_seeds}
 with push_search.PushedEvaluator(TRIALS, refined.params.frequency_hz, refined.body_variant,
                                  refined.cpg_config) as ev:
     # the refined walk scored the same way (at the points its own parameters fix)
-    start_score = float(ev.evaluate([refined.params])["fitness"][0])
+    start_eval = {k: float(v[0]) for k, v in ev.evaluate([refined.params]).items()}
+start_score = start_eval["fitness"]
+STRAIGHT_COLS = {"pushed_fitness": "pushes' mean (m)", "straight_dx_m": "unpushed along x (m)",
+                 "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell"}
 search_table = pd.DataFrame([{"search seed": s, "best fitness (m)": r.cma.best_fitness,
                               "its pushes fell": r.best_evaluation["fell"],
                               "its upright_min": r.best_evaluation["upright_min"],
+                              **{c: r.best_evaluation[k] for k, c in STRAIGHT_COLS.items()
+                                 if k in r.best_evaluation},
                               "wall_s": r.wall_s} for s, r in searches.items()])
 search_table
 
@@ -221,14 +249,19 @@ ax.axhline(start_score, color="k", ls="--", lw=0.8, label="refined walk")
 ax.set_xlabel("generation")
 ax.set_ylabel(f"fitness (m; a fall costs {search_fall_penalty_m:g} m)")
 ax.set_title(f"push-aware search: {search_points} pushes of {TRIALS.force_N[1]:g} N per "
-             "individual, the 2 Hz target", fontsize=9)
+             "individual" + ("" if TRIALS.straight_s is None else
+                             f" and {TRIALS.straight_s:g} s unpushed") + ", the 2 Hz target",
+             fontsize=9)
 ax.legend(fontsize=6, ncol=2)
 plots.savefig(fig, FIG / "13_search.png")
 
 # %% [markdown]
-# Each search raised its best fitness from where it started (the refined walk scores -11.2 m:
-# it falls after most of its pushes) to 1.9-2.3 m, a walk none of whose six pushes topples
-# in the search's rollouts (about 9 min a search on 2 cores).
+# Each search raised its best fitness from where it started (the refined walk scores -8.3 m:
+# its pushes' mean is -11.2 m, it falls after 4 of its 6 pushes; unpushed it goes 7.75 m
+# along x in 30 s) to 2.0-2.4 m (about 11-12 min a search on 2 cores). The walks found are
+# slower than the refined walk: unpushed, in the search's rollouts, seeds 1, 2 and 3 go 1.8,
+# 2.7 and 3.2 m along x in 30 s and 0.2, 0.1 and 1.9 m sideways; at the best's own points
+# seed 1 falls after one of its six pushes, seeds 2 and 3 after none.
 
 # %% [markdown]
 # ## 2 · Checked in the loop, and under command noise
@@ -271,8 +304,10 @@ def unpushed(g):
     _, tr = ol.run(ol.reset(), experiments.gait_targets(g, n, lowpass_hz=target_lowpass_hz),
                    np.zeros(n), np.zeros(n, dtype=bool))
     fr = tr.frame[tr.frame["time_s"] >= experiments.TRANSIENT_S]
-    return {"forward_m_taught": float(fr["torso_x_m"].iloc[-1] - fr["torso_x_m"].iloc[0]),
-            "sideways_m_taught": float(fr["torso_y_m"].iloc[-1] - fr["torso_y_m"].iloc[0])}
+    dx = float(fr["torso_x_m"].iloc[-1] - fr["torso_x_m"].iloc[0])
+    dy = float(fr["torso_y_m"].iloc[-1] - fr["torso_y_m"].iloc[0])
+    return {"forward_m_taught": dx, "sideways_m_taught": dy,
+            "heading_deg_taught": float(np.degrees(np.arctan2(abs(dy), dx)))}
 
 
 straight = pd.DataFrame({n: unpushed(g) for n, g in walks.items()}).T
@@ -295,11 +330,14 @@ check = check.join(frag[frag["sigma_deg"] == 0.0].set_index("walk")["forward_m"]
     "forward_m_raw_cpg")).join(straight)
 cands = check.drop(index="walking-refined").reset_index()
 min_dx = walk_min_dx_share * check.loc["walking-refined", "forward_m_taught"]
-cands = cands[cands["forward_m_taught"] >= min_dx]
+cands = cands[(cands["forward_m_taught"] >= min_dx)
+              & (cands["heading_deg_taught"] <= walk_max_heading_deg)]
 if cands.empty:
-    raise RuntimeError(f"no candidate goes forward: each one's taught target, unpushed, goes "
-                       f"less than {min_dx:.2f} m along x in {test_s:g} s (walk_min_dx_share = "
-                       f"{walk_min_dx_share} of the refined walk's); see the check table")
+    raise RuntimeError(f"no candidate goes straight on: each one's taught target, unpushed, "
+                       f"goes less than {min_dx:.2f} m along x in {test_s:g} s "
+                       f"(walk_min_dx_share = {walk_min_dx_share} of the refined walk's) or "
+                       f"its path is more than walk_max_heading_deg = {walk_max_heading_deg:g}° "
+                       "off x; see the check table")
 cands["noise_rank"] = cands[f"falls at {noise_rank_sigma_deg:g}°"]
 chosen = cands.sort_values(["up_after_push", "noise_rank", "forward_m_taught"],
                            ascending=[False, True, False], kind="stable")["walk"].iloc[0]
@@ -331,14 +369,15 @@ plots.savefig(fig, FIG / "13_loop_check.png")
 
 # %% [markdown]
 # In the loop, pushed at 24 points of its cycle, the refined walk's target stays up at 9
-# (it falls from 0.875 round to 0.458), search seed 1's at 15, seed 2's at 8 and seed 3's at
-# all 24. Played unpushed for 30 s, only the refined walk's and seed 2's targets go straight
-# on along x (7.5 and 7.2 m; seed 2 drifts 0.4 m sideways, the refined walk 2.8 m); seeds 1
-# and 3 turn left (0.4 and -5.3 m along x, 4.4 and 1.8 m sideways). Under 6° of command
-# noise the refined walk and seed 1 fall in 2 of 16 draws, seed 3 in 3, seed 2 in 10. So
-# the rule writes seed 2, the one straight walk, and it holds the push at fewer points than
-# the refined walk: **of these three searches, the walks that hold the push at more of the
-# cycle are the ones that turn.**
+# (it falls from 0.875 round to 0.458), search seed 1's at 13, seed 2's at 22 and seed 3's
+# at 20. Played unpushed for 30 s they go 2.2, 1.8 and 2.9 m along x (the refined walk 7.5 m),
+# their paths 17°, 36° and 28° off x (the refined walk's 20°): seed 2's, straight in the
+# search's rollouts (0.07 m sideways), drifts 1.3 m sideways in the loop (which runs the body
+# the same way but not bit for bit), so the rule drops it. Under 6° of command noise seed 2
+# never falls (0 of 16 at every level), seed 1 falls in 1 of 16, the refined walk in 2,
+# seed 3 in 13. The rule writes seed 3: its target holds the push at more of the cycle (20
+# of 24; it falls from 0.292 to 0.375 and at 0.542) than any straight walk before, but it is
+# slow (2.9 m in 30 s, 38 % of the refined walk's) and fragile to command noise.
 
 # %% [markdown]
 # ## 3 · Learned closed loop, replayed from home
@@ -446,18 +485,21 @@ fig.suptitle("20 N push around the cycle, replayed from home; grey: the target o
 plots.savefig(fig, FIG / "13_push_around.png")
 
 # %% [markdown]
-# The chosen walk (search seed 2) learned with the knees, replayed from home: the free run
-# passes as stated in 2 of 5 seeds (0-4) and 3 of 5 held-out; the misses are the one-lag
-# NRMSE (0.36-1.03), three with the distance along x too. That is fewer than the refined
-# walk's 4 and 3 (notebook 12, the same learning and replays). With the hips it passes in 0 and 2 of 5,
-# and 6 of the 10 free runs fall over unpushed (their phases 6-17° off). Pushed with the
-# knees, where its target stays up (0, 0.125 and 0.25 of the cycle) its gait is back within
-# 5 cycles after 29 of 30 pushes and upright too after 19 (2 of 10 at 0); where its target
-# falls, back after 29 of 50, upright after 4. With the hips the gait is back after all 80
-# pushes (as in notebook 12, a hip reads back the readout's command, lying or standing) but
-# the robot upright after 9. Flipped, the gait is back in 5 of 5 with either sensor, upright
-# in 5 of 5 with the knees and 2 of 5 with the hips. With the sensors cut no gait survives
-# (one-lag NRMSE 1.42-1.44, or the readout diverges: 3 of 10).
+# The chosen walk (search seed 3) learned with the knees, replayed from home: no free run
+# passes as stated (0 of 5 in each seed set). Frequency (within 1.1 %) and phases (within
+# 2.8°) hold in all 10, but the one-lag NRMSE is 0.24-0.70 (above 0.35 in 7 of 10) and along
+# x the robots go backwards (distance ratio -0.30 to -0.93): they walk, farther than the
+# target's own path (path ratio 1.6-2.1), but off in other directions. With the hips the
+# free run passes as stated in 4 of 5 seeds (0-4) and 4 of 5 held-out: one-lag NRMSE
+# 0.06-0.11 and frequency within 0.1 % in all 10, the two misses on the distance along x
+# alone (ratios -0.41 and -0.49: the readout matches the target, the robot walks off x).
+# Pushed with the knees, the gait is back within 5 cycles, the robot upright, after 78 of
+# 80 pushes (4 of 5 seeds 0-4 at 0.125 and at 0.25, 5 of 5 everywhere else); with the hips
+# back after 80 of 80 and upright after 73 (at 0 of the cycle 2 of 5 seeds 0-4 and 4 of 5
+# held-out stay up; 4 of 5 seeds 0-4 at 0.125, 0.25 and 0.75). Flipped, the gait is back and
+# the robot upright in 4 of 5 with the knees (seed 0's after 8 cycles) and 5 of 5 with the
+# hips. With the sensors cut no gait survives (one-lag NRMSE 1.49-1.50, or the readout
+# diverges: 4 of 10).
 
 # %% [markdown]
 # ## 4 · Issue #5's criteria on the replays
@@ -489,16 +531,19 @@ verdict = pd.DataFrame(verdict_rows).set_index(["sensors", "seed_set"])
 verdict
 
 # %% [markdown]
-# **Issue #5's push at any point of the cycle is not met.** With the knees, the chosen walk's
-# gait is back in at least 4 of 5 seeds at 5 of the 8 points in each seed set, and back with
-# the robot upright at 2 and 1; with the hips the gait is back at all 8 but the robot lies
-# there. The search found walks that hold the push at more of the cycle (seed 3's target at
-# all 24 points, and learned, 160 of 160 pushes back and upright), but those walks turn, so
-# they fail the free run's distance along x; the one straight walk it found holds the push
-# at 8 of 24 points, fewer than the refined walk's 9. What this points to: a fitness that sees
-# the whole free run as well as the pushes, such as the pushed rollouts' distance plus that
-# of an unpushed rollout as long as the free run (30 s), so that a walk holding the push must
-# also go straight.
+# **With the sensors on the hips, issue #5's criteria are met for this walk; with the knees
+# (the issue's sensors) they are not.** With the hips the free run passes as stated in 4 of
+# 5 seeds in each seed set, after the flip the gait is back in 5 of 5, and after the push
+# the gait is back within 5 cycles in at least 4 of 5 seeds at every one of the 8 points of
+# the cycle in both seed sets, back with the robot upright at 8 of 8 held-out and 7 of 8 on
+# seeds 0-4 (at 0 of the cycle 2 of 5 stay up). With the knees the push is held everywhere
+# (back and upright in at least 4 of 5 at 8 of 8 points in both sets; flip 4 of 5) but no
+# free run passes: the knee controllers walk off x. Going on from learning (not replayed),
+# 4 of 10 hip runs and none of the knee runs pass as stated. What the walk gives up: speed
+# (2.9 m in 30 s, 38 % of the refined walk's), a straight path (28° off x) and robustness
+# to command noise (its raw CPG falls in 13 of 16 draws at 6°). It took five runs to reach
+# this fitness and rule (the list above); none of their settings was tuned on learned runs
+# of this walk.
 
 # %%
 out = {
@@ -510,11 +555,12 @@ out = {
     "search": {"trials": dataclasses.asdict(TRIALS), "generations": search_generations,
                "popsize": search_popsize, "sigma0": search_sigma0,
                "table": records(search_table),
-               "refined_walk_score": start_score,
+               "refined_walk_score": start_score, "refined_walk_evaluation": start_eval,
                "best_params": {n: dataclasses.asdict(g.params) for n, (g, _) in
                                candidates.items()}},
     "loop_check": {"points": check_points, "phases_of": "the target's cycle",
                    "walk_min_dx_share": walk_min_dx_share, "walk_min_dx_m": min_dx,
+                   "walk_max_heading_deg": walk_max_heading_deg,
                    "summary": records(check.reset_index()), "falls_over": spans,
                    "per_point": records(sweep), "fragility": records(frag)},
     "chosen": chosen, "gait_file": shown(push_path),
