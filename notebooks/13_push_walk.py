@@ -273,7 +273,8 @@ plots.savefig(fig, FIG / "13_search.png")
 # (`push_search.loop_push_sweep`): the least uprightness from the push on and whether it
 # stays within 60° of upright, and its distance along x from 2 s to the run's end (about 13 s
 # from home). Each target also played unpushed for `test_s` (30 s, the learning run's
-# open-loop reference): its displacement along x and y after the first 2 s. Then each played
+# open-loop reference): its displacement along x and y after the first 2 s, and that path's
+# angle off x (the rule's heading). Then each played
 # open loop for 30 s under hip-command noise (`command_noise.fragility`, draws of notebook
 # 09's check seed; the raw CPG, as there).
 
