@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from tigrillo_lib import cpg, experiments, gaits, loop
+from tigrillo_lib import command_noise, cpg, experiments, gaits, loop
 from tigrillo_lib import push_search as ps
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 
@@ -136,6 +136,47 @@ def test_the_straight_rollout_adds_its_rescaled_distance_to_the_pushes_mean(eval
         ps.PushedEvaluator(ps.PushTrials(straight_s=2.0), PARAMS.frequency_hz)
     with pytest.raises(ValueError, match=r"straight_s = None: these trials have no unpushed"):
         evaluator.straight(params)
+
+
+def test_the_straight_term_under_command_noise_is_its_mean_over_the_draws(evaluator):
+    """With straight_noise, the unpushed rollout is played once per draw, the taught target
+    plus the draw; the term is the mean of the draws' terms, the scores their means (fell:
+    the fraction of draws). Noise of 0 deg gives the noiseless term over any number of
+    draws."""
+    params = [PARAMS, cpg.CPGParams(**{**PARAMS.as_dict(), "duty_front": 0.65})]
+    noise = command_noise.CommandNoise(sigma_deg=8.0, draws=2, seed=3)
+    base = {**SHORT.__dict__, "straight_s": 4.0, "straight_weight": 0.5}
+    plain = evaluator.evaluate(params)
+    scale = (SHORT.rollout_s(PARAMS.frequency_hz) - 2.0) / (4.0 - 2.0)
+    with ps.PushedEvaluator(ps.PushTrials(**{**base, "straight_noise": noise}),
+                            PARAMS.frequency_hz) as ev:
+        sc = ev.evaluate(params)
+        ctrl = ev.controls(params, 4.0)
+        draws = noise.sample_deg(ctrl.shape[1])
+        per = [ev.score(ev.rollout(ctrl + np.deg2rad(d)[None])) for d in draws]
+    terms = [scale * (p["dx_m"] - np.abs(p["dy_m"])) - SHORT.fall_penalty_m * p["fell"]
+             for p in per]
+    np.testing.assert_allclose(sc["fitness"], plain["fitness"] + 0.5 * np.mean(terms, axis=0))
+    np.testing.assert_allclose(sc["straight_dx_m"], np.mean([p["dx_m"] for p in per], axis=0))
+    np.testing.assert_allclose(sc["straight_fell"], np.mean([p["fell"] for p in per], axis=0))
+    np.testing.assert_array_equal(sc["pushed_fitness"], plain["fitness"])
+    assert not np.allclose(per[0]["dx_m"], per[1]["dx_m"])  # the draws differ
+    quiet = command_noise.CommandNoise(sigma_deg=0.0, draws=3)
+    with ps.PushedEvaluator(ps.PushTrials(**base), PARAMS.frequency_hz) as ev:
+        none = ev.evaluate(params)
+    with ps.PushedEvaluator(ps.PushTrials(**{**base, "straight_noise": quiet}),
+                            PARAMS.frequency_hz) as ev:
+        zero = ev.evaluate(params)
+    np.testing.assert_allclose(zero["fitness"], none["fitness"], rtol=0, atol=1e-12)
+
+
+def test_bad_straight_noise_names_the_field():
+    with pytest.raises(ValueError, match=r"PushTrials\.straight_noise = 6\.0; allowed: None or "
+                                         r"a command_noise\.CommandNoise"):
+        ps.PushTrials(straight_s=30.0, straight_noise=6.0)
+    with pytest.raises(ValueError, match=r"PushTrials\.straight_noise = CommandNoise\(.*\); "
+                                         r"allowed: None when straight_s is None"):
+        ps.PushTrials(straight_noise=command_noise.CommandNoise())
 
 
 def test_parameters_at_another_frequency_and_bad_phases_are_refused(evaluator):

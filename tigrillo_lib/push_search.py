@@ -24,7 +24,11 @@ search's first runs found walks that hold the push and turn round within 30 s); 
 run's free run, 30 s) and its distance along x less its drift sideways, rescaled to the pushed
 rollouts' length, is added to the fitness (less the penalty if it falls). The distance along
 x alone is not enough: searches with it found walks that hold the push and curve off x (45-55°
-over 30 s), scoring the x part of a longer path.
+over 30 s), scoring the x part of a longer path. With ``PushTrials.straight_noise``
+(:class:`~tigrillo_lib.command_noise.CommandNoise`) the unpushed rollout is played once per
+noise draw, the hip targets plus that draw, and the term is the mean over the draws: a walk
+whose path a controller's error of a few degrees turns off x loses (notebook 13 found walks
+that go straight on their target and turn round under a readout 0.2 NRMSE off it).
 Each call draws one offset for the points, ``(k + u) / points`` of the cycle, so that over a
 search the points cover the cycle; ``u`` is a hash of the call's parameters and ``seed``, so
 the same population always gets the same points (a search resumed from a checkpoint goes on
@@ -53,6 +57,7 @@ import numpy as np
 import pandas as pd
 
 from . import cpg, gaits
+from .command_noise import CommandNoise
 from .cpg import CPGConfig, CPGParams
 
 
@@ -82,6 +87,9 @@ class PushTrials:
     #: which the pushed rollouts are too short to see, loses; a path 45° off x scores 0.
     straight_s: float | None = None
     straight_weight: float = 1.0
+    #: The unpushed rollout played once per draw of this noise on the hip targets (None:
+    #: once, as taught); its term is the mean over the draws.
+    straight_noise: CommandNoise | None = None
 
     def __post_init__(self) -> None:
         f = np.asarray(self.force_N, dtype=float)
@@ -90,10 +98,10 @@ class PushTrials:
                              "values, |F| <= 500 N")
         object.__setattr__(self, "force_N", tuple(float(v) for v in f))
         for name, lo, hi in (("duration_s", 0.001, 5.0), ("after_s", 0.0, 300.0),
-                             ("recover_s", 0.1, 300.0), ("fall_penalty_m", 0.0, 1000.0)):
+                             ("recover_s", 0.1, 300.0), ("fall_penalty_m", 0.0, 1000.0),
+                             ("straight_weight", 0.0, 100.0)):
             v = getattr(self, name)
-            number = isinstance(v, int | float) and not isinstance(v, bool)
-            if not (number and math.isfinite(v) and lo <= v <= hi):
+            if not (_number(v) and lo <= v <= hi):
                 raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {lo:g}-{hi:g}")
         if isinstance(self.points, bool) or not isinstance(self.points, int) or not (
                 1 <= self.points <= 256):
@@ -106,14 +114,16 @@ class PushTrials:
                                  "(0, 25) Hz (25 Hz is the Nyquist frequency of the 50 Hz loop)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"PushTrials.seed = {self.seed!r}; allowed: an integer >= 0")
-        for name, lo, hi in (("straight_s", 1.0, 600.0), ("straight_weight", 0.0, 100.0)):
-            v = getattr(self, name)
-            if name == "straight_s" and v is None:
-                continue
-            if isinstance(v, bool) or not isinstance(v, int | float) or not (
-                    math.isfinite(v) and lo <= v <= hi):
-                allowed = f"None or {lo:g}-{hi:g} s" if name == "straight_s" else f"{lo:g}-{hi:g}"
-                raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {allowed}")
+        v = self.straight_s
+        if v is not None and not (_number(v) and 1.0 <= v <= 600.0):
+            raise ValueError(f"PushTrials.straight_s = {v!r}; allowed: None or 1-600 s")
+        v = self.straight_noise
+        if v is not None and not isinstance(v, CommandNoise):
+            raise ValueError(f"PushTrials.straight_noise = {v!r}; allowed: None or a "
+                             "command_noise.CommandNoise")
+        if v is not None and self.straight_s is None:
+            raise ValueError(f"PushTrials.straight_noise = {v!r}; allowed: None when "
+                             "straight_s is None (there is no unpushed rollout to play it on)")
 
     def first_cycle(self, frequency_hz: float) -> int:
         """The index of the cycle the pushes come in: the first to start at or after
@@ -131,6 +141,31 @@ class PushTrials:
         return math.ceil(end / 0.02 - 1e-9) * 0.02
 
 
+def _number(v: Any) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _aggregate(stack: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-rollout scores ``{name: [B, R]}`` (R rollouts per parameter set: its pushes, or
+    its unpushed rollout's noise draws) as one score per parameter set: ``fell`` and
+    ``diverged`` the fraction of rollouts (``<name>_any`` whether any), ``upright_min`` the
+    lowest, ``fall_time_s`` the earliest fall (NaN when none fell), the rest the mean."""
+    out: dict[str, np.ndarray] = {}
+    for k, v in stack.items():
+        if k in ("fell", "diverged"):
+            out[k] = v.mean(axis=1)
+            out[f"{k}_any"] = v.any(axis=1)
+        elif k == "upright_min":
+            out[k] = v.min(axis=1)
+        elif k == "fall_time_s":
+            first = np.where(np.isnan(v), np.inf, v).min(axis=1)
+            out[k] = np.where(np.isinf(first), np.nan, first)
+        else:
+            out[k] = v.mean(axis=1)
+    return out
+
+
 def _phase_offset(params: Sequence[CPGParams], seed: int) -> float:
     """A number in [0, 1) fixed by the parameter sets and ``seed`` (module doc)."""
     text = json.dumps([p.as_dict() for p in params], sort_keys=True) + f"/{seed}"
@@ -146,9 +181,10 @@ class PushedEvaluator(gaits.RolloutEvaluator):
     ``trials.fall_penalty_m`` per fall), ``fell`` (the fraction of pushes it fell after),
     ``fell_any``, ``upright_min`` (the lowest over the pushes), ``fitness_min`` and the
     other scores averaged over the pushes. With ``trials.straight_s``, one more unpushed
-    rollout that long (:meth:`straight`): ``fitness`` then adds its term (:class:`PushTrials`),
-    ``pushed_fitness`` is the pushes' mean alone, and ``straight_dx_m``, ``straight_dy_m``,
-    ``straight_fell``, ``straight_upright_min`` its scores. :meth:`sweep` pushes at given
+    rollout that long (:meth:`straight`; once per draw of ``trials.straight_noise``):
+    ``fitness`` then adds its term (:class:`PushTrials`), ``pushed_fitness`` is the pushes'
+    mean alone, and ``straight_dx_m``, ``straight_dy_m`` (means over the draws),
+    ``straight_fell`` (the fraction of draws that fell), ``straight_upright_min`` its scores. :meth:`sweep` pushes at given
     phases.
     All parameter sets must share ``frequency_hz`` (a search keeps the frequency fixed).
     """
@@ -182,8 +218,6 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         ``trials.target_lowpass_hz``), held over each 20 ms step."""
         lowpass = self.trials.target_lowpass_hz
         if duration_s is None:
-            if lowpass is None:
-                return super().controls(params)
             duration_s = self.rollout_config.duration_s
         from .experiments import band_limited
 
@@ -243,14 +277,28 @@ class PushedEvaluator(gaits.RolloutEvaluator):
             per.append(sc)
         return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
 
-    def straight(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
-        """Scores of each parameter set played unpushed from home for ``trials.straight_s``
-        (its taught target), ``{name: [B]}``."""
-        if self.trials.straight_s is None:
+    def straight_draws(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
+        """Scores of each parameter set played unpushed from home for ``trials.straight_s``,
+        its taught target plus each draw of ``trials.straight_noise`` (none: the target
+        alone, one draw), ``{name: [B, draws]}``."""
+        tr = self.trials
+        if tr.straight_s is None:
             raise ValueError("PushTrials.straight_s = None: these trials have no unpushed "
                              "rollout")
         self._check_frequency(params)
-        return self.score(self.rollout(self.controls(params, self.trials.straight_s)))
+        ctrl = self.controls(params, tr.straight_s)
+        if tr.straight_noise is None:
+            per = [self.score(self.rollout(ctrl))]
+        else:
+            noise = np.deg2rad(tr.straight_noise.sample_deg(ctrl.shape[1],
+                                                            self.cpg_config.steps_per_loop))
+            per = [self.score(self.rollout(ctrl + n[None])) for n in noise]
+        return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
+
+    def straight(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
+        """:meth:`straight_draws` over the draws (their mean; ``fell`` the fraction that
+        fell, ``upright_min`` the lowest), ``{name: [B]}``."""
+        return _aggregate(self.straight_draws(params))
 
     def phases(self, params: Sequence[CPGParams]) -> np.ndarray:
         """The points of the cycle ``evaluate(params)`` pushes at."""
@@ -259,27 +307,18 @@ class PushedEvaluator(gaits.RolloutEvaluator):
 
     def evaluate(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         stack = self.sweep(params, self.phases(params))
-        out: dict[str, np.ndarray] = {}
-        for k, v in stack.items():
-            if k in ("fell", "diverged"):
-                out[k] = v.mean(axis=1)
-                out[f"{k}_any"] = v.any(axis=1)
-            elif k == "upright_min":
-                out[k] = v.min(axis=1)
-            elif k == "fall_time_s":  # the earliest fall; NaN when none fell
-                first = np.where(np.isnan(v), np.inf, v).min(axis=1)
-                out[k] = np.where(np.isinf(first), np.nan, first)
-            else:
-                out[k] = v.mean(axis=1)
+        out = _aggregate(stack)
         out["fitness_min"] = stack["fitness"].min(axis=1)
         tr = self.trials
         if tr.straight_s is not None:
-            st = self.straight(params)
+            draws = self.straight_draws(params)
             scale = (self.rollout_config.duration_s - self.rollout_config.settle_s) / (
                 tr.straight_s - self.rollout_config.settle_s)
-            term = scale * (st["dx_m"] - np.abs(st["dy_m"])) - tr.fall_penalty_m * st["fell"]
+            term = (scale * (draws["dx_m"] - np.abs(draws["dy_m"]))
+                    - tr.fall_penalty_m * draws["fell"]).mean(axis=1)
             out["pushed_fitness"] = out["fitness"]
             out["fitness"] = out["fitness"] + tr.straight_weight * term
+            st = _aggregate(draws)
             for k in ("dx_m", "dy_m", "fell", "upright_min"):
                 out[f"straight_{k}"] = st[k]
         return out
