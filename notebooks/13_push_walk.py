@@ -31,6 +31,8 @@
 #    the distance along x until a fall, less `search_fall_penalty_m` per fall, plus
 #    `search_straight_weight` times the unpushed rollout's distance along x less its drift
 #    sideways (|y|), rescaled to the pushed rollouts' length, less the penalty if it falls.
+#    (`search_straight_noise_deg` plays the unpushed rollout under hip-command noise instead;
+#    off here, see the sixth run below.)
 #    The points move from generation to generation (one random offset each, fixed by the
 #    population), so over a search they cover the cycle. Three search seeds.
 # 2. **Checked in the loop**: each found walk and the refined walk, their taught targets
@@ -69,7 +71,31 @@
 #      heading within 30° of x (the refined walk's path is 20° off) and a quarter of the
 #      refined walk's distance (lowered from a half after the fourth searches' walks all
 #      went slower; the free run's distance criterion measures a walk against its own
-#      target, so a slow straight walk is not out).
+#      target, so a slow straight walk is not out);
+#    - a fifth set of searches took the drift off (the fitness above, without the noise),
+#      with the rule as it is now (commit 5180a7f): search seed 3 was chosen, up after the
+#      push at 20 of 24 points, 2.9 m along x in 30 s, its path 28° off x. Learned with the
+#      hips it met every walking criterion of issue #5 (free run as stated in 4 of 5 seeds
+#      in both seed sets, gait back after 80 of 80 pushes at 8 points, flip 5 of 5). With
+#      the knees the pushes and the flip held (78 of 80, 4 of 5) but no free run passed:
+#      the readouts 0.18-0.28 off their target (NRMSE, a lag per 3 cycles; the hips'
+#      0.05-0.06), and the robots walked 1.6-2.0 times their target's path, off x (distance
+#      ratio -0.93 to -0.30). That walk's target, played body only for 30 s under 3° of
+#      command noise, turns 76° off x (median of 8 draws; the refined walk's 8°): an error
+#      of a few degrees turns it. Learning it longer (a 300 s ramp), with 600 populations,
+#      the monitors at 2 Hz or the sensors at 3 Hz did not mend the knees (scratch runs, 0
+#      of 5 free runs as stated each). This is the run shown below;
+#    - a sixth set played the unpushed rollout under 6° of command noise (two fixed draws,
+#      `search_straight_noise_deg = 6`; 16-19 min a search). Seed 1's best (3.34) gamed the
+#      draws: body only, as taught, it walks backwards (-1.3 m along x in 30 s), under the
+#      draws forwards (5.9 m). In the loop the targets hold the push at 13, 21 and 11 of 24
+#      points, their paths 45°, 52° and 2° off x, so the rule chose seed 3, the straightest
+#      walk yet and steadier under noise (body only, 16° off x at 3°, median of 8 draws),
+#      but up after the push at 11 of 24 (the refined walk 9). Learned with the knees, none
+#      of 10 free runs passed (going on from learning: NRMSE 0.22-0.87 with a lag per 3
+#      cycles, worse than the fifth run's walk); the run was stopped there and the fifth
+#      run's fitness kept. With the knees the readout error, not the walk's heading alone,
+#      is what is left.
 # 3. **Learned closed loop and replayed from home**, as notebooks 11 and 12: notebook 10
 #    section 11's learning (`tuned`, 300 populations, sensors low-passed at 2 Hz, monitors at
 #    3 Hz, the 2 Hz target taught, 40 s open loop + 120 s ramp), with the sensors on the
@@ -103,6 +129,9 @@ search_points = 6            # pushes per individual and generation
 search_fall_penalty_m = 20.0
 search_straight_s = 30.0     # an unpushed rollout this long in the fitness too (None: none)
 search_straight_weight = 1.0
+search_straight_noise_deg = None  # the unpushed rollout under hip-command noise of this RMS
+search_straight_noise_draws = 2   # (deg, 3 Hz), once per draw; None: as taught (run 6 below)
+search_noise_seed = 0
 search_generations = 30
 search_popsize = 25
 search_sigma0 = 0.1
@@ -207,7 +236,11 @@ TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH[
                                 recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
                                 target_lowpass_hz=target_lowpass_hz,
                                 straight_s=search_straight_s,
-                                straight_weight=search_straight_weight)
+                                straight_weight=search_straight_weight,
+                                straight_noise=None if search_straight_noise_deg is None else
+                                command_noise.CommandNoise(sigma_deg=search_straight_noise_deg,
+                                                           draws=search_straight_noise_draws,
+                                                           seed=search_noise_seed))
 
 
 def search(search_seed):
@@ -250,8 +283,10 @@ ax.set_xlabel("generation")
 ax.set_ylabel(f"fitness (m; a fall costs {search_fall_penalty_m:g} m)")
 ax.set_title(f"push-aware search: {search_points} pushes of {TRIALS.force_N[1]:g} N per "
              "individual" + ("" if TRIALS.straight_s is None else
-                             f" and {TRIALS.straight_s:g} s unpushed") + ", the 2 Hz target",
-             fontsize=9)
+                             f" and {TRIALS.straight_s:g} s unpushed") + (
+                 "" if TRIALS.straight_noise is None else
+                 f" (under {TRIALS.straight_noise.sigma_deg:g}° of noise)") + ", the 2 Hz target",
+             fontsize=8)
 ax.legend(fontsize=6, ncol=2)
 plots.savefig(fig, FIG / "13_search.png")
 
