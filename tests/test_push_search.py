@@ -216,3 +216,65 @@ def test_the_loop_sweep_pushes_the_taught_target_at_its_phases():
     assert not ps.loop_push_sweep(gait, [0.25], small, hard).iloc[0]["upright"]
     with pytest.raises(ValueError, match=r"phases\[0\] = -0\.1; allowed"):
         ps.loop_push_sweep(gait, [-0.1], small, trials)
+
+
+def test_the_knee_read_is_near_0_for_knees_that_echo_the_targets_and_near_1_for_noise():
+    """knee_read_nrmse: knees that follow the targets 3 loop steps late carry them (a ridge
+    read of their past predicts the targets); knees of independent noise carry nothing."""
+    rng = np.random.default_rng(0)
+    t = np.arange(1500) * 0.02
+    phase = 2 * np.pi * 1.4 * t
+    y = np.stack([30 * np.sin(phase + k) + 10 * np.sin(2 * phase + 2 * k) for k in range(4)],
+                 axis=1)[None]
+    echo = np.roll(y, 3, axis=1) * 0.5 + 40.0
+    noise = rng.standard_normal(y.shape) * 5.0 + 40.0
+    read = ps.knee_read_nrmse(np.concatenate([echo, noise]), np.concatenate([y, y]))
+    assert read[0] < 0.05
+    assert 0.9 < read[1] < 1.2
+    # causal: the target of step k is read from the knees up to step k - 1 only. White
+    # targets (the filter's cut-off near Nyquist, so that it passes them) are read from knees
+    # that lead them by a step, not from knees that equal them.
+    white = rng.standard_normal(y.shape) * 10.0
+    lead = ps.knee_read_nrmse(np.roll(white, -1, axis=1), white, cutoff_hz=24.9)
+    same = ps.knee_read_nrmse(white, white, cutoff_hz=24.9)
+    assert lead[0] < 0.3 and same[0] > 0.95
+    with pytest.raises(ValueError, match=r"knee_deg has shape \(1, 1500, 3\), targets_deg "
+                                         r"\(1, 1500, 4\); allowed: the same shape"):
+        ps.knee_read_nrmse(echo[..., :3], y)
+    with pytest.raises(ValueError, match=r"200 loop steps with fit_from_s = 4\.0 and lags = "
+                                         r"15; allowed"):
+        ps.knee_read_nrmse(echo[:, :200], y[:, :200])
+
+
+def test_the_knee_read_term_takes_its_excess_over_the_floor_off_the_fitness():
+    """With knee_read_weight, the unpushed rollout's knees are read against the taught target
+    and weight x min(1, max(0, NRMSE - floor)) metres come off the fitness; the rest of the
+    scores are as without."""
+    base = {**SHORT.__dict__, "straight_s": 16.0}
+    params = [PARAMS, cpg.CPGParams(**{**PARAMS.as_dict(), "duty_front": 0.65})]
+    with ps.PushedEvaluator(ps.PushTrials(**base), PARAMS.frequency_hz) as ev:
+        plain = ev.evaluate(params)
+    trials = ps.PushTrials(**{**base, "knee_read_weight": 7.0, "knee_read_floor": 0.01})
+    with ps.PushedEvaluator(trials, PARAMS.frequency_hz) as ev:
+        sc = ev.evaluate(params)
+        ctrl = ev.controls(params, 16.0)
+        states = ev.rollout(ctrl).copy()
+        knee = ps.knee_read_nrmse(np.rad2deg(states[:, 19::20][:, :, ev._knee_qpos]),
+                                  np.rad2deg(ctrl[:, ::20]))
+    assert "straight_knee_read_nrmse" not in plain
+    np.testing.assert_array_equal(sc["straight_knee_read_nrmse"], knee)
+    assert np.all((knee > 0.01) & (knee < 1.0))
+    np.testing.assert_allclose(sc["fitness"], plain["fitness"] - 7.0 * (knee - 0.01))
+    for k in ("pushed_fitness", "straight_dx_m", "fell"):
+        np.testing.assert_array_equal(sc[k], plain[k])
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"knee_read_weight": -1.0}, r"PushTrials\.knee_read_weight = -1\.0; allowed: 0-1000"),
+    ({"knee_read_floor": 3.0}, r"PushTrials\.knee_read_floor = 3\.0; allowed: 0-2"),
+    ({"knee_read_weight": 5.0}, r"PushTrials\.knee_read_weight = 5\.0; allowed: 0 unless "
+                                r"straight_s >= 15 s .*straight_s = None"),
+    ({"knee_read_weight": 5.0, "straight_s": 10.0}, r"straight_s = 10\.0$")])
+def test_bad_knee_read_settings_name_the_field(kw, message):
+    with pytest.raises(ValueError, match=message):
+        ps.PushTrials(**kw)

@@ -28,7 +28,20 @@ over 30 s), scoring the x part of a longer path. With ``PushTrials.straight_nois
 (:class:`~tigrillo_lib.command_noise.CommandNoise`) the unpushed rollout is played once per
 noise draw, the hip targets plus that draw, and the term is the mean over the draws: a walk
 whose path a controller's error of a few degrees turns off x loses (notebook 13 found walks
-that go straight on their target and turn round under a readout 0.2 NRMSE off it).
+that go straight on their target and turn round under a readout 0.2 NRMSE off it). The draws
+are fixed by the noise's seed, the same for every individual and generation: notebook 13's
+sixth run found that a search can game a fixed pair of draws (its best walk went backwards
+as taught and forwards under the two draws).
+
+A walk can hold the push and go straight and still not be learnable from the knees: notebook
+13's fifth run found one whose knee controllers stay 0.2 NRMSE off their target, where the
+hips' are 0.05 off. With ``PushTrials.knee_read_weight`` the unpushed rollout also scores how
+much of the taught hip targets its knees carry (:func:`knee_read_nrmse`: a ridge read of the
+knee angles' last 15 loop steps, through the sensor path's low-pass, fitted on the rollout's
+first two thirds after 4 s and scored on its last third), and
+``knee_read_weight * min(1, max(0, NRMSE - knee_read_floor))`` metres come off the fitness. The
+read's NRMSE is 0.094 on the refined walk, whose knee controllers pass, 0.186 on the fifth
+run's walk.
 Each call draws one offset for the points, ``(k + u) / points`` of the cycle, so that over a
 search the points cover the cycle; ``u`` is a hash of the call's parameters and ``seed``, so
 the same population always gets the same points (a search resumed from a checkpoint goes on
@@ -60,6 +73,10 @@ from . import cpg, gaits
 from .command_noise import CommandNoise
 from .cpg import CPGConfig, CPGParams
 
+#: The shortest unpushed rollout the knee read (:func:`knee_read_nrmse`, 15 lags) is taken
+#: on: its fit span, from 4 s to two thirds of the rollout, is then 6 s, 5 steps per feature.
+KNEE_READ_MIN_S = 15.0
+
 
 @dataclass(frozen=True)
 class PushTrials:
@@ -90,6 +107,11 @@ class PushTrials:
     #: The unpushed rollout played once per draw of this noise on the hip targets (None:
     #: once, as taught); its term is the mean over the draws.
     straight_noise: CommandNoise | None = None
+    #: Metres off the fitness per unit of the unpushed rollout's knee-read NRMSE
+    #: (:func:`knee_read_nrmse`, the mean over the draws) above ``knee_read_floor``; 0: no
+    #: such term. Needs ``straight_s``.
+    knee_read_weight: float = 0.0
+    knee_read_floor: float = 0.09
 
     def __post_init__(self) -> None:
         f = np.asarray(self.force_N, dtype=float)
@@ -99,7 +121,8 @@ class PushTrials:
         object.__setattr__(self, "force_N", tuple(float(v) for v in f))
         for name, lo, hi in (("duration_s", 0.001, 5.0), ("after_s", 0.0, 300.0),
                              ("recover_s", 0.1, 300.0), ("fall_penalty_m", 0.0, 1000.0),
-                             ("straight_weight", 0.0, 100.0)):
+                             ("straight_weight", 0.0, 100.0), ("knee_read_weight", 0.0, 1000.0),
+                             ("knee_read_floor", 0.0, 2.0)):
             v = getattr(self, name)
             if not (_number(v) and lo <= v <= hi):
                 raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {lo:g}-{hi:g}")
@@ -124,6 +147,13 @@ class PushTrials:
         if v is not None and self.straight_s is None:
             raise ValueError(f"PushTrials.straight_noise = {v!r}; allowed: None when "
                              "straight_s is None (there is no unpushed rollout to play it on)")
+        if self.knee_read_weight and (self.straight_s is None
+                                      or self.straight_s < KNEE_READ_MIN_S):
+            raise ValueError(f"PushTrials.knee_read_weight = {self.knee_read_weight!r}; "
+                             f"allowed: 0 unless straight_s >= {KNEE_READ_MIN_S:g} s (the "
+                             "knees are read on the unpushed rollout: fitted from 4 s to two "
+                             f"thirds of it, scored on its last third); straight_s = "
+                             f"{self.straight_s!r}")
 
     def first_cycle(self, frequency_hz: float) -> int:
         """The index of the cycle the pushes come in: the first to start at or after
@@ -166,6 +196,62 @@ def _aggregate(stack: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
+def _stack(per: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Per-rollout score dicts ``[{name: [B]}, ...]`` as ``{name: [B, rollouts]}``."""
+    return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
+
+
+def knee_read_nrmse(knee_deg: np.ndarray, targets_deg: np.ndarray, *, lags: int = 15,
+                    fit_from_s: float = 4.0, cutoff_hz: float = 3.0, ridge: float = 1e-2
+                    ) -> np.ndarray:
+    """How much of the hip targets a linear read of the knees carries: per rollout, the NRMSE
+    (mean over the legs) of a ridge regression from the knee angles' ``lags`` past loop steps
+    to the targets, on the rollout's last third, fitted from ``fit_from_s`` to there.
+
+    ``knee_deg`` ``[B, n, 4]``: the knee angles at the end of each 20 ms loop step;
+    ``targets_deg`` ``[B, n, 4]``: the hip targets of each loop step. The target of step ``k``
+    is read from the knees at the ends of steps ``k - lags`` to ``k - 1`` (what the sensors
+    have when the step's command is made), each through the sensor path's causal
+    Butterworth low-pass (:class:`~tigrillo_lib.sensors.SensorConfig`, order 3, at
+    ``cutoff_hz``). The features are standardised on the fit span, and the ridge is
+    ``ridge`` times the fit span's length. A read that is not finite gives ``inf``.
+    """
+    import scipy.signal
+
+    from .sensors import SensorConfig
+
+    knee = np.asarray(knee_deg, dtype=float)
+    y = np.asarray(targets_deg, dtype=float)
+    if knee.ndim != 3 or knee.shape[2] != 4 or y.shape != knee.shape:
+        raise ValueError(f"knee_deg has shape {knee.shape}, targets_deg {y.shape}; allowed: "
+                         "the same shape (rollouts, loop steps, 4 legs)")
+    if isinstance(lags, bool) or not isinstance(lags, int) or not 1 <= lags <= 100:
+        raise ValueError(f"lags = {lags!r}; allowed: an integer 1-100")
+    n = knee.shape[1]
+    t = np.arange(n) * 0.02
+    fit = (t >= fit_from_s) & (np.arange(n) < 2 * n // 3)
+    test = np.arange(n) >= 2 * n // 3
+    if not (fit_from_s >= lags * 0.02 and fit.sum() >= 5 * 4 * lags and test.sum() >= 50):
+        raise ValueError(f"{n} loop steps with fit_from_s = {fit_from_s!r} and lags = {lags}; "
+                         f"allowed: fit_from_s >= lags x 20 ms and, from it to two thirds of "
+                         f"the span, at least {5 * 4 * lags} steps (5 per feature; the last "
+                         "third, at least 50 steps, is scored)")
+    b, a = SensorConfig(cutoff_hz=cutoff_hz).butter()
+    k = scipy.signal.lfilter(b, a, knee - knee[:, :1], axis=1)
+    x = np.concatenate([np.roll(k, lag, axis=1) for lag in range(1, lags + 1)], axis=2)
+    out = np.empty(len(knee))
+    for i in range(len(knee)):
+        xf, yf = x[i, fit], y[i, fit]
+        mu, sd = xf.mean(axis=0), xf.std(axis=0) + 1e-9
+        z = (xf - mu) / sd
+        ym = yf.mean(axis=0)
+        w = np.linalg.solve(z.T @ z + ridge * len(z) * np.eye(z.shape[1]), z.T @ (yf - ym))
+        err = ((x[i, test] - mu) / sd) @ w + ym - y[i, test]
+        v = np.sqrt((err ** 2).mean(axis=0)) / (y[i, test].std(axis=0) + 1e-9)
+        out[i] = v.mean() if np.isfinite(v).all() else np.inf
+    return out
+
+
 def _phase_offset(params: Sequence[CPGParams], seed: int) -> float:
     """A number in [0, 1) fixed by the parameter sets and ``seed`` (module doc)."""
     text = json.dumps([p.as_dict() for p in params], sort_keys=True) + f"/{seed}"
@@ -182,10 +268,12 @@ class PushedEvaluator(gaits.RolloutEvaluator):
     ``fell_any``, ``upright_min`` (the lowest over the pushes), ``fitness_min`` and the
     other scores averaged over the pushes. With ``trials.straight_s``, one more unpushed
     rollout that long (:meth:`straight`; once per draw of ``trials.straight_noise``):
-    ``fitness`` then adds its term (:class:`PushTrials`), ``pushed_fitness`` is the pushes'
-    mean alone, and ``straight_dx_m``, ``straight_dy_m`` (means over the draws),
-    ``straight_fell`` (the fraction of draws that fell), ``straight_upright_min`` its scores. :meth:`sweep` pushes at given
-    phases.
+    ``fitness`` then adds its term (:class:`PushTrials`) and takes off the knee read's
+    (``trials.knee_read_weight``), ``pushed_fitness`` is the pushes' mean alone, and
+    ``straight_dx_m``, ``straight_dy_m``, ``straight_knee_read_nrmse`` (means over the
+    draws), ``straight_fell`` (the fraction of draws that fell) and
+    ``straight_upright_min`` are the unpushed rollout's scores. :meth:`sweep` pushes at
+    given phases.
     All parameter sets must share ``frequency_hz`` (a search keeps the frequency fixed).
     """
 
@@ -209,6 +297,8 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         m = self.model
         self._spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
         self._torso = 6 * m.body("torso").id  # its six values in xfrc_applied
+        self._knee_qpos = np.array([1 + int(m.jnt_qposadr[m.joint(n).id])
+                                    for n in gaits._body().KNEE_JOINTS])
         self._pushed: np.ndarray | None = None  # the controls-and-forces buffer
 
     def controls(self, params: Sequence[CPGParams], duration_s: float | None = None
@@ -275,12 +365,15 @@ class PushedEvaluator(gaits.RolloutEvaluator):
             sc = self.pushed(ctrl, ph)
             sc["fitness"] = sc["dx_m"] - self.trials.fall_penalty_m * sc["fell"]
             per.append(sc)
-        return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
+        return _stack(per)
 
     def straight_draws(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         """Scores of each parameter set played unpushed from home for ``trials.straight_s``,
         its taught target plus each draw of ``trials.straight_noise`` (none: the target
-        alone, one draw), ``{name: [B, draws]}``."""
+        alone, one draw), ``{name: [B, draws]}``: the scores of
+        :meth:`~tigrillo_lib.gaits.RolloutEvaluator.score` and, with
+        ``trials.knee_read_weight``, ``knee_read_nrmse`` (:func:`knee_read_nrmse` of the
+        rollout's knees against the taught target)."""
         tr = self.trials
         if tr.straight_s is None:
             raise ValueError("PushTrials.straight_s = None: these trials have no unpushed "
@@ -288,12 +381,22 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         self._check_frequency(params)
         ctrl = self.controls(params, tr.straight_s)
         if tr.straight_noise is None:
-            per = [self.score(self.rollout(ctrl))]
+            noise = np.zeros((1, *ctrl.shape[1:]))
         else:
             noise = np.deg2rad(tr.straight_noise.sample_deg(ctrl.shape[1],
                                                             self.cpg_config.steps_per_loop))
-            per = [self.score(self.rollout(ctrl + n[None])) for n in noise]
-        return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
+        spl = self.cpg_config.steps_per_loop
+        per = []
+        for n in noise:
+            states = self.rollout(ctrl + n[None])
+            sc = self.score(states)
+            if tr.knee_read_weight:
+                # the knees at the end of each loop step (state t is after physics step t)
+                sc["knee_read_nrmse"] = knee_read_nrmse(
+                    np.rad2deg(states[:, spl - 1::spl][:, :, self._knee_qpos]),
+                    np.rad2deg(ctrl[:, ::spl]))
+            per.append(sc)
+        return _stack(per)
 
     def straight(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         """:meth:`straight_draws` over the draws (their mean; ``fell`` the fraction that
@@ -316,11 +419,15 @@ class PushedEvaluator(gaits.RolloutEvaluator):
                 tr.straight_s - self.rollout_config.settle_s)
             term = (scale * (draws["dx_m"] - np.abs(draws["dy_m"]))
                     - tr.fall_penalty_m * draws["fell"]).mean(axis=1)
+            st = _aggregate(draws)
             out["pushed_fitness"] = out["fitness"]
             out["fitness"] = out["fitness"] + tr.straight_weight * term
-            st = _aggregate(draws)
-            for k in ("dx_m", "dy_m", "fell", "upright_min"):
-                out[f"straight_{k}"] = st[k]
+            if tr.knee_read_weight:
+                excess = np.clip(st["knee_read_nrmse"] - tr.knee_read_floor, 0.0, 1.0)
+                out["fitness"] = out["fitness"] - tr.knee_read_weight * excess
+            for k in ("dx_m", "dy_m", "fell", "upright_min", "knee_read_nrmse"):
+                if k in st:
+                    out[f"straight_{k}"] = st[k]
         return out
 
 
