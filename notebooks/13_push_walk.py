@@ -30,9 +30,13 @@
 #    `search_straight_s` (30 s, as the free run). Its fitness: the mean over the pushes of
 #    the distance along x until a fall, less `search_fall_penalty_m` per fall, plus
 #    `search_straight_weight` times the unpushed rollout's distance along x less its drift
-#    sideways (|y|), rescaled to the pushed rollouts' length, less the penalty if it falls.
-#    (`search_straight_noise_deg` plays the unpushed rollout under hip-command noise instead;
-#    off here, see the sixth run below.)
+#    sideways (|y|), rescaled to the pushed rollouts' length, less the penalty if it falls,
+#    less `search_knee_read_weight` metres per unit of the unpushed rollout's knee read above
+#    `search_knee_read_floor` (`push_search.knee_read_nrmse`: how much of the taught hip
+#    targets a ridge read of the knee angles' last 15 loop steps, through the sensors' 3 Hz
+#    low-pass, carries; NRMSE on the rollout's last 10 s; 0.095 for the refined walk, whose
+#    knee controllers pass). (`search_straight_noise_deg` plays the unpushed rollout under
+#    hip-command noise instead; off here, see the sixth run below.)
 #    The points move from generation to generation (one random offset each, fixed by the
 #    population), so over a search they cover the cycle. Three search seeds.
 # 2. **Checked in the loop**: each found walk and the refined walk, their taught targets
@@ -84,7 +88,7 @@
 #      command noise, turns 76° off x (median of 8 draws; the refined walk's 8°): an error
 #      of a few degrees turns it. Learning it longer (a 300 s ramp), with 600 populations,
 #      the monitors at 2 Hz or the sensors at 3 Hz did not mend the knees (scratch runs, 0
-#      of 5 free runs as stated each). This is the run shown below;
+#      of 5 free runs as stated each);
 #    - a sixth set played the unpushed rollout under 6° of command noise (two fixed draws,
 #      `search_straight_noise_deg = 6`; 16-19 min a search). Seed 1's best (3.34) gamed the
 #      draws: body only, as taught, it walks backwards (-1.3 m along x in 30 s), under the
@@ -95,7 +99,15 @@
 #      of 10 free runs passed (going on from learning: NRMSE 0.22-0.87 with a lag per 3
 #      cycles, worse than the fifth run's walk); the run was stopped there and the fifth
 #      run's fitness kept. With the knees the readout error, not the walk's heading alone,
-#      is what is left.
+#      is what is left;
+#    - so the seventh set (this run) adds the knee read to the fifth run's
+#      fitness: the fifth run's walk reads 0.186 (its knee controllers stay 0.2 off), the
+#      refined walk 0.095, the written walk 0.07. Before it, one scratch search (seed 3, the
+#      same weight and floor, a read one loop step less causal) found a walk read at 0.04,
+#      up after the push at 22 of 24 points, 2.2 m along x in 30 s; learned with the knees
+#      and replayed from home it passed the free run as stated in 4 of 5 seeds (0-4) and 3
+#      of 5 held-out (windowed NRMSE 0.10-0.14), its gait back within 5 cycles in at least
+#      4 of 5 seeds at 8 of 8 push points in both sets. This run is the one shown below.
 # 3. **Learned closed loop and replayed from home**, as notebooks 11 and 12: notebook 10
 #    section 11's learning (`tuned`, 300 populations, sensors low-passed at 2 Hz, monitors at
 #    3 Hz, the 2 Hz target taught, 40 s open loop + 120 s ramp), with the sensors on the
@@ -109,8 +121,10 @@
 # generations) that found a walk up after the push at 18 of 24 points of notebook 12's open-loop
 # check; a fall penalty of 3 m there gave a faster walk up at 10 of 24, and the raw CPG in
 # the rollouts a walk up at 17 of 24 in them but 6 of 24 played as taught. The unpushed
-# rollout's weight (1: it counts as much as the pushes' mean) was set once, not tuned. No
-# setting was tuned on the learned runs.
+# rollout's weight (1: it counts as much as the pushes' mean) was set once, not tuned. The
+# knee read's floor is the refined walk's read and its weight (30 m per unit: the fifth
+# run's walk loses 2.9 m) was set once, before the scratch search above; neither was changed
+# after it. No setting was tuned on the learned runs of the walk chosen here.
 
 # %% tags=["parameters"]
 smoke = False
@@ -132,6 +146,8 @@ search_straight_weight = 1.0
 search_straight_noise_deg = None  # the unpushed rollout under hip-command noise of this RMS
 search_straight_noise_draws = 2   # (deg, 3 Hz), once per draw; None: as taught (run 6 above)
 search_noise_seed = 0
+search_knee_read_weight = 30.0  # m off per unit of the knee read's NRMSE over the floor
+search_knee_read_floor = 0.09   # (the refined walk's read: 0.095); 0.0 weight: no such term
 search_generations = 30
 search_popsize = 25
 search_sigma0 = 0.1
@@ -185,7 +201,8 @@ if smoke:
     search_seeds, search_generations, search_popsize, search_points = search_seeds[:1], 1, 4, 2
     check_points, check_sigmas_deg, check_draws, push_points = 2, [0.0, 6.0], 2, 2
     recover_s, noise_check_s = 1.0, 5.0
-    search_straight_s = None if search_straight_s is None else test_s
+    search_straight_s = None if search_straight_s is None else (
+        max(test_s, push_search.KNEE_READ_MIN_S) if search_knee_read_weight else test_s)
 for name, value in (("search_points", search_points), ("check_points", check_points),
                     ("push_points", push_points), ("check_draws", check_draws)):
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -240,7 +257,9 @@ TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH[
                                 straight_noise=None if search_straight_noise_deg is None else
                                 command_noise.CommandNoise(sigma_deg=search_straight_noise_deg,
                                                            draws=search_straight_noise_draws,
-                                                           seed=search_noise_seed))
+                                                           seed=search_noise_seed),
+                                knee_read_weight=search_knee_read_weight,
+                                knee_read_floor=search_knee_read_floor)
 
 
 def search(search_seed):
@@ -264,7 +283,8 @@ with push_search.PushedEvaluator(TRIALS, refined.params.frequency_hz, refined.bo
     start_eval = {k: float(v[0]) for k, v in ev.evaluate([refined.params]).items()}
 start_score = start_eval["fitness"]
 STRAIGHT_COLS = {"pushed_fitness": "pushes' mean (m)", "straight_dx_m": "unpushed along x (m)",
-                 "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell"}
+                 "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
+                 "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
 search_table = pd.DataFrame([{"search seed": s, "best fitness (m)": r.cma.best_fitness,
                               "its pushes fell": r.best_evaluation["fell"],
                               "its upright_min": r.best_evaluation["upright_min"],
@@ -291,12 +311,13 @@ ax.legend(fontsize=6, ncol=2)
 plots.savefig(fig, FIG / "13_search.png")
 
 # %% [markdown]
-# Each search raised its best fitness from where it started (the refined walk scores -8.3 m:
+# Each search raised its best fitness from where it started (the refined walk scores -8.5 m:
 # its pushes' mean is -11.2 m, it falls after 4 of its 6 pushes; unpushed it goes 7.75 m
-# along x in 30 s) to 2.0-2.4 m (about 11-12 min a search on 2 cores). The walks found are
-# slower than the refined walk: unpushed, in the search's rollouts, seeds 1, 2 and 3 go 1.8,
-# 2.7 and 3.2 m along x in 30 s and 0.2, 0.1 and 1.9 m sideways; at the best's own points
-# seed 1 falls after one of its six pushes, seeds 2 and 3 after none.
+# along x in 30 s, its knees read at 0.095) to 2.0-3.0 m (12-13 min a search on 2 cores).
+# Unpushed, in the search's rollouts, seeds 1, 2 and 3 go 4.6, 2.5 and 8.3 m along x in 30
+# s and 1.7, 0.06 and 0.7 m sideways, their knees read at 0.091, 0.027 and 0.074 (all under
+# the floor, 0.09, but seed 1's); at the best's own points seeds 1 and 3 fall after one of
+# their six pushes, seed 2 after none. Seed 3's walk is faster than the refined walk.
 
 # %% [markdown]
 # ## 2 · Checked in the loop, and under command noise
@@ -405,15 +426,15 @@ plots.savefig(fig, FIG / "13_loop_check.png")
 
 # %% [markdown]
 # In the loop, pushed at 24 points of its cycle, the refined walk's target stays up at 9
-# (it falls from 0.875 round to 0.458), search seed 1's at 13, seed 2's at 22 and seed 3's
-# at 20. Played unpushed for 30 s they go 2.2, 1.8 and 2.9 m along x (the refined walk 7.5 m),
-# their paths 17°, 36° and 28° off x (the refined walk's 20°): seed 2's, straight in the
-# search's rollouts (0.07 m sideways), drifts 1.3 m sideways in the loop (which runs the body
-# the same way but not bit for bit), so the rule drops it. Under 6° of command noise seed 2
-# never falls (0 of 16 at every level), seed 1 falls in 1 of 16, the refined walk in 2,
-# seed 3 in 13. The rule writes seed 3: its target holds the push at more of the cycle (20
-# of 24; it falls from 0.292 to 0.375 and at 0.542) than any straight walk before, but it is
-# slow (2.9 m in 30 s, 38 % of the refined walk's) and fragile to command noise.
+# (it falls from 0.875 round to 0.458), search seed 1's at 22, seed 2's at 24 and seed 3's
+# at 10. Played unpushed for 30 s they go 4.4, 2.3 and 8.2 m along x (the refined walk 7.5
+# m), their paths 21°, 14° and 6° off x (the refined walk's 20°): all three go straight on.
+# Under 6° of command noise (the raw CPG) seed 2 never falls (0 of 16 at every level, 8°
+# included), seed 1 falls in 7 of 16, seed 3 in 12, the refined walk in 2. The rule writes
+# seed 2: its target holds the push at every one of the 24 points, the first walk of our
+# searches to, and it is the steadiest under noise, but it is slow (2.3 m in 30 s, 31 % of
+# the refined walk's; its raw CPG, without the 2 Hz low-pass, 0.8 m), and its front hips'
+# amplitude is 26° (the refined walk's 61°).
 
 # %% [markdown]
 # ## 3 · Learned closed loop, replayed from home
@@ -471,7 +492,7 @@ going_on = experiments.with_passes(pd.concat(going_on, ignore_index=True).query(
 replayed = pd.concat(replayed, ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
 free[["sensors", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
-      "phase_err_deg", "distance_ratio", "upright_min"]].round(3)
+      "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]].round(3)
 
 # %% [markdown]
 # After each push (by its point of the target's cycle), the flip, and with the sensors cut:
@@ -521,21 +542,20 @@ fig.suptitle("20 N push around the cycle, replayed from home; grey: the target o
 plots.savefig(fig, FIG / "13_push_around.png")
 
 # %% [markdown]
-# The chosen walk (search seed 3) learned with the knees, replayed from home: no free run
-# passes as stated (0 of 5 in each seed set). Frequency (within 1.1 %) and phases (within
-# 2.8°) hold in all 10, but the one-lag NRMSE is 0.24-0.70 (above 0.35 in 7 of 10) and along
-# x the robots go backwards (distance ratio -0.30 to -0.93): they walk, farther than the
-# target's own path (path ratio 1.6-2.1), but off in other directions. With the hips the
-# free run passes as stated in 4 of 5 seeds (0-4) and 4 of 5 held-out: one-lag NRMSE
-# 0.06-0.11 and frequency within 0.1 % in all 10, the two misses on the distance along x
-# alone (ratios -0.41 and -0.49: the readout matches the target, the robot walks off x).
-# Pushed with the knees, the gait is back within 5 cycles, the robot upright, after 78 of
-# 80 pushes (4 of 5 seeds 0-4 at 0.125 and at 0.25, 5 of 5 everywhere else); with the hips
-# back after 80 of 80 and upright after 73 (at 0 of the cycle 2 of 5 seeds 0-4 and 4 of 5
-# held-out stay up; 4 of 5 seeds 0-4 at 0.125, 0.25 and 0.75). Flipped, the gait is back and
-# the robot upright in 4 of 5 with the knees (seed 0's after 8 cycles) and 5 of 5 with the
-# hips. With the sensors cut no gait survives (one-lag NRMSE 1.49-1.50, or the readout
-# diverges: 4 of 10).
+# The chosen walk (search seed 2) learned with the knees, replayed from home: the knee
+# controllers now copy their target (windowed NRMSE 0.09-0.13 in all 10, the fifth run's
+# walk 0.18-0.28), keep its phases (within 0.9°) and walk straight on (distance ratio along
+# x 0.79-0.90, each above 0.6), but the free run passes as stated in only 1 of 5 seeds (0-4)
+# and 2 of 5 held-out: the one-lag NRMSE is 0.14-0.59, above 0.35 in 7 of 10, where the
+# readout runs 0.5-1.0 % off the target's frequency (inside the 5 % tolerance) and drifts
+# in phase over the 30 s. With the hips this walk does worse: 2 of 5 and 1 of 5 (seed 0's
+# readout diverges, seed 3 and held-out 12 fall; windowed NRMSE 0.11-1.42). Pushed with the
+# knees, the gait is back within 5 cycles after 77 of 80 pushes and the robot upright too
+# after 72 (at 0.125 of the cycle 7 of 10 back, 5 upright; at 0.25 10 back, 7 upright; 10 of
+# 10 everywhere else); with the hips back after 60 of 80 (6-8 of 10 at each point) and
+# upright after 51. Flipped, the gait is back and the robot upright in 3 of 5 with the knees
+# and 5 of 5 with the hips. With the sensors cut no gait survives (one-lag NRMSE 2.3, or the
+# readout diverges: 4 of 10).
 
 # %% [markdown]
 # ## 4 · Issue #5's criteria on the replays
@@ -567,19 +587,19 @@ verdict = pd.DataFrame(verdict_rows).set_index(["sensors", "seed_set"])
 verdict
 
 # %% [markdown]
-# **With the sensors on the hips, issue #5's criteria are met for this walk; with the knees
-# (the issue's sensors) they are not.** With the hips the free run passes as stated in 4 of
-# 5 seeds in each seed set, after the flip the gait is back in 5 of 5, and after the push
-# the gait is back within 5 cycles in at least 4 of 5 seeds at every one of the 8 points of
-# the cycle in both seed sets, back with the robot upright at 8 of 8 held-out and 7 of 8 on
-# seeds 0-4 (at 0 of the cycle 2 of 5 stay up). With the knees the push is held everywhere
-# (back and upright in at least 4 of 5 at 8 of 8 points in both sets; flip 4 of 5) but no
-# free run passes: the knee controllers walk off x. Going on from learning (not replayed),
-# 4 of 10 hip runs and none of the knee runs pass as stated. What the walk gives up: speed
-# (2.9 m in 30 s, 38 % of the refined walk's), a straight path (28° off x) and robustness
-# to command noise (its raw CPG falls in 13 of 16 draws at 6°). It took five runs to reach
-# this fitness and rule (the list above); none of their settings was tuned on learned runs
-# of this walk.
+# **Issue #5's criteria are not met for this walk with either sensor.** With the knees (the
+# issue's sensors) the push is held: the gait back within 5 cycles in at least 4 of 5 seeds
+# at 8 of 8 points of the cycle on seeds 0-4 and 7 of 8 held-out (with the robot upright,
+# 8 and 6), the knee controllers copy their target's waveform (windowed NRMSE at most 0.13)
+# and walk straight on; but the free run passes as stated in 1 and 2 of 5, on the one-lag
+# NRMSE alone (a frequency 0.5-1.0 % off drifts the phase over 30 s), and the flip in 3 of
+# 5. Going on from learning (not replayed) the knee runs pass in 2 of 5 and 3 of 5. With the
+# hips, which met the criteria on the fifth run's walk, this walk passes the free run in 2
+# and 1 of 5 and holds the push in 4 of 5 seeds at 3 of 8 points (seeds 0-4). So the knee
+# read in the search mended what it was meant to (the knee controllers' waveform and path),
+# the walk it chose does worse with the hips, and the one-lag NRMSE's timing is what is left with the knees,
+# as it is for the bound (notebooks 10-12). It took seven runs to reach this fitness and
+# rule (the list above); none of their settings was tuned on learned runs of this walk.
 
 # %%
 out = {
@@ -603,7 +623,8 @@ out = {
     "replays": {"per_seed": records(replayed), "around_the_cycle": records(around),
                 "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS]},
     "going_on_free_run": records(going_on[["sensors", "seed_set", "seed", "passes", "nrmse",
-                                           "freq_err_rel", "distance_ratio"]]),
+                                           "nrmse_windowed", "freq_err_rel",
+                                           "distance_ratio"]]),
     "verdict": records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }
