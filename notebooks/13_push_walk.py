@@ -431,10 +431,10 @@ plots.savefig(fig, FIG / "13_loop_check.png")
 # m), their paths 21°, 14° and 6° off x (the refined walk's 20°): all three go straight on.
 # Under 6° of command noise (the raw CPG) seed 2 never falls (0 of 16 at every level, 8°
 # included), seed 1 falls in 7 of 16, seed 3 in 12, the refined walk in 2. The rule writes
-# seed 2: its target holds the push at every one of the 24 points, the first walk of our
-# searches to, and it is the steadiest under noise, but it is slow (2.3 m in 30 s, 31 % of
-# the refined walk's; its raw CPG, without the 2 Hz low-pass, 0.8 m), and its front hips'
-# amplitude is 26° (the refined walk's 61°).
+# seed 2: its target holds the push at every one of the 24 points, the first straight walk
+# of our searches to (the first run's did, and turned round), and it is the steadiest under
+# noise, but it is slow (2.3 m in 30 s, 31 % of the refined walk's; its raw CPG, without
+# the 2 Hz low-pass, 0.8 m), and its front hips' amplitude is 26° (the refined walk's 61°).
 
 # %% [markdown]
 # ## 3 · Learned closed loop, replayed from home
