@@ -6,24 +6,14 @@ import math
 
 import pytest
 
-from tigrillo_lib import ablations, cpg, gaits, paths, sweeps
+from tigrillo_lib import ablations, cpg, sweeps
 from tigrillo_lib.ablations import AblationPoint
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
                        po_fr_deg=180.0, po_hl_deg=270.0, po_hr_deg=90.0)
+TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 TIMING = set(ablations.TIMING_KEYS)
-
-
-@pytest.fixture(scope="module")
-def gait_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("gaits")
-    gaits.save_gait(d / "testgait.json",
-                    gaits.Gait(name="testgait", params=PARAMS, fitness_m=1.0, seed=1))
-    old = paths.GAITS
-    paths.GAITS = d
-    yield d
-    paths.GAITS = old
 
 
 @pytest.fixture(scope="module")

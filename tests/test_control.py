@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 import torch
 
-from tigrillo_lib import control, cpg, gaits, loop, metrics, paths
+from tigrillo_lib import control, cpg, loop, metrics
 from tigrillo_lib.control import ControlSchedule
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 
@@ -20,6 +20,7 @@ WALK = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_fro
 BOUND = cpg.CPGParams(amplitude_front_deg=35.0, amplitude_hind_deg=45.0, duty_front=0.5,
                       duty_hind=0.55, offset_front_deg=0.0, offset_hind_deg=5.0,
                       po_fr_deg=0.0, po_hl_deg=170.0, po_hr_deg=170.0, gait="bounding")
+TEST_GAITS = {"walking": WALK, "bounding": BOUND}  # written by the gait_dir fixture (conftest)
 TINY = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=9, neurons_per_population=10,
                                                  neurons_per_input=8, n_control=1))
 
@@ -30,18 +31,6 @@ def _threads():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(n)
-
-
-@pytest.fixture(scope="module")
-def gait_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("gaits")
-    old = paths.GAITS
-    paths.GAITS = d
-    gaits.save_gait(d / "walking.json", gaits.Gait(name="walking", params=WALK, fitness_m=1.0, seed=1))
-    gaits.save_gait(d / "bounding.json", gaits.Gait(name="bounding", params=BOUND, fitness_m=1.0,
-                                                    seed=1))
-    yield d
-    paths.GAITS = old
 
 
 # ---------------------------------------------------------------------------------------------

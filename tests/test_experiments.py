@@ -17,17 +17,7 @@ SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
                        po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
-
-
-@pytest.fixture(scope="module")
-def gait_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("gaits")
-    g = gaits.Gait(name="testgait", params=PARAMS, fitness_m=1.0, seed=1)
-    old = paths.GAITS
-    paths.GAITS = d
-    gaits.save_gait(d / "testgait.json", g)
-    yield d
-    paths.GAITS = old
+TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 
 
 @pytest.fixture(scope="module")
