@@ -335,6 +335,34 @@ around
 others[["gait", "seed", "test", "status", "cycles_to_recover", "recovered_5_cycles",
         "recovered_upright", "freq_err_rel", "nrmse", "distance_ratio"]].round(3)
 
+# %% [markdown]
+# The flip again, on section 1's check-seed runs at each length (replayed from home as
+# above): is a flip's result the seeds' or the learning's?
+
+# %%
+flip_check = []
+for gait in gaits_to_run:
+    for length in closed_learn_choices_s:
+        for r in learn(gait, length, check_seeds):
+            rp = replays(r, [replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))])
+            flip_check.append(rp[rp["test"] == "flip"].assign(closed_learn_s=length))
+flip_check = pd.concat(flip_check, ignore_index=True)
+flip_table = flip_check.groupby(["gait", "closed_learn_s"], sort=False).agg(
+    n=("seed", "size"), recovered_5_cycles=("recovered_5_cycles", "sum"),
+    recovered_upright=("recovered_upright", "sum"),
+    cycles_to_recover_max=("cycles_to_recover", "max"),
+    freq_err_max=("freq_err_rel", "max")).reset_index()
+flip_table.round(3)
+
+# %% [markdown]
+# **In the committed run.** After the flip the push walk's gait is back within 5 cycles in
+# 1, 2, 1 and 0 of the 5 check seeds at 0, 20, 40 and 80 s of learning at F = 1; every robot
+# is upright at the end, the other gaits come back after 6-29 cycles or not within the run.
+# The bound's is back in 5 of 5 at every length. So the walk's 3 of 5 on seeds 0-4 is the
+# better draw, and the learning at F = 1 does not change it: with the knees, lying on its
+# back for 3 s takes the walk's loop out of its gait, and it is slow to come back or does
+# not.
+
 # %%
 fig, axes = plt.subplots(1, len(gaits_to_run), figsize=(5 * len(gaits_to_run), 3.2),
                          sharey=True, constrained_layout=True, squeeze=False)
@@ -406,7 +434,8 @@ verdict
 # passes the free run as stated in 5 of 5 seeds (0-4) and 4 of 5 held-out, with a rate of 23
 # of 30 over three seed sets (at that rate a draw of five seeds has 4 passing with
 # probability 0.67); its gait comes back within 5 cycles in at least 4 of 5 seeds after a
-# push at each of 8 points of its cycle, in both sets; after the flip in 3 of 5. The bound
+# push at each of 8 points of its cycle, in both sets; after the flip in 3 of 5 (0-2 of 5
+# on the check seeds, at every length). The bound
 # passes the free run in 3 of 5 and 2 of 5 (14 of 30), holds the push at 5 and 6 of 8
 # points, and the flip in 5 of 5. With the hips as sensors the bound met its criteria in
 # 30 of 30 (notebooks 11 and 12) and notebook 13's fifth-run walk met the walking criteria.
@@ -434,6 +463,11 @@ out = {
     "pushes": {"around_the_cycle": records(around),
                "push_starts_s": {g: [t.disturbances[0]["start_s"] for t in push_tests(g)]
                                  for g in gaits_to_run}},
+    "flip_check_seeds": {"table": records(flip_table),
+                         "per_seed": records(flip_check[["gait", "closed_learn_s", "seed",
+                                                         "status", "cycles_to_recover",
+                                                         "recovered_5_cycles", "upright_end",
+                                                         "freq_err_rel"]])},
     "others": records(others[["gait", "seed_set", "seed", "test", "status",
                               "cycles_to_recover", "recovered_5_cycles",
                               "recovered_upright", "freq_err_rel", "nrmse",
