@@ -40,7 +40,8 @@
 #    more (200-219, notebook 10 section 9's), beside the same walks learned without it
 #    (notebooks 12 and 13, read from their results).
 # 3. **Disturbances** as notebook 13 replays them: a push at each of `push_points` points
-#    of the target's cycle (seeds 0-4 and held-out), the flip and the sensors cut (0-4).
+#    of the target's cycle (seeds 0-4 and held-out), the flip and the sensors cut (0-4);
+#    the flip again on the check seeds at each length.
 # 4. **Issue #5's criteria** on the replays.
 #
 # Found in a scratch run first (disclosed: 40 s of it on notebook 13's push walk, seeds 0-14,
