@@ -1,0 +1,166 @@
+"""Learning through flips: the robot turned onto its back while it learns at F = 1 (beyond
+the paper).
+
+With the knees as sensors, the controllers of notebook 14 (learning on at F = 1 after the
+paper's ramp, :mod:`tigrillo_lib.closed_learning`) keep the push walk's timing and hold its
+push at every point of the cycle, but after the flip (3 s on its back, then set upright)
+their gait comes back within 5 cycles in only 3 of 5 seeds (1-2 of 5 on the check seeds):
+the robot stands, but the loop settles in another rhythm or takes 6-29 cycles. On its back
+the knees feed the reservoir angles it never met while it learned, so the readout has never
+been taught what to do from there. Holding the sensed angles at their last upright value
+while the robot lies on its back did not mend it (a scratch run: 2 of 5 check seeds back
+either way).
+
+:class:`FlipLearningExperiment` flips the robot during the F = 1 learning phase, at
+``learning_flips_s`` (each for ``learning_flip_duration_s``), with RLS on throughout: the
+readout is taught the target on its back and in the cycles after it is set upright, as the
+teacher holds the gait's timing. Nothing else changes: the same body, reservoir, sensors,
+schedule and tests, and with no flips the run is :mod:`tigrillo_lib.closed_learning`'s bit
+for bit.
+
+:func:`train_and_test` runs :func:`tigrillo_lib.experiments.train_and_test` with the loop
+class swapped for :class:`FlipLearningLoop` for the call (``experiments`` builds its loop
+from its module's ``ClosedLoop``; a lock keeps the swap to one call at a time). The right
+place for the hook is a ``learning_disturbances`` argument of that function: adding it
+changes ``experiments``' code hash and with it the cache and stamp of notebooks 04-15, so it
+waits for that module's next change. :func:`cached_train_and_test` caches on this module's
+code.
+
+Used by ``notebooks/15_flip_learning.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import closed_learning, experiments
+from .cache import cached
+from .loop import ClosedLoop, Flip
+
+_SWAP_LOCK = threading.Lock()
+
+
+class FlipLearningLoop(ClosedLoop):
+    """A :class:`~tigrillo_lib.loop.ClosedLoop` that adds ``learning_events`` to its learning
+    run: the run from step 0 of ``learn_steps`` steps with learning on in every step (the
+    first run of :func:`~tigrillo_lib.experiments.train_and_test`). Its other runs (the
+    tests, the open-loop reference) are the plain loop's."""
+
+    def __init__(self, config, seeds=(0,), *, learning_events: Sequence[Flip] = (),
+                 learn_steps: int = 0, **kw):
+        super().__init__(config, seeds, **kw)
+        self.learning_events = tuple(learning_events)
+        self.learn_steps = int(learn_steps)
+
+    def run(self, state, targets_deg, mixing, learning, *, disturbances=(), **kw):
+        learning_run = (state.step == 0 and len(mixing) == self.learn_steps
+                        and bool(np.all(learning)))
+        if learning_run and not disturbances:
+            disturbances = self.learning_events
+        return super().run(state, targets_deg, mixing, learning, disturbances=disturbances, **kw)
+
+
+def _number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+@dataclass(frozen=True)
+class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
+    """A :class:`~tigrillo_lib.closed_learning.ClosedLearningExperiment` flipped onto its
+    back at ``learning_flips_s`` (seconds from the start of the F = 1 learning phase, each
+    flip for ``learning_flip_duration_s``, learning on) while it learns with the loop closed.
+    Each flip lies within that phase, in time order, one ending before the next begins."""
+
+    learning_flips_s: tuple[float, ...] = ()
+    learning_flip_duration_s: float = 3.0
+
+    def __post_init__(self):
+        name = type(self).__name__
+        try:
+            super().__post_init__()
+        except ValueError as e:  # the parent names itself: name this class
+            raise ValueError(str(e).replace("ClosedLearningExperiment.", f"{name}.")) from None
+        flips = self.learning_flips_s
+        if isinstance(flips, str) or not isinstance(flips, Sequence):
+            raise ValueError(f"{name}.learning_flips_s = {flips!r}; allowed: a sequence of "
+                             "start times in s")
+        object.__setattr__(self, "learning_flips_s", tuple(flips))
+        dur = self.learning_flip_duration_s
+        if not (_number(dur) and dur > 0):
+            raise ValueError(f"{name}.learning_flip_duration_s = {dur!r}; allowed: a number > 0 s")
+        dt = self.schedule.dt_s
+        end_prev = 0.0
+        for i, t in enumerate(self.learning_flips_s):
+            field = f"{name}.learning_flips_s[{i}]"
+            if not _number(t):
+                raise ValueError(f"{field} = {t!r}; allowed: a number of seconds")
+            if not end_prev <= t <= self.closed_learn_s - dur:
+                raise ValueError(f"{field} = {t!r}; allowed: {end_prev:g} to "
+                                 f"{self.closed_learn_s - dur:g} s (within closed_learn_s = "
+                                 f"{self.closed_learn_s:g} s, after the flip before, "
+                                 f"each {dur:g} s long)")
+            for what, v in ((field, t), (f"{name}.learning_flip_duration_s", dur)):
+                if abs(v / dt - round(v / dt)) > 1e-6:
+                    raise ValueError(f"{what} = {v!r} must be a whole number of loop steps "
+                                     f"dt_s = {dt}")
+            end_prev = t + dur
+
+    def learning_events(self) -> tuple[Flip, ...]:
+        """The flips as loop events, their times from the start of learning."""
+        t0 = self.schedule.ramp_end_s
+        return tuple(Flip(start_s=round(t0 + t, 9), duration_s=self.learning_flip_duration_s)
+                     for t in self.learning_flips_s)
+
+
+def experiment(gait: str, condition: str, *, closed_learn_s: float,
+               learning_flips_s: Sequence[float] = (), learning_flip_duration_s: float = 3.0,
+               **kw) -> FlipLearningExperiment:
+    """:func:`tigrillo_lib.closed_learning.experiment` flipped at ``learning_flips_s``
+    (seconds into its ``closed_learn_s`` of learning at F = 1)."""
+    exp = closed_learning.experiment(gait, condition, closed_learn_s=closed_learn_s, **kw)
+    return FlipLearningExperiment(**{f.name: getattr(exp, f.name)
+                                     for f in dataclasses.fields(exp)},
+                                  learning_flips_s=tuple(learning_flips_s),
+                                  learning_flip_duration_s=learning_flip_duration_s)
+
+
+def train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int], *,
+                   progress: bool = True) -> experiments.GaitResult:
+    """:func:`tigrillo_lib.experiments.train_and_test` of ``exp``, its learning run flipped
+    at ``exp.learning_events()`` (module doc)."""
+    if not isinstance(exp, FlipLearningExperiment):
+        raise ValueError(f"exp is a {type(exp).__name__}; allowed: a FlipLearningExperiment")
+    events, n_learn = exp.learning_events(), exp.schedule.learn_steps
+
+    def make_loop(config, seeds, **kw):
+        return FlipLearningLoop(config, seeds, learning_events=events, learn_steps=n_learn, **kw)
+
+    with _SWAP_LOCK:
+        plain = experiments.ClosedLoop
+        experiments.ClosedLoop = make_loop
+        try:
+            return experiments.train_and_test(exp, seeds, progress=progress)
+        finally:
+            experiments.ClosedLoop = plain
+
+
+def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
+                          progress: bool = True) -> experiments.GaitResult:
+    """:func:`train_and_test`, cached on (experiment, seeds, gait file, the code of this
+    module and what it imports)."""
+    if not isinstance(exp, FlipLearningExperiment):
+        raise ValueError(f"exp is a {type(exp).__name__}; allowed: a FlipLearningExperiment")
+    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
+           "gait_file": experiments.gait_fingerprint(exp.gait)}
+    return cached("flip_learning", cfg, lambda: train_and_test(exp, seeds, progress=progress),
+                  code=("flip_learning",))
+
+
+__all__ = ["FlipLearningExperiment", "FlipLearningLoop", "experiment", "train_and_test",
+           "cached_train_and_test"]
