@@ -20,7 +20,9 @@ for bit.
 
 :func:`train_and_test` runs :func:`tigrillo_lib.experiments.train_and_test` with the loop
 class swapped for :class:`FlipLearningLoop` for the call (``experiments`` builds its loop
-from its module's ``ClosedLoop``; a lock keeps the swap to one call at a time). The right
+from its module's ``ClosedLoop``). A lock keeps two such calls apart; a plain
+``experiments.train_and_test`` in another thread during one would get the flips too (the
+notebooks run one experiment at a time, processes have their own modules). The right
 place for the hook is a ``learning_disturbances`` argument of that function: adding it
 changes ``experiments``' code hash and with it the cache and stamp of notebooks 04-15, so it
 waits for that module's next change. :func:`cached_train_and_test` caches on this module's
