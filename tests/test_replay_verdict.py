@@ -1,0 +1,72 @@
+"""Issue #5's criteria counted on replay rows (replay_verdict), on a frame made by hand."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from tigrillo_lib import replay_verdict
+
+GOOD = {"freq_err_rel": 0.01, "nrmse": 0.2, "distance_ratio": 0.9, "phase_err_deg": 5.0,
+        "upright_min": 0.9}
+SLOW = {**GOOD, "nrmse": 0.5}  # fails the one-lag NRMSE
+
+
+def row(seed_set, seed, test, **kw):
+    return {"seed_set": seed_set, "seed": seed, "test": test, **GOOD, **kw}
+
+
+def frame():
+    rows = []
+    for s in range(5):  # set a: 4 of 5 free runs pass; flip back in 3 (one NaN: not back)
+        rows.append(row("a", s, "free_run", **(SLOW if s == 4 else {})))
+        rows.append(row("a", s, "flip", recovered_5_cycles=[True, True, True, False,
+                                                            math.nan][s]))
+        rows.append(row("a", s, "sensors_cut", freq_err_rel=0.3))
+        # push at 0: back in 5 of 5 (upright in 3); at 0.5: back in 3 of 5
+        rows.append(row("a", s, "push 0.000", recovered_5_cycles=True,
+                        recovered_upright=s < 3, upright_min=0.9 if s < 3 else 0.1))
+        rows.append(row("a", s, "push 0.500", recovered_5_cycles=s < 3,
+                        recovered_upright=s < 3))
+    rows += [row("b", s, "free_run") for s in (10, 11)]  # set b: free runs only
+    return pd.DataFrame(rows)
+
+
+def test_criteria_counts_each_reading():
+    v = replay_verdict.criteria(frame())
+    a, b = v.loc["a"], v.loc["b"]
+    assert (a["n"], a["free_run_passes"], a["flip_back"], a["sensors_cut_passes"]) == (5, 4, 3, 0)
+    assert (a["points"], a["points_back"], a["points_back_upright"]) == (2, 1, 0)
+    assert (a["pushes_back"], a["pushes_back_upright"], a["pushes"]) == (8, 6, 10)
+    assert (b["n"], b["free_run_passes"]) == (2, 2)
+    assert pd.isna(b["flip_back"]) and pd.isna(b["points"]) and pd.isna(b["sensors_cut_passes"])
+    # at a share of 3 of 5 both points count, and with the robot upright both too
+    v = replay_verdict.criteria(frame(), share=0.6)
+    assert (v.loc["a", "points_back"], v.loc["a", "points_back_upright"]) == (2, 2)
+
+
+def test_criteria_by_two_columns():
+    f = pd.concat([frame().assign(gait="walk"), frame().assign(gait="bound")])
+    v = replay_verdict.criteria(f, by=["gait", "seed_set"])
+    assert list(v.index) == [("walk", "a"), ("walk", "b"), ("bound", "a"), ("bound", "b")]
+    assert v.loc[("bound", "a"), "flip_back"] == 3
+
+
+def test_around_the_cycle():
+    a = replay_verdict.around_the_cycle(frame())
+    assert a["phase"].tolist() == [0.0, 0.5]
+    assert a["recovered_5_cycles"].tolist() == [5, 3] and a["upright"].tolist() == [3, 5]
+    assert a["recovered_upright"].tolist() == [3, 3] and a["n"].tolist() == [5, 5]
+
+
+@pytest.mark.parametrize("share", [0, 1.5, True, "0.8"])
+def test_share_is_checked(share):
+    with pytest.raises(ValueError, match="share = .*allowed: a fraction in"):
+        replay_verdict.criteria(frame(), share=share)
+
+
+def test_missing_columns_are_named():
+    with pytest.raises(ValueError, match=r"no column\(s\) \['gait'\]"):
+        replay_verdict.criteria(frame(), by=["gait"])

@@ -1,0 +1,102 @@
+"""Issue #5's criteria counted on replays, per group of seeds.
+
+The rows are :func:`tigrillo_lib.replay.replay_tests`' (one per seed and test), with the
+tests named as notebooks 13-15 name them: ``"free_run"``, ``"flip"``, ``"sensors_cut"`` and
+``"push <phase>"`` (the push's point of the target's cycle, 0-1). :func:`criteria` counts,
+per group: the free runs passing as stated, the flips whose gait is back within 5 cycles,
+the free runs with the sensors cut passing (each as stated, :func:`~tigrillo_lib.experiments.passes`), and the points of the cycle at which the gait
+is back after the push (and back with the robot upright) in at least ``share`` of the seeds.
+A reading not recovered (NaN: no gait reference to measure against) counts as not back.
+
+Used by ``notebooks/15_flip_learning.py`` (notebooks 13 and 14 count the same in their own
+cells, written before it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import pandas as pd
+
+from . import experiments
+
+PUSH_PREFIX = "push "
+
+
+def _check(replayed: pd.DataFrame, by: Sequence[str]) -> list[str]:
+    by = [by] if isinstance(by, str) else list(by)
+    missing = [c for c in (*by, "seed", "test") if c not in replayed]
+    if missing:
+        raise ValueError(f"replayed has no column(s) {missing}; allowed: replay.replay_tests' "
+                         f"rows with the group columns by = {by}")
+    return by
+
+
+def _true(s: pd.Series) -> pd.Series:
+    """True where a reading is True (NaN, missing: False)."""
+    return s.eq(True)
+
+
+def push_rows(replayed: pd.DataFrame) -> pd.DataFrame:
+    """The push replays, with ``phase`` (from the test's name) and ``upright`` (the torso's
+    uprightness never below :data:`~tigrillo_lib.experiments.UPRIGHT_MIN`)."""
+    p = replayed[replayed["test"].astype(str).str.startswith(PUSH_PREFIX)].copy()
+    p["phase"] = p["test"].str.slice(len(PUSH_PREFIX)).astype(float)
+    p["upright"] = p["upright_min"] >= experiments.UPRIGHT_MIN
+    for c in ("recovered_5_cycles", "recovered_upright"):
+        p[c] = _true(p[c])
+    return p
+
+
+def around_the_cycle(replayed: pd.DataFrame, by: Sequence[str] = ("seed_set",)) -> pd.DataFrame:
+    """Per group and point of the cycle: the seeds pushed there, the gait back within 5
+    cycles, the robot upright, and both."""
+    by = _check(replayed, by)
+    return push_rows(replayed).groupby([*by, "phase"], sort=False).agg(
+        n=("seed", "size"), recovered_5_cycles=("recovered_5_cycles", "sum"),
+        upright=("upright", "sum"), recovered_upright=("recovered_upright", "sum")).reset_index()
+
+
+def criteria(replayed: pd.DataFrame, by: Sequence[str] = ("seed_set",), *,
+             share: float = 0.8) -> pd.DataFrame:
+    """Issue #5's criteria per group of ``by`` (module doc): one row per group with free
+    runs, indexed by ``by``; counts are empty where a group has no such test."""
+    by = _check(replayed, by)
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
+        raise ValueError(f"share = {share!r}; allowed: a fraction in (0, 1]")
+    free = replayed[replayed["test"] == "free_run"]
+    pushed = push_rows(replayed)
+    rows = []
+    for key, fr in free.groupby(by, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+
+        def of(frame, key=key):
+            mask = pd.Series(True, index=frame.index)
+            for col, v in zip(by, key, strict=True):
+                mask &= frame[col] == v
+            return frame[mask]
+
+        fl = of(replayed[replayed["test"] == "flip"])
+        cut = of(replayed[replayed["test"] == "sensors_cut"])
+        pt = of(pushed).groupby("phase").agg(n=("seed", "size"), back=("recovered_5_cycles", "sum"),
+                                             back_up=("recovered_upright", "sum"))
+        tested = len(pt) > 0
+        rows.append({
+            **dict(zip(by, key, strict=True)), "n": len(fr),
+            "free_run_passes": int(experiments.passes(fr).sum()),
+            "flip_back": int(_true(fl["recovered_5_cycles"]).sum()) if len(fl) else None,
+            "sensors_cut_passes": int(experiments.passes(cut).sum()) if len(cut) else None,
+            "points": len(pt) if tested else None,
+            "points_back": int((pt["back"] >= share * pt["n"]).sum()) if tested else None,
+            "points_back_upright": (int((pt["back_up"] >= share * pt["n"]).sum())
+                                    if tested else None),
+            "pushes_back": int(pt["back"].sum()) if tested else None,
+            "pushes_back_upright": int(pt["back_up"].sum()) if tested else None,
+            "pushes": int(pt["n"].sum()) if tested else None})
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    return out.set_index(by).astype("Int64")
+
+
+__all__ = ["PUSH_PREFIX", "push_rows", "around_the_cycle", "criteria"]
