@@ -358,9 +358,10 @@ for j, (source, label) in enumerate((("14_closed_learning", "notebook 14: no fli
 ax.axhline(0.8, color="k", ls=":", lw=0.8)
 ax.set_xticks(range(len(groups)))
 ax.set_xticklabels(groups, fontsize=8)
-ax.set_ylim(0, 1.05)
+ax.set_ylim(0, 1.2)
+ax.set_yticks(np.linspace(0, 1, 6))
 ax.set_ylabel("share of seeds: gait back\nwithin 5 cycles of the flip")
-ax.legend(fontsize=7)
+ax.legend(fontsize=7, loc="upper left", ncol=2)
 ax.set_title(f"{gait}, knees, the flip (3 s on its back) replayed from home; "
              "dotted: 4 of 5", fontsize=9)
 plots.savefig(fig, FIG / "15_flip_recovery.png")
