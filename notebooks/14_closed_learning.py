@@ -85,7 +85,17 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import cache, closed_learning, experiments, gaits, io, paths, plots, replay
+from tigrillo_lib import (
+    cache,
+    closed_learning,
+    experiments,
+    gaits,
+    io,
+    paths,
+    plots,
+    replay,
+    replay_verdict,
+)
 from tigrillo_lib.push_search import PushTrials
 
 torch.set_num_threads(2)
@@ -323,12 +333,7 @@ plots.savefig(fig, FIG / "14_free_run_timing.png")
 # frequency within tolerance) and the robot upright.
 
 # %%
-pushed = replayed[replayed["test"].str.startswith("push ")].copy()
-pushed["phase"] = pushed["test"].str.slice(5).astype(float)
-pushed["upright"] = pushed["upright_min"] >= experiments.UPRIGHT_MIN
-around = pushed.groupby(["gait", "seed_set", "phase"], sort=False).agg(
-    n=("seed", "size"), recovered_5_cycles=("recovered_5_cycles", "sum"),
-    upright=("upright", "sum"), recovered_upright=("recovered_upright", "sum")).reset_index()
+around = replay_verdict.around_the_cycle(replayed, by=["gait", "seed_set"])
 others = replayed[replayed["test"].isin(["flip", "sensors_cut"])]
 around
 
@@ -402,31 +407,12 @@ plots.savefig(fig, FIG / "14_push_around.png")
 # one-lag NRMSE at most 0.35, distance along x at least 60 % of the taught target's open
 # loop, phase relations within 30°); the flip: the gait back within 5 cycles; the pushes:
 # the points of the cycle where the gait is back in at least 80 % of the seeds (4 of 5),
-# and where it is back with the robot upright too; the sensors cut: free runs passing.
+# and where it is back with the robot upright too; the sensors cut: free runs passing
+# (`replay_verdict.criteria`).
 
 # %%
-verdict_rows = []
-for (gait, set_name), fr in free.groupby(["gait", "seed_set"], sort=False):
-    p = pushed[(pushed["gait"] == gait) & (pushed["seed_set"] == set_name)]
-    by_point = p.groupby("phase").agg(n=("seed", "size"), back=("recovered_5_cycles", "sum"),
-                                      back_up=("recovered_upright", "sum"))
-    o = others[(others["gait"] == gait) & (others["seed_set"] == set_name)]
-    fl, cut = o[o["test"] == "flip"], experiments.with_passes(o[o["test"] == "sensors_cut"])
-    verdict_rows.append({
-        "gait": gait, "seed_set": set_name, "closed_learn_s": chosen[gait], "n": len(fr),
-        "free_run_passes": int(fr["passes"].sum()),
-        "flip_back": int(fl["recovered_5_cycles"].sum()) if len(fl) else None,
-        "sensors_cut_passes": int(cut["passes"].sum()) if len(cut) else None,
-        "points": len(by_point) or None,
-        "points_back_in_80pct": (int((by_point["back"] >= 0.8 * by_point["n"]).sum())
-                                 if len(by_point) else None),
-        "points_back_upright_in_80pct": (int((by_point["back_up"] >= 0.8 * by_point["n"]).sum())
-                                         if len(by_point) else None),
-        "pushes_back": int(by_point["back"].sum()) if len(by_point) else None,
-        "pushes": int(by_point["n"].sum()) if len(by_point) else None})
-verdict = pd.DataFrame(verdict_rows).set_index(["gait", "seed_set"])
-counted = [c for c in verdict if c not in ("closed_learn_s",)]
-verdict[counted] = verdict[counted].astype("Int64")  # counts, empty where not tested
+verdict = replay_verdict.criteria(replayed, by=["gait", "seed_set"])
+verdict.insert(0, "closed_learn_s", [chosen[g] for g, _ in verdict.index])
 verdict
 
 # %% [markdown]

@@ -64,22 +64,21 @@ def criteria(replayed: pd.DataFrame, by: Sequence[str] = ("seed_set",), *,
     by = _check(replayed, by)
     if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
         raise ValueError(f"share = {share!r}; allowed: a fraction in (0, 1]")
-    free = replayed[replayed["test"] == "free_run"]
-    pushed = push_rows(replayed)
+
+    def groups(frame):  # {group key: its rows}, keyed as the free runs' groups below
+        return dict(list(frame.groupby(by, sort=False)))
+
+    flips = groups(replayed[replayed["test"] == "flip"])
+    cuts = groups(replayed[replayed["test"] == "sensors_cut"])
+    pushes = groups(push_rows(replayed))
+    none = replayed.iloc[:0]
+    no_pushes = push_rows(none)
     rows = []
-    for key, fr in free.groupby(by, sort=False):
-        key = key if isinstance(key, tuple) else (key,)
-
-        def of(frame, key=key):
-            mask = pd.Series(True, index=frame.index)
-            for col, v in zip(by, key, strict=True):
-                mask &= frame[col] == v
-            return frame[mask]
-
-        fl = of(replayed[replayed["test"] == "flip"])
-        cut = of(replayed[replayed["test"] == "sensors_cut"])
-        pt = of(pushed).groupby("phase").agg(n=("seed", "size"), back=("recovered_5_cycles", "sum"),
-                                             back_up=("recovered_upright", "sum"))
+    for key, fr in replayed[replayed["test"] == "free_run"].groupby(by, sort=False):
+        fl, cut = flips.get(key, none), cuts.get(key, none)
+        pt = pushes.get(key, no_pushes).groupby("phase").agg(
+            n=("seed", "size"), back=("recovered_5_cycles", "sum"),
+            back_up=("recovered_upright", "sum"))
         tested = len(pt) > 0
         rows.append({
             **dict(zip(by, key, strict=True)), "n": len(fr),
