@@ -189,6 +189,7 @@ from tigrillo_lib import (
     plots,
     push_search,
     replay,
+    replay_verdict,
 )
 from tigrillo_lib.loop import ClosedLoop, LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
@@ -564,26 +565,10 @@ plots.savefig(fig, FIG / "13_push_around.png")
 # one-lag NRMSE at most 0.35, distance along x at least 60 % of the taught target's open
 # loop, phase relations within 30°); the flip (seeds 0-4): gait back within 5 cycles; the
 # pushes: the points of the cycle where the gait is back in at least 80 % of the seeds
-# (4 of 5), and where it is back with the robot upright too.
+# (4 of 5), and where it is back with the robot upright too (`replay_verdict.criteria`).
 
 # %%
-verdict_rows = []
-for (joint, set_name), fr in free.groupby(["sensors", "seed_set"], sort=False):
-    p = pushed[(pushed["sensors"] == joint) & (pushed["seed_set"] == set_name)]
-    by_point = p.groupby("phase").agg(n=("seed", "size"), back=("recovered_5_cycles", "sum"),
-                                      back_up=("recovered_upright", "sum"))
-    fl = others[(others["sensors"] == joint) & (others["seed_set"] == set_name)
-                & (others["test"] == "flip")]
-    verdict_rows.append({
-        "sensors": joint, "seed_set": set_name, "n": len(fr),
-        "free_run_passes": int(fr["passes"].sum()),
-        "flip_back": int(fl["recovered_5_cycles"].sum()) if len(fl) else None,
-        "points": len(by_point),
-        "points_back_in_80pct": int((by_point["back"] >= 0.8 * by_point["n"]).sum()),
-        "points_back_upright_in_80pct": int((by_point["back_up"] >= 0.8 * by_point["n"]).sum()),
-        "pushes_back": int(by_point["back"].sum()), "pushes_back_upright":
-            int(by_point["back_up"].sum()), "pushes": int(by_point["n"].sum())})
-verdict = pd.DataFrame(verdict_rows).set_index(["sensors", "seed_set"])
+verdict = replay_verdict.criteria(replayed, by=["sensors", "seed_set"])
 verdict
 
 # %% [markdown]

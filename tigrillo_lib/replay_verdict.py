@@ -8,8 +8,7 @@ the free runs with the sensors cut passing (each as stated, :func:`~tigrillo_lib
 is back after the push (and back with the robot upright) in at least ``share`` of the seeds.
 A reading not recovered (NaN: no gait reference to measure against) counts as not back.
 
-Used by ``notebooks/15_flip_learning.py`` (notebooks 13 and 14 count the same in their own
-cells, written before it).
+Used by notebooks 13-15 (``13_push_walk``, ``14_closed_learning``, ``15_flip_learning``).
 """
 
 from __future__ import annotations
