@@ -126,6 +126,8 @@ if smoke:
     open_loop_candidates_s = [open_loop_s, 3 * open_loop_s]
     rate_seeds, rate_batch = rate_seeds[:2], 2
     sensor_cutoffs_hz, monitor_cutoffs_hz = [3.0, 2.0], [4.0]
+    gaits_to_run = filter_gaits = rate_gaits = ["walking-refined", "bounding"]
+    schedule_gaits = filter_rate_gaits = ["bounding"]
 seeds = [seed + i for i in range(n_seeds)]
 LEGS = experiments.LEG_COLS
 FS = experiments.FS_HZ
@@ -927,7 +929,7 @@ against_section4_figure(
 # well. No new runs: these are the runs of sections 4, 6 and 7.
 
 # %%
-N_PERMUTATIONS = 10_000
+N_PERMUTATIONS = 1_000 if smoke else 10_000
 
 
 def rank_agreement(wide, n_perm=N_PERMUTATIONS, rng_seed=0):
