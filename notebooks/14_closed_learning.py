@@ -75,7 +75,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import dataclasses
 import json
 import time
 
@@ -86,7 +85,6 @@ import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import (
-    cache,
     closed_learning,
     experiments,
     gaits,
@@ -94,6 +92,7 @@ from tigrillo_lib import (
     paths,
     plots,
     replay,
+    replay_cache,
     replay_verdict,
 )
 from tigrillo_lib.push_search import PushTrials
@@ -143,17 +142,9 @@ def learn(gait, closed_learn_s, set_seeds):
 
 
 def replays(r, tests):
-    """``replay.replay_tests`` of learning run ``r``, cached on the run and the tests."""
-    if r.status.get("learning") != "ok":
-        print(f"{r.experiment.gait}, seeds {list(r.seeds)}: learning "
-              f"{r.status.get('learning')!r}, nothing to replay")
-        return pd.DataFrame(columns=["gait", "seed", "test"])
-    cfg = {"experiment": dataclasses.asdict(r.experiment), "seeds": [int(s) for s in r.seeds],
-           "gait_file": experiments.gait_fingerprint(r.experiment.gait), "warmup_s": warmup_s,
-           "tests": [dataclasses.asdict(t) for t in tests]}
-    return cache.cached("closed_learning_replay", cfg,
-                        lambda: replay.replay_tests(r, tests, warmup_s=warmup_s),
-                        code=("replay", "closed_learning"))
+    """The replays of learning run ``r``, cached on the run and the tests."""
+    return replay_cache.cached_replay_tests(r, tests, store="closed_learning_replay",
+                                            code=("replay", "closed_learning"), warmup_s=warmup_s)
 
 
 # %% [markdown]

@@ -78,7 +78,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import dataclasses
 import json
 import time
 
@@ -89,7 +88,6 @@ import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import (
-    cache,
     experiments,
     flip_learning,
     gaits,
@@ -97,6 +95,7 @@ from tigrillo_lib import (
     paths,
     plots,
     replay,
+    replay_cache,
     replay_verdict,
     stats,
 )
@@ -161,16 +160,9 @@ def learn(plan, set_seeds):
 
 
 def replays(r, tests):
-    """``replay.replay_tests`` of learning run ``r``, cached on the run and the tests."""
-    if r.status.get("learning") != "ok":
-        print(f"seeds {list(r.seeds)}: learning {r.status.get('learning')!r}, nothing to replay")
-        return pd.DataFrame(columns=["gait", "seed", "test"])
-    cfg = {"experiment": dataclasses.asdict(r.experiment), "seeds": [int(s) for s in r.seeds],
-           "gait_file": experiments.gait_fingerprint(r.experiment.gait), "warmup_s": warmup_s,
-           "tests": [dataclasses.asdict(t) for t in tests]}
-    return cache.cached("flip_learning_replay", cfg,
-                        lambda: replay.replay_tests(r, tests, warmup_s=warmup_s),
-                        code=("replay", "flip_learning"))
+    """The replays of learning run ``r``, cached on the run and the tests."""
+    return replay_cache.cached_replay_tests(r, tests, store="flip_learning_replay",
+                                            code=("replay", "flip_learning"), warmup_s=warmup_s)
 
 
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))

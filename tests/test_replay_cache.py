@@ -1,0 +1,90 @@
+"""replay_cache.cached_replay_tests: computed once per run and tests, keyed as notebooks 14
+and 15 key their replays, and an unfinished learning run gives an empty frame."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tigrillo_lib import cache, cpg, experiments, loop, paths, replay, replay_cache
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
+                                                  neurons_per_input=8))
+PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
+TESTS = [replay.ReplayTest("free_run"), replay.ReplayTest("sensors_cut", sensors_cut=True)]
+
+
+def result(learning="ok", seeds=(0,)):
+    exp = experiments.GaitExperiment(gait="testgait", loop=SMALL, open_loop_s=2.0, ramp_s=2.0,
+                                     test_s=10.0, disturbances=())
+    empty = pd.DataFrame()
+    return experiments.GaitResult(experiment=exp, seeds=list(seeds), learning=empty,
+                                  test=empty, tests={}, open_loop=empty, metrics=empty,
+                                  weights=np.zeros((len(seeds), 18, 4)),
+                                  status={"learning": learning})
+
+
+@pytest.fixture
+def counted(gait_dir, tmp_path, monkeypatch):
+    """replay.replay_tests counted, the cache in a temporary folder."""
+    monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
+    calls = []
+
+    def fake(r, tests, warmup_s=4.0):
+        calls.append((tuple(r.seeds), tuple(t.name for t in tests), warmup_s))
+        return pd.DataFrame({"gait": r.experiment.gait, "seed": list(r.seeds),
+                             "test": tests[0].name})
+
+    monkeypatch.setattr(replay, "replay_tests", fake)
+    return calls
+
+
+def test_computed_once_per_run_and_tests(counted):
+    kw = dict(store="replays", code=("replay",))
+    a = replay_cache.cached_replay_tests(result(), TESTS, **kw)
+    b = replay_cache.cached_replay_tests(result(), TESTS, **kw)
+    pd.testing.assert_frame_equal(a, b)
+    replay_cache.cached_replay_tests(result(), TESTS[:1], **kw)  # other tests
+    replay_cache.cached_replay_tests(result(seeds=(1,)), TESTS, **kw)  # another run
+    replay_cache.cached_replay_tests(result(), TESTS, warmup_s=2.0, **kw)  # another warm-up
+    assert counted == [((0,), ("free_run", "sensors_cut"), 4.0), ((0,), ("free_run",), 4.0),
+                       ((1,), ("free_run", "sensors_cut"), 4.0),
+                       ((0,), ("free_run", "sensors_cut"), 2.0)]
+
+
+def test_keyed_as_the_notebooks_helpers(counted):
+    """The entry notebooks 14 and 15 build by hand (their ``replays`` helper) is this one."""
+    r = result()
+    stored = replay_cache.cached_replay_tests(r, TESTS, store="closed_learning_replay",
+                                              code=("replay", "closed_learning"))
+    cfg = {"experiment": dataclasses.asdict(r.experiment), "seeds": [0],
+           "gait_file": experiments.gait_fingerprint("testgait"), "warmup_s": 4.0,
+           "tests": [dataclasses.asdict(t) for t in TESTS]}
+
+    def not_stored():
+        raise AssertionError("the helper's key is not this entry's")
+
+    again = cache.cached("closed_learning_replay", cfg, not_stored,
+                         code=("replay", "closed_learning"))
+    pd.testing.assert_frame_equal(stored, again)
+
+
+def test_unfinished_learning_gives_an_empty_frame(counted, capsys):
+    out = replay_cache.cached_replay_tests(result(learning="diverged at 3.2 s"), TESTS,
+                                           store="replays", code=("replay",))
+    assert out.empty and list(out.columns) == ["gait", "seed", "test"]
+    assert counted == []
+    assert "nothing to replay" in capsys.readouterr().out
+
+
+def test_code_must_name_replay(counted):
+    with pytest.raises(ValueError, match="'replay' in it"):
+        replay_cache.cached_replay_tests(result(), TESTS, store="replays",
+                                         code=("closed_learning",))
