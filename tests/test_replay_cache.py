@@ -8,15 +8,10 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
+from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import cache, cpg, experiments, loop, paths, replay, replay_cache
-from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib import cache, experiments, paths, replay, replay_cache
 
-SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
-                                                  neurons_per_input=8))
-PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
-                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 TESTS = [replay.ReplayTest("free_run"), replay.ReplayTest("sensors_cut", sensors_cut=True)]
 
