@@ -324,15 +324,11 @@ counts[["n", "free_run_passes", "flip_back"]] = counts[["n", "free_run_passes",
 counts.round(4)
 
 # %%
-n_flip, k_flip = len(flips), int(flips["recovered_5_cycles"].sum())
-n_free, k_free = len(free), int(free["passes"].sum())
-rates = pd.DataFrame([
-    {"reading": "free run passes as stated", "k": k_free, "n": n_free,
-     **dict(zip(("ci_low", "ci_high"), stats.wilson_interval(k_free, n_free), strict=True))},
-    {"reading": "gait back within 5 cycles of the flip", "k": k_flip, "n": n_flip,
-     **dict(zip(("ci_low", "ci_high"), stats.wilson_interval(k_flip, n_flip), strict=True))}])
-rates["rate"] = rates["k"] / rates["n"]
-rates["p_4_of_5"] = [stats.p_at_least(4, 5, v) for v in rates["rate"]]  # a draw of 5 seeds
+rates = pd.concat([  # over every seed set; a missing reading counts as a miss
+    stats.pass_rates(free.assign(seeds="all"), ["seeds"], ["passes"]).assign(
+        reading="free run passes as stated"),
+    stats.pass_rates(flips.assign(seeds="all"), ["seeds"], ["recovered_5_cycles"]).assign(
+        reading="gait back within 5 cycles of the flip")], ignore_index=True)
 rates.round(3)
 
 # %%
