@@ -1,0 +1,522 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python (tigrillo)
+#     language: python
+#     name: tigrillo
+# ---
+
+# %% [markdown]
+# # 16 · A bound read from its knees (beyond the paper)
+#
+# With the knees as sensors (the paper's), notebook 14's bound misses issue #5's free-run
+# criterion: replayed from home its free run passes as stated in 3 of 5 seeds (0-4), 2 of 5
+# held-out and 9 of 20 more (14 of 30), and its gait is back after the push at 5 and 6 of 8
+# points of its cycle; with the hips as sensors (notebooks 11-12, a stated deviation) it
+# passes in 30 of 30. Notebook 13 found that the walks whose controllers pass with the knees
+# are those whose knees carry the hip targets: a ridge read of the knee angles' last 15 loop
+# steps (`push_search.knee_read_nrmse`, NRMSE of the taught hip targets, target played open
+# loop) is 0.030 for the push walk, 0.074 for the written walk, 0.082 for the refined walk,
+# and **0.102 for the bound**, whose windowed NRMSE with the knees (0.15-0.25) is the worst
+# of the four. Here:
+#
+# 1. **A push-aware, knee-readable search from the bound**: notebook 13's CMA-ES fitness
+#    (`push_search.search_push_gait`: pushes at `search_points` points of a cycle after 7 s
+#    from home, a fall costing `search_fall_penalty_m`, plus an unpushed rollout of 30 s along
+#    x less its drift sideways), with its knee-read term weighted `search_knee_read_weight`
+#    metres per unit over a floor of `search_knee_read_floor` (the push walk's read). The
+#    bound's frequency, body and CPG settings are kept. Three search seeds.
+# 2. **Which bound, chosen on seeds 100-104**: each found bound learned with the knees as
+#    notebook 14's bound (300 populations, 40 s open loop, a 120 s ramp to 0.95, then 20 s at
+#    F = 1; the CPG low-passed at 2 Hz taught; notebook 10 section 11's filters) and each
+#    controller replayed from home: the free run, the flip, and the push at `push_points`
+#    points of the cycle. The rule: the most seeds passing the free run as stated, then the
+#    most points with the gait back after the push in at least 4 of 5 seeds, then the most
+#    flips back within 5 cycles, then the knee read. It is written to
+#    `data/gaits/bounding-knee.json`; each candidate is kept in `data/results/gait_candidates/`.
+# 3. **The chosen bound, replayed from home** on seeds 0-4 (free run, flip, sensors cut, the
+#    pushes), the held-out seeds 10-14 (free run, flip, the pushes) and 20 more (200-219:
+#    free run, flip), beside notebook 14's bound (read from its results).
+# 4. **Issue #5's criteria** on the replays (`replay_verdict.criteria`).
+#
+# Found in a scratch run first (disclosed): this search with search seed 1 and 20
+# generations gave a bound whose knees read at 0.052 (from 0.103 in the search's rollout);
+# learned with the knees, its free run passed in 4 of 5 check seeds, 3 of 5 (0-4) and 5 of 5
+# held-out, the flip came back in 5 of 5 in each, the pushes in at least 4 of 5 at 5 of 8
+# points (the robot falling at 0.25-0.5 of its cycle, as the bound does). The knee read's
+# weight (100 m per unit, 3.3 times notebook 13's) and floor (the push walk's read) were set
+# before that run and not changed after it; nothing was tuned on seeds 0-4 or the held-out
+# seeds.
+
+# %% tags=["parameters"]
+smoke = False
+seed = 0
+n_seeds = 5
+held_out_seeds = [10, 11, 12, 13, 14]
+check_seeds = [100, 101, 102, 103, 104]  # section 2: the bound chosen on these
+rate_seeds = list(range(200, 220))       # section 3: notebook 10 section 9's seeds
+rate_batch = 10                          # learned in batches of this many
+n_populations = 300
+condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-15)
+open_loop_s = 40.0
+ramp_s = 120.0
+test_s = 30.0
+closed_learn_s = 20.0        # s of learning at F 1 after the ramp (notebook 14's bound)
+target_lowpass_hz = 2.0      # notebook 10's band-limited target
+warmup_s = 4.0               # experiments.run_controller's default
+start_gait = "bounding"      # the search starts here (notebook 02's bound)
+search_seeds = [1, 2, 3]     # one search per CMA-ES seed; one bound is chosen
+search_points = 6            # pushes per individual and generation (notebook 13's)
+search_fall_penalty_m = 20.0
+search_straight_s = 30.0     # the unpushed rollout in the fitness
+search_straight_weight = 1.0
+search_knee_read_weight = 100.0  # m off per unit of the knee read's NRMSE over the floor
+search_knee_read_floor = 0.03    # (the push walk's read: 0.030; the bound's: 0.102)
+search_generations = 20
+search_popsize = 25
+search_sigma0 = 0.1
+recover_s = 5.0              # each pushed rollout goes on this long after the pushes' cycle
+push_after_s = 7.0           # the pushes in the first cycle from this time since home
+push_points = 8              # sections 2-3: the replays pushed at this many points of it
+check_points = 24            # section 3: each target played open loop, pushed at this many
+gaits_dir = "data/gaits"
+figures_dir = "figures"
+results_dir = "data/results"
+
+# %%
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses
+import json
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from tqdm.auto import tqdm
+
+from tigrillo_lib import (
+    cache,
+    closed_learning,
+    experiments,
+    gaits,
+    io,
+    paths,
+    plots,
+    push_search,
+    replay,
+    replay_cache,
+    replay_verdict,
+    stats,
+)
+from tigrillo_lib.loop import LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+
+torch.set_num_threads(2)
+FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+if smoke:
+    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
+    held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
+    closed_learn_s = 2.0
+    search_seeds, search_generations, search_popsize, search_points = search_seeds[:2], 1, 4, 2
+    recover_s, push_points, check_points = 1.0, 2, 2
+    search_straight_s = max(test_s, push_search.KNEE_READ_MIN_S)
+for name, value in (("search_points", search_points), ("push_points", push_points),
+                    ("check_points", check_points), ("rate_batch", rate_batch)):
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
+if not search_seeds:
+    raise ValueError("search_seeds = []; allowed: at least one CMA-ES seed")
+if not check_seeds:
+    raise ValueError("check_seeds = []; allowed: at least one seed (section 2 chooses on them)")
+seeds = [seed + i for i in range(n_seeds)]
+# the bound is read from gaits_dir; a smoke run writes its bound beside its results
+GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
+CAND_DIR = RES / "gait_candidates"
+PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
+FREE_COLS = ["seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
+             "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
+FLIP_COLS = ["seed_set", "seed", "status", "cycles_to_recover", "recovered_5_cycles",
+             "recovered_upright", "upright_end", "freq_err_rel"]
+t_start = time.perf_counter()
+
+
+def shown(path):
+    """A path as the tables show it: relative to the repository when inside it."""
+    path = paths.resolve(path)
+    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
+
+
+def records(frame):
+    """A frame's rows as JSON records, NaN and missing counts as null."""
+    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
+
+
+def experiment(gait):
+    """Notebook 14's bound's learning, for the gait ``gait`` (a name or a gait file)."""
+    return closed_learning.experiment(
+        gait, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
+        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
+        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
+
+
+def learn(gait, set_seeds):
+    """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
+    exp = experiment(gait)
+    return [closed_learning.cached_train_and_test(exp, set_seeds[i: i + rate_batch],
+                                                  progress=False)
+            for i in range(0, len(set_seeds), rate_batch)]
+
+
+def replays(r, tests):
+    """The replays of learning run ``r`` (notebook 14's cache entries)."""
+    return replay_cache.cached_replay_tests(r, tests, store="closed_learning_replay",
+                                            code=("replay", "closed_learning"),
+                                            warmup_s=warmup_s)
+
+
+def push_tests(f_hz):
+    """One replay per push at ``push_points`` points of the first cycle after
+    ``push_after_s`` from home (notebook 13's)."""
+    trials = push_search.PushTrials(after_s=push_after_s)
+    return [replay.ReplayTest(f"push {ph:.3f}", ({
+        **PUSH, "start_s": round(trials.start_s(ph, f_hz) - warmup_s, 6)},))
+        for ph in np.arange(push_points) / push_points]
+
+
+FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
+
+# %% [markdown]
+# ## 1 · The push-aware, knee-readable search, from three search seeds
+#
+# Each search is cached on its settings, the bound's fingerprint and the code of
+# `push_search` (and what it imports); an interrupted one resumes from its checkpoint.
+
+# %%
+start_path = experiments.gait_file(start_gait, "start_gait")
+start = gaits.load_gait(start_path)
+TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
+                                after_s=push_after_s, points=search_points,
+                                recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
+                                target_lowpass_hz=target_lowpass_hz,
+                                straight_s=search_straight_s,
+                                straight_weight=search_straight_weight,
+                                knee_read_weight=search_knee_read_weight,
+                                knee_read_floor=search_knee_read_floor)
+
+
+def search(search_seed):
+    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=search_sigma0,
+               seed=search_seed)
+    t0 = time.perf_counter()
+    res = cache.cached("push_search", {"gait": experiments.gait_fingerprint(str(start_path)),
+                                       "trials": TRIALS, **cfg},
+                       lambda: push_search.search_push_gait(start, TRIALS, progress=False,
+                                                            **cfg),
+                       code=("push_search",))
+    print(f"search seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
+          f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
+    return res
+
+
+searches = {s: search(s) for s in tqdm(search_seeds, desc="searches")}
+with push_search.PushedEvaluator(TRIALS, start.params.frequency_hz, start.body_variant,
+                                 start.cpg_config) as ev:
+    # the bound scored the same way (at the points its own parameters fix)
+    start_eval = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
+EVAL_COLS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
+             "fell": "its pushes fell", "straight_dx_m": "unpushed along x (m)",
+             "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
+             "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
+search_table = pd.DataFrame(
+    [{"gait": start_gait, **{c: start_eval[k] for k, c in EVAL_COLS.items()}, "wall_s": None}]
+    + [{"gait": f"search seed {s}", **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()},
+        "wall_s": r.wall_s} for s, r in searches.items()])
+search_table.round(3)
+
+# %%
+fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
+for s, r in searches.items():
+    line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-", label=f"seed {s}: best so far")
+    ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(), label=f"seed {s}: mean")
+ax.axhline(start_eval["fitness"], color="k", ls="--", lw=0.8, label=start_gait)
+ax.set_xlabel("generation")
+ax.set_ylabel(f"fitness (m; a fall costs {search_fall_penalty_m:g} m)")
+ax.set_title(f"push-aware search from the bound: {search_points} pushes of "
+             f"{TRIALS.force_N[1]:g} N and {TRIALS.straight_s:g} s unpushed, knee read "
+             f"{search_knee_read_weight:g} m per unit over {search_knee_read_floor:g}",
+             fontsize=8)
+ax.legend(fontsize=6, ncol=2)
+plots.savefig(fig, FIG / "16_search.png")
+
+# %% [markdown]
+# **In the committed run.** Each search raised its best fitness from about -1 m in its first
+# generation to 3.2-3.6 m (9-10 min a search on 2 cores; the best of a generation is scored
+# at that generation's push points, so it is a lucky draw: at the points its own parameters
+# fix the three bests score -0.2, -4.0 and -0.4 m, the bound -4.7 m). Unpushed, in the
+# search's rollouts, the bound goes 13.0 m along x in 30 s and its knees read at 0.103;
+# search seeds 1, 2 and 3 go 16.8, 15.8 and 11.8 m, their knees read at 0.052, 0.042 and
+# 0.055: each halves the bound's read, none reaches the floor (0.03). At their own points
+# they fall after 3, 4 and 2 of their 6 pushes (the bound after 2). Search seed 1 gives the
+# scratch run's bound (best 3.63 m, knee read 0.052, 16.8 m along x).
+
+# %% [markdown]
+# ## 2 · Which bound: chosen on seeds 100-104
+#
+# Each found bound learned with the knees on the check seeds, each controller replayed from
+# home (warm-up on the target for 4 s, then 30 s): free, with the flip at 3 s, and pushed at
+# each of `push_points` points of the cycle. Counted as issue #5 counts
+# (`replay_verdict.criteria`).
+
+# %%
+candidates = {}  # name -> (gait, path of its file)
+for s, r in searches.items():
+    name = f"bounding-knee-seed{s}"
+    g = gaits.gait_from_search(r, name=name)
+    g = dataclasses.replace(g, evaluation={
+        **g.evaluation, "search_kind": "push", "searched_from": shown(start_path),
+        "push_trials": dataclasses.asdict(TRIALS)})
+    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+params = pd.DataFrame({start_gait: dataclasses.asdict(start.params),
+                       **{n: dataclasses.asdict(g.params) for n, (g, _) in candidates.items()}}
+                      ).drop(["gait"])
+params
+
+# %%
+check_rows = []
+for name, (g, path) in tqdm(candidates.items(), desc="candidates"):
+    tests = [FREE, FLIP_TEST, *push_tests(g.params.frequency_hz)]
+    for r in learn(str(path), check_seeds):
+        check_rows.append(replays(r, tests).assign(candidate=name))
+check = pd.concat(check_rows, ignore_index=True)
+check_verdict = replay_verdict.criteria(check, by=["candidate"])
+knee_read = {f"bounding-knee-seed{s}": r.best_evaluation["straight_knee_read_nrmse"]
+             for s, r in searches.items()}
+check_verdict["knee_read"] = [knee_read[c] for c in check_verdict.index]
+c_free = experiments.with_passes(check[check["test"] == "free_run"])
+check_verdict = check_verdict.join(c_free.groupby("candidate").agg(
+    freq_err_median=("freq_err_rel", "median"), nrmse_max=("nrmse", "max"),
+    nrmse_windowed_median=("nrmse_windowed", "median")))
+chosen = check_verdict.sort_values(
+    ["free_run_passes", "points_back", "flip_back", "knee_read"],
+    ascending=[False, False, False, True], kind="stable").index[0]
+chosen_gait = dataclasses.replace(candidates[chosen][0], name="bounding-knee", evaluation={
+    **candidates[chosen][0].evaluation, "chosen_from": list(candidates),
+    "check_seeds": check_seeds,
+    "check": {k: (None if pd.isna(v) else float(v))
+              for k, v in check_verdict.loc[chosen].items()}})
+bound_path = gaits.save_gait(GAITS_OUT / "bounding-knee.json", chosen_gait)
+print(f"chosen: {chosen}; wrote {shown(bound_path)}")
+check_verdict.round(4)
+
+# %%
+c_push = replay_verdict.push_rows(check)
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
+for i, (_, d) in enumerate(c_free.groupby("candidate", sort=False)):
+    x = np.full(len(d), i) + np.linspace(-0.15, 0.15, len(d))
+    axes[0].plot(x, d["nrmse"], "o", color=f"C{i}", alpha=0.8)
+for i, (name, d) in enumerate(c_push.groupby("candidate", sort=False)):
+    back = d.groupby("phase")["recovered_5_cycles"].apply(lambda s: s.eq(True).mean())
+    axes[1].plot(back.index, back.to_numpy(), "o-", color=f"C{i}",
+                 lw=2 if name == chosen else 1, label=f"{name} (chosen)" if name == chosen
+                 else name)
+axes[0].axhline(experiments.NRMSE_MAX, color="k", ls=":", lw=0.8)
+axes[0].set_ylabel("one-lag NRMSE (free run, 30 s)")
+axes[0].set_xticks(range(len(candidates)))
+axes[0].set_xticklabels(list(candidates), fontsize=7)
+axes[1].axhline(0.8, color="k", ls=":", lw=0.8)
+axes[1].set_xlabel("phase of the target's cycle at the push")
+axes[1].set_ylabel("share of seeds: gait back\nwithin 5 cycles")
+axes[1].set_ylim(-0.05, 1.05)
+axes[1].legend(fontsize=7)
+fig.suptitle(f"Each found bound learned with the knees, check seeds {check_seeds[0]}-"
+             f"{check_seeds[-1]}, replayed from home", fontsize=9)
+plots.savefig(fig, FIG / "16_check.png")
+
+# %% [markdown]
+# **In the committed run.** Learned with the knees on the check seeds: search seed 1's bound
+# passes the free run as stated in 4 of 5, seed 2's in 3, seed 3's in none (its windowed
+# NRMSE 0.23, against 0.13 and 0.15); the flip comes back in 5, 5 and 1 of 5. Every one falls
+# after the push over part of its cycle: the gait back in at least 4 of 5 seeds at 4, 4 and
+# 5 of the 8 points, none at 0.375. The rule takes search seed 1's bound.
+
+# %% [markdown]
+# ## 3 · The chosen bound, replayed from home
+#
+# Learned on seeds 0-4, the held-out seeds and the rate seeds; each controller replayed from
+# home, measured as notebooks 12-15 measure their replays. Beside them, notebook 14's bound
+# (the same learning, the bound itself) from its results file.
+
+# %%
+GAIT = str(bound_path) if smoke else bound_path.stem  # a name in data/gaits; a smoke run's path
+PUSH_TESTS = push_tests(chosen_gait.params.frequency_hz)
+sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
+            FREE, FLIP_TEST, replay.ReplayTest("sensors_cut", sensors_cut=True), *PUSH_TESTS]),
+        "held-out": (held_out_seeds, [FREE, FLIP_TEST, *PUSH_TESTS]),
+        **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": (rate_seeds, [FREE, FLIP_TEST])}
+           if rate_seeds else {})}
+replayed = []
+for set_name, (set_seeds, tests) in tqdm(sets.items(), desc="seed sets"):
+    for r in learn(GAIT, set_seeds):
+        replayed.append(replays(r, tests).assign(seed_set=set_name))
+replayed = pd.concat(replayed, ignore_index=True)
+free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
+flips = replayed[replayed["test"] == "flip"]
+flips = flips.assign(recovered_5_cycles=flips["recovered_5_cycles"].eq(True))  # NaN: not back
+free[FREE_COLS].round(3)
+
+# %%
+flips[FLIP_COLS].round(3)
+
+# %%
+verdict = replay_verdict.criteria(replayed)
+nb14_path = RES / "14_closed_learning.json"
+nb14 = json.loads(nb14_path.read_text()) if nb14_path.exists() else None
+if nb14 is not None:  # notebook 14's bound, the same learning: its verdict per seed set
+    before = pd.DataFrame(nb14["verdict"])
+    before = before[before["gait"] == start_gait].drop(columns=["gait", "closed_learn_s"])
+    before = before.set_index("seed_set")
+else:
+    before = pd.DataFrame(columns=verdict.columns).rename_axis("seed_set")
+beside = pd.concat({"16: " + chosen: verdict, "14: " + start_gait: before},
+                   names=["source"]).reset_index()
+beside
+
+# %%
+rates = pd.concat([  # over every seed set; a missing reading counts as a miss
+    stats.pass_rates(free.assign(seeds="all"), ["seeds"], ["passes"]).assign(
+        reading="free run passes as stated"),
+    stats.pass_rates(flips.assign(seeds="all"), ["seeds"], ["recovered_5_cycles"]).assign(
+        reading="gait back within 5 cycles of the flip")], ignore_index=True)
+rates.round(3)
+
+# %%
+around = replay_verdict.around_the_cycle(replayed)
+cut = experiments.with_passes(replayed[replayed["test"] == "sensors_cut"])
+# each target played open loop from home (F = 0; a small network, which does not act),
+# pushed once at each of check_points points of its cycle (notebook 13's loop check)
+PLAY = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_population=10,
+                                            neurons_per_input=8))
+open_sweep = pd.concat([push_search.loop_push_sweep(
+    g, np.arange(check_points) / check_points, PLAY, TRIALS).assign(gait=n)
+    for n, g in {start_gait: start, chosen: chosen_gait}.items()], ignore_index=True)
+falls_open_loop = {n: push_search.falling_spans(d["phase"], d["upright"])
+                   for n, d in open_sweep.groupby("gait", sort=False)}
+print("open loop, up after the push at", {n: f"{int(d['upright'].sum())} of {len(d)}"
+                                          for n, d in open_sweep.groupby("gait", sort=False)},
+      "points; falling over", falls_open_loop)
+nb14_around = pd.DataFrame(nb14["pushes"]["around_the_cycle"]) if nb14 is not None else None
+if nb14_around is not None:
+    nb14_around = nb14_around[nb14_around["gait"] == start_gait]
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True, sharey=True)
+for ax, set_name in zip(axes, [f"seeds {seeds[0]}-{seeds[-1]}", "held-out"], strict=True):
+    shown_sets = [(f"here: {chosen}", around, "o-")]
+    if nb14_around is not None:
+        shown_sets.insert(0, (f"notebook 14: {start_gait}", nb14_around, "o--"))
+    for label, a, style in shown_sets:
+        d = a[a["seed_set"] == set_name]
+        ax.plot(d["phase"], d["recovered_5_cycles"] / d["n"], style, label=label)
+    for a, b in falls_open_loop[chosen]:  # grey: where the chosen target falls open loop
+        for lo, hi in ([(a, b)] if a <= b else [(a, 1.0), (0.0, b)]):
+            ax.axvspan(lo - 0.5 / check_points, hi + 0.5 / check_points, color="0.9", lw=0)
+    ax.axhline(0.8, color="k", ls=":", lw=0.8)
+    ax.set_title(set_name, fontsize=9)
+    ax.set_xlabel("phase of the target's cycle at the push")
+axes[0].set_ylabel("share of seeds: gait back\nwithin 5 cycles of the push")
+axes[0].set_ylim(-0.05, 1.05)
+axes[0].legend(fontsize=7)
+fig.suptitle("The bound with the knees, pushed 20 N sideways for 0.2 s at points of its "
+             "cycle, replayed from home (grey: where the chosen bound's target, played open "
+             "loop, falls after the push)", fontsize=9)
+plots.savefig(fig, FIG / "16_pushes.png")
+around
+
+# %%
+cut[["seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].round(3)
+
+# %% [markdown]
+# **In the committed run**, the chosen bound (search seed 1's) beside notebook 14's bound,
+# learned the same way:
+# - **The free run** passes as stated in 3 of 5 seeds (0-4), 5 of 5 held-out and 12 of 20 on
+#   seeds 200-219 (20 of 30, rate 0.67, 95 % interval 0.49-0.81; at that rate five seeds
+#   have 4 passing with probability 0.46), notebook 14's bound 3, 2 and 9 (14 of 30). Every
+#   miss is the one-lag NRMSE alone (0.351-0.545), its readout 0.26-0.75 % off in frequency;
+#   every pass within 0.46 %. The knee-readable bound copies its target better (windowed
+#   NRMSE 0.12-0.18; notebook 14's bound 0.15-0.25) and holds the frequency as well (median
+#   error 0.13-0.30 % per set), but its one-lag NRMSE still fails as the bound's did, on a
+#   drift of a few tenths of a percent. Distance along x 0.89-1.01 of its target's open loop,
+#   phases within 1.3°, upright throughout.
+# - **The flip**: the gait back within 5 cycles in 30 of 30 seeds (at most 2.25 cycles), every
+#   robot upright at the end (notebook 14's bound: 5 of 5 on seeds 0-4).
+# - **The pushes**: the gait back in at least 4 of 5 seeds at 5 of 8 points in both sets (28
+#   of 40 pushes back in each), as notebook 14's bound (5 and 6 of 8). After pushes at 0.25,
+#   0.375 and 0.5 of its cycle the robot falls (none of 5 upright at 0.375 and 0.5 in either
+#   set) and the gait is back in 1-2 of 5. The bound's target itself falls there: played open
+#   loop and pushed at 24 points of its cycle, the chosen bound's target stays up at 12 of
+#   them (it falls from 0.17 to 0.54 and at 0.92-0.96), the bound's at 16 (it falls from 0.25
+#   to 0.54). No controller that copies its target holds a push the target itself falls
+#   under, and the search's fitness, which paid for the falls of its six pushes, did not
+#   find a bound that stands through this one.
+# - **Sensors cut**: no gait survives (4 of 5 readouts diverge; the fifth runs 82 % off in
+#   frequency).
+
+# %% [markdown]
+# ## 4 · Issue #5's criteria on the replays
+#
+# Per seed set: the seeds whose free run passes as stated (frequency within 5 %, one-lag
+# NRMSE at most 0.35, distance along x at least 60 % of the taught target's open loop,
+# phase relations within 30°); the flip: the gait back within 5 cycles; the pushes: the
+# points of the cycle where the gait is back (`points_back`; and back with the robot
+# upright) in at least 80 % of the seeds; the sensors cut: free runs passing.
+
+# %%
+verdict
+
+# %% [markdown]
+# **The bound with the knees does not meet issue #5's criteria.** A bound searched to be read
+# from its knees takes the free run from 14 to 20 of 30 seeds (3 of 5 on seeds 0-4, 5 of 5
+# held-out) and keeps the flip (30 of 30), but the free run is short of 4 of 5 on seeds 0-4
+# (a rate of 0.67), and after the push its gait comes back at 5 of 8 points of its cycle
+# only: at 0.25-0.5 the robot falls, as its target, played open loop, falls there too. With
+# the hips as sensors the bound met its criteria (notebooks 11-12, a stated deviation); with
+# the knees the push walk met them (notebook 15). What is left for the bound with the knees
+# is a gait whose body stands through a push at 0.25-0.5 of its cycle (a search whose
+# pushes land there, or a smaller push), and a free run that holds its phase.
+
+# %%
+out = {
+    "smoke": smoke, "start_gait": start_gait, "seeds": seeds, "held_out_seeds": held_out_seeds,
+    "check_seeds": check_seeds, "rate_seeds": rate_seeds, "n_populations": n_populations,
+    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
+    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
+                    "test": test_s, "warmup": warmup_s},
+    "search": {"trials": dataclasses.asdict(TRIALS), "seeds": search_seeds,
+               "generations": search_generations, "popsize": search_popsize,
+               "sigma0": search_sigma0, "table": records(search_table)},
+    "check": {"verdict": records(check_verdict.reset_index()),
+              "free_run": records(c_free[["candidate", "seed", "passes", "freq_err_rel",
+                                          "nrmse", "nrmse_windowed"]])},
+    "chosen": chosen, "gait_file": shown(bound_path),
+    "free_run": {"per_seed": records(free[FREE_COLS])},
+    "flip": {"per_seed": records(flips[FLIP_COLS])},
+    "rates": records(rates),
+    "pushes": {"around_the_cycle": records(around),
+               "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS],
+               "open_loop": {"points": check_points, "falls_over": falls_open_loop,
+                             "per_point": records(open_sweep)}},
+    "sensors_cut": records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
+                                "distance_ratio"]]),
+    "verdict": records(verdict.reset_index()),
+    "beside_notebook_14": records(beside),
+    "total_wall_s": time.perf_counter() - t_start,
+}
+io.write_json(RES / "16_knee_bound.json", out)
+verdict
