@@ -376,6 +376,25 @@ free[FREE_COLS].round(3)
 # %%
 flips[FLIP_COLS].round(3)
 
+# %% [markdown]
+# The issue's own push, notebook 05's (20 N sideways for 0.2 s, 3 s into the free run), on
+# seeds 0-4 and the held-out seeds: it lands at one point of the bound's cycle, given below.
+
+# %%
+PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
+literal = []
+for set_name, (set_seeds, _) in list(sets.items())[:2]:
+    for r in learn(GAIT, set_seeds):
+        literal.append(replays(r, [FREE, PUSH_AT_3S]).assign(seed_set=set_name))
+literal = pd.concat(literal, ignore_index=True)
+literal = literal[literal["test"] == PUSH_AT_3S.name]
+literal_phase = (warmup_s + PUSH["start_s"]) * chosen_gait.params.frequency_hz % 1.0
+print(f"the push at {warmup_s + PUSH['start_s']:g} s from home lands at {literal_phase:.3f} of "
+      "the target's cycle; gait back within 5 cycles in",
+      {k: f"{int(d['recovered_5_cycles'].eq(True).sum())} of {len(d)}"
+       for k, d in literal.groupby("seed_set", sort=False)})
+literal[FLIP_COLS].round(3)
+
 # %%
 verdict = replay_verdict.criteria(replayed)
 nb14_path = RES / "14_closed_learning.json"
@@ -456,6 +475,9 @@ cut[["seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].rou
 #   phases within 1.3°, upright throughout.
 # - **The flip**: the gait back within 5 cycles in 30 of 30 seeds (at most 2.25 cycles), every
 #   robot upright at the end (notebook 14's bound: 5 of 5 on seeds 0-4).
+# - **The issue's push** (notebook 05's, 3 s into the free run, 7 s from home: at 0.08 of the
+#   cycle): the gait back in 3 of 5 seeds (0-4; seeds 3 and 4 end on their backs) and 5 of 5
+#   held-out.
 # - **The pushes**: the gait back in at least 4 of 5 seeds at 5 of 8 points in both sets (28
 #   of 40 pushes back in each), as notebook 14's bound (5 and 6 of 8). After pushes at 0.25,
 #   0.375 and 0.5 of its cycle the robot falls (none of 5 upright at 0.375 and 0.5 in either
@@ -484,7 +506,8 @@ verdict
 # **The bound with the knees does not meet issue #5's criteria.** A bound searched to be read
 # from its knees takes the free run from 14 to 20 of 30 seeds (3 of 5 on seeds 0-4, 5 of 5
 # held-out) and keeps the flip (30 of 30), but the free run is short of 4 of 5 on seeds 0-4
-# (a rate of 0.67), and after the push its gait comes back at 5 of 8 points of its cycle
+# (a rate of 0.67), and after the push its gait comes back in 3 of 5 seeds (0-4) at the
+# issue's point (3 s into the free run) and in at least 4 of 5 at 5 of 8 points of its cycle
 # only: at 0.25-0.5 the robot falls, as its target, played open loop, falls there too. With
 # the hips as sensors the bound met its criteria (notebooks 11-12, a stated deviation); with
 # the knees the push walk met them (notebook 15). What is left for the bound with the knees
@@ -511,7 +534,8 @@ out = {
     "pushes": {"around_the_cycle": records(around),
                "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS],
                "open_loop": {"points": check_points, "falls_over": falls_open_loop,
-                             "per_point": records(open_sweep)}},
+                             "per_point": records(open_sweep)},
+               "at_3s": {"phase": literal_phase, "per_seed": records(literal[FLIP_COLS])}},
     "sensors_cut": records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
                                 "distance_ratio"]]),
     "verdict": records(verdict.reset_index()),
