@@ -415,7 +415,9 @@ verdict
 # knees; after the paper's schedule the learning goes on for 60 s at F = 1 (notebook 14),
 # and the robot is flipped onto its back three times in it; the plan was chosen on five
 # check seeds apart from those tested. The bound with the knees still misses the free run
-# (notebook 14: 14 of 30); with the hips it meets its criteria (notebooks 11-12).
+# (notebook 14: 14 of 30; notebook 16's bound, searched to be read from its knees: 20 of 30,
+# 3 of 5 on seeds 0-4) and the push over part of its cycle; with the hips it meets its
+# criteria (notebooks 11-12).
 
 # %%
 out = {
