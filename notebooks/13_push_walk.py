@@ -451,8 +451,8 @@ plots.savefig(fig, FIG / "13_loop_check.png")
 GAIT = str(push_path) if smoke else push_path.stem  # a name in data/gaits; a smoke run's path
 F_HZ = chosen_gait.params.frequency_hz
 REPLAY_PHASES = np.arange(push_points) / push_points
-PUSH_TESTS = [replay.ReplayTest(f"push {ph:.3f}", ({
-    **PUSH, "start_s": round(TRIALS.start_s(ph, F_HZ) - warmup_s, 6)},)) for ph in REPLAY_PHASES]
+PUSH_TESTS = replay_verdict.push_tests(PUSH, F_HZ, push_points, after_s=TRIALS.after_s,
+                                       warmup_s=warmup_s)
 SETS = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
             replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,)),
             replay.ReplayTest("sensors_cut", sensors_cut=True), *PUSH_TESTS]),

@@ -79,7 +79,6 @@ import json
 import time
 
 import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 import torch
 from tqdm.auto import tqdm
@@ -95,7 +94,6 @@ from tigrillo_lib import (
     replay_cache,
     replay_verdict,
 )
-from tigrillo_lib.push_search import PushTrials
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -115,7 +113,6 @@ if not check_seeds:
     raise ValueError("check_seeds = []; allowed: at least one seed (section 1 chooses on them)")
 seeds = [seed + i for i in range(n_seeds)]
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
-TRIALS = PushTrials(after_s=push_after_s)
 FREE_COLS = ["gait", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
              "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
 t_start = time.perf_counter()
@@ -216,9 +213,8 @@ F_HZ = {g: gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
 
 
 def push_tests(gait):
-    return [replay.ReplayTest(f"push {ph:.3f}", ({
-        **PUSH, "start_s": round(TRIALS.start_s(ph, F_HZ[gait]) - warmup_s, 6)},))
-        for ph in np.arange(push_points) / push_points]
+    return replay_verdict.push_tests(PUSH, F_HZ[gait], push_points, after_s=push_after_s,
+                                     warmup_s=warmup_s)
 
 
 def sets(gait):

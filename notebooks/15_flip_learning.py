@@ -99,7 +99,6 @@ from tigrillo_lib import (
     replay_verdict,
     stats,
 )
-from tigrillo_lib.push_search import PushTrials
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -120,7 +119,6 @@ if not check_seeds:
     raise ValueError("check_seeds = []; allowed: at least one seed (section 1 chooses on them)")
 seeds = [seed + i for i in range(n_seeds)]
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
-TRIALS = PushTrials(after_s=push_after_s)
 F_HZ = gaits.load_gait(experiments.gait_file(gait)).params.frequency_hz
 FREE_COLS = ["seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
              "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
@@ -266,9 +264,8 @@ plots.savefig(fig, FIG / "15_learning_flip.png")
 
 # %%
 def push_tests():
-    return [replay.ReplayTest(f"push {ph:.3f}", ({
-        **PUSH, "start_s": round(TRIALS.start_s(ph, F_HZ) - warmup_s, 6)},))
-        for ph in np.arange(push_points) / push_points]
+    return replay_verdict.push_tests(PUSH, F_HZ, push_points, after_s=push_after_s,
+                                     warmup_s=warmup_s)
 
 
 sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [

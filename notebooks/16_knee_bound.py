@@ -186,10 +186,8 @@ def replays(r, tests):
 def push_tests(f_hz):
     """One replay per push at ``push_points`` points of the first cycle after
     ``push_after_s`` from home (notebook 13's)."""
-    trials = push_search.PushTrials(after_s=push_after_s)
-    return [replay.ReplayTest(f"push {ph:.3f}", ({
-        **PUSH, "start_s": round(trials.start_s(ph, f_hz) - warmup_s, 6)},))
-        for ph in np.arange(push_points) / push_points]
+    return replay_verdict.push_tests(PUSH, f_hz, push_points, after_s=push_after_s,
+                                     warmup_s=warmup_s)
 
 
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -70,3 +71,21 @@ def test_share_is_checked(share):
 def test_missing_columns_are_named():
     with pytest.raises(ValueError, match=r"no column\(s\) \['gait'\]"):
         replay_verdict.criteria(frame(), by=["gait"])
+
+
+def test_push_tests_named_as_push_rows_reads_them():
+    push = {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": [0.0, 20.0, 0.0]}
+    tests = replay_verdict.push_tests(push, 1.44, 8, after_s=7.0, warmup_s=4.0)
+    assert [t.name for t in tests] == [f"push {k / 8:.3f}" for k in range(8)]
+    # the first cycle starting at or after 7 s from home: cycle 11 of 1.44 Hz (7.64 s)
+    starts = [t.disturbances[0]["start_s"] + 4.0 for t in tests]
+    np.testing.assert_allclose(starts, (11 + np.arange(8) / 8) / 1.44, atol=1e-6)
+    assert all(t.disturbances[0]["force_N"] == push["force_N"] for t in tests)
+    assert push["start_s"] == 3.0  # the caller's push is left as it was
+    frame = pd.DataFrame({"seed_set": "s", "seed": 0, "test": [t.name for t in tests],
+                          "upright_min": 1.0, "recovered_5_cycles": True,
+                          "recovered_upright": True})
+    np.testing.assert_allclose(replay_verdict.push_rows(frame)["phase"], np.arange(8) / 8,
+                               atol=5e-4)
+    with pytest.raises(ValueError, match="points = 0"):
+        replay_verdict.push_tests(push, 1.44, 0)

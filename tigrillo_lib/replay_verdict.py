@@ -8,16 +8,21 @@ the free runs with the sensors cut passing (each as stated, :func:`~tigrillo_lib
 is back after the push (and back with the robot upright) in at least ``share`` of the seeds.
 A reading not recovered (NaN: no gait reference to measure against) counts as not back.
 
-Used by notebooks 13-15 (``13_push_walk``, ``14_closed_learning``, ``15_flip_learning``).
+:func:`push_tests` builds the push replays so named (one per point of the cycle).
+
+Used by notebooks 13-16 (``13_push_walk``, ``14_closed_learning``, ``15_flip_learning``,
+``16_knee_bound``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import pandas as pd
 
-from . import experiments
+from . import experiments, replay
+from .push_search import PushTrials
 
 PUSH_PREFIX = "push "
 
@@ -34,6 +39,22 @@ def _check(replayed: pd.DataFrame, by: Sequence[str]) -> list[str]:
 def _true(s: pd.Series) -> pd.Series:
     """True where a reading is True (NaN, missing: False)."""
     return s.eq(True)
+
+
+def push_tests(push: dict, frequency_hz: float, points: int, *, after_s: float = 7.0,
+               warmup_s: float = 4.0) -> list[replay.ReplayTest]:
+    """One replay test per push at each of ``points`` points ``k / points`` of the target's
+    cycle (frequency ``frequency_hz``), in its first cycle that starts at or after
+    ``after_s`` since home (:meth:`~tigrillo_lib.push_search.PushTrials.start_s`): ``push``
+    (a push disturbance as a dict) with its ``start_s`` counted from the free run's start,
+    ``warmup_s`` after home, rounded to the microsecond; named ``"push <phase>"``, as
+    :func:`push_rows` reads them."""
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"points = {points!r}; allowed: an integer >= 1")
+    trials = PushTrials(after_s=after_s)
+    return [replay.ReplayTest(f"{PUSH_PREFIX}{ph:.3f}", ({
+        **push, "start_s": round(trials.start_s(ph, frequency_hz) - warmup_s, 6)},))
+        for ph in np.arange(points) / points]
 
 
 def push_rows(replayed: pd.DataFrame) -> pd.DataFrame:
@@ -97,4 +118,4 @@ def criteria(replayed: pd.DataFrame, by: Sequence[str] = ("seed_set",), *,
     return out.set_index(by).astype("Int64")
 
 
-__all__ = ["PUSH_PREFIX", "push_rows", "around_the_cycle", "criteria"]
+__all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria"]
