@@ -30,7 +30,10 @@
 #    from home, a fall costing `search_fall_penalty_m`, plus an unpushed rollout of 30 s along
 #    x less its drift sideways), with its knee-read term weighted `search_knee_read_weight`
 #    metres per unit over a floor of `search_knee_read_floor` (the push walk's read). The
-#    bound's frequency, body and CPG settings are kept. Three search seeds.
+#    bound's frequency, body and CPG settings are kept. Three search seeds. **A second
+#    search whose falls cost more**: the same fitness with `heavy_points` pushes, a fall
+#    costing `heavy_fall_penalty_m` and an initial step of `heavy_sigma0`, search seeds
+#    `heavy_search_seeds` (the first search's bounds all fell after part of their pushes).
 # 2. **Which bound, chosen on seeds 100-104**: each found bound learned with the knees as
 #    notebook 14's bound (300 populations, 40 s open loop, a 120 s ramp to 0.95, then 20 s at
 #    F = 1; the CPG low-passed at 2 Hz taught; notebook 10 section 11's filters) and each
@@ -39,9 +42,11 @@
 #    most points with the gait back after the push in at least 4 of 5 seeds, then the most
 #    flips back within 5 cycles, then the knee read. It is written to
 #    `data/gaits/bounding-knee.json`; each candidate is kept in `data/results/gait_candidates/`.
+#    The same rule also picks each search's own bound.
 # 3. **The chosen bound, replayed from home** on seeds 0-4 (free run, flip, sensors cut, the
 #    pushes), the held-out seeds 10-14 (free run, flip, the pushes) and 20 more (200-219:
-#    free run, flip), beside notebook 14's bound (read from its results).
+#    free run, flip), beside notebook 14's bound (read from its results); and each search's
+#    own bound where it is not the chosen one, replayed the same way.
 # 4. **Issue #5's criteria** on the replays (`replay_verdict.criteria`).
 #
 # Found in a scratch run first (disclosed): this search with search seed 1 and 20
@@ -51,7 +56,19 @@
 # points (the robot falling at 0.25-0.5 of its cycle, as the bound does). The knee read's
 # weight (100 m per unit, 3.3 times notebook 13's) and floor (the push walk's read) were set
 # before that run and not changed after it; nothing was tuned on seeds 0-4 or the held-out
-# seeds.
+# seeds. The second search came after this notebook's first committed run (its bound, search
+# seed 1's, falling after pushes at 0.25-0.5 of its cycle, its target too): a scratch sample
+# of 300 random bounds (Table 1's ranges, the bound's constraints, 1.44 Hz, body alone) found
+# 33 whose taught target stands through the push at all of 12 points of its cycle, each
+# slower than the bound (at most 4.5 m along x in 30 s, the bound 13.0 m), so standing and
+# speed trade off and the first search's fall penalty (20 m, about the pushes' mean
+# displacement) let speed win. The heavier penalty (50 m), more pushes (8) and a wider start
+# (0.2) were set then and run once in scratch, with search seed 1: the same bound as here (its
+# target stood through the push at 24 of 24 points played open loop in the loop). It was then
+# added here; its learning on the check seeds was first seen in this notebook's run, where
+# the rule kept search seed 1's bound (the second search's passed the free run in 3 of 5 check
+# seeds, search seed 1's in 4). After that run, section 3 was extended to replay each
+# search's own bound as well; the rule was not changed.
 
 # %% tags=["parameters"]
 smoke = False
@@ -80,6 +97,10 @@ search_knee_read_floor = 0.03    # (the push walk's read: 0.030; the bound's: 0.
 search_generations = 20
 search_popsize = 25
 search_sigma0 = 0.1
+heavy_search_seeds = [1]     # a second search, its falls heavier: one per CMA-ES seed
+heavy_points = 8             # its pushes per individual and generation
+heavy_fall_penalty_m = 50.0  # m off per fall in it
+heavy_sigma0 = 0.2           # its initial step (normalised)
 recover_s = 5.0              # each pushed rollout goes on this long after the pushes' cycle
 push_after_s = 7.0           # the pushes in the first cycle from this time since home
 push_points = 8              # sections 2-3: the replays pushed at this many points of it
@@ -127,9 +148,11 @@ if smoke:
     held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
     closed_learn_s = 2.0
     search_seeds, search_generations, search_popsize, search_points = search_seeds[:2], 1, 4, 2
+    heavy_search_seeds, heavy_points = heavy_search_seeds[:1], 2
     recover_s, push_points, check_points = 1.0, 2, 2
     search_straight_s = max(test_s, push_search.KNEE_READ_MIN_S)
-for name, value in (("search_points", search_points), ("push_points", push_points),
+for name, value in (("search_points", search_points), ("heavy_points", heavy_points),
+                    ("push_points", push_points),
                     ("check_points", check_points), ("rate_batch", rate_batch)):
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
@@ -142,9 +165,9 @@ seeds = [seed + i for i in range(n_seeds)]
 GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
 CAND_DIR = RES / "gait_candidates"
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
-FREE_COLS = ["seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
+FREE_COLS = ["bound", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
              "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
-FLIP_COLS = ["seed_set", "seed", "status", "cycles_to_recover", "recovered_5_cycles",
+FLIP_COLS = ["bound", "seed_set", "seed", "status", "cycles_to_recover", "recovered_5_cycles",
              "recovered_upright", "upright_end", "freq_err_rel"]
 t_start = time.perf_counter()
 
@@ -209,50 +232,69 @@ TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH[
                                 straight_weight=search_straight_weight,
                                 knee_read_weight=search_knee_read_weight,
                                 knee_read_floor=search_knee_read_floor)
+# the second search: the same but for its pushes and their cost, and its initial step
+HEAVY = dataclasses.replace(TRIALS, points=heavy_points, fall_penalty_m=heavy_fall_penalty_m)
+SEARCHES = {"": (TRIALS, search_sigma0, search_seeds),
+            "heavy-": (HEAVY, heavy_sigma0, heavy_search_seeds)}
 
 
-def search(search_seed):
-    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=search_sigma0,
+def search(trials, sigma0, search_seed):
+    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=sigma0,
                seed=search_seed)
     t0 = time.perf_counter()
     res = cache.cached("push_search", {"gait": experiments.gait_fingerprint(str(start_path)),
-                                       "trials": TRIALS, **cfg},
-                       lambda: push_search.search_push_gait(start, TRIALS, progress=False,
+                                       "trials": trials, **cfg},
+                       lambda: push_search.search_push_gait(start, trials, progress=False,
                                                             **cfg),
                        code=("push_search",))
-    print(f"search seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
-          f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
+    print(f"{trials.points} pushes, a fall {trials.fall_penalty_m:g} m, search seed "
+          f"{search_seed}: best {res.cma.best_fitness:.2f} (search {res.wall_s:.0f} s, this "
+          f"call {time.perf_counter() - t0:.0f} s)")
     return res
 
 
-searches = {s: search(s) for s in tqdm(search_seeds, desc="searches")}
-with push_search.PushedEvaluator(TRIALS, start.params.frequency_hz, start.body_variant,
-                                 start.cpg_config) as ev:
-    # the bound scored the same way (at the points its own parameters fix)
-    start_eval = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
+# candidate name -> (the search's result, its trials)
+searches = {f"bounding-knee-{kind}seed{s}": (search(trials, sigma0, s), trials)
+            for kind, (trials, sigma0, seeds_) in SEARCHES.items()
+            for s in tqdm(seeds_, desc=f"{kind}searches")}
+kind_of = {f"bounding-knee-{kind}seed{s}": kind
+           for kind, (_, _, seeds_) in SEARCHES.items() for s in seeds_}
+start_eval = {}  # the bound scored as each search scores (at the points its parameters fix)
+for kind, (trials, _, _) in SEARCHES.items():
+    with push_search.PushedEvaluator(trials, start.params.frequency_hz, start.body_variant,
+                                     start.cpg_config) as ev:
+        start_eval[kind] = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
 EVAL_COLS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
              "fell": "its pushes fell", "straight_dx_m": "unpushed along x (m)",
              "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
              "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
 search_table = pd.DataFrame(
-    [{"gait": start_gait, **{c: start_eval[k] for k, c in EVAL_COLS.items()}, "wall_s": None}]
-    + [{"gait": f"search seed {s}", **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()},
-        "wall_s": r.wall_s} for s, r in searches.items()])
+    [{"gait": start_gait, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
+      **{c: start_eval[kind][k] for k, c in EVAL_COLS.items()}, "wall_s": None}
+     for kind, (tr, _, _) in SEARCHES.items()]
+    + [{"gait": name, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
+        **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()}, "wall_s": r.wall_s}
+       for name, (r, tr) in searches.items()])
 search_table.round(3)
 
 # %%
-fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
-for s, r in searches.items():
-    line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-", label=f"seed {s}: best so far")
-    ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(), label=f"seed {s}: mean")
-ax.axhline(start_eval["fitness"], color="k", ls="--", lw=0.8, label=start_gait)
-ax.set_xlabel("generation")
-ax.set_ylabel(f"fitness (m; a fall costs {search_fall_penalty_m:g} m)")
-ax.set_title(f"push-aware search from the bound: {search_points} pushes of "
-             f"{TRIALS.force_N[1]:g} N and {TRIALS.straight_s:g} s unpushed, knee read "
-             f"{search_knee_read_weight:g} m per unit over {search_knee_read_floor:g}",
-             fontsize=8)
-ax.legend(fontsize=6, ncol=2)
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
+for ax, (kind, (tr, _, _)) in zip(axes, SEARCHES.items(), strict=True):
+    for name, (r, t) in searches.items():
+        if t is not tr:
+            continue
+        line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-",
+                        label=f"{name}: best so far")
+        ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(),
+                label=f"{name}: mean")
+    ax.axhline(start_eval[kind]["fitness"], color="k", ls="--", lw=0.8, label=start_gait)
+    ax.set_xlabel("generation")
+    ax.set_ylabel(f"fitness (m; a fall costs {tr.fall_penalty_m:g} m)")
+    ax.set_title(f"{tr.points} pushes of {tr.force_N[1]:g} N", fontsize=8)
+    ax.legend(fontsize=6)
+fig.suptitle(f"Push-aware searches from the bound, {TRIALS.straight_s:g} s unpushed, knee "
+             f"read {search_knee_read_weight:g} m per unit over {search_knee_read_floor:g}",
+             fontsize=9)
 plots.savefig(fig, FIG / "16_search.png")
 
 # %% [markdown]
@@ -265,6 +307,13 @@ plots.savefig(fig, FIG / "16_search.png")
 # 0.055: each halves the bound's read, none reaches the floor (0.03). At their own points
 # they fall after 3, 4 and 2 of their 6 pushes (the bound after 2). Search seed 1 gives the
 # scratch run's bound (best 3.63 m, knee read 0.052, 16.8 m along x).
+#
+# The second search (8 pushes, a fall costing 50 m, initial step 0.2; search seed 1, 11 min)
+# rose to a best of 6.72 m. At its own points its bound falls after 1 of its 8 pushes (the
+# bound after 4 at those points), goes 9.5 m along x unpushed in 30 s (the bound 13.0 m) and
+# its knees read at 0.038, the nearest to the floor. It bounds with smaller, shorter front
+# strokes (amplitude 28.5°, duty 0.38; the bound's 63.4°, 0.56), hind duty 0.16 (0.26) and
+# the hind pair's phase offset from the front 63° (149°); the hind stroke stays (121°, 125°).
 
 # %% [markdown]
 # ## 2 · Which bound: chosen on seeds 100-104
@@ -276,12 +325,11 @@ plots.savefig(fig, FIG / "16_search.png")
 
 # %%
 candidates = {}  # name -> (gait, path of its file)
-for s, r in searches.items():
-    name = f"bounding-knee-seed{s}"
+for name, (r, tr) in searches.items():
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
         **g.evaluation, "search_kind": "push", "searched_from": shown(start_path),
-        "push_trials": dataclasses.asdict(TRIALS)})
+        "push_trials": dataclasses.asdict(tr)})
     candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
 params = pd.DataFrame({start_gait: dataclasses.asdict(start.params),
                        **{n: dataclasses.asdict(g.params) for n, (g, _) in candidates.items()}}
@@ -296,23 +344,28 @@ for name, (g, path) in tqdm(candidates.items(), desc="candidates"):
         check_rows.append(replays(r, tests).assign(candidate=name))
 check = pd.concat(check_rows, ignore_index=True)
 check_verdict = replay_verdict.criteria(check, by=["candidate"])
-knee_read = {f"bounding-knee-seed{s}": r.best_evaluation["straight_knee_read_nrmse"]
-             for s, r in searches.items()}
+knee_read = {name: r.best_evaluation["straight_knee_read_nrmse"]
+             for name, (r, _) in searches.items()}
 check_verdict["knee_read"] = [knee_read[c] for c in check_verdict.index]
 c_free = experiments.with_passes(check[check["test"] == "free_run"])
 check_verdict = check_verdict.join(c_free.groupby("candidate").agg(
     freq_err_median=("freq_err_rel", "median"), nrmse_max=("nrmse", "max"),
     nrmse_windowed_median=("nrmse_windowed", "median")))
-chosen = check_verdict.sort_values(
+ranked = list(check_verdict.sort_values(
     ["free_run_passes", "points_back", "flip_back", "knee_read"],
-    ascending=[False, False, False, True], kind="stable").index[0]
+    ascending=[False, False, False, True], kind="stable").index)
+chosen = ranked[0]
+# each search's own choice by the same rule: section 3 replays it too when it is not chosen
+search_choice = {kind: next(n for n in ranked if kind_of[n] == kind)
+                 for kind in dict.fromkeys(kind_of.values())}
 chosen_gait = dataclasses.replace(candidates[chosen][0], name="bounding-knee", evaluation={
     **candidates[chosen][0].evaluation, "chosen_from": list(candidates),
     "check_seeds": check_seeds,
     "check": {k: (None if pd.isna(v) else float(v))
               for k, v in check_verdict.loc[chosen].items()}})
 bound_path = gaits.save_gait(GAITS_OUT / "bounding-knee.json", chosen_gait)
-print(f"chosen: {chosen}; wrote {shown(bound_path)}")
+print(f"chosen: {chosen}; wrote {shown(bound_path)}; each search's own choice: "
+      f"{search_choice}")
 check_verdict.round(4)
 
 # %%
@@ -344,27 +397,38 @@ plots.savefig(fig, FIG / "16_check.png")
 # passes the free run as stated in 4 of 5, seed 2's in 3, seed 3's in none (its windowed
 # NRMSE 0.23, against 0.13 and 0.15); the flip comes back in 5, 5 and 1 of 5. Every one falls
 # after the push over part of its cycle: the gait back in at least 4 of 5 seeds at 4, 4 and
-# 5 of the 8 points, none at 0.375. The rule takes search seed 1's bound.
+# 5 of the 8 points, none at 0.375. The second search's bound passes the free run in 3 of 5
+# (its misses at a one-lag NRMSE of 0.38 and 0.43, the frequency within 0.4 %; windowed NRMSE
+# 0.17), its flip comes back in 5 of 5, and its gait after the push in at least 4 of 5 at 7
+# of 8 points (36 of 40 pushes). The rule, the free run first, takes search seed 1's bound;
+# the second search's own choice, its one bound, is replayed beside it in section 3.
 
 # %% [markdown]
-# ## 3 · The chosen bound, replayed from home
+# ## 3 · The chosen bound and the second search's, replayed from home
 #
 # Learned on seeds 0-4, the held-out seeds and the rate seeds; each controller replayed from
-# home, measured as notebooks 12-15 measure their replays. Beside them, notebook 14's bound
-# (the same learning, the bound itself) from its results file.
+# home, measured as notebooks 12-15 measure their replays. Each search's own bound where it
+# is not the chosen one (here the second search's) is learned and replayed the same way.
+# Beside them, notebook 14's bound (the same learning, the bound itself) from its results
+# file.
 
 # %%
-GAIT = str(bound_path) if smoke else bound_path.stem  # a name in data/gaits; a smoke run's path
-PUSH_TESTS = push_tests(chosen_gait.params.frequency_hz)
+# the chosen bound as a name in data/gaits (a smoke run's: its path); the other searches'
+# choices as their candidate files
+GAIT = str(bound_path) if smoke else bound_path.stem
+BOUNDS = {chosen: GAIT, **{n: str(candidates[n][1]) for n in search_choice.values()
+                           if n != chosen}}
+PUSH_TESTS = push_tests(chosen_gait.params.frequency_hz)  # every search keeps the frequency
 sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
             FREE, FLIP_TEST, replay.ReplayTest("sensors_cut", sensors_cut=True), *PUSH_TESTS]),
         "held-out": (held_out_seeds, [FREE, FLIP_TEST, *PUSH_TESTS]),
         **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": (rate_seeds, [FREE, FLIP_TEST])}
            if rate_seeds else {})}
 replayed = []
-for set_name, (set_seeds, tests) in tqdm(sets.items(), desc="seed sets"):
-    for r in learn(GAIT, set_seeds):
-        replayed.append(replays(r, tests).assign(seed_set=set_name))
+for bound_name, gait_ref in BOUNDS.items():
+    for set_name, (set_seeds, tests) in tqdm(sets.items(), desc=f"{bound_name}: seed sets"):
+        for r in learn(gait_ref, set_seeds):
+            replayed.append(replays(r, tests).assign(bound=bound_name, seed_set=set_name))
 replayed = pd.concat(replayed, ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
 flips = replayed[replayed["test"] == "flip"]
@@ -381,20 +445,22 @@ flips[FLIP_COLS].round(3)
 # %%
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
 literal = []
-for set_name, (set_seeds, _) in list(sets.items())[:2]:
-    for r in learn(GAIT, set_seeds):
-        literal.append(replays(r, [FREE, PUSH_AT_3S]).assign(seed_set=set_name))
+for bound_name, gait_ref in BOUNDS.items():
+    for set_name, (set_seeds, _) in list(sets.items())[:2]:
+        for r in learn(gait_ref, set_seeds):
+            literal.append(replays(r, [FREE, PUSH_AT_3S]).assign(bound=bound_name,
+                                                                  seed_set=set_name))
 literal = pd.concat(literal, ignore_index=True)
 literal = literal[literal["test"] == PUSH_AT_3S.name]
 literal_phase = (warmup_s + PUSH["start_s"]) * chosen_gait.params.frequency_hz % 1.0
 print(f"the push at {warmup_s + PUSH['start_s']:g} s from home lands at {literal_phase:.3f} of "
       "the target's cycle; gait back within 5 cycles in",
-      {k: f"{int(d['recovered_5_cycles'].eq(True).sum())} of {len(d)}"
-       for k, d in literal.groupby("seed_set", sort=False)})
+      {" / ".join(k): f"{int(d['recovered_5_cycles'].eq(True).sum())} of {len(d)}"
+       for k, d in literal.groupby(["bound", "seed_set"], sort=False)})
 literal[FLIP_COLS].round(3)
 
 # %%
-verdict = replay_verdict.criteria(replayed)
+verdict = replay_verdict.criteria(replayed, by=["bound", "seed_set"])
 nb14_path = RES / "14_closed_learning.json"
 nb14 = json.loads(nb14_path.read_text()) if nb14_path.exists() else None
 if nb14 is not None:  # notebook 14's bound, the same learning: its verdict per seed set
@@ -403,20 +469,21 @@ if nb14 is not None:  # notebook 14's bound, the same learning: its verdict per 
     before = before.set_index("seed_set")
 else:
     before = pd.DataFrame(columns=verdict.columns).rename_axis("seed_set")
-beside = pd.concat({"16: " + chosen: verdict, "14: " + start_gait: before},
-                   names=["source"]).reset_index()
+beside = pd.concat({**{"16: " + n: verdict.loc[n] for n in BOUNDS},
+                    "14: " + start_gait: before}, names=["source"]).reset_index()
 beside
 
 # %%
 rates = pd.concat([  # over every seed set; a missing reading counts as a miss
-    stats.pass_rates(free.assign(seeds="all"), ["seeds"], ["passes"]).assign(
+    stats.pass_rates(free.assign(seeds="all"), ["bound", "seeds"], ["passes"]).assign(
         reading="free run passes as stated"),
-    stats.pass_rates(flips.assign(seeds="all"), ["seeds"], ["recovered_5_cycles"]).assign(
+    stats.pass_rates(flips.assign(seeds="all"), ["bound", "seeds"],
+                     ["recovered_5_cycles"]).assign(
         reading="gait back within 5 cycles of the flip")], ignore_index=True)
 rates.round(3)
 
 # %%
-around = replay_verdict.around_the_cycle(replayed)
+around = replay_verdict.around_the_cycle(replayed, by=["bound", "seed_set"])
 cut = experiments.with_passes(replayed[replayed["test"] == "sensors_cut"])
 # each target played open loop from home (F = 0; a small network, which does not act),
 # pushed once at each of check_points points of its cycle (notebook 13's loop check)
@@ -424,7 +491,9 @@ PLAY = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_populat
                                             neurons_per_input=8))
 open_sweep = pd.concat([push_search.loop_push_sweep(
     g, np.arange(check_points) / check_points, PLAY, TRIALS).assign(gait=n)
-    for n, g in {start_gait: start, chosen: chosen_gait}.items()], ignore_index=True)
+    for n, g in {start_gait: start, chosen: chosen_gait,
+                 **{b: candidates[b][0] for b in BOUNDS if b != chosen}}.items()],
+    ignore_index=True)
 falls_open_loop = {n: push_search.falling_spans(d["phase"], d["upright"])
                    for n, d in open_sweep.groupby("gait", sort=False)}
 print("open loop, up after the push at", {n: f"{int(d['upright'].sum())} of {len(d)}"
@@ -435,7 +504,8 @@ if nb14_around is not None:
     nb14_around = nb14_around[nb14_around["gait"] == start_gait]
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True, sharey=True)
 for ax, set_name in zip(axes, [f"seeds {seeds[0]}-{seeds[-1]}", "held-out"], strict=True):
-    shown_sets = [(f"here: {chosen}", around, "o-")]
+    shown_sets = [(f"here: {b}" + (" (chosen)" if b == chosen else ""),
+                   around[around["bound"] == b], "o-") for b in BOUNDS]
     if nb14_around is not None:
         shown_sets.insert(0, (f"notebook 14: {start_gait}", nb14_around, "o--"))
     for label, a, style in shown_sets:
@@ -457,7 +527,7 @@ plots.savefig(fig, FIG / "16_pushes.png")
 around
 
 # %%
-cut[["seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].round(3)
+cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].round(3)
 
 # %% [markdown]
 # **In the committed run**, the chosen bound (search seed 1's) beside notebook 14's bound,
@@ -487,6 +557,27 @@ cut[["seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].rou
 #   find a bound that stands through this one.
 # - **Sensors cut**: no gait survives (4 of 5 readouts diverge; the fifth runs 82 % off in
 #   frequency).
+#
+# **The second search's bound** (bounding-knee-heavy-seed1), learned and replayed the same way:
+# - **The free run** passes as stated in 2 of 5 seeds (0-4), 5 of 5 held-out and 11 of 20 on
+#   seeds 200-219 (18 of 30, rate 0.60, 95 % interval 0.42-0.75; P(4 of 5) 0.34). Every miss
+#   is again the one-lag NRMSE alone (0.361-0.807), its readout 0.3-1.2 % off in frequency;
+#   every pass within 0.49 %. Windowed NRMSE 0.14-0.21, distance along x 0.82-0.99 of its
+#   target's open loop, phases within 3.7°, upright throughout.
+# - **The flip**: the gait back within 5 cycles in 29 of 30 (at most 3.75 cycles; seed 203
+#   after 6).
+# - **The issue's push** (3 s into the free run, at 0.08 of the cycle): back in 4 of 5 seeds
+#   (0-4; seed 2 ends on its side) and 5 of 5 held-out.
+# - **The pushes**: the gait back in at least 4 of 5 seeds at 7 of 8 points in both sets (37 of
+#   40 pushes back in each; 6 and 7 of 8 points with the robot upright too). The points it
+#   misses are 0.0 on seeds 0-4 (3 of 5) and 0.625 held-out (3 of 5); at 0.25-0.5, where the
+#   chosen bound falls, it is back in 5 of 5. Its target, played open loop and pushed at 24
+#   points, stays up at all 24.
+# - **Sensors cut**: no gait survives (4 of 5 diverge; the fifth 47 % off in frequency).
+#
+# So the heavier fall penalty found a bound whose body stands through the push and whose
+# controllers hold it over the cycle, at some cost to the free run (2 of 5 on seeds 0-4, 18
+# of 30 in all, against the chosen bound's 3 of 5 and 20 of 30; the intervals overlap).
 
 # %% [markdown]
 # ## 4 · Issue #5's criteria on the replays
@@ -501,16 +592,19 @@ cut[["seed", "status", "passes", "freq_err_rel", "nrmse", "distance_ratio"]].rou
 verdict
 
 # %% [markdown]
-# **The bound with the knees does not meet issue #5's criteria.** A bound searched to be read
-# from its knees takes the free run from 14 to 20 of 30 seeds (3 of 5 on seeds 0-4, 5 of 5
+# **The bound with the knees does not meet issue #5's criteria.** The chosen bound (search
+# seed 1's) takes the free run from 14 to 20 of 30 seeds (3 of 5 on seeds 0-4, 5 of 5
 # held-out) and keeps the flip (30 of 30), but the free run is short of 4 of 5 on seeds 0-4
 # (a rate of 0.67), and after the push its gait comes back in 3 of 5 seeds (0-4) at the
 # issue's point (3 s into the free run) and in at least 4 of 5 at 5 of 8 points of its cycle
-# only: at 0.25-0.5 the robot falls, as its target, played open loop, falls there too. With
-# the hips as sensors the bound met its criteria (notebooks 11-12, a stated deviation); with
-# the knees the push walk met them (notebook 15). What is left for the bound with the knees
-# is a gait whose body stands through a push at 0.25-0.5 of its cycle (a search whose
-# pushes land there, or a smaller push), and a free run that holds its phase.
+# only: at 0.25-0.5 the robot falls, as its target, played open loop, falls there too. The
+# second search's bound meets the disturbance criteria (the flip 5 of 5 and 5 of 5, the
+# issue's push 4 of 5 and 5 of 5, the push back at 7 of 8 points of its cycle in both sets)
+# but not the free run (2 of 5 on seeds 0-4, 18 of 30 in all). With the hips as sensors the
+# bound met its criteria (notebooks 11-12, a stated deviation); with the knees the push walk
+# met them (notebook 15). What is left for the bound with the knees is a free run that holds
+# its phase over 30 s: every miss of both bounds is the one-lag NRMSE alone, on a readout a
+# few tenths of a percent to 1.2 % off the target's frequency.
 
 # %%
 out = {
@@ -521,11 +615,15 @@ out = {
                     "test": test_s, "warmup": warmup_s},
     "search": {"trials": dataclasses.asdict(TRIALS), "seeds": search_seeds,
                "generations": search_generations, "popsize": search_popsize,
-               "sigma0": search_sigma0, "table": records(search_table)},
+               "sigma0": search_sigma0, "table": records(search_table),
+               "heavy": {"trials": dataclasses.asdict(HEAVY), "seeds": heavy_search_seeds,
+                         "sigma0": heavy_sigma0}},
     "check": {"verdict": records(check_verdict.reset_index()),
               "free_run": records(c_free[["candidate", "seed", "passes", "freq_err_rel",
                                           "nrmse", "nrmse_windowed"]])},
-    "chosen": chosen, "gait_file": shown(bound_path),
+    "chosen": chosen, "gait_file": shown(bound_path), "search_choice": search_choice,
+    "replayed_bounds": {n: shown(bound_path) if n == chosen else shown(g)
+                        for n, g in BOUNDS.items()},
     "free_run": {"per_seed": records(free[FREE_COLS])},
     "flip": {"per_seed": records(flips[FLIP_COLS])},
     "rates": records(rates),
@@ -534,7 +632,7 @@ out = {
                "open_loop": {"points": check_points, "falls_over": falls_open_loop,
                              "per_point": records(open_sweep)},
                "at_3s": {"phase": literal_phase, "per_seed": records(literal[FLIP_COLS])}},
-    "sensors_cut": records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
+    "sensors_cut": records(cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse",
                                 "distance_ratio"]]),
     "verdict": records(verdict.reset_index()),
     "beside_notebook_14": records(beside),
