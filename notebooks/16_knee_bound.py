@@ -147,7 +147,7 @@ if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
     held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
     closed_learn_s = 2.0
-    search_seeds, search_generations, search_popsize, search_points = search_seeds[:2], 1, 4, 2
+    search_seeds, search_generations, search_popsize, search_points = search_seeds[:1], 1, 4, 2
     heavy_search_seeds, heavy_points = heavy_search_seeds[:1], 2
     recover_s, push_points, check_points = 1.0, 2, 2
     search_straight_s = max(test_s, push_search.KNEE_READ_MIN_S)
@@ -553,8 +553,8 @@ cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse", "distance_rat
 #   loop and pushed at 24 points of its cycle, the chosen bound's target stays up at 12 of
 #   them (it falls from 0.17 to 0.54 and at 0.92-0.96), the bound's at 16 (it falls from 0.25
 #   to 0.54). No controller that copies its target holds a push the target itself falls
-#   under, and the search's fitness, which paid for the falls of its six pushes, did not
-#   find a bound that stands through this one.
+#   under, and the first search's fitness, which paid 20 m for each fall of its six pushes,
+#   did not find a bound that stands through this one (the second search's did: below).
 # - **Sensors cut**: no gait survives (4 of 5 readouts diverge; the fifth runs 82 % off in
 #   frequency).
 #
@@ -569,7 +569,7 @@ cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse", "distance_rat
 # - **The issue's push** (3 s into the free run, at 0.08 of the cycle): back in 4 of 5 seeds
 #   (0-4; seed 2 ends on its side) and 5 of 5 held-out.
 # - **The pushes**: the gait back in at least 4 of 5 seeds at 7 of 8 points in both sets (37 of
-#   40 pushes back in each; 6 and 7 of 8 points with the robot upright too). The points it
+#   40 pushes back in each; 7 and 6 of 8 points with the robot upright too). The points it
 #   misses are 0.0 on seeds 0-4 (3 of 5) and 0.625 held-out (3 of 5); at 0.25-0.5, where the
 #   chosen bound falls, it is back in 5 of 5. Its target, played open loop and pushed at 24
 #   points, stays up at all 24.
