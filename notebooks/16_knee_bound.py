@@ -382,7 +382,7 @@ for i, (name, d) in enumerate(c_push.groupby("candidate", sort=False)):
 axes[0].axhline(experiments.NRMSE_MAX, color="k", ls=":", lw=0.8)
 axes[0].set_ylabel("one-lag NRMSE (free run, 30 s)")
 axes[0].set_xticks(range(len(candidates)))
-axes[0].set_xticklabels(list(candidates), fontsize=7)
+axes[0].set_xticklabels([n.removeprefix("bounding-knee-") for n in candidates], fontsize=7)
 axes[1].axhline(0.8, color="k", ls=":", lw=0.8)
 axes[1].set_xlabel("phase of the target's cycle at the push")
 axes[1].set_ylabel("share of seeds: gait back\nwithin 5 cycles")
