@@ -621,7 +621,8 @@ out = {
     "check": {"verdict": records(check_verdict.reset_index()),
               "free_run": records(c_free[["candidate", "seed", "passes", "freq_err_rel",
                                           "nrmse", "nrmse_windowed"]])},
-    "chosen": chosen, "gait_file": shown(bound_path), "search_choice": search_choice,
+    "chosen": chosen, "gait_file": shown(bound_path),
+    "search_choice": {{"": "first", "heavy-": "heavy"}[k]: n for k, n in search_choice.items()},
     "replayed_bounds": {n: shown(bound_path) if n == chosen else shown(g)
                         for n, g in BOUNDS.items()},
     "free_run": {"per_seed": records(free[FREE_COLS])},
