@@ -234,8 +234,9 @@ TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH[
                                 knee_read_floor=search_knee_read_floor)
 # the second search: the same but for its pushes and their cost, and its initial step
 HEAVY = dataclasses.replace(TRIALS, points=heavy_points, fall_penalty_m=heavy_fall_penalty_m)
-SEARCHES = {"": (TRIALS, search_sigma0, search_seeds),
-            "heavy-": (HEAVY, heavy_sigma0, heavy_search_seeds)}
+# search -> (its candidates' name prefix, trials, initial step, CMA-ES seeds)
+SEARCHES = {"first": ("", TRIALS, search_sigma0, search_seeds),
+            "heavy": ("heavy-", HEAVY, heavy_sigma0, heavy_search_seeds)}
 
 
 def search(trials, sigma0, search_seed):
@@ -253,14 +254,12 @@ def search(trials, sigma0, search_seed):
     return res
 
 
-# candidate name -> (the search's result, its trials)
-searches = {f"bounding-knee-{kind}seed{s}": (search(trials, sigma0, s), trials)
-            for kind, (trials, sigma0, seeds_) in SEARCHES.items()
-            for s in tqdm(seeds_, desc=f"{kind}searches")}
-kind_of = {f"bounding-knee-{kind}seed{s}": kind
-           for kind, (_, _, seeds_) in SEARCHES.items() for s in seeds_}
+# candidate name -> (the search's result, its trials, which search)
+searches = {f"bounding-knee-{prefix}seed{s}": (search(trials, sigma0, s), trials, kind)
+            for kind, (prefix, trials, sigma0, seeds_) in SEARCHES.items()
+            for s in tqdm(seeds_, desc=f"{kind} searches")}
 start_eval = {}  # the bound scored as each search scores (at the points its parameters fix)
-for kind, (trials, _, _) in SEARCHES.items():
+for kind, (_, trials, _, _) in SEARCHES.items():
     with push_search.PushedEvaluator(trials, start.params.frequency_hz, start.body_variant,
                                      start.cpg_config) as ev:
         start_eval[kind] = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
@@ -271,17 +270,17 @@ EVAL_COLS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
 search_table = pd.DataFrame(
     [{"gait": start_gait, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
       **{c: start_eval[kind][k] for k, c in EVAL_COLS.items()}, "wall_s": None}
-     for kind, (tr, _, _) in SEARCHES.items()]
+     for kind, (_, tr, _, _) in SEARCHES.items()]
     + [{"gait": name, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
         **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()}, "wall_s": r.wall_s}
-       for name, (r, tr) in searches.items()])
+       for name, (r, tr, _) in searches.items()])
 search_table.round(3)
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
-for ax, (kind, (tr, _, _)) in zip(axes, SEARCHES.items(), strict=True):
-    for name, (r, t) in searches.items():
-        if t is not tr:
+for ax, (kind, (_, tr, _, _)) in zip(axes, SEARCHES.items(), strict=True):
+    for name, (r, _, k) in searches.items():
+        if k != kind:
             continue
         line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-",
                         label=f"{name}: best so far")
@@ -325,7 +324,7 @@ plots.savefig(fig, FIG / "16_search.png")
 
 # %%
 candidates = {}  # name -> (gait, path of its file)
-for name, (r, tr) in searches.items():
+for name, (r, tr, _) in searches.items():
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
         **g.evaluation, "search_kind": "push", "searched_from": shown(start_path),
@@ -345,7 +344,7 @@ for name, (g, path) in tqdm(candidates.items(), desc="candidates"):
 check = pd.concat(check_rows, ignore_index=True)
 check_verdict = replay_verdict.criteria(check, by=["candidate"])
 knee_read = {name: r.best_evaluation["straight_knee_read_nrmse"]
-             for name, (r, _) in searches.items()}
+             for name, (r, _, _) in searches.items()}
 check_verdict["knee_read"] = [knee_read[c] for c in check_verdict.index]
 c_free = experiments.with_passes(check[check["test"] == "free_run"])
 check_verdict = check_verdict.join(c_free.groupby("candidate").agg(
@@ -356,8 +355,8 @@ ranked = list(check_verdict.sort_values(
     ascending=[False, False, False, True], kind="stable").index)
 chosen = ranked[0]
 # each search's own choice by the same rule: section 3 replays it too when it is not chosen
-search_choice = {kind: next(n for n in ranked if kind_of[n] == kind)
-                 for kind in dict.fromkeys(kind_of.values())}
+search_choice = {kind: next(n for n in ranked if searches[n][2] == kind)
+                 for kind in dict.fromkeys(k for _, _, k in searches.values())}
 chosen_gait = dataclasses.replace(candidates[chosen][0], name="bounding-knee", evaluation={
     **candidates[chosen][0].evaluation, "chosen_from": list(candidates),
     "check_seeds": check_seeds,
@@ -424,11 +423,11 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
         "held-out": (held_out_seeds, [FREE, FLIP_TEST, *PUSH_TESTS]),
         **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": (rate_seeds, [FREE, FLIP_TEST])}
            if rate_seeds else {})}
-replayed = []
-for bound_name, gait_ref in BOUNDS.items():
-    for set_name, (set_seeds, tests) in tqdm(sets.items(), desc=f"{bound_name}: seed sets"):
-        for r in learn(gait_ref, set_seeds):
-            replayed.append(replays(r, tests).assign(bound=bound_name, seed_set=set_name))
+runs = {(b, set_name): learn(gait_ref, set_seeds)  # (bound, seed set) -> its learning runs
+        for b, gait_ref in BOUNDS.items()
+        for set_name, (set_seeds, _) in tqdm(sets.items(), desc=f"{b}: seed sets")}
+replayed = [replays(r, sets[set_name][1]).assign(bound=b, seed_set=set_name)
+            for (b, set_name), rs in runs.items() for r in rs]
 replayed = pd.concat(replayed, ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
 flips = replayed[replayed["test"] == "flip"]
@@ -444,12 +443,8 @@ flips[FLIP_COLS].round(3)
 
 # %%
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
-literal = []
-for bound_name, gait_ref in BOUNDS.items():
-    for set_name, (set_seeds, _) in list(sets.items())[:2]:
-        for r in learn(gait_ref, set_seeds):
-            literal.append(replays(r, [FREE, PUSH_AT_3S]).assign(bound=bound_name,
-                                                                  seed_set=set_name))
+literal = [replays(r, [FREE, PUSH_AT_3S]).assign(bound=b, seed_set=set_name)
+           for b in BOUNDS for set_name in list(sets)[:2] for r in runs[(b, set_name)]]
 literal = pd.concat(literal, ignore_index=True)
 literal = literal[literal["test"] == PUSH_AT_3S.name]
 literal_phase = (warmup_s + PUSH["start_s"]) * chosen_gait.params.frequency_hz % 1.0
@@ -491,8 +486,7 @@ PLAY = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_populat
                                             neurons_per_input=8))
 open_sweep = pd.concat([push_search.loop_push_sweep(
     g, np.arange(check_points) / check_points, PLAY, TRIALS).assign(gait=n)
-    for n, g in {start_gait: start, chosen: chosen_gait,
-                 **{b: candidates[b][0] for b in BOUNDS if b != chosen}}.items()],
+    for n, g in {start_gait: start, **{b: candidates[b][0] for b in BOUNDS}}.items()],
     ignore_index=True)
 falls_open_loop = {n: push_search.falling_spans(d["phase"], d["upright"])
                    for n, d in open_sweep.groupby("gait", sort=False)}
@@ -622,7 +616,7 @@ out = {
               "free_run": records(c_free[["candidate", "seed", "passes", "freq_err_rel",
                                           "nrmse", "nrmse_windowed"]])},
     "chosen": chosen, "gait_file": shown(bound_path),
-    "search_choice": {{"": "first", "heavy-": "heavy"}[k]: n for k, n in search_choice.items()},
+    "search_choice": search_choice,
     "replayed_bounds": {n: shown(bound_path) if n == chosen else shown(g)
                         for n, g in BOUNDS.items()},
     "free_run": {"per_seed": records(free[FREE_COLS])},
