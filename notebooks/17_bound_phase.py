@@ -134,7 +134,11 @@ def with_lever(exp, lever):
         raise ValueError(f"lever = {lever!r}; allowed: '<key>:<value>' with key in {LEVER_KEYS}")
     if key == "cond":
         return experiment(exp.gait, value)
-    loop, v = exp.loop, float(value)
+    try:
+        v = float(value)
+    except ValueError:
+        raise ValueError(f"lever = {lever!r}; allowed: a number after '{key}:'") from None
+    loop = exp.loop
     if key == "teacher":
         loop = dataclasses.replace(loop, teacher_noise_var_deg2=v)
     elif key == "dc":
@@ -144,6 +148,10 @@ def with_lever(exp, lever):
     else:
         loop = dataclasses.replace(loop, rls=dataclasses.replace(loop.rls, alpha=v))
     return dataclasses.replace(exp, loop=loop)
+
+
+for lever in levers:  # each lever checked before anything runs
+    with_lever(experiment(BOUNDS["heavy"]), lever)
 
 
 def learn(exp):
