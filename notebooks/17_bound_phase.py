@@ -299,7 +299,9 @@ plt.show()
 
 # %% [markdown]
 # **In the committed run** (means over seeds 100-104). Notebook 02's bound, the same gait and
-# body read from the knees or from the hips: under the teacher its knees step by 2.6° a
+# body read from the knees or from the hips (each learned as its notebook learns it: the
+# knees with 20 s at F = 1 after the ramp, notebook 14's; the hips without, notebook 11's;
+# so the readouts differ in their learning too): under the teacher its knees step by 2.6° a
 # cycle (the body's own irregularity, the same in both, as the body follows the same clock),
 # and a readout of the knees jitters by 5.1° a cycle, one of the hips by 1.3°. Running free
 # the knee-read readout steps by 7.4° a cycle, the hip-read one by 1.8°: the loop through the
