@@ -139,11 +139,13 @@ def test_cached_cycles_of_a_learned_controller(gait_dir, tmp_path, monkeypatch):
     assert len(runs) == 3 and set(runs) == {whole} and set(c["run"]) == {"free", "driven"}
     assert c.loc[c.run == "driven", "warmup_s"].isna().all()
     assert (c["seed"] == 3).all()
-    again = phase_wander.cached_cycles(r, 8.0, (1.0, 1.5), driven=True)
+    def not_again(*args):
+        raise AssertionError("computed again: the entry was not stored")
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(phase_wander, "_cycles", not_again)
+        again = phase_wander.cached_cycles(r, 8.0, (1.0, 1.5), driven=True)
     pd.testing.assert_frame_equal(c, again)
-    with pytest.MonkeyPatch.context() as m:  # stored: not computed again
-        m.setattr(phase_wander, "_cycles", lambda *a: (_ for _ in ()).throw(AssertionError))
-        phase_wander.cached_cycles(r, 8.0, (1.0, 1.5), driven=True)
     npz, _ = experiments.save_controller(tmp_path / "ctl", r)
     direct = phase_wander.cycle_phases(
         experiments.run_controller(npz, 8.0, seed=3, warmup_s=1.0).learner(0),
