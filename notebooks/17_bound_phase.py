@@ -171,9 +171,9 @@ def learn(exp):
 # %%
 LEARNED = {name: (experiment(gait), (warmup_s, second_warmup_s)) for name, gait in BOUNDS.items()}
 LEARNED["hip"] = (experiment(hip_gait, condition + "+hip", 0.0), (warmup_s,))
-runs = {}
+runs, results = {}, {}  # name -> its cycles (free and driven), its learning runs
 for name, (exp, warmups) in tqdm(LEARNED.items(), desc="bounds"):
-    r = learn(exp)
+    r = results[name] = learn(exp)
     free = phase_wander.cached_cycles(r, long_s, warmups,
                                       code=("phase_wander", "closed_learning"))
     driven = phase_wander.cached_cycles(r, driven_s, (warmup_s,), driven=True,
@@ -327,14 +327,16 @@ plt.show()
 # %%
 lever_rows, lever_wander = [], []
 for lever in tqdm(["baseline", *levers], desc="levers"):
-    exp = experiment(BOUNDS["heavy"])
-    exp = exp if lever == "baseline" else with_lever(exp, lever)
-    r = learn(exp)
+    if lever == "baseline":  # section 1's learning and its free runs after warmup_s
+        r, c = results["heavy"], runs["heavy"]
+        long = c[(c["run"] == "free") & (c["warmup_s"] == warmup_s)]
+    else:
+        r = learn(with_lever(experiment(BOUNDS["heavy"]), lever))
+        long = phase_wander.cached_cycles(r, long_s, (warmup_s,),
+                                          code=("phase_wander", "closed_learning"))
     rp = replay_cache.cached_replay_tests(r, [FREE], store="closed_learning_replay",
                                           code=("replay", "closed_learning"), warmup_s=warmup_s)
     d = experiments.with_passes(rp[rp["test"] == "free_run"])
-    long = phase_wander.cached_cycles(r, long_s, (warmup_s,),
-                                      code=("phase_wander", "closed_learning"))
     w = phase_wander.summary(long, spans)
     lever_wander.append(w.assign(lever=lever))
     lever_rows.append({
