@@ -71,7 +71,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import dataclasses
 import time
 
 import matplotlib.pyplot as plt
@@ -90,6 +89,7 @@ from tigrillo_lib import (
     replay,
     replay_cache,
 )
+from tigrillo_lib import levers as levers_lib  # the parameter `levers` names the levers run
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -107,7 +107,6 @@ if "heavy" not in bounds or "hip" in bounds:
                      "(section 3's bound) and not 'hip' (the hip-sensed bound's)")
 # a gait named as in data/gaits, or a gait file given from the repository's root
 BOUNDS = {k: (str(paths.resolve(v)) if v.endswith(".json") else v) for k, v in bounds.items()}
-LEVER_KEYS = ("cond", "teacher", "dc", "alpha")
 FREE = replay.ReplayTest("free_run")
 t_start = time.perf_counter()
 
@@ -125,33 +124,8 @@ def experiment(gait, cond=condition, closed_s=closed_learn_s):
         target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
 
 
-def with_lever(exp, lever):
-    """``exp`` with one change, ``"<key>:<value>"``: ``cond`` (the loop's condition, its
-    low-pass cut-offs), ``teacher`` (the teacher's noise variance, deg²), ``dc`` (the sensor
-    DC per unit, times this), ``alpha`` (RLS's P(0) = I / alpha)."""
-    key, _, value = lever.partition(":")
-    if key not in LEVER_KEYS or not value:
-        raise ValueError(f"lever = {lever!r}; allowed: '<key>:<value>' with key in {LEVER_KEYS}")
-    if key == "cond":
-        return experiment(exp.gait, value)
-    try:
-        v = float(value)
-    except ValueError:
-        raise ValueError(f"lever = {lever!r}; allowed: a number after '{key}:'") from None
-    loop = exp.loop
-    if key == "teacher":
-        loop = dataclasses.replace(loop, teacher_noise_var_deg2=v)
-    elif key == "dc":
-        res = loop.reservoir
-        loop = dataclasses.replace(loop, reservoir=dataclasses.replace(
-            res, sensor_dc_pA_per_unit=res.sensor_dc_pA_per_unit * v))
-    else:
-        loop = dataclasses.replace(loop, rls=dataclasses.replace(loop.rls, alpha=v))
-    return dataclasses.replace(exp, loop=loop)
-
-
 for lever in levers:  # each lever checked before anything runs
-    with_lever(experiment(BOUNDS["heavy"]), lever)
+    levers_lib.with_lever(experiment(BOUNDS["heavy"]), lever)
 
 
 def learn(exp):
@@ -331,7 +305,7 @@ for lever in tqdm(["baseline", *levers], desc="levers"):
         r, c = results["heavy"], runs["heavy"]
         long = c[(c["run"] == "free") & (c["warmup_s"] == warmup_s)]
     else:
-        r = learn(with_lever(experiment(BOUNDS["heavy"]), lever))
+        r = learn(levers_lib.with_lever(experiment(BOUNDS["heavy"]), lever))
         long = phase_wander.cached_cycles(r, long_s, (warmup_s,),
                                           code=("phase_wander", "closed_learning"))
     rp = replay_cache.cached_replay_tests(r, [FREE], store="closed_learning_replay",
