@@ -88,10 +88,10 @@ from tigrillo_lib import (
     experiments,
     gaits,
     io,
+    learning_runs,
     paths,
     plots,
     replay,
-    replay_cache,
     replay_verdict,
 )
 
@@ -133,15 +133,12 @@ def experiment(gait, closed_learn_s):
 def learn(gait, closed_learn_s, set_seeds):
     """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
     exp = experiment(gait, closed_learn_s)
-    return [closed_learning.cached_train_and_test(exp, set_seeds[i: i + rate_batch],
-                                                  progress=False)
-            for i in range(0, len(set_seeds), rate_batch)]
+    return learning_runs.learn(exp, set_seeds, rate_batch)
 
 
 def replays(r, tests):
     """The replays of learning run ``r``, cached on the run and the tests."""
-    return replay_cache.cached_replay_tests(r, tests, store="closed_learning_replay",
-                                            code=("replay", "closed_learning"), warmup_s=warmup_s)
+    return learning_runs.replays(r, tests, warmup_s=warmup_s)
 
 
 # %% [markdown]

@@ -92,10 +92,10 @@ from tigrillo_lib import (
     flip_learning,
     gaits,
     io,
+    learning_runs,
     paths,
     plots,
     replay,
-    replay_cache,
     replay_verdict,
     stats,
 )
@@ -152,15 +152,12 @@ for plan in flip_plans:  # every plan checked before any learning
 def learn(plan, set_seeds):
     """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
     exp = experiment(plan)
-    return [flip_learning.cached_train_and_test(exp, set_seeds[i: i + rate_batch],
-                                                progress=False)
-            for i in range(0, len(set_seeds), rate_batch)]
+    return learning_runs.learn(exp, set_seeds, rate_batch)
 
 
 def replays(r, tests):
     """The replays of learning run ``r``, cached on the run and the tests."""
-    return replay_cache.cached_replay_tests(r, tests, store="flip_learning_replay",
-                                            code=("replay", "flip_learning"), warmup_s=warmup_s)
+    return learning_runs.replays(r, tests, warmup_s=warmup_s)
 
 
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))

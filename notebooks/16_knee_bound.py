@@ -130,11 +130,11 @@ from tigrillo_lib import (
     experiments,
     gaits,
     io,
+    learning_runs,
     paths,
     plots,
     push_search,
     replay,
-    replay_cache,
     replay_verdict,
     stats,
 )
@@ -194,16 +194,12 @@ def experiment(gait):
 def learn(gait, set_seeds):
     """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
     exp = experiment(gait)
-    return [closed_learning.cached_train_and_test(exp, set_seeds[i: i + rate_batch],
-                                                  progress=False)
-            for i in range(0, len(set_seeds), rate_batch)]
+    return learning_runs.learn(exp, set_seeds, rate_batch)
 
 
 def replays(r, tests):
     """The replays of learning run ``r`` (notebook 14's cache entries)."""
-    return replay_cache.cached_replay_tests(r, tests, store="closed_learning_replay",
-                                            code=("replay", "closed_learning"),
-                                            warmup_s=warmup_s)
+    return learning_runs.replays(r, tests, warmup_s=warmup_s)
 
 
 def push_tests(f_hz):

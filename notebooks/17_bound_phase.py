@@ -83,11 +83,11 @@ from tigrillo_lib import (
     closed_learning,
     experiments,
     io,
+    learning_runs,
     paths,
     phase_wander,
     plots,
     replay,
-    replay_cache,
 )
 from tigrillo_lib import levers as levers_lib  # the parameter `levers` names the levers run
 
@@ -129,8 +129,9 @@ for lever in levers:  # each lever checked before anything runs
 
 
 def learn(exp):
-    """The learning runs of the check seeds (cached as notebook 16's)."""
-    return closed_learning.cached_train_and_test(exp, check_seeds, progress=False)
+    """The learning run of the check seeds (cached as notebook 16's)."""
+    (r,) = learning_runs.learn(exp, check_seeds, len(check_seeds))
+    return r
 
 
 # %% [markdown]
@@ -308,8 +309,7 @@ for lever in tqdm(["baseline", *levers], desc="levers"):
         r = learn(levers_lib.with_lever(experiment(BOUNDS["heavy"]), lever))
         long = phase_wander.cached_cycles(r, long_s, (warmup_s,),
                                           code=("phase_wander", "closed_learning"))
-    rp = replay_cache.cached_replay_tests(r, [FREE], store="closed_learning_replay",
-                                          code=("replay", "closed_learning"), warmup_s=warmup_s)
+    rp = learning_runs.replays(r, [FREE], warmup_s=warmup_s)
     d = experiments.with_passes(rp[rp["test"] == "free_run"])
     w = phase_wander.summary(long, spans)
     lever_wander.append(w.assign(lever=lever))

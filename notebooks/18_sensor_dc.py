@@ -90,12 +90,12 @@ from tigrillo_lib import (
     experiments,
     gaits,
     io,
+    learning_runs,
     levers,
     paths,
     phase_wander,
     plots,
     replay,
-    replay_cache,
     replay_verdict,
     stats,
 )
@@ -104,7 +104,8 @@ torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
 if smoke:
     n_populations, open_loop_s, ramp_s, test_s, closed_learn_s = 30, 2.0, 4.0, 10.0, 1.0
-    check_seeds, seeds, held_out_seeds, rate_seeds = check_seeds[:1], seeds[:1], held_out_seeds[:1], []
+    check_seeds, seeds, held_out_seeds = check_seeds[:1], seeds[:1], held_out_seeds[:1]
+    rate_seeds = []
     dc_factors, long_s, spans, choose_span, push_points = [1.0, 1.2], 12.0, [1, 5], 5, 2
 for name, value in (("rate_batch", rate_batch), ("push_points", push_points),
                     ("choose_span", choose_span)):
@@ -116,6 +117,8 @@ if choose_span not in spans:
 if not check_seeds or not seeds:
     raise ValueError(f"check_seeds = {check_seeds!r}, seeds = {seeds!r}; allowed: at least "
                      "one seed each")
+if len(set(dc_factors)) != len(dc_factors):
+    raise ValueError(f"dc_factors = {dc_factors!r}; allowed: factors each given once")
 if 1.0 not in dc_factors:
     raise ValueError(f"dc_factors = {dc_factors!r}; allowed: factors with 1.0 among them "
                      "(the preset's DC, notebook 16's learning)")
@@ -127,9 +130,8 @@ for lever in LEVERS.values():  # each factor checked before anything runs
     levers.parse(lever)
 GAIT = str(paths.resolve(gait))  # notebook 16 keys its learning on the file's absolute path
 FREQ_HZ = gaits.load_gait(GAIT).params.frequency_hz
-FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip",
-                                                                     (experiments.NOTEBOOK_DISTURBANCES[1],))
-PUSH = experiments.NOTEBOOK_DISTURBANCES[0]  # 20 N sideways for 0.2 s
+PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
+FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
 PUSH_TESTS = replay_verdict.push_tests(PUSH, FREQ_HZ, push_points, after_s=push_after_s,
                                        warmup_s=warmup_s)
@@ -156,16 +158,12 @@ def experiment(factor):
 def learn(factor, set_seeds):
     """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
     exp = experiment(factor)
-    return [closed_learning.cached_train_and_test(exp, set_seeds[i: i + rate_batch],
-                                                  progress=False)
-            for i in range(0, len(set_seeds), rate_batch)]
+    return learning_runs.learn(exp, set_seeds, rate_batch)
 
 
 def replays(r, tests):
     """The replays of learning run ``r`` (notebooks 14-17's cache entries)."""
-    return replay_cache.cached_replay_tests(r, tests, store="closed_learning_replay",
-                                            code=("replay", "closed_learning"),
-                                            warmup_s=warmup_s)
+    return learning_runs.replays(r, tests, warmup_s=warmup_s)
 
 
 # %% [markdown]
@@ -191,7 +189,7 @@ for f in tqdm(dc_factors, desc="sensor DC"):
         "nrmse_windowed_max": float(d["nrmse_windowed"].max()),
         **{f"{c}_rms": float(np.sqrt((w[c] ** 2).mean())) for c in ["step_sd_deg", *wander_cols]},
     })
-sweep = pd.DataFrame(sweep_rows).set_index("dc_factor")
+sweep = pd.DataFrame(sweep_rows).set_index("dc_factor").sort_index()
 sweep_seeds = pd.concat(sweep_seeds, ignore_index=True)
 sweep.round(3)
 

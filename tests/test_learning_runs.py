@@ -1,0 +1,78 @@
+"""Learning runs in cached batches and their replays (learning_runs): the batches asked for,
+each kind of learning sent to its own cache, and bad sizes refused. The cached functions are
+stood in for by recorders: what is checked is what is asked of them."""
+
+from __future__ import annotations
+
+import pytest
+
+from tigrillo_lib import closed_learning, cpg, flip_learning, learning_runs, replay, replay_cache
+
+PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
+                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
+                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
+KW = {"closed_learn_s": 8.0, "n_populations": 18, "open_loop_s": 2.0, "ramp_s": 2.0,
+      "test_s": 14.0}
+
+
+class Result:
+    """A learning run as far as the replays look at it."""
+
+    def __init__(self, exp, seeds):
+        self.experiment, self.seeds = exp, seeds
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    """The calls made to the cached learning and replay functions, by name."""
+    made = []
+
+    def recorder(name):
+        def record(exp, seeds, progress=True):
+            made.append((name, list(seeds), progress))
+            return Result(exp, list(seeds))
+        return record
+
+    monkeypatch.setattr(closed_learning, "cached_train_and_test", recorder("closed"))
+    monkeypatch.setattr(flip_learning, "cached_train_and_test", recorder("flip"))
+    monkeypatch.setattr(replay_cache, "cached_replay_tests",
+                        lambda r, tests, **kw: made.append(("replay", list(tests), kw)))
+    return made
+
+
+def test_seeds_are_learned_in_order_in_batches(gait_dir, calls):
+    exp = closed_learning.experiment("testgait", "tuned", **KW)
+    runs = learning_runs.learn(exp, range(200, 225), 10)
+    assert [c[1] for c in calls] == [list(range(200, 210)), list(range(210, 220)),
+                                     list(range(220, 225))]
+    assert {c[0] for c in calls} == {"closed"} and {c[2] for c in calls} == {False}
+    assert [r.seeds for r in runs] == [c[1] for c in calls]
+    calls.clear()
+    learning_runs.learn(exp, [3, 1], 10, progress=True)
+    assert calls == [("closed", [3, 1], True)]
+
+
+def test_flip_learning_goes_to_its_own_caches(gait_dir, calls):
+    exp = flip_learning.experiment("testgait", "tuned", learning_flips_s=[1.0], **KW)
+    (r,) = learning_runs.learn(exp, [0, 1], 5)
+    assert calls[0][0] == "flip"
+    free = [replay.ReplayTest("free_run")]
+    learning_runs.replays(r, free, warmup_s=3.0)
+    learning_runs.replays(Result(closed_learning.experiment("testgait", "tuned", **KW), [0]),
+                          free)
+    assert calls[1:] == [
+        ("replay", free, {"store": "flip_learning_replay", "code": ("replay", "flip_learning"),
+                          "warmup_s": 3.0}),
+        ("replay", free, {"store": "closed_learning_replay",
+                          "code": ("replay", "closed_learning"), "warmup_s": 4.0})]
+
+
+@pytest.mark.parametrize(("seeds", "batch", "message"), [
+    ([0], 0, "batch = 0; allowed: an integer >= 1"), ([0], 2.5, "batch = 2.5"),
+    ([0], True, "batch = True"), ([], 5, "seeds = \\[\\]; allowed: at least one seed")])
+def test_bad_sizes_are_refused_by_name(gait_dir, calls, seeds, batch, message):
+    exp = closed_learning.experiment("testgait", "tuned", **KW)
+    with pytest.raises(ValueError, match=message):
+        learning_runs.learn(exp, seeds, batch)
+    assert calls == []

@@ -1,0 +1,55 @@
+"""Learning runs over a set of seeds, in cached batches, and their cached replays from home:
+how notebooks 14-18 make them.
+
+``learn(exp, seeds, batch)`` learns ``seeds`` ``batch`` at a time, each batch its own cache
+entry (:func:`tigrillo_lib.flip_learning.cached_train_and_test` for a
+:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment`,
+:func:`tigrillo_lib.closed_learning.cached_train_and_test` otherwise), so a long seed set
+goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
+from home under ``tests`` (:func:`tigrillo_lib.replay_cache.cached_replay_tests`), in the
+store and on the code its kind of learning is cached on. Any notebook asking for the same
+experiment, seeds and tests reads the same entries.
+
+Kept beside the learning code (nothing it caches on imports this module), so editing it
+leaves every cached run valid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import pandas as pd
+
+from tigrillo_lib import checks, closed_learning, experiments, flip_learning, replay, replay_cache
+
+
+def _is_flip(exp: experiments.GaitExperiment) -> bool:
+    return isinstance(exp, flip_learning.FlipLearningExperiment)
+
+
+def learn(exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], batch: int,
+          *, progress: bool = False) -> list[experiments.GaitResult]:
+    """The learning runs of ``exp`` on ``seeds``, ``batch`` seeds at a time (in order; the
+    last batch may be shorter), each batch cached."""
+    batch = checks.number("batch", batch, 1, integer=True)
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds = []; allowed: at least one seed")
+    train = (flip_learning.cached_train_and_test if _is_flip(exp)
+             else closed_learning.cached_train_and_test)
+    return [train(exp, seeds[i: i + batch], progress=progress)
+            for i in range(0, len(seeds), batch)]
+
+
+def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], *,
+            warmup_s: float = 4.0) -> pd.DataFrame:
+    """``result``'s controllers replayed from home under ``tests`` after ``warmup_s`` of the
+    taught target (:func:`tigrillo_lib.replay.replay_tests`), cached on the run and the
+    tests: in ``flip_learning_replay`` for a flip-learning run, ``closed_learning_replay``
+    otherwise (notebooks 14-18's entries)."""
+    if _is_flip(result.experiment):
+        store, module = "flip_learning_replay", "flip_learning"
+    else:
+        store, module = "closed_learning_replay", "closed_learning"
+    return replay_cache.cached_replay_tests(result, tests, store=store,
+                                            code=("replay", module), warmup_s=warmup_s)
