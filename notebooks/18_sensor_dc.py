@@ -195,14 +195,15 @@ sweep.round(3)
 
 # %% [markdown]
 # **In the committed run** every factor keeps the gait (frequency within 0.7 % in every check
-# seed; notebook 17's x2 ran 7 % off). The readout's phase step falls from 5.3° a cycle at the preset's DC to 3.4-3.6° at
-# x1.15-1.25 and rises again beyond (4.9° at x1.3, 6.4° at x1.35, 10.7° at x1.5); below
-# (x0.7) it is 4.6°. The wander over 10 cycles follows: 20.7° at x1, 12.1° at x1.2 (7.2-16.1°
-# per seed), 36° at x1.5. The windowed NRMSE (a lag per 3 cycles: the waveform) falls with it,
-# from at most 0.18 to 0.08, so a stronger read of the knees makes the readout a closer copy
-# of its target as well as a steadier clock. The free runs passing as stated go 2, 3, 4, 4, 5,
-# 5, 4, 5, 2 of 5 from x0.7 to x1.5: here they follow the wander roughly, but not point by
-# point (x1.35 passes 5 of 5 with a larger wander than x1.1's 4 of 5).
+# seed; notebook 17's x2 ran 7 % off). The readout's phase step falls from 5.3° a cycle at
+# the preset's DC to 3.4-3.6° at x1.15-1.25 and rises again beyond (4.9° at x1.3, 6.4° at
+# x1.35, 10.7° at x1.5); below (x0.7) it is 4.6°. The wander over 10 cycles follows: 20.7°
+# at x1, 12.1° at x1.2 (7.2-16.1° per seed), 36° at x1.5. The windowed NRMSE (a lag per 3
+# cycles: the waveform) falls with it, from at most 0.18 to 0.08, so a stronger read of the
+# knees makes the readout a closer copy of its target as well as a steadier clock. The free
+# runs passing as stated go 2, 3, 4, 4, 5, 5, 4, 5, 2 of 5 from x0.7 to x1.5: here they
+# follow the wander roughly, but not point by point (x1.35 passes 5 of 5 with a larger
+# wander than x1.1's 4 of 5).
 
 # %% [markdown]
 # ## 2 · The rule's choice
@@ -258,8 +259,9 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
         **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": (rate_seeds, [FREE, FLIP_TEST])}
            if rate_seeds else {})}
 FACTORS = sorted({1.0, chosen})
-runs = {(f, set_name): learn(f, set_seeds)
-        for f in FACTORS for set_name, (set_seeds, _) in tqdm(sets.items(), desc=f"x{f:g}: seed sets")}
+runs = {(f, set_name): learn(f, set_seeds)  # (factor, seed set) -> its learning runs
+        for f in FACTORS
+        for set_name, (set_seeds, _) in tqdm(sets.items(), desc=f"x{f:g}: seed sets")}
 replayed = pd.concat([replays(r, sets[set_name][1]).assign(dc_factor=f, seed_set=set_name)
                       for (f, set_name), rs in runs.items() for r in rs], ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
@@ -338,8 +340,9 @@ plt.show()
 # (seed 2 fell). Around the cycle the gait is back in at least 4 of 5 seeds at 7 of 8 points
 # in both sets (37 of 40 pushes back in each, as at the preset's DC); the point missed is
 # 0.0 in both sets (3 of 5 back, 2 of 5 upright), the preset's DC missing 0.0 on seeds 0-4
-# and 0.625 held-out. So both DCs are weakest after a push at the start of the cycle, and the
-# issue's push falls there; the stronger read does not change that. Sensors cut: no gait
+# (3 of 5; 4 of 5 held-out) and 0.625 held-out. So the x1.2 controllers hold a push at the
+# start of the cycle worst, and the issue's push lands next to it; the stronger read did not
+# help there. Sensors cut: no gait
 # survives at either DC (at x1.2 three of five readouts diverge, the other two run 26 % and
 # 47 % off in frequency).
 
