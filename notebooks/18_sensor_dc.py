@@ -122,9 +122,6 @@ if len(set(dc_factors)) != len(dc_factors):
 if 1.0 not in dc_factors:
     raise ValueError(f"dc_factors = {dc_factors!r}; allowed: factors with 1.0 among them "
                      "(the preset's DC, notebook 16's learning)")
-if len(check_seeds) > rate_batch:
-    raise ValueError(f"check_seeds has {len(check_seeds)} seeds; allowed: at most rate_batch = "
-                     f"{rate_batch} (section 1 learns them in one batch)")
 LEVERS = {f: f"dc:{f!r}" for f in dc_factors}
 for lever in LEVERS.values():  # each factor checked before anything runs
     levers.parse(lever)
@@ -152,7 +149,7 @@ def experiment(factor):
         GAIT, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
         open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
         target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-    return exp if factor == 1.0 else levers.with_lever(exp, LEVERS[factor])
+    return levers.with_lever(exp, LEVERS[factor])  # x1: the preset's DC, notebook 16's
 
 
 def learn(factor, set_seeds):
@@ -176,14 +173,14 @@ def replays(r, tests):
 # %%
 sweep_rows, sweep_seeds = [], []
 for f in tqdm(dc_factors, desc="sensor DC"):
-    (r,) = learn(f, check_seeds)
+    (r,) = learning_runs.learn(experiment(f), check_seeds, len(check_seeds))  # one batch
     d = experiments.with_passes(replays(r, [FREE]).query("test == 'free_run'"))
     w = phase_wander.summary(phase_wander.cached_cycles(
         r, long_s, (warmup_s,), code=("phase_wander", "closed_learning")), spans)
     sweep_seeds.append(w.merge(d[["seed", "passes", "freq_err_rel", "nrmse", "nrmse_windowed"]],
                                on="seed").assign(dc_factor=f))
     sweep_rows.append({
-        "dc_factor": f, "sensor_dc_pA_per_unit": experiment(f).loop.reservoir.sensor_dc_pA_per_unit,
+        "dc_factor": f, "sensor_dc_pA_per_unit": r.experiment.loop.reservoir.sensor_dc_pA_per_unit,
         "passes": int(d["passes"].sum()), "of": len(d),
         "freq_err_max": float(d["freq_err_rel"].max()), "nrmse_max": float(d["nrmse"].max()),
         "nrmse_windowed_max": float(d["nrmse_windowed"].max()),
