@@ -6,7 +6,15 @@ from __future__ import annotations
 
 import pytest
 
-from tigrillo_lib import closed_learning, cpg, flip_learning, learning_runs, replay, replay_cache
+from tigrillo_lib import (
+    closed_learning,
+    cpg,
+    flip_learning,
+    learning_runs,
+    push_learning,
+    replay,
+    replay_cache,
+)
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
@@ -36,6 +44,7 @@ def calls(monkeypatch):
 
     monkeypatch.setattr(closed_learning, "cached_train_and_test", recorder("closed"))
     monkeypatch.setattr(flip_learning, "cached_train_and_test", recorder("flip"))
+    monkeypatch.setattr(push_learning, "cached_train_and_test", recorder("push"))
     monkeypatch.setattr(replay_cache, "cached_replay_tests",
                         lambda r, tests, **kw: made.append(("replay", list(tests), kw)))
     return made
@@ -66,6 +75,18 @@ def test_flip_learning_goes_to_its_own_caches(gait_dir, calls):
                           "warmup_s": 3.0}),
         ("replay", free, {"store": "closed_learning_replay",
                           "code": ("replay", "closed_learning"), "warmup_s": 4.0})]
+
+
+def test_push_learning_goes_to_its_own_caches(gait_dir, calls):
+    # a push-learning experiment is a flip-learning one without flips: not sent to flips'
+    exp = push_learning.experiment("testgait", "tuned", learning_pushes_s=[1.0], **KW)
+    (r,) = learning_runs.learn(exp, [0, 1], 5)
+    assert calls[0][0] == "push"
+    free = [replay.ReplayTest("free_run")]
+    learning_runs.replays(r, free)
+    assert calls[1:] == [
+        ("replay", free, {"store": "push_learning_replay", "code": ("replay", "push_learning"),
+                          "warmup_s": 4.0})]
 
 
 @pytest.mark.parametrize(("seeds", "batch", "message"), [

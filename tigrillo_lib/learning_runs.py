@@ -1,10 +1,12 @@
 """Learning runs over a set of seeds, in cached batches, and their cached replays from home:
-how notebooks 14-18 make them.
+how notebooks 14-19 make them.
 
 ``learn(exp, seeds, batch)`` learns ``seeds`` ``batch`` at a time, each batch its own cache
-entry (:func:`tigrillo_lib.flip_learning.cached_train_and_test` for a
-:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment`,
-:func:`tigrillo_lib.closed_learning.cached_train_and_test` otherwise), so a long seed set
+entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.push_learning` for a
+:class:`~tigrillo_lib.push_learning.PushLearningExperiment`, of
+:mod:`~tigrillo_lib.flip_learning` for a
+:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment`, of
+:mod:`~tigrillo_lib.closed_learning` otherwise), so a long seed set
 goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
 from home under ``tests`` (:func:`tigrillo_lib.replay_cache.cached_replay_tests`), in the
 store and on the code its kind of learning is cached on. Any notebook asking for the same
@@ -20,11 +22,29 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from tigrillo_lib import checks, closed_learning, experiments, flip_learning, replay, replay_cache
+from tigrillo_lib import (
+    checks,
+    closed_learning,
+    experiments,
+    flip_learning,
+    push_learning,
+    replay,
+    replay_cache,
+)
 
 
-def _is_flip(exp: experiments.GaitExperiment) -> bool:
-    return isinstance(exp, flip_learning.FlipLearningExperiment)
+def _kind(exp: experiments.GaitExperiment) -> str:
+    """The module ``exp``'s learning is cached on (a push-learning experiment is a
+    flip-learning one without flips, so it is asked first)."""
+    if isinstance(exp, push_learning.PushLearningExperiment):
+        return "push_learning"
+    if isinstance(exp, flip_learning.FlipLearningExperiment):
+        return "flip_learning"
+    return "closed_learning"
+
+
+_MODULES = {"push_learning": push_learning, "flip_learning": flip_learning,
+            "closed_learning": closed_learning}
 
 
 def learn(exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], batch: int,
@@ -35,8 +55,7 @@ def learn(exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], b
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds = []; allowed: at least one seed")
-    train = (flip_learning.cached_train_and_test if _is_flip(exp)
-             else closed_learning.cached_train_and_test)
+    train = _MODULES[_kind(exp)].cached_train_and_test  # looked up at the call
     return [train(exp, seeds[i: i + batch], progress=progress)
             for i in range(0, len(seeds), batch)]
 
@@ -45,11 +64,9 @@ def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], 
             warmup_s: float = 4.0) -> pd.DataFrame:
     """``result``'s controllers replayed from home under ``tests`` after ``warmup_s`` of the
     taught target (:func:`tigrillo_lib.replay.replay_tests`), cached on the run and the
-    tests: in ``flip_learning_replay`` for a flip-learning run, ``closed_learning_replay``
-    otherwise (notebooks 14-18's entries)."""
-    if _is_flip(result.experiment):
-        store, module = "flip_learning_replay", "flip_learning"
-    else:
-        store, module = "closed_learning_replay", "closed_learning"
-    return replay_cache.cached_replay_tests(result, tests, store=store,
+    tests: in ``push_learning_replay`` for a push-learning run, ``flip_learning_replay``
+    for a flip-learning run, ``closed_learning_replay`` otherwise (notebooks 14-19's
+    entries)."""
+    module = _kind(result.experiment)
+    return replay_cache.cached_replay_tests(result, tests, store=f"{module}_replay",
                                             code=("replay", module), warmup_s=warmup_s)
