@@ -562,7 +562,8 @@ cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse", "distance_rat
 #   40 pushes back in each; 7 and 6 of 8 points with the robot upright too). The points it
 #   misses are 0.0 on seeds 0-4 (3 of 5) and 0.625 held-out (3 of 5); at 0.25-0.5, where the
 #   chosen bound falls, it is back in 5 of 5. Its target, played open loop and pushed at 24
-#   points, stays up at all 24.
+#   points, stays up at all 24 in this cycle (from 7.64 s since home); in other cycles it
+#   falls about the start of the cycle, and after notebook 05's push itself (notebook 19).
 # - **Sensors cut**: no gait survives (4 of 5 diverge; the fifth 47 % off in frequency).
 #
 # So the heavier fall penalty found a bound whose body stands through the push and whose

@@ -339,9 +339,11 @@ plt.show()
 # 0.0 in both sets (3 of 5 back, 2 of 5 upright), the preset's DC missing 0.0 on seeds 0-4
 # (3 of 5; 4 of 5 held-out) and 0.625 held-out. So the x1.2 controllers hold a push at the
 # start of the cycle worst, and the issue's push lands next to it; the stronger read did not
-# help there. Sensors cut: no gait
-# survives at either DC (at x1.2 three of five readouts diverge, the other two run 26 % and
-# 47 % off in frequency).
+# help there. Notebook 19 finds why: about the start of the cycle the bound's own target,
+# played open loop, falls after the push in most cycles, and after notebook 05's push
+# itself; over 30 seeds the x1.2 controllers come back from that push in 27. Sensors cut: no
+# gait survives at either DC (at x1.2 three of five readouts diverge, the other two run 26 %
+# and 47 % off in frequency).
 
 # %% [markdown]
 # ## 4 · Issue #5's criteria on the replays
