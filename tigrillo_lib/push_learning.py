@@ -2,11 +2,14 @@
 
 With the knees as sensors and the sensor DC at x1.2 (notebook 18), the bound's controllers
 keep its free run, its flip and most pushes, but a push of 20 N sideways for 0.2 s about the
-start of the target's cycle fells some seeds: the robot ends on its side. The target itself,
-played open loop, stands through the same push at every point of the cycle (notebook 16), so
-what fells the robot is the readout's answer to a push it never met while it learned: the
-push swings the knees, the sensed angles drive the reservoir off the states it was taught
-in, and the readout's commands leave the target's.
+start of the target's cycle fells some seeds: the robot ends on its side. This module asks
+whether the readout can be taught to answer such a push: while it learns, the push swings
+the knees, the sensed angles drive the reservoir off the states it was taught in, and the
+teacher holds the gait through it. It did not mend the falls (notebook 19: on check seeds
+93 of 120 pushes about the start of the cycle came back, 88 without; notebook 05's push 3 of
+5 either way), and notebook 19 found why: there the bound's own target, played open loop,
+falls after the push in most cycles: the gait the readout is taught is one that falls
+there.
 
 :class:`PushLearningExperiment` pushes the robot during the F = 1 learning phase, at
 ``learning_pushes_s`` (seconds from the start of that phase), each for
@@ -19,7 +22,7 @@ reservoir, sensors, schedule and tests, and with no pushes the run is
 through :func:`tigrillo_lib.flip_learning.train_and_test` (its learning events are the
 pushes); :func:`cached_train_and_test` caches it in its own store, ``push_learning``.
 
-Used by ``notebooks/19_push_learning.py``.
+Used by ``notebooks/19_push_margin.py``.
 """
 
 from __future__ import annotations
