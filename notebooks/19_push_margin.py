@@ -223,7 +223,8 @@ pd.DataFrame({"up": open_map.groupby("cycle_start_s")["upright"].sum(),
 # %%
 (r_check,) = learning_runs.learn(experiment(), check_seeds, len(check_seeds))  # notebook 18's
 MAP_TESTS = map_tests()
-ctrl_map = pushed_map(learning_runs.replays(r_check, MAP_TESTS, warmup_s=warmup_s))
+ctrl_replays = learning_runs.replays(r_check, MAP_TESTS, warmup_s=warmup_s)
+ctrl_map = pushed_map(ctrl_replays)
 beside = ctrl_map.groupby(["cycle_start_s", "phase"]).agg(
     seeds=("seed", "size"), back=("back", "sum"),
     upright_end=("upright_end", lambda s: int((s >= experiments.UPRIGHT_MIN).sum()))).reset_index()
@@ -331,7 +332,7 @@ print("learning pushes at phases",
       [round(e.start_s * FREQ_HZ % 1.0, 3) for e in exp_pushed.learning_events()])
 (r_pushed,) = learning_runs.learn(exp_pushed, check_seeds, len(check_seeds))
 pushed_replays = learning_runs.replays(r_pushed, [*MAP_TESTS, PUSH_AT_3S], warmup_s=warmup_s)
-plain_replays = pd.concat([learning_runs.replays(r_check, MAP_TESTS, warmup_s=warmup_s),
+plain_replays = pd.concat([ctrl_replays,  # section 2's
                            learning_runs.replays(r_check, [FREE, PUSH_AT_3S],
                                                  warmup_s=warmup_s).query("test != 'free_run'")])
 
