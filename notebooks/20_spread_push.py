@@ -29,8 +29,9 @@
 #    16's second search's (a fall costs `search_fall_penalty_m`, an unpushed rollout of 30 s
 #    along x less its drift sideways, the knee read). It starts at that search's bound, with
 #    a smaller initial step (`search_sigma0`), search seeds `search_seeds`. **A second
-#    search whose falls cost more**: the same with a fall costing `heavy_fall_penalty_m` and
-#    an initial step of `heavy_sigma0`, search seeds `heavy_search_seeds`.
+#    search here, whose falls cost more**: the same with a fall costing
+#    `heavy_fall_penalty_m` and an initial step of `heavy_sigma0`, search seeds
+#    `heavy_search_seeds`.
 # 2. **Each found bound's target played open loop** and pushed at `map_points` points of
 #    each of notebook 19's 8 cycles, and at notebook 05's push, beside the start's.
 # 3. **Which bound, chosen on check seeds 100-104**: the start and each found bound learned
@@ -48,17 +49,20 @@
 # Disclosed: before this notebook ran, its search's evaluator was tried on the start alone
 # (pushed at the start of each of the 8 cycles from 5.56 s: it fell in 6), which agrees with
 # notebook 19; the first search's settings were set before any search ran and not changed
-# after. The second search came after this notebook's first run had reached section 4 (its
-# two bounds' targets fell after notebook 05's push, and the rule kept the start); it was
-# run once in scratch (search seed 1), its target's map taken as in section 2, and then
-# added here, the rule unchanged. Its check-seed replays were first seen in this notebook's
-# second run: the rule kept the start (5 free runs passing, 3 of 5 back after notebook 05's
-# push), the second search's bound meeting the three criteria (4, 5 and 5 of 5). Section 4
-# had replayed the rule's choice, the start, whatever it was, repeating notebook 18's
-# verdict; it was then changed to what it is (the start's verdict read from notebooks 18
-# and 19, the found bounds that meet the criteria on the check seeds replayed). The two
-# runs stopped had replayed the start on seeds 0-4 (as notebook 18); no found bound had been
-# run on the verdict seeds before this notebook's committed run.
+# after. The second search came after this notebook's first run had mapped the first
+# search's two targets (section 2: no better than the start, both falling after notebook
+# 05's push): it was run once in scratch (search seed 1) while that run went on, its target
+# mapped as in section 2 (standing through notebook 05's push), and then added here, the
+# rule unchanged. The first run's section 3 had meanwhile kept the start; it was stopped in
+# section 4. The second run gave the second search's bound's check-seed replays: the rule
+# kept the start (5 free runs passing, 3 of 5 back after notebook 05's push), the second
+# search's bound meeting the three criteria (4, 5 and 5 of 5). Its section 4 replayed the
+# rule's choice whatever it was (here the start, repeating notebook 18's verdict); that run
+# was stopped there and section 4 changed to what it is (the start's verdict read from
+# notebooks 18 and 19, the found bounds that meet the criteria on the check seeds
+# replayed). The two stopped runs had replayed the start on seeds 0-4 (as notebook 18); no
+# found bound had been run on the verdict seeds before this notebook's committed run, and
+# nothing was chosen on them.
 
 # %% tags=["parameters"]
 smoke = False
@@ -293,8 +297,8 @@ plots.savefig(fig, FIG / "20_search.png")
 # at 0.032 (the best of the four) and scores -16.8 m at its points, the start -16.9 m: eight
 # pushes a call do not tell them apart. Its front stroke is smaller and shorter (amplitude
 # 23°, duty 0.28; the start 29°, 0.38), its hind stroke the start's (121°, duty 0.15), its
-# hind pair 80° after the front (the start 63°). 10-11 min a search on 2 cores (the second
-# 12.5 min, run beside another job).
+# hind pair 80° after the front (the start 63°). The first search's two took 10.7 and 9.7
+# min on 2 cores, the second 12.5 min (run beside another job).
 
 # %% [markdown]
 # ## 2 · Each target played open loop, pushed in notebook 19's cycles
