@@ -47,6 +47,12 @@ def install(session: nox.Session, *extras: str) -> None:
     session.install("-c", CONSTRAINTS, "-e", spec)
 
 
+def build_kernel(session: nox.Session) -> None:
+    """The reservoir's C++ kernel, built once before anything uses it (a notebook, a test, a
+    Dask worker), so no run waits on another's build; ``python -m tigrillo_lib.snn.build``."""
+    session.run("python", "-m", "tigrillo_lib.snn.build", env=THREAD_ENV)
+
+
 def register_kernel(session: nox.Session) -> None:
     """The Jupyter kernel papermill runs the notebooks in: this session's interpreter."""
     session.run("python", "-m", "ipykernel", "install", "--sys-prefix", "--name", KERNEL,
@@ -58,6 +64,7 @@ def tests(session: nox.Session) -> None:
     """Unit and integration tests (not the NEST or Brian2 comparisons); with the notebook
     tools, for the test that runs a notebook in a kernel."""
     install(session, "test", "notebooks")
+    build_kernel(session)
     session.run("pytest", "-m", "not nest and not brian2", *session.posargs, env=THREAD_ENV)
 
 
@@ -65,6 +72,7 @@ def tests(session: nox.Session) -> None:
 def nest(session: nox.Session) -> None:
     """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI)."""
     install(session, "test", "nest")
+    build_kernel(session)
     session.run("pytest", "-m", "nest", *session.posargs, env=THREAD_ENV)
 
 
@@ -77,23 +85,30 @@ def lint(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON)
 def smoke(session: nox.Session) -> None:
-    """Every notebook at small size (``smoke=True``) into a scratch folder; fails on any cell."""
+    """Every notebook at small size (``smoke=True``) into a scratch folder; fails on any cell.
+    Then 5 of the smoke run's cache entries recomputed from empty caches (``--verify 5``)."""
     install(session, "notebooks")
+    build_kernel(session)
     register_kernel(session)
     out = os.path.join(session.create_tmp(), "smoke-out")
-    session.run("python", "-m", "tigrillo_lib.reproduce", "--smoke", "--out", out,
+    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--smoke", "--out", out,
                 "--kernel", KERNEL, *session.posargs, env=THREAD_ENV)
+    if not session.posargs:  # the whole smoke run: its caches hold every notebook's entries
+        session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--smoke", "--out", out,
+                    "--verify", "5", "--verify-seed", "0", env=THREAD_ENV)
 
 
 @nox.session(python=PYTHON)
 def reproduce(session: nox.Session) -> None:
     """Every notebook at full size: writes figures/ and data/results/ (and SUMMARY.md).
 
-    ``nox -s reproduce -- 02 05`` runs a subset; ``nox -s reproduce -- --force`` recomputes.
+    ``nox -s reproduce -- 02 05`` runs a subset; ``nox -s reproduce -- --force`` recomputes;
+    ``nox -s reproduce -- --verify 5`` recomputes 5 cached entries and fails on a difference.
     """
     install(session, "notebooks")
+    build_kernel(session)
     register_kernel(session)
-    session.run("python", "-m", "tigrillo_lib.reproduce", "--kernel", KERNEL, *session.posargs,
+    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--kernel", KERNEL, *session.posargs,
                 env=THREAD_ENV)
 
 
@@ -101,6 +116,7 @@ def reproduce(session: nox.Session) -> None:
 def bench(session: nox.Session) -> None:
     """Speed benchmarks, printed: ``nox -s bench -- body snn`` (no name: all)."""
     install(session, "nest")
+    build_kernel(session)
     env = dict(THREAD_ENV)
     brian2_python = os.path.join(session.virtualenv.location, "..", "brian2", "bin", "python")
     if os.path.exists(brian2_python):

@@ -59,8 +59,9 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import io, plots
+from tigrillo_lib import plots
 from tigrillo_lib.body import tigrillo as T
+from tigrillo_lib.infra import io
 
 FIG = Path(figures_dir)
 RES = Path(results_dir)

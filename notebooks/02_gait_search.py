@@ -124,9 +124,11 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import cache, command_noise, cpg, experiments, gaits, io, metrics, paths, plots
+from tigrillo_lib import cpg, experiments, gaits, metrics, plots
 from tigrillo_lib.body import model_from_variant
 from tigrillo_lib.cpg import CPGParams
+from tigrillo_lib.infra import cache, io, paths
+from tigrillo_lib.studies import command_noise
 
 FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)
@@ -204,7 +206,7 @@ print(f"max phase error after 3 s: {lock_err:.2e} deg; r(50 ms) / A = "
 # %%
 def run_search(cfg):
     t0 = time.perf_counter()
-    res = cache.cached("gait_search", cfg, lambda: gaits.search_gait(cfg), code=("gaits",))
+    res = cache.cached("gait_search", cfg, lambda: gaits.search_gait(cfg), version=gaits.VERSION)
     print(f"{cfg.gait:8s} seed {cfg.seed}: best {res.cma.best_fitness:6.2f} m  "
           f"(search {res.wall_s:6.1f} s, this call {time.perf_counter() - t0:6.1f} s)")
     return res
@@ -223,7 +225,7 @@ WALK_NOISE = command_noise.CommandNoise(sigma_deg=walk_noise_sigma_deg, draws=wa
 def run_noisy_search(cfg):
     t0 = time.perf_counter()
     res = cache.cached("noisy_gait_search", {"search": cfg, "noise": WALK_NOISE},
-                       lambda: command_noise.search_noisy_gait(cfg, WALK_NOISE), code=("command_noise",))
+                       lambda: command_noise.search_noisy_gait(cfg, WALK_NOISE), version=command_noise.VERSION)
     print(f"walking seed {cfg.seed} under {WALK_NOISE.sigma_deg:g} deg noise: best "
           f"{res.cma.best_fitness:6.2f} m (mean of {WALK_NOISE.draws} draws; search "
           f"{res.wall_s:6.1f} s, this call {time.perf_counter() - t0:6.1f} s)")
@@ -575,7 +577,7 @@ _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
 # readout differs from the target by a few degrees that change over a few loop steps. A gait
 # that falls under such an error cannot be learned, however well the readout fits. Here every
 # candidate (each seed's best, both gaits) is played open loop with noise added to its hip
-# targets (`tigrillo_lib.command_noise`): Gaussian, RMS $\sigma$, a one-pole low-pass at 3 Hz
+# targets (`tigrillo_lib.studies.command_noise`): Gaussian, RMS $\sigma$, a one-pole low-pass at 3 Hz
 # on the 50 Hz loop steps, independent per leg, `noise_draws` fixed draws per level (the same
 # draws for every gait, from seed `noise_seed`; the noise-aware searches were judged on draws
 # from seed 0, so for them these draws are held out). A draw *falls* when the torso tilts past
@@ -592,7 +594,7 @@ frag_cfg = {"params": [[" ".join(map(str, k)), p.as_dict()] for k, p in cand_par
 t0 = time.perf_counter()
 frag_rows = cache.cached("gait_fragility", frag_cfg, lambda: command_noise.fragility(
     list(cand_params.values()), noise_sigmas_deg, draws=noise_draws, seed=noise_seed, cutoff_hz=3.0,
-    rollout=NOISE_ROLLOUT), code=("command_noise",))
+    rollout=NOISE_ROLLOUT), version=command_noise.VERSION)
 keys = list(cand_params)
 fragility = pd.DataFrame([{"gait": keys[r["gait_index"]][0], "search": keys[r["gait_index"]][1],
                            "seed": keys[r["gait_index"]][2],

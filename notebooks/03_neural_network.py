@@ -61,7 +61,7 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
-from tigrillo_lib import paths
+from tigrillo_lib.infra import paths
 
 FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)
@@ -72,7 +72,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from tigrillo_lib import io, plots
+from tigrillo_lib import plots
+from tigrillo_lib.infra import io
 from tigrillo_lib.snn import Reservoir, ReservoirConfig, analysis, positions
 from tigrillo_lib.snn.reservoir import load_kernel
 

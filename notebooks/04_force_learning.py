@@ -73,7 +73,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import experiments, io, paths, plots
+from tigrillo_lib import experiments, plots
+from tigrillo_lib.infra import io, paths
 from tigrillo_lib.loop import LoopConfig
 
 torch.set_num_threads(2)

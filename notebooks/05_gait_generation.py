@@ -108,7 +108,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import experiments, io, metrics, paths, plots
+from tigrillo_lib import experiments, metrics, plots
+from tigrillo_lib.infra import io, paths
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)

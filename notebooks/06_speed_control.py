@@ -115,7 +115,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import cache, control, experiments, gaits, io, metrics, paths, plots
+from tigrillo_lib import control, experiments, gaits, metrics, plots
+from tigrillo_lib.infra import cache, io, paths
 
 torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)
@@ -143,6 +144,10 @@ lo_f, hi_f, step_f = viability_factors
 grid = np.round(np.arange(lo_f, hi_f + step_f / 2, step_f), 4)
 
 
+#: The version of this notebook's viability map (bump it when viability() computes otherwise).
+VIABILITY = cache.family("nb06_viability", 1, gaits.VERSION)
+
+
 def viability(name):
     g = gaits.load_gait(gaits.gait_path(name))
     starts = gaits.perturbed_starts(n_viability_starts, seed=seed + 1, body_variant=g.body_variant)
@@ -162,7 +167,7 @@ viab = pd.concat([pd.DataFrame(cache.cached(
     "gait_viability", {"gait_file": experiments.gait_fingerprint(g), "grid": grid.tolist(),
                        "starts": n_viability_starts, "seed": seed + 1,
                        "rollout": dataclasses.asdict(VIAB_ROLLOUT)},
-    lambda g=g: viability(g), code=("gaits",)))
+    lambda g=g: viability(g), version=VIABILITY))
     for g in sorted({c[1] for c in conditions})], ignore_index=True)
 
 

@@ -85,7 +85,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import control, experiments, io, metrics, paths, plots
+from tigrillo_lib import control, experiments, metrics, plots
+from tigrillo_lib.infra import io, paths
 
 torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)

@@ -29,7 +29,7 @@
 # <= 0.35, distance >= 60% of the CPG's, phases within 30°, never tipped over). The cost is
 # the learning phase's wall time, split into network, physics and RLS.
 #
-# **The sweeps** run through `tigrillo_lib.sweeps.Sweep`: every point is a content-addressed
+# **The sweeps** run through `tigrillo_lib.infra.sweeps.Sweep`: every point is a content-addressed
 # record in `data/results/sweeps/08_ablations/` (a rerun computes only missing points; an
 # interrupted run resumes), on a local process pool (one single-threaded worker per core) or a
 # Dask cluster (`scheduler` parameter: an address `"tcp://host:8786"` or a cluster spec such as
@@ -104,8 +104,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import ablations, experiments, io, paths, plots, sweeps
+from tigrillo_lib import ablations, experiments, plots
 from tigrillo_lib.ablations import AblationPoint
+from tigrillo_lib.infra import io, paths, sweeps
 
 FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)

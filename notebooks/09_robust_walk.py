@@ -88,7 +88,9 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import cache, command_noise, experiments, gaits, io, metrics, paths, plots
+from tigrillo_lib import experiments, gaits, metrics, plots
+from tigrillo_lib.infra import cache, io, paths
+from tigrillo_lib.studies import command_noise
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -138,7 +140,7 @@ def refine(search_seed):
     t0 = time.perf_counter()
     res = cache.cached("gait_refine", {"gait": written.to_json(), "noise": NOISE, **cfg},
                        lambda: command_noise.refine_gait(written, NOISE, **cfg),
-                       code=("command_noise",))
+                       version=command_noise.VERSION)
     print(f"refinement seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
           f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
     return res

@@ -21,7 +21,7 @@
 # schedule).
 #
 # 1. **What the readout gets wrong.** The free run's readout and target are each averaged
-#    over their own cycle, and compared harmonic by harmonic (`tigrillo_lib.waveform`). The
+#    over their own cycle, and compared harmonic by harmonic (`tigrillo_lib.studies.waveform`). The
 #    error splits into what the left and right leg of a pair share (*common*) and what
 #    differs between them (*asymmetric*).
 # 2. **Which part turns the robot.** Each part is put back on the target and played open loop
@@ -115,7 +115,9 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import cpg, experiments, gaits, io, metrics, paths, plots, stats, waveform
+from tigrillo_lib import cpg, experiments, gaits, metrics, plots
+from tigrillo_lib.infra import io, paths, stats
+from tigrillo_lib.studies import waveform
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)

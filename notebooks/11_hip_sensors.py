@@ -76,7 +76,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import experiments, io, metrics, paths, plots, stats
+from tigrillo_lib import experiments, metrics, plots
+from tigrillo_lib.infra import io, paths, stats
 from tigrillo_lib.sensors import SensorPath
 
 torch.set_num_threads(2)

@@ -77,8 +77,6 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import dataclasses
-import hashlib
-import inspect
 import math
 import tempfile
 import time
@@ -89,7 +87,8 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import cache, experiments, gaits, io, metrics, paths, plots, stats
+from tigrillo_lib import experiments, gaits, metrics, plots
+from tigrillo_lib.infra import cache, io, paths, stats
 from tigrillo_lib.loop import ClosedLoop
 
 torch.set_num_threads(2)
@@ -292,10 +291,15 @@ def replay_rows(r, exp):
     return m
 
 
+#: The version of this notebook's replay rows (replay_rows and the others passed as ``rows``).
+REPLAY_ROWS = cache.family("nb12_replay_rows", 1, experiments.VERSION)
+
+
 def cached_replays(g, joint, set_name, exp, set_seeds, rows=replay_rows,
                    store="controller_replay"):
     """``rows(r, exp)`` (default :func:`replay_rows`) of one learning run ``r``, cached in
-    ``store`` on the run, the replay and the text of ``rows`` (an edit of it replays again).
+    ``store`` on the run, the replay, the name of ``rows`` and :data:`REPLAY_ROWS` (bump it
+    when ``rows`` computes otherwise).
     A run whose learning stopped (its batch diverged) saved no controller: no rows, and a
     line says so."""
     r = results[g, joint, set_name, set_seeds[0]]
@@ -305,8 +309,8 @@ def cached_replays(g, joint, set_name, exp, set_seeds, rows=replay_rows,
         return pd.DataFrame(columns=["gait", "seed", "test", "sensors", "seed_set"])
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in set_seeds],
            "gait_file": experiments.gait_fingerprint(g), "warmup_s": warmup_s,
-           rows.__name__: hashlib.sha256(inspect.getsource(rows).encode()).hexdigest()}
-    m = cache.cached(store, cfg, lambda: rows(r, exp), code=("experiments",))
+           "rows": rows.__name__}
+    m = cache.cached(store, cfg, lambda: rows(r, exp), version=REPLAY_ROWS)
     return m.assign(sensors=joint, seed_set=set_name)
 
 

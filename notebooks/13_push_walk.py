@@ -179,20 +179,11 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    cache,
-    command_noise,
-    experiments,
-    gaits,
-    io,
-    paths,
-    plots,
-    push_search,
-    replay,
-    replay_verdict,
-)
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import cache, io, paths
 from tigrillo_lib.loop import ClosedLoop, LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import command_noise, push_search, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -271,7 +262,7 @@ def search(search_seed):
                                        "trials": TRIALS, **cfg},
                        lambda: push_search.search_push_gait(refined, TRIALS, progress=False,
                                                             **cfg),
-                       code=("push_search",))
+                       version=push_search.VERSION)
     print(f"search seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
           f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
     return res
@@ -477,7 +468,7 @@ def replays(r, tests):
            "tests": [dataclasses.asdict(t) for t in tests]}
     return cache.cached("push_walk_replay", cfg,
                         lambda: replay.replay_tests(r, tests, warmup_s=warmup_s),
-                        code=("replay",))
+                        version=cache.merged(replay.VERSION, experiments.VERSION))
 
 
 learned, going_on, replayed = {}, [], []

@@ -83,17 +83,9 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    closed_learning,
-    experiments,
-    gaits,
-    io,
-    learning_runs,
-    paths,
-    plots,
-    replay,
-    replay_verdict,
-)
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import io, paths
+from tigrillo_lib.studies import closed_learning, learning_runs, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)

@@ -87,18 +87,9 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    experiments,
-    flip_learning,
-    gaits,
-    io,
-    learning_runs,
-    paths,
-    plots,
-    replay,
-    replay_verdict,
-    stats,
-)
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import io, paths, stats
+from tigrillo_lib.studies import flip_learning, learning_runs, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)

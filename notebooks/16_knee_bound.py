@@ -124,22 +124,11 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    cache,
-    closed_learning,
-    experiments,
-    gaits,
-    io,
-    learning_runs,
-    paths,
-    plots,
-    push_search,
-    replay,
-    replay_verdict,
-    stats,
-)
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import cache, io, paths, stats
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import closed_learning, learning_runs, push_search, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -243,7 +232,7 @@ def search(trials, sigma0, search_seed):
                                        "trials": trials, **cfg},
                        lambda: push_search.search_push_gait(start, trials, progress=False,
                                                             **cfg),
-                       code=("push_search",))
+                       version=push_search.VERSION)
     print(f"{trials.points} pushes, a fall {trials.fall_penalty_m:g} m, search seed "
           f"{search_seed}: best {res.cma.best_fitness:.2f} (search {res.wall_s:.0f} s, this "
           f"call {time.perf_counter() - t0:.0f} s)")

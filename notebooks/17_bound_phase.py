@@ -79,17 +79,10 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    closed_learning,
-    experiments,
-    io,
-    learning_runs,
-    paths,
-    phase_wander,
-    plots,
-    replay,
-)
-from tigrillo_lib import levers as levers_lib  # the parameter `levers` names the levers run
+from tigrillo_lib import experiments, plots
+from tigrillo_lib.infra import io, paths
+from tigrillo_lib.studies import closed_learning, learning_runs, phase_wander, replay
+from tigrillo_lib.studies import levers as levers_lib  # the parameter `levers` names the levers run
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -149,10 +142,8 @@ LEARNED["hip"] = (experiment(hip_gait, condition + "+hip", 0.0), (warmup_s,))
 runs, results = {}, {}  # name -> its cycles (free and driven), its learning runs
 for name, (exp, warmups) in tqdm(LEARNED.items(), desc="bounds"):
     r = results[name] = learn(exp)
-    free = phase_wander.cached_cycles(r, long_s, warmups,
-                                      code=("phase_wander", "closed_learning"))
-    driven = phase_wander.cached_cycles(r, driven_s, (warmup_s,), driven=True,
-                                        code=("phase_wander", "closed_learning"))
+    free = phase_wander.cached_cycles(r, long_s, warmups)
+    driven = phase_wander.cached_cycles(r, driven_s, (warmup_s,), driven=True)
     runs[name] = pd.concat([free, driven[driven["run"] == "driven"]], ignore_index=True)
 
 RUN_KEYS = ["seed", "warmup_s", "run"]
@@ -307,8 +298,7 @@ for lever in tqdm(["baseline", *levers], desc="levers"):
         long = c[(c["run"] == "free") & (c["warmup_s"] == warmup_s)]
     else:
         r = learn(levers_lib.with_lever(experiment(BOUNDS["heavy"]), lever))
-        long = phase_wander.cached_cycles(r, long_s, (warmup_s,),
-                                          code=("phase_wander", "closed_learning"))
+        long = phase_wander.cached_cycles(r, long_s, (warmup_s,))
     rp = learning_runs.replays(r, [FREE], warmup_s=warmup_s)
     d = experiments.with_passes(rp[rp["test"] == "free_run"])
     w = phase_wander.summary(long, spans)

@@ -84,20 +84,15 @@ import scipy.stats
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    checks,
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import checks, io, paths, stats
+from tigrillo_lib.studies import (
     closed_learning,
-    experiments,
-    gaits,
-    io,
     learning_runs,
     levers,
-    paths,
     phase_wander,
-    plots,
     replay,
     replay_verdict,
-    stats,
 )
 
 torch.set_num_threads(2)
@@ -176,7 +171,7 @@ for f in tqdm(dc_factors, desc="sensor DC"):
     (r,) = learning_runs.learn(experiment(f), check_seeds, len(check_seeds))  # one batch
     d = experiments.with_passes(replays(r, [FREE]).query("test == 'free_run'"))
     w = phase_wander.summary(phase_wander.cached_cycles(
-        r, long_s, (warmup_s,), code=("phase_wander", "closed_learning")), spans)
+        r, long_s, (warmup_s,)), spans)
     sweep_seeds.append(w.merge(d[["seed", "passes", "freq_err_rel", "nrmse", "nrmse_windowed"]],
                                on="seed").assign(dc_factor=f))
     sweep_rows.append({

@@ -33,7 +33,7 @@
 #    its interval, where five seeds give a count.
 # 4. **One lever tried: learning through pushes.** The x1.2 learning with `learning_pushes_s`
 #    pushes (20 N, 0.2 s, sideways, the sign alternating) in its 20 s at F = 1
-#    (`tigrillo_lib.push_learning`), on the check seeds, pushed as in section 2.
+#    (`tigrillo_lib.studies.push_learning`), on the check seeds, pushed as in section 2.
 #
 # Disclosed: sections 1, 2 and 4 were first run in scratch (sections 2 and 4 on the check
 # seeds only, section 2 without the cycle from 6.9 s); what they found set this notebook's
@@ -79,24 +79,19 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    checks,
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import checks, io, paths, stats
+from tigrillo_lib.loop import LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import (
     closed_learning,
-    experiments,
-    gaits,
-    io,
     learning_runs,
     levers,
-    paths,
-    plots,
     push_learning,
     push_search,
     replay,
     replay_verdict,
-    stats,
 )
-from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)

@@ -23,7 +23,7 @@
 # stands at every point. Here:
 #
 # 1. **A third search, its pushes spread over `search_cycles` cycles** (from the first that
-#    starts at or after `search_after_s` since home; `tigrillo_lib.spread_push`): each
+#    starts at or after `search_after_s` since home; `tigrillo_lib.studies.spread_push`): each
 #    individual pushed at `search_points` points, one per cycle, each at its own phase, the
 #    cycles and phases drawn afresh each generation; the rest of the fitness is notebook
 #    16's second search's (a fall costs `search_fall_penalty_m`, an unpushed rollout of 30 s
@@ -120,25 +120,19 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from tigrillo_lib import (
-    cache,
-    checks,
+from tigrillo_lib import experiments, gaits, plots
+from tigrillo_lib.infra import cache, checks, io, paths, stats
+from tigrillo_lib.loop import LoopConfig
+from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import (
     closed_learning,
-    experiments,
-    gaits,
-    io,
     learning_runs,
     levers,
-    paths,
-    plots,
     push_search,
     replay,
     replay_verdict,
     spread_push,
-    stats,
 )
-from tigrillo_lib.loop import LoopConfig
-from tigrillo_lib.snn.reservoir import ReservoirConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -238,7 +232,7 @@ def search(trials, sigma0, search_seed):
                         **cfg},
                        lambda: spread_push.search_spread_gait(start, trials, progress=False,
                                                               **cfg),
-                       code=("spread_push",))
+                       version=spread_push.VERSION)
     print(f"a fall {trials.fall_penalty_m:g} m, search seed {search_seed}: best "
           f"{res.cma.best_fitness:.2f} (search {res.wall_s:.0f} s, this call "
           f"{time.perf_counter() - t0:.0f} s)")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from tigrillo_lib import gaits, paths
+from tigrillo_lib import gaits
+from tigrillo_lib.infra import paths
 
 
 @pytest.fixture(scope="module")

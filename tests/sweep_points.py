@@ -14,6 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from tigrillo_lib.infra.cache import family
+
+#: The points' result family: sweeps key on it (and workers check it).
+VERSION = family("sweep_points_test", 1)
+
 
 @dataclasses.dataclass(frozen=True)
 class PointConfig:

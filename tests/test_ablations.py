@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from tigrillo_lib import ablations, cpg, sweeps
+from tigrillo_lib import ablations, cpg
 from tigrillo_lib.ablations import AblationPoint
+from tigrillo_lib.infra import sweeps
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,

@@ -8,10 +8,10 @@ import re
 import numpy as np
 import pytest
 
-from tigrillo_lib import command_noise as cn
 from tigrillo_lib import gaits
 from tigrillo_lib.cpg import CPGParams
 from tigrillo_lib.gaits import RolloutConfig, SearchConfig
+from tigrillo_lib.studies import command_noise as cn
 
 SHORT = RolloutConfig(duration_s=1.0, settle_s=0.2)
 

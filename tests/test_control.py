@@ -329,7 +329,7 @@ def test_control_reservoir_scales_the_control_dc_like_the_sensor_dc():
     with pytest.raises(ValueError, match="preset.*'spec', 'tuned'"):
         control.control_loop("fast")
     # the preset is part of the experiment's config, hence of its cache key
-    from tigrillo_lib.cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash
 
     a = control.SpeedControlExperiment(loop=control.control_loop("spec", 9, 10, neurons_per_input=8))
     b = control.SpeedControlExperiment(loop=control.control_loop("tuned", 9, 10, neurons_per_input=8))

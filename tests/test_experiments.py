@@ -9,8 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tigrillo_lib import cpg, experiments, gaits, loop, metrics, paths, replay
+from tigrillo_lib import cpg, experiments, gaits, loop, metrics
+from tigrillo_lib.infra import paths
 from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import replay
 
 SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
                                                   neurons_per_input=8))

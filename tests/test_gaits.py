@@ -279,7 +279,7 @@ def test_gait_file_round_trip(tmp_path):
     assert y.max() > HIP_RANGE_DEG[1] and clipped.max() == HIP_RANGE_DEG[1]
     np.testing.assert_array_equal(clipped, np.clip(y, *HIP_RANGE_DEG))
     data = json.loads(path.read_text())
-    assert {"numpy", "mujoco", "cma", "code_version"} <= set(data["versions"])
+    assert {"numpy", "mujoco", "cma", "families"} <= set(data["versions"])
 
 
 def test_gait_file_errors(tmp_path):

@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from tigrillo_lib import cache, io, reproduce, summary
+from tigrillo_lib import gaits
+from tigrillo_lib.infra import cache, io, reproduce, summary
 
 
 def test_write_json_is_atomic_and_leaves_no_temp(tmp_path):
@@ -30,8 +31,11 @@ def test_failed_write_keeps_old_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["r.txt"]
 
 
-def test_cached_computes_once_per_config(tmp_path, monkeypatch):
-    monkeypatch.setattr(cache.paths, "RESULTS", tmp_path)
+V1 = {"t_family": 1}
+
+
+def test_cached_computes_once_per_config_and_version(tmp_path, monkeypatch):
+    monkeypatch.setenv("TIGRILLO_CACHE", str(tmp_path))
     monkeypatch.delenv("TIGRILLO_FORCE", raising=False)
     calls = []
 
@@ -39,63 +43,176 @@ def test_cached_computes_once_per_config(tmp_path, monkeypatch):
         calls.append(x)
         return {"x": x}
 
-    assert cache.cached("t", {"x": 1}, lambda: compute(1)) == {"x": 1}
-    assert cache.cached("t", {"x": 1}, lambda: compute(1)) == {"x": 1}
-    assert cache.cached("t", {"x": 2}, lambda: compute(2)) == {"x": 2}
+    assert cache.cached("t", {"x": 1}, lambda: compute(1), version=V1) == {"x": 1}
+    assert cache.cached("t", {"x": 1}, lambda: compute(1), version=V1) == {"x": 1}
+    assert cache.cached("t", {"x": 2}, lambda: compute(2), version=V1) == {"x": 2}
     assert calls == [1, 2]
-    monkeypatch.setenv("TIGRILLO_FORCE", "1")
-    cache.cached("t", {"x": 1}, lambda: compute(1))
+    cache.cached("t", {"x": 1}, lambda: compute(1), version={"t_family": 2})  # a bump
     assert calls == [1, 2, 1]
+    monkeypatch.setenv("TIGRILLO_FORCE", "1")
+    cache.cached("t", {"x": 1}, lambda: compute(1), version=V1)
+    assert calls == [1, 2, 1, 1]
+    assert sorted(p.suffix for p in (tmp_path / "t").iterdir()) == [".pkl", ".pkl", ".pkl",
+                                                                   ".recipe", ".recipe", ".recipe"]
 
 
-def test_config_hash_depends_on_values_not_key_order():
+def test_config_hash_depends_on_values_and_version_not_key_order():
     assert cache.config_hash({"a": 1, "b": 2}) == cache.config_hash({"b": 2, "a": 1})
     assert cache.config_hash({"a": 1}) != cache.config_hash({"a": 2})
-    assert len(cache.code_version()) == 16
+    assert cache.config_hash({"a": 1}, V1) != cache.config_hash({"a": 1}, {"t_family": 2})
+    assert cache.config_hash({"a": 1}, V1) != cache.config_hash({"a": 1})
 
 
-def test_module_code_version_follows_imports_only(tmp_path, monkeypatch):
-    pkg = tmp_path / "tigrillo_lib"
-    (pkg / "sub").mkdir(parents=True)
-    files = {"__init__.py": "", "a.py": "from . import b\n", "b.py": "def f():\n    from .sub import c\n",
-             "sub/__init__.py": "", "sub/c.py": "from .. import cache\n", "sub/k.cpp": "int x;",
-             "cache.py": "", "d.py": "import numpy\n"}
-    for name, text in files.items():
-        (pkg / name).write_text(text)
-    monkeypatch.setattr(cache, "_ROOT", pkg)
-    cache.code_version.cache_clear()
-    nb = "import os\nfrom tigrillo_lib import a\n"
+def test_a_dataclass_is_keyed_by_its_fields_and_class_name_not_its_module():
+    import dataclasses
 
-    def versions():
-        cache.code_version.cache_clear()
-        return cache.code_version("a"), cache.code_version(), cache.code_version_of_source(nb)
+    @dataclasses.dataclass(frozen=True)
+    class Exp:
+        seed: int = 0
 
-    v0 = versions()
-    assert v0[0] == v0[2] != v0[1]  # the notebook's version is that of what it imports
-    (pkg / "d.py").write_text("import numpy as np\n")  # not imported by a: only "all" changes
-    v1 = versions()
-    assert v1[0] == v0[0] and v1[2] == v0[2] and v1[1] != v0[1]
-    for name in ("sub/c.py", "sub/k.cpp", "cache.py"):  # imported (inside a function, too)
-        (pkg / name).write_text(files[name] + "\n// edit\n" if name.endswith("cpp") else files[name] + "x = 1\n")
-        v2 = versions()
-        assert v2[0] != v1[0] and v2[2] != v1[2], name
-        v1 = v2
-    (pkg / "b.py").write_text("def f(:\n")  # unparsable: falls back to every file
-    cache.code_version.cache_clear()
-    assert cache.code_version("a") == cache.code_version()
-    cache.code_version.cache_clear()
+    moved = dataclasses.make_dataclass("Exp", [("seed", int, 0)], frozen=True)
+    moved.__module__ = "tigrillo_lib.somewhere_else"
+    assert cache.config_hash(Exp(), V1) == cache.config_hash(moved(), V1)
+    assert cache.config_hash(Exp(1), V1) != cache.config_hash(Exp(), V1)
 
 
-def test_cached_rejects_unknown_code_modules(tmp_path, monkeypatch):
-    monkeypatch.setattr(cache.paths, "RESULTS", tmp_path)
-    with pytest.raises(ValueError, match="nope"):
-        cache.cached("t", {}, dict, code=("nope",))
-    assert cache.cached("t", {}, dict, code=("gaits",)) == {}
+def test_family_merges_its_dependencies_and_refuses_contradictions():
+    a = cache.family("t_dep_a", 1)
+    b = cache.family("t_dep_b", 3, a)
+    assert b == {"t_dep_a": 1, "t_dep_b": 3}
+    assert cache.family("t_dep_b", 3, a) == b  # registered again, the same: fine
+    assert cache.registry()["t_dep_b"] == b
+    with pytest.raises(ValueError, match="registered twice with different versions"):
+        cache.family("t_dep_b", 4, a)
+    with pytest.raises(ValueError, match="dependency 't_dep_a' at versions 1 and 2"):
+        cache.family("t_dep_c", 1, a, {"t_dep_a": 2})
+    for bad in (0, -1, 1.5, True, "1"):
+        with pytest.raises(ValueError, match="version must be an int >= 1"):
+            cache.family("t_dep_d", bad)
+    with pytest.raises(ValueError, match="family name must be a plain lower-case word"):
+        cache.family("Bad Name", 1)
+    assert cache.merged(a, b) == b
+    with pytest.raises(ValueError, match="disagree on 't_dep_a'"):
+        cache.merged(a, {"t_dep_a": 2})
 
 
-def test_cached_rejects_bad_names():
+def test_cached_rejects_bad_names_and_versions(tmp_path, monkeypatch):
+    monkeypatch.setenv("TIGRILLO_CACHE", str(tmp_path))
     with pytest.raises(ValueError, match="cache name"):
-        cache.cached("../x", {}, dict)
+        cache.cached("../x", {}, dict, version=V1)
+    for bad in ({}, "1", {"a": "1"}, None):
+        with pytest.raises(ValueError, match="version must be a family's version map"):
+            cache.cached("t", {}, dict, version=bad)
+    with pytest.raises(TypeError):
+        cache.cached("t", {}, dict)  # a version is required
+
+
+def test_version_of_names_the_module_of_an_objects_class():
+    from tigrillo_lib import experiments
+    from tigrillo_lib.studies import closed_learning
+
+    kw = dict(n_populations=18, open_loop_s=1.0, ramp_s=1.0, test_s=20.0)
+    exp = experiments.notebook_experiment("walking", "tuned", **kw)
+    assert cache.version_of(exp) == experiments.VERSION
+    closed = closed_learning.experiment("walking", "tuned", closed_learn_s=1.0, **kw)
+    assert cache.version_of(closed) == closed_learning.VERSION
+    assert {"closed_learning", "experiments", "loop"} <= set(closed_learning.VERSION)
+    with pytest.raises(ValueError, match="its module has no VERSION"):
+        cache.version_of(object())
+
+
+# A copy of the library, edited, in a fresh process: what its families and keys are there.
+_PROBE = """
+import json, sys
+from tigrillo_lib.infra import cache
+import tigrillo_lib
+assert tigrillo_lib.__file__.startswith(sys.argv[1]), tigrillo_lib.__file__
+fam = cache.import_all()
+print(json.dumps({"file": tigrillo_lib.__file__, "families": fam,
+                  "keys": {n: cache.config_hash({"probe": 1}, v) for n, v in fam.items()}}))
+"""
+
+
+def _probe(root):
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", _PROBE, str(root)], capture_output=True,
+                         text=True, cwd=root, env={**reproduce.os.environ, "PYTHONPATH": str(root)})
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_docstring_edits_and_moves_keep_every_key_a_bump_moves_exactly_its_dependents(tmp_path):
+    import shutil
+
+    src = reproduce.paths.ROOT / "tigrillo_lib"
+    lib = tmp_path / "tigrillo_lib"
+    shutil.copytree(src, lib, ignore=shutil.ignore_patterns("__pycache__"))
+    before = _probe(tmp_path)
+    assert {"experiments", "loop", "gaits", "closed_learning"} <= set(before["families"])
+    # a docstring and a comment in every module, and a function moved to another module
+    for f in lib.rglob("*.py"):
+        text = f.read_text()
+        f.write_text(text.replace('"""', '"""Edited. ', 1) + "\n# a comment added\n")
+    exp = lib / "experiments.py"
+    text = exp.read_text()
+    head, sep, rest = text.partition("def gait_fingerprint(")
+    body, sep2, tail = rest.partition("\ndef ")
+    (lib / "fingerprints.py").write_text("from tigrillo_lib.infra.io import "
+                                         "gait_fingerprint_json  # noqa: F401\n"
+                                         "from pathlib import Path  # noqa: F401\n"
+                                         "import json  # noqa: F401\n\n\ndef gait_fingerprint("
+                                         + body)
+    exp.write_text(head + "from tigrillo_lib.fingerprints import gait_fingerprint  # noqa\n"
+                   + sep2 + tail)
+    edited = _probe(tmp_path)
+    assert edited["families"] == before["families"] and edited["keys"] == before["keys"]
+    # a bump of one family: exactly the keys of the families that list it change
+    exp.write_text(exp.read_text().replace('VERSION = family("experiments", 1,',
+                                           'VERSION = family("experiments", 2,', 1))
+    bumped = _probe(tmp_path)
+    moved = {n for n in before["keys"] if bumped["keys"][n] != before["keys"][n]}
+    assert moved == {n for n, v in before["families"].items() if "experiments" in v}
+    assert {"experiments", "control", "closed_learning", "flip_learning"} <= moved
+    assert not {"gaits", "loop", "cpg", "body", "snn"} & moved
+
+
+def test_verify_recomputes_entries_and_catches_a_missed_bump(tmp_path, monkeypatch, capsys):
+    import functools
+    import pickle
+
+    monkeypatch.setenv("TIGRILLO_CACHE", str(tmp_path))
+    monkeypatch.delenv("TIGRILLO_FORCE", raising=False)
+    for n in range(3):  # a library function, so the recipe pickles by reference
+        cache.cached("t", {"n": n}, functools.partial(cache.to_jsonable, {"n": n, "wall_s": n}),
+                     version=V1)
+    assert len(cache.entries()) == 3
+    assert cache.choose(2, seed=1) == cache.choose(2, seed=1) and len(cache.choose(5)) == 3
+    assert cache.verify(3, seed=0)
+    out = capsys.readouterr().out
+    assert out.count(": same (") == 3
+    # a result that is no longer what its recipe computes (the code changed, no bump)
+    entry = cache.entry_path("t", {"n": 1}, V1)
+    entry.write_bytes(pickle.dumps({"n": 2, "wall_s": 1}))
+    assert not cache.verify(3, seed=0)
+    assert "t/" + entry.stem + ": DIFFERS" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="n must be an int >= 1"):
+        cache.choose(0)
+
+
+def test_differences_are_bit_for_bit_and_skip_timings():
+    import numpy as np
+    import pandas as pd
+
+    a = {"x": np.array([1.0, np.nan]), "wall_s": 1.0, "df": pd.DataFrame({"m": [1.0], "rest_s": [2]})}
+    b = {"x": np.array([1.0, np.nan]), "wall_s": 9.0, "df": pd.DataFrame({"m": [1.0], "rest_s": [5]})}
+    assert cache.differences(a, b) == []
+    b["x"] = np.array([1.0 + 1e-15, np.nan])
+    assert cache.differences(a, b) == ["result['x']: 1 of 2 values differ"]
+    b["x"], b["df"] = a["x"], pd.DataFrame({"m": [1.5], "rest_s": [5]})
+    assert "result['df']" in cache.differences(a, b)[0]
 
 
 def test_select_notebooks_by_number_and_name():
@@ -212,7 +329,9 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
     gait = tmp_path / "walking.json"
     gait.write_text(json.dumps({"params": {"frequency_hz": 1.44}}))
     stamp = reproduce.stamp_of(nb, {"smoke": False})
+    families = {"gaits": dict(gaits.VERSION), "nb01_own": {"nb01_own": 1}}
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": stamp, "seconds": 120.0,
+                                               "families": families,
                                                "gaits_read": {"walking.json": reproduce.file_fingerprint(gait)}})
     assert reproduce.stale_reasons(nb, tmp_path) == []
     assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)  # its executed copy is gone
@@ -229,11 +348,17 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
     assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)
     gait.unlink()
     assert reproduce.stale_reasons(nb, tmp_path) == ["walking.json is gone"]
+    # a family it imported was bumped since (the notebook's own family is its text's business)
+    stale = {**families, "gaits": {**gaits.VERSION, "gaits": gaits.VERSION["gaits"] - 1}}
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": stamp, "seconds": 120.0,
+                                               "families": stale, "gaits_read": {}})
+    assert reproduce.stale_reasons(nb, tmp_path) == [
+        f"gaits's version changed ({stale['gaits']} -> {dict(gaits.VERSION)})"]
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "something else", "seconds": 90.0})
     assert reproduce.list_full_run([nb], tmp_path) == [
-        f"{nb.name}: its results are stale (the notebook, its library code or its parameters "
-        f"changed; its stamp predates the record of the gait files read), would run (its last "
-        f"run: 1.5 min)"]
+        f"{nb.name}: its results are stale (the notebook's text or its parameters changed; its "
+        f"stamp predates the record of the result families' versions; its stamp predates the "
+        f"record of the gait files read), would run (its last run: 1.5 min)"]
     # the command runs nothing and says so for each notebook named
     assert reproduce.main(["--list", nb.stem[:2]]) == 0
     out = capsys.readouterr().out
@@ -250,11 +375,13 @@ def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_pat
         tmp_path)
     stamps = tmp_path / ".stamps"
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": reproduce.stamp_of(nb, {"smoke": False}),
-                                               "gaits_read": {}, "seconds": 12.0})
+                                               "gaits_read": {}, "families": {},
+                                               "seconds": 12.0})
     row = f"| [{nb.stem}](#{nb.stem.lower()}) | full | yes | 12 |"
     assert row in summary.render(tmp_path)
-    io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "seconds": 12.0})
-    assert ("| full | **no**: the notebook, its library code or its parameters changed | 12 |"
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "families": {},
+                                               "seconds": 12.0})
+    assert ("| full | **no**: the notebook's text or its parameters changed | 12 |"
             in summary.render(tmp_path))
     (stamps / f"{nb.stem}.json").write_text("{broken")
     assert "| full | not known: its stamp is unreadable (JSONDecodeError) |  |" in summary.render(
@@ -269,7 +396,7 @@ def test_a_run_whose_kernel_recorded_no_reads_is_reported_and_left_unstamped(tmp
     old = reproduce.stamp_path(tmp_path / "results", nb)
     io.write_json(old, {"stamp": "an earlier run", "gaits_read": {}, "seconds": 1.0})
 
-    def kernel_without_hook(notebook, output, parameters, kernel, reads=None):
+    def kernel_without_hook(notebook, output, parameters, kernel, reads=None, families=None):
         output.parent.mkdir(parents=True, exist_ok=True)
         output.write_text("{}")  # it ran, but its startup file did not
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from tigrillo_lib import (
+from tigrillo_lib import cpg
+from tigrillo_lib.studies import (
     closed_learning,
-    cpg,
     flip_learning,
     learning_runs,
     push_learning,
@@ -71,10 +71,10 @@ def test_flip_learning_goes_to_its_own_caches(gait_dir, calls):
     learning_runs.replays(Result(closed_learning.experiment("testgait", "tuned", **KW), [0]),
                           free)
     assert calls[1:] == [
-        ("replay", free, {"store": "flip_learning_replay", "code": ("replay", "flip_learning"),
+        ("replay", free, {"store": "flip_learning_replay",
                           "warmup_s": 3.0}),
         ("replay", free, {"store": "closed_learning_replay",
-                          "code": ("replay", "closed_learning"), "warmup_s": 4.0})]
+                          "warmup_s": 4.0})]
 
 
 def test_push_learning_goes_to_its_own_caches(gait_dir, calls):
@@ -85,7 +85,7 @@ def test_push_learning_goes_to_its_own_caches(gait_dir, calls):
     free = [replay.ReplayTest("free_run")]
     learning_runs.replays(r, free)
     assert calls[1:] == [
-        ("replay", free, {"store": "push_learning_replay", "code": ("replay", "push_learning"),
+        ("replay", free, {"store": "push_learning_replay",
                           "warmup_s": 4.0})]
 
 

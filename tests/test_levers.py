@@ -7,7 +7,8 @@ import dataclasses
 
 import pytest
 
-from tigrillo_lib import closed_learning, cpg, levers
+from tigrillo_lib import cpg
+from tigrillo_lib.studies import closed_learning, levers
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,

@@ -8,7 +8,9 @@ import pandas as pd
 import pytest
 from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import experiments, paths, phase_wander
+from tigrillo_lib import experiments
+from tigrillo_lib.infra import paths
+from tigrillo_lib.studies import phase_wander
 
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 FS = experiments.FS_HZ
@@ -102,7 +104,6 @@ def test_cycle_phases_bad_input():
     ({"warmups_s": ()}, "warmups_s = \\(\\); allowed"),
     ({"warmups_s": (-1.0,)}, r"warmups_s\[\] = -1.0"),
     ({"skip_s": 7.0}, "skip_s = 7.0; allowed: at most duration_s - 4 s"),
-    ({"code": ("replay",)}, "'phase_wander' in it"),
 ])
 def test_cached_cycles_bad_input(gait_dir, kw, match):
     args = {"duration_s": 10.0, **kw}

@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import closed_learning, experiments, flip_learning, loop, paths, push_learning
-from tigrillo_lib.push_learning import PushLearningExperiment
+from tigrillo_lib import experiments, loop
+from tigrillo_lib.infra import paths
+from tigrillo_lib.studies import closed_learning, flip_learning, push_learning
+from tigrillo_lib.studies.push_learning import PushLearningExperiment
 
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 

@@ -7,9 +7,10 @@ import re
 import numpy as np
 import pytest
 
-from tigrillo_lib import command_noise, cpg, experiments, gaits, loop
-from tigrillo_lib import push_search as ps
+from tigrillo_lib import cpg, experiments, gaits, loop
 from tigrillo_lib.snn.reservoir import ReservoirConfig
+from tigrillo_lib.studies import command_noise
+from tigrillo_lib.studies import push_search as ps
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,

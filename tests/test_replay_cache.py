@@ -10,7 +10,9 @@ import pandas as pd
 import pytest
 from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import cache, experiments, paths, replay, replay_cache
+from tigrillo_lib import experiments
+from tigrillo_lib.infra import cache, paths
+from tigrillo_lib.studies import replay, replay_cache
 
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 TESTS = [replay.ReplayTest("free_run"), replay.ReplayTest("sensors_cut", sensors_cut=True)]
@@ -42,7 +44,7 @@ def counted(gait_dir, tmp_path, monkeypatch):
 
 
 def test_computed_once_per_run_and_tests(counted):
-    kw = dict(store="replays", code=("replay",))
+    kw = dict(store="replays")
     a = replay_cache.cached_replay_tests(result(), TESTS, **kw)
     b = replay_cache.cached_replay_tests(result(), TESTS, **kw)
     pd.testing.assert_frame_equal(a, b)
@@ -55,10 +57,10 @@ def test_computed_once_per_run_and_tests(counted):
 
 
 def test_keyed_as_the_notebooks_helpers(counted):
-    """The entry notebooks 14 and 15 build by hand (their ``replays`` helper) is this one."""
+    """The entry is keyed on the run, the tests, replay's version and that of the module that
+    learned the run (here experiments: a plain GaitExperiment)."""
     r = result()
-    stored = replay_cache.cached_replay_tests(r, TESTS, store="closed_learning_replay",
-                                              code=("replay", "closed_learning"))
+    stored = replay_cache.cached_replay_tests(r, TESTS, store="closed_learning_replay")
     cfg = {"experiment": dataclasses.asdict(r.experiment), "seeds": [0],
            "gait_file": experiments.gait_fingerprint("testgait"), "warmup_s": 4.0,
            "tests": [dataclasses.asdict(t) for t in TESTS]}
@@ -67,19 +69,21 @@ def test_keyed_as_the_notebooks_helpers(counted):
         raise AssertionError("the helper's key is not this entry's")
 
     again = cache.cached("closed_learning_replay", cfg, not_stored,
-                         code=("replay", "closed_learning"))
+                         version=cache.merged(replay.VERSION, experiments.VERSION))
     pd.testing.assert_frame_equal(stored, again)
 
 
 def test_unfinished_learning_gives_an_empty_frame(counted, capsys):
     out = replay_cache.cached_replay_tests(result(learning="diverged at 3.2 s"), TESTS,
-                                           store="replays", code=("replay",))
+                                           store="replays")
     assert out.empty and list(out.columns) == ["gait", "seed", "test"]
     assert counted == []
     assert "nothing to replay" in capsys.readouterr().out
 
 
-def test_code_must_name_replay(counted):
-    with pytest.raises(ValueError, match="'replay' in it"):
-        replay_cache.cached_replay_tests(result(), TESTS, store="replays",
-                                         code=("closed_learning",))
+def test_a_bump_of_the_learning_module_replays_again(counted, monkeypatch):
+    replay_cache.cached_replay_tests(result(), TESTS, store="replays")
+    monkeypatch.setattr(experiments, "VERSION", {**experiments.VERSION, "experiments": 99})
+    monkeypatch.setattr(replay, "VERSION", {**replay.VERSION, "experiments": 99})
+    replay_cache.cached_replay_tests(result(), TESTS, store="replays")
+    assert len(counted) == 2

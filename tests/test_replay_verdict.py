@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tigrillo_lib import replay_verdict
+from tigrillo_lib.studies import replay_verdict
 
 GOOD = {"freq_err_rel": 0.01, "nrmse": 0.2, "distance_ratio": 0.9, "phase_err_deg": 5.0,
         "upright_min": 0.9}

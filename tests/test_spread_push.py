@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tigrillo_lib import cpg, gaits
-from tigrillo_lib import push_search as ps
-from tigrillo_lib import spread_push as sp
+from tigrillo_lib.studies import push_search as ps
+from tigrillo_lib.studies import spread_push as sp
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
                        duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tigrillo_lib import stats
+from tigrillo_lib.infra import stats
 
 
 def test_wilson_interval_matches_the_closed_form():

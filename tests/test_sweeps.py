@@ -14,17 +14,16 @@ from pathlib import Path
 
 import pytest
 
-from tigrillo_lib import cache, paths, sweeps
-from tigrillo_lib.sweeps import Sweep
+from tigrillo_lib.infra import cache, paths, sweeps
+from tigrillo_lib.infra.sweeps import Sweep
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sweep_points as sp  # noqa: E402
 
 TESTS = Path(__file__).resolve().parent
 VOLATILE = {"pid"}  # metrics that legitimately differ between runs
-# Sweeps run in other processes pin the code version: in a checkout others edit while the
-# tests run, cache.code_version() of two processes can differ, which (rightly) fails points.
-# The default, checked version is covered by the serial tests and the mismatch test.
+# Sweeps run in other processes may pin the version; the default, checked one (the point
+# module's VERSION) is covered by the serial tests and the mismatch test.
 PIN = "pinned-for-tests"
 
 
@@ -132,8 +131,11 @@ def test_cluster_specs_fail_clearly(tmp_path):
 
 
 def test_local_pool_rejects_functions_workers_cannot_import(tmp_path):
-    s = Sweep(lambda c: {"x": 1}, sp.PointConfig(), grid={"seed": [0]}, name="lam",
+    with pytest.raises(ValueError, match="its module has no VERSION"):
+        Sweep(lambda c: {"x": 1}, sp.PointConfig(), grid={"seed": [0]}, name="lam",
               folder=tmp_path)
+    s = Sweep(lambda c: {"x": 1}, sp.PointConfig(), grid={"seed": [0]}, name="lam",
+              folder=tmp_path, code_version="interactive")
     with pytest.raises(ValueError, match="module level"):
         s.run(progress=False)
     assert s.run("serial", progress=False)["x"].tolist() == [1]  # in-process is fine
@@ -174,7 +176,7 @@ def test_local_pool_writes_records_and_a_rerun_computes_nothing(tmp_path):
     assert rec["overrides"] == {"seed": 1, "scale": 2.0}
     assert rec["fn"] == "sweep_points:point"
     assert rec["code_version_key"] == PIN
-    assert len(rec["versions"]["code_version"]) == 16  # the worker's actual version
+    assert json.loads(rec["versions"]["code_version"]) == sp.VERSION  # the worker's own
     assert {"python", "numpy", "tigrillo_lib"} <= set(rec["versions"])
     assert rec["wall_s"] >= 0 and rec["host"] == socket.gethostname()
     assert rec["metrics"]["frobenius"] == df["frobenius"][3]
@@ -299,11 +301,12 @@ def test_a_worker_that_cannot_see_the_folder_returns_its_record(tmp_path):
 
 def test_keys_carry_the_code_version_and_workers_check_it(tmp_path):
     s = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5]}, folder=tmp_path)
-    assert s.code_version == cache.code_version() and s.check_code  # not a library function
+    assert json.loads(s.code_version) == sp.VERSION and s.check_code  # the module's VERSION
     from tigrillo_lib import ablations
 
     lib = Sweep(ablations.run_point, ablations.AblationPoint(), grid={"seed": [0]}, folder=tmp_path / "l")
-    assert lib.code_modules == ("ablations",) and lib.code_version == cache.code_version("ablations")
+    assert json.loads(lib.code_version) == ablations.VERSION
+    assert {"ablations", "experiments", "loop", "snn", "body"} <= set(ablations.VERSION)
     pinned = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5]}, folder=tmp_path,
                    code_version="0" * 16)
     assert not pinned.check_code and pinned.keys != s.keys
@@ -324,7 +327,7 @@ def test_keys_carry_the_code_version_and_workers_check_it(tmp_path):
     record = sweeps.execute_point(task(False))  # pinned: no check, the truth is recorded
     assert record["status"] == "ok"
     assert record["code_version_key"] == "0" * 16
-    assert record["versions"]["code_version"] == cache.code_version()
+    assert json.loads(record["versions"]["code_version"]) == sp.VERSION
 
 
 def test_inputs_join_the_keys_and_workers_check_them(tmp_path, monkeypatch):
@@ -333,11 +336,9 @@ def test_inputs_join_the_keys_and_workers_check_them(tmp_path, monkeypatch):
     a = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5, 6]}, folder=tmp_path,
               inputs=sp.inputs)
     assert a.inputs == [{"data": "a"}] * 2
-    # without inputs a key is what it was before inputs existed
-    fn_id = {"fn": sweeps._fn_name(sp.point), "fn_source": sweeps._fn_source_hash(sp.point),
-             "code": plain.code_version}
-    assert plain.keys == [cache.config_hash({**fn_id, "config": c}, with_code=False)
-                          for c in plain.configs]
+    # without inputs a key is the function's name, its module's version and the config
+    fn_id = {"fn": sweeps._fn_name(sp.point), "code": plain.code_version}
+    assert plain.keys == [cache.config_hash({**fn_id, "config": c}) for c in plain.configs]
     assert set(a.keys).isdisjoint(plain.keys)
     monkeypatch.setenv("SWEEP_TEST_INPUT", "b")  # the data file was rewritten
     b = Sweep(sp.point, sp.PointConfig(n=6), grid={"seed": [5, 6]}, folder=tmp_path,
@@ -390,7 +391,7 @@ def test_results_before_running_and_read_sweep(tmp_path):
     df = s.run("serial", progress=False)
     table = sweeps.read_sweep(tmp_path).sort_values("seed").reset_index(drop=True)
     assert metrics_by_seed(table) == metrics_by_seed(df)
-    assert set(table["code_version"]) == {cache.code_version()}
+    assert set(table["code_version"]) == {json.dumps(sp.VERSION)}
     assert list(table.columns[:1]) == ["seed"]
 
 
@@ -408,7 +409,7 @@ def test_default_folder_is_under_results(monkeypatch, tmp_path):
 KILL_SCRIPT = """
 import sys
 import sweep_points as sp
-from tigrillo_lib.sweeps import Sweep
+from tigrillo_lib.infra.sweeps import Sweep
 
 if __name__ == "__main__":
     base = sp.PointConfig(n=8, sleep_s=0.4, marker_dir=sys.argv[2])
@@ -564,7 +565,7 @@ def test_summarize_gives_mean_and_spread_over_seeds(tmp_path):
 def test_failures_are_summarized_in_a_warning(tmp_path, caplog):
     s = Sweep(sp.point, sp.PointConfig(n=5, fail_seeds=(0, 2)), grid={"seed": [0, 1, 2]},
               folder=tmp_path)
-    with caplog.at_level("WARNING", logger="tigrillo_lib.sweeps"):
+    with caplog.at_level("WARNING", logger="tigrillo_lib.infra.sweeps"):
         s.run("serial", progress=False)
     assert "2 of 3 point(s) failed" in caplog.text
     assert "RuntimeError: seed 0 is configured to fail" in caplog.text

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tigrillo_lib import metrics, waveform
+from tigrillo_lib import metrics
+from tigrillo_lib.studies import waveform
 
 FS = 50.0
 

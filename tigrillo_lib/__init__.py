@@ -8,7 +8,11 @@ Modules, each one idea:
 - ``snn``: NEST's ``iaf_psc_exp`` in torch and the population reservoir.
 - ``force``, ``loop``: RLS/FORCE with gradual mixing, and the 20 ms brain-body loop.
 - ``metrics``, ``plots``: measurements and figures (no simulation inside).
-- ``cache``, ``sweeps``, ``experiments``: cached results, sweeps, one function per result.
+- ``sensors``, ``counter_noise``: the sensor path and the loop's counter-based noise.
+- ``experiments``, ``control``, ``ablations``: the protocol, presets and criteria, one function
+  per paper result; speed control and gait transition; the ablation points.
+- ``infra``: the cache (keyed on inputs and version constants), files, paths, checks, sweeps
+  and the notebook runner. ``studies``: what serves only the studies; the core never imports it.
 """
 
 __version__ = "0.1.0"

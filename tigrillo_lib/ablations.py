@@ -1,7 +1,7 @@
 """Ablation points: one seed of one reservoir/RLS variant, learned and tested closed loop.
 
 The sweeps of notebook 08 (issue 7) run :func:`run_point` over grids of :class:`AblationPoint`
-with :class:`tigrillo_lib.sweeps.Sweep` (one seed a point, the runner's contract)::
+with :class:`tigrillo_lib.infra.sweeps.Sweep` (one seed a point, the runner's contract)::
 
     from tigrillo_lib import ablations, sweeps
 
@@ -36,10 +36,16 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from tigrillo_lib.infra.cache import family
+
 from . import experiments
 from .force import RLSConfig
 from .loop import LoopConfig
 from .snn.reservoir import NOISE_TARGETS
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("ablations", 1, experiments.VERSION)
 
 _LEGS = ("FL", "FR", "HL", "HR")
 #: ``AblationPoint.inter_delay`` -> ``ReservoirConfig.inter_delay_ms``.

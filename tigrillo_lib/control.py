@@ -68,12 +68,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from tigrillo_lib import experiments
+from tigrillo_lib.infra.cache import cached, family
+
 from . import cpg, force, gaits, metrics
-from .cache import cached
 from .cpg import CPGConfig, CPGParams
 from .experiments import UPRIGHT_MIN, gait_fingerprint, parse_condition
 from .loop import LOOP_DT_S, ClosedLoop, LoopConfig, free_run_arrays, schedule_arrays, steps
 from .snn.reservoir import ReservoirConfig
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("control", 1, experiments.VERSION, cpg.VERSION)
 
 FS_HZ = 1.0 / LOOP_DT_S
 LEGS = ("FL", "FR", "HL", "HR")
@@ -644,7 +650,8 @@ def cached_speed_control(exp: SpeedControlExperiment, seeds: Sequence[int],
                          progress: bool = True) -> SpeedControlResult:
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": gait_fingerprint(exp.gait)}
-    return cached("speed_control", cfg, lambda: speed_control(exp, seeds, progress=progress))
+    return cached("speed_control", cfg, lambda: speed_control(exp, seeds, progress=progress),
+                  version=VERSION)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -907,7 +914,8 @@ def cached_gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int],
                            progress: bool = True) -> GaitTransitionResult:
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_files": {g: gait_fingerprint(g) for g in exp.gaits}}
-    return cached("gait_transition", cfg, lambda: gait_transition(exp, seeds, progress=progress))
+    return cached("gait_transition", cfg, lambda: gait_transition(exp, seeds, progress=progress),
+                  version=VERSION)
 
 
 __all__ = [

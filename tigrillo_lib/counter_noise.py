@@ -28,6 +28,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("counter_noise", 1)
+
 __all__ = ["STREAMS", "GOLDEN", "mix64", "seed_list", "learner_keys", "uniform", "normal",
            "uniform_steps", "normal_from_uniform", "StepUniforms"]
 

@@ -42,6 +42,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("cpg", 1)
+
 #: Leg order everywhere.
 LEGS = ("FL", "FR", "HL", "HR")
 GAITS = ("walking", "bounding")

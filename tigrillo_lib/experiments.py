@@ -1,7 +1,7 @@
 """One function per paper result: learn a gait through the body, then test it.
 
 Paper §3.1 (walking, bounding) with SPEC §6's measurements. Heavy work happens here and is
-cached (:func:`tigrillo_lib.cache.cached`); the notebooks call these functions, measure and
+cached (:func:`tigrillo_lib.infra.cache.cached`); the notebooks call these functions, measure and
 plot.
 
 The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
@@ -43,9 +43,11 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
+from tigrillo_lib import loop
+from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.io import gait_fingerprint_json, write_json
+
 from . import force, gaits, metrics
-from .cache import cached
-from .io import gait_fingerprint_json, write_json
 from .loop import (
     LOOP_DT_S,
     ClosedLoop,
@@ -62,6 +64,10 @@ from .loop import (
     steps,
 )
 from .snn.reservoir import ReservoirConfig
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("experiments", 1, loop.VERSION, gaits.VERSION, metrics.VERSION, force.VERSION)
 
 FS_HZ = 1.0 / LOOP_DT_S
 LEG_COLS = ("FL", "FR", "HL", "HR")
@@ -229,7 +235,7 @@ def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
         out["hip_gain"], out["hip_shift_deg"] = gain, out["knee_mean_deg"] - gain * out["hip_mean_deg"]
         return {k: tuple(round(float(x), 6) for x in v) for k, v in out.items()}
 
-    return cached("hip_sensor_map", cfg, measure, code=("experiments",))
+    return cached("hip_sensor_map", cfg, measure, version=VERSION)
 
 
 @dataclass(frozen=True)
@@ -282,7 +288,7 @@ class GaitExperiment:
 
 
 def cached_gait_names() -> set[str]:
-    from . import paths
+    from tigrillo_lib.infra import paths
 
     return {p.stem for p in paths.GAITS.glob("*.json")}
 
@@ -661,7 +667,7 @@ def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: b
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": gait_fingerprint(exp.gait)}
     return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress),
-                  code=("experiments",))
+                  version=VERSION)
 
 
 def cached_metrics(exp: GaitExperiment, seeds: Sequence[int], batch: int | None = None,

@@ -50,8 +50,14 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.infra.io import atomic_path, write_json
+
 from . import counter_noise
-from .io import atomic_path, write_json
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("force", 1, counter_noise.VERSION)
 
 __all__ = [
     "RLSConfig",
@@ -341,8 +347,8 @@ def save_readout(
     with atomic_path(npz) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
+
     from . import __version__
-    from .cache import code_version
 
     meta = {
         "format": "tigrillo_lib.force readout",
@@ -357,7 +363,7 @@ def save_readout(
         "arrays_sha256": _sha256(npz),
         "versions": {
             "tigrillo_lib": __version__,
-            "code": code_version(),
+            "families": dict(VERSION),
             "torch": torch.__version__,
             "numpy": np.__version__,
             "python": platform.python_version(),

@@ -47,10 +47,17 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from . import cpg, paths
-from .cache import code_version, config_hash
+from tigrillo_lib import cpg
+from tigrillo_lib.body import tigrillo as _body
+from tigrillo_lib.infra import paths
+from tigrillo_lib.infra.cache import config_hash, family
+from tigrillo_lib.infra.io import atomic_path, write_json
+
 from .cpg import CPGConfig, CPGParams
-from .io import atomic_path, write_json
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("gaits", 1, cpg.VERSION, _body.VERSION)
 
 GAIT_FILE_FORMAT = "tigrillo-gait/1"
 FITNESS_KINDS = ("distance", "forward")
@@ -544,8 +551,8 @@ class SearchResult:
 
 def default_checkpoint(config: SearchConfig) -> Path:
     """``data/results/checkpoints/gaits-<gait>-seed<k>-<hash>.pkl`` (git-ignored)."""
-    key = config_hash(config.identity(), code=("gaits",))
-    return paths.RESULTS / "checkpoints" / f"gaits-{config.gait}-seed{config.seed}-{key}.pkl"
+    key = config_hash(config.identity(), VERSION)
+    return paths.checkpoints() / f"gaits-{config.gait}-seed{config.seed}-{key}.pkl"
 
 
 def search_gait(
@@ -592,7 +599,7 @@ def versions() -> dict[str, str]:
 
     return {"numpy": np.__version__, "mujoco": mujoco.__version__, "cma": cma.__version__,
             "python": platform.python_version(), "tigrillo_lib": version("tigrillo_lib"),
-            "code_version": code_version()}
+            "families": dict(VERSION)}
 
 
 @dataclass(frozen=True)

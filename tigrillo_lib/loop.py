@@ -45,12 +45,19 @@ import pandas as pd
 import torch
 from dm_control.rl import control as rl_control
 
+from tigrillo_lib import sensors, snn
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.infra.io import atomic_path
+
 from . import counter_noise, force
 from .body import tigrillo as body
 from .force import MixingSchedule, RLSConfig, RLSState
-from .io import atomic_path
 from .sensors import LowPass, SensorConfig, SensorPath, SensorState
 from .snn.reservoir import Reservoir, ReservoirConfig, ReservoirState
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("loop", 1, body.VERSION, snn.VERSION, force.VERSION, sensors.VERSION, counter_noise.VERSION)
 
 LEGS = body.LEGS
 LOOP_DT_S = body.CONTROL_TIMESTEP_S
@@ -323,7 +330,7 @@ class Trace:
 
     def save(self, path: str | Path) -> Path:
         """Write the frame as compressed CSV (atomic) with the outcome in a JSON beside it."""
-        from .io import write_json
+        from tigrillo_lib.infra.io import write_json
 
         path = Path(path)
         with atomic_path(path) as tmp:

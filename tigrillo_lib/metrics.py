@@ -41,6 +41,12 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("metrics", 1)
+
 __all__ = [
     "LEGS",
     "PHASE_PAIRS",

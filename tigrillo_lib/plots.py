@@ -14,7 +14,12 @@ import numpy as np
 matplotlib.use(os.environ.get("MPLBACKEND", "Agg"))
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .io import atomic_path  # noqa: E402
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.infra.io import atomic_path  # noqa: E402
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("plots", 1)
 
 #: Leg order everywhere: front left, front right, hind left, hind right.
 LEGS = ("FL", "FR", "HL", "HR")

@@ -55,7 +55,13 @@ import numpy as np
 import scipy.signal
 import torch
 
+from tigrillo_lib.infra.cache import family
+
 from . import counter_noise
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("sensors", 1, counter_noise.VERSION)
 
 __all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS", "JOINTS"]
 

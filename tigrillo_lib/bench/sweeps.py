@@ -38,7 +38,7 @@ def bench_point(config: BenchConfig) -> dict:
 
 
 def _time_sweep(executor, work_ms: float, points: int, workers: int, folder: str):
-    from tigrillo_lib.sweeps import Sweep
+    from tigrillo_lib.infra.sweeps import Sweep
 
     # A pinned code version: other edits to the package during the benchmark don't matter.
     sweep = Sweep(bench_point, BenchConfig(work_ms=work_ms), grid={"seed": list(range(points))},

@@ -48,6 +48,12 @@ from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("body", 1)
+
 # ---------------------------------------------------------------------------------------------
 # Constants (one source of truth; names stable once committed).
 

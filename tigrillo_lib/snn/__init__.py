@@ -1,6 +1,8 @@
 """Spiking population reservoir: NEST's ``iaf_psc_exp`` in torch (``lif``), the reservoir
 of Vandesompele et al. 2019 (``reservoir``), counter-based noise (``noise``)."""
 
+from tigrillo_lib.infra.cache import family
+
 from .lif import (
     LIFInput,
     LIFParams,
@@ -23,6 +25,10 @@ from .reservoir import (
     load_kernel,
     positions,
 )
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("snn", 1)
 
 __all__ = [
     "MONITOR",

@@ -11,8 +11,15 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from .. import cache
+from tigrillo_lib import snn
+from tigrillo_lib.infra import cache
+from tigrillo_lib.infra.cache import family
+
 from .reservoir import Connectivity, Reservoir, ReservoirConfig, positions
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("snn_analysis", 1, snn.VERSION)
 
 
 def connection_probability_by_distance(conn: Connectivity, cfg: ReservoirConfig) -> dict:
@@ -90,7 +97,7 @@ def rate_curve(cfg: ReservoirConfig, seed: int, sensor_values, duration_ms: floa
             "monitor_sd_mV": mons.std(1).mean(1).numpy(),
         }
 
-    return cache.cached("snn_rate_curve", key, compute, code=("snn.analysis",))
+    return cache.cached("snn_rate_curve", key, compute, version=VERSION)
 
 
 def example_run(cfg: ReservoirConfig, seed: int, duration_ms: float = 2000.0, record_ms: float = 1000.0,
@@ -135,4 +142,4 @@ def example_run(cfg: ReservoirConfig, seed: int, duration_ms: float = 2000.0, re
                                                   "monitor_start": lay.monitor_start},
         }
 
-    return cache.cached("snn_example_run", key, compute, code=("snn.analysis",))
+    return cache.cached("snn_example_run", key, compute, version=VERSION)

@@ -46,6 +46,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import threading
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -334,41 +335,36 @@ class RunRecord(NamedTuple):
 
 _EXT = None
 _EXT_ERROR: str | None = None
+_EXT_LOCK = threading.Lock()  # one load per process; build.py's flock orders the processes
 
 
 def load_kernel(verbose: bool = False):
     """Compile (once, cached in ``TORCH_EXTENSIONS_DIR`` or ~/.cache/tigrillo_ext) and load the
-    C++ kernel; returns None (and warns once) if that fails, the torch path is used then. A
-    ``TIGRILLO_SIMD`` value that is not one of the allowed ones is a ``ValueError`` (a typo
-    must not silently fall back to the slow path)."""
+    C++ kernel; returns None (and warns once) if that fails, the torch path is used then. The
+    build runs under a lock that a killed build does not leave stuck, and waits at most
+    ``TIGRILLO_BUILD_TIMEOUT_S`` (default 600 s) for another process's build (``build.py``;
+    ``python -m tigrillo_lib.snn.build`` builds ahead of use). A ``TIGRILLO_SIMD`` or
+    ``TIGRILLO_BUILD_TIMEOUT_S`` value that is not one of the allowed ones is a ``ValueError``
+    before anything is built (a typo must not silently fall back to the slow path)."""
     global _EXT, _EXT_ERROR
-    if _EXT is not None or _EXT_ERROR is not None:
-        return _EXT
-    if os.environ.get("TIGRILLO_NO_CPP", "0") not in ("", "0"):
-        _EXT_ERROR = "disabled by TIGRILLO_NO_CPP"
-        return None
-    simd = _simd_flags()  # outside the try: a bad TIGRILLO_SIMD is the user's error, not a build failure
-    try:
-        from torch.utils.cpp_extension import load
+    with _EXT_LOCK:
+        if _EXT is not None or _EXT_ERROR is not None:
+            return _EXT
+        if os.environ.get("TIGRILLO_NO_CPP", "0") not in ("", "0"):
+            _EXT_ERROR = "disabled by TIGRILLO_NO_CPP"
+            return None
+        from . import build
 
-        base = os.environ.get("TORCH_EXTENSIONS_DIR") or str(Path.home() / ".cache" / "tigrillo_ext")
-        build = Path(base) / _simd_name(simd)
-        build.mkdir(parents=True, exist_ok=True)
-        src = Path(__file__).with_name("_kernels.cpp")
-        _EXT = load(
-            name="tigrillo_snn_kernels",
-            sources=[str(src)],
-            # no FMA contraction: the same bits as the torch path and NEST's separate products
-            extra_cflags=["-O3", "-fopenmp", "-ffp-contract=off", *simd],
-            extra_ldflags=["-fopenmp"],
-            build_directory=str(build),
-            verbose=verbose,
-        )
-    except Exception as e:  # noqa: BLE001 - any build failure means: use the torch path
-        _EXT_ERROR = f"{type(e).__name__}: {e}"
-        warnings.warn(f"tigrillo snn C++ kernel unavailable, using the torch path: {_EXT_ERROR}",
-                      stacklevel=2)
-    return _EXT
+        # outside the try: a bad value is the user's error, not a build failure
+        _simd_flags()
+        build.build_timeout_s()
+        try:
+            _EXT = build.build_kernel(verbose=verbose)
+        except Exception as e:  # noqa: BLE001 - any build failure means: use the torch path
+            _EXT_ERROR = f"{type(e).__name__}: {e}"
+            warnings.warn(f"tigrillo snn C++ kernel unavailable, using the torch path: {_EXT_ERROR}",
+                          stacklevel=2)
+        return _EXT
 
 
 _AVX2 = ["-mavx2", "-mfma"]

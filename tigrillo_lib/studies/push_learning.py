@@ -17,9 +17,9 @@ there.
 (+y, -y, +y, ...), RLS on throughout: the readout is taught the target in the cycles during
 and after each push, as the teacher holds the gait. Nothing else changes: the same body,
 reservoir, sensors, schedule and tests, and with no pushes the run is
-:mod:`tigrillo_lib.closed_learning`'s bit for bit. It is a
-:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment` without flips, so it runs
-through :func:`tigrillo_lib.flip_learning.train_and_test` (its learning events are the
+:mod:`tigrillo_lib.studies.closed_learning`'s bit for bit. It is a
+:class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment` without flips, so it runs
+through :func:`tigrillo_lib.studies.flip_learning.train_and_test` (its learning events are the
 pushes); :func:`cached_train_and_test` caches it in its own store, ``push_learning``.
 
 Used by ``notebooks/19_push_margin.py``.
@@ -32,15 +32,20 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from . import closed_learning, experiments, flip_learning
-from .cache import cached
-from .checks import number
-from .loop import Push
+from tigrillo_lib import experiments
+from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.checks import number
+from tigrillo_lib.loop import Push
+from tigrillo_lib.studies import closed_learning, flip_learning
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("push_learning", 1, flip_learning.VERSION)
 
 
 @dataclass(frozen=True)
 class PushLearningExperiment(flip_learning.FlipLearningExperiment):
-    """A :class:`~tigrillo_lib.closed_learning.ClosedLearningExperiment` pushed sideways at
+    """A :class:`~tigrillo_lib.studies.closed_learning.ClosedLearningExperiment` pushed sideways at
     ``learning_pushes_s`` (seconds from the start of the F = 1 learning phase) while it
     learns with the loop closed (module doc). Each push lies within that phase, in time
     order, one ending before the next begins; no flips (``learning_flips_s`` stays empty)."""
@@ -96,7 +101,7 @@ class PushLearningExperiment(flip_learning.FlipLearningExperiment):
 def experiment(gait: str, condition: str, *, closed_learn_s: float,
                learning_pushes_s: Sequence[float] = (), learning_push_duration_s: float = 0.2,
                learning_push_force_N: float = 20.0, **kw) -> PushLearningExperiment:
-    """:func:`tigrillo_lib.closed_learning.experiment` pushed at ``learning_pushes_s``
+    """:func:`tigrillo_lib.studies.closed_learning.experiment` pushed at ``learning_pushes_s``
     (seconds into its ``closed_learn_s`` of learning at F = 1)."""
     return from_closed(closed_learning.experiment(gait, condition, closed_learn_s=closed_learn_s,
                                                   **kw),
@@ -134,7 +139,7 @@ def cached_train_and_test(exp: PushLearningExperiment, seeds: Sequence[int],
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": experiments.gait_fingerprint(exp.gait)}
     return cached("push_learning", cfg, lambda: train_and_test(exp, seeds, progress=progress),
-                  code=("push_learning",))
+                  version=VERSION)
 
 
 __all__ = ["PushLearningExperiment", "experiment", "from_closed", "train_and_test",

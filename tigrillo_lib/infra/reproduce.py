@@ -1,25 +1,34 @@
 """Execute the notebooks: the engine behind ``nox -s reproduce`` and ``nox -s smoke``.
 
-``python -m tigrillo_lib.reproduce [NAMES ...] [--force] [--smoke] [--out DIR] [--list]``
+``python -m tigrillo_lib.infra.reproduce [NAMES ...] [--force] [--smoke] [--out DIR] [--list]
+[--verify N]``
 
 - Full mode (default) runs every notebook in ``notebooks/`` (or those named: ``01``,
   ``01_simulation`` or ``01_simulation.py``) with ``smoke=False``, writing figures to
   ``figures/``, metrics to ``data/results/`` and the executed notebooks to
-  ``data/results/notebooks/``. A notebook whose source, library code, parameters and the
-  gait files it read (in ``data/gaits/``) are unchanged since its last successful run is
-  skipped; library functions cache their heavy results too (:mod:`tigrillo_lib.cache`).
+  ``data/results/notebooks/``. A notebook whose text, parameters, the versions of the
+  library's result families it imported and the gait files it read (in ``data/gaits/``) are
+  unchanged since its last successful run is skipped; library functions cache their heavy
+  results too (:mod:`tigrillo_lib.infra.cache`), keyed on inputs and versions, not on code.
   ``--force`` re-executes and recomputes everything.
 - Each successful full run writes the notebook's stamp to ``data/results/.stamps/``, which
-  is committed with the results: what the notebook's text, library code and parameters
-  hash to, and the fingerprint of each gait file its kernel read, taken after the run (so a
-  notebook that writes a gait file is stamped with what it wrote). A fresh clone can
-  therefore tell which committed results are still what the code computes.
+  is committed with the results: what the notebook's text and parameters hash to, the
+  version map of every result family its kernel registered (the families of the modules it
+  imported, :func:`tigrillo_lib.infra.cache.family`), and the fingerprint of each gait file
+  its kernel read, taken after the run (so a notebook that writes a gait file is stamped with
+  what it wrote). A fresh clone can therefore tell which committed results are still what the
+  code computes; a docstring edit or a move of a function changes no stamp, a version bump
+  marks the notebooks that import the family as stale.
 - Smoke mode (``--smoke``) runs every notebook at small size into a scratch folder and
   never skips, so CI sees every cell run.
 - ``--list`` runs nothing: it says which of the notebooks a full run would execute and which
   it would skip, and why (what changed since its results were made, or that only its
   executed copy is missing), with how long each took when it last ran (a notebook that runs
   again may take far less, its library calls being cached), so a long job can be planned.
+- ``--verify N`` runs no notebook: it recomputes ``N`` cache entries drawn at random (the
+  cheap ones first) in fresh processes with empty caches and fails if any differs from what
+  is stored (:func:`tigrillo_lib.infra.cache.verify`): the check that a missed version bump
+  cannot hide. With ``--smoke`` (and ``--out``) it verifies the smoke run's scratch caches.
 
 A notebook failing does not stop the others; the exit status is non-zero if any failed.
 At the end it writes ``data/results/SUMMARY.md`` (full mode) and prints the total time.
@@ -28,6 +37,7 @@ At the end it writes ``data/results/SUMMARY.md`` (full mode) and prints the tota
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -36,9 +46,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import paths
-from .cache import code_version_of_source
-from .io import atomic_path, gait_fingerprint_json, write_json
+from tigrillo_lib.infra import cache, paths
+from tigrillo_lib.infra.io import atomic_path, gait_fingerprint_json, write_json
 
 NOTEBOOKS = paths.ROOT / "notebooks"
 KERNEL = "tigrillo"
@@ -53,7 +62,7 @@ READS_HEADER = "# gait files read by this kernel"
 #: The IPython startup file that records them (an audit hook on ``open``; it writes with
 #: ``os.open``, whose own audit event names a file outside the folder, and ignores writes).
 READS_STARTUP = """\
-# Written by tigrillo_lib.reproduce: records the gait files this kernel reads.
+# Written by tigrillo_lib.infra.reproduce: records the gait files this kernel reads.
 def _tigrillo_record_gait_reads():
     import os
     import sys
@@ -113,7 +122,7 @@ def select(names: list[str]) -> list[Path]:
 
 
 def file_fingerprint(path: Path) -> str:
-    """What of a gait file a learning run uses (:func:`tigrillo_lib.io.gait_fingerprint_json`),
+    """What of a gait file a learning run uses (:func:`tigrillo_lib.infra.io.gait_fingerprint_json`),
     the hash of its bytes where it is not a gait file's JSON object, ``"missing"`` if absent."""
     try:
         raw = Path(path).read_bytes()
@@ -135,14 +144,42 @@ def gaits_fingerprint(folder: Path | None = None) -> dict[str, str]:
 
 
 def stamp_of(notebook: Path, parameters: dict) -> str:
-    """What a notebook's outputs depend on besides the gait files it reads: its text, the
-    code of the library modules it imports (and what they import) and its parameters."""
+    """What a notebook's outputs depend on besides the gait files it reads and the library's
+    result families it imports (kept beside the stamp): its text and its parameters."""
     h = hashlib.sha256()
-    text = notebook.read_bytes()
-    h.update(text)
-    h.update(code_version_of_source(text.decode()).encode())
+    h.update(notebook.read_bytes())
     h.update(json.dumps(parameters, sort_keys=True).encode())
     return h.hexdigest()[:20]
+
+
+def families_read(families_file: Path) -> dict[str, dict[str, int]]:
+    """``{family: version map}`` of the result families a kernel registered, as it wrote them
+    to ``families_file`` (:data:`tigrillo_lib.infra.cache.FAMILIES_ENV`)."""
+    out: dict[str, dict[str, int]] = {}
+    if families_file.exists():
+        for line in families_file.read_text().splitlines():
+            if line.strip():
+                out.update(json.loads(line))
+    return dict(sorted(out.items()))
+
+
+@functools.cache
+def _library_families() -> dict[str, dict[str, int]]:
+    return cache.import_all()
+
+
+def family_changes(recorded: dict[str, dict[str, int]]) -> list[str]:
+    """Which of the ``recorded`` families' versions differ in the library now. A family the
+    library does not have is one a notebook registered itself (``nbNN_...``), covered by the
+    notebook's text, or one that was removed (said)."""
+    now = _library_families()
+    out = []
+    for name, old in sorted(recorded.items()):
+        if name in now and now[name] != old:
+            out.append(f"{name}'s version changed ({old} -> {now[name]})")
+        elif name not in now and not name.startswith("nb"):
+            out.append(f"family {name} is no longer in the library")
+    return out
 
 
 def _rel(path: Path) -> str:
@@ -179,7 +216,12 @@ def stale_reasons(notebook: Path, results: Path | None = None, stamp: str | None
         stamp = stamp_of(notebook, {"smoke": False})
     reasons = []
     if saved.get("stamp") != stamp:
-        reasons.append("the notebook, its library code or its parameters changed")
+        reasons.append("the notebook's text or its parameters changed")
+    families = saved.get("families")
+    if not isinstance(families, dict):
+        reasons.append("its stamp predates the record of the result families' versions")
+    else:
+        reasons.extend(family_changes(families))
     read = saved.get("gaits_read")
     if not isinstance(read, dict):
         reasons.append("its stamp predates the record of the gait files read")
@@ -240,20 +282,23 @@ def list_full_run(notebooks: list[Path], results: Path | None = None) -> list[st
 
 
 def execute(notebook: Path, output: Path, parameters: dict, kernel: str,
-            reads: Path | None = None) -> None:
+            reads: Path | None = None, families: Path | None = None) -> None:
     """Convert a py:percent notebook and execute it with papermill into ``output``.
 
     The executed notebook replaces ``output`` only on success; a failed run is kept as
     ``<output stem>.failed.ipynb`` (with the traceback in its cells) for reading. ``reads``:
     a file the kernel appends the gait files it reads to (:data:`READS_STARTUP`, run from a
     scratch ``IPYTHONDIR``, so the kernel sees no IPython profile of the user's).
+    ``families``: a file the kernel writes the result families it registers to
+    (:data:`tigrillo_lib.infra.cache.FAMILIES_ENV`).
     """
     import jupytext
     import papermill
 
     nb = jupytext.read(notebook)
     failed = output.with_suffix(".failed.ipynb")
-    saved_env = {k: os.environ.get(k) for k in ("IPYTHONDIR", READS_ENV, READS_UNDER_ENV)}
+    saved_env = {k: os.environ.get(k)
+                 for k in ("IPYTHONDIR", READS_ENV, READS_UNDER_ENV, cache.FAMILIES_ENV)}
     with tempfile.TemporaryDirectory() as tmpdir, atomic_path(output) as out:
         src = Path(tmpdir) / notebook.with_suffix(".ipynb").name
         jupytext.write(nb, src, fmt="ipynb")
@@ -263,6 +308,8 @@ def execute(notebook: Path, output: Path, parameters: dict, kernel: str,
             (startup / "00-tigrillo-gait-reads.py").write_text(READS_STARTUP)
             os.environ.update({"IPYTHONDIR": str(startup.parents[1]), READS_ENV: str(reads),
                                READS_UNDER_ENV: str(paths.GAITS)})
+        if families is not None:
+            os.environ[cache.FAMILIES_ENV] = str(families)
         try:
             papermill.execute_notebook(
                 str(src), str(out), parameters=parameters, kernel_name=kernel,
@@ -282,7 +329,7 @@ def execute(notebook: Path, output: Path, parameters: dict, kernel: str,
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tigrillo_lib.reproduce", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m tigrillo_lib.infra.reproduce", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("names", nargs="*", help="notebooks to run (default: all)")
     parser.add_argument("--force", action="store_true", help="re-execute and recompute caches")
@@ -291,7 +338,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--kernel", default=KERNEL, help=f"Jupyter kernel (default {KERNEL})")
     parser.add_argument("--list", action="store_true",
                         help="run nothing: say what a full run would run or skip")
+    parser.add_argument("--verify", type=int, default=None, metavar="N",
+                        help="run nothing: recompute N cache entries drawn at random (cheap "
+                             "ones first) and fail if any differs (with --smoke: the smoke "
+                             "run's caches)")
+    parser.add_argument("--verify-seed", type=int, default=None,
+                        help="the draw of --verify (default: from the clock, printed)")
     args = parser.parse_args(argv)
+    if args.verify is not None:
+        if args.verify < 1:
+            parser.error(f"--verify {args.verify}: allowed: a whole number >= 1")
+        if args.names or args.force or args.list:
+            parser.error("--verify runs no notebook: it takes no names, --force or --list")
+        root = ((args.out or paths.ROOT / ".nox" / "smoke-out").resolve() / "results" / "cache"
+                if args.smoke else cache.cache_dir())
+        return 0 if cache.verify(args.verify, root, seed=args.verify_seed) else 1
     try:
         notebooks = select(args.names)
     except ValueError as err:
@@ -328,11 +389,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[reproduce] {nb.name}: running ({'smoke' if args.smoke else 'full'})", flush=True)
         t0 = time.perf_counter()
         reads = None if args.smoke else stamp_path(results, nb).with_suffix(".reads.tmp")
+        families = None if args.smoke else stamp_path(results, nb).with_suffix(".families.tmp")
         if reads is not None:
             reads.parent.mkdir(parents=True, exist_ok=True)
             reads.unlink(missing_ok=True)
+            families.unlink(missing_ok=True)
         try:
-            execute(nb, output, params, args.kernel, reads=reads)
+            execute(nb, output, params, args.kernel, reads=reads, families=families)
         except Exception as err:  # report and go on with the other notebooks
             failed.append(nb.name)
             # papermill's error names the failing cell's exception; the executed notebook
@@ -347,6 +410,7 @@ def main(argv: list[str] | None = None) -> int:
         if reads is not None:
             try:
                 read = gait_reads(reads)
+                used = families_read(families)
             except RuntimeError as err:  # its results stand, but unstamped: it runs again
                 failed.append(nb.name)
                 stamp_path(results, nb).unlink(missing_ok=True)
@@ -354,11 +418,13 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             finally:
                 reads.unlink(missing_ok=True)
+                families.unlink(missing_ok=True)
             write_json(stamp_path(results, nb), {"stamp": stamp, "gaits_read": read,
+                                                 "families": used,
                                                  "seconds": timings[nb.stem]})
 
     if not args.smoke:
-        from .summary import write_summary
+        from tigrillo_lib.infra.summary import write_summary
 
         print(f"[reproduce] summary: {write_summary(results)}")
     total = time.perf_counter() - t_start

@@ -2,7 +2,7 @@
 the paper).
 
 With the knees as sensors, the controllers of notebook 14 (learning on at F = 1 after the
-paper's ramp, :mod:`tigrillo_lib.closed_learning`) keep the push walk's timing and hold its
+paper's ramp, :mod:`tigrillo_lib.studies.closed_learning`) keep the push walk's timing and hold its
 push at every point of the cycle, but after the flip (3 s on its back, then set upright)
 their gait comes back within 5 cycles in only 3 of 5 seeds (1-2 of 5 on the check seeds):
 the robot stands, but the loop settles in another rhythm or takes 6-29 cycles. On its back
@@ -15,7 +15,7 @@ either way).
 ``learning_flips_s`` (each for ``learning_flip_duration_s``), with RLS on throughout: the
 readout is taught the target on its back and in the cycles after it is set upright, as the
 teacher holds the gait's timing. Nothing else changes: the same body, reservoir, sensors,
-schedule and tests, and with no flips the run is :mod:`tigrillo_lib.closed_learning`'s bit
+schedule and tests, and with no flips the run is :mod:`tigrillo_lib.studies.closed_learning`'s bit
 for bit.
 
 :func:`train_and_test` runs :func:`tigrillo_lib.experiments.train_and_test` with the loop
@@ -41,9 +41,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import closed_learning, experiments
-from .cache import cached
-from .loop import ClosedLoop, Flip
+from tigrillo_lib import experiments
+from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.loop import ClosedLoop, Flip
+from tigrillo_lib.studies import closed_learning
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("flip_learning", 1, closed_learning.VERSION)
 
 _SWAP_LOCK = threading.Lock()
 
@@ -74,7 +79,7 @@ def _number(v) -> bool:
 
 @dataclass(frozen=True)
 class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
-    """A :class:`~tigrillo_lib.closed_learning.ClosedLearningExperiment` flipped onto its
+    """A :class:`~tigrillo_lib.studies.closed_learning.ClosedLearningExperiment` flipped onto its
     back at ``learning_flips_s`` (seconds from the start of the F = 1 learning phase, each
     flip for ``learning_flip_duration_s``, learning on) while it learns with the loop closed.
     Each flip lies within that phase, in time order, one ending before the next begins."""
@@ -123,7 +128,7 @@ class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
 def experiment(gait: str, condition: str, *, closed_learn_s: float,
                learning_flips_s: Sequence[float] = (), learning_flip_duration_s: float = 3.0,
                **kw) -> FlipLearningExperiment:
-    """:func:`tigrillo_lib.closed_learning.experiment` flipped at ``learning_flips_s``
+    """:func:`tigrillo_lib.studies.closed_learning.experiment` flipped at ``learning_flips_s``
     (seconds into its ``closed_learn_s`` of learning at F = 1)."""
     exp = closed_learning.experiment(gait, condition, closed_learn_s=closed_learn_s, **kw)
     return FlipLearningExperiment(**{f.name: getattr(exp, f.name)
@@ -161,7 +166,7 @@ def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": experiments.gait_fingerprint(exp.gait)}
     return cached("flip_learning", cfg, lambda: train_and_test(exp, seeds, progress=progress),
-                  code=("flip_learning",))
+                  version=VERSION)
 
 
 __all__ = ["FlipLearningExperiment", "FlipLearningLoop", "experiment", "train_and_test",

@@ -20,7 +20,12 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from . import experiments, gaits, metrics
+from tigrillo_lib import experiments, gaits, metrics
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("replay", 1, experiments.VERSION, gaits.VERSION, metrics.VERSION)
 
 
 @dataclass(frozen=True)

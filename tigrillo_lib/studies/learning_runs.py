@@ -2,13 +2,13 @@
 how notebooks 14-19 make them.
 
 ``learn(exp, seeds, batch)`` learns ``seeds`` ``batch`` at a time, each batch its own cache
-entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.push_learning` for a
-:class:`~tigrillo_lib.push_learning.PushLearningExperiment`, of
-:mod:`~tigrillo_lib.flip_learning` for a
-:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment`, of
-:mod:`~tigrillo_lib.closed_learning` otherwise), so a long seed set
+entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.studies.push_learning` for a
+:class:`~tigrillo_lib.studies.push_learning.PushLearningExperiment`, of
+:mod:`~tigrillo_lib.studies.flip_learning` for a
+:class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment`, of
+:mod:`~tigrillo_lib.studies.closed_learning` otherwise), so a long seed set
 goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
-from home under ``tests`` (:func:`tigrillo_lib.replay_cache.cached_replay_tests`), in the
+from home under ``tests`` (:func:`tigrillo_lib.studies.replay_cache.cached_replay_tests`), in the
 store and on the code its kind of learning is cached on. Any notebook asking for the same
 experiment, seeds and tests reads the same entries.
 
@@ -22,15 +22,14 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from tigrillo_lib import (
-    checks,
-    closed_learning,
-    experiments,
-    flip_learning,
-    push_learning,
-    replay,
-    replay_cache,
-)
+from tigrillo_lib import experiments
+from tigrillo_lib.infra import checks
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.studies import closed_learning, flip_learning, push_learning, replay, replay_cache
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("learning_runs", 1, push_learning.VERSION, replay.VERSION)
 
 
 def _kind(exp: experiments.GaitExperiment) -> str:
@@ -63,10 +62,10 @@ def learn(exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], b
 def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], *,
             warmup_s: float = 4.0) -> pd.DataFrame:
     """``result``'s controllers replayed from home under ``tests`` after ``warmup_s`` of the
-    taught target (:func:`tigrillo_lib.replay.replay_tests`), cached on the run and the
+    taught target (:func:`tigrillo_lib.studies.replay.replay_tests`), cached on the run and the
     tests: in ``push_learning_replay`` for a push-learning run, ``flip_learning_replay``
     for a flip-learning run, ``closed_learning_replay`` otherwise (notebooks 14-19's
     entries)."""
     module = _kind(result.experiment)
     return replay_cache.cached_replay_tests(result, tests, store=f"{module}_replay",
-                                            code=("replay", module), warmup_s=warmup_s)
+                                            warmup_s=warmup_s)

@@ -1,6 +1,6 @@
 """Issue #5's criteria counted on replays, per group of seeds.
 
-The rows are :func:`tigrillo_lib.replay.replay_tests`' (one per seed and test), with the
+The rows are :func:`tigrillo_lib.studies.replay.replay_tests`' (one per seed and test), with the
 tests named as notebooks 13-15 name them: ``"free_run"``, ``"flip"``, ``"sensors_cut"`` and
 ``"push <phase>"`` (the push's point of the target's cycle, 0-1). :func:`criteria` counts,
 per group: the free runs passing as stated, the flips whose gait is back within 5 cycles,
@@ -21,8 +21,14 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from . import experiments, replay
-from .push_search import PushTrials
+from tigrillo_lib import experiments
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.studies import push_search, replay
+from tigrillo_lib.studies.push_search import PushTrials
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("replay_verdict", 1, replay.VERSION, push_search.VERSION)
 
 PUSH_PREFIX = "push "
 
@@ -45,7 +51,7 @@ def push_tests(push: dict, frequency_hz: float, points: int, *, after_s: float =
                warmup_s: float = 4.0) -> list[replay.ReplayTest]:
     """One replay test per push at each of ``points`` points ``k / points`` of the target's
     cycle (frequency ``frequency_hz``), in its first cycle that starts at or after
-    ``after_s`` since home (:meth:`~tigrillo_lib.push_search.PushTrials.start_s`): ``push``
+    ``after_s`` since home (:meth:`~tigrillo_lib.studies.push_search.PushTrials.start_s`): ``push``
     (a push disturbance as a dict) with its ``start_s`` counted from the free run's start,
     ``warmup_s`` after home, rounded to the microsecond; named ``"push <phase>"``, as
     :func:`push_rows` reads them."""

@@ -28,7 +28,12 @@ import math
 
 import numpy as np
 
-from . import metrics
+from tigrillo_lib import metrics
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("waveform", 1, metrics.VERSION)
 
 #: Left-right pairs of the four legs (FL, FR, HL, HR), by column.
 PAIRS = ((0, 1), (2, 3))

@@ -1,6 +1,6 @@
 """A push-aware gait search whose pushes come in several cycles, not one.
 
-:mod:`tigrillo_lib.push_search` pushes each individual at ``points`` points of one cycle (the
+:mod:`tigrillo_lib.studies.push_search` pushes each individual at ``points`` points of one cycle (the
 first from ``PushTrials.after_s`` since home). Notebook 19 found what that misses: notebook
 16's second search found a bound whose taught target, played open loop, stands through the
 push at every point of the cycle its search pushed in (from 7.64 s since home) and falls
@@ -8,11 +8,11 @@ after a push about the start of the cycle in 6 of 8 other cycles, and after note
 push (7.00 s) itself. The body does not come back to the same state at the same phase of
 every cycle, so one cycle's margin is not every cycle's.
 
-:class:`SpreadPushTrials` is a :class:`~tigrillo_lib.push_search.PushTrials` whose pushes
+:class:`SpreadPushTrials` is a :class:`~tigrillo_lib.studies.push_search.PushTrials` whose pushes
 are spread over ``cycles`` consecutive cycles, the first that starts at or after ``after_s``;
 :class:`SpreadPushedEvaluator` pushes each individual at ``points`` points, each in a rollout
 of its own: point ``k`` at ``(k + u) / points`` of its cycle (``u`` drawn per call, as
-:class:`~tigrillo_lib.push_search.PushedEvaluator` draws it) and in cycle ``c_k`` of the
+:class:`~tigrillo_lib.studies.push_search.PushedEvaluator` draws it) and in cycle ``c_k`` of the
 ``cycles``, the ``c_k`` a permutation drawn from another hash of the call's parameters and
 ``seed``, tiled when there are more points than cycles (with ``points == cycles`` each cycle
 gets one push and, over a search, each cycle every phase). Every rollout runs to
@@ -20,9 +20,9 @@ gets one push and, over a search, each cycle every phase). Every rollout runs to
 A push is placed by its *position*: the cycle (0 to ``cycles - 1``, from the first) plus the
 phase in it, ``start_s(position)`` its start since home.
 
-:func:`search_spread_gait` is :func:`~tigrillo_lib.push_search.search_push_gait` with this
+:func:`search_spread_gait` is :func:`~tigrillo_lib.studies.push_search.search_push_gait` with this
 evaluator (the unpushed rollout, its knee read and the fall penalty as there). The module
-leaves :mod:`~tigrillo_lib.push_search` as it is: its searches' cache entries key on its code.
+leaves :mod:`~tigrillo_lib.studies.push_search` as it is: its searches' cache entries key on its code.
 """
 
 from __future__ import annotations
@@ -37,14 +37,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import gaits
-from .cpg import CPGParams
-from .push_search import PushedEvaluator, PushTrials, _stack
+from tigrillo_lib import gaits
+from tigrillo_lib.cpg import CPGParams
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.studies import push_search
+from tigrillo_lib.studies.push_search import PushedEvaluator, PushTrials, _stack
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("spread_push", 1, push_search.VERSION)
 
 
 @dataclass(frozen=True)
 class SpreadPushTrials(PushTrials):
-    """:class:`~tigrillo_lib.push_search.PushTrials` with the pushes over ``cycles``
+    """:class:`~tigrillo_lib.studies.push_search.PushTrials` with the pushes over ``cycles``
     consecutive cycles from the first at or after ``after_s`` (module doc)."""
 
     cycles: int = 8
@@ -79,7 +85,7 @@ def _draw(params: Sequence[CPGParams], seed: int, label: str) -> np.random.Gener
 
 
 class SpreadPushedEvaluator(PushedEvaluator):
-    """A :class:`~tigrillo_lib.push_search.PushedEvaluator` that pushes over several cycles:
+    """A :class:`~tigrillo_lib.studies.push_search.PushedEvaluator` that pushes over several cycles:
     ``trials`` a :class:`SpreadPushTrials`; :meth:`phases` gives positions (cycle plus phase)
     and :meth:`sweep` takes them. The scores are the base class's."""
 
@@ -124,7 +130,7 @@ def search_spread_gait(gait: gaits.Gait, trials: SpreadPushTrials, *, generation
     gait's frequency, body variant and CPG settings are kept. ``checkpoint=True``: beside the
     other searches' checkpoints, under a name that holds the gait's parameters and the
     trials; an interrupted search resumes there."""
-    from .cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash
 
     f = gait.params.frequency_hz
     with SpreadPushedEvaluator(trials, f, gait.body_variant, gait.cpg_config,
@@ -136,7 +142,7 @@ def search_spread_gait(gait: gaits.Gait, trials: SpreadPushTrials, *, generation
                                     rollout=ev.rollout_config, cpg_config=gait.cpg_config)
         if checkpoint is True:
             key = config_hash({"search": config.identity(),
-                               "trials": dataclasses.asdict(trials)}, code=("spread_push",))
+                               "trials": dataclasses.asdict(trials)}, VERSION)
             checkpoint = gaits.default_checkpoint(config).with_name(
                 f"gaits-{config.gait}-spread-seed{config.seed}-{key}.pkl")
         elif checkpoint is False:

@@ -6,7 +6,7 @@ measures that wander (notebook 10, sections 5 and 10). This module replays a lea
 controllers for long and reads the loop cycle by cycle (notebook 17):
 
 - :func:`cycle_phases`: per cycle of a trace, the phase against the target of the readout,
-  the knees and the sensor values (:func:`tigrillo_lib.waveform.phase_path`: one phase for
+  the knees and the sensor values (:func:`tigrillo_lib.studies.waveform.phase_path`: one phase for
   the four legs, unwrapped), with the torso's mean forward speed and lowest upright;
 - :func:`cached_cycles`: those of each seed's controller replayed from home
   (:func:`~tigrillo_lib.experiments.run_controller`) for ``duration_s`` after each of several
@@ -32,10 +32,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import cache, experiments, force, gaits, metrics, waveform
-from .checks import number
-from .io import write_json
-from .loop import ClosedLoop, LoopConfig, steps
+from tigrillo_lib import experiments, force, gaits, metrics
+from tigrillo_lib.infra import cache
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.infra.checks import number
+from tigrillo_lib.infra.io import write_json
+from tigrillo_lib.loop import ClosedLoop, LoopConfig, steps
+from tigrillo_lib.studies import waveform
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("phase_wander", 1, experiments.VERSION, waveform.VERSION, metrics.VERSION)
 
 LEGS = experiments.LEG_COLS
 FS_HZ = experiments.FS_HZ
@@ -51,7 +58,7 @@ def cycle_phases(frame: pd.DataFrame, freq_hz: float | None = None, skip_s: floa
                  ) -> pd.DataFrame:
     """Per whole cycle of one learner's trace frame (``Trace.learner(b)``), after ``skip_s``:
     the phases of the readout, the knees and the sensor values against the target
-    (:func:`~tigrillo_lib.waveform.phase_path`, degrees, each unwrapped), the cycle's start
+    (:func:`~tigrillo_lib.studies.waveform.phase_path`, degrees, each unwrapped), the cycle's start
     time (s from the frame's first row), the torso's mean forward speed (``vx_mps``) and its
     lowest upright. ``freq_hz``: the target's frequency (default: its dominant frequency,
     as :func:`~tigrillo_lib.experiments.free_run_metrics` takes it)."""
@@ -154,14 +161,13 @@ def _cycles(result: experiments.GaitResult, duration_s: float, warmups_s: tuple[
 def cached_cycles(result: experiments.GaitResult, duration_s: float,
                   warmups_s: Sequence[float] = (4.0,), *, driven: bool = False,
                   skip_s: float = experiments.TRANSIENT_S, store: str = "phase_wander",
-                  code: tuple[str, ...] = ("phase_wander",)) -> pd.DataFrame:
+                  ) -> pd.DataFrame:
     """Each seed's controller of ``result`` replayed from home for ``duration_s`` of free run
     after each warm-up in ``warmups_s`` (:func:`~tigrillo_lib.experiments.run_controller`),
     and with ``driven`` read for ``duration_s`` under the teacher (F = 0): per run,
     :func:`cycle_phases` after ``skip_s``. One row per (seed, warm-up, run, cycle). Cached in
-    ``store`` on the run (experiment, seeds, gait file), these settings and the code of the
-    modules ``code`` (default this one and what it imports; a run learned by another module
-    names it too, e.g. ``("phase_wander", "closed_learning")``)."""
+    ``store`` on the run (experiment, seeds, gait file), these settings, this module's version
+    and that of the module that learned the run (:func:`tigrillo_lib.infra.cache.version_of`)."""
     duration_s = number("duration_s", duration_s, 5.0)
     warmups = tuple(number("warmups_s[]", w, 0.0) for w in warmups_s)
     if not warmups:
@@ -170,10 +176,6 @@ def cached_cycles(result: experiments.GaitResult, duration_s: float,
     if duration_s - skip_s < 4.0:
         raise ValueError(f"skip_s = {skip_s!r}; allowed: at most duration_s - 4 s "
                          f"({duration_s - 4.0:g} s), to leave cycles to phase")
-    code = (code,) if isinstance(code, str) else tuple(code)
-    if "phase_wander" not in code:
-        raise ValueError(f"code = {code!r}; allowed: a tuple of tigrillo_lib modules with "
-                         "'phase_wander' in it")
     if result.status.get("learning") != "ok":
         raise ValueError(f"result.status['learning'] = {result.status.get('learning')!r}; "
                          "allowed: 'ok' (no controller to replay)")
@@ -183,7 +185,7 @@ def cached_cycles(result: experiments.GaitResult, duration_s: float,
            "duration_s": duration_s, "warmups_s": list(warmups), "driven": bool(driven),
            "skip_s": skip_s}
     return cache.cached(store, cfg, lambda: _cycles(result, duration_s, warmups, driven, skip_s),
-                        code=code)
+                        version=cache.merged(VERSION, cache.version_of(result.experiment)))
 
 
 def summary(cycles: pd.DataFrame, spans: Sequence[int] = (1, 10, 43)) -> pd.DataFrame:

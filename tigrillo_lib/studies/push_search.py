@@ -25,7 +25,7 @@ run's free run, 30 s) and its distance along x less its drift sideways, rescaled
 rollouts' length, is added to the fitness (less the penalty if it falls). The distance along
 x alone is not enough: searches with it found walks that hold the push and curve off x (45-55°
 over 30 s), scoring the x part of a longer path. With ``PushTrials.straight_noise``
-(:class:`~tigrillo_lib.command_noise.CommandNoise`) the unpushed rollout is played once per
+(:class:`~tigrillo_lib.studies.command_noise.CommandNoise`) the unpushed rollout is played once per
 noise draw, the hip targets plus that draw, and the term is the mean over the draws: a walk
 whose path a controller's error of a few degrees turns off x loses (notebook 13 found walks
 that go straight on their target and turn round under a readout 0.2 NRMSE off it). The draws
@@ -69,9 +69,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import cpg, gaits
-from .command_noise import CommandNoise
-from .cpg import CPGConfig, CPGParams
+from tigrillo_lib import cpg, experiments, gaits
+from tigrillo_lib.cpg import CPGConfig, CPGParams
+from tigrillo_lib.infra.cache import family
+from tigrillo_lib.studies import command_noise
+from tigrillo_lib.studies.command_noise import CommandNoise
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("push_search", 1, gaits.VERSION, command_noise.VERSION, experiments.VERSION)
 
 #: The shortest unpushed rollout the knee read (:func:`knee_read_nrmse`, 15 lags) is taken
 #: on: its fit span, from 4 s to two thirds of the rollout, is then 6 s, 5 steps per feature.
@@ -218,7 +224,7 @@ def knee_read_nrmse(knee_deg: np.ndarray, targets_deg: np.ndarray, *, lags: int 
     """
     import scipy.signal
 
-    from .sensors import SensorConfig
+    from tigrillo_lib.sensors import SensorConfig
 
     knee = np.asarray(knee_deg, dtype=float)
     y = np.asarray(targets_deg, dtype=float)
@@ -309,7 +315,7 @@ class PushedEvaluator(gaits.RolloutEvaluator):
         lowpass = self.trials.target_lowpass_hz
         if duration_s is None:
             duration_s = self.rollout_config.duration_s
-        from .experiments import band_limited
+        from tigrillo_lib.experiments import band_limited
 
         # zoh50, as the base class plays a RolloutConfig's default control
         t50 = cpg.targets(params, duration_s, rate="50hz", config=self.cpg_config)
@@ -443,7 +449,7 @@ def search_push_gait(gait: gaits.Gait, trials: PushTrials, *, generations: int =
     ``checkpoint=True``: beside the other searches' checkpoints, under a name that holds the
     gait's parameters and the trials; an interrupted search resumes there.
     """
-    from .cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash
 
     f = gait.params.frequency_hz
     with PushedEvaluator(trials, f, gait.body_variant, gait.cpg_config, settle_s=settle_s) as ev:
@@ -454,7 +460,7 @@ def search_push_gait(gait: gaits.Gait, trials: PushTrials, *, generations: int =
                                     rollout=ev.rollout_config, cpg_config=gait.cpg_config)
         if checkpoint is True:
             key = config_hash({"search": config.identity(),
-                               "trials": dataclasses.asdict(trials)}, code=("push_search",))
+                               "trials": dataclasses.asdict(trials)}, VERSION)
             checkpoint = gaits.default_checkpoint(config).with_name(
                 f"gaits-{config.gait}-push-seed{config.seed}-{key}.pkl")
         elif checkpoint is False:
@@ -471,8 +477,8 @@ def loop_push_sweep(gait: gaits.Gait, phases: Sequence[float], loop, trials: Pus
     ``upright_min_after`` (the least uprightness from the push on), ``upright`` (never more
     than 60° from upright after it) and ``dx_m`` (the torso's displacement along x from the
     run's first 2 s to its end)."""
-    from . import experiments
-    from .loop import ClosedLoop
+    from tigrillo_lib import experiments
+    from tigrillo_lib.loop import ClosedLoop
 
     f = gait.params.frequency_hz
     rows = []

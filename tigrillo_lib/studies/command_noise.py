@@ -30,8 +30,13 @@ from typing import Any
 
 import numpy as np
 
-from . import gaits
-from .cpg import CPGConfig, CPGParams
+from tigrillo_lib import gaits
+from tigrillo_lib.cpg import CPGConfig, CPGParams
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("command_noise", 1, gaits.VERSION)
 
 
 @dataclass(frozen=True)
@@ -155,11 +160,11 @@ def search_noisy_gait(config: gaits.SearchConfig, noise: CommandNoise, *,
     ``checkpoint=True``: beside the plain searches' checkpoints, under a name that holds the
     noise too, so a noisy search never resumes a plain one's state.
     """
-    from .cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash
 
     if checkpoint is True:
         key = config_hash({"search": config.identity(), "noise": dataclasses.asdict(noise)},
-                          code=("command_noise",))
+                          VERSION)
         checkpoint = gaits.default_checkpoint(config).with_name(
             f"gaits-{config.gait}-seed{config.seed}-noisy-{key}.pkl")
     elif checkpoint is False:
@@ -192,7 +197,7 @@ def refine_gait(gait: gaits.Gait, noise: CommandNoise, *, starts_seed: int = 7,
     ``checkpoint=True``: beside the other searches' checkpoints, under a name that holds the
     gait's parameters, the noise, the starts and the penalty.
     """
-    from .cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash
 
     config = gaits.SearchConfig(gait=gait.params.gait, seed=seed, generations=generations,
                                 popsize=popsize, x0=tuple(gait.params.to_normalised()),
@@ -202,7 +207,7 @@ def refine_gait(gait: gaits.Gait, noise: CommandNoise, *, starts_seed: int = 7,
     if checkpoint is True:
         key = config_hash({"search": config.identity(), "noise": dataclasses.asdict(noise),
                            "starts_seed": starts_seed, "fall_penalty_m": fall_penalty_m},
-                          code=("command_noise",))
+                          VERSION)
         checkpoint = gaits.default_checkpoint(config).with_name(
             f"gaits-{config.gait}-refine-seed{config.seed}-{key}.pkl")
     elif checkpoint is False:

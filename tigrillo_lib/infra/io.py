@@ -1,7 +1,7 @@
 """Atomic file writing: a temporary file beside the target, then ``os.replace``.
 
 An interrupted run never leaves a half-written file that a later run would trust. Also the
-fingerprint of a gait file's content, light enough for :mod:`tigrillo_lib.reproduce`.
+fingerprint of a gait file's content, light enough for :mod:`tigrillo_lib.infra.reproduce`.
 """
 
 from __future__ import annotations

@@ -34,8 +34,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import experiments, force
-from .cache import cached
+from tigrillo_lib import experiments, force
+from tigrillo_lib.infra.cache import cached, family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("closed_learning", 1, experiments.VERSION, force.VERSION)
 
 #: Phase names, in time order (:meth:`ClosedLearningSchedule.phase_index` indexes this).
 PHASES = ("open_loop", "mixing", "closed_loop_learning", "closed_loop")
@@ -170,4 +174,4 @@ def cached_train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int],
            "gait_file": experiments.gait_fingerprint(exp.gait)}
     return cached("closed_learning", cfg,
                   lambda: experiments.train_and_test(exp, seeds, progress=progress),
-                  code=("closed_learning",))
+                  version=VERSION)

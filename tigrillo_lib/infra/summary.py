@@ -2,7 +2,7 @@
 
 Layout (``render``): first an overview (each notebook's results file, whether it was a smoke
 run, whether it is still what the code computes and its last run time, both from its stamp
-in ``.stamps/`` (:func:`tigrillo_lib.reproduce.stale_reasons`), and every pass/success
+in ``.stamps/`` (:func:`tigrillo_lib.infra.reproduce.stale_reasons`), and every pass/success
 count found in it), then
 one section per results file. Inside a section, scalars are a ``metric | value`` table,
 lists of records (per-seed rows, summaries) and dicts of same-shaped dicts (per leg, per
@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .io import write_atomic
+from tigrillo_lib.infra.io import write_atomic
 
 #: Lists of scalars up to this length are printed whole; longer ones abbreviated.
 MAX_INLINE = 12
@@ -227,7 +227,7 @@ def render(results: Path) -> str:
             loaded[f.stem] = json.loads(f.read_text())
         except ValueError as err:
             loaded[f.stem] = {"unreadable": f"{type(err).__name__}: {err}"}
-    from .reproduce import discover, stale_reasons
+    from tigrillo_lib.infra.reproduce import discover, stale_reasons
 
     notebooks = {nb.stem: nb for nb in discover()}
     lines += ["## Overview", "",

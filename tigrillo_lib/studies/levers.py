@@ -19,7 +19,13 @@ from __future__ import annotations
 import dataclasses
 from typing import TypeVar
 
-from tigrillo_lib import checks, experiments
+from tigrillo_lib import experiments
+from tigrillo_lib.infra import checks
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("levers", 1, experiments.VERSION)
 
 #: The settings a lever changes.
 KEYS = ("cond", "teacher", "dc", "alpha")

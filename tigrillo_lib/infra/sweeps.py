@@ -17,11 +17,11 @@ point is built with ``dataclasses.replace`` (so the config's own validation runs
 work starts.
 
 Results. Each point is content-addressed: ``key = cache.config_hash`` of its config, the
-point function's name (and source file) and the code version of what it runs: for a function
-of a ``tigrillo_lib`` module, ``cache.code_version(<that module>)`` (the module and every
-library module it imports, transitively; an edit elsewhere keeps the results), else of the
-whole package; computed once per process. ``Sweep(..., code_version="...")`` pins it instead,
-e.g. to keep results across an edit known not to matter. Its record is one JSON
+point function's name and the version of what it runs: the ``VERSION`` of the point
+function's module (a :func:`tigrillo_lib.infra.cache.family`, which holds the versions of what
+the module runs), never the bytes of its source, so a docstring edit or a move keeps the
+results and a version bump recomputes them. ``Sweep(..., code_version="...")`` pins it
+instead (a function whose module has no ``VERSION`` needs it). Its record is one JSON
 file ``<folder>/<key>.json`` (default folder ``data/results/sweeps/<name>/``) holding the
 config, the grid values, ``status``
 (``"ok"``/``"failed"``), the metrics, or the error's type, message and traceback, timing,
@@ -81,13 +81,12 @@ Executors (``Sweep.run(executor=...)``):
   function's module and the config class must be importable there (Dask unpickles the tasks
   on the scheduler too). An error of that kind is recorded per point, not raised.
 
-Workers must run the code the keys name: each worker process takes its code version when it
-starts working (a local pool worker at start-up, a Dask worker at its first point) and a
-point is recorded as failed (``"CodeVersionMismatch"``) when that differs from the sweep's.
-This catches cluster nodes with another install, long-lived Dask workers still holding
-modules imported before an edit (``client.restart()`` them), and a driver (notebook kernel)
-that imported the package before it was edited (restart it). With a pinned ``code_version``
-there is no check; the record still stores the worker's actual version.
+Workers must run the code the keys name: each worker reads the point function's module
+``VERSION`` as it imported it, and a point is recorded as failed (``"CodeVersionMismatch"``)
+when that differs from the sweep's. This catches cluster nodes with another release and
+long-lived Dask workers still holding modules imported before a version bump
+(``client.restart()`` them). With a pinned ``code_version`` there is no check; the record still
+stores the worker's actual version.
 Two drivers running the same sweep at once would compute shared points twice (no lock).
 """
 
@@ -97,7 +96,6 @@ import collections
 import concurrent.futures as cf
 import dataclasses
 import functools
-import hashlib
 import importlib.metadata
 import inspect
 import itertools
@@ -119,8 +117,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
-from . import cache, paths
-from .io import write_json
+from tigrillo_lib.infra import cache, paths
+from tigrillo_lib.infra.io import write_json
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -403,7 +401,6 @@ class _Task:
     worker_writes: bool | None  # None: write when the driver's folder is visible here
     executor: str
     marker: str | None = None  # the driver's marker file in the folder, proof it is visible
-    code_modules: tuple[str, ...] = ()  # what code_version covers (() = the whole package)
     inputs_fn: Callable[[Any], Mapping[str, str]] | None = None  # Sweep(inputs=...)
     inputs: Mapping[str, str] | None = None  # its value for this point on the driver
 
@@ -445,7 +442,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
     }
     t0 = time.perf_counter()
     try:
-        here = cache.code_version(*task.code_modules)
+        here = _fn_version(task.fn, strict=task.check_code)
         if task.check_code and here != task.code_version:
             raise _CodeVersionMismatch(
                 f"this worker ({record['host']}, pid {record['pid']}) runs tigrillo_lib code "
@@ -474,7 +471,7 @@ def execute_point(task: _Task) -> dict[str, Any]:
     record["wall_s"] = time.perf_counter() - t0
     record["finished_utc"] = _utc_now()
     # After the point: the modules it imported (torch, mujoco, ...) are listed too.
-    record["versions"] = {**_versions(), "code_version": cache.code_version()}
+    record["versions"] = {**_versions(), "code_version": _fn_version(task.fn, strict=False)}
     record = _strict(record)
     folder = Path(task.folder)
     visible = folder.is_dir() and (task.marker is None or (folder / task.marker).exists())
@@ -533,16 +530,18 @@ def _fn_name(fn: Callable) -> str:
     return f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
 
 
-def _fn_source_hash(fn: Callable) -> str | None:
-    """Hash of the file defining ``fn`` (so editing a point function outside the package
-    invalidates its results too); ``None`` when there is no file (interactive)."""
-    try:
-        src = inspect.getsourcefile(fn)
-    except TypeError:
-        return None
-    if not src or not os.path.isfile(src):
-        return None
-    return hashlib.sha256(Path(src).read_bytes()).hexdigest()[:16]
+def _fn_version(fn: Callable, strict: bool = True) -> str:
+    """The ``VERSION`` of the module defining ``fn`` (its result family), as canonical JSON.
+    A module without one: ``ValueError`` (``strict``) or ``"none"``."""
+    module = sys.modules.get(getattr(fn, "__module__", "") or "")
+    version = getattr(module, "VERSION", None)
+    if version is None:
+        if not strict:
+            return "none"
+        raise ValueError(f"point function {_fn_name(fn)}: its module has no VERSION "
+                         f"(tigrillo_lib.infra.cache.family); define one beside it, or pass "
+                         f"Sweep(..., code_version='...')")
+    return json.dumps(dict(version), sort_keys=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -565,17 +564,9 @@ def _watch_driver(lifeline: Any) -> None:
     os._exit(70)
 
 
-def _fn_code_modules(fn) -> tuple[str, ...]:
-    """The library module a point function lives in (its code version covers what it imports),
-    or () for a function outside ``tigrillo_lib`` (the whole package's version)."""
-    mod = getattr(fn, "__module__", "") or ""
-    return (mod[len("tigrillo_lib."):],) if mod.startswith("tigrillo_lib.") else ()
-
-
 def _init_local_worker(threads: int | None, started_queue: Any, lifeline: Any) -> None:
     global _STARTED_QUEUE
     _STARTED_QUEUE = started_queue
-    cache.code_version()  # this worker's code is what is on disk now
     if threads is not None:
         for var in _THREAD_ENV:
             os.environ[var] = str(threads)
@@ -939,10 +930,9 @@ class Sweep:
         Where the records go; default ``paths.RESULTS / "sweeps" / name``. Relative paths are
         taken from the repository root.
     code_version:
-        The code version the keys use; default: that of ``fn``'s library module and what it
-        imports (``cache.code_version(module)``), or of the whole package for a function
-        outside ``tigrillo_lib`` (checked on every worker). A string pins it and turns the
-        check off.
+        The version the keys use; default: the ``VERSION`` of ``fn``'s module (its
+        :func:`~tigrillo_lib.infra.cache.family`, checked on every worker). A string pins it
+        and turns the check off.
     inputs:
         ``inputs(config) -> {name: fingerprint}``, a module-level function naming the data
         files a point reads that its config does not hold (a gait file, say:
@@ -988,9 +978,7 @@ class Sweep:
         if code_version is not None and (not isinstance(code_version, str) or not code_version):
             raise ValueError(f"code_version must be None or a non-empty string, "
                              f"got {code_version!r}")
-        self.code_modules = _fn_code_modules(fn)
-        self.code_version = (cache.code_version(*self.code_modules) if code_version is None
-                             else code_version)
+        self.code_version = _fn_version(fn) if code_version is None else code_version
         self.check_code = code_version is None
         if inputs is not None and not inspect.isfunction(inputs):
             raise ValueError(f"inputs must be None or a plain function inputs(config) -> "
@@ -998,12 +986,11 @@ class Sweep:
         self.inputs_fn = inputs
         self.inputs = [None if inputs is None else _check_inputs(inputs, cfg)
                        for cfg in self.configs]
-        fn_id = {"fn": _fn_name(fn), "fn_source": _fn_source_hash(fn),
-                 "code": self.code_version}
+        fn_id = {"fn": _fn_name(fn), "code": self.code_version}
         # without inputs the key is what it always was, so existing records stay valid
         self.keys = [cache.config_hash({**fn_id, "config": cfg,
                                         **({} if ins is None else {"inputs": ins})},
-                                       with_code=False)
+)
                      for cfg, ins in zip(self.configs, self.inputs, strict=True)]
         seen: dict[str, int] = {}
         for i, k in enumerate(self.keys):
@@ -1125,7 +1112,6 @@ class Sweep:
         tasks = [_Task(index=i, key=self.keys[i], fn=self.fn, config=self.configs[i],
                        overrides=self.overrides[i], sweep=self.name, folder=str(self.folder),
                        code_version=self.code_version, check_code=self.check_code,
-                       code_modules=self.code_modules,
                        inputs_fn=self.inputs_fn, inputs=self.inputs[i],
                        threads=threads, worker_writes=worker_writes,
                        executor=label or executor, marker=marker)

@@ -6,11 +6,18 @@ import os
 from pathlib import Path
 
 #: The repository root (the package is installed in editable mode by nox).
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data"
 GAITS = DATA / "gaits"
 RESULTS = Path(os.environ.get("TIGRILLO_RESULTS", DATA / "results"))
 FIGURES = Path(os.environ.get("TIGRILLO_FIGURES", ROOT / "figures"))
+
+
+def checkpoints() -> Path:
+    """Where interrupted searches keep their state: ``TIGRILLO_CHECKPOINTS``, else
+    ``<results>/checkpoints`` (git-ignored)."""
+    env = os.environ.get("TIGRILLO_CHECKPOINTS")
+    return Path(env) if env else RESULTS / "checkpoints"
 
 
 def resolve(path: str | os.PathLike) -> Path:

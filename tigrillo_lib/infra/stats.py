@@ -14,6 +14,12 @@ from collections.abc import Sequence
 import pandas as pd
 import scipy.stats
 
+from tigrillo_lib.infra.cache import family
+
+#: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
+#: in the commit that changes what the module computes.
+VERSION = family("stats", 1)
+
 #: The issues' "in at least 4 of 5 seeds".
 SEEDS_ASKED, PASSES_ASKED = 5, 4
 
