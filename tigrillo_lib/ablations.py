@@ -36,6 +36,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from tigrillo_lib import cpg
 from tigrillo_lib.infra.cache import family
 
 from . import experiments
@@ -47,7 +48,7 @@ from .snn.reservoir import NOISE_TARGETS
 #: in the commit that changes what the module computes.
 VERSION = family("ablations", 1, experiments.VERSION)
 
-_LEGS = ("FL", "FR", "HL", "HR")
+_LEGS = cpg.LEGS
 #: ``AblationPoint.inter_delay`` -> ``ReservoirConfig.inter_delay_ms``.
 INTER_DELAYS: dict[str, float | tuple[float, float]] = {"100ms": 100.0, "1-10ms": (1.0, 10.0)}
 

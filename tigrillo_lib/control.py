@@ -81,8 +81,8 @@ from .snn.reservoir import ReservoirConfig
 #: in the commit that changes what the module computes.
 VERSION = family("control", 1, experiments.VERSION, cpg.VERSION)
 
-FS_HZ = 1.0 / LOOP_DT_S
-LEGS = ("FL", "FR", "HL", "HR")
+FS_HZ = cpg.SAMPLE_HZ
+LEGS = cpg.LEGS
 #: Criteria (issue 6): produced frequency within 5 % of the map on trained levels, 10 % unseen.
 TRAINED_TOL_REL = 0.05
 UNSEEN_TOL_REL = 0.10

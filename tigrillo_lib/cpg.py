@@ -75,8 +75,11 @@ BOUNDING_PO_HL_RANGE_DEG = (0.0, 360.0)
 #: varies it). Our choice of a generous physical range.
 FREQUENCY_RANGE_HZ = (0.1, 5.0)
 DEFAULT_FREQUENCY_HZ = 1.44
-#: Loop period: one target per 20 ms brain-body step (50 Hz).
+#: Loop period: one target per 20 ms brain-body step (50 Hz). The one definition of the loop's
+#: period and sample rate: the body's control step, the loop and the sensor filters read it.
 LOOP_PERIOD_MS = 20.0
+LOOP_DT_S = LOOP_PERIOD_MS / 1000.0
+SAMPLE_HZ = 1000.0 / LOOP_PERIOD_MS
 
 
 def _check_range(field: str, value: float, lo: float, hi: float) -> None:

@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import loop
+from tigrillo_lib import cpg, loop
 from tigrillo_lib.infra.cache import cached, family
 from tigrillo_lib.infra.io import gait_fingerprint_json, write_json
 
@@ -69,8 +69,8 @@ from .snn.reservoir import ReservoirConfig
 #: in the commit that changes what the module computes.
 VERSION = family("experiments", 1, loop.VERSION, gaits.VERSION, metrics.VERSION, force.VERSION)
 
-FS_HZ = 1.0 / LOOP_DT_S
-LEG_COLS = ("FL", "FR", "HL", "HR")
+FS_HZ = cpg.SAMPLE_HZ
+LEG_COLS = cpg.LEGS
 #: Tolerances of the "works" criteria (issue 5, SPEC §6).
 FREQ_TOL_REL = 0.05
 NRMSE_MAX = 0.35

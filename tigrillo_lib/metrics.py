@@ -41,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from tigrillo_lib import cpg
 from tigrillo_lib.infra.cache import family
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
@@ -73,7 +74,7 @@ __all__ = [
     "summarise_over_seeds",
 ]
 
-LEGS = ("FL", "FR", "HL", "HR")
+LEGS = cpg.LEGS
 #: The phase relations reported for a gait: FL against each other leg.
 PHASE_PAIRS = (("FL", "FR"), ("FL", "HL"), ("FL", "HR"))
 _MIN_SAMPLES = 16

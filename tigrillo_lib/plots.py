@@ -14,6 +14,7 @@ import numpy as np
 matplotlib.use(os.environ.get("MPLBACKEND", "Agg"))
 import matplotlib.pyplot as plt  # noqa: E402
 
+from tigrillo_lib import cpg
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.infra.io import atomic_path  # noqa: E402
 
@@ -22,7 +23,7 @@ from tigrillo_lib.infra.io import atomic_path  # noqa: E402
 VERSION = family("plots", 1)
 
 #: Leg order everywhere: front left, front right, hind left, hind right.
-LEGS = ("FL", "FR", "HL", "HR")
+LEGS = cpg.LEGS
 #: The paper's colours for the four legs (red, blue, green, cyan).
 LEG_COLORS = {"FL": "tab:red", "FR": "tab:blue", "HL": "tab:green", "HR": "tab:cyan"}
 

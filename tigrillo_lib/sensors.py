@@ -55,6 +55,7 @@ import numpy as np
 import scipy.signal
 import torch
 
+from tigrillo_lib import cpg
 from tigrillo_lib.infra.cache import family
 
 from . import counter_noise
@@ -67,7 +68,7 @@ __all__ = ["SensorConfig", "SensorState", "SensorPath", "N_SENSORS", "JOINTS"]
 
 #: One sensor per leg, leg order [FL, FR, HL, HR].
 N_SENSORS = 4
-LEG_ORDER = ("FL", "FR", "HL", "HR")
+LEG_ORDER = cpg.LEGS
 #: The joints a sensor can read (``SensorConfig.joint``); "knee" is the paper's.
 JOINTS = ("knee", "hip")
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
@@ -81,7 +82,7 @@ class SensorConfig:
     knee_scale_deg: float = 25.0
     filter_order: int = 3
     cutoff_hz: float = 3.0
-    sample_hz: float = 50.0  # one sample per 20 ms loop step
+    sample_hz: float = cpg.SAMPLE_HZ  # one sample per 20 ms loop step
     front_shift: float = 0.2  # front legs: (x - front_shift) * front_gain
     front_gain: float = 3.0
     hind_gain: float = 2.0  # hind legs: x * hind_gain

@@ -48,6 +48,7 @@ from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 
+from tigrillo_lib import cpg
 from tigrillo_lib.infra.cache import family
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
@@ -60,7 +61,7 @@ VERSION = family("body", 1)
 _XML_PATH = Path(__file__).with_name("tigrillo.xml")
 
 #: Leg order everywhere: front left, front right, hind left, hind right.
-LEGS = ("FL", "FR", "HL", "HR")
+LEGS = cpg.LEGS
 HIP_JOINTS = tuple(f"{leg}_hip" for leg in LEGS)
 KNEE_JOINTS = tuple(f"{leg}_knee" for leg in LEGS)
 #: Actuator names, in the model's actuator order (= ``data.ctrl`` order = action order).
@@ -72,7 +73,7 @@ HOME_KEY = "home"
 CAMERAS = ("overview", "side", "back")
 
 PHYSICS_TIMESTEP_S = 0.001
-CONTROL_TIMESTEP_S = 0.02
+CONTROL_TIMESTEP_S = cpg.LOOP_DT_S
 #: Hip/shoulder joint range (SDF): [-1.57516, 1.56643] rad.
 HIP_RANGE_RAD = (-1.57515964992, 1.56643300366)
 HIP_RANGE_DEG = (math.degrees(HIP_RANGE_RAD[0]), math.degrees(HIP_RANGE_RAD[1]))

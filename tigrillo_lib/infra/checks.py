@@ -12,13 +12,17 @@ import math
 from typing import Any
 
 
+def is_number(value: Any) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def number(name: str, value: Any, least: float, *, strict: bool = False,
            integer: bool = False) -> float | int:
     """``value`` checked as a finite number (not a bool) ``>= least`` (``> least`` with
     ``strict``; a whole number with ``integer``), returned as float (int with ``integer``).
     Otherwise a ValueError naming ``name``, the value and the allowed range."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value > least if strict else value >= least)
+    ok = is_number(value) and (value > least if strict else value >= least)
     if integer:
         ok = ok and float(value).is_integer()
     if not ok:

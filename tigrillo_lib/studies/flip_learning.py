@@ -34,7 +34,6 @@ Used by ``notebooks/15_flip_learning.py``.
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -43,6 +42,7 @@ import numpy as np
 
 from tigrillo_lib import experiments
 from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.checks import is_number
 from tigrillo_lib.loop import ClosedLoop, Flip
 from tigrillo_lib.studies import closed_learning
 
@@ -73,10 +73,6 @@ class FlipLearningLoop(ClosedLoop):
         return super().run(state, targets_deg, mixing, learning, disturbances=disturbances, **kw)
 
 
-def _number(v) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 @dataclass(frozen=True)
 class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
     """A :class:`~tigrillo_lib.studies.closed_learning.ClosedLearningExperiment` flipped onto its
@@ -99,13 +95,13 @@ class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
                              "start times in s")
         object.__setattr__(self, "learning_flips_s", tuple(flips))
         dur = self.learning_flip_duration_s
-        if not (_number(dur) and dur > 0):
+        if not (is_number(dur) and dur > 0):
             raise ValueError(f"{name}.learning_flip_duration_s = {dur!r}; allowed: a number > 0 s")
         dt = self.schedule.dt_s
         end_prev = 0.0
         for i, t in enumerate(self.learning_flips_s):
             field = f"{name}.learning_flips_s[{i}]"
-            if not _number(t):
+            if not is_number(t):
                 raise ValueError(f"{field} = {t!r}; allowed: a number of seconds")
             if not end_prev <= t <= self.closed_learn_s - dur:
                 raise ValueError(f"{field} = {t!r}; allowed: {end_prev:g} to "

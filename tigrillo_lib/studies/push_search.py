@@ -72,6 +72,7 @@ import pandas as pd
 from tigrillo_lib import cpg, experiments, gaits
 from tigrillo_lib.cpg import CPGConfig, CPGParams
 from tigrillo_lib.infra.cache import family
+from tigrillo_lib.infra.checks import is_number
 from tigrillo_lib.studies import command_noise
 from tigrillo_lib.studies.command_noise import CommandNoise
 
@@ -130,7 +131,7 @@ class PushTrials:
                              ("straight_weight", 0.0, 100.0), ("knee_read_weight", 0.0, 1000.0),
                              ("knee_read_floor", 0.0, 2.0)):
             v = getattr(self, name)
-            if not (_number(v) and lo <= v <= hi):
+            if not (is_number(v) and lo <= v <= hi):
                 raise ValueError(f"PushTrials.{name} = {v!r}; allowed: {lo:g}-{hi:g}")
         if isinstance(self.points, bool) or not isinstance(self.points, int) or not (
                 1 <= self.points <= 256):
@@ -144,7 +145,7 @@ class PushTrials:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"PushTrials.seed = {self.seed!r}; allowed: an integer >= 0")
         v = self.straight_s
-        if v is not None and not (_number(v) and 1.0 <= v <= 600.0):
+        if v is not None and not (is_number(v) and 1.0 <= v <= 600.0):
             raise ValueError(f"PushTrials.straight_s = {v!r}; allowed: None or 1-600 s")
         v = self.straight_noise
         if v is not None and not isinstance(v, CommandNoise):
@@ -174,12 +175,7 @@ class PushTrials:
         """How long each pushed rollout runs: to ``recover_s`` after the pushes' cycle, in
         whole 20 ms loop steps."""
         end = (self.first_cycle(frequency_hz) + 1) / frequency_hz + self.recover_s
-        return math.ceil(end / 0.02 - 1e-9) * 0.02
-
-
-def _number(v: Any) -> bool:
-    """A finite int or float, not a bool."""
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        return math.ceil(end / cpg.LOOP_DT_S - 1e-9) * cpg.LOOP_DT_S
 
 
 def _aggregate(stack: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tigrillo_lib import gaits
+from tigrillo_lib import cpg, gaits
 from tigrillo_lib.cpg import CPGParams
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.studies import push_search
@@ -74,7 +74,7 @@ class SpreadPushTrials(PushTrials):
         """How long each pushed rollout runs: to ``recover_s`` after the last of the
         ``cycles``, in whole 20 ms loop steps."""
         end = (self.first_cycle(frequency_hz) + self.cycles) / frequency_hz + self.recover_s
-        return math.ceil(end / 0.02 - 1e-9) * 0.02
+        return math.ceil(end / cpg.LOOP_DT_S - 1e-9) * cpg.LOOP_DT_S
 
 
 def _draw(params: Sequence[CPGParams], seed: int, label: str) -> np.random.Generator:
