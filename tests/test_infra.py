@@ -405,3 +405,23 @@ def test_a_run_whose_kernel_recorded_no_reads_is_reported_and_left_unstamped(tmp
     out = capsys.readouterr().out
     assert f"{nb.name}: not stamped:" in out and "did not record the gait files" in out
     assert not old.exists() and not list(old.parent.glob("*.tmp"))
+
+
+def test_the_core_never_imports_the_studies():
+    import ast
+
+    root = reproduce.paths.ROOT / "tigrillo_lib"
+    offenders = []
+    for f in sorted(root.rglob("*.py")):
+        if "studies" in f.relative_to(root).parts:
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            names += ([f"{node.module}.{a.name}" for a in node.names]
+                      if isinstance(node, ast.ImportFrom) and node.module else [])
+            names += ([a.name for a in node.names]  # from . import studies
+                      if isinstance(node, ast.ImportFrom) and node.level else [])
+            if any(n.startswith("tigrillo_lib.studies") or n == "studies" for n in names):
+                offenders.append(f"{f.relative_to(root)}:{node.lineno}")
+    assert offenders == []
