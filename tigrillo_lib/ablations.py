@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tigrillo_lib import cpg
+from tigrillo_lib.infra import checks
 from tigrillo_lib.infra.cache import family
 
 from . import experiments
@@ -71,16 +72,6 @@ METRIC_KEYS = (
 )
 
 
-def _number(name: str, v: Any, lo: float, *, strict: bool = False, integer: bool = False) -> None:
-    ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-    ok = ok and (v > lo if strict else v >= lo)
-    if integer:
-        ok = ok and isinstance(v, int)
-    if not ok:
-        kind = "an integer" if integer else "a finite number"
-        raise ValueError(f"AblationPoint.{name} = {v!r}; allowed: {kind} {'>' if strict else '>='} {lo:g}")
-
-
 @dataclass(frozen=True)
 class AblationPoint:
     """One ablation point: a reservoir/RLS variant, one seed, the learning and test durations.
@@ -110,21 +101,30 @@ class AblationPoint:
     #: ablations' base) or "spec" (SPEC §3 literally, a variant).
     reservoir: str = "tuned"
 
+    def _number(self, name: str, lo: float, *, strict: bool = False,
+                integer: bool = False) -> None:
+        """Field ``name`` checked by :func:`tigrillo_lib.infra.checks.number`; a whole number
+        given as a float (``3.0``) is kept as the int it names."""
+        v = checks.number(f"AblationPoint.{name}", getattr(self, name), lo, strict=strict,
+                          integer=integer)
+        if integer:
+            object.__setattr__(self, name, v)
+
     def __post_init__(self):
         if not isinstance(self.gait, str) or not self.gait:
             raise ValueError(f"AblationPoint.gait = {self.gait!r}; allowed: a gait name "
                              "(a file data/gaits/<name>.json)")
-        _number("n_populations", self.n_populations, 1, integer=True)
-        _number("neurons_per_population", self.neurons_per_population, 2, integer=True)
-        _number("neurons_per_input", self.neurons_per_input, 1, integer=True)
-        _number("alpha", self.alpha, 0, strict=True)
+        self._number("n_populations", 1, integer=True)
+        self._number("neurons_per_population", 2, integer=True)
+        self._number("neurons_per_input", 1, integer=True)
+        self._number("alpha", 0, strict=True)
         if self.inter_delay not in INTER_DELAYS:
             raise ValueError(f"AblationPoint.inter_delay = {self.inter_delay!r}; allowed: "
                              f"{sorted(INTER_DELAYS)}")
         if self.noise_on not in NOISE_TARGETS:
             raise ValueError(f"AblationPoint.noise_on = {self.noise_on!r}; allowed: "
                              f"{list(NOISE_TARGETS)}")
-        _number("seed", self.seed, 0, integer=True)
+        self._number("seed", 0, integer=True)
         if self.reservoir not in experiments.RESERVOIR_PRESETS:
             raise ValueError(f"AblationPoint.reservoir = {self.reservoir!r}; allowed: "
                              f"{sorted(experiments.RESERVOIR_PRESETS)}")
@@ -132,9 +132,9 @@ class AblationPoint:
                 and math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
             raise ValueError(f"AblationPoint.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
                              "allowed: a finite number > 0")
-        _number("open_loop_s", self.open_loop_s, 0)
-        _number("ramp_s", self.ramp_s, 0)
-        _number("test_s", self.test_s, 10)
+        self._number("open_loop_s", 0)
+        self._number("ramp_s", 0)
+        self._number("test_s", 10)
         if self.open_loop_s + self.ramp_s <= 0:
             raise ValueError(f"AblationPoint.open_loop_s + ramp_s = "
                              f"{self.open_loop_s + self.ramp_s!r}; allowed: > 0 s (something to learn)")

@@ -117,21 +117,35 @@ class NoisyEvaluator(gaits.RolloutEvaluator):
             if self.fall_penalty_m:
                 sc["fitness"] = sc["fitness"] - self.fall_penalty_m * sc["fell"]
             per_draw.append(sc)
-        stack = {k: np.stack([d[k] for d in per_draw], axis=1) for k in per_draw[0]}  # [B, draws]
-        out: dict[str, np.ndarray] = {}
-        for k, v in stack.items():
-            if k in ("fell", "diverged"):
-                out[k] = v.mean(axis=1)
-                out[f"{k}_any"] = v.any(axis=1)
-            elif k == "upright_min":
-                out[k] = v.min(axis=1)
-            elif k == "fall_time_s":  # the earliest fall; NaN when no draw fell
-                first = np.where(np.isnan(v), np.inf, v).min(axis=1)
-                out[k] = np.where(np.isinf(first), np.nan, first)
-            else:
-                out[k] = v.mean(axis=1)
+        stack = stack_scores(per_draw)  # [B, draws]
+        out = aggregate_scores(stack)
         out["fitness_min"] = stack["fitness"].min(axis=1)
         return out
+
+
+def aggregate_scores(stack: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-rollout scores ``{name: [B, R]}`` (R rollouts per parameter set: its pushes, or
+    its unpushed rollout's noise draws) as one score per parameter set: ``fell`` and
+    ``diverged`` the fraction of rollouts (``<name>_any`` whether any), ``upright_min`` the
+    lowest, ``fall_time_s`` the earliest fall (NaN when none fell), the rest the mean."""
+    out: dict[str, np.ndarray] = {}
+    for k, v in stack.items():
+        if k in ("fell", "diverged"):
+            out[k] = v.mean(axis=1)
+            out[f"{k}_any"] = v.any(axis=1)
+        elif k == "upright_min":
+            out[k] = v.min(axis=1)
+        elif k == "fall_time_s":
+            first = np.where(np.isnan(v), np.inf, v).min(axis=1)
+            out[k] = np.where(np.isinf(first), np.nan, first)
+        else:
+            out[k] = v.mean(axis=1)
+    return out
+
+
+def stack_scores(per: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Per-rollout score dicts ``[{name: [B]}, ...]`` as ``{name: [B, rollouts]}``."""
+    return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
 
 
 def fragility(params: Sequence[CPGParams], sigmas_deg: Sequence[float], *, draws: int = 16,

@@ -168,7 +168,10 @@ class PushTrials:
         return math.ceil(self.after_s * frequency_hz - 1e-9)
 
     def start_s(self, phase: float, frequency_hz: float) -> float:
-        """When (s since home) the push at ``phase`` (of the target's cycle, 0-1) starts."""
+        """When (s since home) the push at ``phase`` (of the target's cycle, in [0, 1))
+        starts; a phase outside that range is a ValueError."""
+        if not (math.isfinite(phase) and 0.0 <= phase < 1.0):
+            raise ValueError(f"phase = {phase!r}; allowed: [0, 1) of the cycle")
         return (self.first_cycle(frequency_hz) + phase) / frequency_hz
 
     def rollout_s(self, frequency_hz: float) -> float:
@@ -176,31 +179,6 @@ class PushTrials:
         whole 20 ms loop steps."""
         end = (self.first_cycle(frequency_hz) + 1) / frequency_hz + self.recover_s
         return math.ceil(end / cpg.LOOP_DT_S - 1e-9) * cpg.LOOP_DT_S
-
-
-def _aggregate(stack: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Per-rollout scores ``{name: [B, R]}`` (R rollouts per parameter set: its pushes, or
-    its unpushed rollout's noise draws) as one score per parameter set: ``fell`` and
-    ``diverged`` the fraction of rollouts (``<name>_any`` whether any), ``upright_min`` the
-    lowest, ``fall_time_s`` the earliest fall (NaN when none fell), the rest the mean."""
-    out: dict[str, np.ndarray] = {}
-    for k, v in stack.items():
-        if k in ("fell", "diverged"):
-            out[k] = v.mean(axis=1)
-            out[f"{k}_any"] = v.any(axis=1)
-        elif k == "upright_min":
-            out[k] = v.min(axis=1)
-        elif k == "fall_time_s":
-            first = np.where(np.isnan(v), np.inf, v).min(axis=1)
-            out[k] = np.where(np.isinf(first), np.nan, first)
-        else:
-            out[k] = v.mean(axis=1)
-    return out
-
-
-def _stack(per: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """Per-rollout score dicts ``[{name: [B]}, ...]`` as ``{name: [B, rollouts]}``."""
-    return {k: np.stack([d[k] for d in per], axis=1) for k in per[0]}
 
 
 def knee_read_nrmse(knee_deg: np.ndarray, targets_deg: np.ndarray, *, lags: int = 15,
@@ -254,10 +232,16 @@ def knee_read_nrmse(knee_deg: np.ndarray, targets_deg: np.ndarray, *, lags: int 
     return out
 
 
+def params_hash(params: Sequence[CPGParams], suffix: str) -> int:
+    """A 64-bit number fixed by the parameter sets and ``suffix`` (the trials' seed and what
+    the number is drawn for): the first 8 bytes of a SHA-256, little-endian."""
+    text = json.dumps([p.as_dict() for p in params], sort_keys=True) + suffix
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little")
+
+
 def _phase_offset(params: Sequence[CPGParams], seed: int) -> float:
     """A number in [0, 1) fixed by the parameter sets and ``seed`` (module doc)."""
-    text = json.dumps([p.as_dict() for p in params], sort_keys=True) + f"/{seed}"
-    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little") / 2.0 ** 64
+    return params_hash(params, f"/{seed}") / 2.0 ** 64
 
 
 class PushedEvaluator(gaits.RolloutEvaluator):
@@ -278,6 +262,9 @@ class PushedEvaluator(gaits.RolloutEvaluator):
     given phases.
     All parameter sets must share ``frequency_hz`` (a search keeps the frequency fixed).
     """
+
+    #: What a search's checkpoint names its evaluator by (:func:`search_push_gait`).
+    label = "push"
 
     def __init__(self, trials: PushTrials, frequency_hz: float,
                  body_variant: Mapping[str, Any] | None = None,
@@ -354,20 +341,20 @@ class PushedEvaluator(gaits.RolloutEvaluator):
 
     def sweep(self, params: Sequence[CPGParams], phases: Sequence[float]
               ) -> dict[str, np.ndarray]:
-        """Scores of each parameter set pushed at each of ``phases``: ``{name: [B, P]}``, with
+        """Scores of each parameter set pushed at each of ``phases`` (where ``trials`` push:
+        :meth:`PushTrials.start_s`, which checks each): ``{name: [B, P]}``, with
         ``fitness`` carrying the fall penalty."""
         self._check_frequency(params)
         phases = [float(p) for p in phases]
         for p in phases:
-            if not (math.isfinite(p) and 0.0 <= p < 1.0):
-                raise ValueError(f"phase = {p!r}; allowed: [0, 1) of the cycle")
+            self.trials.start_s(p, self.frequency_hz)  # checks the range
         ctrl = self.controls(params)
         per = []
         for ph in phases:
             sc = self.pushed(ctrl, ph)
             sc["fitness"] = sc["dx_m"] - self.trials.fall_penalty_m * sc["fell"]
             per.append(sc)
-        return _stack(per)
+        return command_noise.stack_scores(per)
 
     def straight_draws(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         """Scores of each parameter set played unpushed from home for ``trials.straight_s``,
@@ -398,12 +385,12 @@ class PushedEvaluator(gaits.RolloutEvaluator):
                     np.rad2deg(states[:, spl - 1::spl][:, :, self._knee_qpos]),
                     np.rad2deg(ctrl[:, ::spl]))
             per.append(sc)
-        return _stack(per)
+        return command_noise.stack_scores(per)
 
     def straight(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         """:meth:`straight_draws` over the draws (their mean; ``fell`` the fraction that
         fell, ``upright_min`` the lowest), ``{name: [B]}``."""
-        return _aggregate(self.straight_draws(params))
+        return command_noise.aggregate_scores(self.straight_draws(params))
 
     def phases(self, params: Sequence[CPGParams]) -> np.ndarray:
         """The points of the cycle ``evaluate(params)`` pushes at."""
@@ -412,7 +399,7 @@ class PushedEvaluator(gaits.RolloutEvaluator):
 
     def evaluate(self, params: Sequence[CPGParams]) -> dict[str, np.ndarray]:
         stack = self.sweep(params, self.phases(params))
-        out = _aggregate(stack)
+        out = command_noise.aggregate_scores(stack)
         out["fitness_min"] = stack["fitness"].min(axis=1)
         tr = self.trials
         if tr.straight_s is not None:
@@ -421,7 +408,7 @@ class PushedEvaluator(gaits.RolloutEvaluator):
                 tr.straight_s - self.rollout_config.settle_s)
             term = (scale * (draws["dx_m"] - np.abs(draws["dy_m"]))
                     - tr.fall_penalty_m * draws["fell"]).mean(axis=1)
-            st = _aggregate(draws)
+            st = command_noise.aggregate_scores(draws)
             out["pushed_fitness"] = out["fitness"]
             out["fitness"] = out["fitness"] + tr.straight_weight * term
             if tr.knee_read_weight:
@@ -437,18 +424,24 @@ def search_push_gait(gait: gaits.Gait, trials: PushTrials, *, generations: int =
                      popsize: int = 25, sigma0: float = 0.1, seed: int = 1,
                      settle_s: float = 2.0,
                      checkpoint: str | os.PathLike | None | bool = True,
-                     progress: bool = True) -> gaits.SearchResult:
+                     progress: bool = True,
+                     evaluator: type[PushedEvaluator] | None = None) -> gaits.SearchResult:
     """A CMA-ES search started at ``gait`` (its normalised parameters as the initial mean)
-    that judges each individual pushed (:class:`PushedEvaluator`, displacements from
-    ``settle_s``). The gait's frequency, body variant and CPG settings are kept.
+    that judges each individual pushed (``evaluator``, default :class:`PushedEvaluator`,
+    displacements from ``settle_s``). The gait's frequency, body variant and CPG settings
+    are kept.
 
     ``checkpoint=True``: beside the other searches' checkpoints, under a name that holds the
-    gait's parameters and the trials; an interrupted search resumes there.
+    evaluator's ``label``, the gait's parameters and the trials; an interrupted search
+    resumes there.
     """
-    from tigrillo_lib.infra.cache import config_hash
+    from tigrillo_lib.infra.cache import config_hash, version_of
 
+    evaluator = PushedEvaluator if evaluator is None else evaluator
+    if not (isinstance(evaluator, type) and issubclass(evaluator, PushedEvaluator)):
+        raise ValueError(f"evaluator = {evaluator!r}; allowed: PushedEvaluator or a subclass")
     f = gait.params.frequency_hz
-    with PushedEvaluator(trials, f, gait.body_variant, gait.cpg_config, settle_s=settle_s) as ev:
+    with evaluator(trials, f, gait.body_variant, gait.cpg_config, settle_s=settle_s) as ev:
         config = gaits.SearchConfig(gait=gait.params.gait, seed=seed, generations=generations,
                                     popsize=popsize, x0=tuple(gait.params.to_normalised()),
                                     sigma0=sigma0, frequency_hz=f,
@@ -456,9 +449,9 @@ def search_push_gait(gait: gaits.Gait, trials: PushTrials, *, generations: int =
                                     rollout=ev.rollout_config, cpg_config=gait.cpg_config)
         if checkpoint is True:
             key = config_hash({"search": config.identity(),
-                               "trials": dataclasses.asdict(trials)}, VERSION)
+                               "trials": dataclasses.asdict(trials)}, version_of(ev))
             checkpoint = gaits.default_checkpoint(config).with_name(
-                f"gaits-{config.gait}-push-seed{config.seed}-{key}.pkl")
+                f"gaits-{config.gait}-{ev.label}-seed{config.seed}-{key}.pkl")
         elif checkpoint is False:
             checkpoint = None
         return gaits.search_gait(config, checkpoint=checkpoint, progress=progress, evaluator=ev)

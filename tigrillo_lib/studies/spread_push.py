@@ -20,16 +20,13 @@ gets one push and, over a search, each cycle every phase). Every rollout runs to
 A push is placed by its *position*: the cycle (0 to ``cycles - 1``, from the first) plus the
 phase in it, ``start_s(position)`` its start since home.
 
-:func:`search_spread_gait` is :func:`~tigrillo_lib.studies.push_search.search_push_gait` with this
-evaluator (the unpushed rollout, its knee read and the fall penalty as there). The module
-leaves :mod:`~tigrillo_lib.studies.push_search` as it is: its searches' cache entries key on its code.
+:func:`search_spread_gait` is :func:`~tigrillo_lib.studies.push_search.search_push_gait` with
+this evaluator (the unpushed rollout, its knee read and the fall penalty as there); the
+sweep, the phase draw and the search are push_search's.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -41,7 +38,7 @@ from tigrillo_lib import cpg, gaits
 from tigrillo_lib.cpg import CPGParams
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.studies import push_search
-from tigrillo_lib.studies.push_search import PushedEvaluator, PushTrials, _stack
+from tigrillo_lib.studies.push_search import PushedEvaluator, PushTrials, params_hash
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
@@ -79,15 +76,15 @@ class SpreadPushTrials(PushTrials):
 
 def _draw(params: Sequence[CPGParams], seed: int, label: str) -> np.random.Generator:
     """A generator fixed by the parameter sets, ``seed`` and ``label``."""
-    text = json.dumps([p.as_dict() for p in params], sort_keys=True) + f"/{seed}/{label}"
-    return np.random.default_rng(int.from_bytes(
-        hashlib.sha256(text.encode()).digest()[:8], "little"))
+    return np.random.default_rng(params_hash(params, f"/{seed}/{label}"))
 
 
 class SpreadPushedEvaluator(PushedEvaluator):
     """A :class:`~tigrillo_lib.studies.push_search.PushedEvaluator` that pushes over several cycles:
     ``trials`` a :class:`SpreadPushTrials`; :meth:`phases` gives positions (cycle plus phase)
     and :meth:`sweep` takes them. The scores are the base class's."""
+
+    label = "spread"
 
     def __init__(self, trials: SpreadPushTrials, *args, **kwargs):
         if not isinstance(trials, SpreadPushTrials):
@@ -103,51 +100,19 @@ class SpreadPushedEvaluator(PushedEvaluator):
         cycle = np.concatenate([rng.permutation(tr.cycles) for _ in range(reps)])[:tr.points]
         return cycle + phase
 
-    def sweep(self, params: Sequence[CPGParams], phases: Sequence[float]
-              ) -> dict[str, np.ndarray]:
-        """Scores of each parameter set pushed at each of ``phases``, here positions in
-        ``[0, cycles)``: ``{name: [B, P]}``, ``fitness`` carrying the fall penalty."""
-        self._check_frequency(params)
-        positions = [float(p) for p in phases]
-        for p in positions:
-            self.trials.start_s(p, self.frequency_hz)  # checks the range
-        ctrl = self.controls(params)
-        per = []
-        for pos in positions:
-            sc = self.pushed(ctrl, pos)
-            sc["fitness"] = sc["dx_m"] - self.trials.fall_penalty_m * sc["fell"]
-            per.append(sc)
-        return _stack(per)
-
 
 def search_spread_gait(gait: gaits.Gait, trials: SpreadPushTrials, *, generations: int = 30,
                        popsize: int = 25, sigma0: float = 0.1, seed: int = 1,
                        settle_s: float = 2.0,
                        checkpoint: str | os.PathLike | None | bool = True,
                        progress: bool = True) -> gaits.SearchResult:
-    """A CMA-ES search started at ``gait`` (its normalised parameters the initial mean) that
-    judges each individual pushed over several cycles (:class:`SpreadPushedEvaluator`). The
-    gait's frequency, body variant and CPG settings are kept. ``checkpoint=True``: beside the
-    other searches' checkpoints, under a name that holds the gait's parameters and the
-    trials; an interrupted search resumes there."""
-    from tigrillo_lib.infra.cache import config_hash
-
-    f = gait.params.frequency_hz
-    with SpreadPushedEvaluator(trials, f, gait.body_variant, gait.cpg_config,
-                               settle_s=settle_s) as ev:
-        config = gaits.SearchConfig(gait=gait.params.gait, seed=seed, generations=generations,
-                                    popsize=popsize, x0=tuple(gait.params.to_normalised()),
-                                    sigma0=sigma0, frequency_hz=f,
-                                    body_variant=dict(gait.body_variant),
-                                    rollout=ev.rollout_config, cpg_config=gait.cpg_config)
-        if checkpoint is True:
-            key = config_hash({"search": config.identity(),
-                               "trials": dataclasses.asdict(trials)}, VERSION)
-            checkpoint = gaits.default_checkpoint(config).with_name(
-                f"gaits-{config.gait}-spread-seed{config.seed}-{key}.pkl")
-        elif checkpoint is False:
-            checkpoint = None
-        return gaits.search_gait(config, checkpoint=checkpoint, progress=progress, evaluator=ev)
+    """:func:`~tigrillo_lib.studies.push_search.search_push_gait` judging each individual
+    pushed over several cycles (:class:`SpreadPushedEvaluator`); its checkpoints are named
+    ``...-spread-seed<k>-...``."""
+    return push_search.search_push_gait(gait, trials, generations=generations, popsize=popsize,
+                                        sigma0=sigma0, seed=seed, settle_s=settle_s,
+                                        checkpoint=checkpoint, progress=progress,
+                                        evaluator=SpreadPushedEvaluator)
 
 
 __all__ = ["SpreadPushTrials", "SpreadPushedEvaluator", "search_spread_gait"]
