@@ -240,6 +240,30 @@ def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
         experiments.condition_loop("tuned+hip")
 
 
+def test_a_condition_is_a_frozen_object_its_name_the_shorthand():
+    c = experiments.Condition.make("tuned", monitor_filter_hz=3, sensor_filter_hz=2.0,
+                                   joint="hip")
+    assert c.name == "tuned+lp3+s2+hip" and experiments.parse_condition(c.name) == c
+    assert isinstance(c.monitor_filter_hz, float)
+    with pytest.raises(AttributeError):
+        c.preset = "spec"  # frozen
+    # wherever a name is taken, the object is taken too, and gives the same loop
+    obj = experiments.Condition.make("tuned", monitor_filter_hz=3.0, sensor_filter_hz=2.0)
+    assert experiments.condition_loop(obj, n_populations=30) == experiments.condition_loop(
+        "tuned+lp3+s2", n_populations=30)
+    assert experiments.Condition.make("spec").name == "spec"
+    for kw, match in (({"preset": "nope"}, "Condition.preset = 'nope'"),
+                      ({"preset": "tuned", "monitor_filter_hz": 0}, "monitor_filter_hz = 0"),
+                      ({"preset": "tuned", "sensor_filter_hz": float("nan")}, "sensor_filter_hz"),
+                      ({"preset": "tuned", "joint": "ankle"}, "Condition.joint = 'ankle'")):
+        with pytest.raises(ValueError, match=match):
+            experiments.Condition.make(**kw)
+    with pytest.raises(ValueError, match="Condition.preset = 'nope'"):
+        experiments.condition_loop(experiments.Condition("nope"))  # built unchecked: checked
+    with pytest.raises(ValueError, match="allowed: a Condition or a name"):
+        experiments.parse_condition(3)
+
+
 def test_the_hip_map_gives_the_hips_the_knees_mean_and_sd(gait_dir, monkeypatch, tmp_path):
     monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
     span = (2.0, 6.0)

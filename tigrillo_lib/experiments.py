@@ -116,12 +116,44 @@ def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
 
 
 class Condition(NamedTuple):
-    """A parsed condition name (:func:`parse_condition`)."""
+    """A closed loop's condition as a frozen object: the reservoir preset and the settings the
+    notebooks vary. Every function that takes a condition takes this or its shorthand,
+    ``"<preset>[+lp<Hz>][+s<Hz>][+hip]"`` (:func:`parse_condition`; :attr:`name` gives it
+    back). Build one with :meth:`make` to have it checked."""
 
     preset: str
     monitor_filter_hz: float | None = None  # "+lp<Hz>": LoopConfig.monitor_filter_hz
     sensor_filter_hz: float | None = None  # "+s<Hz>": SensorConfig.cutoff_hz (None: SPEC's 3 Hz)
     joint: str = "knee"  # "+hip": SensorConfig.joint
+
+    @classmethod
+    def make(cls, preset: str, monitor_filter_hz: float | None = None,
+             sensor_filter_hz: float | None = None, joint: str = "knee") -> Condition:
+        """A checked condition: a known preset, cutoffs None or finite and > 0 Hz, joint
+        ``"knee"`` or ``"hip"`` (the cutoffs' upper bounds are the loop's to check)."""
+        if preset not in RESERVOIR_PRESETS:
+            raise ValueError(f"Condition.preset = {preset!r}; allowed: "
+                             f"{sorted(RESERVOIR_PRESETS)}")
+        for attr, v in (("monitor_filter_hz", monitor_filter_hz),
+                        ("sensor_filter_hz", sensor_filter_hz)):
+            if v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
+                                      and math.isfinite(v) and v > 0):
+                raise ValueError(f"Condition.{attr} = {v!r}; allowed: None or a finite "
+                                 "number > 0 Hz")
+        if joint not in ("knee", "hip"):
+            raise ValueError(f"Condition.joint = {joint!r}; allowed: 'knee', 'hip'")
+        return cls(preset, None if monitor_filter_hz is None else float(monitor_filter_hz),
+                   None if sensor_filter_hz is None else float(sensor_filter_hz), joint)
+
+    @property
+    def name(self) -> str:
+        """The shorthand that parses back to this condition, e.g. ``"tuned+lp3+s2+hip"``."""
+        out = self.preset
+        if self.monitor_filter_hz is not None:
+            out += f"+lp{self.monitor_filter_hz:g}"
+        if self.sensor_filter_hz is not None:
+            out += f"+s{self.sensor_filter_hz:g}"
+        return out + ("+hip" if self.joint == "hip" else "")
 
 
 _CONDITION_HELP = ("'<preset>' followed by any of '+lp<Hz>' (the monitors' low-pass), "
@@ -132,9 +164,10 @@ _CONDITION_HELP = ("'<preset>' followed by any of '+lp<Hz>' (the monitors' low-p
 _CUTOFF_TOKENS = {"lp": "monitor_filter_hz", "s": "sensor_filter_hz"}
 
 
-def parse_condition(name: str) -> Condition:
+def parse_condition(name: str | Condition) -> Condition:
     """A condition name, ``"<preset>"`` and optional ``+``-joined settings, as a
-    :class:`Condition` (it unpacks as ``(preset, monitor cutoff, ...)``):
+    :class:`Condition` (it unpacks as ``(preset, monitor cutoff, ...)``); a
+    :class:`Condition` is checked (:meth:`Condition.make`) and returned:
 
     - ``+lp<Hz>``: the monitor state low-passed at that cutoff before the readout
       (``LoopConfig.monitor_filter_hz``; notebook 05's deviation);
@@ -144,6 +177,11 @@ def parse_condition(name: str) -> Condition:
 
     E.g. ``"tuned+lp3"``, ``"tuned+lp3+s2+hip"``. The preset is checked where it is used
     (:func:`reservoir_preset`), the cutoffs by ``LoopConfig`` and ``SensorConfig``."""
+    if isinstance(name, Condition):
+        return Condition.make(*name)
+    if not isinstance(name, str):
+        raise ValueError(f"condition = {name!r}; allowed: a Condition or a name, "
+                         f"{_CONDITION_HELP}")
     preset, *settings = name.split("+")
     found: dict[str, Any] = {}
     for token in settings:
@@ -159,7 +197,7 @@ def parse_condition(name: str) -> Condition:
     return Condition(preset, **found)
 
 
-def condition_loop(name: str, gait: str | None = None, target_lowpass_hz: float | None = None,
+def condition_loop(name: str | Condition, gait: str | None = None, target_lowpass_hz: float | None = None,
                    **reservoir_overrides) -> LoopConfig:
     """The closed loop of a named condition (:func:`parse_condition`): the preset's reservoir
     (``reservoir_overrides`` go to :func:`reservoir_preset`), the monitors' and the sensor
@@ -712,7 +750,8 @@ NOTEBOOK_DISTURBANCES: tuple[dict, ...] = (
 )
 
 
-def notebook_experiment(gait: str, condition: str, *, n_populations: int, open_loop_s: float,
+def notebook_experiment(gait: str, condition: str | Condition, *, n_populations: int,
+                        open_loop_s: float,
                         ramp_s: float, test_s: float, **kw) -> GaitExperiment:
     """The notebooks' experiment: ``gait`` learned on the loop of ``condition``
     (:func:`condition_loop`) with ``n_populations``; ``kw`` are further
