@@ -552,21 +552,30 @@ def speed_control(exp: SpeedControlExperiment, seeds: Sequence[int], *, progress
     test_frame = pd.DataFrame()
     rows: list[dict] = []
     if tr_l.status == "ok":
-        Ff, Lf = free_run_arrays(test.total_s)
-        _, tr_t = loop.run(state, tg[n_learn:], Ff, Lf, control=_batch_control(test, B),
-                           progress="speed control: test" if progress else False)
-        status["test"] = tr_t.status
-        timing["test_wall_s"] = sum(tr_t.timing[:4])
-        test_frame = _tagged(tr_t.frame, test, exp.trained_range)
+        test_frame = _free_test(loop, state, tg[n_learn:], test, exp.trained_range, status,
+                                timing, "speed control: test" if progress else False)
         for b, seed in enumerate(loop.seeds):
             for row in level_metrics(test_frame[test_frame["learner"] == b], test, exp):
-                rows.append({"seed": seed, "status": tr_t.status, **row})
+                rows.append({"seed": seed, "status": status["test"], **row})
     levels = pd.DataFrame(rows)
     summary = pd.DataFrame([{"seed": s, **speed_summary(levels[levels["seed"] == s])}
                             for s in loop.seeds]) if len(levels) else pd.DataFrame(
         {"seed": loop.seeds, "status": [status["learning"]] * B})
     return SpeedControlResult(exp, list(loop.seeds), learning, test_frame, levels, summary,
                               state.rls.w.numpy().copy(), status, timing)
+
+
+def _free_test(loop: ClosedLoop, state, targets: np.ndarray, test: ControlSchedule,
+               trained_range, status: dict, timing: dict, progress) -> pd.DataFrame:
+    """The test after learning: ``loop`` run free (F = 1, RLS off) from ``state`` under
+    ``test``'s control inputs; its status and wall time go into ``status`` and ``timing``,
+    its frame comes back tagged (:func:`_tagged`)."""
+    Ff, Lf = free_run_arrays(test.total_s)
+    _, tr_t = loop.run(state, targets, Ff, Lf, control=_batch_control(test, loop.batch),
+                       progress=progress)
+    status["test"] = tr_t.status
+    timing["test_wall_s"] = sum(tr_t.timing[:4])
+    return _tagged(tr_t.frame, test, trained_range)
 
 
 def _tagged(frame: pd.DataFrame, sched: ControlSchedule, trained_range) -> pd.DataFrame:
@@ -884,12 +893,8 @@ def gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int], *, prog
         ref_fl_fr[name] = metrics.phase_difference_deg(t[:, 0], t[:, 1], FS_HZ, ref_f[name])
     test_frame, phase_rows, rows = pd.DataFrame(), [], []
     if tr_l.status == "ok":
-        Ff, Lf = free_run_arrays(test.total_s)
-        _, tr_t = loop.run(state, tg[n_learn:], Ff, Lf, control=_batch_control(test, B),
-                           progress="gait transition: test" if progress else False)
-        status["test"] = tr_t.status
-        timing["test_wall_s"] = sum(tr_t.timing[:4])
-        test_frame = _tagged(tr_t.frame, test, exp.trained_range)
+        test_frame = _free_test(loop, state, tg[n_learn:], test, exp.trained_range, status,
+                                timing, "gait transition: test" if progress else False)
         f_mid = float(np.mean(list(ref_f.values())))
         for b, seed in enumerate(loop.seeds):
             fb = test_frame[test_frame["learner"] == b]
@@ -903,7 +908,7 @@ def gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int], *, prog
                     phase_rows.append(sl)
             for row in switch_metrics(y, fb["torso_upright"].to_numpy(), test, ref_fl_fr, ref_f,
                                       exp):
-                rows.append({"seed": seed, "status": tr_t.status, **row})
+                rows.append({"seed": seed, "status": status["test"], **row})
     return GaitTransitionResult(
         exp, list(loop.seeds), learning, test_frame,
         pd.concat(phase_rows, ignore_index=True) if phase_rows else pd.DataFrame(),

@@ -425,21 +425,8 @@ def execute_point(task: _Task) -> dict[str, Any]:
     if _STARTED_QUEUE is not None:
         _STARTED_QUEUE.put((task.key, os.getpid()))
     _set_torch_threads(task.threads)
-    record: dict[str, Any] = {
-        "schema": RECORD_SCHEMA,
-        "key": task.key,
-        "sweep": task.sweep,
-        "fn": _fn_name(task.fn),
-        "config_type": f"{type(task.config).__module__}.{type(task.config).__qualname__}",
-        "config": cache.to_jsonable(task.config),
-        "overrides": cache.to_jsonable(task.overrides),
-        "host": socket.gethostname(),
-        "pid": os.getpid(),
-        "executor": task.executor,
-        "code_version_key": task.code_version,
-        "inputs": None if task.inputs is None else dict(task.inputs),
-        "started_utc": _utc_now(),
-    }
+    record: dict[str, Any] = {**_record_head(task, socket.gethostname(), os.getpid()),
+                              "started_utc": _utc_now()}
     t0 = time.perf_counter()
     try:
         here = _fn_version(task.fn, strict=task.check_code)
@@ -487,10 +474,10 @@ class _CodeVersionMismatch(RuntimeError):
     pass
 
 
-def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
-    """The record of a point whose worker died (made by the driver)."""
-    now = _utc_now()
-    return _strict({
+def _record_head(task: _Task, host: str | None, pid: int | None) -> dict[str, Any]:
+    """What every record of ``task`` says of the point: its key, sweep, function, config,
+    where it ran (``host``, ``pid``; None for a record the driver makes) and its version."""
+    return {
         "schema": RECORD_SCHEMA,
         "key": task.key,
         "sweep": task.sweep,
@@ -498,12 +485,20 @@ def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
         "config_type": f"{type(task.config).__module__}.{type(task.config).__qualname__}",
         "config": cache.to_jsonable(task.config),
         "overrides": cache.to_jsonable(task.overrides),
-        "host": None,
-        "pid": None,
+        "host": host,
+        "pid": pid,
         "executor": task.executor,
-        "versions": _versions(),
         "code_version_key": task.code_version,
         "inputs": None if task.inputs is None else dict(task.inputs),
+    }
+
+
+def _crash_record(task: _Task, error_type: str, message: str) -> dict[str, Any]:
+    """The record of a point whose worker died (made by the driver)."""
+    now = _utc_now()
+    return _strict({
+        **_record_head(task, None, None),
+        "versions": _versions(),
         "started_utc": None,
         "status": "failed",
         "metrics": {},
