@@ -701,7 +701,7 @@ def passes(m: pd.DataFrame, nrmse: str = "nrmse", distance: str = "distance_rati
 
 def cached_train_and_test(exp: GaitExperiment, seeds: Sequence[int], progress: bool = True
                           ) -> GaitResult:
-    """:func:`train_and_test`, cached on (experiment, seeds, gait file, code version)."""
+    """:func:`train_and_test`, cached on (experiment, seeds, gait file, :data:`VERSION`)."""
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": gait_fingerprint(exp.gait)}
     return cached("gait_experiment", cfg, lambda: train_and_test(exp, seeds, progress=progress),

@@ -1,6 +1,6 @@
 """Measurements of the reservoir for notebook 03 (structure, population responses, noise).
 
-Heavy runs go through ``cache.cached`` (keyed by config, seed and code version).
+Heavy runs go through ``cache.cached`` (keyed by config, seed and this module's ``VERSION``).
 """
 
 from __future__ import annotations
