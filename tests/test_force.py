@@ -313,6 +313,55 @@ def test_teacher_noise_and_motor_command():
     assert torch.allclose(u[:, 0], torch.tensor([10.0, 20.0, 29.0], dtype=torch.float64))
 
 
+def test_teacher_is_one_function_for_arrays_and_tensors():
+    from tigrillo_lib import counter_noise
+
+    keys = counter_noise.learner_keys([0, 1], "teacher")
+    target = np.full((2, 4), 10.0)
+    u = counter_noise.uniform(keys, 7, 8)
+    f_np = force.teacher(target, u, 2.0)
+    f_t = force.teacher(torch.from_numpy(target), u, 2.0)
+    assert isinstance(f_np, np.ndarray) and isinstance(f_t, torch.Tensor)
+    np.testing.assert_array_equal(f_np, f_t.numpy())
+    # the schedule's teacher is this function on that step's uniforms, to the bit
+    np.testing.assert_array_equal(
+        MixingSchedule(teacher_noise_var_deg2=0.5).teacher(torch.from_numpy(target), keys, 7),
+        force.teacher(target, u, 0.5))
+    np.testing.assert_array_equal(force.teacher(target, u, 0.0), target)
+    assert force.TEACHER_NOISE_VAR_DEG2 == MixingSchedule().teacher_noise_var_deg2 == 2.0
+
+
+def test_motor_command_on_arrays_is_the_tensors():
+    g = np.random.default_rng(0)
+    y, f = g.normal(size=(3, 4)) * 30, g.normal(size=(3, 4)) * 30
+    for F in (0.0, np.float64(0.37), 1.0):
+        u = force.motor_command(F, y, f)
+        assert isinstance(u, np.ndarray)
+        np.testing.assert_array_equal(u, F * y + (1.0 - F) * f)
+        np.testing.assert_array_equal(
+            u, force.motor_command(float(F), torch.from_numpy(y), torch.from_numpy(f)).numpy())
+    Fb = np.array([0.0, 0.5, 1.0])
+    np.testing.assert_array_equal(force.motor_command(Fb, y, f)[:, 2],
+                                  Fb * y[:, 2] + (1.0 - Fb) * f[:, 2])
+
+
+def test_closed_learning_phase_of_the_schedule():
+    """closed_learn_s: F = 1 with learning on after the ramp; 0 s is the paper's schedule."""
+    s = MixingSchedule(closed_learn_s=10.0)
+    assert s.phase_name(80.0) == "closed_loop_learning" and s.mixing(80.0) == 1.0
+    assert s.learning(90 - 1e-6) and s.learning(90.0) is False
+    assert s.phase_name(90.0) == "closed_loop" and s.total_s == 120.0
+    assert (s.closed_learn_steps, s.learn_steps, s.total_steps) == (500, 4500, 6000)
+    assert s.at_step(3999)[1] and s.at_step(4000) == (1.0, True) and s.at_step(4500) == (1.0, False)
+    paper = MixingSchedule()
+    assert paper.closed_learn_s == 0.0 and paper.learn_end_s == paper.ramp_end_s == 80.0
+    assert paper.learning(80.0) is False and paper.at_step(4000) == (1.0, False)
+    with pytest.raises(ValueError, match=r"MixingSchedule\.closed_learn_s"):
+        MixingSchedule(closed_learn_s=0.011)
+    with pytest.raises(ValueError, match=r"MixingSchedule\.closed_learn_s"):
+        MixingSchedule(closed_learn_s=True)
+
+
 def test_readout_agrees_with_the_reservoir_readout_potential():
     from tigrillo_lib.snn.reservoir import Reservoir
 

@@ -59,6 +59,32 @@ def test_same_seed_same_trace_and_batch_equals_singles():
     assert again.equals(a)
 
 
+def test_the_command_is_force_motor_command_of_force_teacher():
+    """The loop's teacher and motor command are force.teacher and force.motor_command, to
+    the bit (the teacher noisy while learning, with LoopConfig's variance; clipped to the hip
+    range), from a state that did not start at step 0."""
+    from tigrillo_lib import counter_noise
+    from tigrillo_lib.body import tigrillo as body
+
+    cfg = dataclasses.replace(CFG, teacher_noise_var_deg2=0.7)
+    cl = loop.ClosedLoop(cfg, seeds=[2, 4])
+    st, _ = cl.run(cl.reset(), TARGETS[:21], np.zeros(20), np.ones(20, dtype=bool))
+    n = 60
+    F = np.linspace(0.0, 0.9, n)
+    learn = np.arange(n) < 40  # the last 20 steps a replay: the teacher is the target
+    _, tr = cl.run(st, TARGETS[20: 20 + n + 1], F, learn)
+    keys = counter_noise.learner_keys([2, 4], "teacher")
+    lo, hi = body.HIP_RANGE_DEG
+    for k in range(n):
+        rows = tr.frame[tr.frame["step"] == 21 + k]
+        target, y, cmd = (rows[[f"{p}_{leg}" for leg in loop.LEGS]].to_numpy()
+                          for p in ("target", "readout", "command"))
+        f = force.teacher(target, counter_noise.uniform(keys, 20 + k, 8), 0.7) if learn[k] \
+            else target
+        want = np.minimum(np.maximum(force.motor_command(F[k], y, f), lo), hi)
+        np.testing.assert_array_equal(cmd, want)
+
+
 def test_trace_is_tidy_and_timed(loop1):
     _, tr = _run(loop1, 10)
     f = tr.frame

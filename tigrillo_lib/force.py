@@ -30,10 +30,12 @@ gives exactly the ridge solution regularised towards the initial weights::
 - ``torch.bmm`` computes ``P x`` as ``x^T P`` (P is symmetric), ~5x faster for a batch.
 
 The mixing schedule (after Caluwaerts et al. 2013; the authors' code): the motor command is
-``u = F * readout + (1 - F) * teacher`` with teacher ``f = target + N(0, 2 deg^2)`` (per-learner
-counter-based noise, ``counter_noise``); ``F = 0`` in
-the open-loop phase (learning on), a linear ramp ``0 -> f_max = 0.95`` in the mixing phase
-(learning on), then ``F = 1`` and learning off (closed loop, the free-running test).
+``u = F * readout + (1 - F) * teacher`` (:func:`motor_command`) with teacher
+``f = target + N(0, 2 deg^2)`` (:func:`teacher`; per-learner counter-based noise,
+``counter_noise``); ``F = 0`` in the open-loop phase (learning on), a linear ramp
+``0 -> f_max = 0.95`` in the mixing phase (learning on), then ``F = 1`` and learning off
+(closed loop, the free-running test). Beyond the paper, ``MixingSchedule.closed_learn_s``
+inserts a phase of F = 1 with learning still on before the closed loop (0 s by default).
 """
 
 from __future__ import annotations
@@ -72,6 +74,9 @@ __all__ = [
     "load_readout",
     "MixingSchedule",
     "PHASES",
+    "TEACHER_NOISE_VAR_DEG2",
+    "check_teacher_noise_var",
+    "teacher",
     "motor_command",
 ]
 
@@ -442,33 +447,69 @@ def load_readout(
 # The mixing schedule
 # --------------------------------------------------------------------------------------------
 
-#: Phase names, in time order (``MixingSchedule.phase_index`` indexes this tuple).
-PHASES = ("open_loop", "mixing", "closed_loop")
+#: Phase names, in time order (``MixingSchedule.phase_index`` indexes this tuple). The
+#: third, learning with the loop closed, lasts ``MixingSchedule.closed_learn_s`` (0 in the paper).
+PHASES = ("open_loop", "mixing", "closed_loop_learning", "closed_loop")
+
+#: The teacher's noise, ``f = target + N(0, 2 deg^2)`` (SPEC §4): the default of
+#: ``LoopConfig.teacher_noise_var_deg2``, the one setting the loop reads.
+TEACHER_NOISE_VAR_DEG2 = 2.0
+
+
+def check_teacher_noise_var(where: str, v: Any) -> None:
+    """``v`` must be a teacher-noise variance: a finite number >= 0 (deg^2)."""
+    if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            and v >= 0):
+        raise ValueError(f"{where} = {v!r}; allowed: a finite number >= 0")
+
+
+def teacher(target, uniforms: np.ndarray, var_deg2: float):
+    """The teacher ``f = target + N(0, var_deg2)`` of one loop step (SPEC §4).
+
+    target: ``[B, M]`` (a NumPy array or a torch tensor; the result is the same kind).
+    uniforms: that step's counter-based uniforms ``[B, 2 M]``
+    (``counter_noise.uniform(keys, step, 2 M)``, ``keys`` one per learner from
+    ``counter_noise.learner_keys(seeds, "teacher")``), so the noise of learner b at step k
+    depends only on (its seed, k), not on the batch; Box-Muller makes the normals.
+    The loop calls this only while learning with ``var_deg2 > 0``; replays get the target.
+    """
+    sd = math.sqrt(var_deg2)
+    noise = counter_noise.normal_from_uniform(uniforms, target.shape[1])
+    if isinstance(target, torch.Tensor):
+        return target + sd * torch.from_numpy(noise).to(target.dtype)
+    return target + sd * noise
 
 
 @dataclass(frozen=True)
 class MixingSchedule:
     """Gradual mixing of teacher and readout (SPEC §4; the authors' code).
 
-    Phases, for time t in seconds since the start of learning (boundaries exact):
+    Phases, for time t in seconds since the start of learning (boundaries exact), with
+    ``t_r = open_loop_s + ramp_s`` the end of the ramp:
 
-    ============  ==========================================  ===================  ========
-    phase         times                                       F(t)                 learning
-    ============  ==========================================  ===================  ========
-    open_loop     0 <= t < open_loop_s                        0                    on
-    mixing        open_loop_s <= t < open_loop_s + ramp_s     f_max (t - t_o)/ramp on
-    closed_loop   open_loop_s + ramp_s <= t                   1                    off
-    ============  ==========================================  ===================  ========
+    ====================  ==========================================  ===================  ========
+    phase                 times                                       F(t)                 learning
+    ====================  ==========================================  ===================  ========
+    open_loop             0 <= t < open_loop_s                        0                    on
+    mixing                open_loop_s <= t < t_r                      f_max (t - t_o)/ramp on
+    closed_loop_learning  t_r <= t < t_r + closed_learn_s             1                    on
+    closed_loop           t_r + closed_learn_s <= t                   1                    off
+    ====================  ==========================================  ===================  ========
 
     So F is 0 at ``t = open_loop_s`` (the ramp starts there), rises linearly towards f_max and
-    jumps from just below f_max to 1 at ``t = open_loop_s + ramp_s``, where learning stops.
+    jumps from just below f_max to 1 at ``t_r``. The paper's schedule stops learning there
+    (``closed_learn_s = 0``, the default: its third phase is empty); beyond the paper,
+    ``closed_learn_s > 0`` goes on learning for that long with the loop closed (F = 1; FORCE as
+    Sussillo & Abbott 2009 wrote it, :mod:`tigrillo_lib.studies.closed_learning`).
     A time within ``boundary_tol_s`` (1 ns) below a boundary counts as on it, so that the loop
     time ``k * dt_s`` and the integer step version (``at_step``) agree. The closed-loop phase
     is ``test_s`` long (``total_s`` ends it); later times stay closed loop. Negative times raise.
 
     Durations (paper): 40 s + 40 s for a single gait; 200 s in all for speed control and gait
-    transition. ``teacher_noise_var_deg2``: the teacher ``f = target + N(0, 2 deg^2)`` (variance
-    2 deg^2, i.e. SD sqrt(2) = 1.41 deg).
+    transition. ``teacher_noise_var_deg2``: the variance of the teacher's noise for
+    :meth:`teacher` (default :data:`TEACHER_NOISE_VAR_DEG2`, SD sqrt(2) = 1.41 deg); the loop
+    does not read it (it reads ``LoopConfig.teacher_noise_var_deg2``): the experiments copy
+    their loop's value here.
     """
 
     open_loop_s: float = 40.0
@@ -476,19 +517,23 @@ class MixingSchedule:
     f_max: float = 0.95
     test_s: float = 30.0
     dt_s: float = 0.02
-    teacher_noise_var_deg2: float = 2.0
+    teacher_noise_var_deg2: float = TEACHER_NOISE_VAR_DEG2
     boundary_tol_s: float = 1e-9
+    closed_learn_s: float = 0.0
 
     def __post_init__(self):
+        cls = type(self).__name__
+
         def num(name, lo, lo_ok=True, hi=None):
             v = getattr(self, name)
-            ok = isinstance(v, int | float) and math.isfinite(v) and (v >= lo if lo_ok else v > lo)
+            ok = (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                  and (v >= lo if lo_ok else v > lo))
             if hi is not None:
                 ok = ok and v <= hi
             if not ok:
                 rng = f"{'[' if lo_ok else '('}{lo}, {hi if hi is not None else 'inf'}"
                 rng += "]" if hi is not None else ")"
-                raise ValueError(f"MixingSchedule.{name} must be a finite number in {rng}, got {v!r}")
+                raise ValueError(f"{cls}.{name} must be a finite number in {rng}, got {v!r}")
 
         num("open_loop_s", 0.0)
         num("ramp_s", 0.0)
@@ -497,23 +542,32 @@ class MixingSchedule:
         num("dt_s", 0.0, lo_ok=False)
         num("teacher_noise_var_deg2", 0.0)
         num("boundary_tol_s", 0.0)
-        for name in ("open_loop_s", "ramp_s", "test_s"):
+        v = self.closed_learn_s
+        if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                and v >= 0):
+            raise ValueError(f"{cls}.closed_learn_s = {v!r}; allowed: a number >= 0 s")
+        for name in ("open_loop_s", "ramp_s", "closed_learn_s", "test_s"):
             n = getattr(self, name) / self.dt_s
             if abs(n - round(n)) > 1e-6:
                 raise ValueError(
-                    f"MixingSchedule.{name} = {getattr(self, name)} must be a whole number of "
+                    f"{cls}.{name} = {getattr(self, name)} must be a whole number of "
                     f"loop steps dt_s = {self.dt_s}"
                 )
 
     # -- sizes -------------------------------------------------------------------------------
     @property
-    def learn_end_s(self) -> float:
-        """Time at which learning stops and the closed loop starts."""
+    def ramp_end_s(self) -> float:
+        """Time at which the ramp ends and F becomes 1."""
         return self.open_loop_s + self.ramp_s
 
     @property
+    def learn_end_s(self) -> float:
+        """Time at which learning stops (``closed_learn_s`` after the ramp's end)."""
+        return self.ramp_end_s + self.closed_learn_s
+
+    @property
     def total_s(self) -> float:
-        return self.open_loop_s + self.ramp_s + self.test_s
+        return self.learn_end_s + self.test_s
 
     def _steps(self, seconds: float) -> int:
         return int(round(seconds / self.dt_s))
@@ -527,8 +581,12 @@ class MixingSchedule:
         return self._steps(self.ramp_s)
 
     @property
+    def closed_learn_steps(self) -> int:
+        return self._steps(self.closed_learn_s)
+
+    @property
     def learn_steps(self) -> int:
-        return self.open_loop_steps + self.ramp_steps
+        return self.open_loop_steps + self.ramp_steps + self.closed_learn_steps
 
     @property
     def total_steps(self) -> int:
@@ -547,15 +605,16 @@ class MixingSchedule:
         return t
 
     def phase_index(self, t):
-        """0, 1, 2 for open_loop, mixing, closed_loop at time(s) t (array in, array out)."""
+        """0-3 for :data:`PHASES` at time(s) t (array in, array out)."""
         t = self._t(t)
         tol = self.boundary_tol_s
         idx = (t >= self.open_loop_s - tol).astype(np.int64)
+        idx += t >= self.ramp_end_s - tol
         idx += t >= self.learn_end_s - tol
         return idx if idx.ndim else int(idx)
 
     def phase_name(self, t):
-        """"open_loop", "mixing" or "closed_loop" at time t (a str, or an array of str)."""
+        """A name of :data:`PHASES` at time t (a str, or an array of str)."""
         idx = self.phase_index(t)
         return PHASES[idx] if isinstance(idx, int) else np.asarray(PHASES, dtype=object)[idx]
 
@@ -568,9 +627,9 @@ class MixingSchedule:
         return F if F.ndim else float(F)
 
     def learning(self, t):
-        """True while RLS learns (open loop and mixing), False in closed loop."""
+        """True while RLS learns (open loop, mixing, closed-loop learning), False after."""
         idx = np.asarray(self.phase_index(t))
-        on = idx < 2
+        on = idx < 3
         return on if on.ndim else bool(on)
 
     # -- by loop step (what the loop uses) -------------------------------------------------------
@@ -580,13 +639,14 @@ class MixingSchedule:
             raise ValueError(f"loop step k must be >= 0, got {k}")
         if k < self.open_loop_steps:
             return 0.0, True
-        if k < self.learn_steps:
+        if k < self.open_loop_steps + self.ramp_steps:
             return self.f_max * (k - self.open_loop_steps) / self.ramp_steps, True
-        return 1.0, False
+        return 1.0, k < self.learn_steps
 
     # -- the teacher -------------------------------------------------------------------------
     def teacher(self, target: torch.Tensor, keys, step: int) -> torch.Tensor:
-        """``target[B, M] + N(0, teacher_noise_var_deg2)`` at loop step ``step``.
+        """``target[B, M] + N(0, teacher_noise_var_deg2)`` at loop step ``step``
+        (:func:`teacher`, the loop's, on ``counter_noise.uniform(keys, step, 2 M)``).
 
         keys: one per learner, ``counter_noise.learner_keys(seeds, "teacher")``; the noise of
         learner b at step k depends only on (its seed, k), not on the batch (counter-based).
@@ -595,15 +655,20 @@ class MixingSchedule:
             raise ValueError(
                 f"target must have shape [B={len(keys)}, M], got {tuple(target.shape)}"
             )
-        sd = math.sqrt(self.teacher_noise_var_deg2)
-        noise = counter_noise.normal(keys, step, target.shape[1])
-        return target + sd * torch.from_numpy(noise).to(target.dtype)
+        return teacher(target, counter_noise.uniform(keys, step, 2 * target.shape[1]),
+                       self.teacher_noise_var_deg2)
 
 
-def motor_command(
-    F: float | torch.Tensor, readout_deg: torch.Tensor, teacher_deg: torch.Tensor
-) -> torch.Tensor:
-    """``u = F * readout + (1 - F) * teacher``; F a number or a per-learner tensor ``[B]``."""
+def motor_command(F, readout_deg, teacher_deg):
+    """``u = F * readout + (1 - F) * teacher``; F a number or a per-learner ``[B]`` array/tensor.
+
+    NumPy arrays in, a NumPy array out (the closed loop's hot path; the caller clips it to
+    the hip range); torch tensors in, a tensor out.
+    """
+    if isinstance(readout_deg, np.ndarray):
+        if isinstance(F, np.ndarray) and F.ndim == 1:
+            F = F[:, None]
+        return F * readout_deg + (1.0 - F) * teacher_deg
     if isinstance(F, torch.Tensor) and F.ndim == 1:
         F = F.to(readout_deg.dtype).unsqueeze(1)
     return F * readout_deg + (1 - F) * teacher_deg.to(readout_deg.dtype)

@@ -185,8 +185,9 @@ class LoopConfig:
     sensors: SensorConfig = SensorConfig()
     #: Body variant fields (``tigrillo_lib.body.BodyVariant``); empty = the SPEC model.
     body_variant: Mapping[str, Any] = field(default_factory=dict)
-    #: Teacher f = target + N(0, teacher_noise_var_deg2) while learning (SPEC §4).
-    teacher_noise_var_deg2: float = 2.0
+    #: Teacher f = target + N(0, teacher_noise_var_deg2) while learning (SPEC §4,
+    #: :func:`force.teacher`): the one setting of the teacher's noise the loop reads.
+    teacher_noise_var_deg2: float = force.TEACHER_NOISE_VAR_DEG2
     #: A readout NaN while learning, or NaN or beyond this (degrees) once it drives the body
     #: (F > 0), stops the run as diverged.
     max_abs_readout_deg: float = 360.0
@@ -202,9 +203,8 @@ class LoopConfig:
             raise ValueError(f"LoopConfig.reservoir.n_sensors = {self.reservoir.n_sensors}; "
                              "allowed: 4 (one per leg)")
         body.BodyVariant.from_kwargs(dict(self.body_variant))  # validates fields and ranges
-        if not (math.isfinite(self.teacher_noise_var_deg2) and self.teacher_noise_var_deg2 >= 0):
-            raise ValueError(f"LoopConfig.teacher_noise_var_deg2 = {self.teacher_noise_var_deg2!r};"
-                             " allowed: a finite number >= 0")
+        force.check_teacher_noise_var("LoopConfig.teacher_noise_var_deg2",
+                                      self.teacher_noise_var_deg2)
         f = self.monitor_filter_hz
         if f is not None and not (isinstance(f, int | float) and 0 < f < 0.5 / LOOP_DT_S):
             raise ValueError(f"LoopConfig.monitor_filter_hz = {f!r}; allowed: None or a number in "
@@ -573,10 +573,21 @@ class ClosedLoop:
             hips hold their last command, its readout is recorded as NaN, and the run stops
             only once every learner has diverged. The other learners' numbers are the same
             either way (the learners of a batch share no arithmetic).
+
+        The steps (module doc) are :meth:`_step`'s; :meth:`_prepare_run` checks the inputs and
+        :meth:`_finish_run` makes the trace.
         """
+        r = self._prepare_run(state, targets_deg, mixing, learning, control, disturbances,
+                              sensors_cut, progress, on_divergence)
+        n_done = self._run_steps(r)
+        return self._finish_run(r, n_done, phase_names)
+
+    def _prepare_run(self, state, targets_deg, mixing, learning, control, disturbances,
+                     sensors_cut, progress, on_divergence) -> _Run:
+        """Check :meth:`run`'s inputs and set up its arrays, noise streams and recorder."""
         if on_divergence not in ("stop", "mask"):
             raise ValueError(f"on_divergence = {on_divergence!r}; allowed: 'stop', 'mask'")
-        B, cfg = self.batch, self.config
+        B = self.batch
         mixing = np.asarray(mixing, dtype=np.float64)
         learning = np.asarray(learning, dtype=bool)
         T = len(mixing)
@@ -603,186 +614,276 @@ class ClosedLoop:
             if ctrl.shape != (B, T, C) or not np.isfinite(ctrl).all():
                 raise ValueError(f"control must be finite with shape [T={T}, C={C}] or "
                                  f"[B={B}, T, C]; got {np.shape(control)}")
+        disturbances = tuple(disturbances)
         for d in disturbances:
             if not isinstance(d, Disturbance):
                 raise ValueError(f"disturbance {d!r} is not one of {sorted(DISTURBANCES)}")
         check_within_run(disturbances, T)
-        teacher_sd = math.sqrt(cfg.teacher_noise_var_deg2)
 
-        rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
-        net_s = phys_s = learn_s = busy_s = 0.0
-        t_begin = time.perf_counter()
-        status, reason, stopped = "ok", None, None
-        mask = on_divergence == "mask"
-        alive = np.ones(B, dtype=bool)  # learners not masked out (mask mode)
-        diverged_at: dict[int, float] = {}
-        memos: dict[int, list[dict]] = {i: [{} for _ in range(B)] for i in range(len(disturbances))}
-        zeros = torch.zeros(B, 4, dtype=torch.float64)
-        bar = None
+        r = _Run()
+        r.T, r.tgt, r.ctrl, r.mixing, r.learning = T, tgt, ctrl, mixing, learning
+        r.disturbances, r.sensors_cut = disturbances, sensors_cut
+        r.mask = on_divergence == "mask"
+        r.teacher_var = self.config.teacher_noise_var_deg2
+        r.rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
+        r.t_begin = time.perf_counter()
+        r.alive = np.ones(B, dtype=bool)  # learners not masked out (mask mode)
+        r.memos = {i: [{} for _ in range(B)] for i in range(len(disturbances))}
+        r.zeros = torch.zeros(B, 4, dtype=torch.float64)
         if progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=T, desc=progress if isinstance(progress, str) else "closed loop",
-                       unit="step", mininterval=1.0, leave=False)
-        net_state, sens, rls = state.net, state.sensors, state.rls
+            r.bar = tqdm(total=T, desc=progress if isinstance(progress, str) else "closed loop",
+                         unit="step", mininterval=1.0, leave=False)
+        net_state = state.net
         # the network windows advance the network state in place: one copy per run keeps the
         # caller's state (a snapshot, say) as it was
-        net_state = net_state._replace(
+        r.net_state = net_state._replace(
             neurons=type(net_state.neurons)(*(t.clone() for t in net_state.neurons)),
             raster=net_state.raster.clone(), noise_pA=net_state.noise_pA.clone())
-        values, command = state.sensor_values, state.command_deg
-        mf_z = state.monitor_filter
-        k0 = state.step
-        overlap = self.overlap and T > 0
-        pool = self._worker() if overlap else None
+        r.sens, r.rls = state.sensors, state.rls
+        r.values, r.command = state.sensor_values, state.command_deg
+        r.mf_z = state.monitor_filter
+        r.k0 = state.step
+        r.overlap = self.overlap and T > 0
+        r.pool = self._worker() if r.overlap else None
         # the kernel's team: the caller's torch threads. The loop's own torch math (RLS,
         # readout, sensors) runs on one thread: a reduction split over threads sums in another
         # order, so the numbers would depend on the thread count (they do not now), and at
         # these sizes one thread is as fast.
-        n_threads = torch.get_num_threads()
+        r.n_threads = torch.get_num_threads()
+        return r
 
-        def net_inputs(j, vals):
-            return (zeros if sensors_cut else vals, None if ctrl is None else ctrl[:, j],
-                    n_threads)
+    def _net_inputs(self, r: _Run, j: int) -> tuple:
+        """The network window of step ``j``'s inputs besides its state: the sensor DC set at
+        ``t_j`` (zeros with the sensors cut), the control values, the kernel's threads."""
+        return (r.zeros if r.sensors_cut else r.values,
+                None if r.ctrl is None else r.ctrl[:, j], r.n_threads)
 
+    def _start_network(self, r: _Run, j: int) -> None:
+        """Overlap: start the network window of step ``j`` on the worker thread."""
+        r.pending = r.pool.submit(self._net_window, r.net_state, *self._net_inputs(r, j))
+
+    def _await_network(self, r: _Run) -> None:
+        """Overlap: wait for the pending network window (its time is busy time)."""
+        r.net_state, r.x, busy = r.pending.result()
+        r.pending = None
+        r.busy_s += busy
+
+    def _run_steps(self, r: _Run) -> int:
+        """Every step of the run, in order, until the end or a stop; the steps done."""
         # overlap: `pending` is the network window of step k, started before the step's bodies
         # (for k > 0 at the end of the previous step's sensor path)
-        pending = pool.submit(self._net_window, net_state, *net_inputs(0, values)) if overlap else None
+        if r.overlap:
+            self._start_network(r, 0)
         # the noise of many steps drawn at once (the same numbers as step by step)
-        teacher_u = counter_noise.StepUniforms(self._teacher_keys, 8)
-        sensor_u = counter_noise.StepUniforms(sens.keys.numpy(), SensorPath.DRAWS_PER_STEP)
+        r.teacher_u = counter_noise.StepUniforms(self._teacher_keys, 8)
+        r.sensor_u = counter_noise.StepUniforms(r.sens.keys.numpy(), SensorPath.DRAWS_PER_STEP)
         k = 0
         torch.set_num_threads(1)
         try:
-            for k in range(T):
-                t0 = k * LOOP_DT_S  # time since this run's start
-                active_idx = [i for i, d in enumerate(disturbances)
-                              if d.start_s - 1e-9 <= t0 < d.start_s + d.duration_s - 1e-9]
-                label = (",".join(disturbance_name(disturbances[i]) for i in active_idx)
-                         if active_idx else "")
-                # 1. body and network advance 20 ms together
-                if not overlap:
-                    net_state, x, busy = self._net_window(net_state, *net_inputs(k, values))
-                    busy_s += busy
-                    net_s += busy
-                toc = time.perf_counter()
-                try:
-                    for b, ph in enumerate(self.physics):
-                        for i in active_idx:
-                            d = disturbances[i]
-                            if not memos[i][b].get("begun"):
-                                memos[i][b]["begun"] = True
-                                self._begin(d, ph, memos[i][b])
-                        ph.data.ctrl[:] = np.radians(command[b])
-                        self._step_body(ph, [(disturbances[i], memos[i][b]) for i in active_idx])
-                        for i, d in enumerate(disturbances):
-                            end = d.start_s + d.duration_s
-                            if t0 < end - 1e-9 <= t0 + LOOP_DT_S and memos[i][b].get("begun"):
-                                self._end(d, ph, memos[i][b])
-                        ph.check_divergence()
-                except rl_control.PhysicsError as err:
-                    status, reason, stopped = "physics_error", str(err), (k0 + k + 1) * LOOP_DT_S
-                    if overlap:  # the network of this step ran (as in the sequential order)
-                        net_state, x, busy = pending.result()
-                        pending = None
-                        busy_s += busy
+            for k in range(r.T):
+                if not self._step(r, k):
                     break
-                tic = time.perf_counter()
-                phys_s += tic - toc
-                if overlap:  # wait for the network window of this step
-                    net_state, x, busy = pending.result()
-                    pending = None
-                    busy_s += busy
-                    toc = time.perf_counter()
-                    net_s += toc - tic
-                    tic = toc
-                # 2. sensors at t_{k+1}
-                knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
-                learn_k = bool(learning[k])
-                sens, values = self.sensor_path.step(sens, torch.from_numpy(self._sensed(knees)),
-                                                     learn_k,
-                                                     sensor_u.at(sens.step) if learn_k else None)
-                # 3. readout, teacher, RLS
-                target = tgt[:, k + 1]
-                teacher = target  # noisy only while learning (SPEC §4); replays get the target
-                if learn_k and teacher_sd > 0:
-                    noise = counter_noise.normal_from_uniform(teacher_u.at(k0 + k), 4)
-                    teacher = target + teacher_sd * noise
-                if self.monitor_filter is not None:  # the monitor state, low-passed
-                    if mf_z is None:  # from the first window: as if it had always been so
-                        mf_z = self.monitor_filter.steady_state(x)
-                    mf_z, x = self.monitor_filter.step(mf_z, x)
-                y = force.readout(rls.w, x)  # before the update (RLS's own y_before)
-                y_np = y.numpy()
-                F = mixing[k]
-                # the bound applies once the readout acts on the body (F > 0); before that, in
-                # the open-loop phase, the untrained readout may be far off and only NaN/inf
-                # count (while RLS learns); a pure teacher replay (F = 0, no learning) ignores it
-                bound = cfg.max_abs_readout_deg if F > 0 else math.inf
-                # (one reduction: the max is NaN if any value is, inf if any is)
-                y_max = float(np.abs(y_np).max())
-                diverged = (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf)
-                over = None
-                if diverged:
-                    over = np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound
-                    if mask:  # the newly diverged leave; the run stops once none is left
-                        new = over & alive
-                        if not (alive & ~over).any():
-                            over = new  # the last ones: the run stops with them
-                        else:
-                            for b in np.flatnonzero(new):
-                                diverged_at[int(b)] = (k0 + k + 1) * LOOP_DT_S
-                            alive &= ~over
-                            diverged = False
-                if overlap and k + 1 < T and not diverged:
-                    # the next network window needs nothing more; it advances the network
-                    # state in place, so it starts only once this step is sure to complete
-                    pending = pool.submit(self._net_window, net_state, *net_inputs(k + 1, values))
-                if learn_k:
-                    rls, _, _ = force.rls_step(rls, x, torch.from_numpy(teacher), True,
-                                               inplace=True, y_before=y)
-                if diverged:
-                    bad = np.flatnonzero(over)
-                    status = "diverged"
-                    stopped = (k0 + k + 1) * LOOP_DT_S
-                    reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
-                              f"{bound:g} deg at t = {stopped:.2f} s")
-                    break
-                # 4. the command for the next step
-                # (np.clip's values, without its per-call overhead)
-                new_command = np.minimum(np.maximum(F * y_np + (1.0 - F) * teacher, _HIP_LO_DEG),
-                                         _HIP_HI_DEG)
-                if not alive.all():  # masked-out learners: hips hold, readout recorded as NaN
-                    new_command[~alive] = command[~alive]
-                    y_np = y_np.copy()
-                    y_np[~alive] = np.nan
-                command = new_command
-                learn_s += time.perf_counter() - tic
-                rec.put(k, self.physics, target, y_np, command, values.numpy(), knees, F, learn_k,
-                        label, None if ctrl is None else ctrl[:, k],
-                        torch.linalg.vector_norm(rls.w, dim=(1, 2)).numpy() if learn_k else None)
-                if bar is not None:
-                    bar.update(1)
             else:
-                k = T
+                k = r.T
         finally:
-            if pending is not None:  # a window started for a step that will not run
-                concurrent.futures.wait([pending])
-            torch.set_num_threads(n_threads)
-        if bar is not None:
-            bar.close()
-        n_done = k if status != "ok" else T
-        total = time.perf_counter() - t_begin
-        timing = Timing(net_s, phys_s, learn_s, total - net_s - phys_s - learn_s, n_done, busy_s)
+            if r.pending is not None:  # a window started for a step that will not run
+                concurrent.futures.wait([r.pending])
+            torch.set_num_threads(r.n_threads)
+        if r.bar is not None:
+            r.bar.close()
+        return k if r.status != "ok" else r.T
+
+    def _step(self, r: _Run, k: int) -> bool:
+        """Loop step ``k`` (module doc: 1-4) and its record; False if the run stops here."""
+        t0 = k * LOOP_DT_S  # time since this run's start
+        active_idx, label = self._active(r, t0)
+        # 1. body and network advance 20 ms together
+        if not r.overlap:
+            r.net_state, r.x, busy = self._net_window(r.net_state, *self._net_inputs(r, k))
+            r.busy_s += busy
+            r.net_s += busy
+        if not self._advance_bodies(r, k, t0, active_idx):
+            return False
+        tic = time.perf_counter()
+        if r.overlap:  # wait for the network window of this step
+            self._await_network(r)
+            toc = time.perf_counter()
+            r.net_s += toc - tic
+            tic = toc
+        # 2. sensors at t_{k+1}
+        learn_k = bool(r.learning[k])
+        knees = self._sense(r, learn_k)
+        # 3. readout, teacher, RLS
+        target = r.tgt[:, k + 1]
+        teacher = self._teacher(r, k, target, learn_k)
+        x = self._filtered_monitors(r, r.x)
+        y = force.readout(r.rls.w, x)  # before the update (RLS's own y_before)
+        y_np = y.numpy()
+        F = r.mixing[k]
+        diverged, over, bound = self._divergence(r, k, y_np, F, learn_k)
+        if r.overlap and k + 1 < r.T and not diverged:
+            # the next network window needs nothing more; it advances the network
+            # state in place, so it starts only once this step is sure to complete
+            self._start_network(r, k + 1)
+        if learn_k:
+            r.rls, _, _ = force.rls_step(r.rls, x, torch.from_numpy(teacher), True,
+                                         inplace=True, y_before=y)
+        if diverged:
+            self._stop_diverged(r, k, over, bound)
+            return False
+        # 4. the command for the next step
+        y_np = self._command(r, F, y_np, teacher)
+        r.learn_s += time.perf_counter() - tic
+        self._record(r, k, target, y_np, knees, F, learn_k, label)
+        return True
+
+    def _active(self, r: _Run, t0: float) -> tuple[list[int], str]:
+        """The disturbances acting in the step from ``t0`` (indices) and the trace's label."""
+        d = r.disturbances
+        active_idx = [i for i, e in enumerate(d)
+                      if e.start_s - 1e-9 <= t0 < e.start_s + e.duration_s - 1e-9]
+        label = ",".join(disturbance_name(d[i]) for i in active_idx) if active_idx else ""
+        return active_idx, label
+
+    def _advance_bodies(self, r: _Run, k: int, t0: float, active_idx: list[int]) -> bool:
+        """Every body 20 ms on with its command, the active disturbances begun on it before and
+        those ending in this step ended after; False (the run stopped) on a physics error."""
+        toc = time.perf_counter()
+        dists, memos = r.disturbances, r.memos
+        try:
+            for b, ph in enumerate(self.physics):
+                for i in active_idx:
+                    if not memos[i][b].get("begun"):
+                        memos[i][b]["begun"] = True
+                        self._begin(dists[i], ph, memos[i][b])
+                ph.data.ctrl[:] = np.radians(r.command[b])
+                self._step_body(ph, [(dists[i], memos[i][b]) for i in active_idx])
+                for i, d in enumerate(dists):
+                    end = d.start_s + d.duration_s
+                    if t0 < end - 1e-9 <= t0 + LOOP_DT_S and memos[i][b].get("begun"):
+                        self._end(d, ph, memos[i][b])
+                ph.check_divergence()
+        except rl_control.PhysicsError as err:
+            r.status, r.reason = "physics_error", str(err)
+            r.stopped = (r.k0 + k + 1) * LOOP_DT_S
+            if r.overlap:  # the network of this step ran (as in the sequential order)
+                self._await_network(r)
+            return False
+        r.phys_s += time.perf_counter() - toc
+        return True
+
+    def _sense(self, r: _Run, learn_k: bool) -> np.ndarray:
+        """The sensor path at ``t_{k+1}``: the knees read (returned, for the record) and the
+        sensor DC of the next step set (with the sensors' impulse noise while learning)."""
+        knees = np.stack([ph.knee_angles_deg() for ph in self.physics])
+        r.sens, r.values = self.sensor_path.step(
+            r.sens, torch.from_numpy(self._sensed(knees)), learn_k,
+            r.sensor_u.at(r.sens.step) if learn_k else None)
+        return knees
+
+    def _teacher(self, r: _Run, k: int, target: np.ndarray, learn_k: bool) -> np.ndarray:
+        """The teacher of step ``k``: noisy only while learning (SPEC §4,
+        :func:`force.teacher`); replays get the target."""
+        if learn_k and r.teacher_var > 0:
+            return force.teacher(target, r.teacher_u.at(r.k0 + k), r.teacher_var)
+        return target
+
+    def _filtered_monitors(self, r: _Run, x: torch.Tensor) -> torch.Tensor:
+        """The monitor state the readout sees: low-passed if the loop has the filter."""
+        if self.monitor_filter is None:
+            return x
+        if r.mf_z is None:  # from the first window: as if it had always been so
+            r.mf_z = self.monitor_filter.steady_state(x)
+        r.mf_z, x = self.monitor_filter.step(r.mf_z, x)
+        return x
+
+    def _divergence(self, r: _Run, k: int, y_np: np.ndarray, F: float, learn_k: bool
+                    ) -> tuple[bool, np.ndarray | None, float]:
+        """``(diverged, over, bound)``: whether the run stops on this step's readout, which
+        learners are over the bound, and the bound. In mask mode the newly diverged learners
+        leave (``r.alive``, ``r.diverged_at``) and the run goes on until none is left."""
+        # the bound applies once the readout acts on the body (F > 0); before that, in the
+        # open-loop phase, the untrained readout may be far off and only NaN/inf count (while
+        # RLS learns); a pure teacher replay (F = 0, no learning) ignores it
+        bound = self.config.max_abs_readout_deg if F > 0 else math.inf
+        # (one reduction: the max is NaN if any value is, inf if any is)
+        y_max = float(np.abs(y_np).max())
+        diverged = (F > 0 or learn_k) and not (y_max <= bound and y_max < math.inf)
+        over = None
+        if diverged:
+            over = np.abs(np.nan_to_num(y_np, nan=np.inf)).max(1) > bound
+            if r.mask:  # the newly diverged leave; the run stops once none is left
+                new = over & r.alive
+                if not (r.alive & ~over).any():
+                    over = new  # the last ones: the run stops with them
+                else:
+                    for b in np.flatnonzero(new):
+                        r.diverged_at[int(b)] = (r.k0 + k + 1) * LOOP_DT_S
+                    r.alive &= ~over
+                    diverged = False
+        return diverged, over, bound
+
+    def _stop_diverged(self, r: _Run, k: int, over: np.ndarray, bound: float) -> None:
+        bad = np.flatnonzero(over)
+        r.status = "diverged"
+        r.stopped = (r.k0 + k + 1) * LOOP_DT_S
+        r.reason = (f"readout of learner(s) {bad.tolist()} is NaN or beyond "
+                    f"{bound:g} deg at t = {r.stopped:.2f} s")
+
+    def _command(self, r: _Run, F: float, y_np: np.ndarray, teacher: np.ndarray) -> np.ndarray:
+        """Set the hip command of the next step, ``u = F y + (1 - F) f``
+        (:func:`force.motor_command`) clipped to the hip range; masked-out learners' hips
+        hold. Returns the readout as recorded (NaN for the masked-out learners)."""
+        # (np.clip's values, without its per-call overhead)
+        new_command = np.minimum(np.maximum(force.motor_command(F, y_np, teacher), _HIP_LO_DEG),
+                                 _HIP_HI_DEG)
+        if not r.alive.all():  # masked-out learners: hips hold, readout recorded as NaN
+            new_command[~r.alive] = r.command[~r.alive]
+            y_np = y_np.copy()
+            y_np[~r.alive] = np.nan
+        r.command = new_command
+        return y_np
+
+    def _record(self, r: _Run, k: int, target, y_np, knees, F, learn_k, label) -> None:
+        r.rec.put(k, self.physics, target, y_np, r.command, r.values.numpy(), knees, F, learn_k,
+                  label, None if r.ctrl is None else r.ctrl[:, k],
+                  torch.linalg.vector_norm(r.rls.w, dim=(1, 2)).numpy() if learn_k else None)
+        if r.bar is not None:
+            r.bar.update(1)
+
+    def _finish_run(self, r: _Run, n_done: int, phase_names) -> tuple[LoopState, Trace]:
+        """The new loop state and the trace of the ``n_done`` steps done."""
+        total = time.perf_counter() - r.t_begin
+        timing = Timing(r.net_s, r.phys_s, r.learn_s, total - r.net_s - r.phys_s - r.learn_s,
+                        n_done, r.busy_s)
         if phase_names is None:
-            phase_names = np.where(learning, np.where(mixing > 0, "mixing", "open_loop"),
+            phase_names = np.where(r.learning, np.where(r.mixing > 0, "mixing", "open_loop"),
                                    "closed_loop")
-        frame = rec.frame(n_done, k0, self.seeds, np.asarray(phase_names)[:n_done])
-        new_state = LoopState(net_state, sens, rls, values, command, k0 + n_done, mf_z)
-        if diverged_at and reason is None:
+        frame = r.rec.frame(n_done, r.k0, self.seeds, np.asarray(phase_names)[:n_done])
+        new_state = LoopState(r.net_state, r.sens, r.rls, r.values, r.command, r.k0 + n_done,
+                              r.mf_z)
+        reason = r.reason
+        if r.diverged_at and reason is None:
             reason = "; ".join(f"readout of learner {b} NaN or beyond the bound at t = {t:.2f} s "
-                               "(masked out)" for b, t in diverged_at.items())
-        return new_state, Trace(frame, status, stopped, reason, timing, diverged_at)
+                               "(masked out)" for b, t in r.diverged_at.items())
+        return new_state, Trace(frame, r.status, r.stopped, reason, timing, r.diverged_at)
+
+
+class _Run:
+    """One :meth:`ClosedLoop.run` in progress: its checked inputs, the loop's state between
+    steps, the timers and the outcome so far (what the named steps of the run share)."""
+
+    def __init__(self):
+        self.net_s = self.phys_s = self.learn_s = self.busy_s = 0.0
+        self.status: str = "ok"
+        self.reason: str | None = None
+        self.stopped: float | None = None
+        self.diverged_at: dict[int, float] = {}
+        self.bar = None
+        self.pending: concurrent.futures.Future | None = None
+        self.x: torch.Tensor | None = None  # the monitor state of the current step's window
 
 
 class _Recorder:
