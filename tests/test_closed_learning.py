@@ -3,6 +3,8 @@ learning run it gives (small, fast sizes)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -60,6 +62,32 @@ def test_closed_learning_boundaries():
     F_arr, learn_arr, _ = loop.schedule_arrays(s)
     assert learn_arr[:4500].all() and not learn_arr[4500:].any()
     assert (F_arr[4000:] == 1.0).all() and (F_arr[:4000] < 1.0).all()
+
+
+def test_the_schedule_is_the_mixing_schedules_own():
+    """No copy of the schedule's logic: ClosedLearningSchedule is MixingSchedule by another
+    name (its checks), so the two agree in every phase for any closed_learn_s."""
+    for name in ("phase_index", "phase_name", "mixing", "learning", "at_step", "learn_steps",
+                 "learn_end_s", "total_s", "ramp_end_s", "closed_learn_steps"):
+        assert name not in vars(ClosedLearningSchedule), name
+    for c in (0.0, 10.0):
+        a, b = MixingSchedule(closed_learn_s=c), ClosedLearningSchedule(closed_learn_s=c)
+        t = a.times_s()
+        assert [a.at_step(k) for k in range(a.total_steps)] == [b.at_step(k)
+                                                                 for k in range(b.total_steps)]
+        np.testing.assert_array_equal(a.mixing(t), b.mixing(t))
+        assert list(a.phase_name(t)) == list(b.phase_name(t))
+
+
+def test_the_experiments_schedule_is_its_papers_schedule_with_closed_learning(gait_dir):
+    e = small(1.0)
+    plain = experiments.GaitExperiment(**{k: v for k, v in vars(e).items()
+                                          if k != "closed_learn_s"})
+    assert e.schedule == ClosedLearningSchedule(**{**vars(plain.schedule),
+                                                   "closed_learn_s": 1.0})
+    # the teacher's noise is the loop's (LoopConfig is its one setting)
+    e2 = dataclasses.replace(e, loop=dataclasses.replace(SMALL, teacher_noise_var_deg2=0.5))
+    assert e2.schedule.teacher_noise_var_deg2 == 0.5
 
 
 @pytest.mark.parametrize("value", [-1.0, 0.011, float("nan"), float("inf"), True, "10"])
@@ -133,13 +161,13 @@ def test_cached_run_refuses_a_plain_experiment(gait_dir):
 def test_cached_run_is_stored_once(gait_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
     calls = []
-    real = experiments.train_and_test
+    real = closed_learning.train_and_test
 
     def counting(exp, seeds, progress=True):
         calls.append(exp.closed_learn_s)
         return real(exp, seeds, progress=progress)
 
-    monkeypatch.setattr(experiments, "train_and_test", counting)
+    monkeypatch.setattr(closed_learning, "train_and_test", counting)
     a = closed_learning.cached_train_and_test(small(1.0), [0], progress=False)
     b = closed_learning.cached_train_and_test(small(1.0), [0], progress=False)
     closed_learning.cached_train_and_test(small(2.0), [0], progress=False)

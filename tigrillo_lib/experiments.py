@@ -499,8 +499,13 @@ def _open_loop_reference(exp: GaitExperiment, gait: gaits.Gait, targets: np.ndar
     return tr, _distances(f[["torso_x_m", "torso_y_m"]].to_numpy(), gait.params.frequency_hz)
 
 
-def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True) -> GaitResult:
-    """Learn ``exp.gait`` for every seed in one batch, then run the tests (module docstring)."""
+def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool = True,
+                   learning_events: Sequence[Disturbance] = ()) -> GaitResult:
+    """Learn ``exp.gait`` for every seed in one batch, then run the tests (module docstring).
+
+    ``learning_events``: disturbances of the learning run, their times in seconds from the
+    start of learning (the flips and pushes of the studies that disturb it while it learns);
+    none by default."""
     gait = gaits.load_gait(gait_file(exp.gait))
     loop = ClosedLoop(exp.loop, seeds)
     sched = exp.schedule
@@ -512,7 +517,7 @@ def train_and_test(exp: GaitExperiment, seeds: Sequence[int], *, progress: bool 
     cpg_targets = None if exp.target_lowpass_hz is None else gait_targets(gait, n_all)
     state = loop.reset()
     state, tr_learn = loop.run(state, targets[: n_learn + 1], F[:n_learn], learn[:n_learn],
-                               phase_names=phase[:n_learn],
+                               disturbances=learning_events, phase_names=phase[:n_learn],
                                progress=f"{exp.gait}: learning" if progress else False)
     status = {"learning": tr_learn.status}
     timing = tr_learn.timing.as_dict("learning")
