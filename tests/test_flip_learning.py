@@ -4,10 +4,11 @@ run they give (small, fast sizes)."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import experiments, loop
+from tigrillo_lib import experiments, gaits, loop
 from tigrillo_lib.infra import paths
 from tigrillo_lib.studies import closed_learning, flip_learning
 from tigrillo_lib.studies.flip_learning import FlipLearningExperiment
@@ -89,19 +90,30 @@ def test_learning_is_flipped_and_the_tests_are_not(gait_dir):
     np.testing.assert_array_equal(lf.loc[before, "readout_FL"].to_numpy(),
                                   r0.learning.loc[r0.learning["step"] <= 250, "readout_FL"])
     assert not np.array_equal(r1.weights, r0.weights)
-    # the tests are not flipped, and the loop class is the plain one again
+    # the tests are not flipped
     assert (r1.test["disturbance"] == "").all()
-    assert experiments.ClosedLoop is loop.ClosedLoop
 
 
-def test_the_loop_class_is_restored_after_an_error(gait_dir, monkeypatch):
-    def boom(*a, **k):
-        raise RuntimeError("boom")
-
-    monkeypatch.setattr(experiments.gaits, "load_gait", boom)
-    with pytest.raises(RuntimeError, match="boom"):
-        flip_learning.train_and_test(small((0.0,)), [0], progress=False)
-    assert experiments.ClosedLoop is loop.ClosedLoop
+def test_the_flips_are_plain_disturbances_of_the_learning_run(gait_dir):
+    """The flip run's learning trace is, to the bit, the plain loop's learning run handed the
+    flips (at their times from the start of learning) as its disturbances."""
+    exp = small((1.0,), learning_flip_duration_s=1.0)
+    r = flip_learning.train_and_test(exp, [0], progress=False)
+    sched = exp.schedule
+    F, learn, phase = loop.schedule_arrays(sched)
+    n = sched.learn_steps
+    gait = gaits.load_gait(experiments.gait_file(exp.gait))
+    targets = experiments.gait_targets(gait, sched.total_steps + loop.steps(exp.test_s))
+    cl = loop.ClosedLoop(exp.loop, [0])
+    st, tr = cl.run(cl.reset(), targets[: n + 1], F[:n], learn[:n], phase_names=phase[:n],
+                    disturbances=(loop.Flip(start_s=5.0, duration_s=1.0),))
+    pd.testing.assert_frame_equal(r.learning.drop(columns="test"), tr.frame, check_exact=True)
+    np.testing.assert_array_equal(r.weights, st.rls.w.numpy())
+    # and the same through the protocol's parameter
+    rp = experiments.train_and_test(exp, [0], progress=False,
+                                    learning_events=exp.learning_events())
+    np.testing.assert_array_equal(rp.weights, r.weights)
+    pd.testing.assert_frame_equal(rp.metrics, r.metrics, check_exact=True)
 
 
 def test_runs_refuse_other_experiments(gait_dir):

@@ -102,9 +102,14 @@ def test_learning_is_pushed_and_the_tests_are_not(gait_dir):
     vy = lf.set_index("step")["torso_vy_mps"]
     assert vy.loc[258:262].mean() > vy.loc[245:250].mean()
     assert vy.loc[308:312].mean() < vy.loc[295:300].mean()
-    # the tests are not pushed, and the loop class is the plain one again
+    # the tests are not pushed
     assert (r1.test["disturbance"] == "").all()
-    assert experiments.ClosedLoop is loop.ClosedLoop
+    # the pushes are plain disturbances of the learning run, handed to the protocol
+    rp = experiments.train_and_test(small((1.0, 2.0)), [0], progress=False,
+                                    learning_events=(
+                                        loop.Push(start_s=5.0, force_N=(0.0, 20.0, 0.0)),
+                                        loop.Push(start_s=6.0, force_N=(0.0, -20.0, 0.0))))
+    np.testing.assert_array_equal(rp.weights, r1.weights)
 
 
 def test_runs_refuse_other_experiments(gait_dir):

@@ -18,15 +18,11 @@ teacher holds the gait's timing. Nothing else changes: the same body, reservoir,
 schedule and tests, and with no flips the run is :mod:`tigrillo_lib.studies.closed_learning`'s bit
 for bit.
 
-:func:`train_and_test` runs :func:`tigrillo_lib.experiments.train_and_test` with the loop
-class swapped for :class:`FlipLearningLoop` for the call (``experiments`` builds its loop
-from its module's ``ClosedLoop``). A lock keeps two such calls apart; a plain
-``experiments.train_and_test`` in another thread during one would get the flips too (the
-notebooks run one experiment at a time, processes have their own modules). The right
-place for the hook is a ``learning_disturbances`` argument of that function: adding it
-changes ``experiments``' code hash and with it the cache and stamp of notebooks 04-15, so it
-waits for that module's next change. :func:`cached_train_and_test` caches on this module's
-code.
+:func:`train_and_test` is :func:`tigrillo_lib.studies.closed_learning.train_and_test`: it
+hands the flips, as plain loop events at their times from the start of learning
+(:meth:`FlipLearningExperiment.learning_events`), to
+:func:`tigrillo_lib.experiments.train_and_test` as its learning run's disturbances.
+:func:`cached_train_and_test` caches it in its own store, ``flip_learning``.
 
 Used by ``notebooks/15_flip_learning.py``.
 """
@@ -34,44 +30,18 @@ Used by ``notebooks/15_flip_learning.py``.
 from __future__ import annotations
 
 import dataclasses
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import numpy as np
 
 from tigrillo_lib import experiments
 from tigrillo_lib.infra.cache import cached, family
 from tigrillo_lib.infra.checks import is_number
-from tigrillo_lib.loop import ClosedLoop, Flip
+from tigrillo_lib.loop import Flip
 from tigrillo_lib.studies import closed_learning
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
 VERSION = family("flip_learning", 1, closed_learning.VERSION)
-
-_SWAP_LOCK = threading.Lock()
-
-
-class FlipLearningLoop(ClosedLoop):
-    """A :class:`~tigrillo_lib.loop.ClosedLoop` that adds ``learning_events`` to its learning
-    run: the run from step 0 of ``learn_steps`` steps with learning on in every step (the
-    first run of :func:`~tigrillo_lib.experiments.train_and_test`). Its other runs (the
-    tests, the open-loop reference) are the plain loop's."""
-
-    def __init__(self, config, seeds=(0,), *, learning_events: Sequence[Flip] = (),
-                 learn_steps: int = 0, **kw):
-        super().__init__(config, seeds, **kw)
-        self.learning_events = tuple(learning_events)
-        self.learn_steps = int(learn_steps)
-
-    def run(self, state, targets_deg, mixing, learning, *, disturbances=(), **kw):
-        learning_run = (state.step == 0 and len(mixing) == self.learn_steps
-                        and bool(np.all(learning)))
-        if learning_run and not disturbances:
-            disturbances = self.learning_events
-        return super().run(state, targets_deg, mixing, learning, disturbances=disturbances, **kw)
-
 
 @dataclass(frozen=True)
 class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
@@ -139,18 +109,7 @@ def train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int], *,
     at ``exp.learning_events()`` (module doc)."""
     if not isinstance(exp, FlipLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a FlipLearningExperiment")
-    events, n_learn = exp.learning_events(), exp.schedule.learn_steps
-
-    def make_loop(config, seeds, **kw):
-        return FlipLearningLoop(config, seeds, learning_events=events, learn_steps=n_learn, **kw)
-
-    with _SWAP_LOCK:
-        plain = experiments.ClosedLoop
-        experiments.ClosedLoop = make_loop
-        try:
-            return experiments.train_and_test(exp, seeds, progress=progress)
-        finally:
-            experiments.ClosedLoop = plain
+    return closed_learning.train_and_test(exp, seeds, progress=progress)
 
 
 def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
@@ -165,5 +124,4 @@ def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
                   version=VERSION)
 
 
-__all__ = ["FlipLearningExperiment", "FlipLearningLoop", "experiment", "train_and_test",
-           "cached_train_and_test"]
+__all__ = ["FlipLearningExperiment", "experiment", "train_and_test", "cached_train_and_test"]

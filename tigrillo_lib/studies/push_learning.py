@@ -18,9 +18,11 @@ there.
 and after each push, as the teacher holds the gait. Nothing else changes: the same body,
 reservoir, sensors, schedule and tests, and with no pushes the run is
 :mod:`tigrillo_lib.studies.closed_learning`'s bit for bit. It is a
-:class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment` without flips, so it runs
-through :func:`tigrillo_lib.studies.flip_learning.train_and_test` (its learning events are the
-pushes); :func:`cached_train_and_test` caches it in its own store, ``push_learning``.
+:class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment` without flips (a data
+class: its fields, so its cache keys, are the flip experiment's and its own), and runs
+through :func:`tigrillo_lib.studies.closed_learning.train_and_test`, which hands its
+learning events (the pushes) to the learning run as disturbances;
+:func:`cached_train_and_test` caches it in its own store, ``push_learning``.
 
 Used by ``notebooks/19_push_margin.py``.
 """
@@ -127,7 +129,7 @@ def train_and_test(exp: PushLearningExperiment, seeds: Sequence[int], *,
     ``exp.learning_events()`` (module doc)."""
     if not isinstance(exp, PushLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a PushLearningExperiment")
-    return flip_learning.train_and_test(exp, seeds, progress=progress)
+    return closed_learning.train_and_test(exp, seeds, progress=progress)
 
 
 def cached_train_and_test(exp: PushLearningExperiment, seeds: Sequence[int],
