@@ -425,3 +425,30 @@ def test_the_core_never_imports_the_studies():
             if any(n.startswith("tigrillo_lib.studies") or n == "studies" for n in names):
                 offenders.append(f"{f.relative_to(root)}:{node.lineno}")
     assert offenders == []
+
+
+def test_records_write_every_missing_value_as_null_and_numbers_as_pythons():
+    import numpy as np
+    import pandas as pd
+
+    frame = pd.DataFrame({"x": [1.5, np.nan], "n": pd.array([3, None], dtype="Int64"),
+                          "k": np.array([1, 2], dtype=np.int64), "s": ["a", None]})
+    rows = io.records(frame)
+    assert rows == [{"x": 1.5, "n": 3, "k": 1, "s": "a"},
+                    {"x": None, "n": None, "k": 2, "s": None}]
+    assert type(rows[0]["k"]) is int and type(rows[0]["n"]) is int
+    json.dumps(rows, allow_nan=False)  # what write_json would refuse, had a NaN stayed
+    assert io.records(frame.iloc[:0]) == []
+    with pytest.raises(ValueError, match="frame = list .*allowed: a pandas DataFrame"):
+        io.records([{"x": 1}])
+
+
+def test_shown_is_relative_inside_the_repository_and_absolute_outside(tmp_path):
+    from tigrillo_lib.infra import paths
+
+    assert io.shown("data/gaits/bounding.json") == "data/gaits/bounding.json"
+    assert io.shown(paths.ROOT / "notebooks" / "x.py") == "notebooks/x.py"
+    assert io.shown(tmp_path / "g.json") == str(tmp_path / "g.json")
+    for bad in ("", None, 3):
+        with pytest.raises(ValueError, match="path = .*allowed: a non-empty str or path"):
+            io.shown(bad)
