@@ -9,7 +9,9 @@ measured against (:func:`~tigrillo_lib.experiments.recovery_metrics`, after the 
 disturbance). Distances are measured against the learning run's own open-loop references
 (the taught target played open loop from home), as the tests that go on from learning are
 (no ratio where the reference does not go forward).
-Notebook 12's section 2 measures its replays this way; notebook 13 uses this function.
+Notebook 12's section 2 measures its replays this way (:func:`replay_plans`, its experiments'
+disturbances, and :func:`with_distance_ratios` as plain quotients); notebooks 13-20 use
+:func:`replay_tests`.
 """
 
 from __future__ import annotations
@@ -63,6 +65,24 @@ def replay_tests(result: experiments.GaitResult, tests: Sequence[ReplayTest], *,
     names = [t.name for t in tests]
     if len(set(names)) != len(names):
         raise ValueError(f"test names {names} repeat; allowed: one name per test")
+    plans = [(t.name, tuple(experiments.disturbance_from_dict(d) for d in t.disturbances),
+              t.sensors_cut) for t in tests]
+    return with_distance_ratios(replay_plans(result, plans, duration_s=duration_s,
+                                             warmup_s=warmup_s))
+
+
+def replay_plans(result: experiments.GaitResult,
+                 plans: Sequence[tuple[str, Sequence[experiments.Disturbance], bool]], *,
+                 duration_s: float | None = None, warmup_s: float = 4.0) -> pd.DataFrame:
+    """The rows of :func:`replay_tests` without the distance ratios, one replay of each seed
+    per plan ``(name, disturbances, sensors_cut)`` (the disturbances as objects,
+    :func:`~tigrillo_lib.experiments.disturbance_from_dict`'s); the first plan is the free
+    run the others' recovery is measured against. Notebook 12 replays its experiments'
+    disturbances so, named by their kind (its section 2)."""
+    plans = list(plans)
+    if not plans or plans[0][1] or plans[0][2]:
+        raise ValueError(f"plans[0] = {plans[0] if plans else None!r}; allowed: the free run "
+                         "(no disturbances, sensors on), the reference of the others")
     exp = result.experiment
     duration_s = exp.test_s if duration_s is None else duration_s
     gait = gaits.load_gait(experiments.gait_file(exp.gait))
@@ -75,18 +95,16 @@ def replay_tests(result: experiments.GaitResult, tests: Sequence[ReplayTest], *,
         npz, _ = experiments.save_controller(f"{tmp}/controller", result)
         for s in result.seeds:
             gait_ref = None
-            for test in tests:
-                dist = [experiments.disturbance_from_dict(d) for d in test.disturbances]
+            for k, (name, dist, cut) in enumerate(plans):
                 tr = experiments.run_controller(npz, duration_s, seed=s, disturbances=dist,
-                                                sensors_cut=test.sensors_cut,
-                                                warmup_s=warmup_s)
+                                                sensors_cut=cut, warmup_s=warmup_s)
                 t0 = float(tr.frame["time_s"].iloc[0]) - experiments.LOOP_DT_S
-                row = {"gait": exp.gait, "seed": s, "test": test.name,
+                row = {"gait": exp.gait, "seed": s, "test": name,
                        "status": tr.learner_status(0),
                        "diverged_after_s": (tr.stopped_at_s - t0 if tr.status == "diverged"
                                             else float("nan")),
                        **experiments.free_run_metrics(tr, 0, cpg_targets=cpg), **refs}
-                if test is tests[0]:
+                if k == 0:
                     try:
                         gait_ref = metrics.gait_reference(
                             tr.leg_array("readout", 0)[int(2 * experiments.FS_HZ):],
@@ -96,12 +114,23 @@ def replay_tests(result: experiments.GaitResult, tests: Sequence[ReplayTest], *,
                 elif dist and gait_ref is not None:
                     row.update(experiments.recovery_metrics(tr, 0, dist[0], gait_ref, t0))
                 rows.append(row)
-    m = pd.DataFrame(rows)
+    return pd.DataFrame(rows)
+
+
+def with_distance_ratios(m: pd.DataFrame, *, forward_only: bool = True) -> pd.DataFrame:
+    """``m`` (replay rows) with each of :data:`~tigrillo_lib.experiments.DISTANCE_READINGS`,
+    e.g. ``distance_ratio = distance_m / open_loop_distance_m``, and its ``*_vs_cpg`` against
+    the CPG's open loop for a run taught a band-limited target (its ``open_loop_cpg_*``
+    columns). With ``forward_only`` NaN where the reference does not go forward (:func:`_ratio`,
+    as :func:`replay_tests` gives them); without it the plain quotient (notebook 12's)."""
+    if not isinstance(forward_only, bool):
+        raise ValueError(f"forward_only = {forward_only!r}; allowed: True or False")
+    ratio = _ratio if forward_only else (lambda distance, reference: distance / reference)
     for k in experiments.DISTANCE_READINGS:  # e.g. distance_ratio = distance_m / its reference
         base = k.removesuffix("_ratio")
-        m[k] = _ratio(m[f"{base}_m"], m[f"open_loop_{base}_m"])
+        m[k] = ratio(m[f"{base}_m"], m[f"open_loop_{base}_m"])
         if f"open_loop_cpg_{base}_m" in m:  # taught a band-limited target: against the CPG too
-            m[f"{k}_vs_cpg"] = _ratio(m[f"{base}_m"], m[f"open_loop_cpg_{base}_m"])
+            m[f"{k}_vs_cpg"] = ratio(m[f"{base}_m"], m[f"open_loop_cpg_{base}_m"])
     return m
 
 
@@ -112,4 +141,4 @@ def _ratio(distance: pd.Series, reference: pd.Series) -> pd.Series:
     return (distance / reference).where(reference > 0)
 
 
-__all__ = ["ReplayTest", "replay_tests"]
+__all__ = ["ReplayTest", "replay_tests", "replay_plans", "with_distance_ratios"]
