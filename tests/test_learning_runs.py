@@ -11,9 +11,11 @@ from tigrillo_lib.studies import (
     closed_learning,
     flip_learning,
     learning_runs,
+    levers,
     push_learning,
     replay,
     replay_cache,
+    replay_verdict,
 )
 
 PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
@@ -97,3 +99,59 @@ def test_bad_sizes_are_refused_by_name(gait_dir, calls, seeds, batch, message):
     with pytest.raises(ValueError, match=message):
         learning_runs.learn(exp, seeds, batch)
     assert calls == []
+
+
+PROTOCOL = learning_runs.Protocol("tuned", 18, 2.0, 2.0, 14.0, 2.0, closed_learn_s=8.0,
+                                  batch=3, warmup_s=3.0, push_points=4, push_after_s=6.0)
+SIZES = {"n_populations": 18, "open_loop_s": 2.0, "ramp_s": 2.0, "test_s": 14.0,
+         "target_lowpass_hz": 2.0, "disturbances": (), "sensors_cut_test": False}
+
+
+def test_a_protocol_builds_the_notebooks_own_experiments(gait_dir):
+    assert PROTOCOL.experiment("testgait") == closed_learning.experiment(
+        "testgait", "tuned", closed_learn_s=8.0, **SIZES)
+    other = PROTOCOL.experiment("testgait", closed_learn_s=0.0, condition="tuned+hip")
+    assert other == closed_learning.experiment("testgait", "tuned+hip", closed_learn_s=0.0,
+                                               **SIZES)
+    dc = PROTOCOL.experiment("testgait", lever="dc:1.2")
+    assert dc == levers.with_lever(PROTOCOL.experiment("testgait"), "dc:1.2") != \
+        PROTOCOL.experiment("testgait")
+    assert PROTOCOL.flip_experiment("testgait", closed_learn_s=6.0, flips_s=[1.0],
+                                    flip_duration_s=2.0) == flip_learning.experiment(
+        "testgait", "tuned", closed_learn_s=6.0, learning_flips_s=[1.0],
+        learning_flip_duration_s=2.0, **SIZES)
+
+
+def test_a_protocol_learns_in_its_batches_and_replays_after_its_warmup(gait_dir, calls):
+    exp = PROTOCOL.experiment("testgait")
+    runs = PROTOCOL.learn(exp, range(7))
+    assert [c[1] for c in calls] == [[0, 1, 2], [3, 4, 5], [6]]
+    calls.clear()
+    (r,) = PROTOCOL.learn(exp, [5, 6], batch=5)
+    assert calls == [("closed", [5, 6], False)]
+    free = [replay.ReplayTest("free_run")]
+    PROTOCOL.replays(r, free)
+    assert calls[-1] == ("replay", free, {"store": "closed_learning_replay", "warmup_s": 3.0})
+    assert len(runs) == 3
+
+
+def test_a_protocol_pushes_at_its_points_after_its_start():
+    push = {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)}
+    tests = PROTOCOL.push_tests(push, 1.5)
+    assert tests == replay_verdict.push_tests(push, 1.5, 4, after_s=6.0, warmup_s=3.0)
+    assert [t.name for t in tests] == ["push 0.000", "push 0.250", "push 0.500", "push 0.750"]
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("batch", 0, "batch = 0; allowed: an integer >= 1"),
+    ("push_points", 2.5, "push_points = 2.5; allowed: an integer >= 1"),
+    ("n_populations", True, "n_populations = True"),
+    ("test_s", 0.0, "test_s = 0.0; allowed: a finite number > 0"),
+    ("warmup_s", -1.0, "warmup_s = -1.0; allowed: a finite number >= 0"),
+    ("target_lowpass_hz", 0.0, "target_lowpass_hz = 0.0"),
+    ("condition", "", "condition = ''; allowed: a condition name")])
+def test_a_protocol_refuses_bad_values_by_name(field, value, message):
+    import dataclasses
+
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(PROTOCOL, **{field: value})

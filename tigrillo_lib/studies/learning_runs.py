@@ -12,6 +12,14 @@ from home under ``tests`` (:func:`tigrillo_lib.studies.replay_cache.cached_repla
 store and on the code its kind of learning is cached on. Any notebook asking for the same
 experiment, seeds and tests reads the same entries.
 
+:class:`Protocol` holds what notebooks 14-20 share: notebook 13's learning (its condition,
+sizes and durations, the taught target's low-pass), the learning at F = 1 after the ramp,
+the batch size, the replays' warm-up and their pushes around the cycle; its methods build
+the experiments (:meth:`Protocol.experiment`, :meth:`Protocol.flip_experiment`), learn
+(:meth:`Protocol.learn`), replay (:meth:`Protocol.replays`, :meth:`Protocol.replayed`) and
+name the push replays (:meth:`Protocol.push_tests`) with those values, as each notebook's
+copies of them did.
+
 Kept beside the learning code (nothing it caches on imports this module), so editing it
 leaves every cached run valid.
 """
@@ -19,13 +27,22 @@ leaves every cached run valid.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import pandas as pd
 
 from tigrillo_lib import experiments
 from tigrillo_lib.infra import checks
 from tigrillo_lib.infra.cache import family
-from tigrillo_lib.studies import closed_learning, flip_learning, push_learning, replay, replay_cache
+from tigrillo_lib.studies import (
+    closed_learning,
+    flip_learning,
+    levers,
+    push_learning,
+    replay,
+    replay_cache,
+    replay_verdict,
+)
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
@@ -69,3 +86,103 @@ def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], 
     module = _kind(result.experiment)
     return replay_cache.cached_replay_tests(result, tests, store=f"{module}_replay",
                                             warmup_s=warmup_s)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The learning and the replays of notebooks 14-20 (module doc), one value a field, as
+    the notebook's parameters give them (kept as given: an experiment built here is the
+    notebook's own, the same cache entry).
+
+    ``condition``, ``n_populations``, ``open_loop_s``, ``ramp_s``, ``test_s`` and
+    ``target_lowpass_hz`` are :func:`tigrillo_lib.experiments.notebook_experiment`'s;
+    ``closed_learn_s`` the seconds of learning at F = 1 after the ramp
+    (:func:`tigrillo_lib.studies.closed_learning.experiment`); ``batch`` the seeds learned per
+    cache entry (:func:`learn`); ``warmup_s`` the taught target's seconds before a replay's
+    free run (:func:`replays`); ``push_points`` and ``push_after_s`` the push replays: one per
+    point ``k / push_points`` of the target's cycle, in its first cycle from ``push_after_s``
+    since home (:func:`tigrillo_lib.studies.replay_verdict.push_tests`). Bad values are
+    refused at construction, by name."""
+
+    condition: str
+    n_populations: int
+    open_loop_s: float
+    ramp_s: float
+    test_s: float
+    target_lowpass_hz: float | None
+    closed_learn_s: float = 0.0
+    batch: int = 10
+    warmup_s: float = 4.0
+    push_points: int = 8
+    push_after_s: float = 7.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.condition, str) or not self.condition:
+            raise ValueError(f"condition = {self.condition!r}; allowed: a condition name, "
+                             "e.g. 'tuned+lp3+s2'")
+        for name in ("n_populations", "batch", "push_points"):
+            checks.number(name, getattr(self, name), 1, integer=True)
+        for name in ("open_loop_s", "ramp_s", "closed_learn_s", "warmup_s", "push_after_s"):
+            checks.number(name, getattr(self, name), 0.0)
+        checks.number("test_s", self.test_s, 0.0, strict=True)
+        if self.target_lowpass_hz is not None:
+            checks.number("target_lowpass_hz", self.target_lowpass_hz, 0.0, strict=True)
+
+    def _learning(self) -> dict:
+        """The keywords every experiment of the protocol is built with."""
+        return dict(n_populations=self.n_populations, open_loop_s=self.open_loop_s,
+                    ramp_s=self.ramp_s, test_s=self.test_s,
+                    target_lowpass_hz=self.target_lowpass_hz, disturbances=(),
+                    sensors_cut_test=False)
+
+    def experiment(self, gait: str, *, closed_learn_s: float | None = None,
+                   condition: str | None = None, lever: str | None = None
+                   ) -> closed_learning.ClosedLearningExperiment:
+        """The protocol's learning of ``gait`` (a gait name or file,
+        :func:`~tigrillo_lib.studies.closed_learning.experiment`; no disturbances while it
+        learns, no sensors-cut test), with ``closed_learn_s`` or ``condition`` other than the
+        protocol's if given, and the one change ``lever``
+        (:func:`tigrillo_lib.studies.levers.with_lever`) if given."""
+        exp = closed_learning.experiment(
+            gait, self.condition if condition is None else condition,
+            closed_learn_s=self.closed_learn_s if closed_learn_s is None else closed_learn_s,
+            **self._learning())
+        return exp if lever is None else levers.with_lever(exp, lever)
+
+    def flip_experiment(self, gait: str, *, closed_learn_s: float, flips_s: Sequence[float],
+                        flip_duration_s: float) -> flip_learning.FlipLearningExperiment:
+        """The protocol's learning of ``gait`` with ``closed_learn_s`` at F = 1, flipped for
+        ``flip_duration_s`` at each of ``flips_s`` (seconds into it;
+        :func:`tigrillo_lib.studies.flip_learning.experiment`)."""
+        return flip_learning.experiment(
+            gait, self.condition, closed_learn_s=closed_learn_s, learning_flips_s=flips_s,
+            learning_flip_duration_s=flip_duration_s, **self._learning())
+
+    def learn(self, exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], *,
+              batch: int | None = None) -> list[experiments.GaitResult]:
+        """:func:`learn` of ``exp`` on ``seeds``, the protocol's ``batch`` (or ``batch``) seeds
+        a cache entry."""
+        return learn(exp, seeds, self.batch if batch is None else batch)
+
+    def replays(self, result: experiments.GaitResult, tests: Sequence[replay.ReplayTest]
+                ) -> pd.DataFrame:
+        """:func:`replays` of ``result`` under ``tests`` after the protocol's warm-up."""
+        return replays(result, tests, warmup_s=self.warmup_s)
+
+    def replayed(self, exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int],
+                 tests: Sequence[replay.ReplayTest]) -> pd.DataFrame:
+        """``exp`` learned on ``seeds`` (:meth:`learn`), each batch's controllers replayed
+        under ``tests`` (:meth:`replays`): their rows, batch after batch."""
+        return pd.concat([self.replays(r, tests) for r in self.learn(exp, seeds)],
+                         ignore_index=True)
+
+    def push_tests(self, push: dict, frequency_hz: float) -> list[replay.ReplayTest]:
+        """The protocol's push replays of a target of ``frequency_hz``: ``push`` (a push
+        disturbance as a dict, :data:`~tigrillo_lib.experiments.NOTEBOOK_DISTURBANCES`') at
+        each of ``push_points`` points of its first cycle from ``push_after_s`` since home
+        (:func:`tigrillo_lib.studies.replay_verdict.push_tests`)."""
+        return replay_verdict.push_tests(push, frequency_hz, self.push_points,
+                                         after_s=self.push_after_s, warmup_s=self.warmup_s)
+
+
+__all__ = ["VERSION", "Protocol", "learn", "replays"]
