@@ -85,3 +85,64 @@ def test_a_search_refuses_bad_settings_by_name(asked, kw, message):
     with pytest.raises(ValueError, match=message):
         search_runs.cached_search("g.json", args.pop("trials"), **args)
     assert asked == []
+
+
+def test_several_searches_by_kind_and_their_table(asked, capsys):
+    plain = search_runs.push_trials(PUSH, after_s=7.0, points=3)
+    heavy = search_runs.push_trials(PUSH, after_s=7.0, points=3, fall_penalty_m=50.0)
+    searches = {"first": ("", plain, 0.1, [1, 2]), "heavy": ("heavy-", heavy, 0.2, [1])}
+    found = search_runs.cached_searches("g.json", searches, name="walk", generations=2,
+                                        popsize=4, label=lambda tr: f"{tr.fall_penalty_m:g} m, ")
+    assert list(found) == ["walk-seed1", "walk-seed2", "walk-heavy-seed1"]
+    assert [c[1]["sigma0"] for c in asked] == [0.1, 0.1, 0.2]
+    assert found["walk-heavy-seed1"][1:] == (heavy, "heavy")
+    assert capsys.readouterr().out.splitlines()[2].startswith("50 m, search seed 1: best 1.25")
+
+    class Found:  # a search result as the table reads it
+        best_evaluation = {k: 1.0 for k in search_runs.EVALUATION_COLUMNS}
+        wall_s = 9.0
+
+    scores = {k: 0.5 for k in search_runs.EVALUATION_COLUMNS}
+    table = search_runs.search_table("start", searches, {"first": scores, "heavy": scores},
+                                     {"walk-seed1": (Found, plain, "first")}, pushes=True)
+    assert list(table["gait"]) == ["start", "start", "walk-seed1"]
+    assert list(table["a fall (m)"]) == [20.0, 50.0, 20.0] and list(table["pushes"]) == [3] * 3
+    assert list(table.columns) == ["gait", "pushes", "a fall (m)",
+                                   *search_runs.EVALUATION_COLUMNS.values(), "wall_s"]
+    assert table["wall_s"].tolist()[2] == 9.0 and table["wall_s"].isna().tolist()[:2] == [True] * 2
+    assert "pushes" not in search_runs.search_table("start", searches, {"first": scores,
+                                                                        "heavy": scores}, {})
+    with pytest.raises(ValueError, match="start has no scores for the kinds \\['heavy'\\]"):
+        search_runs.search_table("start", searches, {"first": scores}, {})
+    with pytest.raises(ValueError, match="name = ''; allowed: a non-empty string"):
+        search_runs.cached_searches("g.json", searches, name="", generations=2, popsize=4)
+
+
+def test_the_start_is_scored_by_its_trials_evaluator(monkeypatch):
+    import numpy as np
+
+    made = []
+
+    class Recorder:
+        def __init__(self, trials, frequency_hz, body_variant, cpg_config):
+            made.append((type(self).__name__, trials, frequency_hz))
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def evaluate(self, params):
+            return {"fitness": np.array([2.5]), "fell": np.array([1])}
+
+    monkeypatch.setattr(push_search, "PushedEvaluator", type("Plain", (Recorder,), {}))
+    monkeypatch.setattr(spread_push, "SpreadPushedEvaluator", type("Spread", (Recorder,), {}))
+    start = gaits.Gait(name="s", params=type("P", (), {"frequency_hz": 1.44})(), fitness_m=0.0,
+                       seed=0)
+    spread = search_runs.push_trials(PUSH, after_s=7.0, kind=spread_push.SpreadPushTrials)
+    assert search_runs.start_scores(start, spread) == {"fitness": 2.5, "fell": 1.0}
+    search_runs.start_scores(start, push_search.PushTrials())
+    assert [(m[0], m[2]) for m in made] == [("Spread", 1.44), ("Plain", 1.44)]
+    with pytest.raises(ValueError, match="trials = 3; allowed: a push_search.PushTrials"):
+        search_runs.start_scores(start, 3)

@@ -9,6 +9,9 @@ duration). :func:`cached_search` is one CMA-ES search from a gait file under suc
 :func:`~tigrillo_lib.studies.spread_push.search_spread_gait` for spread trials), cached in
 ``push_search`` (``spread_push_search``) on the gait file's fingerprint, the trials and the
 search's settings, with those modules' versions: the entries the notebooks made.
+:func:`start_scores` scores the start as a search under given trials scores its individuals,
+:func:`cached_searches` runs several kinds of search over their seeds, and
+:func:`search_table` sets the start beside what they found (notebooks 16 and 20).
 
 Nothing here computes a result of its own (so no result family): it names what the search
 modules compute.
@@ -18,8 +21,10 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+
+import pandas as pd
 
 from tigrillo_lib import experiments, gaits
 from tigrillo_lib.infra import cache, checks
@@ -75,4 +80,81 @@ def cached_search(start_path: str | os.PathLike, trials: push_search.PushTrials,
     return res
 
 
-__all__ = ["push_trials", "cached_search"]
+#: The readings of a push-aware search's fitness (its ``best_evaluation``) as the search
+#: tables head them.
+EVALUATION_COLUMNS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
+                      "fell": "its pushes fell", "straight_dx_m": "unpushed along x (m)",
+                      "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
+                      "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
+
+
+def start_scores(start: gaits.Gait, trials: push_search.PushTrials) -> dict[str, float]:
+    """The gait ``start`` scored as a search under ``trials`` scores an individual (at the
+    push points its own parameters fix): :class:`~tigrillo_lib.studies.push_search.PushedEvaluator`,
+    or :class:`~tigrillo_lib.studies.spread_push.SpreadPushedEvaluator` for spread trials;
+    each reading as a float."""
+    if not isinstance(trials, push_search.PushTrials):
+        raise ValueError(f"trials = {trials!r}; allowed: a push_search.PushTrials "
+                         "(or spread_push.SpreadPushTrials)")
+    evaluator = (spread_push.SpreadPushedEvaluator
+                 if isinstance(trials, spread_push.SpreadPushTrials) else
+                 push_search.PushedEvaluator)
+    with evaluator(trials, start.params.frequency_hz, start.body_variant,
+                   start.cpg_config) as ev:
+        return {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
+
+
+def cached_searches(start_path: str | os.PathLike,
+                    searches: Mapping[str, tuple[str, push_search.PushTrials, float,
+                                                 Sequence[int]]], *,
+                    name: str, generations: int, popsize: int,
+                    label: Callable[[push_search.PushTrials], str] | None = None
+                    ) -> dict[str, tuple[gaits.SearchResult, push_search.PushTrials, str]]:
+    """Every search of ``searches`` (kind -> its candidates' name prefix, trials, initial
+    step and CMA-ES seeds), one :func:`cached_search` per seed, kind after kind: candidate
+    name (``"<name>-<prefix>seed<seed>"``) -> (the search's result, its trials, its kind).
+    ``label(trials)`` begins each search's line (default: nothing)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name = {name!r}; allowed: a non-empty string (the candidates' stem)")
+    if not searches:
+        raise ValueError("searches = {}; allowed: at least one kind of search")
+    from tqdm.auto import tqdm
+
+    return {f"{name}-{prefix}seed{s}": (
+                cached_search(start_path, trials, generations=generations, popsize=popsize,
+                              sigma0=sigma0, seed=s,
+                              label="" if label is None else label(trials)), trials, kind)
+            for kind, (prefix, trials, sigma0, seeds) in searches.items()
+            for s in tqdm(seeds, desc=f"{kind} searches")}
+
+
+def search_table(start_name: str,
+                 searches: Mapping[str, tuple[str, push_search.PushTrials, float,
+                                              Sequence[int]]],
+                 start: Mapping[str, Mapping[str, float]],
+                 found: Mapping[str, tuple[gaits.SearchResult, push_search.PushTrials, str]],
+                 *, pushes: bool = False) -> pd.DataFrame:
+    """A row per kind of search of ``searches`` (as :func:`cached_searches` takes them) for
+    the start ``start_name``, scored as that search scores (``start``: kind -> the start's
+    :func:`start_scores` under its trials), then a row per gait found (``found``, as
+    :func:`cached_searches` gives them): ``gait``, with ``pushes`` the trials' push count
+    (``pushes``), ``a fall (m)``, the :data:`EVALUATION_COLUMNS` and the search's ``wall_s``
+    (None for the start)."""
+    missing = [kind for kind in searches if kind not in start]
+    if missing:
+        raise ValueError(f"start has no scores for the kinds {missing}; allowed: a mapping "
+                         f"with every kind of searches, {list(searches)}")
+
+    def row(name, trials, scores, wall_s):
+        return {"gait": name, **({"pushes": trials.points} if pushes else {}),
+                "a fall (m)": trials.fall_penalty_m,
+                **{c: scores[k] for k, c in EVALUATION_COLUMNS.items()}, "wall_s": wall_s}
+
+    return pd.DataFrame([row(start_name, tr, start[kind], None)
+                         for kind, (_, tr, _, _) in searches.items()]
+                        + [row(name, tr, r.best_evaluation, r.wall_s)
+                           for name, (r, tr, _) in found.items()])
+
+
+__all__ = ["EVALUATION_COLUMNS", "push_trials", "cached_search", "cached_searches",
+           "start_scores", "search_table"]
