@@ -34,3 +34,41 @@ def test_torso_paths_start_at_the_origin():
     np.testing.assert_array_equal(xy[1], [[0.0, 0.0], [0.0, 1.0]])
     assert all(ln.get_linestyle() == "--" for ln in ax.get_lines())
     plots.plt.close(fig)
+
+
+def test_search_progress_draws_each_search_and_the_start():
+    class Run:
+        def __init__(self, best, mean):
+            self.log = pd.DataFrame({"generation": [0, 1], "best_so_far": best, "mean": mean})
+
+    fig, ax = plots.plt.subplots()
+    plots.search_progress(ax, {"s1": Run([1.0, 2.0], [0.5, 1.0]), "s2": Run([0.0, 3.0],
+                                                                            [0.0, 0.5])},
+                          -1.5, "the start")
+    lines = ax.get_lines()
+    assert [ln.get_label() for ln in lines] == ["s1: best so far", "s1: mean",
+                                                "s2: best so far", "s2: mean", "the start"]
+    assert lines[0].get_color() == lines[1].get_color() != lines[2].get_color()
+    assert list(lines[4].get_ydata()) == [-1.5, -1.5]
+    try:
+        plots.search_progress(ax, {}, float("nan"), "x")
+    except ValueError as e:
+        assert "start_fitness = nan; allowed: a finite number" in str(e)
+    else:
+        raise AssertionError("a NaN start fitness was drawn")
+    plots.plt.close(fig)
+
+
+def test_candidates_replayed_one_colour_each_the_chosen_bold():
+    free = pd.DataFrame({"c": ["a", "a", "b"], "nrmse": [0.1, 0.2, 0.5]})
+    pushed = pd.DataFrame({"c": ["a", "a", "b", "b"], "phase": [0.0, 0.5, 0.0, 0.0],
+                           "recovered_5_cycles": [True, False, True, False]})
+    fig, axes = plots.plt.subplots(1, 2)
+    plots.candidates_replayed(axes, free, pushed, "c", "b", 0.35)
+    a0, b0, limit = axes[0].get_lines()
+    assert a0.get_color() == "C0" and b0.get_color() == "C1"
+    assert list(a0.get_ydata()) == [0.1, 0.2] and list(limit.get_ydata()) == [0.35, 0.35]
+    a1, b1 = axes[1].get_lines()
+    assert list(a1.get_ydata()) == [1.0, 0.0] and list(b1.get_ydata()) == [0.5]
+    assert (a1.get_linewidth(), b1.get_linewidth(), b1.get_label()) == (1, 2, "b (chosen)")
+    plots.plt.close(fig)

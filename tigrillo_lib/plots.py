@@ -136,3 +136,40 @@ def torso_paths(ax, frame, **plot_kw):
                 **{"lw": 0.8, **plot_kw})
     ax.set_xlabel("x (m)")
     return ax
+
+
+def search_progress(ax, found, start_fitness: float, start_label: str) -> None:
+    """On ``ax``: each search of ``found`` (name -> a search result with a ``log`` of
+    ``generation``, ``best_so_far`` and ``mean``) as its best so far (dots and line) and its
+    generations' mean (dotted, the same colour), and the start's fitness ``start_fitness`` as
+    a dashed black line labelled ``start_label``."""
+    if isinstance(start_fitness, bool) or not isinstance(start_fitness, int | float) or \
+            not np.isfinite(start_fitness):
+        raise ValueError(f"start_fitness = {start_fitness!r}; allowed: a finite number")
+    for name, r in found.items():
+        line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-",
+                        label=f"{name}: best so far")
+        ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(),
+                label=f"{name}: mean")
+    ax.axhline(start_fitness, color="k", ls="--", lw=0.8, label=start_label)
+
+
+def candidates_replayed(axes, free, pushed, by: str, chosen: str, nrmse_max: float) -> None:
+    """Candidates' replays, one colour each (in the order they first appear in ``by``): on
+    ``axes[0]`` each free run's one-lag NRMSE (``free``, a column per seed spread about the
+    candidate's place) under the line ``nrmse_max``; on ``axes[1]`` the share of seeds whose
+    gait is back within 5 cycles at each push phase (``pushed``,
+    :func:`~tigrillo_lib.studies.replay_verdict.push_rows`' rows), the ``chosen`` one bold."""
+    if len(axes) != 2 or not isinstance(by, str) or by not in free or by not in pushed:
+        raise ValueError(f"axes = {len(axes)} axes, by = {by!r}; allowed: two axes and a "
+                         "column of both frames")
+    for i, (_, d) in enumerate(free.groupby(by, sort=False)):
+        x = np.full(len(d), i) + np.linspace(-0.15, 0.15, len(d))
+        axes[0].plot(x, d["nrmse"], "o", color=f"C{i}", alpha=0.8)
+    for i, (name, d) in enumerate(pushed.groupby(by, sort=False)):
+        back = d.groupby("phase")["recovered_5_cycles"].mean()
+        axes[1].plot(back.index, back.to_numpy(), "o-", color=f"C{i}",
+                     lw=2 if name == chosen else 1,
+                     label=f"{name} (chosen)" if name == chosen else name)
+    axes[0].axhline(nrmse_max, color="k", ls=":", lw=0.8)
+    axes[0].set_ylabel("one-lag NRMSE (free run, 30 s)")
