@@ -89,3 +89,27 @@ def test_push_tests_named_as_push_rows_reads_them():
                                atol=5e-4)
     with pytest.raises(ValueError, match="points = 0"):
         replay_verdict.push_tests(push, 1.44, 0)
+
+
+def test_overall_rates_count_every_seed_set_and_a_missing_reading_as_a_miss():
+    free = pd.DataFrame({"bound": ["a", "a", "a", "b"], "seed_set": ["x", "y", "y", "x"],
+                         "passes": [True, False, True, True]})
+    flips = pd.DataFrame({"bound": ["a", "a", "b"], "seed_set": ["x", "y", "x"],
+                          "recovered_5_cycles": [True, np.nan, False]})
+    r = replay_verdict.overall_rates(free, flips, "bound")
+    got = {(row.reading[:4], row.bound): (row.passes, row.n) for row in r.itertuples()}
+    assert got == {("free", "a"): (2, 3), ("free", "b"): (1, 1),
+                   ("gait", "a"): (1, 2), ("gait", "b"): (0, 1)}
+    assert set(r["seeds"]) == {"all"}
+    with pytest.raises(ValueError, match="by = 'seed'; allowed: a column of both frames"):
+        replay_verdict.overall_rates(free, flips, "seed")
+
+
+def test_free_run_spread_per_group():
+    free = pd.DataFrame({"candidate": ["a", "a", "b"], "freq_err_rel": [0.01, 0.03, 0.02],
+                         "nrmse": [0.2, 0.4, 0.1], "nrmse_windowed": [0.1, 0.3, 0.05]})
+    s = replay_verdict.free_run_spread(free, "candidate")
+    assert s.loc["a"].tolist() == pytest.approx([0.02, 0.4, 0.2])
+    assert s.loc["b"].tolist() == pytest.approx([0.02, 0.1, 0.05])
+    with pytest.raises(ValueError, match="free lacks \\['nrmse'\\]"):
+        replay_verdict.free_run_spread(free.drop(columns="nrmse"), "candidate")

@@ -8,7 +8,9 @@ the free runs with the sensors cut passing (each as stated, :func:`~tigrillo_lib
 is back after the push (and back with the robot upright) in at least ``share`` of the seeds.
 A reading not recovered (NaN: no gait reference to measure against) counts as not back.
 
-:func:`push_tests` builds the push replays so named (one per point of the cycle).
+:func:`push_tests` builds the push replays so named (one per point of the cycle);
+:func:`overall_rates` gives the free runs' and the flips' rates over every seed set,
+:func:`free_run_spread` the spread of the free runs' readings per group.
 
 Used by notebooks 13-16 (``13_push_walk``, ``14_closed_learning``, ``15_flip_learning``,
 ``16_knee_bound``).
@@ -22,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from tigrillo_lib import experiments
+from tigrillo_lib.infra import stats
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.studies import push_search, replay
 from tigrillo_lib.studies.push_search import PushTrials
@@ -124,4 +127,35 @@ def criteria(replayed: pd.DataFrame, by: Sequence[str] = ("seed_set",), *,
     return out.set_index(by).astype("Int64")
 
 
-__all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria"]
+def overall_rates(free: pd.DataFrame, flips: pd.DataFrame, by: str) -> pd.DataFrame:
+    """Per value of the column ``by``, over every seed set (``seeds`` = ``"all"``): the rate
+    of the free runs of ``free`` passing as stated (``passes``) and of the flips of ``flips``
+    back within 5 cycles (``recovered_5_cycles``), each with its interval
+    (:func:`tigrillo_lib.infra.stats.pass_rates`; a missing reading counts as a miss), a row
+    per value and ``reading``."""
+    if not isinstance(by, str) or by not in free or by not in flips:
+        raise ValueError(f"by = {by!r}; allowed: a column of both frames")
+    return pd.concat([
+        stats.pass_rates(free.assign(seeds="all"), [by, "seeds"], ["passes"]).assign(
+            reading="free run passes as stated"),
+        stats.pass_rates(flips.assign(seeds="all"), [by, "seeds"],
+                         ["recovered_5_cycles"]).assign(
+            reading="gait back within 5 cycles of the flip")], ignore_index=True)
+
+
+def free_run_spread(free: pd.DataFrame, by: str) -> pd.DataFrame:
+    """Per value of the column ``by`` (the index) over the free runs ``free`` (replay rows
+    of the ``free_run`` test): the median frequency error (``freq_err_median``), the largest
+    one-lag NRMSE (``nrmse_max``) and the median windowed NRMSE (``nrmse_windowed_median``);
+    to join to :func:`criteria`'s rows."""
+    missing = [c for c in (by, "freq_err_rel", "nrmse", "nrmse_windowed") if c not in free]
+    if not isinstance(by, str) or missing:
+        raise ValueError(f"by = {by!r}, free lacks {missing}; allowed: a column of free, "
+                         "the free runs' readings among its columns")
+    return free.groupby(by).agg(
+        freq_err_median=("freq_err_rel", "median"), nrmse_max=("nrmse", "max"),
+        nrmse_windowed_median=("nrmse_windowed", "median"))
+
+
+__all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria",
+           "overall_rates", "free_run_spread"]
