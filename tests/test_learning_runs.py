@@ -4,6 +4,8 @@ stood in for by recorders: what is checked is what is asked of them."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from tigrillo_lib import cpg
@@ -151,7 +153,30 @@ def test_a_protocol_pushes_at_its_points_after_its_start():
     ("target_lowpass_hz", 0.0, "target_lowpass_hz = 0.0"),
     ("condition", "", "condition = ''; allowed: a condition name")])
 def test_a_protocol_refuses_bad_values_by_name(field, value, message):
-    import dataclasses
-
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(PROTOCOL, **{field: value})
+
+
+def test_the_presets_hold_the_notebooks_values():
+    w, b = learning_runs.WALK_LEARNING, learning_runs.BOUND_LEARNING
+    assert (w.condition, w.n_populations, w.open_loop_s, w.ramp_s, w.test_s,
+            w.target_lowpass_hz, w.closed_learn_s, w.batch, w.warmup_s, w.push_points,
+            w.push_after_s) == ("tuned+lp3+s2", 300, 40.0, 120.0, 30.0, 2.0, 0.0, 10, 4.0, 8, 7.0)
+    assert b == dataclasses.replace(w, closed_learn_s=20.0)
+    ws, bs = learning_runs.WALK_LEARNING_SMOKE, learning_runs.BOUND_LEARNING_SMOKE
+    assert (ws.n_populations, ws.open_loop_s, ws.ramp_s, ws.test_s, ws.batch,
+            ws.push_points) == (30, 4.0, 8.0, 10.0, 1, 2)
+    assert (bs.n_populations, bs.open_loop_s, bs.ramp_s, bs.test_s, bs.closed_learn_s,
+            bs.batch, bs.push_points) == (30, 2.0, 4.0, 10.0, 1.0, 10, 2)
+
+
+def test_a_protocol_describes_itself_as_the_results_files_do():
+    d = PROTOCOL.described(long=92.0)
+    assert d == {"n_populations": 18, "condition": "tuned", "target_lowpass_hz": 2.0,
+                 "durations_s": {"open_loop": 2.0, "ramp": 2.0, "closed_learn": 8.0,
+                                 "test": 14.0, "warmup": 3.0, "long": 92.0}}
+    assert "closed_learn" not in PROTOCOL.described(closed_learn=False)["durations_s"]
+    with pytest.raises(ValueError, match="durations_s has \\['test'\\]"):
+        PROTOCOL.described(test=1.0)
+    with pytest.raises(ValueError, match="durations_s\\['long'\\] = -1"):
+        PROTOCOL.described(long=-1)

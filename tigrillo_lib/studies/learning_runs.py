@@ -18,7 +18,9 @@ the batch size, the replays' warm-up and their pushes around the cycle; its meth
 the experiments (:meth:`Protocol.experiment`, :meth:`Protocol.flip_experiment`), learn
 (:meth:`Protocol.learn`), replay (:meth:`Protocol.replays`, :meth:`Protocol.replayed`) and
 name the push replays (:meth:`Protocol.push_tests`) with those values, as each notebook's
-copies of them did.
+copies of them did. The presets are the values those notebooks share: :data:`WALK_LEARNING`
+(notebook 13's learning; notebooks 14 and 15), :data:`BOUND_LEARNING` (notebook 14's bound's,
+20 s at F = 1; notebooks 16-20) and their smoke sizes.
 
 Kept beside the learning code (nothing it caches on imports this module), so editing it
 leaves every cached run valid.
@@ -27,7 +29,7 @@ leaves every cached run valid.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import pandas as pd
 
@@ -128,6 +130,24 @@ class Protocol:
         if self.target_lowpass_hz is not None:
             checks.number("target_lowpass_hz", self.target_lowpass_hz, 0.0, strict=True)
 
+    def described(self, *, closed_learn: bool = True, **durations_s: float) -> dict:
+        """What a notebook's results file says of the protocol's learning: ``n_populations``,
+        ``condition``, ``target_lowpass_hz`` and ``durations_s`` (``open_loop``, ``ramp``,
+        ``closed_learn`` unless not ``closed_learn``, ``test``, ``warmup``, then the notebook's
+        own ``durations_s``, each a number of seconds)."""
+        for k, v in durations_s.items():
+            checks.number(f"durations_s[{k!r}]", v, 0.0)
+        own = {"open_loop": self.open_loop_s, "ramp": self.ramp_s,
+               **({"closed_learn": self.closed_learn_s} if closed_learn else {}),
+               "test": self.test_s, "warmup": self.warmup_s}
+        clash = sorted(set(own) & set(durations_s))
+        if clash:
+            raise ValueError(f"durations_s has {clash}; allowed: names other than the "
+                             f"protocol's own, {sorted(own)}")
+        return {"n_populations": self.n_populations, "condition": self.condition,
+                "target_lowpass_hz": self.target_lowpass_hz,
+                "durations_s": {**own, **durations_s}}
+
     def _learning(self) -> dict:
         """The keywords every experiment of the protocol is built with."""
         return dict(n_populations=self.n_populations, open_loop_s=self.open_loop_s,
@@ -185,4 +205,25 @@ class Protocol:
                                          after_s=self.push_after_s, warmup_s=self.warmup_s)
 
 
-__all__ = ["VERSION", "Protocol", "learn", "replays"]
+#: Notebook 13's learning with the knees as sensors (notebook 10 section 11's filters, 300
+#: populations, 40 s open loop, a 120 s ramp, the 30 s test, the CPG low-passed at 2 Hz
+#: taught), learned 10 seeds a batch; its replays after 4 s of the target
+#: (``experiments.run_controller``'s default), pushed at 8 points of the cycle from 7 s since
+#: home (notebook 13's). Notebooks 14 and 15 learn with it.
+WALK_LEARNING = Protocol("tuned+lp3+s2", 300, 40.0, 120.0, 30.0, 2.0, batch=10, warmup_s=4.0,
+                         push_points=8, push_after_s=7.0)
+#: :data:`WALK_LEARNING` with 20 s of learning at F = 1 after the ramp: notebook 14's bound's
+#: learning, which notebooks 16-20 use.
+BOUND_LEARNING = replace(WALK_LEARNING, closed_learn_s=20.0)
+#: :data:`WALK_LEARNING` at the size notebooks 14-16 run with ``smoke`` (the code path, not the
+#: science): 30 populations, 4 s open loop, an 8 s ramp, a 10 s test, a seed a batch, pushes
+#: at 2 points.
+WALK_LEARNING_SMOKE = replace(WALK_LEARNING, n_populations=30, open_loop_s=4.0, ramp_s=8.0,
+                              test_s=10.0, batch=1, push_points=2)
+#: :data:`BOUND_LEARNING` at the size notebooks 17-20 run with ``smoke``: 30 populations, 2 s
+#: open loop, a 4 s ramp, 1 s at F = 1, a 10 s test, pushes at 2 points.
+BOUND_LEARNING_SMOKE = replace(BOUND_LEARNING, n_populations=30, open_loop_s=2.0, ramp_s=4.0,
+                               test_s=10.0, closed_learn_s=1.0, push_points=2)
+
+__all__ = ["VERSION", "Protocol", "WALK_LEARNING", "BOUND_LEARNING", "WALK_LEARNING_SMOKE",
+           "BOUND_LEARNING_SMOKE", "learn", "replays"]
