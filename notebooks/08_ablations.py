@@ -430,10 +430,6 @@ if len(ok) >= 3 and ok["n_neurons"].nunique() >= 2:
 estimate
 
 # %%
-def records(frame: pd.DataFrame) -> list[dict]:
-    return frame.replace({np.nan: None}).to_dict(orient="records") if len(frame) else []
-
-
 # the JSON (and SUMMARY.md) keep the headline columns; every metric of every point stays in
 # the sweep's records (sweeps.read_sweep(RES / "sweeps" / "08_ablations"))
 HEAD = ["n_ok", "n_failed", "success_rate", "sensors_cut_success_rate", "nrmse_mean",
@@ -459,10 +455,10 @@ out = {
     "points": {"unique": len(unique), "ok": int((df["status"] == "ok").sum()),
                "failed": int((df["status"] == "failed").sum()),
                "success": int(ok["success"].sum()) if len(ok) else 0},
-    "summary_size": records(head(size_sum, ["n_populations", "neurons_per_population"])),
-    "summary_alpha": records(head(alpha_sum, ["alpha"])),
-    "summary_variants": records(head(var_sum, ["variant"])),
-    "variants_sensors_cut": records(variants_table.groupby("variant", sort=False)
+    "summary_size": io.records(head(size_sum, ["n_populations", "neurons_per_population"])),
+    "summary_alpha": io.records(head(alpha_sum, ["alpha"])),
+    "summary_variants": io.records(head(var_sum, ["variant"])),
+    "variants_sensors_cut": io.records(variants_table.groupby("variant", sort=False)
                                     .mean(numeric_only=True).reset_index())
     if len(variants_table) else [],
     "cost_fits": fits,
@@ -470,7 +466,7 @@ out = {
     "sweep": {"executor": str(executor), "wall_s": sweep_wall_s,
               "computed": run_info.get("ok", 0) + run_info.get("failed", 0),
               "cached": run_info.get("cached", 0), "load_average": list(os.getloadavg())},
-    "per_point": records(per_point),
+    "per_point": io.records(per_point),
 }
 io.write_json(RES / "08_ablations.json", out)
 print({k: out[k] for k in ("points", "cost_fits", "full_grid_estimate", "sweep")})

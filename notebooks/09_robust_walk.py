@@ -106,12 +106,6 @@ seeds = [seed + i for i in range(n_seeds)]
 t_start = time.perf_counter()
 
 
-def shown(path):
-    """A path as the tables show it: relative to the repository when inside it."""
-    path = paths.resolve(path)
-    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
-
-
 print(f"smoke={smoke} seeds={seeds} held-out={held_out_seeds} condition={condition} ramp={ramp_s} s")
 
 # %% [markdown]
@@ -209,7 +203,7 @@ for s, r in refinements.items():
     name = f"walking-refined-seed{s}"
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "refine", "refined_from": shown(written_path),
+        **g.evaluation, "search_kind": "refine", "refined_from": io.shown(written_path),
         "command_noise": dataclasses.asdict(NOISE), "starts_seed": refine_starts_seed,
         "fall_penalty_m": refine_fall_penalty_m})
     candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
@@ -241,7 +235,7 @@ refined = dataclasses.replace(candidates[chosen][0], name="walking-refined", eva
         "condition": f"{condition} r{ramp_s:g}", "seeds": check_seeds,
         **{k: v for k, v in chosen_row.items() if k not in ("walk", "status")}}})
 refined_path = gaits.save_gait(GAITS_OUT / "walking-refined.json", refined)
-print(f"chosen: {chosen}; wrote {shown(refined_path)}")
+print(f"chosen: {chosen}; wrote {io.shown(refined_path)}")
 check
 
 # %%
@@ -449,7 +443,7 @@ out = {
                    "scores": scores},
     "choice": {"condition": f"{condition} r{ramp_s:g}", "seeds": check_seeds,
                "rule": ["upright_both", "passes_windowed_path", "-median_nrmse_windowed"],
-               "candidates": check_rows, "chosen": chosen, "gait_file": shown(refined_path)},
+               "candidates": check_rows, "chosen": chosen, "gait_file": io.shown(refined_path)},
     "parameters": {w: dataclasses.asdict(g.params) for w, g in walks.items()},
     "open_loop_check": {"noise_seed": check_noise_seed, "draws": check_draws,
                         "fragility": frag.drop(columns="gait_index").replace({np.nan: None})

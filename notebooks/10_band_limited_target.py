@@ -1696,11 +1696,6 @@ summary_vs_cpg = metrics.summarise_over_seeds(
     by=["gait", "taught", "seed_set", "test"], thresholds=experiments.CRITERIA_VS_CPG)
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.replace({np.nan: None}).to_dict(orient="records")
-
-
 def count_records(counts, names):
     """``experiments.criterion_counts`` rows as JSON records: the index levels by ``names``,
     the counts as ints (null where the test was not run)."""
@@ -1712,7 +1707,7 @@ def count_records(counts, names):
 def rate_record(rates, free_by_gait):
     """A pass rate as JSON: the seeds, the rates and each gait's free runs."""
     return {"seeds": rate_seeds, "rates": rates.to_dict(orient="records"),
-            "per_seed": [r for g, fr in free_by_gait.items() for r in records(fr.assign(gait=g))]}
+            "per_seed": [r for g, fr in free_by_gait.items() for r in io.records(fr.assign(gait=g))]}
 
 
 out = {
@@ -1723,38 +1718,38 @@ out = {
     "harmonic_error": harm.to_dict(orient="records"),
     "replays": replay.to_dict(orient="records"),
     "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
-                      "gait": analysed_gait, "candidates": records(sweep), "chosen_hz": cutoff_hz},
+                      "gait": analysed_gait, "candidates": io.records(sweep), "chosen_hz": cutoff_hz},
     "after_push": {"cycles_after": experiments.RECOVERY_CYCLES_MAX,
-                   "per_seed": records(push_state)},
+                   "per_seed": io.records(push_state)},
     "drift": {"span_s": test_s - experiments.TRANSIENT_S,
               "perfect_waveform": drift.to_dict(orient="records"),
               "freq_err_rel_at_nrmse_max": [{"gait": g, "taught": t, "freq_err_rel": v}
                                             for (g, t), v in drift_limit.items()]},
     "schedule": {"rule": CHOICE_RULE, "seeds": check_seeds,
-                 "candidates": records(sched),
+                 "candidates": io.records(sched),
                  "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in chosen_schedule.items()},
-                 "per_seed": records(pd.concat(sched_tables, ignore_index=True)),
+                 "per_seed": io.records(pd.concat(sched_tables, ignore_index=True)),
                  "pass_counts": count_records(sched_counts, ["gait", "schedule", "seed_set"])},
     "open_loop": {"rule": CHOICE_RULE, "seeds": check_seeds,
-                  "candidates": records(ol_sched),
+                  "candidates": io.records(ol_sched),
                   "chosen_s": chosen_open_loop,
-                  "per_seed": records(pd.concat(ol_tables, ignore_index=True)) if ol_tables else [],
+                  "per_seed": io.records(pd.concat(ol_tables, ignore_index=True)) if ol_tables else [],
                   "pass_counts": count_records(ol_counts, ["gait", "open_loop", "seed_set"])},
     "seed_effect": {"n_permutations": N_PERMUTATIONS,
-                    "agreement": records(agreement),
-                    "faster": records(bias.reset_index()),
-                    "test_seeds": records(test_errs),
-                    "check_seeds": records(check_errs)},
+                    "agreement": io.records(agreement),
+                    "faster": io.records(bias.reset_index()),
+                    "test_seeds": io.records(test_errs),
+                    "check_seeds": io.records(check_errs)},
     "timing": {"summary": timing_summary.reset_index().to_dict(orient="records"),
                "per_seed": timing.to_dict(orient="records"),
                "under_teacher": drive.to_dict(orient="records"),
                "variants": {"gait": variant_gait, "seeds": check_seeds,
-                            "per_seed": records(variant_table)}},
+                            "per_seed": io.records(variant_table)}},
     "filters": {"rule": CHOICE_RULE, "gait": variant_gait, "seeds": check_seeds,
                 "section4": {"sensor_hz": base_filters[0], "monitor_hz": base_filters[1]},
-                "candidates": records(filter_sweep),
+                "candidates": io.records(filter_sweep),
                 "chosen": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
-                "per_seed": (records(pd.concat(filter_tables, ignore_index=True))
+                "per_seed": (io.records(pd.concat(filter_tables, ignore_index=True))
                              if filter_tables else []),
                 "pass_counts": count_records(filter_counts, ["gait", "filters", "seed_set"]),
                 "timing": filter_timing.to_dict(orient="records"),
@@ -1762,21 +1757,21 @@ out = {
     "filters_schedule": {
         "rule": CHOICE_RULE, "gaits": filter_rate_gaits, "seeds": check_seeds,
         "filters": {"sensor_hz": chosen_filters[0], "monitor_hz": chosen_filters[1]},
-        "candidates": records(fs_sweep),
+        "candidates": io.records(fs_sweep),
         "chosen": {g: {"ramp_s": r_, "f_max": f_} for g, (r_, f_) in fs_chosen.items()},
-        "per_seed": records(pd.concat(fs_tables, ignore_index=True)) if fs_tables else [],
+        "per_seed": io.records(pd.concat(fs_tables, ignore_index=True)) if fs_tables else [],
         "pass_counts": count_records(fs_counts, ["gait", "schedule", "seed_set"]),
         "timing": fs_timing.to_dict(orient="records"),
         "pass_rate": rate_record(fs_rate, fs_rate_free),
-        "faster": {"per_seed": records(fs_faster),
-                   "summary": records(faster_table(fs_faster).reset_index())}},
+        "faster": {"per_seed": io.records(fs_faster),
+                   "summary": io.records(faster_table(fs_faster).reset_index())}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
-                  "per_seed": records(pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
+                  "per_seed": io.records(pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
                                                 ignore_index=True))},
-    "per_seed": records(metrics_all),
-    "summary": records(summary),
-    "summary_vs_cpg": records(summary_vs_cpg),
+    "per_seed": io.records(metrics_all),
+    "summary": io.records(summary),
+    "summary_vs_cpg": io.records(summary_vs_cpg),
     "pass_counts": count_records(counts, ["gait", "taught", "seed_set"]),
     "wall_s": {**{" ".join(k): r.timing for k, r in runs.items()},
                **{f"{g} {schedule_label(*chosen_schedule[g])} {s}": r.timing

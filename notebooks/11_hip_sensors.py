@@ -380,26 +380,21 @@ summary = metrics.summarise_over_seeds(
     thresholds=experiments.CRITERIA)
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.replace({np.nan: None}).to_dict(orient="records")
-
-
 out = {
     "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds,
     "n_populations": n_populations, "conditions": JOINTS,
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s},
     "target_lowpass_hz": target_lowpass_hz,
-    "hip_map": {"span_s": list(experiments.HIP_MAP_SPAN_S), "per_leg": records(hip_map_table)},
-    "per_seed": records(metrics_all),
+    "hip_map": {"span_s": list(experiments.HIP_MAP_SPAN_S), "per_leg": io.records(hip_map_table)},
+    "per_seed": io.records(metrics_all),
     "pass_counts": [{"gait": g, "sensors": j, "seed_set": s,
                      **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                     for (g, j, s), row in counts.iterrows()],
-    "pass_rate": {"seeds": rate_seeds, "rates": records(pass_rate),
-                  "misses": records(misses.reset_index()), "per_seed": records(rate_free)},
-    "command_fit": {"max_lag_steps": command_lags, "summary": records(fit_summary.reset_index()),
-                    "per_leg": records(command_fits)},
-    "summary": records(summary),
+    "pass_rate": {"seeds": rate_seeds, "rates": io.records(pass_rate),
+                  "misses": io.records(misses.reset_index()), "per_seed": io.records(rate_free)},
+    "command_fit": {"max_lag_steps": command_lags, "summary": io.records(fit_summary.reset_index()),
+                    "per_leg": io.records(command_fits)},
+    "summary": io.records(summary),
     "wall_s": {" ".join(k): r.timing for k, r in runs.items()},
     "total_wall_s": time.perf_counter() - t_start,
 }
