@@ -90,6 +90,7 @@ from tqdm.auto import tqdm
 from tigrillo_lib import experiments, gaits, metrics, plots
 from tigrillo_lib.infra import cache, io, paths, stats
 from tigrillo_lib.loop import ClosedLoop
+from tigrillo_lib.studies import replay
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -249,46 +250,16 @@ plots.savefig(fig, FIG / "12_heading.png")
 
 # %%
 def replay_rows(r, exp):
-    """Run ``r``'s controllers replayed from home under each test of ``exp``, one row per
-    (seed, test), with the columns of ``r.metrics``."""
-    gait = gaits.load_gait(experiments.gait_file(exp.gait))
+    """Run ``r``'s controllers replayed from home under each test of ``exp`` (the free run,
+    each of its disturbances named by its kind, the sensors cut if it has that test), one row
+    per (seed, test), with the columns of ``r.metrics``; distances as plain quotients of
+    their references (``replay.with_distance_ratios(..., forward_only=False)``)."""
     plans = [("free_run", (), False)]
     plans += [(d.__class__.__name__.lower(), (d,), False) for d in exp.disturbance_events()]
     if exp.sensors_cut_test:
         plans.append(("sensors_cut", (), True))
-    n_all = experiments.steps(warmup_s + exp.test_s) + 1
-    cpg = experiments.gait_targets(gait, n_all)  # the CPG itself, as row k of step k
-    ref_cols = [c for c in r.metrics if c.startswith("open_loop_")]
-    refs = r.metrics[ref_cols].iloc[0].to_dict()
-    rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        npz, _ = experiments.save_controller(f"{tmp}/controller", r)
-        for s in r.seeds:
-            gait_ref = None
-            for name, dist, cut in plans:
-                tr = experiments.run_controller(npz, exp.test_s, seed=s, disturbances=dist,
-                                                sensors_cut=cut, warmup_s=warmup_s)
-                t0 = float(tr.frame["time_s"].iloc[0]) - experiments.LOOP_DT_S
-                row = {"gait": exp.gait, "seed": s, "test": name, "status": tr.learner_status(0),
-                       "diverged_after_s": (tr.stopped_at_s - t0 if tr.status == "diverged"
-                                            else float("nan")),
-                       **experiments.free_run_metrics(tr, 0, cpg_targets=cpg), **refs}
-                if name == "free_run":
-                    try:
-                        gait_ref = metrics.gait_reference(
-                            tr.leg_array("readout", 0)[int(2 * experiments.FS_HZ):],
-                            experiments.FS_HZ)
-                    except ValueError:
-                        gait_ref = None
-                elif dist and gait_ref is not None:
-                    row.update(experiments.recovery_metrics(tr, 0, dist[0], gait_ref, t0))
-                rows.append(row)
-    m = pd.DataFrame(rows)
-    for k in experiments.DISTANCE_READINGS:  # e.g. distance_ratio = distance_m / its reference
-        base = k.removesuffix("_ratio")
-        m[k] = m[f"{base}_m"] / m[f"open_loop_{base}_m"]
-        m[f"{k}_vs_cpg"] = m[f"{base}_m"] / m[f"open_loop_cpg_{base}_m"]
-    return m
+    m = replay.replay_plans(r, plans, duration_s=exp.test_s, warmup_s=warmup_s)
+    return replay.with_distance_ratios(m, forward_only=False)
 
 
 #: The version of this notebook's replay rows (replay_rows and the others passed as ``rows``).
@@ -833,44 +804,39 @@ summary = metrics.summarise_over_seeds(
     thresholds=experiments.CRITERIA)
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.replace({np.nan: None}).to_dict(orient="records")
-
-
 out = {
     "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds, "rate_seeds": rate_seeds,
     "n_populations": n_populations, "conditions": JOINTS, "gaits": gaits_to_run,
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
                     "warmup": warmup_s},
     "target_lowpass_hz": target_lowpass_hz,
-    "headings": {"summary": records(heading_summary.reset_index()), "along_x_r": along_x_r,
-                 "per_seed": records(headings)},
-    "per_seed": records(replayed),
+    "headings": {"summary": io.records(heading_summary.reset_index()), "along_x_r": along_x_r,
+                 "per_seed": io.records(headings)},
+    "per_seed": io.records(replayed),
     "pass_counts": [{"gait": g, "sensors": j, "seed_set": s,
                      **{k: None if pd.isna(v) else int(v) for k, v in row.items()}}
                     for (g, j, s), row in counts.iterrows()],
-    "pass_rate": {"rates": records(pass_rate), "misses": records(misses.rename_axis(
+    "pass_rate": {"rates": io.records(pass_rate), "misses": io.records(misses.rename_axis(
         ["gait", "sensors"]).reset_index())},
     "pushes": {"late_push_s": late_push_s,
                "replay_pushes_s": {g: replay_pushes(g) for g in gaits_to_run},
-               "summary": records(push_summary.reset_index()),
-               "phase": records(push_phase), "per_seed": records(pushes),
-               "open_loop_target": records(open_loop_pushed),
+               "summary": io.records(push_summary.reset_index()),
+               "phase": io.records(push_phase), "per_seed": io.records(pushes),
+               "open_loop_target": io.records(open_loop_pushed),
                "around_the_cycle": {
                    "starts_s": {g: phase_push_starts(g) for g in gaits_to_run},
-                   "summary": records(around_summary),
-                   "by_target": records(around_by_target.reset_index()),
+                   "summary": io.records(around_summary),
+                   "by_target": io.records(around_by_target.reset_index()),
                    "first_point_as_section_2": {"same": int(same.sum()), "n": len(same)},
-                   "takeover_lag_cycles": {"summary": records(lag_summary.reset_index()),
-                                           "per_seed": records(takeover)},
-                   "per_seed": records(around[[*KEYS, "point", "start_s", "target_phase",
+                   "takeover_lag_cycles": {"summary": io.records(lag_summary.reset_index()),
+                                           "per_seed": io.records(takeover)},
+                   "per_seed": io.records(around[[*KEYS, "point", "start_s", "target_phase",
                                                "target_upright", "cycles_to_recover",
                                                "recovered_5_cycles", "upright_min",
                                                "upright", "recovered_upright",
                                                "upright_end"]])}},
-    "verdict": records(verdict.reset_index()),
-    "summary": records(summary),
+    "verdict": io.records(verdict.reset_index()),
+    "summary": io.records(summary),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "12_replay_from_home.json", out)
