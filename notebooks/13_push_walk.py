@@ -183,7 +183,7 @@ from tigrillo_lib import experiments, gaits, plots
 from tigrillo_lib.infra import cache, io, paths
 from tigrillo_lib.loop import ClosedLoop, LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
-from tigrillo_lib.studies import command_noise, push_search, replay, replay_verdict
+from tigrillo_lib.studies import command_noise, push_search, replay, replay_verdict, search_runs
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -220,17 +220,6 @@ PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the f
 t_start = time.perf_counter()
 
 
-def shown(path):
-    """A path as the tables show it: relative to the repository when inside it."""
-    path = paths.resolve(path)
-    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
-
-
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.replace({np.nan: None}).to_dict(orient="records")
-
-
 # %% [markdown]
 # ## 1 · The push-aware search, from three search seeds
 #
@@ -240,35 +229,17 @@ def records(frame):
 # %%
 refined_path = paths.resolve(gaits_dir) / "walking-refined.json"
 refined = gaits.load_gait(refined_path)
-TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
-                                after_s=warmup_s + PUSH["start_s"], points=search_points,
-                                recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
-                                target_lowpass_hz=target_lowpass_hz,
-                                straight_s=search_straight_s,
-                                straight_weight=search_straight_weight,
-                                straight_noise=None if search_straight_noise_deg is None else
-                                command_noise.CommandNoise(sigma_deg=search_straight_noise_deg,
-                                                           draws=search_straight_noise_draws,
-                                                           seed=search_noise_seed),
-                                knee_read_weight=search_knee_read_weight,
-                                knee_read_floor=search_knee_read_floor)
-
-
-def search(search_seed):
-    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=search_sigma0,
-               seed=search_seed)
-    t0 = time.perf_counter()
-    res = cache.cached("push_search", {"gait": experiments.gait_fingerprint(str(refined_path)),
-                                       "trials": TRIALS, **cfg},
-                       lambda: push_search.search_push_gait(refined, TRIALS, progress=False,
-                                                            **cfg),
-                       version=push_search.VERSION)
-    print(f"search seed {search_seed}: best {res.cma.best_fitness:.2f} (search "
-          f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
-    return res
-
-
-searches = {s: search(s) for s in search_seeds}
+TRIALS = search_runs.push_trials(
+    PUSH, after_s=warmup_s + PUSH["start_s"], points=search_points, recover_s=recover_s,
+    fall_penalty_m=search_fall_penalty_m, target_lowpass_hz=target_lowpass_hz,
+    straight_s=search_straight_s, straight_weight=search_straight_weight,
+    straight_noise=None if search_straight_noise_deg is None else command_noise.CommandNoise(
+        sigma_deg=search_straight_noise_deg, draws=search_straight_noise_draws,
+        seed=search_noise_seed),
+    knee_read_weight=search_knee_read_weight, knee_read_floor=search_knee_read_floor)
+searches = {s: search_runs.cached_search(refined_path, TRIALS, generations=search_generations,
+                                        popsize=search_popsize, sigma0=search_sigma0, seed=s)
+            for s in search_seeds}
 with push_search.PushedEvaluator(TRIALS, refined.params.frequency_hz, refined.body_variant,
                                  refined.cpg_config) as ev:
     # the refined walk scored the same way (at the points its own parameters fix)
@@ -333,7 +304,7 @@ for s, r in searches.items():
     name = f"walking-push-seed{s}"
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "push", "searched_from": shown(refined_path),
+        **g.evaluation, "search_kind": "push", "searched_from": io.shown(refined_path),
         "push_trials": dataclasses.asdict(TRIALS)})
     candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
 walks = {"walking-refined": refined, **{n: g for n, (g, _) in candidates.items()}}
@@ -396,7 +367,7 @@ chosen_gait = dataclasses.replace(candidates[chosen][0], name="walking-push", ev
                    "falls_over": spans[chosen],
                    "forward_m_taught": float(check.loc[chosen, "forward_m_taught"])}})
 push_path = gaits.save_gait(GAITS_OUT / "walking-push.json", chosen_gait)
-print(f"chosen: {chosen}; wrote {shown(push_path)}")
+print(f"chosen: {chosen}; wrote {io.shown(push_path)}")
 check
 
 # %%
@@ -586,22 +557,22 @@ out = {
     "target_lowpass_hz": target_lowpass_hz,
     "search": {"trials": dataclasses.asdict(TRIALS), "generations": search_generations,
                "popsize": search_popsize, "sigma0": search_sigma0,
-               "table": records(search_table),
+               "table": io.records(search_table),
                "refined_walk_score": start_score, "refined_walk_evaluation": start_eval,
                "best_params": {n: dataclasses.asdict(g.params) for n, (g, _) in
                                candidates.items()}},
     "loop_check": {"points": check_points, "phases_of": "the target's cycle",
                    "walk_min_dx_share": walk_min_dx_share, "walk_min_dx_m": min_dx,
                    "walk_max_heading_deg": walk_max_heading_deg,
-                   "summary": records(check.reset_index()), "falls_over": spans,
-                   "per_point": records(sweep), "fragility": records(frag)},
-    "chosen": chosen, "gait_file": shown(push_path),
-    "replays": {"per_seed": records(replayed), "around_the_cycle": records(around),
+                   "summary": io.records(check.reset_index()), "falls_over": spans,
+                   "per_point": io.records(sweep), "fragility": io.records(frag)},
+    "chosen": chosen, "gait_file": io.shown(push_path),
+    "replays": {"per_seed": io.records(replayed), "around_the_cycle": io.records(around),
                 "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS]},
-    "going_on_free_run": records(going_on[["sensors", "seed_set", "seed", "passes", "nrmse",
+    "going_on_free_run": io.records(going_on[["sensors", "seed_set", "seed", "passes", "nrmse",
                                            "nrmse_windowed", "freq_err_rel",
                                            "distance_ratio"]]),
-    "verdict": records(verdict.reset_index()),
+    "verdict": io.records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "13_push_walk.json", out)
