@@ -55,18 +55,8 @@ n_seeds = 5
 held_out_seeds = [10, 11, 12, 13, 14]
 check_seeds = [100, 101, 102, 103, 104]  # section 1: the length chosen on these
 rate_seeds = list(range(200, 220))       # section 2: notebook 10 section 9's seeds
-rate_batch = 10                          # learned in batches of this many
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-13)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 closed_learn_choices_s = [0.0, 20.0, 40.0, 80.0]  # section 1: s of learning at F 1 after the ramp
 gaits_to_run = ["walking-push", "bounding"]  # notebook 13's walk; the bound
-push_after_s = 7.0           # section 3: the pushes in the first cycle from this time since
-push_points = 8              # home (notebook 13's), at this many points of it
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -85,17 +75,15 @@ from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
 from tigrillo_lib.infra import io, paths
-from tigrillo_lib.studies import closed_learning, learning_runs, replay, replay_verdict
+from tigrillo_lib.studies import learning_runs, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 13's learning (learning_runs.WALK_LEARNING), its replays and pushes
+LEARNING = learning_runs.WALK_LEARNING_SMOKE if smoke else learning_runs.WALK_LEARNING
 if smoke:
-    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
-    held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
-    closed_learn_choices_s, push_points = [0.0, 2.0], 2
-for name, value in (("push_points", push_points), ("rate_batch", rate_batch)):
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
+    n_seeds, held_out_seeds, check_seeds, rate_seeds = 1, held_out_seeds[:1], check_seeds[:1], []
+    closed_learn_choices_s = [0.0, 2.0]
 if not closed_learn_choices_s or any(
         isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0
         for v in closed_learn_choices_s):
@@ -110,27 +98,9 @@ FREE_COLS = ["gait", "seed_set", "seed", "status", "passes", "freq_err_rel", "nr
 t_start = time.perf_counter()
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN and missing counts as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
-def experiment(gait, closed_learn_s):
-    return closed_learning.experiment(
-        gait, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-
-
 def learn(gait, closed_learn_s, set_seeds):
-    """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
-    exp = experiment(gait, closed_learn_s)
-    return learning_runs.learn(exp, set_seeds, rate_batch)
-
-
-def replays(r, tests):
-    """The replays of learning run ``r``, cached on the run and the tests."""
-    return learning_runs.replays(r, tests, warmup_s=warmup_s)
+    """The learning runs of ``gait`` with ``closed_learn_s`` at F 1 on ``set_seeds``."""
+    return LEARNING.learn(LEARNING.experiment(gait, closed_learn_s=closed_learn_s), set_seeds)
 
 
 # %% [markdown]
@@ -202,8 +172,7 @@ F_HZ = {g: gaits.load_gait(experiments.gait_file(g)).params.frequency_hz
 
 
 def push_tests(gait):
-    return replay_verdict.push_tests(PUSH, F_HZ[gait], push_points, after_s=push_after_s,
-                                     warmup_s=warmup_s)
+    return LEARNING.push_tests(PUSH, F_HZ[gait])
 
 
 def sets(gait):
@@ -221,7 +190,7 @@ for gait in tqdm(gaits_to_run, desc="gaits"):
     for set_name, (set_seeds, tests) in sets(gait).items():
         for r in learn(gait, chosen[gait], set_seeds):
             going_on.append(r.metrics.assign(seed_set=set_name))
-            replayed.append(replays(r, tests).assign(seed_set=set_name))
+            replayed.append(LEARNING.replays(r, tests).assign(seed_set=set_name))
 going_on = experiments.with_passes(pd.concat(going_on, ignore_index=True).query(
     "test == 'free_run'"))
 replayed = pd.concat(replayed, ignore_index=True)
@@ -326,7 +295,8 @@ flip_check = []
 for gait in gaits_to_run:
     for length in closed_learn_choices_s:
         for r in learn(gait, length, check_seeds):
-            rp = replays(r, [replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))])
+            rp = LEARNING.replays(r, [replay.ReplayTest("free_run"),
+                                      replay.ReplayTest("flip", (FLIP,))])
             flip_check.append(rp[rp["test"] == "flip"].assign(closed_learn_s=length))
 flip_check = pd.concat(flip_check, ignore_index=True)
 flip_table = flip_check.groupby(["gait", "closed_learn_s"], sort=False).agg(
@@ -409,33 +379,31 @@ verdict
 # %%
 out = {
     "smoke": smoke, "seeds": seeds, "held_out_seeds": held_out_seeds,
-    "check_seeds": check_seeds, "rate_seeds": rate_seeds, "n_populations": n_populations,
-    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
-                    "warmup": warmup_s},
+    "check_seeds": check_seeds, "rate_seeds": rate_seeds,
+    **LEARNING.described(closed_learn=False),
     "closed_learn_choices_s": closed_learn_choices_s,
-    "check": {"table": records(check_table),
-              "per_seed": records(check[["gait", "closed_learn_s", "seed", "passes",
+    "check": {"table": io.records(check_table),
+              "per_seed": io.records(check[["gait", "closed_learn_s", "seed", "passes",
                                          "freq_err_rel", "nrmse", "nrmse_windowed",
                                          "distance_ratio"]])},
     "chosen_closed_learn_s": chosen,
-    "free_run": {"counts": records(counts), "per_seed": records(free[FREE_COLS])},
-    "going_on_free_run": records(going_on[["gait", "seed_set", "seed", "passes", "nrmse",
+    "free_run": {"counts": io.records(counts), "per_seed": io.records(free[FREE_COLS])},
+    "going_on_free_run": io.records(going_on[["gait", "seed_set", "seed", "passes", "nrmse",
                                            "nrmse_windowed", "freq_err_rel",
                                            "distance_ratio"]]),
-    "pushes": {"around_the_cycle": records(around),
+    "pushes": {"around_the_cycle": io.records(around),
                "push_starts_s": {g: [t.disturbances[0]["start_s"] for t in push_tests(g)]
                                  for g in gaits_to_run}},
-    "flip_check_seeds": {"table": records(flip_table),
-                         "per_seed": records(flip_check[["gait", "closed_learn_s", "seed",
+    "flip_check_seeds": {"table": io.records(flip_table),
+                         "per_seed": io.records(flip_check[["gait", "closed_learn_s", "seed",
                                                          "status", "cycles_to_recover",
                                                          "recovered_5_cycles", "upright_end",
                                                          "freq_err_rel"]])},
-    "others": records(others[["gait", "seed_set", "seed", "test", "status",
+    "others": io.records(others[["gait", "seed_set", "seed", "test", "status",
                               "cycles_to_recover", "recovered_5_cycles",
                               "recovered_upright", "freq_err_rel", "nrmse",
                               "distance_ratio"]]),
-    "verdict": records(verdict.reset_index()),
+    "verdict": io.records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "14_closed_learning.json", out)

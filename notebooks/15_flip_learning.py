@@ -53,14 +53,6 @@ n_seeds = 5
 held_out_seeds = [10, 11, 12, 13, 14]
 check_seeds = [100, 101, 102, 103, 104]  # section 1: the plan chosen on these
 rate_seeds = list(range(200, 220))       # section 2: notebook 10 section 9's seeds
-rate_batch = 10                          # learned in batches of this many
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-14)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 gait = "walking-push"        # notebook 13's push walk (notebook 14's)
 # section 1: s of learning at F 1 after the ramp, and the flips' starts (s into it)
 flip_plans = [{"closed_learn_s": 20.0, "flips_s": []},
@@ -68,8 +60,6 @@ flip_plans = [{"closed_learn_s": 20.0, "flips_s": []},
               {"closed_learn_s": 40.0, "flips_s": [5.0, 20.0]},
               {"closed_learn_s": 60.0, "flips_s": [5.0, 20.0, 35.0]}]
 flip_s = 3.0                 # each learning flip's length (the test flip's)
-push_after_s = 7.0           # section 3: the pushes in the first cycle from this time since
-push_points = 8              # home (notebook 13's), at this many points of it
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -89,19 +79,16 @@ from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
 from tigrillo_lib.infra import io, paths, stats
-from tigrillo_lib.studies import flip_learning, learning_runs, replay, replay_verdict
+from tigrillo_lib.studies import learning_runs, replay, replay_verdict
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 13's learning (notebook 14's), its replays and pushes
+LEARNING = learning_runs.WALK_LEARNING_SMOKE if smoke else learning_runs.WALK_LEARNING
 if smoke:
-    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
-    held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
+    n_seeds, held_out_seeds, check_seeds, rate_seeds = 1, held_out_seeds[:1], check_seeds[:1], []
     flip_plans = [{"closed_learn_s": 2.0, "flips_s": []},
                   {"closed_learn_s": 6.0, "flips_s": [1.0]}]
-    push_points = 2
-for name, value in (("push_points", push_points), ("rate_batch", rate_batch)):
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
 if not flip_plans or any(not isinstance(p, dict) or set(p) != {"closed_learn_s", "flips_s"}
                          for p in flip_plans):
     raise ValueError(f"flip_plans = {flip_plans!r}; allowed: a non-empty list of "
@@ -118,22 +105,14 @@ FLIP_COLS = ["seed_set", "seed", "status", "cycles_to_recover", "recovered_5_cyc
 t_start = time.perf_counter()
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN and missing counts as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
 def plan_name(plan):
     flips = ", ".join(f"{t:g}" for t in plan["flips_s"]) or "none"
     return f"{plan['closed_learn_s']:g} s, flips at {flips}"
 
 
 def experiment(plan):
-    return flip_learning.experiment(
-        gait, condition, closed_learn_s=plan["closed_learn_s"],
-        learning_flips_s=plan["flips_s"], learning_flip_duration_s=flip_s,
-        n_populations=n_populations, open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
+    return LEARNING.flip_experiment(gait, closed_learn_s=plan["closed_learn_s"],
+                                    flips_s=plan["flips_s"], flip_duration_s=flip_s)
 
 
 for plan in flip_plans:  # every plan checked before any learning
@@ -141,14 +120,8 @@ for plan in flip_plans:  # every plan checked before any learning
 
 
 def learn(plan, set_seeds):
-    """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
-    exp = experiment(plan)
-    return learning_runs.learn(exp, set_seeds, rate_batch)
-
-
-def replays(r, tests):
-    """The replays of learning run ``r``, cached on the run and the tests."""
-    return learning_runs.replays(r, tests, warmup_s=warmup_s)
+    """The learning runs of ``plan`` on ``set_seeds``."""
+    return LEARNING.learn(experiment(plan), set_seeds)
 
 
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
@@ -164,7 +137,7 @@ FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP
 check_rows = []
 for i, plan in enumerate(tqdm(flip_plans, desc="plans")):
     for r in learn(plan, check_seeds):
-        check_rows.append(replays(r, [FREE, FLIP_TEST]).assign(plan=i))
+        check_rows.append(LEARNING.replays(r, [FREE, FLIP_TEST]).assign(plan=i))
 check = pd.concat(check_rows, ignore_index=True)
 c_free = experiments.with_passes(check[check["test"] == "free_run"])
 c_flip = check[check["test"] == "flip"]
@@ -252,8 +225,7 @@ plots.savefig(fig, FIG / "15_learning_flip.png")
 
 # %%
 def push_tests():
-    return replay_verdict.push_tests(PUSH, F_HZ, push_points, after_s=push_after_s,
-                                     warmup_s=warmup_s)
+    return LEARNING.push_tests(PUSH, F_HZ)
 
 
 sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
@@ -264,7 +236,7 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
 replayed = []
 for set_name, (set_seeds, tests) in tqdm(sets.items(), desc="seed sets"):
     for r in learn(chosen, set_seeds):
-        replayed.append(replays(r, tests).assign(seed_set=set_name))
+        replayed.append(LEARNING.replays(r, tests).assign(seed_set=set_name))
 replayed = pd.concat(replayed, ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
 flips = replayed[replayed["test"] == "flip"]
@@ -407,22 +379,20 @@ verdict
 # %%
 out = {
     "smoke": smoke, "gait": gait, "seeds": seeds, "held_out_seeds": held_out_seeds,
-    "check_seeds": check_seeds, "rate_seeds": rate_seeds, "n_populations": n_populations,
-    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
-                    "warmup": warmup_s, "learning_flip": flip_s},
+    "check_seeds": check_seeds, "rate_seeds": rate_seeds,
+    **LEARNING.described(closed_learn=False, learning_flip=flip_s),
     "flip_plans": flip_plans,
-    "check": {"table": records(plan_table), "per_seed": records(per_seed)},
+    "check": {"table": io.records(plan_table), "per_seed": io.records(per_seed)},
     "chosen_plan": chosen,
-    "free_run": {"per_seed": records(free[FREE_COLS])},
-    "flip": {"per_seed": records(flips[FLIP_COLS])},
-    "counts_beside_notebook_14": records(counts),
-    "rates": records(rates),
-    "pushes": {"around_the_cycle": records(around),
+    "free_run": {"per_seed": io.records(free[FREE_COLS])},
+    "flip": {"per_seed": io.records(flips[FLIP_COLS])},
+    "counts_beside_notebook_14": io.records(counts),
+    "rates": io.records(rates),
+    "pushes": {"around_the_cycle": io.records(around),
                "push_starts_s": [t.disturbances[0]["start_s"] for t in push_tests()]},
-    "sensors_cut": records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
+    "sensors_cut": io.records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
                                 "distance_ratio"]]),
-    "verdict": records(verdict.reset_index()),
+    "verdict": io.records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "15_flip_learning.json", out)

@@ -77,15 +77,6 @@ n_seeds = 5
 held_out_seeds = [10, 11, 12, 13, 14]
 check_seeds = [100, 101, 102, 103, 104]  # section 2: the bound chosen on these
 rate_seeds = list(range(200, 220))       # section 3: notebook 10 section 9's seeds
-rate_batch = 10                          # learned in batches of this many
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-15)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-closed_learn_s = 20.0        # s of learning at F 1 after the ramp (notebook 14's bound)
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 start_gait = "bounding"      # the search starts here (notebook 02's bound)
 search_seeds = [1, 2, 3]     # one search per CMA-ES seed; one bound is chosen
 search_points = 6            # pushes per individual and generation (notebook 13's)
@@ -102,8 +93,6 @@ heavy_points = 8             # its pushes per individual and generation
 heavy_fall_penalty_m = 50.0  # m off per fall in it
 heavy_sigma0 = 0.2           # its initial step (normalised)
 recover_s = 5.0              # each pushed rollout goes on this long after the pushes' cycle
-push_after_s = 7.0           # the pushes in the first cycle from this time since home
-push_points = 8              # sections 2-3: the replays pushed at this many points of it
 check_points = 24            # section 3: each target played open loop, pushed at this many
 gaits_dir = "data/gaits"
 figures_dir = "figures"
@@ -125,26 +114,26 @@ import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
-from tigrillo_lib.infra import cache, io, paths, stats
+from tigrillo_lib.infra import checks, io, paths
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
-from tigrillo_lib.studies import closed_learning, learning_runs, push_search, replay, replay_verdict
+from tigrillo_lib.studies import learning_runs, push_search, replay, replay_verdict, search_runs
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 14's bound's learning (learning_runs.BOUND_LEARNING), its replays and
+# pushes; at smoke size notebook 14's with 2 s at F 1
+LEARNING = learning_runs.BOUND_LEARNING
 if smoke:
-    n_seeds, n_populations, open_loop_s, ramp_s, test_s = 1, 30, 4.0, 8.0, 10.0
-    held_out_seeds, check_seeds, rate_seeds, rate_batch = held_out_seeds[:1], check_seeds[:1], [], 1
-    closed_learn_s = 2.0
+    LEARNING = dataclasses.replace(learning_runs.WALK_LEARNING_SMOKE, closed_learn_s=2.0)
+    n_seeds, held_out_seeds, check_seeds, rate_seeds = 1, held_out_seeds[:1], check_seeds[:1], []
     search_seeds, search_generations, search_popsize, search_points = search_seeds[:1], 1, 4, 2
     heavy_search_seeds, heavy_points = heavy_search_seeds[:1], 2
-    recover_s, push_points, check_points = 1.0, 2, 2
-    search_straight_s = max(test_s, push_search.KNEE_READ_MIN_S)
+    recover_s, check_points = 1.0, 2
+    search_straight_s = max(LEARNING.test_s, push_search.KNEE_READ_MIN_S)
 for name, value in (("search_points", search_points), ("heavy_points", heavy_points),
-                    ("push_points", push_points),
-                    ("check_points", check_points), ("rate_batch", rate_batch)):
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} = {value!r}; allowed: an integer >= 1")
+                    ("check_points", check_points)):
+    checks.number(name, value, 1, integer=True)
 if not search_seeds:
     raise ValueError("search_seeds = []; allowed: at least one CMA-ES seed")
 if not check_seeds:
@@ -161,41 +150,9 @@ FLIP_COLS = ["bound", "seed_set", "seed", "status", "cycles_to_recover", "recove
 t_start = time.perf_counter()
 
 
-def shown(path):
-    """A path as the tables show it: relative to the repository when inside it."""
-    path = paths.resolve(path)
-    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
-
-
-def records(frame):
-    """A frame's rows as JSON records, NaN and missing counts as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
-def experiment(gait):
-    """Notebook 14's bound's learning, for the gait ``gait`` (a name or a gait file)."""
-    return closed_learning.experiment(
-        gait, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-
-
 def learn(gait, set_seeds):
-    """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
-    exp = experiment(gait)
-    return learning_runs.learn(exp, set_seeds, rate_batch)
-
-
-def replays(r, tests):
-    """The replays of learning run ``r`` (notebook 14's cache entries)."""
-    return learning_runs.replays(r, tests, warmup_s=warmup_s)
-
-
-def push_tests(f_hz):
-    """One replay per push at ``push_points`` points of the first cycle after
-    ``push_after_s`` from home (notebook 13's)."""
-    return replay_verdict.push_tests(PUSH, f_hz, push_points, after_s=push_after_s,
-                                     warmup_s=warmup_s)
+    """The learning runs of ``gait`` (a name or a gait file) on ``set_seeds``."""
+    return LEARNING.learn(LEARNING.experiment(gait), set_seeds)
 
 
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
@@ -209,69 +166,32 @@ FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP
 # %%
 start_path = experiments.gait_file(start_gait, "start_gait")
 start = gaits.load_gait(start_path)
-TRIALS = push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
-                                after_s=push_after_s, points=search_points,
-                                recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
-                                target_lowpass_hz=target_lowpass_hz,
-                                straight_s=search_straight_s,
-                                straight_weight=search_straight_weight,
-                                knee_read_weight=search_knee_read_weight,
-                                knee_read_floor=search_knee_read_floor)
+TRIALS = search_runs.push_trials(
+    PUSH, after_s=LEARNING.push_after_s, points=search_points, recover_s=recover_s,
+    fall_penalty_m=search_fall_penalty_m, target_lowpass_hz=LEARNING.target_lowpass_hz,
+    straight_s=search_straight_s, straight_weight=search_straight_weight,
+    knee_read_weight=search_knee_read_weight, knee_read_floor=search_knee_read_floor)
 # the second search: the same but for its pushes and their cost, and its initial step
 HEAVY = dataclasses.replace(TRIALS, points=heavy_points, fall_penalty_m=heavy_fall_penalty_m)
 # search -> (its candidates' name prefix, trials, initial step, CMA-ES seeds)
 SEARCHES = {"first": ("", TRIALS, search_sigma0, search_seeds),
             "heavy": ("heavy-", HEAVY, heavy_sigma0, heavy_search_seeds)}
-
-
-def search(trials, sigma0, search_seed):
-    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=sigma0,
-               seed=search_seed)
-    t0 = time.perf_counter()
-    res = cache.cached("push_search", {"gait": experiments.gait_fingerprint(str(start_path)),
-                                       "trials": trials, **cfg},
-                       lambda: push_search.search_push_gait(start, trials, progress=False,
-                                                            **cfg),
-                       version=push_search.VERSION)
-    print(f"{trials.points} pushes, a fall {trials.fall_penalty_m:g} m, search seed "
-          f"{search_seed}: best {res.cma.best_fitness:.2f} (search {res.wall_s:.0f} s, this "
-          f"call {time.perf_counter() - t0:.0f} s)")
-    return res
-
-
 # candidate name -> (the search's result, its trials, which search)
-searches = {f"bounding-knee-{prefix}seed{s}": (search(trials, sigma0, s), trials, kind)
-            for kind, (prefix, trials, sigma0, seeds_) in SEARCHES.items()
-            for s in tqdm(seeds_, desc=f"{kind} searches")}
-start_eval = {}  # the bound scored as each search scores (at the points its parameters fix)
-for kind, (_, trials, _, _) in SEARCHES.items():
-    with push_search.PushedEvaluator(trials, start.params.frequency_hz, start.body_variant,
-                                     start.cpg_config) as ev:
-        start_eval[kind] = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
-EVAL_COLS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
-             "fell": "its pushes fell", "straight_dx_m": "unpushed along x (m)",
-             "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
-             "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
-search_table = pd.DataFrame(
-    [{"gait": start_gait, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
-      **{c: start_eval[kind][k] for k, c in EVAL_COLS.items()}, "wall_s": None}
-     for kind, (_, tr, _, _) in SEARCHES.items()]
-    + [{"gait": name, "pushes": tr.points, "a fall (m)": tr.fall_penalty_m,
-        **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()}, "wall_s": r.wall_s}
-       for name, (r, tr, _) in searches.items()])
+searches = search_runs.cached_searches(
+    start_path, SEARCHES, name="bounding-knee", generations=search_generations,
+    popsize=search_popsize,
+    label=lambda tr: f"{tr.points} pushes, a fall {tr.fall_penalty_m:g} m, ")
+# the bound scored as each search scores (at the points its parameters fix)
+start_eval = {kind: search_runs.start_scores(start, trials)
+              for kind, (_, trials, _, _) in SEARCHES.items()}
+search_table = search_runs.search_table(start_gait, SEARCHES, start_eval, searches, pushes=True)
 search_table.round(3)
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
 for ax, (kind, (_, tr, _, _)) in zip(axes, SEARCHES.items(), strict=True):
-    for name, (r, _, k) in searches.items():
-        if k != kind:
-            continue
-        line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-",
-                        label=f"{name}: best so far")
-        ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(),
-                label=f"{name}: mean")
-    ax.axhline(start_eval[kind]["fitness"], color="k", ls="--", lw=0.8, label=start_gait)
+    plots.search_progress(ax, {n: r for n, (r, _, k) in searches.items() if k == kind},
+                          start_eval[kind]["fitness"], start_gait)
     ax.set_xlabel("generation")
     ax.set_ylabel(f"fitness (m; a fall costs {tr.fall_penalty_m:g} m)")
     ax.set_title(f"{tr.points} pushes of {tr.force_N[1]:g} N", fontsize=8)
@@ -312,7 +232,7 @@ candidates = {}  # name -> (gait, path of its file)
 for name, (r, tr, _) in searches.items():
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "push", "searched_from": shown(start_path),
+        **g.evaluation, "search_kind": "push", "searched_from": io.shown(start_path),
         "push_trials": dataclasses.asdict(tr)})
     candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
 params = pd.DataFrame({start_gait: dataclasses.asdict(start.params),
@@ -323,18 +243,16 @@ params
 # %%
 check_rows = []
 for name, (g, path) in tqdm(candidates.items(), desc="candidates"):
-    tests = [FREE, FLIP_TEST, *push_tests(g.params.frequency_hz)]
+    tests = [FREE, FLIP_TEST, *LEARNING.push_tests(PUSH, g.params.frequency_hz)]
     for r in learn(str(path), check_seeds):
-        check_rows.append(replays(r, tests).assign(candidate=name))
+        check_rows.append(LEARNING.replays(r, tests).assign(candidate=name))
 check = pd.concat(check_rows, ignore_index=True)
 check_verdict = replay_verdict.criteria(check, by=["candidate"])
 knee_read = {name: r.best_evaluation["straight_knee_read_nrmse"]
              for name, (r, _, _) in searches.items()}
 check_verdict["knee_read"] = [knee_read[c] for c in check_verdict.index]
 c_free = experiments.with_passes(check[check["test"] == "free_run"])
-check_verdict = check_verdict.join(c_free.groupby("candidate").agg(
-    freq_err_median=("freq_err_rel", "median"), nrmse_max=("nrmse", "max"),
-    nrmse_windowed_median=("nrmse_windowed", "median")))
+check_verdict = check_verdict.join(replay_verdict.free_run_spread(c_free, "candidate"))
 ranked = list(check_verdict.sort_values(
     ["free_run_passes", "points_back", "flip_back", "knee_read"],
     ascending=[False, False, False, True], kind="stable").index)
@@ -348,23 +266,14 @@ chosen_gait = dataclasses.replace(candidates[chosen][0], name="bounding-knee", e
     "check": {k: (None if pd.isna(v) else float(v))
               for k, v in check_verdict.loc[chosen].items()}})
 bound_path = gaits.save_gait(GAITS_OUT / "bounding-knee.json", chosen_gait)
-print(f"chosen: {chosen}; wrote {shown(bound_path)}; each search's own choice: "
+print(f"chosen: {chosen}; wrote {io.shown(bound_path)}; each search's own choice: "
       f"{search_choice}")
 check_verdict.round(4)
 
 # %%
 c_push = replay_verdict.push_rows(check)
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
-for i, (_, d) in enumerate(c_free.groupby("candidate", sort=False)):
-    x = np.full(len(d), i) + np.linspace(-0.15, 0.15, len(d))
-    axes[0].plot(x, d["nrmse"], "o", color=f"C{i}", alpha=0.8)
-for i, (name, d) in enumerate(c_push.groupby("candidate", sort=False)):
-    back = d.groupby("phase")["recovered_5_cycles"].apply(lambda s: s.eq(True).mean())
-    axes[1].plot(back.index, back.to_numpy(), "o-", color=f"C{i}",
-                 lw=2 if name == chosen else 1, label=f"{name} (chosen)" if name == chosen
-                 else name)
-axes[0].axhline(experiments.NRMSE_MAX, color="k", ls=":", lw=0.8)
-axes[0].set_ylabel("one-lag NRMSE (free run, 30 s)")
+plots.candidates_replayed(axes, c_free, c_push, "candidate", chosen, experiments.NRMSE_MAX)
 axes[0].set_xticks(range(len(candidates)))
 axes[0].set_xticklabels([n.removeprefix("bounding-knee-") for n in candidates], fontsize=7)
 axes[1].axhline(0.8, color="k", ls=":", lw=0.8)
@@ -402,7 +311,8 @@ plots.savefig(fig, FIG / "16_check.png")
 GAIT = str(bound_path) if smoke else bound_path.stem
 BOUNDS = {chosen: GAIT, **{n: str(candidates[n][1]) for n in search_choice.values()
                            if n != chosen}}
-PUSH_TESTS = push_tests(chosen_gait.params.frequency_hz)  # every search keeps the frequency
+# every search keeps the frequency
+PUSH_TESTS = LEARNING.push_tests(PUSH, chosen_gait.params.frequency_hz)
 sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
             FREE, FLIP_TEST, replay.ReplayTest("sensors_cut", sensors_cut=True), *PUSH_TESTS]),
         "held-out": (held_out_seeds, [FREE, FLIP_TEST, *PUSH_TESTS]),
@@ -411,7 +321,7 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
 runs = {(b, set_name): learn(gait_ref, set_seeds)  # (bound, seed set) -> its learning runs
         for b, gait_ref in BOUNDS.items()
         for set_name, (set_seeds, _) in tqdm(sets.items(), desc=f"{b}: seed sets")}
-replayed = [replays(r, sets[set_name][1]).assign(bound=b, seed_set=set_name)
+replayed = [LEARNING.replays(r, sets[set_name][1]).assign(bound=b, seed_set=set_name)
             for (b, set_name), rs in runs.items() for r in rs]
 replayed = pd.concat(replayed, ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
@@ -428,13 +338,13 @@ flips[FLIP_COLS].round(3)
 
 # %%
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
-literal = [replays(r, [FREE, PUSH_AT_3S]).assign(bound=b, seed_set=set_name)
+literal = [LEARNING.replays(r, [FREE, PUSH_AT_3S]).assign(bound=b, seed_set=set_name)
            for b in BOUNDS for set_name in list(sets)[:2] for r in runs[(b, set_name)]]
 literal = pd.concat(literal, ignore_index=True)
 literal = literal[literal["test"] == PUSH_AT_3S.name]
-literal_phase = (warmup_s + PUSH["start_s"]) * chosen_gait.params.frequency_hz % 1.0
-print(f"the push at {warmup_s + PUSH['start_s']:g} s from home lands at {literal_phase:.3f} of "
-      "the target's cycle; gait back within 5 cycles in",
+literal_phase = (LEARNING.warmup_s + PUSH["start_s"]) * chosen_gait.params.frequency_hz % 1.0
+print(f"the push at {LEARNING.warmup_s + PUSH['start_s']:g} s from home lands at "
+      f"{literal_phase:.3f} of the target's cycle; gait back within 5 cycles in",
       {" / ".join(k): f"{int(d['recovered_5_cycles'].eq(True).sum())} of {len(d)}"
        for k, d in literal.groupby(["bound", "seed_set"], sort=False)})
 literal[FLIP_COLS].round(3)
@@ -454,12 +364,8 @@ beside = pd.concat({**{"16: " + n: verdict.loc[n] for n in BOUNDS},
 beside
 
 # %%
-rates = pd.concat([  # over every seed set; a missing reading counts as a miss
-    stats.pass_rates(free.assign(seeds="all"), ["bound", "seeds"], ["passes"]).assign(
-        reading="free run passes as stated"),
-    stats.pass_rates(flips.assign(seeds="all"), ["bound", "seeds"],
-                     ["recovered_5_cycles"]).assign(
-        reading="gait back within 5 cycles of the flip")], ignore_index=True)
+# over every seed set; a missing reading counts as a miss
+rates = replay_verdict.overall_rates(free, flips, "bound")
 rates.round(3)
 
 # %%
@@ -589,34 +495,32 @@ verdict
 # %%
 out = {
     "smoke": smoke, "start_gait": start_gait, "seeds": seeds, "held_out_seeds": held_out_seeds,
-    "check_seeds": check_seeds, "rate_seeds": rate_seeds, "n_populations": n_populations,
-    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
-                    "test": test_s, "warmup": warmup_s},
+    "check_seeds": check_seeds, "rate_seeds": rate_seeds,
+    **LEARNING.described(),
     "search": {"trials": dataclasses.asdict(TRIALS), "seeds": search_seeds,
                "generations": search_generations, "popsize": search_popsize,
-               "sigma0": search_sigma0, "table": records(search_table),
+               "sigma0": search_sigma0, "table": io.records(search_table),
                "heavy": {"trials": dataclasses.asdict(HEAVY), "seeds": heavy_search_seeds,
                          "sigma0": heavy_sigma0}},
-    "check": {"verdict": records(check_verdict.reset_index()),
-              "free_run": records(c_free[["candidate", "seed", "passes", "freq_err_rel",
+    "check": {"verdict": io.records(check_verdict.reset_index()),
+              "free_run": io.records(c_free[["candidate", "seed", "passes", "freq_err_rel",
                                           "nrmse", "nrmse_windowed"]])},
-    "chosen": chosen, "gait_file": shown(bound_path),
+    "chosen": chosen, "gait_file": io.shown(bound_path),
     "search_choice": search_choice,
-    "replayed_bounds": {n: shown(bound_path) if n == chosen else shown(g)
+    "replayed_bounds": {n: io.shown(bound_path) if n == chosen else io.shown(g)
                         for n, g in BOUNDS.items()},
-    "free_run": {"per_seed": records(free[FREE_COLS])},
-    "flip": {"per_seed": records(flips[FLIP_COLS])},
-    "rates": records(rates),
-    "pushes": {"around_the_cycle": records(around),
+    "free_run": {"per_seed": io.records(free[FREE_COLS])},
+    "flip": {"per_seed": io.records(flips[FLIP_COLS])},
+    "rates": io.records(rates),
+    "pushes": {"around_the_cycle": io.records(around),
                "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS],
                "open_loop": {"points": check_points, "falls_over": falls_open_loop,
-                             "per_point": records(open_sweep)},
-               "at_3s": {"phase": literal_phase, "per_seed": records(literal[FLIP_COLS])}},
-    "sensors_cut": records(cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse",
+                             "per_point": io.records(open_sweep)},
+               "at_3s": {"phase": literal_phase, "per_seed": io.records(literal[FLIP_COLS])}},
+    "sensors_cut": io.records(cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse",
                                 "distance_ratio"]]),
-    "verdict": records(verdict.reset_index()),
-    "beside_notebook_14": records(beside),
+    "verdict": io.records(verdict.reset_index()),
+    "beside_notebook_14": io.records(beside),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "16_knee_bound.json", out)

@@ -48,14 +48,6 @@
 # %% tags=["parameters"]
 smoke = False
 check_seeds = [100, 101, 102, 103, 104]
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-16)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-closed_learn_s = 20.0        # notebook 16's learning (s at F 1 after the ramp)
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 second_warmup_s = 4.52       # a second start: the same controller, its free run 0.52 s later
 long_s = 92.0                # the long free runs (the first 2 s unmeasured)
 driven_s = 44.0              # the controller read under the teacher (F 0)
@@ -81,13 +73,14 @@ from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, plots
 from tigrillo_lib.infra import io, paths
-from tigrillo_lib.studies import closed_learning, learning_runs, phase_wander, replay
+from tigrillo_lib.studies import learning_runs, phase_wander, replay
 from tigrillo_lib.studies import levers as levers_lib  # the parameter `levers` names the levers run
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 16's learning (learning_runs.BOUND_LEARNING)
+LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
 if smoke:
-    n_populations, open_loop_s, ramp_s, test_s, closed_learn_s = 30, 2.0, 4.0, 10.0, 1.0
     check_seeds, long_s, driven_s, spans = check_seeds[:1], 12.0, 10.0, [1, 5]
     levers, bounds = levers[:1], {"heavy": bounds["heavy"]}
 if not check_seeds:
@@ -104,17 +97,11 @@ FREE = replay.ReplayTest("free_run")
 t_start = time.perf_counter()
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
 
 
-def experiment(gait, cond=condition, closed_s=closed_learn_s):
+def experiment(gait, cond=LEARNING.condition, closed_s=LEARNING.closed_learn_s):
     """Notebook 16's learning of ``gait`` on the loop of ``cond``."""
-    return closed_learning.experiment(
-        gait, cond, closed_learn_s=closed_s, n_populations=n_populations,
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
+    return LEARNING.experiment(gait, closed_learn_s=closed_s, condition=cond)
 
 
 for lever in levers:  # each lever checked before anything runs
@@ -123,7 +110,7 @@ for lever in levers:  # each lever checked before anything runs
 
 def learn(exp):
     """The learning run of the check seeds (cached as notebook 16's)."""
-    (r,) = learning_runs.learn(exp, check_seeds, len(check_seeds))
+    (r,) = LEARNING.learn(exp, check_seeds, batch=len(check_seeds))
     return r
 
 
@@ -137,13 +124,14 @@ def learn(exp):
 # starts would drift alike.
 
 # %%
-LEARNED = {name: (experiment(gait), (warmup_s, second_warmup_s)) for name, gait in BOUNDS.items()}
-LEARNED["hip"] = (experiment(hip_gait, condition + "+hip", 0.0), (warmup_s,))
+LEARNED = {name: (experiment(gait), (LEARNING.warmup_s, second_warmup_s))
+           for name, gait in BOUNDS.items()}
+LEARNED["hip"] = (experiment(hip_gait, LEARNING.condition + "+hip", 0.0), (LEARNING.warmup_s,))
 runs, results = {}, {}  # name -> its cycles (free and driven), its learning runs
 for name, (exp, warmups) in tqdm(LEARNED.items(), desc="bounds"):
     r = results[name] = learn(exp)
     free = phase_wander.cached_cycles(r, long_s, warmups)
-    driven = phase_wander.cached_cycles(r, driven_s, (warmup_s,), driven=True)
+    driven = phase_wander.cached_cycles(r, driven_s, (LEARNING.warmup_s,), driven=True)
     runs[name] = pd.concat([free, driven[driven["run"] == "driven"]], ignore_index=True)
 
 RUN_KEYS = ["seed", "warmup_s", "run"]
@@ -195,13 +183,13 @@ for ax, name in zip(axes, BOUNDS, strict=True):
     for i, (s, cs) in enumerate(c.groupby("seed")):
         for w, cw in cs.groupby("warmup_s"):
             ax.plot(cw["time_s"], cw["readout_deg"] - cw["readout_deg"].iloc[0], color=f"C{i}",
-                    ls="-" if w == warmup_s else "--", lw=1,
-                    label=f"seed {s}" if w == warmup_s else None)
+                    ls="-" if w == LEARNING.warmup_s else "--", lw=1,
+                    label=f"seed {s}" if w == LEARNING.warmup_s else None)
     ax.axhline(0, color="k", lw=0.5)
     ax.set(title=f"{name} bound: phase against the target", xlabel="free run (s)")
 axes[0].set_ylabel("readout phase change (deg)")
-axes[0].legend(fontsize=7, ncol=2, title=f"solid: warm-up {warmup_s} s, dashed: {second_warmup_s} s",
-               title_fontsize=7)
+axes[0].legend(fontsize=7, ncol=2, title_fontsize=7,
+               title=f"solid: warm-up {LEARNING.warmup_s} s, dashed: {second_warmup_s} s")
 plots.savefig(fig, FIG / "17_phase_paths.png", close=False)
 plt.show()
 
@@ -241,7 +229,7 @@ LAG_COLS = ["step_sd_deg", "knee_step_sd_deg", "body_lag_sd_deg", "outer_lag_sd_
 BARS = {"readout's step": "step_sd_deg", "knees' step": "knee_step_sd_deg",
         "body lag": "body_lag_sd_deg", "outer lag": "outer_lag_sd_deg",
         "network lag": "network_lag_sd_deg"}
-lags = summaries[summaries["warmup_s"].isna() | (summaries["warmup_s"] == warmup_s)]
+lags = summaries[summaries["warmup_s"].isna() | (summaries["warmup_s"] == LEARNING.warmup_s)]
 lag_table = lags.groupby(["bound", "run"], sort=False)[LAG_COLS].mean()
 lag_table.round(3)
 
@@ -295,11 +283,11 @@ lever_rows, lever_wander = [], []
 for lever in tqdm(["baseline", *levers], desc="levers"):
     if lever == "baseline":  # section 1's learning and its free runs after warmup_s
         r, c = results["heavy"], runs["heavy"]
-        long = c[(c["run"] == "free") & (c["warmup_s"] == warmup_s)]
+        long = c[(c["run"] == "free") & (c["warmup_s"] == LEARNING.warmup_s)]
     else:
         r = learn(levers_lib.with_lever(experiment(BOUNDS["heavy"]), lever))
-        long = phase_wander.cached_cycles(r, long_s, (warmup_s,))
-    rp = learning_runs.replays(r, [FREE], warmup_s=warmup_s)
+        long = phase_wander.cached_cycles(r, long_s, (LEARNING.warmup_s,))
+    rp = LEARNING.replays(r, [FREE])
     d = experiments.with_passes(rp[rp["test"] == "free_run"])
     w = phase_wander.summary(long, spans)
     lever_wander.append(w.assign(lever=lever))
@@ -350,16 +338,13 @@ plt.show()
 
 # %%
 out = {
-    "smoke": smoke, "check_seeds": check_seeds, "n_populations": n_populations,
-    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
-                    "test": test_s, "warmup": warmup_s, "second_warmup": second_warmup_s,
-                    "long": long_s, "driven": driven_s},
+    "smoke": smoke, "check_seeds": check_seeds,
+    **LEARNING.described(second_warmup=second_warmup_s, long=long_s, driven=driven_s),
     "spans_cycles": spans, "bounds": bounds, "hip_gait": hip_gait,
-    "starts": records(starts), "drift_pct": records(drift.reset_index()),
-    "drift_spread_pct": records(spread.reset_index()),
-    "lags": records(lag_table.reset_index()), "lags_per_seed": records(lags),
-    "levers": records(lever_table.reset_index()), "levers_per_seed": records(lever_wander),
+    "starts": io.records(starts), "drift_pct": io.records(drift.reset_index()),
+    "drift_spread_pct": io.records(spread.reset_index()),
+    "lags": io.records(lag_table.reset_index()), "lags_per_seed": io.records(lags),
+    "levers": io.records(lever_table.reset_index()), "levers_per_seed": io.records(lever_wander),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "17_bound_phase.json", out)

@@ -50,22 +50,11 @@ check_seeds = [100, 101, 102, 103, 104]
 seeds = [0, 1, 2, 3, 4]
 held_out_seeds = [10, 11, 12, 13, 14]
 rate_seeds = list(range(200, 220))
-rate_batch = 10              # learned in batches of this many (notebook 16's)
 dc_factors = [0.7, 1.0, 1.1, 1.15, 1.2, 1.25, 1.3, 1.35, 1.5]
 choose_span = 10             # cycles: the rule's wander
 max_freq_err = 0.05          # the rule: a factor whose free runs all keep the frequency
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-17)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-closed_learn_s = 20.0        # notebook 16's learning (s at F 1 after the ramp)
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 long_s = 92.0                # the long free runs (the first 2 s unmeasured)
 spans = [1, 10, 43]          # cycles of the wander (43: about the 30 s test at 1.44 Hz)
-push_after_s = 7.0           # the pushes in the first cycle from this time since home
-push_points = 8              # the replays pushed at this many points of it
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -85,9 +74,8 @@ import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
-from tigrillo_lib.infra import checks, io, paths, stats
+from tigrillo_lib.infra import checks, io, paths
 from tigrillo_lib.studies import (
-    closed_learning,
     learning_runs,
     levers,
     phase_wander,
@@ -97,14 +85,13 @@ from tigrillo_lib.studies import (
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 16's learning (learning_runs.BOUND_LEARNING), its replays and pushes
+LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
 if smoke:
-    n_populations, open_loop_s, ramp_s, test_s, closed_learn_s = 30, 2.0, 4.0, 10.0, 1.0
     check_seeds, seeds, held_out_seeds = check_seeds[:1], seeds[:1], held_out_seeds[:1]
     rate_seeds = []
-    dc_factors, long_s, spans, choose_span, push_points = [1.0, 1.2], 12.0, [1, 5], 5, 2
-for name, value in (("rate_batch", rate_batch), ("push_points", push_points),
-                    ("choose_span", choose_span)):
-    checks.number(name, value, 1, integer=True)
+    dc_factors, long_s, spans, choose_span = [1.0, 1.2], 12.0, [1, 5], 5
+checks.number("choose_span", choose_span, 1, integer=True)
 checks.number("long_s", long_s, 10.0)
 checks.number("max_freq_err", max_freq_err, 0.0, strict=True)
 if choose_span not in spans:
@@ -125,37 +112,16 @@ FREQ_HZ = gaits.load_gait(GAIT).params.frequency_hz
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
-PUSH_TESTS = replay_verdict.push_tests(PUSH, FREQ_HZ, push_points, after_s=push_after_s,
-                                       warmup_s=warmup_s)
+PUSH_TESTS = LEARNING.push_tests(PUSH, FREQ_HZ)
 wander_cols = [f"wander_{n}_deg" for n in spans]
 FREE_COLS = ["dc_factor", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
              "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
 t_start = time.perf_counter()
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
 def experiment(factor):
     """Notebook 16's learning of the bound, its sensor DC times ``factor``."""
-    exp = closed_learning.experiment(
-        GAIT, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-    return levers.with_lever(exp, LEVERS[factor])  # x1: the preset's DC, notebook 16's
-
-
-def learn(factor, set_seeds):
-    """The learning runs of ``set_seeds``, ``rate_batch`` at a time (each batch cached)."""
-    exp = experiment(factor)
-    return learning_runs.learn(exp, set_seeds, rate_batch)
-
-
-def replays(r, tests):
-    """The replays of learning run ``r`` (notebooks 14-17's cache entries)."""
-    return learning_runs.replays(r, tests, warmup_s=warmup_s)
+    return LEARNING.experiment(GAIT, lever=LEVERS[factor])  # x1: the preset's DC, notebook 16's
 
 
 # %% [markdown]
@@ -168,10 +134,10 @@ def replays(r, tests):
 # %%
 sweep_rows, sweep_seeds = [], []
 for f in tqdm(dc_factors, desc="sensor DC"):
-    (r,) = learning_runs.learn(experiment(f), check_seeds, len(check_seeds))  # one batch
-    d = experiments.with_passes(replays(r, [FREE]).query("test == 'free_run'"))
+    (r,) = LEARNING.learn(experiment(f), check_seeds, batch=len(check_seeds))  # one batch
+    d = experiments.with_passes(LEARNING.replays(r, [FREE]).query("test == 'free_run'"))
     w = phase_wander.summary(phase_wander.cached_cycles(
-        r, long_s, (warmup_s,)), spans)
+        r, long_s, (LEARNING.warmup_s,)), spans)
     sweep_seeds.append(w.merge(d[["seed", "passes", "freq_err_rel", "nrmse", "nrmse_windowed"]],
                                on="seed").assign(dc_factor=f))
     sweep_rows.append({
@@ -251,10 +217,12 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": (seeds, [
         **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": (rate_seeds, [FREE, FLIP_TEST])}
            if rate_seeds else {})}
 FACTORS = sorted({1.0, chosen})
-runs = {(f, set_name): learn(f, set_seeds)  # (factor, seed set) -> its learning runs
+# (factor, seed set) -> its learning runs
+runs = {(f, set_name): LEARNING.learn(experiment(f), set_seeds)
         for f in FACTORS
         for set_name, (set_seeds, _) in tqdm(sets.items(), desc=f"x{f:g}: seed sets")}
-replayed = pd.concat([replays(r, sets[set_name][1]).assign(dc_factor=f, seed_set=set_name)
+replayed = pd.concat([LEARNING.replays(r, sets[set_name][1]).assign(dc_factor=f,
+                                                                     seed_set=set_name)
                       for (f, set_name), rs in runs.items() for r in rs], ignore_index=True)
 free = experiments.with_passes(replayed[replayed["test"] == "free_run"])
 flips = replayed[replayed["test"] == "flip"]
@@ -262,12 +230,8 @@ flips = flips.assign(recovered_5_cycles=flips["recovered_5_cycles"].eq(True))  #
 free[FREE_COLS].round(3)
 
 # %%
-rates = pd.concat([  # over every seed set; a missing reading counts as a miss
-    stats.pass_rates(free.assign(seeds="all"), ["dc_factor", "seeds"], ["passes"]).assign(
-        reading="free run passes as stated"),
-    stats.pass_rates(flips.assign(seeds="all"), ["dc_factor", "seeds"],
-                     ["recovered_5_cycles"]).assign(
-        reading="gait back within 5 cycles of the flip")], ignore_index=True)
+# over every seed set; a missing reading counts as a miss
+rates = replay_verdict.overall_rates(free, flips, "dc_factor")
 rates.round(3)
 
 # %% [markdown]
@@ -286,7 +250,7 @@ rates.round(3)
 # held-out seeds, and the pushes around the cycle.
 
 # %%
-literal = pd.concat([replays(r, [FREE, PUSH_AT_3S]).assign(dc_factor=f, seed_set=set_name)
+literal = pd.concat([LEARNING.replays(r, [FREE, PUSH_AT_3S]).assign(dc_factor=f, seed_set=set_name)
                      for f in FACTORS for set_name in list(sets)[:2] for r in runs[(f, set_name)]],
                     ignore_index=True)
 literal = literal[literal["test"] == PUSH_AT_3S.name]
@@ -294,11 +258,11 @@ literal_counts = literal.groupby(["dc_factor", "seed_set"], sort=False)["recover
     lambda s: f"{int(s.eq(True).sum())} of {len(s)}")
 around = replay_verdict.around_the_cycle(replayed, by=["dc_factor", "seed_set"])
 cut = experiments.with_passes(replayed[replayed["test"] == "sensors_cut"])
-LITERAL_PHASE = (warmup_s + PUSH["start_s"]) * FREQ_HZ % 1.0
+LITERAL_PHASE = (LEARNING.warmup_s + PUSH["start_s"]) * FREQ_HZ % 1.0
 LITERAL_COLS = ["dc_factor", "seed_set", "seed", "status", "cycles_to_recover",
                 "recovered_5_cycles", "recovered_upright", "upright_end"]
-print(f"notebook 05's push ({warmup_s + PUSH['start_s']:g} s from home, at {LITERAL_PHASE:.3f} "
-      "of the target's cycle): gait back within 5 cycles in", literal_counts.to_dict())
+print(f"notebook 05's push ({LEARNING.warmup_s + PUSH['start_s']:g} s from home, at "
+      f"{LITERAL_PHASE:.3f} of the target's cycle): gait back within 5 cycles in", literal_counts.to_dict())
 fig, axes = plt.subplots(1, 3, figsize=(14, 3.6), constrained_layout=True)
 for ax, set_name in zip(axes[:2], list(sets)[:2], strict=True):
     for i, f in enumerate(FACTORS):
@@ -406,25 +370,23 @@ pd.crosstab(paired[1.0], paired[chosen], rownames=["passes at x1"],
 # %%
 out = {
     "smoke": smoke, "gait": gait, "check_seeds": check_seeds, "seeds": seeds,
-    "held_out_seeds": held_out_seeds, "rate_seeds": rate_seeds, "n_populations": n_populations,
-    "condition": condition, "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
-                    "test": test_s, "warmup": warmup_s, "long": long_s},
+    "held_out_seeds": held_out_seeds, "rate_seeds": rate_seeds,
+    **LEARNING.described(long=long_s),
     "spans_cycles": spans,
     "rule": {"span_cycles": choose_span, "max_freq_err": max_freq_err,
              "kept": list(kept.index), "chosen": chosen},
-    "sweep": records(sweep.reset_index()), "sweep_per_seed": records(sweep_seeds),
-    "free_run": {"per_seed": records(free[FREE_COLS])},
-    "flip": {"per_seed": records(flips[["dc_factor", "seed_set", "seed", "status",
+    "sweep": io.records(sweep.reset_index()), "sweep_per_seed": io.records(sweep_seeds),
+    "free_run": {"per_seed": io.records(free[FREE_COLS])},
+    "flip": {"per_seed": io.records(flips[["dc_factor", "seed_set", "seed", "status",
                                         "cycles_to_recover", "recovered_5_cycles",
                                         "recovered_upright", "upright_end"]])},
-    "rates": records(rates),
-    "pushes": {"around_the_cycle": records(around),
+    "rates": io.records(rates),
+    "pushes": {"around_the_cycle": io.records(around),
                "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS],
-               "at_3s": {"phase": LITERAL_PHASE, "per_seed": records(literal[LITERAL_COLS])}},
-    "sensors_cut": records(cut[["dc_factor", "seed", "status", "passes", "freq_err_rel",
+               "at_3s": {"phase": LITERAL_PHASE, "per_seed": io.records(literal[LITERAL_COLS])}},
+    "sensors_cut": io.records(cut[["dc_factor", "seed", "status", "passes", "freq_err_rel",
                                 "nrmse", "distance_ratio"]]),
-    "verdict": records(verdict.reset_index()), "free_run_tests": tests,
+    "verdict": io.records(verdict.reset_index()), "free_run_tests": tests,
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "18_sensor_dc.json", out)

@@ -47,15 +47,6 @@ check_seeds = [100, 101, 102, 103, 104]
 seeds = [0, 1, 2, 3, 4]
 held_out_seeds = [10, 11, 12, 13, 14]
 rate_seeds = list(range(200, 220))
-rate_batch = 10              # learned in batches of this many (notebooks 16 and 18)
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-18)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-closed_learn_s = 20.0        # notebook 16's learning (s at F 1 after the ramp)
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 cycle_after_s = [5.0, 6.0, 6.9, 8.0, 9.0, 10.0, 12.0, 14.0]  # the first cycle from each (s)
 points = 24                  # section 1: the target pushed at this many points of each cycle
 replay_points = [0, 1, 2]    # sections 2 and 4: of them, these (0, 1/24, 1/12 of the cycle)
@@ -84,24 +75,24 @@ from tigrillo_lib.infra import checks, io, paths, stats
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 from tigrillo_lib.studies import (
-    closed_learning,
     learning_runs,
     levers,
     push_learning,
     push_search,
     replay,
     replay_verdict,
+    search_runs,
 )
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 16's learning (notebook 18's), its replays
+LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
 if smoke:
-    n_populations, open_loop_s, ramp_s, test_s, closed_learn_s = 30, 2.0, 4.0, 10.0, 1.0
     check_seeds, seeds, held_out_seeds, rate_seeds = check_seeds[:1], seeds[:1], [], []
     cycle_after_s, points, replay_points, recover_s = [5.0], 4, [0], 1.0
     learning_pushes_s = [0.2]
 checks.number("points", points, 1, integer=True)
-checks.number("rate_batch", rate_batch, 1, integer=True)
 checks.number("recover_s", recover_s, 0.0, strict=True)
 for name, value in (("cycle_after_s", cycle_after_s), ("replay_points", replay_points),
                     ("check_seeds", check_seeds), ("seeds", seeds)):
@@ -112,23 +103,22 @@ for k in replay_points:
         raise ValueError(f"replay_points has {k!r}; allowed: whole numbers 0 to {points - 1} "
                          f"(points = {points})")
 for t in cycle_after_s:
-    checks.number("cycle_after_s", t, warmup_s)  # the pushes come in the free run
+    checks.number("cycle_after_s", t, LEARNING.warmup_s)  # the pushes come in the free run
 levers.parse(f"dc:{dc_factor!r}")  # checked before anything runs
 GAIT = str(paths.resolve(gait))  # notebook 16 keys its learning on the file's absolute path
 BOUND = gaits.load_gait(GAIT)
 FREQ_HZ = BOUND.params.frequency_hz
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
 FREE, PUSH_AT_3S = replay.ReplayTest("free_run"), replay.ReplayTest("push_at_3s", (PUSH,))
-LITERAL_S = warmup_s + PUSH["start_s"]  # notebook 05's push, since home
+LITERAL_S = LEARNING.warmup_s + PUSH["start_s"]  # notebook 05's push, since home
 LITERAL_PHASE = LITERAL_S * FREQ_HZ % 1.0
 PHASES = np.arange(points) / points
 
 
 def trials(after_s):
     """Notebook 05's push in the first cycle from ``after_s`` since home (notebook 16's)."""
-    return push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
-                                  after_s=after_s, recover_s=recover_s,
-                                  target_lowpass_hz=target_lowpass_hz)
+    return search_runs.push_trials(PUSH, after_s=after_s, recover_s=recover_s,
+                                   target_lowpass_hz=LEARNING.target_lowpass_hz)
 
 
 def cycle_start_s(after_s):
@@ -139,18 +129,9 @@ def cycle_start_s(after_s):
 t_start = time.perf_counter()
 
 
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
 def experiment(factor=dc_factor):
     """Notebook 16's learning of the bound, its sensor DC times ``factor`` (notebook 18's)."""
-    exp = closed_learning.experiment(
-        GAIT, condition, closed_learn_s=closed_learn_s, n_populations=n_populations,
-        open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-    return levers.with_lever(exp, f"dc:{factor!r}")
+    return LEARNING.experiment(GAIT, lever=f"dc:{factor!r}")
 
 
 def map_tests():
@@ -159,7 +140,7 @@ def map_tests():
     tests = [FREE]
     for after in cycle_after_s:
         pushes = replay_verdict.push_tests(PUSH, FREQ_HZ, points, after_s=after,
-                                           warmup_s=warmup_s)
+                                           warmup_s=LEARNING.warmup_s)
         tests += [replay.ReplayTest(f"cycle {cycle_start_s(after):.3f} s, {pushes[k].name}",
                                     pushes[k].disturbances) for k in replay_points]
     return tests
@@ -216,9 +197,9 @@ pd.DataFrame({"up": open_map.groupby("cycle_start_s")["upright"].sum(),
 # of `replay_points` in each cycle; the gait back within 5 cycles as notebook 05 measures it.
 
 # %%
-(r_check,) = learning_runs.learn(experiment(), check_seeds, len(check_seeds))  # notebook 18's
+(r_check,) = LEARNING.learn(experiment(), check_seeds, batch=len(check_seeds))  # notebook 18's
 MAP_TESTS = map_tests()
-ctrl_replays = learning_runs.replays(r_check, MAP_TESTS, warmup_s=warmup_s)
+ctrl_replays = LEARNING.replays(r_check, MAP_TESTS)
 ctrl_map = pushed_map(ctrl_replays)
 beside = ctrl_map.groupby(["cycle_start_s", "phase"]).agg(
     seeds=("seed", "size"), back=("back", "sum"),
@@ -287,10 +268,9 @@ sets = {f"seeds {seeds[0]}-{seeds[-1]}": seeds,
         **({f"seeds {rate_seeds[0]}-{rate_seeds[-1]}": rate_seeds} if rate_seeds else {})}
 FACTORS = sorted({1.0, dc_factor})
 literal = pd.concat([
-    learning_runs.replays(r, [FREE, PUSH_AT_3S], warmup_s=warmup_s).assign(
-        dc_factor=f, seed_set=set_name)
+    LEARNING.replays(r, [FREE, PUSH_AT_3S]).assign(dc_factor=f, seed_set=set_name)
     for f in FACTORS for set_name, set_seeds in tqdm(sets.items(), desc=f"x{f:g}")
-    for r in learning_runs.learn(experiment(f), set_seeds, rate_batch)], ignore_index=True)
+    for r in LEARNING.learn(experiment(f), set_seeds)], ignore_index=True)
 literal = literal[literal["test"] == PUSH_AT_3S.name].assign(
     back=lambda d: d["recovered_5_cycles"].eq(True),
     upright_after=lambda d: d["upright_end"] >= experiments.UPRIGHT_MIN)
@@ -325,11 +305,11 @@ exp_pushed = push_learning.from_closed(experiment(), learning_pushes_s,
                                        force_N=learning_push_force_N)
 print("learning pushes at phases",
       [round(e.start_s * FREQ_HZ % 1.0, 3) for e in exp_pushed.learning_events()])
-(r_pushed,) = learning_runs.learn(exp_pushed, check_seeds, len(check_seeds))
-pushed_replays = learning_runs.replays(r_pushed, [*MAP_TESTS, PUSH_AT_3S], warmup_s=warmup_s)
+(r_pushed,) = LEARNING.learn(exp_pushed, check_seeds, batch=len(check_seeds))
+pushed_replays = LEARNING.replays(r_pushed, [*MAP_TESTS, PUSH_AT_3S])
 plain_replays = pd.concat([ctrl_replays,  # section 2's
-                           learning_runs.replays(r_check, [FREE, PUSH_AT_3S],
-                                                 warmup_s=warmup_s).query("test != 'free_run'")])
+                           LEARNING.replays(r_check, [FREE, PUSH_AT_3S]).query(
+                               "test != 'free_run'")])
 
 
 def lever_row(name, replayed):
@@ -368,21 +348,18 @@ lever
 out = {
     "smoke": smoke, "gait": gait, "dc_factor": dc_factor, "check_seeds": check_seeds,
     "seeds": seeds, "held_out_seeds": held_out_seeds, "rate_seeds": rate_seeds,
-    "n_populations": n_populations, "condition": condition,
-    "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
-                    "test": test_s, "warmup": warmup_s, "recover": recover_s},
+    **LEARNING.described(recover=recover_s),
     "push": PUSH, "literal_push": {"start_s_from_home": LITERAL_S, "phase": LITERAL_PHASE},
-    "open_loop": {"per_push": records(open_map), "falls_over": {f"{c:.3f}": v
+    "open_loop": {"per_push": io.records(open_map), "falls_over": {f"{c:.3f}": v
                                                                for c, v in falls.items()},
-                  "literal": records(open_literal.to_frame().T)[0]},
-    "controllers_map": {"per_push": records(beside),
-                        "back_where_target": {("stands" if k else "falls"): records(
+                  "literal": io.records(open_literal.to_frame().T)[0]},
+    "controllers_map": {"per_push": io.records(beside),
+                        "back_where_target": {("stands" if k else "falls"): io.records(
                             v.to_frame().T)[0] for k, v in by_target.iterrows()}},
-    "literal_verdict": {"rates": records(literal_rates),
-                        "per_seed": records(literal[LITERAL_COLS])},
+    "literal_verdict": {"rates": io.records(literal_rates),
+                        "per_seed": io.records(literal[LITERAL_COLS])},
     "push_learning": {"pushes_s": learning_pushes_s, "force_N": learning_push_force_N,
-                      "summary": records(lever.reset_index())},
+                      "summary": io.records(lever.reset_index())},
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "19_push_margin.json", out)

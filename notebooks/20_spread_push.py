@@ -72,15 +72,6 @@ check_seeds = [100, 101, 102, 103, 104]
 seeds = [0, 1, 2, 3, 4]
 held_out_seeds = [10, 11, 12, 13, 14]
 rate_seeds = list(range(200, 220))
-rate_batch = 10              # learned in batches of this many (notebooks 16, 18 and 19)
-n_populations = 300
-condition = "tuned+lp3+s2"   # notebook 10 section 11's filters (notebooks 11-19)
-open_loop_s = 40.0
-ramp_s = 120.0
-test_s = 30.0
-closed_learn_s = 20.0        # notebook 16's learning (s at F 1 after the ramp)
-target_lowpass_hz = 2.0      # notebook 10's band-limited target
-warmup_s = 4.0               # experiments.run_controller's default
 search_seeds = [1, 2]        # one search per CMA-ES seed
 search_after_s = 5.5         # the pushes from the first cycle from this time since home
 search_cycles = 8            # over this many cycles (5.56-11.11 s at 1.44 Hz)
@@ -99,8 +90,6 @@ heavy_sigma0 = 0.2           # its initial step (normalised)
 recover_s = 5.0              # each pushed rollout goes on this long after its cycles
 cycle_after_s = [5.0, 6.0, 6.9, 8.0, 9.0, 10.0, 12.0, 14.0]  # notebook 19's cycles
 map_points = 24              # section 2: each target pushed at this many points of each
-push_after_s = 7.0           # sections 3-4: the pushes around the cycle from this time
-push_points = 8              # at this many points of it
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -121,45 +110,45 @@ import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
-from tigrillo_lib.infra import cache, checks, io, paths, stats
+from tigrillo_lib.infra import checks, io, paths, stats
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 from tigrillo_lib.studies import (
-    closed_learning,
     learning_runs,
     levers,
     push_search,
     replay,
     replay_verdict,
+    search_runs,
     spread_push,
 )
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+# notebook 18's learning (notebook 16's, the sensor DC times dc_factor), replays and
+# pushes
+LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
 if smoke:
-    n_populations, open_loop_s, ramp_s, test_s, closed_learn_s = 30, 2.0, 4.0, 10.0, 1.0
     check_seeds, seeds, held_out_seeds, rate_seeds = check_seeds[:1], seeds[:1], [], []
     search_seeds, search_generations, search_popsize = search_seeds[:1], 1, 4
     heavy_search_seeds = heavy_search_seeds[:1]
     search_points, search_cycles, recover_s = 2, 2, 1.0
-    search_straight_s = max(test_s, push_search.KNEE_READ_MIN_S)
-    cycle_after_s, map_points, push_points = [5.0], 2, 2
-for name, value in (("rate_batch", rate_batch), ("map_points", map_points),
-                    ("push_points", push_points)):
-    checks.number(name, value, 1, integer=True)
+    search_straight_s = max(LEARNING.test_s, push_search.KNEE_READ_MIN_S)
+    cycle_after_s, map_points = [5.0], 2
+checks.number("map_points", map_points, 1, integer=True)
 for name, value in (("search_seeds", search_seeds), ("cycle_after_s", cycle_after_s),
                     ("check_seeds", check_seeds), ("seeds", seeds)):
     if not value:
         raise ValueError(f"{name} = {value!r}; allowed: at least one")
 for t in cycle_after_s:
-    checks.number("cycle_after_s", t, warmup_s)  # the pushes come in the free run
+    checks.number("cycle_after_s", t, LEARNING.warmup_s)  # the pushes come in the free run
 LEVER = f"dc:{dc_factor!r}"
 levers.parse(LEVER)  # checked before anything runs
 PUSH, FLIP = experiments.NOTEBOOK_DISTURBANCES  # 20 N sideways for 0.2 s; the flip, at 3 s
 FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP,))
 PUSH_AT_3S = replay.ReplayTest("push_at_3s", (PUSH,))
 CUT = replay.ReplayTest("sensors_cut", sensors_cut=True)
-LITERAL_S = warmup_s + PUSH["start_s"]  # notebook 05's push, since home
+LITERAL_S = LEARNING.warmup_s + PUSH["start_s"]  # notebook 05's push, since home
 CAND_DIR = RES / "gait_candidates"
 FREE_COLS = ["bound", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
              "nrmse_windowed", "phase_err_deg", "distance_ratio", "upright_min"]
@@ -168,33 +157,11 @@ PUSH_COLS = ["bound", "seed_set", "seed", "test", "status", "cycles_to_recover",
 t_start = time.perf_counter()
 
 
-def shown(path):
-    """A path as the tables show it: relative to the repository when inside it."""
-    path = paths.resolve(path)
-    return str(path.relative_to(paths.ROOT)) if path.is_relative_to(paths.ROOT) else str(path)
-
-
-def records(frame):
-    """A frame's rows as JSON records, NaN as null."""
-    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
-
-
-def experiment(path):
-    """Notebook 18's learning (notebook 16's, the sensor DC times ``dc_factor``) of the gait
-    in the file ``path``."""
-    exp = closed_learning.experiment(
-        str(paths.resolve(path)), condition, closed_learn_s=closed_learn_s,
-        n_populations=n_populations, open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
-        target_lowpass_hz=target_lowpass_hz, disturbances=(), sensors_cut_test=False)
-    return levers.with_lever(exp, LEVER)
-
-
 def replayed(path, set_seeds, tests):
-    """The controllers learned on ``set_seeds`` (``rate_batch`` at a time, each batch cached)
-    replayed from home under ``tests`` (cached)."""
-    return pd.concat([learning_runs.replays(r, tests, warmup_s=warmup_s)
-                      for r in learning_runs.learn(experiment(path), set_seeds, rate_batch)],
-                     ignore_index=True)
+    """The controllers of the gait in the file ``path`` learned on ``set_seeds`` (notebook
+    18's learning) replayed from home under ``tests``."""
+    exp = LEARNING.experiment(str(paths.resolve(path)), lever=LEVER)
+    return LEARNING.replayed(exp, set_seeds, tests)
 
 
 # %% [markdown]
@@ -207,12 +174,12 @@ def replayed(path, set_seeds, tests):
 start_path = experiments.gait_file(start_gait, "start_gait")
 start = gaits.load_gait(start_path)
 FREQ_HZ = start.params.frequency_hz
-TRIALS = spread_push.SpreadPushTrials(
-    force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"], after_s=search_after_s,
-    cycles=search_cycles, points=search_points, recover_s=recover_s,
-    fall_penalty_m=search_fall_penalty_m, target_lowpass_hz=target_lowpass_hz,
-    straight_s=search_straight_s, straight_weight=search_straight_weight,
-    knee_read_weight=search_knee_read_weight, knee_read_floor=search_knee_read_floor)
+TRIALS = search_runs.push_trials(
+    PUSH, kind=spread_push.SpreadPushTrials, after_s=search_after_s, cycles=search_cycles,
+    points=search_points, recover_s=recover_s, fall_penalty_m=search_fall_penalty_m,
+    target_lowpass_hz=LEARNING.target_lowpass_hz, straight_s=search_straight_s,
+    straight_weight=search_straight_weight, knee_read_weight=search_knee_read_weight,
+    knee_read_floor=search_knee_read_floor)
 print(f"pushes in the {search_cycles} cycles from {TRIALS.start_s(0.0, FREQ_HZ):.3f} s to "
       f"{TRIALS.start_s(0.0, FREQ_HZ) + search_cycles / FREQ_HZ:.3f} s since home; each "
       f"rollout {TRIALS.rollout_s(FREQ_HZ):.2f} s")
@@ -221,59 +188,22 @@ HEAVY = dataclasses.replace(TRIALS, fall_penalty_m=heavy_fall_penalty_m)
 # search -> (its candidates' name prefix, trials, initial step, CMA-ES seeds)
 SEARCHES = {"first": ("", TRIALS, search_sigma0, search_seeds),
             "heavy": ("heavy-", HEAVY, heavy_sigma0, heavy_search_seeds)}
-
-
-def search(trials, sigma0, search_seed):
-    cfg = dict(generations=search_generations, popsize=search_popsize, sigma0=sigma0,
-               seed=search_seed)
-    t0 = time.perf_counter()
-    res = cache.cached("spread_push_search",
-                       {"gait": experiments.gait_fingerprint(str(start_path)), "trials": trials,
-                        **cfg},
-                       lambda: spread_push.search_spread_gait(start, trials, progress=False,
-                                                              **cfg),
-                       version=spread_push.VERSION)
-    print(f"a fall {trials.fall_penalty_m:g} m, search seed {search_seed}: best "
-          f"{res.cma.best_fitness:.2f} (search {res.wall_s:.0f} s, this call "
-          f"{time.perf_counter() - t0:.0f} s)")
-    return res
-
-
 # candidate name -> (the search's result, its trials, which search)
-searches = {f"bounding-knee-spread-{prefix}seed{s}": (search(trials, sigma0, s), trials, kind)
-            for kind, (prefix, trials, sigma0, seeds_) in SEARCHES.items()
-            for s in tqdm(seeds_, desc=f"{kind} searches")}
-start_eval = {}  # the start scored as each search scores (at the points its parameters fix)
-for kind, (_, trials, _, _) in SEARCHES.items():
-    with spread_push.SpreadPushedEvaluator(trials, FREQ_HZ, start.body_variant,
-                                           start.cpg_config) as ev:
-        start_eval[kind] = {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
-EVAL_COLS = {"fitness": "fitness (m)", "pushed_fitness": "pushes' mean (m)",
-             "fell": "its pushes fell", "straight_dx_m": "unpushed along x (m)",
-             "straight_dy_m": "unpushed sideways (m)", "straight_fell": "unpushed fell",
-             "straight_knee_read_nrmse": "unpushed knee read (NRMSE)"}
-search_table = pd.DataFrame(
-    [{"gait": start_path.stem, "a fall (m)": tr.fall_penalty_m,
-      **{c: start_eval[kind][k] for k, c in EVAL_COLS.items()}, "wall_s": None}
-     for kind, (_, tr, _, _) in SEARCHES.items()]
-    + [{"gait": name, "a fall (m)": tr.fall_penalty_m,
-        **{c: r.best_evaluation[k] for k, c in EVAL_COLS.items()}, "wall_s": r.wall_s}
-       for name, (r, tr, _) in searches.items()])
+searches = search_runs.cached_searches(
+    start_path, SEARCHES, name="bounding-knee-spread", generations=search_generations,
+    popsize=search_popsize, label=lambda tr: f"a fall {tr.fall_penalty_m:g} m, ")
+# the start scored as each search scores (at the points its parameters fix)
+start_eval = {kind: search_runs.start_scores(start, trials)
+              for kind, (_, trials, _, _) in SEARCHES.items()}
+search_table = search_runs.search_table(start_path.stem, SEARCHES, start_eval, searches)
 search_table.round(3)
 
 # %%
 fig, axes = plt.subplots(1, len(SEARCHES), figsize=(5 * len(SEARCHES), 3.4),
                          constrained_layout=True, squeeze=False)
 for ax, (kind, (_, tr, _, _)) in zip(axes[0], SEARCHES.items(), strict=True):
-    for name, (r, _, k) in searches.items():
-        if k != kind:
-            continue
-        line, = ax.plot(r.log["generation"], r.log["best_so_far"], ".-",
-                        label=f"{name}: best so far")
-        ax.plot(r.log["generation"], r.log["mean"], ":", color=line.get_color(),
-                label=f"{name}: mean")
-    ax.axhline(start_eval[kind]["fitness"], color="k", ls="--", lw=0.8,
-               label=f"{start_path.stem} (the start)")
+    plots.search_progress(ax, {n: r for n, (r, _, k) in searches.items() if k == kind},
+                          start_eval[kind]["fitness"], f"{start_path.stem} (the start)")
     ax.set(xlabel="generation", ylabel=f"fitness (m; a fall costs {tr.fall_penalty_m:g} m)")
     ax.set_title(f"{tr.points} pushes of {tr.force_N[1]:g} N over {tr.cycles} cycles",
                  fontsize=8)
@@ -307,7 +237,7 @@ candidates = {start_path.stem: (start, start_path)}  # name -> (gait, its file)
 for name, (r, tr, _) in searches.items():
     g = gaits.gait_from_search(r, name=name)
     g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "spread_push", "searched_from": shown(start_path),
+        **g.evaluation, "search_kind": "spread_push", "searched_from": io.shown(start_path),
         "push_trials": dataclasses.asdict(tr)})
     candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
 params = pd.DataFrame({n: dataclasses.asdict(g.params) for n, (g, _) in candidates.items()}
@@ -323,9 +253,8 @@ LITERAL_PHASE = LITERAL_S * FREQ_HZ % 1.0  # every search keeps the frequency
 
 def trials(after_s):
     """Notebook 05's push in the first cycle from ``after_s`` since home (notebook 19's)."""
-    return push_search.PushTrials(force_N=tuple(PUSH["force_N"]), duration_s=PUSH["duration_s"],
-                                  after_s=after_s, recover_s=recover_s,
-                                  target_lowpass_hz=target_lowpass_hz)
+    return search_runs.push_trials(PUSH, after_s=after_s, recover_s=recover_s,
+                                   target_lowpass_hz=LEARNING.target_lowpass_hz)
 
 
 def open_map(g):
@@ -389,8 +318,7 @@ plots.savefig(fig, FIG / "20_open_map.png")
 # with notebook 05's push, and pushed at each of `push_points` points of the cycle from 7 s.
 
 # %%
-PUSH_TESTS = replay_verdict.push_tests(PUSH, FREQ_HZ, push_points, after_s=push_after_s,
-                                       warmup_s=warmup_s)
+PUSH_TESTS = LEARNING.push_tests(PUSH, FREQ_HZ)
 CHECK_TESTS = [FREE, FLIP_TEST, PUSH_AT_3S, *PUSH_TESTS]
 check = pd.concat([replayed(path, check_seeds, CHECK_TESTS).assign(bound=name)
                    for name, (_, path) in tqdm(candidates.items(), desc="bounds")],
@@ -404,9 +332,7 @@ knee_read = {start_path.stem: start_eval["first"]["straight_knee_read_nrmse"],
                 for n, (r, _, _) in searches.items()}}
 check_verdict["knee_read"] = [knee_read[b] for b in check_verdict.index]
 c_free = experiments.with_passes(check[check["test"] == "free_run"])
-check_verdict = check_verdict.join(c_free.groupby("bound").agg(
-    freq_err_median=("freq_err_rel", "median"), nrmse_max=("nrmse", "max"),
-    nrmse_windowed_median=("nrmse_windowed", "median")))
+check_verdict = check_verdict.join(replay_verdict.free_run_spread(c_free, "bound"))
 ranked = list(check_verdict.sort_values(
     ["free_run_passes", "push_at_3s_back", "points_back", "flip_back", "knee_read"],
     ascending=[False, False, False, False, True], kind="stable").index)
@@ -419,16 +345,7 @@ check_verdict[["n", "free_run_passes", "push_at_3s_back", "points_back", "pushes
 # %%
 c_push = replay_verdict.push_rows(check)
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
-for i, (_, d) in enumerate(c_free.groupby("bound", sort=False)):
-    x = np.full(len(d), i) + np.linspace(-0.15, 0.15, len(d))
-    axes[0].plot(x, d["nrmse"], "o", color=f"C{i}", alpha=0.8)
-for i, (name, d) in enumerate(c_push.groupby("bound", sort=False)):
-    back = d.groupby("phase")["recovered_5_cycles"].mean()
-    axes[1].plot(back.index, back.to_numpy(), "o-", color=f"C{i}",
-                 lw=2 if name == chosen else 1,
-                 label=f"{name} (chosen)" if name == chosen else name)
-axes[0].axhline(experiments.NRMSE_MAX, color="k", ls=":", lw=0.8)
-axes[0].set_ylabel("one-lag NRMSE (free run, 30 s)")
+plots.candidates_replayed(axes, c_free, c_push, "bound", chosen, experiments.NRMSE_MAX)
 axes[0].set_xticks(range(len(candidates)),
                    [n.removeprefix("bounding-knee-") for n in candidates], fontsize=7)
 axes[1].axhline(0.8, color="k", ls=":", lw=0.8)
@@ -524,7 +441,7 @@ axes[0].axhline(0.8, color="k", ls=":", lw=0.8)
 axes[0].axvline(LITERAL_PHASE, color="0.5", ls="--", lw=0.8, label="notebook 05's push")
 axes[0].set(xlabel="phase of the target's cycle at the push", ylim=(-0.05, 1.05),
             ylabel="share of seeds: gait back\nwithin 5 cycles of the push",
-            title=f"pushed in the cycle from {push_after_s:g} s")
+            title=f"pushed in the cycle from {LEARNING.push_after_s:g} s")
 axes[0].legend(fontsize=7)
 for j, (reading, d) in enumerate(rates.groupby("reading", sort=False)):
     x = np.arange(len(d)) + 0.15 * (2 * j - 1)
@@ -563,36 +480,34 @@ plots.savefig(fig, FIG / "20_verdict.png")
 
 # %%
 out = {
-    "smoke": smoke, "start_gait": shown(start_path), "dc_factor": dc_factor,
+    "smoke": smoke, "start_gait": io.shown(start_path), "dc_factor": dc_factor,
     "check_seeds": check_seeds, "seeds": seeds, "held_out_seeds": held_out_seeds,
-    "rate_seeds": rate_seeds, "n_populations": n_populations, "condition": condition,
-    "target_lowpass_hz": target_lowpass_hz,
-    "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "closed_learn": closed_learn_s,
-                    "test": test_s, "warmup": warmup_s, "recover": recover_s},
+    "rate_seeds": rate_seeds,
+    **LEARNING.described(recover=recover_s),
     "search": {kind: {"trials": dataclasses.asdict(tr), "sigma0": sigma0, "seeds": seeds_}
                for kind, (_, tr, sigma0, seeds_) in SEARCHES.items()}
               | {"generations": search_generations, "popsize": search_popsize,
-                 "table": records(search_table)},
-    "candidates": {n: shown(p) for n, (_, p) in candidates.items()},
-    "open_loop": {"table": records(open_table.reset_index(names="bound")),
-                  "per_push": {n: records(m) for n, m in maps.items()},
+                 "table": io.records(search_table)},
+    "candidates": {n: io.shown(p) for n, (_, p) in candidates.items()},
+    "open_loop": {"table": io.records(open_table.reset_index(names="bound")),
+                  "per_push": {n: io.records(m) for n, m in maps.items()},
                   "literal": {n: {"start_s": float(v["start_s"]),
                                   "upright_min_after": float(v["upright_min_after"]),
                                   "upright": bool(v["upright"])}
                               for n, v in literal_open.items()}},
-    "check": {"verdict": records(check_verdict.reset_index()), "ranked": ranked,
+    "check": {"verdict": io.records(check_verdict.reset_index()), "ranked": ranked,
               "chosen": chosen,
-              "free_run": records(c_free[[c for c in FREE_COLS if c != "seed_set"]]),
-              "push_at_3s": records(c_literal[[c for c in PUSH_COLS if c != "seed_set"]])},
+              "free_run": io.records(c_free[[c for c in FREE_COLS if c != "seed_set"]]),
+              "push_at_3s": io.records(c_literal[[c for c in PUSH_COLS if c != "seed_set"]])},
     "push": {**PUSH, "phase": LITERAL_PHASE, "start_s_from_home": LITERAL_S},
     "meets_on_check_seeds": meets, "verdict_bounds": VERDICT_BOUNDS,
-    "verdict": records(verdict.reset_index()),
-    "start_verdict": None if start_verdict is None else records(start_verdict.reset_index()),
-    "rates": records(rates),
-    "free_run": records(free[FREE_COLS]),
-    "flip": records(flips[[c for c in PUSH_COLS if c != "test"]]),
-    "push_at_3s": records(literal[PUSH_COLS]),
-    "pushes_around_the_cycle": records(around),
+    "verdict": io.records(verdict.reset_index()),
+    "start_verdict": None if start_verdict is None else io.records(start_verdict.reset_index()),
+    "rates": io.records(rates),
+    "free_run": io.records(free[FREE_COLS]),
+    "flip": io.records(flips[[c for c in PUSH_COLS if c != "test"]]),
+    "push_at_3s": io.records(literal[PUSH_COLS]),
+    "pushes_around_the_cycle": io.records(around),
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "20_spread_push.json", out)
