@@ -1707,7 +1707,8 @@ def count_records(counts, names):
 def rate_record(rates, free_by_gait):
     """A pass rate as JSON: the seeds, the rates and each gait's free runs."""
     return {"seeds": rate_seeds, "rates": rates.to_dict(orient="records"),
-            "per_seed": [r for g, fr in free_by_gait.items() for r in io.records(fr.assign(gait=g))]}
+            "per_seed": [r for g, fr in free_by_gait.items()
+                         for r in io.records(fr.assign(gait=g))]}
 
 
 out = {
@@ -1718,7 +1719,8 @@ out = {
     "harmonic_error": harm.to_dict(orient="records"),
     "replays": replay.to_dict(orient="records"),
     "cutoff_choice": {"rule": ["passes", "passes_windowed_planar", "-median_nrmse_windowed"],
-                      "gait": analysed_gait, "candidates": io.records(sweep), "chosen_hz": cutoff_hz},
+                      "gait": analysed_gait, "candidates": io.records(sweep),
+                      "chosen_hz": cutoff_hz},
     "after_push": {"cycles_after": experiments.RECOVERY_CYCLES_MAX,
                    "per_seed": io.records(push_state)},
     "drift": {"span_s": test_s - experiments.TRANSIENT_S,
@@ -1733,7 +1735,8 @@ out = {
     "open_loop": {"rule": CHOICE_RULE, "seeds": check_seeds,
                   "candidates": io.records(ol_sched),
                   "chosen_s": chosen_open_loop,
-                  "per_seed": io.records(pd.concat(ol_tables, ignore_index=True)) if ol_tables else [],
+                  "per_seed": (io.records(pd.concat(ol_tables, ignore_index=True))
+                               if ol_tables else []),
                   "pass_counts": count_records(ol_counts, ["gait", "open_loop", "seed_set"])},
     "seed_effect": {"n_permutations": N_PERMUTATIONS,
                     "agreement": io.records(agreement),
@@ -1767,8 +1770,8 @@ out = {
                    "summary": io.records(faster_table(fs_faster).reset_index())}},
     "pass_rate": {"seeds": rate_seeds, "rates": pass_rate.to_dict(orient="records"),
                   "misses": misses.reset_index().to_dict(orient="records"),
-                  "per_seed": io.records(pd.concat([fr.assign(gait=g) for g, fr in rate_free.items()],
-                                                ignore_index=True))},
+                  "per_seed": io.records(pd.concat(
+                      [fr.assign(gait=g) for g, fr in rate_free.items()], ignore_index=True))},
     "per_seed": io.records(metrics_all),
     "summary": io.records(summary),
     "summary_vs_cpg": io.records(summary_vs_cpg),
