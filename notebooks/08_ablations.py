@@ -459,7 +459,7 @@ out = {
     "summary_alpha": io.records(head(alpha_sum, ["alpha"])),
     "summary_variants": io.records(head(var_sum, ["variant"])),
     "variants_sensors_cut": io.records(variants_table.groupby("variant", sort=False)
-                                    .mean(numeric_only=True).reset_index())
+                                       .mean(numeric_only=True).reset_index())
     if len(variants_table) else [],
     "cost_fits": fits,
     "full_grid_estimate": estimate,

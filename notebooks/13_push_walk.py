@@ -570,8 +570,8 @@ out = {
     "replays": {"per_seed": io.records(replayed), "around_the_cycle": io.records(around),
                 "push_starts_s": [t.disturbances[0]["start_s"] for t in PUSH_TESTS]},
     "going_on_free_run": io.records(going_on[["sensors", "seed_set", "seed", "passes", "nrmse",
-                                           "nrmse_windowed", "freq_err_rel",
-                                           "distance_ratio"]]),
+                                              "nrmse_windowed", "freq_err_rel",
+                                              "distance_ratio"]]),
     "verdict": io.records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }

@@ -391,7 +391,7 @@ out = {
     "pushes": {"around_the_cycle": io.records(around),
                "push_starts_s": [t.disturbances[0]["start_s"] for t in push_tests()]},
     "sensors_cut": io.records(cut[["seed", "status", "passes", "freq_err_rel", "nrmse",
-                                "distance_ratio"]]),
+                                   "distance_ratio"]]),
     "verdict": io.records(verdict.reset_index()),
     "total_wall_s": time.perf_counter() - t_start,
 }

@@ -504,7 +504,7 @@ out = {
                          "sigma0": heavy_sigma0}},
     "check": {"verdict": io.records(check_verdict.reset_index()),
               "free_run": io.records(c_free[["candidate", "seed", "passes", "freq_err_rel",
-                                          "nrmse", "nrmse_windowed"]])},
+                                             "nrmse", "nrmse_windowed"]])},
     "chosen": chosen, "gait_file": io.shown(bound_path),
     "search_choice": search_choice,
     "replayed_bounds": {n: io.shown(bound_path) if n == chosen else io.shown(g)
@@ -518,7 +518,7 @@ out = {
                              "per_point": io.records(open_sweep)},
                "at_3s": {"phase": literal_phase, "per_seed": io.records(literal[FLIP_COLS])}},
     "sensors_cut": io.records(cut[["bound", "seed", "status", "passes", "freq_err_rel", "nrmse",
-                                "distance_ratio"]]),
+                                   "distance_ratio"]]),
     "verdict": io.records(verdict.reset_index()),
     "beside_notebook_14": io.records(beside),
     "total_wall_s": time.perf_counter() - t_start,

@@ -351,7 +351,7 @@ out = {
     **LEARNING.described(recover=recover_s),
     "push": PUSH, "literal_push": {"start_s_from_home": LITERAL_S, "phase": LITERAL_PHASE},
     "open_loop": {"per_push": io.records(open_map), "falls_over": {f"{c:.3f}": v
-                                                               for c, v in falls.items()},
+                                                                  for c, v in falls.items()},
                   "literal": io.records(open_literal.to_frame().T)[0]},
     "controllers_map": {"per_push": io.records(beside),
                         "back_where_target": {("stands" if k else "falls"): io.records(
