@@ -116,7 +116,7 @@ def train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int], *,
 def cached_train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
     """:func:`tigrillo_lib.experiments.train_and_test` of ``exp``, cached on (experiment,
-    seeds, gait file, the code of this module and what it imports)."""
+    seeds, gait file, this module's VERSION)."""
     if not isinstance(exp, ClosedLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a ClosedLearningExperiment "
                          "(experiments.cached_train_and_test caches the others)")
