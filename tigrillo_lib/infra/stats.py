@@ -3,8 +3,7 @@
 A count of passes in a few seeds is a draw from a pass rate. :func:`pass_rates` gives, per
 group of free runs and per reading of the pass, the rate with its Wilson 95 % interval and
 the chance that five seeds drawn at that rate give at least four passes (the issues' "4 of
-5"). Deliberately outside the learning code (``experiments`` and what it imports), so that
-an edit here leaves every cached learning run valid.
+5"). Computed from the metrics of learning runs, never inside them.
 """
 
 from __future__ import annotations

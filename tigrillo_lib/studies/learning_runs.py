@@ -9,7 +9,7 @@ entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.studies.push_learnin
 :mod:`~tigrillo_lib.studies.closed_learning` otherwise), so a long seed set
 goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
 from home under ``tests`` (:func:`tigrillo_lib.studies.replay_cache.cached_replay_tests`), in the
-store and on the code its kind of learning is cached on. Any notebook asking for the same
+store of its kind of learning, keyed on that module's version. Any notebook asking for the same
 experiment, seeds and tests reads the same entries.
 
 :class:`Protocol` holds what notebooks 14-20 share: notebook 13's learning (its condition,
@@ -21,9 +21,6 @@ name the push replays (:meth:`Protocol.push_tests`) with those values, as each n
 copies of them did. The presets are the values those notebooks share: :data:`WALK_LEARNING`
 (notebook 13's learning; notebooks 14 and 15), :data:`BOUND_LEARNING` (notebook 14's bound's,
 20 s at F = 1; notebooks 16-20) and their smoke sizes.
-
-Kept beside the learning code (nothing it caches on imports this module), so editing it
-leaves every cached run valid.
 """
 
 from __future__ import annotations
