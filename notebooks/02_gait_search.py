@@ -198,9 +198,9 @@ print(f"max phase error after 3 s: {lock_err:.2e} deg; r(50 ms) / A = "
 # %% [markdown]
 # ## 2 · The searches
 #
-# Each search is wrapped in `cache.cached`, keyed by its config and the code version of
-# `gaits` and what it imports (body, CPG; not the reservoir or the loop), so a rerun is
-# instant; an interrupted one resumes from its checkpoint. The noise-aware walking searches
+# Each search is wrapped in `cache.cached`, keyed by its config and the version of `gaits`
+# (`gaits.VERSION`, which holds the body's and the CPG's; not the reservoir's or the loop's),
+# so a rerun is instant; an interrupted one resumes from its checkpoint. The noise-aware walking searches
 # (`command_noise.search_noisy_gait`) follow the plain ones.
 
 # %%

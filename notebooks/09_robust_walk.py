@@ -111,8 +111,8 @@ print(f"smoke={smoke} seeds={seeds} held-out={held_out_seeds} condition={conditi
 # %% [markdown]
 # ## 1 · The refinement, from three search seeds
 #
-# Each search is cached on its settings and the code of `command_noise` (and what it
-# imports); an interrupted one resumes from its checkpoint.
+# Each search is cached on its settings and `command_noise.VERSION` (which holds the
+# versions of what it runs); an interrupted one resumes from its checkpoint.
 
 # %%
 written_path = paths.resolve(gaits_dir) / "walking.json"

@@ -223,8 +223,8 @@ t_start = time.perf_counter()
 # %% [markdown]
 # ## 1 · The push-aware search, from three search seeds
 #
-# Each search is cached on its settings, the refined walk's fingerprint and the code of
-# `push_search` (and what it imports); an interrupted one resumes from its checkpoint.
+# Each search is cached on its settings, the refined walk's fingerprint and
+# `push_search.VERSION` (which holds the versions of what it runs); an interrupted one resumes from its checkpoint.
 
 # %%
 refined_path = paths.resolve(gaits_dir) / "walking-refined.json"

@@ -160,8 +160,8 @@ FREE, FLIP_TEST = replay.ReplayTest("free_run"), replay.ReplayTest("flip", (FLIP
 # %% [markdown]
 # ## 1 · The push-aware, knee-readable search, from three search seeds
 #
-# Each search is cached on its settings, the bound's fingerprint and the code of
-# `push_search` (and what it imports); an interrupted one resumes from its checkpoint.
+# Each search is cached on its settings, the bound's fingerprint and
+# `push_search.VERSION` (which holds the versions of what it runs); an interrupted one resumes from its checkpoint.
 
 # %%
 start_path = experiments.gait_file(start_gait, "start_gait")

@@ -167,8 +167,8 @@ def replayed(path, set_seeds, tests):
 # %% [markdown]
 # ## 1 · The search with its pushes spread over several cycles
 #
-# Each search is cached on its settings, the start's fingerprint and the code of
-# `spread_push` (and what it imports); an interrupted one resumes from its checkpoint.
+# Each search is cached on its settings, the start's fingerprint and
+# `spread_push.VERSION` (which holds the versions of what it runs); an interrupted one resumes from its checkpoint.
 
 # %%
 start_path = experiments.gait_file(start_gait, "start_gait")
