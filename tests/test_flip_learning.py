@@ -127,13 +127,13 @@ def test_runs_refuse_other_experiments(gait_dir):
 def test_cached_run_is_stored_once(gait_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
     calls = []
-    real = flip_learning.train_and_test
+    real = closed_learning.train_and_test  # what every closed-loop learning's cache runs
 
     def counting(exp, seeds, progress=True):
         calls.append(exp.learning_flips_s)
         return real(exp, seeds, progress=progress)
 
-    monkeypatch.setattr(flip_learning, "train_and_test", counting)
+    monkeypatch.setattr(closed_learning, "train_and_test", counting)
     a = flip_learning.cached_train_and_test(small((1.0,)), [0], progress=False)
     b = flip_learning.cached_train_and_test(small((1.0,)), [0], progress=False)
     flip_learning.cached_train_and_test(small((0.0,)), [0], progress=False)

@@ -125,13 +125,13 @@ def test_runs_refuse_other_experiments(gait_dir):
 def test_cached_run_is_stored_once_in_its_own_store(gait_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(paths, "RESULTS", tmp_path)  # the cache lives under RESULTS/cache
     calls = []
-    real = push_learning.train_and_test
+    real = closed_learning.train_and_test  # what every closed-loop learning's cache runs
 
     def counting(exp, seeds, progress=True):
         calls.append(exp.learning_pushes_s)
         return real(exp, seeds, progress=progress)
 
-    monkeypatch.setattr(push_learning, "train_and_test", counting)
+    monkeypatch.setattr(closed_learning, "train_and_test", counting)
     a = push_learning.cached_train_and_test(small((1.0,)), [0], progress=False)
     b = push_learning.cached_train_and_test(small((1.0,)), [0], progress=False)
     push_learning.cached_train_and_test(small((2.0,)), [0], progress=False)

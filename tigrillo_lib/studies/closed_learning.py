@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tigrillo_lib import experiments, force
-from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.cache import cached, family, version_of
 from tigrillo_lib.loop import Disturbance
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
@@ -115,12 +115,15 @@ def train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int], *,
 
 def cached_train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
-    """:func:`tigrillo_lib.experiments.train_and_test` of ``exp``, cached on (experiment,
-    seeds, gait file, this module's VERSION)."""
+    """:func:`train_and_test` of ``exp``, cached on (experiment, seeds, gait file) and the
+    version of the module that defines the experiment's class, in that module's store
+    (``closed_learning``, ``flip_learning``, ``push_learning``): every kind of learning with
+    the loop closed goes through here."""
     if not isinstance(exp, ClosedLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a ClosedLearningExperiment "
                          "(experiments.cached_train_and_test caches the others)")
     cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
            "gait_file": experiments.gait_fingerprint(exp.gait)}
-    return cached("closed_learning", cfg,
-                  lambda: train_and_test(exp, seeds, progress=progress), version=VERSION)
+    store = type(exp).__module__.rpartition(".")[2]
+    return cached(store, cfg, lambda: train_and_test(exp, seeds, progress=progress),
+                  version=version_of(exp))

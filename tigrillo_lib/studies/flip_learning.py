@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tigrillo_lib import experiments
-from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.cache import family
 from tigrillo_lib.infra.checks import is_number
 from tigrillo_lib.loop import Flip
 from tigrillo_lib.studies import closed_learning
@@ -114,14 +114,11 @@ def train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int], *,
 
 def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
-    """:func:`train_and_test`, cached on (experiment, seeds, gait file, the code of this
-    module and what it imports)."""
+    """:func:`train_and_test`, cached in the store ``flip_learning`` on (experiment, seeds,
+    gait file, :data:`VERSION`) (:func:`~tigrillo_lib.studies.closed_learning.cached_train_and_test`)."""
     if not isinstance(exp, FlipLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a FlipLearningExperiment")
-    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
-           "gait_file": experiments.gait_fingerprint(exp.gait)}
-    return cached("flip_learning", cfg, lambda: train_and_test(exp, seeds, progress=progress),
-                  version=VERSION)
+    return closed_learning.cached_train_and_test(exp, seeds, progress=progress)
 
 
 __all__ = ["FlipLearningExperiment", "experiment", "train_and_test", "cached_train_and_test"]

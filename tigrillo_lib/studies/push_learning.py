@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tigrillo_lib import experiments
-from tigrillo_lib.infra.cache import cached, family
+from tigrillo_lib.infra.cache import family
 from tigrillo_lib.infra.checks import number
 from tigrillo_lib.loop import Push
 from tigrillo_lib.studies import closed_learning, flip_learning
@@ -134,14 +134,11 @@ def train_and_test(exp: PushLearningExperiment, seeds: Sequence[int], *,
 
 def cached_train_and_test(exp: PushLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
-    """:func:`train_and_test`, cached on (experiment, seeds, gait file, the code of this
-    module and what it imports)."""
+    """:func:`train_and_test`, cached in the store ``push_learning`` on (experiment, seeds,
+    gait file, :data:`VERSION`) (:func:`~tigrillo_lib.studies.closed_learning.cached_train_and_test`)."""
     if not isinstance(exp, PushLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a PushLearningExperiment")
-    cfg = {"experiment": dataclasses.asdict(exp), "seeds": [int(s) for s in seeds],
-           "gait_file": experiments.gait_fingerprint(exp.gait)}
-    return cached("push_learning", cfg, lambda: train_and_test(exp, seeds, progress=progress),
-                  version=VERSION)
+    return closed_learning.cached_train_and_test(exp, seeds, progress=progress)
 
 
 __all__ = ["PushLearningExperiment", "experiment", "from_closed", "train_and_test",
