@@ -67,22 +67,31 @@ class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
         dur = self.learning_flip_duration_s
         if not (is_number(dur) and dur > 0):
             raise ValueError(f"{name}.learning_flip_duration_s = {dur!r}; allowed: a number > 0 s")
+        self.check_event_times("learning_flips_s", "learning_flip_duration_s", dur, "flip")
+
+    def check_event_times(self, times_field: str, duration_field: str, duration: float,
+                          noun: str) -> None:
+        """The learning events at ``getattr(self, times_field)`` (s from the start of the F = 1
+        phase), each ``duration`` long: numbers, in time order, one ending before the next
+        begins, all within ``closed_learn_s``, on whole loop steps; else a ValueError naming
+        the field (``<class>.<times_field>[i]``), its value and the allowed range."""
+        name = type(self).__name__
         dt = self.schedule.dt_s
         end_prev = 0.0
-        for i, t in enumerate(self.learning_flips_s):
-            field = f"{name}.learning_flips_s[{i}]"
+        for i, t in enumerate(getattr(self, times_field)):
+            field = f"{name}.{times_field}[{i}]"
             if not is_number(t):
                 raise ValueError(f"{field} = {t!r}; allowed: a number of seconds")
-            if not end_prev <= t <= self.closed_learn_s - dur:
+            if not end_prev <= t <= self.closed_learn_s - duration:
                 raise ValueError(f"{field} = {t!r}; allowed: {end_prev:g} to "
-                                 f"{self.closed_learn_s - dur:g} s (within closed_learn_s = "
-                                 f"{self.closed_learn_s:g} s, after the flip before, "
-                                 f"each {dur:g} s long)")
-            for what, v in ((field, t), (f"{name}.learning_flip_duration_s", dur)):
+                                 f"{self.closed_learn_s - duration:g} s (within closed_learn_s "
+                                 f"= {self.closed_learn_s:g} s, after the {noun} before, "
+                                 f"each {duration:g} s long)")
+            for what, v in ((field, t), (f"{name}.{duration_field}", duration)):
                 if abs(v / dt - round(v / dt)) > 1e-6:
                     raise ValueError(f"{what} = {v!r} must be a whole number of loop steps "
                                      f"dt_s = {dt}")
-            end_prev = t + dur
+            end_prev = t + duration
 
     def learning_events(self) -> tuple[Flip, ...]:
         """The flips as loop events, their times from the start of learning."""

@@ -30,7 +30,6 @@ Used by ``notebooks/19_push_margin.py``.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -74,22 +73,7 @@ class PushLearningExperiment(flip_learning.FlipLearningExperiment):
         if force > 500.0:  # loop.Push's bound
             raise ValueError(f"{name}.learning_push_force_N = {force!r}; allowed: a finite "
                              "number > 0 and <= 500 N")
-        dt = self.schedule.dt_s
-        end_prev = 0.0
-        for i, t in enumerate(self.learning_pushes_s):
-            field = f"{name}.learning_pushes_s[{i}]"
-            if not (isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t)):
-                raise ValueError(f"{field} = {t!r}; allowed: a number of seconds")
-            if not end_prev <= t <= self.closed_learn_s - dur:
-                raise ValueError(f"{field} = {t!r}; allowed: {end_prev:g} to "
-                                 f"{self.closed_learn_s - dur:g} s (within closed_learn_s = "
-                                 f"{self.closed_learn_s:g} s, after the push before, "
-                                 f"each {dur:g} s long)")
-            for what, v in ((field, t), (f"{name}.learning_push_duration_s", dur)):
-                if abs(v / dt - round(v / dt)) > 1e-6:
-                    raise ValueError(f"{what} = {v!r} must be a whole number of loop steps "
-                                     f"dt_s = {dt}")
-            end_prev = t + dur
+        self.check_event_times("learning_pushes_s", "learning_push_duration_s", dur, "push")
 
     def learning_events(self) -> tuple[Push, ...]:
         """The pushes as loop events, their times from the start of learning, the sideways
