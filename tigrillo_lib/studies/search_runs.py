@@ -22,13 +22,37 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import pandas as pd
 
 from tigrillo_lib import experiments, gaits
 from tigrillo_lib.infra import cache, checks
 from tigrillo_lib.studies import push_search, spread_push
+
+
+class _SearchKind(NamedTuple):
+    """What a kind of trials is searched and scored by, and where its searches are cached."""
+
+    store: str
+    search: Callable[..., gaits.SearchResult]
+    version: Mapping[str, int]
+    evaluator: type
+
+
+def _search_kind(trials: Any) -> _SearchKind:
+    """The search, cache store, version and evaluator of ``trials``' kind: spread trials
+    (:class:`~tigrillo_lib.studies.spread_push.SpreadPushTrials`) have their own, every other
+    :class:`~tigrillo_lib.studies.push_search.PushTrials` push_search's. The one place that
+    tells the kinds apart."""
+    if isinstance(trials, spread_push.SpreadPushTrials):
+        return _SearchKind("spread_push_search", spread_push.search_spread_gait,
+                           spread_push.VERSION, spread_push.SpreadPushedEvaluator)
+    if isinstance(trials, push_search.PushTrials):
+        return _SearchKind("push_search", push_search.search_push_gait, push_search.VERSION,
+                           push_search.PushedEvaluator)
+    raise ValueError(f"trials = {trials!r}; allowed: a push_search.PushTrials "
+                     "(or spread_push.SpreadPushTrials)")
 
 
 def push_trials(push: Mapping[str, Any], *, after_s: float,
@@ -55,25 +79,18 @@ def cached_search(start_path: str | os.PathLike, trials: push_search.PushTrials,
     :func:`~tigrillo_lib.studies.push_search.search_push_gait`. Unless ``label`` is None a
     line says ``label``, the seed, the best fitness and how long the search and this call
     took."""
-    if not isinstance(trials, push_search.PushTrials):
-        raise ValueError(f"trials = {trials!r}; allowed: a push_search.PushTrials "
-                         "(or spread_push.SpreadPushTrials)")
+    kind = _search_kind(trials)
     cfg = dict(generations=checks.number("generations", generations, 1, integer=True),
                popsize=checks.number("popsize", popsize, 2, integer=True),
                sigma0=sigma0, seed=seed)
     checks.number("sigma0", sigma0, 0.0, strict=True)
-    if isinstance(trials, spread_push.SpreadPushTrials):
-        store, search, version = ("spread_push_search", spread_push.search_spread_gait,
-                                  spread_push.VERSION)
-    else:
-        store, search, version = "push_search", push_search.search_push_gait, push_search.VERSION
     start_path = str(start_path)
     t0 = time.perf_counter()
-    res = cache.cached(store, {"gait": experiments.gait_fingerprint(start_path),
-                               "trials": trials, **cfg},
-                       lambda: search(gaits.load_gait(start_path), trials, progress=False,
-                                      **cfg),
-                       version=version)
+    res = cache.cached(kind.store, {"gait": experiments.gait_fingerprint(start_path),
+                                    "trials": trials, **cfg},
+                       lambda: kind.search(gaits.load_gait(start_path), trials, progress=False,
+                                           **cfg),
+                       version=kind.version)
     if label is not None:
         print(f"{label}search seed {seed}: best {res.cma.best_fitness:.2f} (search "
               f"{res.wall_s:.0f} s, this call {time.perf_counter() - t0:.0f} s)")
@@ -93,13 +110,7 @@ def start_scores(start: gaits.Gait, trials: push_search.PushTrials) -> dict[str,
     push points its own parameters fix): :class:`~tigrillo_lib.studies.push_search.PushedEvaluator`,
     or :class:`~tigrillo_lib.studies.spread_push.SpreadPushedEvaluator` for spread trials;
     each reading as a float."""
-    if not isinstance(trials, push_search.PushTrials):
-        raise ValueError(f"trials = {trials!r}; allowed: a push_search.PushTrials "
-                         "(or spread_push.SpreadPushTrials)")
-    evaluator = (spread_push.SpreadPushedEvaluator
-                 if isinstance(trials, spread_push.SpreadPushTrials) else
-                 push_search.PushedEvaluator)
-    with evaluator(trials, start.params.frequency_hz, start.body_variant,
+    with _search_kind(trials).evaluator(trials, start.params.frequency_hz, start.body_variant,
                    start.cpg_config) as ev:
         return {k: float(v[0]) for k, v in ev.evaluate([start.params]).items()}
 
