@@ -63,3 +63,17 @@ def test_effective_coupling_is_linear_in_the_inter_population_weight():
     assert a["radius"] > 0
     with pytest.raises(ValueError, match="delta_pA"):
         analysis.effective_coupling(SMALL, 0, delta_pA=-1.0)
+
+
+def test_open_loop_drive_aligns_windows_with_what_the_loop_feeds_and_teaches():
+    from tigrillo_lib import experiments, gaits
+
+    d = experiments.open_loop_drive("walking", duration_s=2.0)
+    assert d["sensor_values"].shape == d["targets"].shape == (100, 4)
+    g = gaits.load_gait(experiments.gait_file("walking"))
+    # step k's readout is taught the target of t_{k+1}
+    np.testing.assert_array_equal(d["targets"], experiments.gait_targets(g, 100)[1:])
+    # step 0's window is fed the sensor values of home, the next ones what the body sensed
+    assert not np.array_equal(d["sensor_values"][0], d["sensor_values"][-1])
+    with pytest.raises(ValueError, match="duration_s"):
+        experiments.open_loop_drive("walking", duration_s=1.0)

@@ -276,6 +276,46 @@ def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
     return cached("hip_sensor_map", cfg, measure, version=VERSION)
 
 
+def open_loop_drive(gait: str, loop: LoopConfig | None = None, duration_s: float = 40.0,
+                    target_lowpass_hz: float | None = None) -> dict[str, np.ndarray]:
+    """What the reservoir is fed and taught while the gait's target is played open loop
+    (F = 0, no learning, no teacher noise) from home on the body and sensor path of ``loop``
+    (default: the SPEC loop), for :func:`tigrillo_lib.snn.analysis.state_quality`.
+
+    Returns ``sensor_values [T, 4]``, the sensor values that drive loop step k's network
+    window (the loop sets them at the end of step k - 1; step 0's are those of home), and
+    ``targets [T, 4]``, what the readout of step k is taught (degrees). The network does not
+    act on the body here, so a small one plays it and the result is the same for every
+    reservoir preset (the presets scale the sensor values into DC inside the reservoir).
+    Cached."""
+    loop = LoopConfig() if loop is None else loop
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s >= 2.0):
+        raise ValueError(f"duration_s = {duration_s!r}; allowed: a number >= 2 s")
+    if target_lowpass_hz is not None:
+        _check_cutoff(target_lowpass_hz, "target_lowpass_hz")
+    play = dataclasses.replace(loop, reservoir=ReservoirConfig(
+        n_populations=8, neurons_per_population=10, neurons_per_input=8))
+    cfg = {"gait_file": gait_fingerprint(gait), "loop": play.as_dict(),
+           "duration_s": float(duration_s), "target_lowpass_hz": target_lowpass_hz}
+
+    def play_it() -> dict[str, np.ndarray]:
+        g = gaits.load_gait(gait_file(gait))
+        n = steps(duration_s)
+        targets = gait_targets(g, n, lowpass_hz=target_lowpass_hz)  # [n + 1, 4]
+        ol = ClosedLoop(play, [0])
+        state = ol.reset()
+        home = state.sensor_values.numpy()[:1]  # [1, 4]: what drives step 0's window
+        _, tr = ol.run(state, targets, np.zeros(n), np.zeros(n, dtype=bool), progress=False)
+        f = tr.frame
+        # row k: the sensor values set at t_{k+1} (they drive step k + 1's window) and the
+        # target step k's readout is taught
+        sensed = f[[f"sensor_{leg}" for leg in LEG_COLS]].to_numpy()
+        return {"sensor_values": np.concatenate([home, sensed[:-1]]),
+                "targets": f[[f"target_{leg}" for leg in LEG_COLS]].to_numpy()}
+
+    return cached("open_loop_drive", cfg, play_it, version=VERSION)
+
+
 @dataclass(frozen=True)
 class GaitExperiment:
     """A gait learned closed loop and tested (paper §3.1); durations in seconds."""
