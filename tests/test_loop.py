@@ -254,6 +254,23 @@ def test_loop_config_round_trips_through_json():
         loop.LoopConfig.from_dict({**cfg.as_dict(), "monitor_filter_hertz": 4.0})
 
 
+def test_a_loop_config_saved_with_the_impulse_half_width_reads_as_its_bounds():
+    """Files saved before the impulse's bounds were fields have ``impulse_half_width`` w: it
+    reads as the range (-w, w), which draws the numbers it always did."""
+    cfg = loop.LoopConfig(reservoir=SMALL, sensors=loop.SensorConfig(impulse_low=-0.3,
+                                                                     impulse_high=0.3))
+    old = cfg.as_dict()
+    old["sensors"] = {k: v for k, v in old["sensors"].items()
+                      if k not in ("impulse_low", "impulse_high")}
+    assert loop.LoopConfig.from_dict({**old, "sensors": {**old["sensors"],
+                                                         "impulse_half_width": 0.3}}) == cfg
+    default = loop.LoopConfig(reservoir=SMALL).as_dict()
+    default["sensors"] = {**{k: v for k, v in default["sensors"].items()
+                             if k not in ("impulse_low", "impulse_high")},
+                          "impulse_half_width": 0.5}
+    assert loop.LoopConfig.from_dict(default) == loop.LoopConfig(reservoir=SMALL)
+
+
 # -- the network on its worker thread (ClosedLoop.overlap) gives the sequential order's bits ----
 
 CTRL_CFG = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=20, neurons_per_population=10,

@@ -141,7 +141,10 @@ def test_authors_sliding_window_difference_as_documented():
     "kwargs, field",
     [({"cutoff_hz": 30.0}, "cutoff_hz"), ({"filter_order": 0}, "filter_order"),
      ({"impulse_prob": 1.5}, "impulse_prob"), ({"knee_scale_deg": 0.0}, "knee_scale_deg"),
-     ({"impulse_gauss_sd": -0.1}, "impulse_gauss_sd"), ({"dtype": "int8"}, "dtype")],
+     ({"impulse_gauss_sd": -0.1}, "impulse_gauss_sd"), ({"dtype": "int8"}, "dtype"),
+     ({"impulse_low": float("nan")}, "impulse_low"),
+     ({"impulse_high": float("inf")}, "impulse_high"),
+     ({"impulse_low": 1.0}, r"impulse_high must be a finite number >= impulse_low = 1.0, got 0.5")],
 )
 def test_config_validation(kwargs, field):
     with pytest.raises(ValueError, match=field):
@@ -185,6 +188,65 @@ def test_predrawn_impulse_uniforms_give_the_same_values():
         assert torch.equal(va, vb) and torch.equal(a.z, b.z)
         fired += sp.impulse_noise(b, True, draws.at(b.step)) is not None
     assert fired > 50
+
+
+
+def _old_impulses(cfg, draws):
+    """The impulse noise as the half-width form computed it (before the bounds were fields)."""
+    n = 4
+    u = draws
+    fire = u[:, :n] < cfg.impulse_prob
+    w = 0.5
+    g = np.sqrt(-2.0 * np.log(u[:, 2 * n : 3 * n])) * np.cos(2.0 * np.pi * u[:, 3 * n :])
+    amp = (2.0 * u[:, n : 2 * n] - 1.0) * w + cfg.impulse_gauss_sd * g
+    return np.where(fire, amp, 0.0)
+
+
+def test_impulse_bounds_default_to_the_old_draws_bit_for_bit():
+    """U(impulse_low, impulse_high) at its default (-0.5, 0.5) is (2u - 1) * 0.5, the old
+    half-width form, to the bit; the general form low + (high - low) u gives the same bits at
+    those bounds (it would not for other half widths, so a range symmetric about 0 keeps the
+    half-width form)."""
+    from tigrillo_lib import counter_noise
+
+    cfg = SensorConfig(impulse_prob=1.0)
+    assert (SensorConfig().impulse_low, SensorConfig().impulse_high) == (-0.5, 0.5)
+    sp = SensorPath(cfg)
+    s = sp.init_state(3, [0, 1, 2])
+    for step in range(50):
+        s = s._replace(step=step)
+        draws = counter_noise.uniform(s.keys.numpy(), step, SensorPath.DRAWS_PER_STEP)
+        got = sp.impulse_noise(s, True, draws)
+        assert got.tobytes() == _old_impulses(cfg, draws).tobytes()
+    u = np.random.default_rng(0).random(200_000)
+    u = np.concatenate([u, np.ldexp(u[:1000], -40), [0.0, 0.25, 0.5]])
+    assert ((-0.5 + (0.5 - -0.5) * u).tobytes() == ((2.0 * u - 1.0) * 0.5).tobytes())
+
+
+def test_impulse_bounds_of_the_authors_script():
+    """The authors' script: U(-0.5, 4.5) + N(0, 0.01^2) (SPEC §3b): impulses mostly positive,
+    mean 2, within the bounds up to the small Gaussian."""
+    from tigrillo_lib import counter_noise
+
+    cfg = SensorConfig(impulse_prob=1.0, impulse_low=-0.5, impulse_high=4.5, impulse_gauss_sd=0.01)
+    sp = SensorPath(cfg)
+    s = sp.init_state(4, [0, 1, 2, 3])
+    amps = []
+    for step in range(500):
+        s = s._replace(step=step)
+        draws = counter_noise.uniform(s.keys.numpy(), step, SensorPath.DRAWS_PER_STEP)
+        amps.append(sp.impulse_noise(s, True, draws))
+        # exactly low + (high - low) u + sd g from this step's uniforms
+        n = 4
+        g = np.sqrt(-2.0 * np.log(draws[:, 2 * n : 3 * n])) * np.cos(2.0 * np.pi * draws[:, 3 * n :])
+        np.testing.assert_array_equal(amps[-1], -0.5 + 5.0 * draws[:, n : 2 * n] + 0.01 * g)
+    a = np.concatenate(amps).ravel()
+    assert a.min() > -0.5 - 6 * 0.01 and a.max() < 4.5 + 6 * 0.01
+    assert a.mean() == pytest.approx(2.0, abs=0.1) and a.std() == pytest.approx(5 / 12**0.5, rel=0.05)
+    # a zero-width range is a constant impulse (plus the Gaussian)
+    flat = SensorPath(SensorConfig(impulse_prob=1.0, impulse_low=1.0, impulse_high=1.0,
+                                   impulse_gauss_sd=0.0))
+    assert (flat.impulse_noise(flat.init_state(1), True) == 1.0).all()
 
 
 # -- the sensed joint (beyond the paper: SensorConfig.joint) -------------------------------------

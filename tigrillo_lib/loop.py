@@ -236,8 +236,13 @@ class LoopConfig:
                 res[k] = LIFParams(**res[k])
         if isinstance(res.get("inter_delay_ms"), list):
             res["inter_delay_ms"] = tuple(res["inter_delay_ms"])
+        sens = dict(d.get("sensors", {}))
+        if "impulse_half_width" in sens:  # saved before the impulse's bounds were fields
+            w = sens.pop("impulse_half_width")
+            sens.setdefault("impulse_low", -w)
+            sens.setdefault("impulse_high", w)
         nested = {"reservoir": ReservoirConfig(**res), "rls": RLSConfig(**d.get("rls", {})),
-                  "sensors": SensorConfig(**d.get("sensors", {})),
+                  "sensors": SensorConfig(**sens),
                   "body_variant": dict(d.get("body_variant", {}))}
         # every other field as saved (a field missing from an older file keeps its default)
         return cls(**{**{k: v for k, v in d.items() if k not in nested}, **nested})

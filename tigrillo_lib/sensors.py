@@ -8,6 +8,8 @@ SPEC §4 (the authors' code), every 20 ms loop step, for each of the four knees 
 3. front legs ``(x - 0.2) * 3``, hind legs ``x * 2``;
 4. during learning only, impulse noise: each channel, with probability 0.01 per step, gets a
    value uniform in [-0.5, 0.5] plus a small Gaussian (SD 0.05, our choice: "small" in SPEC);
+   the authors' script drew U(-0.5, 4.5) + N(0, 0.01^2) instead (SPEC §3b; the ``code``
+   preset, ``SensorConfig.impulse_low`` / ``impulse_high`` / ``impulse_gauss_sd``);
 5. the result is the DC value of the sensor population (the reservoir converts it to a current,
    0.04 nA per unit, in its own config).
 
@@ -87,8 +89,11 @@ class SensorConfig:
     front_gain: float = 3.0
     hind_gain: float = 2.0  # hind legs: x * hind_gain
     impulse_prob: float = 0.01  # per channel and step, during learning only
-    impulse_half_width: float = 0.5  # the impulse is uniform in [-w, w] ...
-    impulse_gauss_sd: float = 0.05  # ... plus N(0, sd^2) (choice: "small Gaussian")
+    #: The impulse is uniform in [impulse_low, impulse_high) (SPEC §4's "+-0.5"; the authors'
+    #: script: -0.5, 4.5) ...
+    impulse_low: float = -0.5
+    impulse_high: float = 0.5
+    impulse_gauss_sd: float = 0.05  # ... plus N(0, sd^2) (choice: "small Gaussian"; script 0.01)
     dtype: str = "float64"
     #: The joints the sensors read: "knee" (the paper) or "hip" (beyond the paper: each hip
     #: angle a as the knee-equivalent ``hip_shift_deg + hip_gain * a``, per leg [FL, FR, HL,
@@ -116,8 +121,9 @@ class SensorConfig:
         check("cutoff_hz", finite("cutoff_hz") and 0 < self.cutoff_hz < self.sample_hz / 2,
               f"in (0, sample_hz / 2 = {self.sample_hz / 2})")
         check("impulse_prob", finite("impulse_prob") and 0 <= self.impulse_prob <= 1, "in [0, 1]")
-        check("impulse_half_width", finite("impulse_half_width") and self.impulse_half_width >= 0,
-              "a finite number >= 0")
+        check("impulse_low", finite("impulse_low"), "a finite number")
+        check("impulse_high", finite("impulse_high") and self.impulse_high >= self.impulse_low,
+              f"a finite number >= impulse_low = {self.impulse_low!r}")
         check("impulse_gauss_sd", finite("impulse_gauss_sd") and self.impulse_gauss_sd >= 0,
               "a finite number >= 0")
         check("dtype", self.dtype in _DTYPES, f"one of {sorted(_DTYPES)}")
@@ -282,9 +288,14 @@ class SensorPath:
             fire &= np.asarray(learning, dtype=bool).reshape(-1, 1)
         if not fire.any():
             return None
-        w = cfg.impulse_half_width
+        lo, hi = cfg.impulse_low, cfg.impulse_high
         g = np.sqrt(-2.0 * np.log(u[:, 2 * n : 3 * n])) * np.cos(2.0 * np.pi * u[:, 3 * n :])
-        amp = (2.0 * u[:, n : 2 * n] - 1.0) * w + cfg.impulse_gauss_sd * g  # U(-w,w)+N(0,sd^2)
+        a = u[:, n : 2 * n]
+        # U(lo, hi): a range symmetric about 0 keeps the half-width form (2a - 1) w, so every
+        # range a half width could give draws the numbers it always did (for (-0.5, 0.5) the
+        # general form gives the same bits too; for other widths it differs in the last bits)
+        uni = (2.0 * a - 1.0) * hi if lo == -hi else lo + (hi - lo) * a
+        amp = uni + cfg.impulse_gauss_sd * g  # U(lo, hi) + N(0, sd^2)
         return np.where(fire, amp, 0.0)
 
     # -- the step ----------------------------------------------------------------------------
