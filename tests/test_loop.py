@@ -85,6 +85,52 @@ def test_the_command_is_force_motor_command_of_force_teacher():
         np.testing.assert_array_equal(cmd, want)
 
 
+def test_the_command_can_mix_the_readout_after_the_rls_update():
+    """``command_readout = "after_update"`` (the authors' script): the command mixes, and the
+    trace records, ``w^T x`` with the weights RLS just updated. From one state, the first step's
+    readout after the update is the one before it moved towards the teacher by RLS's gain:
+    ``y_after - f = (y_before - f) / (1 + x^T P x)``, one factor in (0, 1) for all four legs.
+    With RLS off the two settings are the same run, bit for bit; the command is always
+    ``force.motor_command`` of the recorded readout; the overlapped network gives the
+    sequential order's bits."""
+    from tigrillo_lib.body import tigrillo as body
+
+    before_cfg = dataclasses.replace(CFG, teacher_noise_var_deg2=0.0)  # teacher = target
+    after_cfg = dataclasses.replace(before_cfg, command_readout="after_update")
+    assert CFG.command_readout == "before_update"
+    n, F = 30, np.linspace(0.2, 0.8, 30)
+    runs = {}
+    for name, cfg in (("before", before_cfg), ("after", after_cfg)):
+        for overlap in (True, False):
+            cl = loop.ClosedLoop(cfg, seeds=[1, 2], overlap=overlap)
+            runs[name, overlap] = cl.run(cl.reset(), TARGETS[: n + 1], F, np.ones(n, bool))
+            cl.close()
+        assert runs[name, True][1].frame.equals(runs[name, False][1].frame)
+    (s_b, tr_b), (_, tr_a) = runs["before", True], runs["after", True]
+    legs = [f"readout_{leg}" for leg in loop.LEGS]
+    tgt = tr_b.frame.loc[tr_b.frame.step == 1, [f"target_{leg}" for leg in loop.LEGS]].to_numpy()
+    ratio = ((tr_a.frame.loc[tr_a.frame.step == 1, legs].to_numpy() - tgt)
+             / (tr_b.frame.loc[tr_b.frame.step == 1, legs].to_numpy() - tgt))
+    assert ((ratio > 0) & (ratio < 1)).all()
+    np.testing.assert_allclose(ratio, ratio[:, :1].repeat(4, axis=1), rtol=1e-9)
+    assert not tr_a.frame[legs].equals(tr_b.frame[legs])
+    lo, hi = body.HIP_RANGE_DEG
+    for tr in (tr_a, tr_b):  # teacher = target: the command mixes the recorded readout
+        y, f = tr.frame[legs].to_numpy(), tr.frame[[f"target_{g}" for g in loop.LEGS]].to_numpy()
+        want = np.minimum(np.maximum(force.motor_command(tr.frame["F"].to_numpy()[:, None], y, f),
+                                     lo), hi)
+        np.testing.assert_array_equal(tr.frame[[f"command_{g}" for g in loop.LEGS]].to_numpy(), want)
+    # RLS off (a replay from the same learnt state): the same run either way
+    replays = []
+    for cfg, st in ((before_cfg, s_b), (after_cfg, s_b)):
+        cl = loop.ClosedLoop(cfg, seeds=[1, 2])
+        replays.append(cl.run(cl.reset(w=st.rls.w), TARGETS[: n + 1], F, np.zeros(n, bool))[1])
+    assert replays[0].frame.equals(replays[1].frame)
+    with pytest.raises(ValueError, match="LoopConfig.command_readout = 'later'; allowed: "
+                                         "'before_update', 'after_update'"):
+        loop.LoopConfig(reservoir=SMALL, command_readout="later")
+
+
 def test_trace_is_tidy_and_timed(loop1):
     _, tr = _run(loop1, 10)
     f = tr.frame
@@ -238,7 +284,8 @@ def test_loop_config_round_trips_through_json():
     full = loop.LoopConfig(reservoir=SMALL, rls=force.RLSConfig(alpha=10.0),
                            sensors=loop.SensorConfig(impulse_prob=0.02),
                            body_variant={"knee_stiffness_scale": 1.2}, teacher_noise_var_deg2=0.5,
-                           max_abs_readout_deg=200.0, monitor_filter_hz=4.0, monitor_filter_order=2)
+                           max_abs_readout_deg=200.0, monitor_filter_hz=4.0, monitor_filter_order=2,
+                           command_readout="after_update")
     default = loop.LoopConfig()
     assert all(getattr(full, f.name) != getattr(default, f.name)
                for f in dataclasses.fields(loop.LoopConfig))

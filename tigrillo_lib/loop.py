@@ -14,7 +14,10 @@ Paper §2.4-2.5, SPEC §4. One loop step ``k`` covers ``[t_k, t_k + 20 ms)`` wit
    learning, RLS takes the error before its update against the teacher
    ``f = target(t_{k+1}) + N(0, 2 deg^2)`` (:mod:`tigrillo_lib.force`).
 4. The motor command ``u = F y + (1 - F) f`` (clipped to the hip range) is set for the next
-   step.
+   step. ``y`` is the readout before the update (``LoopConfig.command_readout =
+   "before_update"``, the default), or, as the authors' script mixed it, the readout of the
+   weights just updated (``"after_update"``, SPEC §3b); that ``y`` is also the one recorded
+   and checked for divergence.
 
 So a command reaches the body one loop step after the sensors it was computed from, as on
 the NRP. Disturbances (:class:`Push`, :class:`Lift`, :class:`Flip`, :class:`HoldLegs`) act on
@@ -175,6 +178,10 @@ def disturbance_to_dict(d: Disturbance) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 # Configuration and state.
 
+#: ``LoopConfig.command_readout``: the readout before this step's RLS update (the default) or
+#: after it (the authors' script).
+COMMAND_READOUTS = ("before_update", "after_update")
+
 
 @dataclass(frozen=True)
 class LoopConfig:
@@ -197,6 +204,11 @@ class LoopConfig:
     #: passes to the hips (the paper relied on the servos' low-pass); see notebook 05.
     monitor_filter_hz: float | None = None
     monitor_filter_order: int = 3
+    #: The readout the motor command mixes, records and checks for divergence while learning:
+    #: ``"before_update"`` (``w^T x`` before this step's RLS update, whose error it is) or
+    #: ``"after_update"`` (``w^T x`` with the weights just updated: the authors' script,
+    #: SPEC §3b). The same either way while RLS is off.
+    command_readout: str = "before_update"
 
     def __post_init__(self):
         if self.reservoir.n_sensors != 4:
@@ -215,6 +227,9 @@ class LoopConfig:
         if not (math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
             raise ValueError(f"LoopConfig.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
                              "allowed: a finite number > 0")
+        if self.command_readout not in COMMAND_READOUTS:
+            raise ValueError(f"LoopConfig.command_readout = {self.command_readout!r}; allowed: "
+                             + ", ".join(map(repr, COMMAND_READOUTS)))
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-able values; infinities (the monitors' threshold) as "inf" strings."""
@@ -365,7 +380,9 @@ class ClosedLoop:
     main thread steps the bodies and does the learning, as the NRP advanced brain and world
     in parallel. The C++ kernel releases the GIL, so the two really run at the same time. The
     network window of step k+1 needs only the network state after step k and the sensor
-    values at t_{k+1}, so it starts as soon as those are known, before RLS of step k; RLS,
+    values at t_{k+1}, so it starts as soon as those are known, before RLS of step k (after it
+    with ``command_readout = "after_update"``: whether the step completes is then known only
+    from the updated readout); RLS,
     the command and the bodies of step k+1 never read what it writes. The order of every
     computation within each side is unchanged, so the results are bit for bit those of the
     sequential order (``overlap=False``; ``tests/test_loop.py`` compares them).
@@ -630,6 +647,7 @@ class ClosedLoop:
         r.disturbances, r.sensors_cut = disturbances, sensors_cut
         r.mask = on_divergence == "mask"
         r.teacher_var = self.config.teacher_noise_var_deg2
+        r.after_update = self.config.command_readout == "after_update"
         r.rec = _Recorder(B, T, C, self.physics[0].model.nsensordata, self.recorder_addresses)
         r.t_begin = time.perf_counter()
         r.alive = np.ones(B, dtype=bool)  # learners not masked out (mask mode)
@@ -727,12 +745,16 @@ class ClosedLoop:
         y = force.readout(r.rls.w, x)  # before the update (RLS's own y_before)
         y_np = y.numpy()
         F = r.mixing[k]
+        if r.after_update and learn_k:  # the command mixes the readout of the updated weights
+            r.rls, _, _ = force.rls_step(r.rls, x, torch.from_numpy(teacher), True,
+                                         inplace=True, y_before=y)
+            y_np = force.readout(r.rls.w, x).numpy()
         diverged, over, bound = self._divergence(r, k, y_np, F, learn_k)
         if r.overlap and k + 1 < r.T and not diverged:
             # the next network window needs nothing more; it advances the network
             # state in place, so it starts only once this step is sure to complete
             self._start_network(r, k + 1)
-        if learn_k:
+        if learn_k and not r.after_update:
             r.rls, _, _ = force.rls_step(r.rls, x, torch.from_numpy(teacher), True,
                                          inplace=True, y_before=y)
         if diverged:
