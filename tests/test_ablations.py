@@ -67,6 +67,34 @@ def test_variants_reach_the_loop_config(tiny):
     assert (exp.open_loop_s, exp.ramp_s, exp.test_s) == (2.0, 2.0, 10.0)
 
 
+
+def test_a_point_starts_from_a_preset_that_leaves_its_fields_to_it(tiny):
+    """"paper" and "tuned" leave sizes, delays, noise and alpha to the point; "code" sets its
+    own, so it is no base of a point (its delays, noise and alpha would be the point's). A
+    point's loop is the one it always was."""
+    import dataclasses
+
+    from tigrillo_lib import experiments
+    from tigrillo_lib.force import RLSConfig
+    from tigrillo_lib.loop import LoopConfig
+
+    assert ablations.base_presets() == ["paper", "tuned"]
+    with pytest.raises(ValueError, match=r"AblationPoint.reservoir = 'code'; allowed: \['paper', "
+                                         r"'tuned'\] \(it sets \['reservoir.inter_delay_ms', "
+                                         r"'reservoir.noise_on', 'rls.alpha'\]"):
+        dataclasses.replace(tiny, reservoir="code")
+    with pytest.raises(ValueError, match=r"AblationPoint.reservoir = 'nope'; allowed: "
+                                         r"\['paper', 'tuned'\]$"):
+        dataclasses.replace(tiny, reservoir="nope")
+    for name in ("paper", "tuned"):
+        point = dataclasses.replace(tiny, reservoir=name, inter_delay="1-10ms")
+        assert point.loop_config() == LoopConfig(
+            reservoir=experiments.reservoir_preset(
+                name, n_populations=12, neurons_per_population=5, inter_delay_ms=(1.0, 10.0),
+                noise_on="all", neurons_per_input=4),
+            rls=RLSConfig(alpha=10.0), max_abs_readout_deg=1e6)
+
+
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [

@@ -307,10 +307,10 @@ def test_switch_metrics_on_synthetic_signals(transition):
 def test_control_reservoir_scales_the_control_dc_like_the_sensor_dc():
     from tigrillo_lib import experiments
 
-    spec = control.control_reservoir("spec", n_populations=9)
-    assert spec.n_control == 1 and spec.control_dc_pA_per_unit == spec.sensor_dc_pA_per_unit == 40
-    # the experiments' default loops are the spec preset (unchanged numbers, so unchanged keys)
-    assert control.control_loop("spec", 600, 100) == loop.LoopConfig(reservoir=ReservoirConfig(
+    paper = control.control_reservoir("paper", n_populations=9)
+    assert paper.n_control == 1 and paper.control_dc_pA_per_unit == paper.sensor_dc_pA_per_unit == 40
+    # the experiments' default loops are the paper preset (unchanged numbers, so unchanged keys)
+    assert control.control_loop("paper", 600, 100) == loop.LoopConfig(reservoir=ReservoirConfig(
         n_populations=600, neurons_per_population=100, n_control=1))
     tuned = control.control_loop("tuned", 9, 10, neurons_per_input=8).reservoir
     for k, v in experiments.RESERVOIR_PRESETS["tuned"].items():
@@ -322,18 +322,58 @@ def test_control_reservoir_scales_the_control_dc_like_the_sensor_dc():
         .control_dc_pA_per_unit == 100.0
     assert control.control_reservoir("tuned", sensor_dc_pA_per_unit=300.0) \
         .control_dc_pA_per_unit == 300.0
-    assert control.reservoir_preset_name(spec) == "spec"
+    assert control.reservoir_preset_name(paper) == "paper"
     assert control.reservoir_preset_name(tuned) == "tuned"
     assert control.reservoir_preset_name(control.control_reservoir(
         "tuned", control_dc_pA_per_unit=100.0)) == "custom"
-    with pytest.raises(ValueError, match="preset.*'spec', 'tuned'"):
+    with pytest.raises(ValueError, match="preset.*'code', 'paper', 'tuned'"):
         control.control_loop("fast")
     # the preset is part of the experiment's config, hence of its cache key
     from tigrillo_lib.infra.cache import config_hash
 
-    a = control.SpeedControlExperiment(loop=control.control_loop("spec", 9, 10, neurons_per_input=8))
+    a = control.SpeedControlExperiment(loop=control.control_loop("paper", 9, 10, neurons_per_input=8))
     b = control.SpeedControlExperiment(loop=control.control_loop("tuned", 9, 10, neurons_per_input=8))
     assert config_hash({"experiment": a}) != config_hash({"experiment": b})
+
+
+
+def test_control_loops_carry_the_presets_loop_settings():
+    """A control loop is its preset's loop (RLS, sensors, teacher, command) around the control
+    reservoir; the code preset's loop settings need no reservoir of its own to check."""
+    import dataclasses
+
+    from tigrillo_lib import experiments
+
+    for name in ("paper", "tuned"):
+        cfg = control.control_loop(name, 9, 10, neurons_per_input=8)
+        assert cfg == experiments.preset_loop(name, cfg.reservoir)
+    res = control.control_reservoir("paper", n_populations=9, neurons_per_population=10,
+                                    neurons_per_input=8)
+    code = experiments.preset_loop("code", res)
+    assert (code.rls.alpha, code.teacher_noise_var_deg2, code.command_readout,
+            code.sensors.impulse_high) == (10.0, 4.0, "after_update", 4.5)
+    # a preset's reservoir is every field some preset sets, at its value
+    assert control.reservoir_preset_name(dataclasses.replace(res, noise_on="excitatory_and_sensors")) \
+        == "custom"
+
+
+_CODE_FIELDS = {"inter_length_scale", "p_exc_to_exc", "w_exc_to_exc_pA", "inter_delay_per_pair",
+                "n_noise_inputs"}
+
+
+@pytest.mark.skipif(not _CODE_FIELDS <= set(ReservoirConfig.__dataclass_fields__),
+                    reason="ReservoirConfig lacks the code network's fields (issue #42)")
+def test_the_code_control_loop_is_the_authors_loop_with_a_control_input():
+    from tigrillo_lib import experiments
+
+    cfg = control.control_loop("code+lp3", 9, 10, neurons_per_input=8)
+    res = cfg.reservoir
+    assert res.n_control == 1 and res.control_dc_pA_per_unit == res.sensor_dc_pA_per_unit == 40
+    for k, v in experiments.RESERVOIR_PRESETS["code"].items():
+        assert getattr(res, k) == v, k
+    assert cfg == experiments.preset_loop("code", res, monitor_filter_hz=3.0)
+    assert control.reservoir_preset_name(res) == "code"
+    assert control.reservoir_preset_name(control.control_reservoir("paper")) == "paper"
 
 
 def test_speed_summary_needs_a_rising_linear_map():
@@ -380,7 +420,7 @@ def test_control_loop_takes_a_condition_name_like_experiments():
     assert lp.reservoir == control.control_reservoir("tuned", n_populations=30, neurons_per_population=10)
     plain = control.control_loop("tuned", 30, 10)
     assert plain.monitor_filter_hz is None and plain.reservoir == lp.reservoir
-    assert experiments.parse_condition("spec+lp2.5")[:2] == ("spec", 2.5)
+    assert experiments.parse_condition("paper+lp2.5")[:2] == ("paper", 2.5)
     with pytest.raises(ValueError, match=r"'<preset>' followed by any of '\+lp<Hz>'"):
         control.control_loop("tuned+hp3")
     assert control.control_loop("tuned+lp3+s2", 30, 10).sensors.cutoff_hz == 2.0

@@ -220,7 +220,7 @@ def test_conditions_name_a_preset_and_an_optional_monitor_low_pass():
     assert plain.reservoir == experiments.reservoir_preset("tuned", n_populations=30)
     lp = experiments.condition_loop("tuned+lp3")
     assert lp.monitor_filter_hz == 3.0 and lp.reservoir == experiments.reservoir_preset("tuned")
-    assert experiments.condition_loop("spec+lp2.5").monitor_filter_hz == 2.5
+    assert experiments.condition_loop("paper+lp2.5").monitor_filter_hz == 2.5
     for bad in ("tuned+hp3", "tuned+lp", "tuned+lpx", "tuned+lp3+lp4", "tuned+hip2", "tuned+s"):
         with pytest.raises(ValueError, match="'<preset>' followed by any of '\\+lp<Hz>'"):
             experiments.condition_loop(bad)
@@ -246,12 +246,12 @@ def test_a_condition_is_a_frozen_object_its_name_the_shorthand():
     assert c.name == "tuned+lp3+s2+hip" and experiments.parse_condition(c.name) == c
     assert isinstance(c.monitor_filter_hz, float)
     with pytest.raises(AttributeError):
-        c.preset = "spec"  # frozen
+        c.preset = "paper"  # frozen
     # wherever a name is taken, the object is taken too, and gives the same loop
     obj = experiments.Condition.make("tuned", monitor_filter_hz=3.0, sensor_filter_hz=2.0)
     assert experiments.condition_loop(obj, n_populations=30) == experiments.condition_loop(
         "tuned+lp3+s2", n_populations=30)
-    assert experiments.Condition.make("spec").name == "spec"
+    assert experiments.Condition.make("paper").name == "paper"
     for kw, match in (({"preset": "nope"}, "Condition.preset = 'nope'"),
                       ({"preset": "tuned", "monitor_filter_hz": 0}, "monitor_filter_hz = 0"),
                       ({"preset": "tuned", "sensor_filter_hz": float("nan")}, "sensor_filter_hz"),
@@ -262,6 +262,185 @@ def test_a_condition_is_a_frozen_object_its_name_the_shorthand():
         experiments.condition_loop(experiments.Condition("nope"))  # built unchecked: checked
     with pytest.raises(ValueError, match="allowed: a Condition or a name"):
         experiments.parse_condition(3)
+
+
+
+# -- presets: named for where their numbers come from --------------------------------------------
+
+#: The reservoir fields of the authors' network (issue #42), added to ``ReservoirConfig``
+#: separately; the tests that build the ``code`` preset's reservoir wait for them.
+CODE_FIELDS = {"inter_length_scale", "p_exc_to_exc", "w_exc_to_exc_pA", "inter_delay_per_pair",
+               "n_noise_inputs"}
+HAS_CODE_FIELDS = CODE_FIELDS <= {f.name for f in dataclasses.fields(ReservoirConfig)}
+needs_code_fields = pytest.mark.skipif(
+    not HAS_CODE_FIELDS, reason="ReservoirConfig lacks the code network's fields (issue #42)")
+TINY = {"n_populations": 9, "neurons_per_population": 10, "neurons_per_input": 8}
+
+
+def test_presets_are_named_for_their_sources_and_paper_is_the_defaults():
+    import types
+
+    from tigrillo_lib import force
+
+    assert list(experiments.PRESETS) == ["paper", "code", "tuned"]
+    assert list(experiments.RESERVOIR_PRESETS) == list(experiments.PRESETS)
+    for name, p in experiments.PRESETS.items():  # one source of truth: copies of its mappings
+        assert type(experiments.RESERVOIR_PRESETS[name]) is dict
+        assert experiments.RESERVOIR_PRESETS[name] == p.reservoir
+        for part in ("reservoir", "rls", "sensors", "loop"):
+            assert isinstance(getattr(p, part), types.MappingProxyType)
+    with pytest.raises(TypeError):
+        experiments.PRESETS["tuned"].reservoir["noise_sd_pA"] = 1.0  # read-only
+    experiments.RESERVOIR_PRESETS["tuned"]["noise_sd_pA"] = 1.0  # a copy: the preset stays
+    assert experiments.RESERVOIR_PRESETS["tuned"]["noise_sd_pA"] == 200.0
+    json.dumps({n: experiments.RESERVOIR_PRESETS[n] for n in ("paper", "tuned")})  # notebooks
+    # "paper" is every default: its loops are the loops built without a preset
+    paper = experiments.PRESETS["paper"]
+    assert not any((paper.reservoir, paper.rls, paper.sensors, paper.loop))
+    assert experiments.preset_loop("paper") == loop.LoopConfig()
+    assert experiments.condition_loop("paper+lp3", n_populations=30) == loop.LoopConfig(
+        reservoir=ReservoirConfig(n_populations=30), monitor_filter_hz=3.0)
+    # "tuned" is reservoir numbers only (the loop as the paper's)
+    tuned = experiments.PRESETS["tuned"]
+    assert not any((tuned.rls, tuned.sensors, tuned.loop))
+    assert experiments.condition_loop("tuned") == loop.LoopConfig(
+        reservoir=experiments.reservoir_preset("tuned"))
+    # the authors' learning durations: a constant, not a preset's
+    assert experiments.CODE_LEARNING_S == 148.26
+    assert loop.steps(experiments.CODE_LEARNING_S) == experiments.CODE_LEARNING_STEPS == 7413
+    sched = force.MixingSchedule(open_loop_s=experiments.CODE_LEARNING_S,
+                                 ramp_s=experiments.CODE_LEARNING_S)
+    assert sched.open_loop_steps == sched.ramp_steps == 7413
+
+
+def test_the_code_preset_is_every_row_of_spec_3b(gait_dir):
+    """SPEC §3b's overrides, field by field; the loop settings act without the reservoir's
+    new fields (a paper reservoir here)."""
+    from tigrillo_lib import counter_noise, force
+    from tigrillo_lib.snn.reservoir import MONITOR
+
+    code = experiments.PRESETS["code"]
+    assert dict(code.reservoir) == {
+        "inter_length_scale": 6.15, "p_inter_max": 0.3, "spectral_radius": 4.13,
+        "p_exc_to_exc": 0.59, "w_exc_to_exc_pA": 100.0, "p_exc_to_inh": 0.03,
+        "p_inh_to_exc": 0.01, "w_exc_to_inh_pA": 1000.0, "w_inh_to_exc_pA": -1000.0,
+        "inter_delay_ms": (1.0, 10.0), "inter_delay_per_pair": True,
+        "monitor": dataclasses.replace(MONITOR, tau_m_ms=80.0),
+        "noise_on": "excitatory_and_sensors", "n_noise_inputs": 1, "noise_sd_pA": 2000.0,
+        "noise_dt_ms": 1.0, "sensor_dc_pA_per_unit": 40.0}
+    res = ReservoirConfig(**TINY)
+    cfg = experiments.preset_loop("code", res, monitor_filter_hz=3.0)
+    assert cfg.reservoir is res and cfg.monitor_filter_hz == 3.0
+    assert cfg.rls == force.RLSConfig(alpha=10.0)
+    assert cfg.sensors == loop.SensorConfig(impulse_prob=0.01, impulse_low=-0.5, impulse_high=4.5,
+                                            impulse_gauss_sd=0.01)
+    assert cfg.teacher_noise_var_deg2 == 4.0 and cfg.command_readout == "after_update"
+    # variance 4: the script's target + 2 * randn, to the bit
+    u = counter_noise.uniform(counter_noise.learner_keys([0, 1], "teacher"), 5, 8)
+    target = np.full((2, 4), 10.0)
+    np.testing.assert_array_equal(force.teacher(target, u, cfg.teacher_noise_var_deg2),
+                                  target + 2.0 * counter_noise.normal_from_uniform(u, 4))
+    # the loop the experiments run copies the teacher's variance into its schedule
+    exp = experiments.GaitExperiment(gait="testgait", loop=cfg)
+    assert exp.schedule.teacher_noise_var_deg2 == 4.0
+
+
+@pytest.mark.skipif(HAS_CODE_FIELDS, reason="ReservoirConfig has the code network's fields")
+def test_the_code_preset_waits_for_its_reservoir_fields():
+    """Until ReservoirConfig has the code network's fields, the module imports and every
+    other preset works; building the code reservoir names the missing fields."""
+    for build in (lambda: experiments.reservoir_preset("code"),
+                  lambda: experiments.condition_loop("code+lp3"),
+                  lambda: experiments.preset_loop("code")):
+        with pytest.raises(ValueError, match=r"reservoir preset 'code' sets \['inter_delay_per_pair', "
+                                             r"'inter_length_scale', 'n_noise_inputs', "
+                                             r"'p_exc_to_exc', 'w_exc_to_exc_pA'\], which are "
+                                             "not ReservoirConfig fields here"):
+            build()
+    assert experiments.parse_condition("code+lp3") == experiments.Condition("code", 3.0)
+
+
+@needs_code_fields
+def test_the_code_preset_builds_the_authors_loop():
+    """``condition_loop("code+...")``, ``reservoir_preset("code")``, ``Condition`` and
+    ``parse_condition`` give the whole code loop, with the condition's settings on top; a
+    few learning steps of it run."""
+    from tigrillo_lib import force
+
+    code = experiments.PRESETS["code"]
+    res = experiments.reservoir_preset("code", **TINY)
+    assert res == ReservoirConfig(**{**code.reservoir, **TINY})
+    assert res.monitor.tau_m_ms == 80.0 and res.inter_delay_per_pair and res.n_noise_inputs == 1
+    cond = experiments.Condition.make("code", monitor_filter_hz=3.0, sensor_filter_hz=2.0)
+    assert cond.name == "code+lp3+s2" and experiments.parse_condition(cond.name) == cond
+    cfg = experiments.condition_loop(cond, **TINY)
+    assert cfg == experiments.condition_loop("code+lp3+s2", **TINY)
+    assert cfg.reservoir == res and cfg.rls == force.RLSConfig(alpha=10.0)
+    assert cfg.monitor_filter_hz == 3.0 and cfg.sensors.cutoff_hz == 2.0
+    assert (cfg.sensors.impulse_low, cfg.sensors.impulse_high, cfg.sensors.impulse_gauss_sd) == (
+        -0.5, 4.5, 0.01)
+    assert cfg.teacher_noise_var_deg2 == 4.0 and cfg.command_readout == "after_update"
+    assert experiments.preset_loop("code", res) == dataclasses.replace(
+        cfg, monitor_filter_hz=None, sensors=dataclasses.replace(cfg.sensors, cutoff_hz=3.0))
+    n = 10
+    cl = loop.ClosedLoop(cfg, [0, 1])
+    targets = cpg.targets(PARAMS, 1.0, rate="50hz")[0][: n + 1]
+    _, tr = cl.run(cl.reset(), targets, np.full(n, 0.5), np.ones(n, bool))
+    assert tr.status == "ok" and np.isfinite(tr.leg_array("readout", 1)).all()
+
+
+def test_spec_is_a_deprecated_alias_of_paper(gait_dir):
+    """"spec" (the preset's old name) still works for one release: a FutureWarning names
+    "paper", and it becomes "paper" (the same loop, the same cache key); "paper" warns not."""
+    import warnings
+
+    from tigrillo_lib import ablations, control
+    from tigrillo_lib.infra.cache import config_hash
+
+    def old(f):
+        with pytest.warns(FutureWarning, match="preset 'spec' is deprecated.*now 'paper'"):
+            return f()
+
+    assert old(lambda: experiments.Condition.make("spec")).name == "paper"
+    assert old(lambda: experiments.parse_condition("spec+lp3")) == experiments.Condition("paper", 3.0)
+    spec_loop = old(lambda: experiments.condition_loop("spec+lp3", n_populations=30))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paper_loop = experiments.condition_loop("paper+lp3", n_populations=30)
+        assert experiments.Condition.make("paper").name == "paper"
+    assert spec_loop == paper_loop
+    assert config_hash({"loop": spec_loop}) == config_hash({"loop": paper_loop})
+    assert old(lambda: experiments.condition_loop(experiments.Condition("spec"))) == \
+        experiments.condition_loop("paper")
+    assert old(lambda: experiments.reservoir_preset("spec", n_populations=30)) == \
+        paper_loop.reservoir
+    assert old(lambda: experiments.preset_loop("spec")) == experiments.preset_loop("paper")
+    assert old(lambda: experiments.RESERVOIR_PRESETS["spec"]) == experiments.RESERVOIR_PRESETS["paper"]
+    assert old(lambda: experiments.PRESETS["spec"]) is experiments.PRESETS["paper"]
+    assert "spec" in experiments.PRESETS and "spec" not in list(experiments.PRESETS)
+    assert old(lambda: control.control_loop("spec", 9, 10)) == control.control_loop("paper", 9, 10)
+    point = old(lambda: ablations.AblationPoint(gait="testgait", reservoir="spec"))
+    assert point.reservoir == "paper"
+    assert point == ablations.AblationPoint(gait="testgait", reservoir="paper")
+
+
+def test_a_preset_is_checked_where_it_is_made_and_where_it_is_built():
+    P = experiments.Preset
+    for kw, match in (({"rls": {"alpah": 10.0}}, r"Preset.rls sets \['alpah'\]; allowed: fields of RLSConfig"),
+                      ({"sensors": {"impulse_high": -1.0}}, "SensorConfig.impulse_high"),
+                      ({"loop": {"command_readout": "later"}}, "LoopConfig.command_readout = 'later'"),
+                      ({"loop": {"rls": {}}}, r"Preset.loop sets \['rls'\]"),
+                      ({"reservoir": ["noise_sd_pA"]}, "Preset.reservoir = "),
+                      ({"rls": {"alpha": 0.0}}, "RLSConfig.alpha")):
+        with pytest.raises(ValueError, match=match):
+            P(**kw)
+    with pytest.raises(ValueError, match=r"reservoir overrides \['noise_sd'\], which are not "
+                                         "ReservoirConfig fields"):
+        experiments.reservoir_preset("tuned", noise_sd=1.0)
+    with pytest.raises(ValueError, match=r"reservoir preset = 'nope'; allowed: \['code', 'paper', 'tuned'\]"):
+        experiments.preset_loop("nope")
+    with pytest.raises(ValueError, match="the preset's parts are not overridden here"):
+        experiments.PRESETS["tuned"].loop_config(ReservoirConfig(**TINY), sensors=loop.SensorConfig())
 
 
 def test_the_hip_map_gives_the_hips_the_knees_mean_and_sd(gait_dir, monkeypatch, tmp_path):

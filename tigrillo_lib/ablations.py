@@ -31,6 +31,7 @@ What the swept fields mean (every other number is the SPEC default of
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -41,7 +42,6 @@ from tigrillo_lib.infra import checks
 from tigrillo_lib.infra.cache import family
 
 from . import experiments
-from .force import RLSConfig
 from .loop import LoopConfig
 from .snn.reservoir import NOISE_TARGETS
 
@@ -97,8 +97,11 @@ class AblationPoint:
     #: anyway), so that a poor controller is measured rather than stopped;
     #: ``readout_max_abs_deg`` reports how far the free run's readout went.
     max_abs_readout_deg: float = 1e6
-    #: ``experiments.RESERVOIR_PRESETS``: "tuned" (the measured working deviation, the
-    #: ablations' base) or "spec" (SPEC §3 literally, a variant).
+    #: ``experiments.PRESETS``: "tuned" (the measured working deviation, the ablations'
+    #: base) or "paper" (SPEC §3 literally, a variant; formerly "spec", which is still read
+    #: as "paper" with a FutureWarning). Only a preset that leaves the point's own fields
+    #: (sizes, ``inter_delay``, ``noise_on``, ``alpha``, ``max_abs_readout_deg``) to it:
+    #: not "code", whose delays, noise and alpha are its own (:data:`POINT_FIELDS`).
     reservoir: str = "tuned"
 
     def _number(self, name: str, lo: float, *, strict: bool = False,
@@ -125,9 +128,14 @@ class AblationPoint:
             raise ValueError(f"AblationPoint.noise_on = {self.noise_on!r}; allowed: "
                              f"{list(NOISE_TARGETS)}")
         self._number("seed", 0, integer=True)
-        if self.reservoir not in experiments.RESERVOIR_PRESETS:
+        object.__setattr__(self, "reservoir", experiments.preset_name(self.reservoir))
+        allowed = base_presets()
+        if self.reservoir not in allowed:
+            clash = (_clashes(experiments.PRESETS[self.reservoir])
+                     if self.reservoir in experiments.PRESETS else None)
+            why = (f" (it sets {clash}, which an ablation point sets itself)" if clash else "")
             raise ValueError(f"AblationPoint.reservoir = {self.reservoir!r}; allowed: "
-                             f"{sorted(experiments.RESERVOIR_PRESETS)}")
+                             f"{allowed}{why}")
         if not (isinstance(self.max_abs_readout_deg, int | float)
                 and math.isfinite(self.max_abs_readout_deg) and self.max_abs_readout_deg > 0):
             raise ValueError(f"AblationPoint.max_abs_readout_deg = {self.max_abs_readout_deg!r}; "
@@ -141,13 +149,17 @@ class AblationPoint:
         self.experiment()  # the gait file and the downstream configs' own checks
 
     def loop_config(self) -> LoopConfig:
+        """The preset's loop (:func:`tigrillo_lib.experiments.preset_loop`) with this point's
+        fields."""
         res = experiments.reservoir_preset(
             self.reservoir, n_populations=self.n_populations,
             neurons_per_population=self.neurons_per_population,
             inter_delay_ms=INTER_DELAYS[self.inter_delay], noise_on=self.noise_on,
             neurons_per_input=self.neurons_per_input)
-        return LoopConfig(reservoir=res, rls=RLSConfig(alpha=float(self.alpha)),
-                          max_abs_readout_deg=float(self.max_abs_readout_deg))
+        loop = experiments.preset_loop(self.reservoir, res,
+                                       max_abs_readout_deg=float(self.max_abs_readout_deg))
+        return dataclasses.replace(loop, rls=dataclasses.replace(loop.rls,
+                                                                 alpha=float(self.alpha)))
 
     def experiment(self) -> experiments.GaitExperiment:
         """The :class:`~tigrillo_lib.experiments.GaitExperiment` of this point (no disturbances)."""
@@ -160,6 +172,24 @@ class AblationPoint:
     def n_neurons(self) -> int:
         """Reservoir neurons (populations x neurons per population; sensors not counted)."""
         return self.n_populations * self.neurons_per_population
+
+
+#: The fields of each part of a loop an :class:`AblationPoint` sets itself; a preset that
+#: sets one of them is not a base for ablation points (:func:`base_presets`).
+POINT_FIELDS = {"reservoir": ("n_populations", "neurons_per_population", "inter_delay_ms",
+                              "noise_on", "neurons_per_input"),
+                "rls": ("alpha",), "loop": ("max_abs_readout_deg",)}
+
+
+def _clashes(preset: experiments.Preset) -> list[str]:
+    return [f"{part}.{k}" for part, keys in POINT_FIELDS.items() for k in keys
+            if k in getattr(preset, part)]
+
+
+def base_presets() -> list[str]:
+    """The presets an :class:`AblationPoint` can start from: those that set none of the
+    point's own fields (:data:`POINT_FIELDS`), sorted."""
+    return sorted(name for name, p in experiments.PRESETS.items() if not _clashes(p))
 
 
 def _row(metrics, test: str) -> dict[str, Any] | None:
@@ -229,4 +259,5 @@ def point_inputs(point: AblationPoint) -> dict[str, str]:
     return {f"gait {point.gait}": experiments.gait_fingerprint(point.gait)}
 
 
-__all__ = ["AblationPoint", "run_point", "point_inputs", "INTER_DELAYS", "METRIC_KEYS"]
+__all__ = ["AblationPoint", "run_point", "point_inputs", "INTER_DELAYS", "METRIC_KEYS",
+           "POINT_FIELDS", "base_presets"]

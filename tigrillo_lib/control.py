@@ -5,12 +5,13 @@ one population wired like a sensor population, driven by a DC of
 ``control_dc_pA_per_unit`` pA per unit of the control value) and learn through the body with
 the usual FORCE protocol (open loop, then gradual mixing; :mod:`tigrillo_lib.experiments`).
 
-**Reservoir presets** (:func:`control_loop`, :func:`control_reservoir`): either experiment's
-``loop`` is built from an :data:`tigrillo_lib.experiments.RESERVOIR_PRESETS` entry
-(``"spec"``, the experiments' default, or ``"tuned"``) with one control population whose DC
-per unit is the preset's sensor DC (40 pA with ``"spec"``, 400 pA with ``"tuned"``): the
-control population is wired and noised like a sensor population, so it needs a sensor
-unit's current to be as visible. The preset's numbers are fields of ``loop``, hence of the
+**Presets** (:func:`control_loop`, :func:`control_reservoir`): either experiment's
+``loop`` is built from an :data:`tigrillo_lib.experiments.PRESETS` entry (``"paper"``, the
+experiments' default, ``"code"`` or ``"tuned"``; the former name ``"spec"`` is ``"paper"``)
+with one control population whose DC per unit is the preset's sensor DC (40 pA with
+``"paper"`` and ``"code"``, 400 pA with ``"tuned"``): the control population is wired and
+noised like a sensor population, so it needs a sensor unit's current to be as visible. The
+preset's numbers (its reservoir and its loop settings) are fields of ``loop``, hence of the
 cached config.
 
 **Control schedules** (:class:`ControlSchedule`) are validated objects: a sequence of blocks
@@ -73,7 +74,7 @@ from tigrillo_lib.infra.cache import cached, family
 
 from . import cpg, force, gaits, metrics
 from .cpg import CPGConfig, CPGParams
-from .experiments import UPRIGHT_MIN, gait_fingerprint, parse_condition
+from .experiments import UPRIGHT_MIN, gait_fingerprint, parse_condition, preset_loop
 from .loop import LOOP_DT_S, ClosedLoop, LoopConfig, free_run_arrays, schedule_arrays, steps
 from .snn.reservoir import ReservoirConfig
 
@@ -335,14 +336,14 @@ def piecewise_cpg_targets(blocks: Sequence[tuple[CPGParams, float]], *,
 # Speed control (paper §3.2).
 
 
-def control_reservoir(preset: str = "spec", **overrides) -> ReservoirConfig:
-    """A reservoir preset (:data:`tigrillo_lib.experiments.RESERVOIR_PRESETS`) with one control
+def control_reservoir(preset: str = "paper", **overrides) -> ReservoirConfig:
+    """A preset's reservoir (:func:`tigrillo_lib.experiments.reservoir_preset`) with one control
     population, its DC scaled like the sensors' DC.
 
     ``control_dc_pA_per_unit`` is set to the config's ``sensor_dc_pA_per_unit`` (the preset's,
     or an override's) unless given in ``overrides``. Why: the control population is wired like
     a sensor population and sees the same noise, so a control unit must carry as much current
-    as a sensor unit to be as visible to the reservoir. With ``"spec"`` that is the old 40 pA
+    as a sensor unit to be as visible to the reservoir. With ``"paper"`` that is the old 40 pA
     per unit; with ``"tuned"`` the sensor DC was raised tenfold (0.4 nA per unit) so that the
     sensor populations follow their input through the noise, and a control DC left at 40 pA
     per unit would be a tenth of the sensors' signal, close to the swamped SPEC regime. Other
@@ -356,10 +357,11 @@ def control_reservoir(preset: str = "spec", **overrides) -> ReservoirConfig:
     return cfg
 
 
-def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_population: int = 40,
+def control_loop(preset: str = "paper", n_populations: int = 300, neurons_per_population: int = 40,
                  **reservoir_overrides) -> LoopConfig:
-    """A ``LoopConfig`` whose reservoir is :func:`control_reservoir` (``preset``, sizes,
-    further reservoir field overrides); everything else default. ``preset`` may also be a
+    """The preset's loop (:func:`tigrillo_lib.experiments.preset_loop`: its RLS, sensor and
+    loop settings) around :func:`control_reservoir` (``preset``, sizes, further reservoir
+    field overrides). ``preset`` may also be a
     condition (:func:`tigrillo_lib.experiments.parse_condition`): ``"<preset>+lp<Hz>"``
     low-passes the monitor state at that cutoff before the readout, ``+s<Hz>`` sets the sensor
     path's cutoff. The sensors read the knees (``+hip`` needs one gait's map:
@@ -370,7 +372,7 @@ def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_pop
         raise ValueError(f"preset = {preset!r}; allowed: a condition without '+hip' (a control "
                          "loop learns several gaits, a hip map is one gait's: use "
                          "experiments.condition_loop)")
-    loop = LoopConfig(reservoir=control_reservoir(
+    loop = preset_loop(cond.preset, control_reservoir(
         cond.preset, n_populations=n_populations, neurons_per_population=neurons_per_population,
         **reservoir_overrides), monitor_filter_hz=cond.monitor_filter_hz)
     if cond.sensor_filter_hz is not None:
@@ -381,21 +383,26 @@ def control_loop(preset: str = "spec", n_populations: int = 300, neurons_per_pop
 
 def reservoir_preset_name(cfg: ReservoirConfig) -> str:
     """Which :data:`~tigrillo_lib.experiments.RESERVOIR_PRESETS` entry ``cfg`` is, control DC
-    scaled as :func:`control_reservoir` does; ``"custom"`` if none (for labelling results)."""
+    scaled as :func:`control_reservoir` does; ``"custom"`` if none (for labelling results).
+
+    A preset's reservoir is every field some preset sets at that preset's value (the
+    default where it sets none); sizes and the fields no preset sets are not compared."""
     from .experiments import RESERVOIR_PRESETS
 
     default = ReservoirConfig()
+    compared = sorted(set().union(*RESERVOIR_PRESETS.values()))
+    missing = object()  # a field this ReservoirConfig lacks (only its presets set it)
     for name, fields in RESERVOIR_PRESETS.items():
-        want = {k: fields.get(k, getattr(default, k)) for k in
-                ("noise_sd_pA", "sensor_dc_pA_per_unit", "inter_weight_pA_per_unit")}
-        want["control_dc_pA_per_unit"] = want["sensor_dc_pA_per_unit"]
-        if all(getattr(cfg, k) == v for k, v in want.items()):
+        want = {k: fields.get(k, getattr(default, k, missing)) for k in compared}
+        want["control_dc_pA_per_unit"] = fields.get("sensor_dc_pA_per_unit",
+                                                    default.sensor_dc_pA_per_unit)
+        if all(getattr(cfg, k, missing) == v for k, v in want.items()):
             return name
     return "custom"
 
 
 def _loop_with_control(n_populations: int = 300, neurons_per_population: int = 40) -> LoopConfig:
-    return control_loop("spec", n_populations, neurons_per_population)
+    return control_loop("paper", n_populations, neurons_per_population)
 
 
 def _check_loop(where: str, loop: LoopConfig) -> None:

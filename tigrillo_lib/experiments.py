@@ -35,9 +35,11 @@ import dataclasses
 import math
 import operator
 import tempfile
-from collections.abc import Sequence
+import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -63,7 +65,8 @@ from .loop import (
     schedule_arrays,
     steps,
 )
-from .snn.reservoir import ReservoirConfig
+from .sensors import SensorConfig
+from .snn.reservoir import MONITOR, ReservoirConfig
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
@@ -87,39 +90,209 @@ TRANSIENT_S = 2.0
 TARGET_FILTER_ORDER = 3
 
 
-#: Reservoir settings the notebooks compare (each a documented choice):
+#: The durations of the authors' learning phases (SPEC §3b, their template): 10^3.87 = 7413
+#: loop steps each, open loop then mixing (paper: 40 s + 40 s). Not a preset's: a notebook
+#: measures both durations with every preset (``GaitExperiment(open_loop_s=CODE_LEARNING_S,
+#: ramp_s=CODE_LEARNING_S)``).
+CODE_LEARNING_STEPS = 7413
+CODE_LEARNING_S = round(CODE_LEARNING_STEPS * LOOP_DT_S, 9)  # 148.26 s
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named closed loop: overrides of the defaults (the paper's reading, SPEC §3-4) for
+    each part of a :class:`~tigrillo_lib.loop.LoopConfig`, field name -> value.
+
+    ``reservoir``: :class:`~tigrillo_lib.snn.reservoir.ReservoirConfig` fields, checked when
+    a reservoir is built (:func:`reservoir_preset`; a preset may name fields a branch of the
+    reservoir adds); ``rls``, ``sensors``: :class:`~tigrillo_lib.force.RLSConfig`,
+    :class:`~tigrillo_lib.sensors.SensorConfig` fields; ``loop``: ``LoopConfig``'s own fields
+    (not its parts). Those three are checked, names and values, when the preset is made. The
+    mappings are read-only. :func:`preset_loop` (and :func:`condition_loop`) builds the loop."""
+
+    reservoir: Mapping[str, Any] = field(default_factory=dict)
+    rls: Mapping[str, Any] = field(default_factory=dict)
+    sensors: Mapping[str, Any] = field(default_factory=dict)
+    loop: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        parts = (("rls", force.RLSConfig), ("sensors", SensorConfig), ("loop", LoopConfig),
+                 ("reservoir", None))
+        for part, cls in parts:
+            values = getattr(self, part)
+            if not isinstance(values, Mapping) or not all(isinstance(k, str) for k in values):
+                raise ValueError(f"Preset.{part} = {values!r}; allowed: a mapping of field "
+                                 "names to values")
+            if cls is not None:
+                allowed = {f.name for f in dataclasses.fields(cls)} - _LOOP_PARTS
+                unknown = sorted(set(values) - allowed)
+                if unknown:
+                    raise ValueError(f"Preset.{part} sets {unknown}; allowed: fields of "
+                                     f"{cls.__name__}: {sorted(allowed)}")
+            object.__setattr__(self, part, MappingProxyType(dict(values)))
+        # the values, as the parts check them (a small default reservoir: a preset's reservoir
+        # fields are checked where a reservoir is built)
+        self.loop_config(ReservoirConfig(n_populations=1, neurons_per_population=2,
+                                         neurons_per_input=1))
+
+    def loop_config(self, reservoir: ReservoirConfig, **loop_fields) -> LoopConfig:
+        """The loop of this preset around ``reservoir``; ``loop_fields`` (``LoopConfig``'s own
+        fields, say ``monitor_filter_hz``) override the preset's."""
+        unknown = sorted(set(loop_fields) & _LOOP_PARTS)
+        if unknown:
+            raise ValueError(f"loop fields {unknown}: the preset's parts are not overridden "
+                             "here; allowed: LoopConfig's own fields")
+        return LoopConfig(reservoir=reservoir, rls=force.RLSConfig(**self.rls),
+                          sensors=SensorConfig(**self.sensors), **{**self.loop, **loop_fields})
+
+
+#: ``LoopConfig``'s fields that are parts of their own (a :class:`Preset` sets them by part).
+_LOOP_PARTS = frozenset({"reservoir", "rls", "sensors"})
+
+
+#: Former preset names, each the name it became; kept for one release, with a FutureWarning.
+PRESET_ALIASES: Mapping[str, str] = MappingProxyType({"spec": "paper"})
+
+
+def preset_name(name: Any) -> Any:
+    """``name`` as a preset is now named: a former name (:data:`PRESET_ALIASES`, ``"spec"``)
+    becomes its new one with a ``FutureWarning`` that names it; anything else is returned as
+    it is (it is checked where it is used)."""
+    new = PRESET_ALIASES.get(name) if isinstance(name, str) else None
+    if new is None:
+        return name
+    warnings.warn(f"reservoir preset {name!r} is deprecated and goes in the next release: it "
+                  f"is now {new!r} (the paper's tables, SPEC §3); use {new!r}",
+                  FutureWarning, stacklevel=3)
+    return new
+
+
+class _Presets(Mapping):
+    """A read-only ``{name: view(value)}`` of the presets under their names; a former name
+    (:data:`PRESET_ALIASES`) is still found, with a ``FutureWarning`` naming the new one, but
+    is not listed."""
+
+    def __init__(self, items: Mapping[str, Any], view=None):
+        self._items = dict(items)
+        self._view = view
+
+    def __getitem__(self, name):
+        value = self._items[preset_name(name)]
+        return value if self._view is None else self._view(value)
+
+    def __contains__(self, name):
+        return isinstance(name, str) and PRESET_ALIASES.get(name, name) in self._items
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def __len__(self):
+        return len(self._items)
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self._items!r})"
+
+
+#: The closed loops the notebooks compare, each named for where its numbers come from. Every
+#: number not listed is the default: the paper's reading of SPEC §3 (reservoir) and §4
+#: (interface and learning).
 #:
-#: - ``"spec"``: SPEC §3 literally: noise SD 2 nA on every neuron redrawn every 1 ms, sensor DC
-#:   0.04 nA per unit, inter-population synapses of w_res nA (w_res at spectral radius 1.15,
-#:   about 65 pA each). Measured (notebooks 04-05 and 08): the free
-#:   membrane noise (SD ~39 mV against a 15 mV threshold gap) swamps the sensor signal (sensor
-#:   population rate R^2 on its DC 0.005-0.24), the effective rate coupling has spectral
-#:   radius ~0.04 (no recurrence, no memory), and the monitor state predicts the targets with
-#:   held-out R^2 ~0. FORCE cannot learn from it.
+#: - ``"paper"`` (formerly ``"spec"``): the paper's tables, SPEC §3 and §4 as written: noise SD
+#:   2 nA on every neuron redrawn every 1 ms, sensor DC 0.04 nA per unit, inter-population
+#:   synapses p 0.3 exp(-D^2) of w_res nA (w_res at spectral radius 1.15, about 65 pA each),
+#:   delays 100 ms, E -> I / I -> E p 0.1, monitors tau_m 30 ms; teacher N(0, 2 deg^2), sensor
+#:   impulses U(-0.5, 0.5) + N(0, 0.05^2), the command mixing the readout before the RLS
+#:   update, alpha 50. Measured (notebooks 04-05 and 08): the free membrane noise (SD ~39 mV
+#:   against a 15 mV threshold gap) swamps the sensor signal (sensor population rate R^2 on
+#:   its DC 0.005-0.24), the effective rate coupling has spectral radius ~0.04 (no
+#:   recurrence, no memory), and the monitor state predicts the targets with held-out R^2 ~0.
+#:   FORCE cannot learn from it. (The numbers SPEC §3 marks "code" are the defaults of the
+#:   authors' brain script, which the script itself then overrode: ``"code"``.)
+#: - ``"code"``: the authors' network, SPEC §3b, every row of its table (the overrides of
+#:   their brain script, not tuned by us): inter-population p 0.3 exp(-(D / 6.15)^2)
+#:   (``inter_length_scale``, ``p_inter_max``); spectral radius 4.13; intra-population E -> E
+#:   p 0.59 of +0.1 nA; E -> I p 0.03 and I -> E p 0.01, +-1 nA; inter-population delays
+#:   uniform 1-10 ms, one per population pair (``inter_delay_per_pair``); monitor (and so
+#:   readout) tau_m 80 ms; noise SD 2 nA every 1 ms on reservoir excitatory and sensor
+#:   neurons only, and one extra noise-only input population (``n_noise_inputs``); sensor DC
+#:   0.04 nA per unit as the paper. The loop: teacher ``target + 2 randn`` (variance 4 deg^2),
+#:   sensor impulses (probability 0.01) U(-0.5, 4.5) + N(0, 0.01^2), the command mixing the
+#:   readout after the RLS update, alpha 10. Not in the preset: the learning durations
+#:   (:data:`CODE_LEARNING_S`), the neuron's precise spike timing (``iaf_psc_exp_ps``) and the
+#:   5 ms monitor sampling, whose last sample of a step is the state the loop reads anyway.
+#:   The reservoir fields are those of issue #42's reservoir; until a ReservoirConfig has
+#:   them, building this preset's reservoir raises a ValueError naming them.
 #: - ``"tuned"``: noise SD 0.2 nA (the paper's "SD 2" read as 0.2 nA: the level at which its
 #:   own claims hold, sensor populations that "closely reflect the sensor stream"), sensor DC
 #:   0.4 nA per unit, and inter-population synapses of 10 w_res nA (the paper gives no weight
 #:   scale; x10 brings the effective coupling radius to ~0.5, so the 100 ms delays hold a
-#:   memory). Everything else as SPEC. Not the paper's numbers: a deviation, stated as such.
-RESERVOIR_PRESETS: dict[str, dict[str, float]] = {
-    "spec": {},
-    "tuned": {"noise_sd_pA": 200.0, "sensor_dc_pA_per_unit": 400.0,
-              "inter_weight_pA_per_unit": 10000.0},
-}
+#:   memory). Everything else as ``"paper"``. Not the paper's numbers, nor the authors' code:
+#:   a deviation of ours, stated as such.
+PRESETS: Mapping[str, Preset] = _Presets({
+    "paper": Preset(),
+    "code": Preset(
+        reservoir={
+            "inter_length_scale": 6.15, "p_inter_max": 0.3, "spectral_radius": 4.13,
+            "p_exc_to_exc": 0.59, "w_exc_to_exc_pA": 100.0,
+            "p_exc_to_inh": 0.03, "p_inh_to_exc": 0.01,
+            "w_exc_to_inh_pA": 1000.0, "w_inh_to_exc_pA": -1000.0,
+            "inter_delay_ms": (1.0, 10.0), "inter_delay_per_pair": True,
+            "monitor": dataclasses.replace(MONITOR, tau_m_ms=80.0),
+            "noise_on": "excitatory_and_sensors", "n_noise_inputs": 1,
+            "noise_sd_pA": 2000.0, "noise_dt_ms": 1.0, "sensor_dc_pA_per_unit": 40.0},
+        rls={"alpha": 10.0},
+        sensors={"impulse_prob": 0.01, "impulse_low": -0.5, "impulse_high": 4.5,
+                 "impulse_gauss_sd": 0.01},
+        loop={"teacher_noise_var_deg2": 4.0, "command_readout": "after_update"}),
+    "tuned": Preset(reservoir={"noise_sd_pA": 200.0, "sensor_dc_pA_per_unit": 400.0,
+                               "inter_weight_pA_per_unit": 10000.0}),
+})
+
+#: Each preset's reservoir fields, ``PRESETS[name].reservoir`` as a new plain dict on every
+#: look-up (JSON-able for ``"paper"`` and ``"tuned"``; the code's monitor is a ``LIFParams``).
+RESERVOIR_PRESETS: Mapping[str, dict[str, Any]] = _Presets(PRESETS, lambda p: dict(p.reservoir))
+
+
+def _preset(name: Any, where: str = "reservoir preset") -> Preset:
+    if name not in PRESETS:
+        raise ValueError(f"{where} = {name!r}; allowed: {sorted(PRESETS)}")
+    return PRESETS[name]
 
 
 def reservoir_preset(name: str, **overrides) -> ReservoirConfig:
-    """A :data:`RESERVOIR_PRESETS` entry as a ``ReservoirConfig``, with field overrides."""
-    if name not in RESERVOIR_PRESETS:
-        raise ValueError(f"reservoir preset = {name!r}; allowed: {sorted(RESERVOIR_PRESETS)}")
-    return ReservoirConfig(**{**RESERVOIR_PRESETS[name], **overrides})
+    """The reservoir of preset ``name`` (:data:`PRESETS`) as a ``ReservoirConfig``, with field
+    overrides. Built when called: a preset's fields are checked here, and one naming fields
+    this ``ReservoirConfig`` lacks raises a ValueError that names them."""
+    name = preset_name(name)
+    preset = _preset(name)
+    fields = {**preset.reservoir, **overrides}
+    known = {f.name for f in dataclasses.fields(ReservoirConfig)}
+    for what, names in ((f"reservoir preset {name!r} sets", preset.reservoir),
+                        ("reservoir overrides", overrides)):
+        missing = sorted(set(names) - known)
+        if missing:
+            raise ValueError(f"{what} {missing}, which are not ReservoirConfig fields here; "
+                             f"allowed: {sorted(known)}")
+    return ReservoirConfig(**fields)
+
+
+def preset_loop(name: str, reservoir: ReservoirConfig | None = None, **loop_fields) -> LoopConfig:
+    """The closed loop of preset ``name`` (:data:`PRESETS`): its RLS, sensor and loop settings
+    around ``reservoir`` (default: :func:`reservoir_preset` of ``name``); ``loop_fields``
+    are ``LoopConfig``'s own fields (say ``monitor_filter_hz``), over the preset's."""
+    name = preset_name(name)
+    preset = _preset(name)
+    return preset.loop_config(reservoir_preset(name) if reservoir is None else reservoir,
+                              **loop_fields)
 
 
 class Condition(NamedTuple):
-    """A closed loop's condition as a frozen object: the reservoir preset and the settings the
-    notebooks vary. Every function that takes a condition takes this or its shorthand,
-    ``"<preset>[+lp<Hz>][+s<Hz>][+hip]"`` (:func:`parse_condition`; :attr:`name` gives it
-    back). Build one with :meth:`make` to have it checked."""
+    """A closed loop's condition as a frozen object: the preset (:data:`PRESETS`: the
+    reservoir and the loop's settings) and the settings the notebooks vary. Every function
+    that takes a condition takes this or its shorthand, ``"<preset>[+lp<Hz>][+s<Hz>][+hip]"``
+    (:func:`parse_condition`; :attr:`name` gives it back). Build one with :meth:`make` to
+    have it checked (a former preset name, ``"spec"``, becomes its new one, ``"paper"``,
+    with a FutureWarning)."""
 
     preset: str
     monitor_filter_hz: float | None = None  # "+lp<Hz>": LoopConfig.monitor_filter_hz
@@ -129,11 +302,11 @@ class Condition(NamedTuple):
     @classmethod
     def make(cls, preset: str, monitor_filter_hz: float | None = None,
              sensor_filter_hz: float | None = None, joint: str = "knee") -> Condition:
-        """A checked condition: a known preset, cutoffs None or finite and > 0 Hz, joint
-        ``"knee"`` or ``"hip"`` (the cutoffs' upper bounds are the loop's to check)."""
-        if preset not in RESERVOIR_PRESETS:
-            raise ValueError(f"Condition.preset = {preset!r}; allowed: "
-                             f"{sorted(RESERVOIR_PRESETS)}")
+        """A checked condition: a known preset (a former name as its new one), cutoffs None
+        or finite and > 0 Hz, joint ``"knee"`` or ``"hip"`` (the cutoffs' upper bounds are
+        the loop's to check)."""
+        preset = preset_name(preset)
+        _preset(preset, "Condition.preset")
         for attr, v in (("monitor_filter_hz", monitor_filter_hz),
                         ("sensor_filter_hz", sensor_filter_hz)):
             if v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
@@ -175,8 +348,10 @@ def parse_condition(name: str | Condition) -> Condition:
       SPEC: 3 Hz; notebook 10 section 11);
     - ``+hip``: the sensors read the hips (``SensorConfig.joint``; notebook 11).
 
-    E.g. ``"tuned+lp3"``, ``"tuned+lp3+s2+hip"``. The preset is checked where it is used
-    (:func:`reservoir_preset`), the cutoffs by ``LoopConfig`` and ``SensorConfig``."""
+    E.g. ``"tuned+lp3"``, ``"tuned+lp3+s2+hip"``, ``"code+lp3"``. A former preset name
+    (``"spec"``) becomes its new one (``"paper"``) with a FutureWarning; the preset is
+    checked where it is used (:func:`reservoir_preset`), the cutoffs by ``LoopConfig`` and
+    ``SensorConfig``."""
     if isinstance(name, Condition):
         return Condition.make(*name)
     if not isinstance(name, str):
@@ -193,20 +368,21 @@ def parse_condition(name: str | Condition) -> Condition:
             found[key] = "hip" if key == "joint" else float(token[len(head):])
         except ValueError:
             raise ValueError(f"condition = {name!r}; allowed: {_CONDITION_HELP}; presets "
-                             f"{sorted(RESERVOIR_PRESETS)}") from None
-    return Condition(preset, **found)
+                             f"{sorted(PRESETS)}") from None
+    return Condition(preset_name(preset), **found)
 
 
 def condition_loop(name: str | Condition, gait: str | None = None, target_lowpass_hz: float | None = None,
                    **reservoir_overrides) -> LoopConfig:
-    """The closed loop of a named condition (:func:`parse_condition`): the preset's reservoir
-    (``reservoir_overrides`` go to :func:`reservoir_preset`), the monitors' and the sensor
-    path's low-pass cutoffs, and the sensed joint. With ``+hip`` the hips' map to the knees'
-    range is the one of ``gait`` (taught ``target_lowpass_hz``; :func:`hip_sensor_map`), so
-    ``gait`` is then required."""
+    """The closed loop of a named condition (:func:`parse_condition`): the preset's loop
+    (:func:`preset_loop`: its reservoir, ``reservoir_overrides`` going to
+    :func:`reservoir_preset`, and its RLS, sensor and loop settings), the monitors' and the
+    sensor path's low-pass cutoffs, and the sensed joint. With ``+hip`` the hips' map to the
+    knees' range is the one of ``gait`` (taught ``target_lowpass_hz``; :func:`hip_sensor_map`),
+    so ``gait`` is then required."""
     cond = parse_condition(name)
-    loop = LoopConfig(reservoir=reservoir_preset(cond.preset, **reservoir_overrides),
-                      monitor_filter_hz=cond.monitor_filter_hz)
+    loop = preset_loop(cond.preset, reservoir_preset(cond.preset, **reservoir_overrides),
+                       monitor_filter_hz=cond.monitor_filter_hz)
     if cond.sensor_filter_hz is not None:
         loop = dataclasses.replace(loop, sensors=dataclasses.replace(
             loop.sensors, cutoff_hz=cond.sensor_filter_hz))
@@ -233,7 +409,7 @@ def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
     ``SensorConfig.joint = "hip"``).
 
     The gait's targets (the CPG, or band-limited at ``target_lowpass_hz``, without the
-    teacher's noise) are played open loop on the body of ``loop`` (default: the SPEC loop)
+    teacher's noise) are played open loop on the body of ``loop`` (default: the ``paper`` loop)
     from home, and each leg's knee and hip angles measured over ``span_s``: their means
     ``knee_mean_deg``, ``hip_mean_deg`` and SDs ``knee_sd_deg``, ``hip_sd_deg``. The map
     ``knee-equivalent = hip_shift_deg + hip_gain * hip`` with ``hip_gain = knee SD / hip SD``
@@ -912,4 +1088,7 @@ __all__ = [
     "passes", "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
     "band_limited", "Push", "Flip", "disturbance_to_dict", "NOTEBOOK_DISTURBANCES",
     "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
+    "Preset", "PRESETS", "RESERVOIR_PRESETS", "PRESET_ALIASES", "preset_name", "reservoir_preset",
+    "preset_loop", "Condition", "parse_condition", "condition_loop", "CODE_LEARNING_STEPS",
+    "CODE_LEARNING_S",
 ]

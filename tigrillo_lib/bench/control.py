@@ -1,7 +1,7 @@
 """Wall time of the gait-transition training (600 populations x 100 neurons, 200 s of learning).
 
 ``python -m tigrillo_lib.bench control [--sim-s 4] [--full] [--populations 600] [--neurons 100]
-[--batch 1] [--repeats 2] [--threads 2] [--n-parts 1] [--preset spec]``.
+[--batch 1] [--repeats 2] [--threads 2] [--n-parts 1] [--preset paper]``.
 
 By default it times a *shorter* run of ``--sim-s`` seconds of learning (open loop, RLS on,
 the control input switching gait every 2 s, exactly the training's per-step work) and
@@ -10,10 +10,10 @@ whole 200 s once. Per step the cost is constant (network, body, RLS), so linear
 extrapolation is sound; the machine is shared, so it prints wall and process CPU time (the
 CPU time is the better guess of the idle-machine wall time with one busy thread; with two
 threads the wall time lies between CPU/2 and CPU) and the load average. Target: <= 5 min.
-``--preset`` picks the reservoir preset (``control.control_loop``). The presets differ only in
-numbers, but the timing does depend on them: the ``tuned`` reservoir fires more, and the
-spike propagation costs with the spikes (measured: 141 s ``tuned`` against 93 s ``spec``
-for the full 200 s on 2 cores).
+``--preset`` picks the preset (``control.control_loop``: ``paper``, ``code``, ``tuned``). The
+presets differ only in numbers, but the timing does depend on them: the ``tuned`` reservoir
+fires more, and the spike propagation costs with the spikes (measured: 141 s ``tuned``
+against 93 s ``paper``, then named ``spec``, for the full 200 s on 2 cores).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ LEARNING_S = 200.0
 TARGET_S = 300.0
 
 
-def _build(populations: int, neurons: int, batch: int, n_parts: int, preset: str = "spec"):
+def _build(populations: int, neurons: int, batch: int, n_parts: int, preset: str = "paper"):
     from tigrillo_lib.control import control_loop
     from tigrillo_lib.loop import ClosedLoop
     from tigrillo_lib.snn.reservoir import Reservoir
@@ -70,7 +70,7 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--n-parts", type=int, default=1,
                         help="split each network across this many threads (library default 1)")
-    parser.add_argument("--preset", default="spec", help="reservoir preset (spec, tuned)")
+    parser.add_argument("--preset", default="paper", help="preset (paper, code, tuned)")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
