@@ -1,5 +1,7 @@
 """The Tigrillo body: our own MJCF, its dm_control ``Physics``, tasks, ``SUITE`` and ``load``.
 
+The MJCF is the model folder ``ugent_tigrillo/`` (``MODEL_DIR``: robot, scene, model card).
+
 See :mod:`tigrillo_lib.body.tigrillo` for the conventions (leg order, angle signs, units).
 """
 
@@ -17,7 +19,10 @@ from .tigrillo import (
     KNEE_REST_DEG,
     KNEE_UPPER_RAD,
     LEGS,
+    MODEL_DIR,
     PHYSICS_TIMESTEP_S,
+    ROBOT_XML,
+    SCENE_XML,
     SUITE,
     VARIANTS,
     BodyVariant,
@@ -27,11 +32,13 @@ from .tigrillo import (
     make_model,
     model_from_variant,
     physics_from_variant,
+    scene_tree,
 )
 
 __all__ = [
     "CAMERAS", "CONTROL_TIMESTEP_S", "FEET", "HIP_ACTUATORS", "HIP_JOINTS", "HIP_RANGE_DEG",
     "HIP_RANGE_RAD", "HOME_KEY", "KNEE_JOINTS", "KNEE_LOWER_RAD", "KNEE_REST_DEG",
-    "KNEE_UPPER_RAD", "LEGS", "PHYSICS_TIMESTEP_S", "SUITE", "VARIANTS", "BodyVariant",
-    "Physics", "home_qpos", "load", "make_model", "model_from_variant", "physics_from_variant",
+    "KNEE_UPPER_RAD", "LEGS", "MODEL_DIR", "PHYSICS_TIMESTEP_S", "ROBOT_XML", "SCENE_XML",
+    "SUITE", "VARIANTS", "BodyVariant", "Physics", "home_qpos", "load", "make_model",
+    "model_from_variant", "physics_from_variant", "scene_tree",
 ]

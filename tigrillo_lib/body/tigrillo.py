@@ -1,8 +1,12 @@
 """Tigrillo as a dm_control domain: the model, its ``Physics``, the tasks and ``SUITE``.
 
-The one model file is ``tigrillo.xml`` beside this module; :func:`make_model` returns it
-edited in code for a :class:`BodyVariant` (masses, knee springs, foot friction, servo gains,
-physics step). Nothing here copies the XML.
+The model is the folder ``ugent_tigrillo/`` beside this module, laid out as the MuJoCo
+Menagerie lays out its models: ``tigrillo.xml`` (the robot), ``scene.xml`` (floor, sky, fill
+light and a fixed camera; it includes the robot), ``README.md`` (the model card: where every
+number comes from), ``CHANGELOG.md`` and ``LICENSE``. :func:`make_model` composes the scene
+with the robot as MuJoCo's ``<include>`` does and returns it edited in code for a
+:class:`BodyVariant` (masses, knee springs, foot friction, servo gains, physics step).
+Nothing here copies the XML.
 
 Conventions (SPEC section 1):
 
@@ -58,7 +62,10 @@ VERSION = family("body", 1)
 # ---------------------------------------------------------------------------------------------
 # Constants (one source of truth; names stable once committed).
 
-_XML_PATH = Path(__file__).with_name("tigrillo.xml")
+#: The model folder (MuJoCo Menagerie layout) and its two MJCF files.
+MODEL_DIR = Path(__file__).with_name("ugent_tigrillo")
+ROBOT_XML = MODEL_DIR / "tigrillo.xml"
+SCENE_XML = MODEL_DIR / "scene.xml"
 
 #: Leg order everywhere: front left, front right, hind left, hind right.
 LEGS = cpg.LEGS
@@ -226,19 +233,38 @@ def _fmt(x: float) -> str:
 def _find(root: ET.Element, tag: str, name: str, attr: str = "name") -> ET.Element:
     el = root.find(f".//{tag}[@{attr}='{name}']")
     if el is None:  # the XML and this module disagree: a bug, not user input
-        raise KeyError(f"tigrillo.xml has no <{tag} {attr}='{name}'>")
+        raise KeyError(f"{SCENE_XML.name} + {ROBOT_XML.name} have no <{tag} {attr}='{name}'>")
     return el
 
 
+def scene_tree() -> ET.Element:
+    """The scene's MJCF with the robot in the place of its ``<include>``, as one element tree.
+
+    MuJoCo's ``<include file=...>`` replaces the element by the children of the included
+    file's ``<mujoco>``; this does the same, so the tree compiles to the model
+    ``mujoco.MjModel.from_xml_path(SCENE_XML)`` gives (tested), from a string.
+    """
+    scene = ET.fromstring(SCENE_XML.read_text())
+    includes = scene.findall("include")
+    if [inc.get("file") for inc in includes] != [ROBOT_XML.name]:  # a model-folder bug
+        raise KeyError(f"{SCENE_XML} must include {ROBOT_XML.name} once, at its top level")
+    at = list(scene).index(includes[0])
+    scene.remove(includes[0])
+    for i, child in enumerate(ET.fromstring(ROBOT_XML.read_text())):
+        scene.insert(at + i, child)
+    return scene
+
+
 def make_model(variant: BodyVariant | Mapping[str, Any] | None = None, **overrides: Any) -> str:
-    """The MJCF XML string of Tigrillo for a variant (fields of :class:`BodyVariant`).
+    """The MJCF XML string of Tigrillo in its scene for a variant (fields of
+    :class:`BodyVariant`): :func:`scene_tree` edited, one self-contained string.
 
     ``make_model()`` is the authors' model; ``make_model(mass_model="real_robot")``,
     ``make_model(knee_stiffness_scale=1/40)``, ``make_model(VARIANTS["soft_springs"])``...
     Unknown fields and out-of-range values raise ``ValueError`` naming the field.
     """
     v = BodyVariant.from_kwargs(variant, **overrides)
-    root = ET.fromstring(_XML_PATH.read_text())
+    root = scene_tree()
 
     root.find("option").set("timestep", _fmt(v.timestep_s))
 
@@ -435,7 +461,7 @@ def _as_slice(adr, width: int) -> slice:
     """Consecutive sensors (each ``width`` wide, starting at ``adr``) as one slice."""
     adr = [int(a) for a in adr]
     if adr != list(range(adr[0], adr[0] + width * len(adr), width)):
-        raise KeyError(f"tigrillo.xml: sensors at {adr} are not consecutive")  # a model bug
+        raise KeyError(f"{ROBOT_XML.name}: sensors at {adr} are not consecutive")  # a model bug
     return slice(adr[0], adr[0] + width * len(adr))
 
 

@@ -1,5 +1,8 @@
 <!--
-  Tigrillo, the compliant quadruped of Vandesompele et al. (2019), as our own MJCF in SI units.
+  Tigrillo, the compliant quadruped of Vandesompele et al. (2019), as our own MJCF in SI units:
+  the robot alone (no floor, sky or world light). scene.xml beside it includes it and adds them;
+  tigrillo_lib.body.make_model() composes the two the same way and edits the result for a body
+  variant. README.md beside it is the model card: where every number comes from.
 
   Geometry, masses, poses and joint axes follow SPEC section 1, read from the authors'
   Gazebo model (reference/tigrillo_model_14052018.sdf); this file is written from those
@@ -26,6 +29,10 @@
   Contacts: only robot-floor contacts (contype 1 / conaffinity 0 on the robot, the floor
   has both); the SDF had self_collide false. Feet are spheres r 6 mm at 55 mm along the
   tibia with a high sliding friction (Gazebo used mu 15000; make_model sets it, default 1.5).
+
+  The robot carries its cameras `side` (tracks the centre of mass) and `back` (tracks the
+  torso) and its shadow-casting light `sun` (tracks the centre of mass, so the shadow map
+  stays sharp wherever it walks).
 -->
 <mujoco model="tigrillo">
   <compiler angle="radian" autolimits="true"/>
@@ -34,22 +41,7 @@
 
   <size memory="2M"/>
 
-  <!-- Scale hints for rendering (default free camera, shadow-map extent): a 30 cm robot. -->
-  <statistic center="0 0 0.1" extent="0.4"/>
-
-  <visual>
-    <global offwidth="1280" offheight="960"/>
-    <quality shadowsize="4096"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
-    <map znear="0.01" zfar="50" shadowclip="1"/>
-  </visual>
-
   <asset>
-    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.45 0.6 0.75" rgb2="0.05 0.08 0.12"
-             width="256" height="256"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.22 0.27 0.33" rgb2="0.32 0.38 0.45"
-             width="512" height="512" mark="edge" markrgb="0.6 0.65 0.7"/>
-    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true" reflectance="0.05"/>
     <material name="self" rgba="0.93 0.47 0.12 1"/>
     <material name="plate" rgba="0.12 0.12 0.12 1"/>
     <material name="servo" rgba="0.2 0.2 0.22 1"/>
@@ -82,8 +74,9 @@
               material="leg"/>
       </default>
       <default class="foot">
+        <!-- priority 1: the feet's friction wins every contact (make_model sets both) -->
         <geom type="sphere" size="0.006" pos="0 0 -0.055" mass="0" friction="1.5 0.005 0.0001"
-              material="foot"/>
+              priority="1" material="foot"/>
       </default>
       <default class="servo">
         <geom type="box" size="0.018 0.018 0.0253" mass="0.067" material="servo"/>
@@ -92,11 +85,6 @@
   </default>
 
   <worldbody>
-    <light name="fill" pos="-1 -1 1.5" dir="1 1 -1" diffuse="0.25 0.25 0.25" castshadow="false"/>
-    <geom name="floor" type="plane" size="30 30 0.1" material="grid" contype="1" conaffinity="1"
-          condim="3" friction="1.5 0.005 0.0001"/>
-    <camera name="overview" mode="targetbody" target="torso" pos="0.7 -0.7 0.45"/>
-
     <body name="torso" pos="0 0 0.14614" childclass="tigrillo">
       <freejoint name="root"/>
       <!-- The shadow-casting light follows the robot so its shadow map stays sharp. -->
