@@ -124,7 +124,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from tigrillo_lib import cpg, experiments, gaits, metrics, plots
+from tigrillo_lib import cpg, experiments, gaits, metrics, plots, video
 from tigrillo_lib.body import model_from_variant
 from tigrillo_lib.cpg import CPGParams
 from tigrillo_lib.infra import cache, io, paths
@@ -569,6 +569,22 @@ ax[0].set(xlabel="time (s)", ylabel="torso x (m)", title="forward displacement (
 ax[1].set(xlabel="x (m)", ylabel="y (m)", title="torso path", aspect="equal")
 ax[0].legend()
 _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
+
+# %% [markdown]
+# Clips of the two written gaits, played open loop from home exactly as the search scored
+# them (the CPG's targets held for each 20 ms loop step), camera `side` tracking the robot:
+# `figures/video_walk_open_loop.gif` and `figures/video_bound_open_loop.gif`
+# (`tigrillo_lib.video.gait_clip`; the command line
+# `python -m tigrillo_lib.video --gait walking -o walk.gif --seconds 6 --fps 12` makes the
+# same clip, as MP4 too).
+
+# %%
+CLIP = ({"seconds": 1.0, "fps": 5, "width": 64, "height": 48} if smoke else
+        {"seconds": 6.0, "fps": 12, "width": 320, "height": 240})
+for g, short in zip(GAIT_NAMES, ("walk", "bound"), strict=True):
+    clip_path = video.gait_clip(GAITS_OUT / f"{g}.json", FIG / f"video_{short}_open_loop.gif",
+                                **CLIP)
+    print(f"{g}: {io.shown(clip_path)} ({clip_path.stat().st_size / 1e3:.0f} kB)")
 
 # %% [markdown]
 # ## 4 · How much controller error each gait tolerates
