@@ -83,6 +83,8 @@ def test_cli_help_documents_the_options(capsys):
     (["--gait", "walking", "-o", "x.avi"], "extension '.avi'; allowed: ['.gif', '.mp4']"),
     (["--gait", "walking", "-o", "x.gif", "--fps", "60"], "fps = 60.0; allowed: a number in (0, 50]"),
     (["--gait", "walking", "-o", "x.gif", "--push", "1"], "--push given with --gait"),
+    (["--gait", "walking", "-o", "x.gif", "--warmup", "1", "--seed", "3"],
+     "--seed, --warmup given with --gait"),
     (["--gait", "walking"], "-o/--output is missing"),
     (["--controller", "c.npz", "-o", "x.gif", "--disturbance", '{"kind": "kick"}'],
      "disturbance kind = 'kick'; allowed: ["),

@@ -428,7 +428,7 @@ def _parser() -> argparse.ArgumentParser:
     r = p.add_argument_group("replays (--controller only)")
     r.add_argument("--seed", type=int, default=None,
                    help="the reservoir seed to replay (default: the first it was trained with)")
-    r.add_argument("--warmup", type=float, default=4.0,
+    r.add_argument("--warmup", type=float, default=None,
                    help="seconds of CPG-driven warm-up before the free run (default 4)")
     r.add_argument("--push", type=float, action="append", default=[], metavar="START_S",
                    help="a push on the torso from START_S (repeatable); see --push-force, "
@@ -477,16 +477,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError("-o/--output is missing; allowed: a path ending "
                              f"{' or '.join(FORMATS)}")
         elif args.gait is not None:
-            replay_only = [f"--{k.replace('_', '-')}" for k in ("push", "flip", "disturbance")
-                           if getattr(args, k)] + (["--sensors-cut"] if args.sensors_cut else [])
+            replay_only = [f"--{k.replace('_', '-')}" for k in ("push", "flip", "disturbance",
+                                                               "sensors_cut")
+                           if getattr(args, k)]
+            replay_only += [f"--{k}" for k in ("seed", "warmup") if getattr(args, k) is not None]
             if replay_only:
                 raise ValueError(f"{', '.join(replay_only)} given with --gait; allowed: "
-                                 "disturbances only with --controller (a replay)")
+                                 "these only with --controller (a replay)")
             out = gait_clip(args.gait, args.output, progress=not args.quiet, **fields)
         else:
             seconds = fields.pop("seconds")
             out, _ = controller_clip(args.controller, args.output, seconds, _disturbances(args),
-                                     seed=args.seed, warmup_s=args.warmup,
+                                     seed=args.seed,
+                                     **({} if args.warmup is None else {"warmup_s": args.warmup}),
                                      sensors_cut=args.sensors_cut, progress=not args.quiet,
                                      **fields)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
