@@ -63,7 +63,17 @@ def test_rendering_a_replay_leaves_its_trace_as_it_was(controller, tmp_path):
     assert trace.frame.equals(plain.frame)
     frames = iio.imread(out)
     assert frames.shape == (10, 48, 64, 3)
-    assert experiments.ClosedLoop is loop.ClosedLoop  # the hook is gone again
+
+
+def test_on_step_sees_every_completed_step_with_its_label(controller):
+    seen = []
+    dist = [loop.Flip(start_s=0.5, duration_s=0.3)]
+    trace = experiments.run_controller(controller, 1.0, disturbances=dist, warmup_s=0.4,
+                                       on_step=lambda cl, n, label: seen.append((n, label)))
+    assert [n for n, _ in seen] == list(range(1, 71))  # 20 warm-up steps, then 50
+    assert [lab for _, lab in seen[20:]] == trace.frame["disturbance"].tolist()
+    with pytest.raises(ValueError, match="on_step"):
+        experiments.run_controller(controller, 1.0, warmup_s=0.4, on_step=3)
 
 
 def test_cli_help_documents_the_options(capsys):

@@ -36,7 +36,7 @@ import math
 import operator
 import tempfile
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -1064,7 +1064,8 @@ def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
 
 def run_controller(readout_path: str | Path, duration_s: float, seed: int | None = None,
                    disturbances: Sequence[Disturbance | dict] = (), *, sensors_cut: bool = False,
-                   warmup_s: float = 4.0, progress: bool = False) -> Trace:
+                   warmup_s: float = 4.0, progress: bool = False,
+                   on_step: Callable[[ClosedLoop, int, str], None] | None = None) -> Trace:
     """Replay a trained controller closed loop from a saved readout; returns the trace.
 
     The reservoir is rebuilt from the saved loop config and ``seed`` (default: the first seed
@@ -1073,7 +1074,8 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     the reservoir and body entrain; then the controller runs alone (F = 1) for
     ``duration_s``. Disturbance times count from the start of that free run. A controller
     taught a band-limited target (``GaitExperiment.target_lowpass_hz``) is warmed up on and
-    compared with that target.
+    compared with that target. ``on_step`` is :meth:`ClosedLoop.run`'s, through warm-up and
+    free run (its step count goes on from the warm-up's).
     """
     import json
 
@@ -1113,12 +1115,13 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     state = loop.reset(w=w)
     if n_w:
         state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
-                               phase_names=["warmup"] * n_w, progress=progress)
+                               phase_names=["warmup"] * n_w, progress=progress,
+                               on_step=on_step)
         if warm.status != "ok":
             return warm
     F, L = free_run_arrays(duration_s)
     _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
-                        progress=progress)
+                        progress=progress, on_step=on_step)
     trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed})
     return trace
 

@@ -37,7 +37,7 @@ import dataclasses
 import math
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -577,6 +577,7 @@ class ClosedLoop:
         phase_names: Sequence[str] | None = None,
         progress: bool | str = False,
         on_divergence: str = "stop",
+        on_step: Callable[[ClosedLoop, int, str], None] | None = None,
     ) -> tuple[LoopState, Trace]:
         """Run ``T = len(mixing)`` loop steps from ``state``; returns the new state and a trace.
 
@@ -595,12 +596,20 @@ class ClosedLoop:
             hips hold their last command, its readout is recorded as NaN, and the run stops
             only once every learner has diverged. The other learners' numbers are the same
             either way (the learners of a batch share no arithmetic).
+        on_step: called as ``on_step(loop, n, label)`` at the end of every completed step,
+            bodies after the step: ``n`` the loop steps done since reset, ``label`` the
+            disturbances acting in that step (as the trace's ``disturbance``). For readers
+            (say, rendering a video): it must not change the bodies.
 
         The steps (module doc) are :meth:`_step`'s; :meth:`_prepare_run` checks the inputs and
         :meth:`_finish_run` makes the trace.
         """
+        if on_step is not None and not callable(on_step):
+            raise ValueError(f"on_step = {on_step!r}; allowed: None or a callable "
+                             "(loop, steps done, label)")
         r = self._prepare_run(state, targets_deg, mixing, learning, control, disturbances,
                               sensors_cut, progress, on_divergence)
+        r.on_step = on_step
         n_done = self._run_steps(r)
         return self._finish_run(r, n_done, phase_names)
 
@@ -877,6 +886,8 @@ class ClosedLoop:
         r.rec.put(k, self.physics, target, y_np, r.command, r.values.numpy(), knees, F, learn_k,
                   label, None if r.ctrl is None else r.ctrl[:, k],
                   torch.linalg.vector_norm(r.rls.w, dim=(1, 2)).numpy() if learn_k else None)
+        if r.on_step is not None:
+            r.on_step(self, r.k0 + k + 1, label)
         if r.bar is not None:
             r.bar.update(1)
 
@@ -905,6 +916,7 @@ class _Run:
     def __init__(self):
         self.net_s = self.phys_s = self.learn_s = self.busy_s = 0.0
         self.status: str = "ok"
+        self.on_step = None  # ClosedLoop.run's on_step
         self.reason: str | None = None
         self.stopped: float | None = None
         self.diverged_at: dict[int, float] = {}

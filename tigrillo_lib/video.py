@@ -293,31 +293,6 @@ def gait_clip(gait: str | os.PathLike, out: str | os.PathLike, clip: Clip | None
 # A saved controller replayed closed loop.
 
 
-@contextlib.contextmanager
-def _each_loop_step(on_step: Callable[[loop.ClosedLoop, int, str], None]) -> Iterator[None]:
-    """While open, :func:`experiments.run_controller`'s loop calls ``on_step(loop, n, label)``
-    after each loop step's record: ``n`` loop steps done since its reset, ``label`` the
-    disturbances acting in that step.
-
-    ``run_controller`` has no per-step hook, so its module's ``ClosedLoop`` is swapped for a
-    subclass whose ``_record`` (called once at the end of every completed step, with the
-    bodies after the step) also calls ``on_step``. Nothing else changes: ``on_step`` only
-    reads the bodies, so the replay is the replay without it.
-    """
-
-    class _Loop(loop.ClosedLoop):
-        def _record(self, r, k, *args):
-            super()._record(r, k, *args)
-            on_step(self, r.k0 + k + 1, args[-1])
-
-    saved = experiments.ClosedLoop
-    experiments.ClosedLoop = _Loop
-    try:
-        yield
-    finally:
-        experiments.ClosedLoop = saved
-
-
 def controller_clip(controller: str | os.PathLike, out: str | os.PathLike,
                     seconds: float = 6.0,
                     disturbances: Sequence[loop.Disturbance | dict] = (), *,
@@ -356,10 +331,10 @@ def controller_clip(controller: str | os.PathLike, out: str | os.PathLike,
             bar.update(1)
 
         try:
-            with _each_loop_step(on_step):
-                trace = experiments.run_controller(controller, clip.n_steps * loop.LOOP_DT_S,
-                                                   seed, dist, sensors_cut=sensors_cut,
-                                                   warmup_s=warmup_s, progress=progress)
+            trace = experiments.run_controller(controller, clip.n_steps * loop.LOOP_DT_S,
+                                               seed, dist, sensors_cut=sensors_cut,
+                                               warmup_s=warmup_s, progress=progress,
+                                               on_step=on_step)
             if trace.status != "ok":
                 raise RuntimeError(f"the replay of {controller} stopped: {trace.status} at "
                                    f"t = {trace.stopped_at_s} s ({trace.reason}); no clip "
