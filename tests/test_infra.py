@@ -452,3 +452,32 @@ def test_shown_is_relative_inside_the_repository_and_absolute_outside(tmp_path):
     for bad in ("", None, 3):
         with pytest.raises(ValueError, match="path = .*allowed: a non-empty str or path"):
             io.shown(bad)
+
+
+def test_write_tidy_writes_one_row_per_condition_seed_and_test(tmp_path, monkeypatch):
+    import pandas as pd
+
+    monkeypatch.setattr(io.paths, "RESULTS", tmp_path)
+    frame = pd.DataFrame({"passes": [True, False], "test": ["free run"] * 2, "seed": [0, 1],
+                          "condition": ["tuned", "tuned"], "error": [0.25, 1.0 / 3]})
+    path = io.write_tidy("05_gait", frame)
+    assert path == tmp_path / "05_gait.csv" and io.tidy_path("05_gait.csv") == path
+    assert io.tidy_path("data/results/x.csv") == io.paths.ROOT / "data/results/x.csv"
+    assert path.read_text().splitlines()[0] == "condition,seed,test,passes,error"
+    back = io.read_tidy("05_gait")
+    pd.testing.assert_frame_equal(back, frame[["condition", "seed", "test", "passes", "error"]])
+    assert [p.name for p in tmp_path.iterdir()] == ["05_gait.csv"]
+    with pytest.raises(ValueError, match="frame: no column 'seed'; required: condition, seed, "
+                                         "test .* it has: passes, test, condition, error"):
+        io.write_tidy("05_gait", frame.drop(columns="seed"))
+    with pytest.raises(ValueError, match="no metric column"):
+        io.write_tidy("05_gait", frame[["condition", "seed", "test"]])
+    with pytest.raises(ValueError, match="2 rows share their condition, seed and test"):
+        io.write_tidy("05_gait", frame.assign(seed=0))
+    with pytest.raises(ValueError, match="column 'condition' is missing in 1 of 2 rows"):
+        io.write_tidy("05_gait", frame.assign(condition=["tuned", None]))
+    with pytest.raises(ValueError, match="a tidy table is a .csv file"):
+        io.write_tidy("05_gait.json", frame)
+    with pytest.raises(ValueError, match="frame = list"):
+        io.write_tidy("05_gait", [{"condition": "a"}])
+    assert back.equals(io.read_tidy(path))  # the file untouched by the refused writes
