@@ -1,8 +1,9 @@
-"""Sessions: tests, nest, lint, smoke, reproduce, bench, brian2.
+"""Sessions: tests, nest, lint, smoke, reproduce, studies, bench, brian2.
 
 Every session installs the package from ``environment/constraints.txt`` (exact pins;
 ``torch==2.13.0`` CPU). ``nox -s tests nest smoke`` is the test command (what ``.ci/run``
-calls); ``nox -s reproduce`` regenerates every figure and result.
+calls); ``nox -s reproduce`` regenerates the paper's figures and results (``notebooks/NN_*``) and
+``nox -s studies`` those of the studies (``notebooks/studies/``).
 """
 
 from __future__ import annotations
@@ -85,31 +86,47 @@ def lint(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON)
 def smoke(session: nox.Session) -> None:
-    """Every notebook at small size (``smoke=True``) into a scratch folder; fails on any cell.
-    Then 5 of the smoke run's cache entries recomputed from empty caches (``--verify 5``)."""
+    """Every notebook, the paper's and the studies, at small size (``smoke=True``) into a
+    scratch folder; fails on any cell. Then 5 of the smoke run's cache entries recomputed
+    from empty caches (``--verify 5``). ``nox -s smoke -- 03 studies/01`` runs a subset."""
     install(session, "notebooks")
     build_kernel(session)
     register_kernel(session)
     out = os.path.join(session.create_tmp(), "smoke-out")
-    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--smoke", "--out", out,
-                "--kernel", KERNEL, *session.posargs, env=THREAD_ENV)
+    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--set", "all", "--smoke",
+                "--out", out, "--kernel", KERNEL, *session.posargs, env=THREAD_ENV)
     if not session.posargs:  # the whole smoke run: its caches hold every notebook's entries
         session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--smoke", "--out", out,
                     "--verify", "5", "--verify-seed", "0", env=THREAD_ENV)
 
 
-@nox.session(python=PYTHON)
-def reproduce(session: nox.Session) -> None:
-    """Every notebook at full size: writes figures/ and data/results/ (and SUMMARY.md).
-
-    ``nox -s reproduce -- 02 05`` runs a subset; ``nox -s reproduce -- --force`` recomputes;
-    ``nox -s reproduce -- --verify 5`` recomputes 5 cached entries and fails on a difference.
-    """
+def run_notebooks(session: nox.Session, which: str) -> None:
+    """``python -m tigrillo_lib.infra.reproduce --set which`` with the session's arguments."""
     install(session, "notebooks")
     build_kernel(session)
     register_kernel(session)
-    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--kernel", KERNEL, *session.posargs,
-                env=THREAD_ENV)
+    session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--set", which, "--kernel",
+                KERNEL, *session.posargs, env=THREAD_ENV)
+
+
+@nox.session(python=PYTHON)
+def reproduce(session: nox.Session) -> None:
+    """The paper's notebooks (``notebooks/NN_*.py``): writes figures/ and data/results/ (and
+    SUMMARY.md); a notebook unchanged since its last run is skipped.
+
+    ``nox -s reproduce -- 02 05`` runs a subset; ``-- --force`` recomputes; ``-- --full``
+    passes ``full=True`` to the notebooks that declare it (their larger sets); ``-- --list``
+    says what would run and how long each took; ``-- --verify 5`` recomputes 5 cached
+    entries and fails on a difference.
+    """
+    run_notebooks(session, "paper")
+
+
+@nox.session(python=PYTHON)
+def studies(session: nox.Session) -> None:
+    """The studies beyond the paper (``notebooks/studies/*.py``), as ``reproduce`` runs the
+    paper's notebooks (the same arguments: names, ``--force``, ``--full``, ``--list``)."""
+    run_notebooks(session, "studies")
 
 
 @nox.session(python=PYTHON)

@@ -226,10 +226,13 @@ def test_select_notebooks_by_number_and_name():
         reproduce.select(["99_nope"])
 
 
-def test_summary_lists_every_scalar(tmp_path):
-    io.write_json(tmp_path / "01_sim.json", {"stand": {"height_m": 0.123456, "ok": True}})
+def test_summary_gives_a_results_files_pass_counts(tmp_path):
+    io.write_json(tmp_path / "01_sim.json", {"stand": {"height_m": 0.123456, "n_pass": 3},
+                                             "rows": [{"seed": 0, "passes": True},
+                                                      {"seed": 1, "passes": False}]})
     text = summary.render(tmp_path)
-    assert "## 01_sim" in text and "`stand.height_m` | 0.1235" in text and "`stand.ok` | True" in text
+    assert "### 01_sim" in text and "- `stand.n_pass` = 3" in text
+    assert "- `rows`: 1/2 rows passes" in text and "height_m" not in text
 
 
 def test_summary_names_list_elements_by_their_labels(tmp_path):
@@ -239,8 +242,8 @@ def test_summary_names_list_elements_by_their_labels(tmp_path):
     same = [{"gait": "walking", "status": {}, "passes": 1}, {"gait": "walking", "status": {}, "passes": 3}]
     io.write_json(tmp_path / "10_x.json", {"candidates": cands, "same": same})
     text = summary.render(tmp_path)
-    assert "`candidates[walking r240].passes` = 5" in text  # the overview
-    assert "`candidates[walking r120].passes` | 2" in text  # the section
+    assert "`candidates[walking r240].passes` = 5" in text
+    assert "`candidates[walking r120].passes` = 2" in text
     assert "`same[1].passes` = 3" in text  # labels that do not tell elements apart: indices
 
 
@@ -316,11 +319,11 @@ def test_the_kernel_records_the_gait_files_it_reads_and_not_those_it_writes(tmp_
 def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path, capsys,
                                                                         monkeypatch):
     nb = reproduce.discover()[0]
-    assert reproduce.full_run_state(nb, tmp_path) == ("new", None)
+    assert reproduce.run_state(nb, tmp_path) == ("new", None)
     assert reproduce.stale_reasons(nb, tmp_path) is None
-    assert reproduce.list_full_run([nb], tmp_path) == [f"{nb.name}: never run, would run"]
+    assert reproduce.list_run([nb], tmp_path) == [f"{nb.name}: never run, would run"]
     io.write_json(tmp_path / f"{nb.stem}.json", {"x": 1})  # results from before the stamps
-    assert reproduce.list_full_run([nb], tmp_path) == [
+    assert reproduce.list_run([nb], tmp_path) == [
         f"{nb.name}: its results have no stamp (made before stamps were recorded), would run"]
     stamps, executed = tmp_path / ".stamps", tmp_path / "notebooks"
     stamps.mkdir()
@@ -334,18 +337,18 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
                                                "families": families,
                                                "gaits_read": {"walking.json": reproduce.file_fingerprint(gait)}})
     assert reproduce.stale_reasons(nb, tmp_path) == []
-    assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)  # its executed copy is gone
-    assert reproduce.list_full_run([nb], tmp_path) == [
+    assert reproduce.run_state(nb, tmp_path) == ("run", 120.0)  # its executed copy is gone
+    assert reproduce.list_run([nb], tmp_path) == [
         f"{nb.name}: its results are up to date, its executed copy is not here, would run "
         f"(its last run: 2.0 min)"]
     (executed / f"{nb.stem}.ipynb").write_text("{}")
-    assert reproduce.full_run_state(nb, tmp_path) == ("skip", 120.0)
-    assert reproduce.list_full_run([nb], tmp_path) == [
+    assert reproduce.run_state(nb, tmp_path) == ("skip", 120.0)
+    assert reproduce.list_run([nb], tmp_path) == [
         f"{nb.name}: unchanged, would be skipped (its last run: 2.0 min)"]
     # a gait file it read is rewritten with other parameters, or removed
     gait.write_text(json.dumps({"params": {"frequency_hz": 1.5}}))
     assert reproduce.stale_reasons(nb, tmp_path) == ["walking.json changed"]
-    assert reproduce.full_run_state(nb, tmp_path) == ("run", 120.0)
+    assert reproduce.run_state(nb, tmp_path) == ("run", 120.0)
     gait.unlink()
     assert reproduce.stale_reasons(nb, tmp_path) == ["walking.json is gone"]
     # a family it imported was bumped since (the notebook's own family is its text's business)
@@ -355,7 +358,7 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
     assert reproduce.stale_reasons(nb, tmp_path) == [
         f"gaits's version changed ({stale['gaits']} -> {dict(gaits.VERSION)})"]
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "something else", "seconds": 90.0})
-    assert reproduce.list_full_run([nb], tmp_path) == [
+    assert reproduce.list_run([nb], tmp_path) == [
         f"{nb.name}: its results are stale (the notebook's text or its parameters changed; its "
         f"stamp predates the record of the result families' versions; its stamp predates the "
         f"record of the gait files read), would run (its last run: 1.5 min)"]
@@ -366,26 +369,35 @@ def test_list_says_what_a_full_run_would_run_and_why_without_running_it(tmp_path
     with pytest.raises(SystemExit):
         reproduce.main(["--list", "--smoke"])
     assert "neither --smoke nor --force" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        reproduce.main(["--smoke", "--full", nb.stem[:2]])
+    assert "--smoke and --full exclude each other" in capsys.readouterr().err
 
 
 def test_the_summary_says_which_results_are_still_what_the_code_computes(tmp_path):
     nb = reproduce.discover()[0]
     io.write_json(tmp_path / f"{nb.stem}.json", {"smoke": False, "x": 1})
-    assert f"| [{nb.stem}](#{nb.stem.lower()}) | full | not known: no stamp |  |" in summary.render(
-        tmp_path)
+    head = f"| [{nb.stem}](#{nb.stem.lower()}) | paper |"
+    assert f"{head} default | not known: no stamp |  |" in summary.render(tmp_path)
     stamps = tmp_path / ".stamps"
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": reproduce.stamp_of(nb, {"smoke": False}),
                                                "gaits_read": {}, "families": {},
                                                "seconds": 12.0})
-    row = f"| [{nb.stem}](#{nb.stem.lower()}) | full | yes | 12 |"
-    assert row in summary.render(tmp_path)
+    assert f"{head} default | yes | 12 |" in summary.render(tmp_path)
+    # a --full run's results are up to date as what a --full run computes
+    io.write_json(stamps / f"{nb.stem}.json", {"stamp": reproduce.stamp_of(
+        nb, {"smoke": False, "full": True}), "full": True, "gaits_read": {}, "families": {},
+        "seconds": 30.0})
+    assert f"{head} --full | yes | 30 |" in summary.render(tmp_path)
     io.write_json(stamps / f"{nb.stem}.json", {"stamp": "old", "gaits_read": {}, "families": {},
                                                "seconds": 12.0})
-    assert ("| full | **no**: the notebook's text or its parameters changed | 12 |"
+    assert ("| default | **no**: the notebook's text or its parameters changed | 12 |"
             in summary.render(tmp_path))
     (stamps / f"{nb.stem}.json").write_text("{broken")
-    assert "| full | not known: its stamp is unreadable (JSONDecodeError) |  |" in summary.render(
+    assert "| default | not known: its stamp is unreadable (JSONDecodeError) |  |" in summary.render(
         tmp_path)
+    io.write_json(tmp_path / f"{nb.stem}.json", {"smoke": True, "x": 1})
+    assert f"{head} **smoke** |  |  |" in summary.render(tmp_path)
 
 
 def test_a_run_whose_kernel_recorded_no_reads_is_reported_and_left_unstamped(tmp_path, monkeypatch,
@@ -454,6 +466,125 @@ def test_shown_is_relative_inside_the_repository_and_absolute_outside(tmp_path):
             io.shown(bad)
 
 
+def _notebooks(tmp_path, monkeypatch, texts: dict[str, str]):
+    """Temporary notebooks (``{path under notebooks/: text}``) in place of the project's."""
+    root = tmp_path / "notebooks"
+    for rel, text in texts.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    monkeypatch.setattr(reproduce, "NOTEBOOKS", root)
+    return root
+
+
+PARAMS = '# %% tags=["parameters"]\nsmoke = False\n'
+PARAMS_FULL = '# %% tags=["parameters"]\nsmoke = False\nfull: bool = False\n'
+
+
+def test_the_studies_are_a_set_apart_named_by_their_path(tmp_path, monkeypatch):
+    root = _notebooks(tmp_path, monkeypatch, {
+        "01_sim.py": PARAMS, "02_gait.py": PARAMS, "notes.py": PARAMS,
+        "studies/01_robust.py": PARAMS, "studies/push_walk.py": PARAMS,
+        "studies/_helpers.py": "x = 1\n"})
+    paper = [root / "01_sim.py", root / "02_gait.py"]
+    studies = [root / "studies/01_robust.py", root / "studies/push_walk.py"]
+    assert reproduce.discover() == reproduce.discover("paper") == paper
+    assert reproduce.discover("studies") == studies
+    assert reproduce.discover("all") == paper + studies
+    with pytest.raises(ValueError, match="notebook set 'both'; allowed: paper, studies, all"):
+        reproduce.discover("both")
+    assert [reproduce.key(p) for p in studies] == ["studies/01_robust", "studies/push_walk"]
+    assert [reproduce.is_study(p) for p in paper + studies] == [False, False, True, True]
+    # by number, stem, file name or path; within its set
+    assert reproduce.select(["02", "01_sim.py"]) == [paper[1], paper[0]]
+    assert reproduce.select(["push_walk", "01"], "studies") == [studies[1], studies[0]]
+    assert reproduce.select(["studies/01", "notebooks/02_gait.py"], "all") == [studies[0], paper[1]]
+    with pytest.raises(ValueError, match="unknown notebook '02' in the set 'studies'; allowed: "
+                                         "studies/01_robust, studies/push_walk"):
+        reproduce.select(["02"], "studies")
+    with pytest.raises(ValueError, match="'01' is ambiguous: it names notebooks/01_sim.py, "
+                                         "notebooks/studies/01_robust.py"):
+        reproduce.select(["01"], "all")
+    # their stamps and executed copies do not collide with the paper's
+    res = tmp_path / "results"
+    assert reproduce.stamp_path(res, studies[0]) == res / ".stamps/studies/01_robust.json"
+    assert reproduce.stamp_path(res, paper[0]) == res / ".stamps/01_sim.json"
+    assert (reproduce.executed_path(res / "notebooks", studies[0])
+            == res / "notebooks/studies/01_robust.ipynb")
+
+
+def test_full_is_passed_to_the_notebooks_that_declare_it_and_stamped(tmp_path, monkeypatch,
+                                                                     capsys):
+    root = _notebooks(tmp_path, monkeypatch, {"01_a.py": PARAMS_FULL, "02_b.py": PARAMS,
+                                              "studies/s.py": PARAMS_FULL})
+    a, b, s = root / "01_a.py", root / "02_b.py", root / "studies/s.py"
+    assert reproduce.declared_parameters(a) == {"smoke", "full"}
+    assert reproduce.declared_parameters(b) == {"smoke"}
+    assert reproduce.run_parameters(a, full=True) == {"smoke": False, "full": True}
+    assert reproduce.run_parameters(b, full=True) == reproduce.run_parameters(a) == {"smoke": False}
+    results = tmp_path / "results"
+    monkeypatch.setattr(reproduce.paths, "RESULTS", results)
+    monkeypatch.setattr(reproduce.paths, "FIGURES", tmp_path / "figures")
+    ran = []
+
+    def fake_execute(notebook, output, parameters, kernel, reads=None, families=None):
+        ran.append((reproduce.key(notebook), parameters.get("full")))
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text("{}")
+        reads.write_text(reproduce.READS_HEADER + "\n")
+        io.write_json(results / f"{notebook.stem}.json", {"smoke": False})
+
+    monkeypatch.setattr(reproduce, "execute", fake_execute)
+    assert reproduce.main(["--full"]) == 0
+    assert ran == [("01_a", True), ("02_b", None)]
+    stamps = {k: json.loads(reproduce.stamp_path(results, nb).read_text()) for k, nb in
+              (("a", a), ("b", b))}
+    assert stamps["a"]["full"] is True and stamps["b"]["full"] is False
+    assert isinstance(stamps["a"]["seconds"], float)
+    assert stamps["a"]["stamp"] == reproduce.stamp_of(a, {"smoke": False, "full": True})
+    assert stamps["b"]["stamp"] == reproduce.stamp_of(b, {"smoke": False})
+    # a default run reruns what ran --full, and only that; a --full run again reruns nothing
+    assert reproduce.stale_reasons(a, results) == [
+        "its results are from a --full run, this is a default run"]
+    assert reproduce.list_run([a, b], results)[0] == (
+        "01_a.py: its results are stale (its results are from a --full run, this is a default "
+        "run), would run (its last run: 0.0 min)")
+    ran.clear()
+    assert reproduce.main([]) == 0 and ran == [("01_a", None)]
+    assert reproduce.stale_reasons(a, results, reproduce.run_parameters(a, full=True)) == [
+        "its results are from a default run, this is a --full run"]
+    ran.clear()
+    assert reproduce.main([]) == 0 and ran == []
+    # the studies: their own set, stamps beside the paper's
+    assert reproduce.main(["--set", "studies", "--full"]) == 0 and ran == [("studies/s", True)]
+    assert reproduce.stamp_path(results, s) == results / ".stamps" / "studies" / "s.json"
+    assert reproduce.stamp_path(results, s).exists()
+    capsys.readouterr()
+    assert reproduce.main(["--list", "--set", "all"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "[reproduce] 01_a.py: unchanged, would be skipped (its last run: 0.0 min)"
+    assert out[2].startswith("[reproduce] studies/s.py: its results are stale (its results "
+                             "are from a --full run")
+    assert out[3].startswith("[reproduce] 3 notebooks of the set 'all': their last runs took ")
+    text = (results / "SUMMARY.md").read_text()
+    assert "| [studies/s](#studiess) | study | --full | yes |" in text
+    assert "Wall time of the last runs: the `reproduce` set 0.0 min (2 notebooks)" in text
+
+
+def test_a_figure_a_cell_shows_is_kept_in_the_executed_notebook(tmp_path, monkeypatch):
+    pytest.importorskip("papermill")
+    import nbformat
+
+    monkeypatch.setenv("MPLBACKEND", "Agg")  # as every session runs the kernels
+
+    nb = tmp_path / "99_fig.py"
+    nb.write_text("# %%\nimport matplotlib.pyplot as plt\nfig, ax = plt.subplots()\n"
+                  "ax.plot([0, 1])\nfig\n\n# %%\nfig2 = plt.figure()  # not shown\n")
+    reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3")
+    cells = nbformat.read(tmp_path / "out.ipynb", as_version=4).cells
+    kinds = [[sorted(o.get("data", {})) for o in c.outputs] for c in cells]
+    assert kinds == [[["image/png", "text/plain"]], []]
+
+
 def test_write_tidy_writes_one_row_per_condition_seed_and_test(tmp_path, monkeypatch):
     import pandas as pd
 
@@ -481,3 +612,51 @@ def test_write_tidy_writes_one_row_per_condition_seed_and_test(tmp_path, monkeyp
     with pytest.raises(ValueError, match="frame = list"):
         io.write_tidy("05_gait", [{"condition": "a"}])
     assert back.equals(io.read_tidy(path))  # the file untouched by the refused writes
+
+
+def test_the_summary_aggregates_a_tidy_table_and_links_a_verdicts_figure(tmp_path, monkeypatch):
+    import pandas as pd
+
+    figures = tmp_path / "figures"
+    figures.mkdir()
+    (figures / "05_walk.png").write_bytes(b"png")
+    monkeypatch.setattr(summary.paths, "FIGURES", figures)
+    results = tmp_path / "data" / "results"
+    verdict = [{"claim": "walking is learned closed loop", "paper_setup": "0/5 pass",
+                "best_setup": "4/5 pass", "deviation": "a low-pass target",
+                "figure": "figures/05_walk.png"},
+               {"claim": "bounding too", "figure": "../elsewhere.png"}]
+    io.write_json(results / "05_gait.json", {"verdict": verdict, "n_pass": 3})
+    text = summary.render(results)
+    assert ("| [05_gait](#05_gait) | walking is learned closed loop | 0/5 pass | 4/5 pass | "
+            "a low-pass target | [05_walk.png](../../figures/05_walk.png) |") in text
+    assert ("| [05_gait](#05_gait) | bounding too | (no `paper_setup`) | (no `best_setup`) | "
+            "(no `deviation`) | `../elsewhere.png` (not a path under figures/) |") in text
+    assert "No notebook writes a `verdict` yet" not in text
+    assert "- `n_pass` = 3" in text
+    rows = [{"condition": c, "seed": s, "test": t, "passes": s < k, "error": 0.1 * s}
+            for c, k in (("spec", 1), ("tuned", 4)) for t in ("free run", "push")
+            for s in range(5)]
+    io.write_tidy(results / "05_gait.csv", pd.DataFrame(rows))
+    text = summary.render(results)
+    assert "From `05_gait.csv` (20 rows): passes / n and medians per condition and test." in text
+    assert "| condition | test | passes / n | median error |" in text
+    assert "| tuned | push | 4/5 | 0.2 |" in text and "| spec | free run | 1/5 | 0.2 |" in text
+    assert "n_pass" not in text  # the tidy table stands for the counts
+
+
+def test_the_summary_fits_its_lines_and_says_what_it_cut(tmp_path):
+    for i in range(30):
+        io.write_json(tmp_path / f"{50 + i}_x.json",
+                      {"c": {f"k{j}": {"passes": j} for j in range(40)}})
+    text = summary.render(tmp_path)
+    assert len(text.splitlines()) <= summary.MAX_LINES
+    assert "more in `50_x.json`" in text or "40 pass counts in `50_x.json`." in text
+
+
+def test_the_summary_of_the_projects_results_fits_in_its_lines():
+    text = summary.render(reproduce.paths.ROOT / "data" / "results")
+    assert len(text.splitlines()) <= summary.MAX_LINES
+    assert text.index("## Claims") < text.index("## Notebooks") < text.index("### ")
+    for nb in reproduce.discover("all"):
+        assert f"| [{reproduce.key(nb)}](#" in text

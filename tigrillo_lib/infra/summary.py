@@ -1,38 +1,51 @@
-"""A generated markdown summary of every measured metric in ``data/results/NN_*.json``.
+"""A generated markdown summary of the notebooks' results, ``data/results/SUMMARY.md``, at
+most :data:`MAX_LINES` lines.
 
-Layout (``render``): first an overview (each notebook's results file, whether it was a smoke
-run, whether it is still what the code computes and its last run time, both from its stamp
-in ``.stamps/`` (:func:`tigrillo_lib.infra.reproduce.stale_reasons`), and every pass/success
-count found in it), then
-one section per results file. Inside a section, scalars are a ``metric | value`` table,
-lists of records (per-seed rows, summaries) and dicts of same-shaped dicts (per leg, per
-variant) become tables with one row per record, and long number lists are abbreviated to
-their length, first values and range.
+Layout (:func:`render`):
+
+1. **Claims**: every result notebook's ``verdict`` rows (a list of records in its results
+   file, ``data/results/NN_name.json``, with the columns of :data:`VERDICT_COLUMNS`: the
+   paper's claim, the result under the paper's protocol and under the best protocol found,
+   what differs, and a figure under ``figures/``, linked), with the notebook; a note where
+   no notebook writes one. (A ``verdict`` none of whose records has a ``claim`` is an older
+   notebook's table of counts, not claims.)
+2. **Notebooks**: one row per notebook, the paper's and the studies (and any results file no
+   notebook claims): its set, the mode of the run that made its results (smoke, default or
+   ``--full``), whether they are still what the code computes (its stamp in ``.stamps/``,
+   :func:`tigrillo_lib.infra.reproduce.stale_reasons`) and the wall time of that run; then
+   the total wall time of the ``reproduce`` set (the paper's notebooks) and of the studies.
+3. One compact section per notebook: its tidy table (``NN_name.csv``,
+   :func:`tigrillo_lib.infra.io.write_tidy`) aggregated per condition and test (passes / n,
+   the median of its first metrics) where it has one, else the pass/success counts found
+   in its results file, one line each. Both are cut to fit :data:`MAX_LINES`, saying how
+   much was left out; every value stays in the results files.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from tigrillo_lib.infra.io import write_atomic
+from tigrillo_lib.infra import paths
+from tigrillo_lib.infra.io import read_tidy, write_atomic
 
-#: Lists of scalars up to this length are printed whole; longer ones abbreviated.
-MAX_INLINE = 12
-#: Tables wider than this many columns are split into several tables.
-MAX_COLUMNS = 14
+#: The summary's length at most, in lines.
+MAX_LINES = 300
+#: Per notebook at most: pass counts listed, rows of its aggregated tidy table, metric
+#: columns in that table (cut further where the summary would exceed :data:`MAX_LINES`).
+MAX_COUNTS, MAX_TIDY_ROWS, MAX_TIDY_METRICS = 15, 20, 4
+#: The columns of a notebook's ``verdict`` records, and their headers in the claims table.
+VERDICT_COLUMNS = {"claim": "the paper's claim", "paper_setup": "under the paper's protocol",
+                   "best_setup": "under the best protocol found", "deviation": "what differs",
+                   "figure": "figure"}
 _PASS = re.compile(r"(^|[._])(n_pass|passes|pass|success|frac_pass|n_ok|n_failed)($|[._])|_pass$|^pass_")
 
 Scalar = int | float | str | bool | None
-#: Columns that identify a row go first in a table, in this order (results files are written
-#: with sorted keys, so the files themselves do not keep an order).
-KEY_COLUMNS = ("name", "gait", "test", "variant", "seed", "n_populations",
-               "neurons_per_population", "alpha", "inter_delay", "noise_on", "level", "status",
-               "passes", "success")
 
 
 def _is_scalar(v: Any) -> bool:
@@ -49,16 +62,6 @@ def _fmt(v: Any) -> str:
     if isinstance(v, str):
         return v.replace("|", "\\|").replace("\n", " ")
     return str(v)
-
-
-def _fmt_list(values: list) -> str:
-    if len(values) <= MAX_INLINE:
-        return ", ".join(_fmt(v) for v in values)
-    nums = [v for v in values if isinstance(v, int | float) and not isinstance(v, bool)
-            and not (isinstance(v, float) and math.isnan(v))]
-    head = ", ".join(_fmt(v) for v in values[:4])
-    rng = f"; range {_fmt(min(nums))} … {_fmt(max(nums))}" if nums else ""
-    return f"{len(values)} values: {head}, …{rng}"
 
 
 def _is_records(obj: Any) -> bool:
@@ -99,33 +102,6 @@ def _table_children(obj: dict) -> dict[str, dict[str, Any]]:
     return rows if len(common) >= max(1, len(set.union(*keys)) // 2) else {}
 
 
-def _table(rows: list[dict], first: str | None = None) -> list[str]:
-    cols: list[str] = []
-    for r in rows:
-        cols.extend(c for c in r if c not in cols)
-    keys = [c for c in KEY_COLUMNS if c in cols]
-    if first is not None:
-        keys = [first] + [c for c in keys if c != first]
-    cols = keys + [c for c in cols if c not in keys]
-    n_lead = max(1, min(len(keys), MAX_COLUMNS // 2))
-    lead, body = cols[:n_lead], cols[n_lead:]
-    out: list[str] = []
-    width = MAX_COLUMNS - len(lead)
-    chunks = [body[i: i + width] for i in range(0, len(body), width)] or [[]]
-    for chunk in chunks:
-        cs = lead + chunk
-        out += ["| " + " | ".join(f"`{c}`" for c in cs) + " |",
-                "|" + "---|" * len(cs)]
-        for r in rows:
-            cells = []
-            for c in cs:
-                v = r.get(c, "")
-                cells.append(_fmt_list(v) if isinstance(v, list) else ("" if c not in r else _fmt(v)))
-            out.append("| " + " | ".join(cells) + " |")
-        out.append("")
-    return out
-
-
 def _element_labels(items: list) -> list[str]:
     """Names for the elements of a list that is not a table (say, candidates whose ``status``
     is a dict): each dict's string fields other than ``status`` joined, when every element
@@ -163,35 +139,6 @@ def _is_table(node: Any) -> bool:
     return isinstance(node, dict) and "__table__" in node
 
 
-def _section(name: str, data: Any) -> list[str]:
-    lines = [f"## {name}", ""]
-    scalars: list[tuple[str, str]] = []
-    tables: list[tuple[str, list[str]]] = []
-    for path, node in _walk(data):
-        if _is_records(node):
-            tables.append((path, _table(node)))
-        elif _is_table(node):
-            rows = [{"name": k, **v} for k, v in node["__table__"].items()]
-            tables.append((path, _table(rows, first="name")))
-        elif isinstance(node, list):
-            scalars.append((path, _fmt_list(node)))
-        else:
-            scalars.append((path, _fmt(node)))
-    if scalars:
-        lines += ["| metric | value |", "|---|---|"]
-        lines += [f"| `{k}` | {v} |" for k, v in scalars]
-        lines.append("")
-    def order(item):  # summaries first, per-seed / per-point rows last
-        last = item[0].rsplit(".", 1)[-1]
-        return (0 if last.startswith("summary") else 2 if last.startswith("per_") else 1)
-
-    for path, tab in sorted(tables, key=order):
-        lines += [f"**`{path or name}`**", ""] + tab
-    if not scalars and not tables:
-        lines += ["(no metrics)", ""]
-    return lines
-
-
 def _pass_counts(data: Any) -> list[str]:
     """Every scalar pass/success count, and the pass tally of record lists with such a column."""
     found = []
@@ -210,55 +157,223 @@ def _pass_counts(data: Any) -> list[str]:
     return found
 
 
-def render(results: Path) -> str:
-    """The summary markdown (module docstring) of the results files in ``results``."""
-    results = Path(results)
-    lines = ["# Measured results", "",
-             "Generated by `nox -s reproduce` from `data/results/*.json`; do not edit by hand.",
-             "Figures are in `figures/`; how each number is obtained is in the notebook of the "
-             "same number.", ""]
-    files = sorted(results.glob("[0-9][0-9]_*.json"))
-    if not files:
-        lines.append("No results yet: run `nox -s reproduce`.")
-        return "\n".join(lines) + "\n"
-    loaded = {}
-    for f in files:
-        try:
-            loaded[f.stem] = json.loads(f.read_text())
-        except ValueError as err:
-            loaded[f.stem] = {"unreadable": f"{type(err).__name__}: {err}"}
-    from tigrillo_lib.infra.reproduce import discover, stale_reasons
+def _anchor(heading: str) -> str:
+    """The anchor GitHub gives a markdown heading."""
+    return re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
 
-    notebooks = {nb.stem: nb for nb in discover()}
-    lines += ["## Overview", "",
-              "| results | run | up to date with the code | last run (s) | pass counts |",
-              "|---|---|---|---|---|"]
-    for stem, data in loaded.items():
-        smoke = isinstance(data, dict) and data.get("smoke") is True
-        stamp = results / ".stamps" / f"{stem}.json"
-        secs = ""
-        current = "" if smoke or stem not in notebooks else "not known: no stamp"
-        if stamp.exists():
+
+def _first_existing(candidates: list[Path]) -> Path | None:
+    return next((p for p in candidates if p.exists()), None)
+
+
+def _figure_cell(value: Any, results: Path) -> str:
+    """A verdict's figure, a path under ``figures/`` (with or without that prefix), linked
+    from the summary in ``results``; said where it is no such path or the file is missing."""
+    if not isinstance(value, str) or not value.strip():
+        return "(no `figure`)"
+    rel = Path(value.strip())
+    if rel.parts and rel.parts[0] == "figures":
+        rel = Path(*rel.parts[1:])
+    if rel.is_absolute() or not rel.parts or ".." in rel.parts:
+        return f"`{_fmt(value)}` (not a path under figures/)"
+    target = paths.FIGURES / rel
+    link = Path(os.path.relpath(target, results)).as_posix()
+    return f"[{_fmt(rel.as_posix())}]({link})" + ("" if target.exists() else " (missing)")
+
+
+def _claims(data: Any) -> list[dict] | None:
+    """A results file's ``verdict`` when it is claims: a list of records some of which have a
+    ``claim`` (older notebooks write a ``verdict`` table of counts, which is no claim)."""
+    verdict = data.get("verdict") if isinstance(data, dict) else None
+    if (isinstance(verdict, list) and all(isinstance(r, dict) for r in verdict)
+            and any("claim" in r for r in verdict)):
+        return verdict
+    return None
+
+
+def _verdict_rows(stem: str, data: Any, results: Path) -> list[str]:
+    """The claims table's rows of one notebook's ``verdict`` (:func:`_claims`; none if it
+    writes none); a column a record lacks is said in its cell."""
+    rows, label = [], f"[{stem}](#{_anchor(stem)})"
+    for rec in _claims(data) or []:
+        cells = [_figure_cell(rec.get(c), results) if c == "figure"
+                 else _fmt(rec[c]) if c in rec else f"(no `{c}`)" for c in VERDICT_COLUMNS]
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def _read_tidy(path: Path) -> Any:
+    """The tidy table at ``path`` (:func:`tigrillo_lib.infra.io.read_tidy`), or why not."""
+    try:
+        return read_tidy(path)
+    except (OSError, ValueError) as err:
+        return f"{type(err).__name__}: {err}"
+
+
+def _tidy_section(path: Path, frame: Any, cap: int) -> list[str]:
+    """The tidy table ``frame`` read from ``path`` (:func:`_read_tidy`) aggregated per
+    condition and test: n rows, passes (its pass column, if it has a boolean one) and the
+    median of its first numeric metrics; at most ``cap`` rows."""
+    if isinstance(frame, str):
+        return [f"Its tidy table `{path.name}` is unreadable: {_fmt(frame)}"]
+    metrics = [c for c in frame.columns if c not in ("condition", "seed", "test")]
+    flags = [c for c in metrics if frame[c].dtype == bool]
+    flag = next((c for c in ("passes", "pass", "success") if c in flags),
+                next((c for c in flags if _PASS.search(c)), flags[0] if flags else None))
+    numeric = [c for c in metrics if c not in flags and frame[c].dtype.kind in "iuf"]
+    numeric = numeric[:MAX_TIDY_METRICS]
+    groups = frame.groupby(["condition", "test"], sort=False)
+    table = groups.size().rename("n").to_frame()
+    if flag is not None:
+        table[flag] = groups[flag].sum()
+    for c in numeric:
+        table[f"median {c}"] = groups[c].median()
+    table = table.reset_index()
+    heads = ["condition", "test", f"{flag} / n" if flag else "n"] + [f"median {c}" for c in numeric]
+    what = (f"{flag} / n" if flag else "n") + (" and medians" if numeric else "")
+    lines = [f"From `{path.name}` ({len(frame)} rows): {what} per condition and test.", "",
+             "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for _, row in table.head(cap).iterrows():
+        count = f"{int(row[flag])}/{int(row['n'])}" if flag else str(int(row["n"]))
+        cells = [_fmt(row["condition"]), _fmt(row["test"]), count]
+        cells += [_fmt(float(row[f"median {c}"])) for c in numeric]
+        lines.append("| " + " | ".join(cells) + " |")
+    if len(table) > cap:
+        lines += ["", f"… and {len(table) - cap} more condition × test rows in `{path.name}`."]
+    return lines
+
+
+def _counts_section(path: Path | None, data: Any, cap: int) -> list[str]:
+    """The pass/success counts of a results file (:func:`_pass_counts`), at most ``cap``."""
+    if path is None:
+        return ["No results yet."]
+    counts = _pass_counts({k: v for k, v in data.items() if k != "verdict"}
+                          if _claims(data) is not None else data)
+    if not counts:
+        return [f"No pass counts in `{path.name}`; its metrics are there."]
+    if cap == 0:
+        return [f"{len(counts)} pass counts in `{path.name}`."]
+    lines = [f"Pass counts in `{path.name}`:", ""] + [f"- {c}" for c in counts[:cap]]
+    if len(counts) > cap:
+        lines.append(f"- … and {len(counts) - cap} more in `{path.name}`")
+    return lines
+
+
+def _status(nb: Path | None, stem: str, data: Any, results: Path) -> tuple[str, str, str]:
+    """(mode, up to date with the code, wall time) of a notebook's results, from the results
+    file's ``smoke`` flag and its stamp."""
+    from tigrillo_lib.infra import reproduce
+
+    if data is None:
+        return "—", "no results yet", ""
+    if isinstance(data, dict) and data.get("smoke") is True:
+        return "**smoke**", "", ""
+    stamp = (reproduce.stamp_path(results, nb) if nb is not None
+             else results / ".stamps" / f"{stem}.json")
+    if not stamp.exists():
+        return "default", "not known: no stamp" if nb is not None else "not known: no notebook", ""
+    try:
+        saved = json.loads(stamp.read_text())
+        if not isinstance(saved, dict):
+            raise ValueError("not a JSON object")
+    except ValueError as err:  # a stamp that does not parse
+        return "default", f"not known: its stamp is unreadable ({type(err).__name__})", ""
+    secs = saved.get("seconds")
+    secs = _fmt(float(secs)) if isinstance(secs, int | float) and not isinstance(secs, bool) else ""
+    mode = "--full" if saved.get("full") is True else "default"
+    if nb is None:
+        return mode, "not known: no notebook", secs
+    reasons = reproduce.stale_reasons(nb, results, reproduce.saved_parameters(saved))
+    return mode, "yes" if not reasons else "**no**: " + "; ".join(reasons), secs
+
+
+def _minutes(seconds: dict[str, float], n: int) -> str:
+    if n == 0:
+        return "(none yet)"
+    total = sum(seconds.values())
+    missing = f", {n - len(seconds)} without a recorded time" if len(seconds) < n else ""
+    return f"{total / 60:.1f} min ({n} notebooks{missing})"
+
+
+def render(results: Path) -> str:
+    """The summary markdown (module docstring) of the results in ``results``."""
+    from tigrillo_lib.infra import reproduce
+
+    results = Path(results)
+    paper, studies = reproduce.discover("paper"), reproduce.discover("studies")
+    entries: list[tuple[str, Path | None, str]] = []  # (name, notebook, set)
+    for nb in paper + studies:
+        entries.append((reproduce.key(nb), nb, "study" if nb in studies else "paper"))
+    claimed: set[Path] = set()
+    found: dict[str, tuple[Path | None, Any]] = {}
+    for name, nb, _ in entries:
+        path = _first_existing([results / f"{name}.json", results / f"{nb.stem}.json"])
+        found[name] = (path, None)
+        if path is not None:
+            claimed.add(path.resolve())
+    for f in sorted(results.glob("[0-9][0-9]_*.json")):
+        if f.resolve() not in claimed:
+            entries.append((f.stem, None, "—"))
+            found[f.stem] = (f, None)
+    for name, (path, _) in found.items():
+        if path is not None:
             try:
-                secs = _fmt(float(json.loads(stamp.read_text()).get("seconds")))
-            except (ValueError, TypeError):
-                secs = ""
-            if stem in notebooks and not smoke:
-                try:
-                    reasons = stale_reasons(notebooks[stem], results)
-                    current = "yes" if not reasons else "**no**: " + "; ".join(reasons)
-                except ValueError as err:  # a stamp that does not parse
-                    current = f"not known: its stamp is unreadable ({type(err).__name__})"
-        counts = "<br>".join(_pass_counts(data)) or "—"
-        lines.append(f"| [{stem}](#{stem.lower()}) | {'**smoke**' if smoke else 'full'} | "
-                     f"{current} | {secs} | {counts} |")
-    lines.append("")
-    for stem, data in loaded.items():
-        lines += _section(stem, data)
-    return "\n".join(lines) + "\n"
+                found[name] = (path, json.loads(path.read_text()))
+            except ValueError as err:
+                found[name] = (path, {"unreadable": f"{type(err).__name__}: {err}"})
+
+    lines = ["# Measured results", "",
+             "Generated by `nox -s reproduce` (and `nox -s studies`) from `data/results/`; do "
+             "not edit by hand. Every value is in the notebooks' results files "
+             "(`data/results/NN_name.json`, and `NN_name.csv` where a notebook writes a tidy "
+             "table); how each is obtained is in the notebook of the same name.", ""]
+    claims = [row for name, nb, _ in entries
+              for row in _verdict_rows(name, found[name][1], results)]
+    lines += ["## Claims", ""]
+    if claims:
+        lines += ["| notebook | " + " | ".join(VERDICT_COLUMNS.values()) + " |",
+                  "|" + "---|" * (len(VERDICT_COLUMNS) + 1)] + claims
+    else:
+        lines.append("No notebook writes a `verdict` yet (a list of records with "
+                     + ", ".join(f"`{c}`" for c in VERDICT_COLUMNS)
+                     + " in its results file); until one does, the sections below give each "
+                     "notebook's counts.")
+    lines += ["", "## Notebooks", "",
+              "| notebook | set | mode | up to date with the code | wall time (s) |",
+              "|---|---|---|---|---|"]
+    for name, nb, which in entries:
+        mode, current, secs = _status(nb, name, found[name][1], results)
+        lines.append(f"| [{name}](#{_anchor(name)}) | {which} | {mode} | {current} | {secs} |")
+    lines += ["", "Wall time of the last runs: the `reproduce` set "
+              f"{_minutes(reproduce.last_seconds(paper, results), len(paper))}; the studies "
+              f"(`nox -s studies`) {_minutes(reproduce.last_seconds(studies, results), len(studies))}.",
+              ""]
+
+    tidy = {}
+    for name, nb, _ in entries:
+        csv = _first_existing([results / f"{name}.csv"]
+                              + ([results / f"{nb.stem}.csv"] if nb is not None else []))
+        if csv is not None:
+            tidy[name] = (csv, _read_tidy(csv))
+
+    def sections(cap: int) -> list[str]:
+        out = []
+        for name, _, _ in entries:
+            path, data = found[name]
+            body = (_tidy_section(*tidy[name], min(cap, MAX_TIDY_ROWS)) if name in tidy
+                    else _counts_section(path, data, min(cap, MAX_COUNTS)))
+            out += [f"### {name}", ""] + body + [""]
+        return out
+
+    for cap in range(max(MAX_COUNTS, MAX_TIDY_ROWS), -1, -1):  # cut until it fits
+        body = sections(cap)
+        if len(lines) + len(body) <= MAX_LINES:
+            break
+    return "\n".join(lines + body).rstrip("\n") + "\n"
 
 
 def write_summary(results: Path) -> Path:
+    """Write :func:`render` of ``results`` to ``results/SUMMARY.md`` atomically."""
     path = Path(results) / "SUMMARY.md"
     text = render(results)
     return write_atomic(path, lambda p: p.write_text(text))
