@@ -570,19 +570,29 @@ def test_full_is_passed_to_the_notebooks_that_declare_it_and_stamped(tmp_path, m
     assert "Wall time of the last runs: the `reproduce` set 0.0 min (2 notebooks)" in text
 
 
-def test_a_figure_a_cell_shows_is_kept_in_the_executed_notebook(tmp_path, monkeypatch):
+def test_the_figures_a_cell_saves_or_shows_are_kept_in_the_executed_notebook(tmp_path,
+                                                                            monkeypatch):
     pytest.importorskip("papermill")
+    import base64
+
     import nbformat
 
     monkeypatch.setenv("MPLBACKEND", "Agg")  # as every session runs the kernels
-
+    saved = tmp_path / "saved.png"
     nb = tmp_path / "99_fig.py"
-    nb.write_text("# %%\nimport matplotlib.pyplot as plt\nfig, ax = plt.subplots()\n"
-                  "ax.plot([0, 1])\nfig\n\n# %%\nfig2 = plt.figure()  # not shown\n")
+    nb.write_text("# %%\nimport matplotlib.pyplot as plt\nfrom tigrillo_lib import plots\n"
+                  "fig, ax = plt.subplots()\nax.plot([0, 1])\n"
+                  f"plots.savefig(fig, {str(saved)!r}, close=False)\nfig\n\n"
+                  "# %%\nfig2, ax2 = plt.subplots()\nfig2.savefig("
+                  f"{str(tmp_path / 'f.svg')!r})\nfig2\n\n"
+                  "# %%\nplt.figure()  # made, not shown\nNone\n")
     reproduce.execute(nb, tmp_path / "out.ipynb", {}, "python3")
     cells = nbformat.read(tmp_path / "out.ipynb", as_version=4).cells
     kinds = [[sorted(o.get("data", {})) for o in c.outputs] for c in cells]
-    assert kinds == [[["image/png", "text/plain"]], []]
+    # the saved PNG once (the file's bytes), not again when returned; an unsaved one drawn
+    assert kinds == [[["image/png", "text/plain"], ["text/plain"]],
+                     [["image/png", "text/plain"]], []]
+    assert base64.b64decode(cells[0].outputs[0].data["image/png"]) == saved.read_bytes()
 
 
 def test_write_tidy_writes_one_row_per_condition_seed_and_test(tmp_path, monkeypatch):

@@ -121,26 +121,50 @@ del _tigrillo_record_gait_reads
 """.replace("__HEADER__", repr(READS_HEADER))
 
 
-#: The IPython startup file that shows a figure a cell returns (or displays) as a PNG in the
-#: executed notebook, as Jupyter's inline backend would, while the kernel's backend stays
-#: Agg (``MPLBACKEND``): no figure is shown that a cell does not show, and the figure files
-#: are written as before. Registered by name, so it imports no matplotlib.
+#: The IPython startup file that keeps the figures in the executed notebook, as PNG outputs
+#: of the cell that made them: each figure saved as a PNG file (``Figure.savefig``, which
+#: :func:`tigrillo_lib.plots.savefig` calls) is shown as that file's bytes, and a figure a
+#: cell returns or displays without having saved it is drawn as Jupyter's inline backend
+#: would, once. The kernel's backend stays Agg (``MPLBACKEND``) and the files are written as
+#: before; only the notebook's outputs gain the images (for the site,
+#: :mod:`tigrillo_lib.infra.site`).
 FIGURES_STARTUP = """\
-# Written by tigrillo_lib.infra.reproduce: a figure a cell shows is kept as a PNG.
-def _tigrillo_show_figures():
-    from functools import partial
+# Written by tigrillo_lib.infra.reproduce: the figures a cell saves or shows are kept as PNGs.
+def _tigrillo_keep_figures():
+    import functools
+    import os
 
     from IPython import get_ipython
     from IPython.core.pylabtools import print_figure
+    from IPython.display import Image, display
+    from matplotlib.figure import Figure
 
     shell = get_ipython()
-    if shell is not None:
-        shell.display_formatter.formatters["image/png"].for_type_by_name(
-            "matplotlib.figure", "Figure", partial(print_figure, fmt="png", base64=True))
+    if shell is None:
+        return
+    saved = Figure.savefig
+
+    @functools.wraps(saved)
+    def savefig(self, fname, *args, **kwargs):
+        out = saved(self, fname, *args, **kwargs)
+        if isinstance(fname, str | os.PathLike):
+            fmt = kwargs.get("format") or os.path.splitext(os.fspath(fname))[1].lstrip(".")
+            if str(fmt).lower() == "png":
+                with open(fname, "rb") as f:
+                    display(Image(data=f.read(), format="png"))
+                self._tigrillo_shown = True
+        return out
+
+    def png(fig):  # None: no PNG again for a figure shown when it was saved
+        return None if getattr(fig, "_tigrillo_shown", False) else print_figure(
+            fig, fmt="png", base64=True)
+
+    Figure.savefig = savefig
+    shell.display_formatter.formatters["image/png"].for_type(Figure, png)
 
 
-_tigrillo_show_figures()
-del _tigrillo_show_figures
+_tigrillo_keep_figures()
+del _tigrillo_keep_figures
 """
 
 
@@ -449,7 +473,7 @@ def execute(notebook: Path, output: Path, parameters: dict, kernel: str,
     The executed notebook replaces ``output`` only on success; a failed run is kept as
     ``<output stem>.failed.ipynb`` (with the traceback in its cells) for reading. The kernel
     runs from a scratch ``IPYTHONDIR`` (it sees no IPython profile of the user's) whose
-    startup files keep the figures the cells show (:data:`FIGURES_STARTUP`) and, with
+    startup files keep the figures the cells save or show (:data:`FIGURES_STARTUP`) and, with
     ``reads``, append the gait files it reads to that file (:data:`READS_STARTUP`).
     ``families``: a file the kernel writes the result families it registers to
     (:data:`tigrillo_lib.infra.cache.FAMILIES_ENV`).
