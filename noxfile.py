@@ -1,9 +1,10 @@
-"""Sessions: tests, nest, lint, smoke, reproduce, studies, bench, brian2.
+"""Sessions: tests, nest, lint, smoke, reproduce, studies, site, bench, brian2.
 
 Every session installs the package from ``environment/constraints.txt`` (exact pins;
 ``torch==2.13.0`` CPU). ``nox -s tests nest smoke`` is the test command (what ``.ci/run``
-calls); ``nox -s reproduce`` regenerates the paper's figures and results (``notebooks/NN_*``) and
-``nox -s studies`` those of the studies (``notebooks/studies/``).
+calls); ``nox -s reproduce`` regenerates the paper's figures and results (``notebooks/NN_*``),
+``nox -s studies`` those of the studies (``notebooks/studies/``), ``nox -s site`` renders the
+executed notebooks of their last runs to static HTML in ``site/``.
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ def lint(session: nox.Session) -> None:
 @nox.session(python=PYTHON)
 def smoke(session: nox.Session) -> None:
     """Every notebook, the paper's and the studies, at small size (``smoke=True``) into a
-    scratch folder; fails on any cell. Then 5 of the smoke run's cache entries recomputed
+    scratch folder; fails on any cell. Then their executed copies rendered to the scratch
+    site (``smoke-out/site/index.html``), and 5 of the smoke run's cache entries recomputed
     from empty caches (``--verify 5``). ``nox -s smoke -- 03 studies/01`` runs a subset."""
     install(session, "notebooks")
     build_kernel(session)
@@ -95,6 +97,9 @@ def smoke(session: nox.Session) -> None:
     out = os.path.join(session.create_tmp(), "smoke-out")
     session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--set", "all", "--smoke",
                 "--out", out, "--kernel", KERNEL, *session.posargs, env=THREAD_ENV)
+    session.run("python", "-m", "tigrillo_lib.infra.site", "--src",
+                os.path.join(out, "notebooks"), "--out", os.path.join(out, "site"),
+                env=THREAD_ENV)
     if not session.posargs:  # the whole smoke run: its caches hold every notebook's entries
         session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--smoke", "--out", out,
                     "--verify", "5", "--verify-seed", "0", env=THREAD_ENV)
@@ -127,6 +132,15 @@ def studies(session: nox.Session) -> None:
     """The studies beyond the paper (``notebooks/studies/*.py``), as ``reproduce`` runs the
     paper's notebooks (the same arguments: names, ``--force``, ``--full``, ``--list``)."""
     run_notebooks(session, "studies")
+
+
+@nox.session(python=PYTHON)
+def site(session: nox.Session) -> None:
+    """The executed notebooks of the last ``reproduce`` and ``studies`` runs
+    (``data/results/notebooks/``) as static HTML in ``site/`` (``site/index.html``);
+    ``nox -s site -- --src DIR --out DIR`` renders others."""
+    install(session, "notebooks")
+    session.run("python", "-m", "tigrillo_lib.infra.site", *session.posargs, env=THREAD_ENV)
 
 
 @nox.session(python=PYTHON)

@@ -670,3 +670,58 @@ def test_the_summary_of_the_projects_results_fits_in_its_lines():
     assert text.index("## Claims") < text.index("## Notebooks") < text.index("### ")
     for nb in reproduce.discover("all"):
         assert f"| [{reproduce.key(nb)}](#" in text
+
+
+def _executed(path, title, params, duration):
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    png = ("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk+M9QDwADhgGA"
+           "WjR9awAAAABJRU5ErkJggg==")
+    nb.cells = [nbformat.v4.new_markdown_cell(f"Intro.\n\n# {title}\n\nText."),
+                nbformat.v4.new_code_cell("fig", outputs=[nbformat.v4.new_output(
+                    "display_data", data={"image/png": png, "text/plain": "<Figure>"})])]
+    nb.metadata["papermill"] = {"parameters": params, "duration": duration,
+                                "end_time": "2026-12-25T01:02:03.456+00:00", "exception": None}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, path)
+    return png
+
+
+def test_the_site_renders_each_executed_notebook_and_lists_it(tmp_path, capsys):
+    pytest.importorskip("nbconvert")
+    from tigrillo_lib.infra import site
+
+    src, out = tmp_path / "notebooks", tmp_path / "site"
+    png = _executed(src / "07_walk.ipynb", "07 · A walk & a <bound>",
+                    {"smoke": True, "results_dir": "x"}, 61.2)
+    _executed(src / "studies" / "push.ipynb", "A push study", {"smoke": False, "full": True}, 5)
+    assert site.main(["--src", str(src), "--out", str(out)]) == 0
+    assert "[site] 2 pages (0 of failed runs)" in capsys.readouterr().out
+    page = (out / "07_walk.html").read_text()
+    assert f"data:image/png;base64,{png}" in page and "<title>07 · A walk &amp; a &lt;bound&gt;" in page
+    assert (out / "studies" / "push.html").exists()
+    assert {oct(p.stat().st_mode & 0o777) for p in [out, *out.rglob("*")]} == {"0o755", "0o644"}
+    index = (out / "index.html").read_text()
+    paper, studies = index.split("<h2>Studies beyond the paper</h2>")
+    assert ('<tr><td>07</td><td><a href="07_walk.html">07 · A walk &amp; a &lt;bound&gt;</a>'
+            '</td><td>2026-12-25 01:02</td><td>smoke</td><td>61 s</td></tr>') in paper
+    assert '<a href="studies/push.html">A push study</a>' in studies and "--full" in studies
+    # rendered again over its own site; a failed run is listed as failed
+    _executed(src / "07_walk.failed.ipynb", "07 · A walk", {"smoke": True}, 3)
+    pages = site.render_site(src, out)
+    assert [(p["page"], p["failed"]) for p in pages] == [
+        ("07_walk.failed.html", True), ("07_walk.html", False), ("studies/push.html", False)]
+    assert "failed</strong>" in (out / "index.html").read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no scratch left
+    # it replaces no folder it did not write, and needs executed notebooks
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "keep.txt").write_text("x")
+    with pytest.raises(ValueError, match="is not a site this module wrote"):
+        site.render_site(src, other)
+    assert (other / "keep.txt").exists()
+    with pytest.raises(ValueError, match="no such folder; run the notebooks first"):
+        site.render_site(tmp_path / "nope", out)
+    with pytest.raises(ValueError, match=r"no executed notebook \(\*.ipynb\)"):
+        site.render_site(other, out)
