@@ -480,7 +480,7 @@ PARAMS = '# %% tags=["parameters"]\nsmoke = False\n'
 PARAMS_FULL = '# %% tags=["parameters"]\nsmoke = False\nfull: bool = False\n'
 
 
-def test_the_studies_are_a_set_apart_named_by_their_path(tmp_path, monkeypatch):
+def test_the_studies_are_a_set_apart_named_by_their_path(tmp_path, monkeypatch, capsys):
     root = _notebooks(tmp_path, monkeypatch, {
         "01_sim.py": PARAMS, "02_gait.py": PARAMS, "notes.py": PARAMS,
         "studies/01_robust.py": PARAMS, "studies/push_walk.py": PARAMS,
@@ -510,6 +510,11 @@ def test_the_studies_are_a_set_apart_named_by_their_path(tmp_path, monkeypatch):
     assert reproduce.stamp_path(res, paper[0]) == res / ".stamps/01_sim.json"
     assert (reproduce.executed_path(res / "notebooks", studies[0])
             == res / "notebooks/studies/01_robust.ipynb")
+    # a set with no notebook runs nothing, and says so
+    monkeypatch.setattr(reproduce, "NOTEBOOKS", tmp_path / "none")
+    assert reproduce.main(["--set", "studies"]) == 0
+    assert ("no notebooks in the set 'studies' (notebooks/studies/*.py): nothing to run"
+            in capsys.readouterr().out)
 
 
 def test_full_is_passed_to_the_notebooks_that_declare_it_and_stamped(tmp_path, monkeypatch,

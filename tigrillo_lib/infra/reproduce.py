@@ -555,6 +555,11 @@ def main(argv: list[str] | None = None) -> int:
         notebooks = select(args.names, args.which)
     except ValueError as err:
         parser.error(str(err))
+    if not notebooks:
+        where = {"paper": "notebooks/NN_*.py", "studies": "notebooks/studies/*.py"}
+        print(f"[reproduce] no notebooks in the set {args.which!r} "
+              f"({where.get(args.which, 'either folder')}): nothing to run", flush=True)
+        return 0
     if args.list:
         if args.smoke or args.force:
             parser.error("--list says what a run would do; it takes neither --smoke nor "
