@@ -16,7 +16,7 @@
 #
 # The paper's robot model is a "parametrized stick and box model that mimics the weight
 # distribution and physics of the physical robot", simulated in Gazebo/ODE. We rebuilt it as
-# our own MJCF (`tigrillo_lib/body/tigrillo.xml`) from the numbers of the authors' SDF
+# our own MJCF (`tigrillo_lib/body/ugent_tigrillo/`, with its model card) from the numbers of the authors' SDF
 # (SPEC §1) and wrapped it as a dm_control domain (`tigrillo_lib.body`). This notebook shows
 # the model, compares its masses and sizes with the paper model, measures the passive knee
 # response (a drop test) and shows what a controller sees from the four knee sensors while the

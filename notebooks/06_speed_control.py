@@ -37,13 +37,13 @@
 #   inter-population synapses of w_res nA), and `tuned`, the stated deviation (noise SD
 #   0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). With the
 #   SPEC's numbers the monitors carry no information about the inputs (held-out R² ≈ 0; the
-#   2 nA noise swamps the 40 pA per unit DC), so `spec` is shown as the comparison.
+#   2 nA noise swamps the 40 pA per unit DC), so `paper` is shown as the comparison.
 # - **Control input.** One extra input population (32 excitatory neurons, wired like a sensor
 #   population: p 0.1 to every reservoir excitatory population, weights N(0, 1) nA), driven
 #   by a DC of `control_dc_pA_per_unit` per unit of the control value, plus the same noise as
 #   every neuron. The control DC is the preset's sensor DC (`control.control_reservoir`): the
 #   population is wired and noised like a sensor population, so a control unit must carry a
-#   sensor unit's current to be as visible; 40 pA per unit with `spec`, 400 pA per unit with
+#   sensor unit's current to be as visible; 40 pA per unit with `paper`, 400 pA per unit with
 #   `tuned` (left at 40 pA it would be a tenth of the tuned sensors' signal).
 # - **Levels.** Control values 0, 1, 2, 3, 4 (0-4 sensor units, the range of the processed
 #   knee sensors' values) paired with the gait at 0.7, 0.85, 1.0, 1.15, 1.3 × 1.44 Hz (range
@@ -85,7 +85,7 @@ seed = 0
 n_seeds = 3
 # (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait, frequency
 # range "full" | "viable"), each run
-conditions = [["spec", "walking", "full"], ["tuned", "walking", "full"],
+conditions = [["paper", "walking", "full"], ["tuned", "walking", "full"],
               ["tuned+lp3", "walking", "full"], ["tuned+lp3", "walking", "viable"],
               ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
               ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]]

@@ -37,7 +37,7 @@
 #   state low-passed at 3 Hz before the readout, as in notebooks 05 and 06
 #   (`control.control_loop("tuned+lp3", ...)`, `LoopConfig.monitor_filter_hz`).
 # - **Control values.** Walking 0, bounding 4 (0-4 sensor units, the range of the processed
-#   knee sensors' values). The brief's example was 0 / 1; with `spec` 1 unit is only 40 pA
+#   knee sensors' values). The brief's example was 0 / 1; with `paper` 1 unit is only 40 pA
 #   against the 2 nA noise on every neuron, so we use the sensors' range. A config field
 #   (`control_values`).
 # - **Training.** Alternating blocks of 20 s, ten in all (200 s, paper), ending on walking
@@ -63,7 +63,7 @@
 smoke = False          # small, fast run (CI)
 seed = 0
 n_seeds = 3
-conditions = ["tuned", "spec", "tuned+lp3"]  # experiments.parse_condition: "<preset>[+lp<Hz>]"
+conditions = ["tuned", "paper", "tuned+lp3"]  # experiments.parse_condition: "<preset>[+lp<Hz>]"
 n_populations = 600
 neurons_per_population = 100
 block_s = 20.0

@@ -25,7 +25,7 @@ steps are labelled ``"mixing"`` (``loop.schedule_arrays`` names every learning s
 the open loop so); their F of 1 tells them apart. A saved controller's ``learning_s``
 (``experiments.save_controller``) counts the open loop and the ramp only.
 
-Used by ``notebooks/14_closed_learning.py``.
+Used by ``notebooks/studies/14_closed_learning.py``.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ hands the flips, as plain loop events at their times from the start of learning
 :func:`tigrillo_lib.experiments.train_and_test` as its learning run's disturbances.
 :func:`cached_train_and_test` caches it in its own store, ``flip_learning``.
 
-Used by ``notebooks/15_flip_learning.py``.
+Used by ``notebooks/studies/15_flip_learning.py``.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ through :func:`tigrillo_lib.studies.closed_learning.train_and_test`, which hands
 learning events (the pushes) to the learning run as disturbances;
 :func:`cached_train_and_test` caches it in its own store, ``push_learning``.
 
-Used by ``notebooks/19_push_margin.py``.
+Used by ``notebooks/studies/19_push_margin.py``.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ is 20 N sideways on the torso for 0.2 s (:data:`tigrillo_lib.experiments.NOTEBOO
 Notebook 12 found that whether it topples a walk depends on where in the cycle it lands, and
 that the walks of notebooks 02 and 09, played open loop, fall over one span of their cycle
 whoever drives them. The paper's CMA-ES fitness is the distance walked, without pushes. This
-module (beyond the paper; ``notebooks/13_push_walk.py``) searches gaits whose fitness holds
+module (beyond the paper; ``notebooks/studies/13_push_walk.py``) searches gaits whose fitness holds
 the push at several points of the cycle.
 
 :class:`PushTrials` says how each individual is pushed: once per trial, at ``points`` points
