@@ -129,6 +129,9 @@ def test_noise_torch_equals_reference_and_is_gaussian():
         dict(),
         dict(noise_on="excitatory_and_sensors", dtype="float32"),
         dict(inter_delay_ms=(1.0, 10.0), n_control=1, h_ms=0.5, noise_dt_ms=1.0),
+        dict(inter_length_scale=2.0, p_exc_to_exc=0.3, inter_delay_ms=(1.0, 10.0), inter_delay_per_pair=True,
+             n_noise_inputs=1, n_control=1, noise_on="excitatory_and_sensors", p_exc_to_inh=0.03,
+             p_inh_to_exc=0.01, spectral_radius=2.0),
     ],
 )
 def test_cpp_equals_torch(kernel, kw):
@@ -377,6 +380,19 @@ def test_readout_equals_weighted_monitors():
         (dict(n_sensors=-1), "n_sensors"),
         (dict(spectral_radius=float("nan")), "spectral_radius"),
         (dict(p_input=1.5), "p_input"),
+        (dict(p_exc_to_exc=-0.1), r"p_exc_to_exc = -0.1; allowed: \[0, 1\]"),
+        (dict(p_exc_to_exc=1.01), "p_exc_to_exc"),
+        (dict(inter_length_scale=0.0), r"inter_length_scale = 0.0; allowed: \(0, inf\)"),
+        (dict(inter_length_scale=-2.0), "inter_length_scale"),
+        (dict(inter_length_scale=float("inf")), "inter_length_scale"),
+        (dict(inter_length_scale=float("nan")), "inter_length_scale"),
+        (dict(inter_delay_ms=(0.5, 10.0), inter_delay_per_pair=True), r"inter_delay_ms.*h_ms = 1.0 \(one step, per pair\)"),
+        (dict(inter_delay_ms=(0.05, 1.0), inter_delay_per_pair=True, h_ms=0.1), "inter_delay_ms"),
+        (dict(inter_delay_per_pair=1), "inter_delay_per_pair"),
+        (dict(n_noise_inputs=-1), r"n_noise_inputs = -1; allowed: an integer >= 0"),
+        (dict(n_noise_inputs=1.5), "n_noise_inputs"),
+        (dict(n_noise_inputs=True), "n_noise_inputs"),
+        (dict(w_exc_to_exc_pA=float("nan")), "w_exc_to_exc_pA"),
     ],
 )
 def test_bad_config_fails_early(kw, field):
@@ -397,3 +413,154 @@ def test_bad_run_input_fails_early():
         net.run(st, torch.ones(2, 4), None, 1, backend="gpu")
     with pytest.raises(ValueError, match="batch"):
         Reservoir.build(ReservoirConfig(**SMALL), [1, 2], batch=3)
+
+
+# ---------------------------------------------------------------- SPEC §3b options (issue #42)
+# sha256 of (pre, post, weight_pA, delay_steps, kind, w_res, w_in, w_control) of networks drawn
+# with every new option at its default, computed with the code *before* the options existed:
+# the defaults must keep drawing the same networks (caches and the tests above rely on it).
+DRAWN_BEFORE = {
+    "default": (dict(), 0, "cb00fddebc48e1cad59f87ab7a83f472bf168fecc2330d7ffa5f57dbb8493985"),
+    "small_delay": (dict(n_populations=18, inter_delay_ms=(1.0, 10.0), n_control=1, h_ms=0.5), 3,
+                    "59162ad956f2eae0b138147884341274160bd4a6ae6f03f7b3a16dd776a2f17b"),
+    "self_fine": (dict(n_populations=27, self_connections=True, h_ms=0.1, noise_on="excitatory_and_sensors"), 7,
+                  "61734ef33327e36a638dd66b3d2b21af44ca4cf1b06aef4f7583558a681bb493"),
+}
+# sha256 of (V, spikes, counts) of a 120-step run of a batch of 2 (test_cpp_equals_torch's
+# inputs), torch path and kernel alike, before the new options and the run-header delivery
+RAN_BEFORE = {
+    "small": (dict(n_populations=18, inter_delay_ms=5.0), 2,
+              "45e6c84c979eb10c5fd8a39e9b722564c67b495f001d16d307b0fc350e6178b3"),
+    "small_u": (dict(n_populations=18, inter_delay_ms=(1.0, 10.0), n_control=1), 3,
+                "7570c51b3654c9a37b88cc5e807a565f7584bf3adad5ac076e5a187ebecce71b"),
+}
+CODE = dict(inter_length_scale=6.15, p_inter_max=0.3, spectral_radius=4.13, p_exc_to_exc=0.59,
+            w_exc_to_exc_pA=100.0, p_exc_to_inh=0.03, p_inh_to_exc=0.01, inter_delay_ms=(1.0, 10.0),
+            inter_delay_per_pair=True, noise_on="excitatory_and_sensors", n_noise_inputs=1)
+
+
+def _sha(*arrays):
+    import hashlib
+
+    m = hashlib.sha256()
+    for a in arrays:
+        m.update(np.ascontiguousarray(a).tobytes())
+    return m.hexdigest()
+
+
+@pytest.mark.parametrize("name", sorted(DRAWN_BEFORE))
+def test_defaults_draw_the_networks_of_before(name):
+    kw, seed, digest = DRAWN_BEFORE[name]
+    cfg = ReservoirConfig(**kw)
+    c = build_connectivity(cfg, seed)
+    assert _sha(c.pre, c.post, c.weight_pA, c.delay_steps, c.kind, c.w_res, c.w_in, c.w_control) == digest
+    assert c.w_noise_in.shape == (cfg.n_populations, 0) and c.inter_delay_pair_steps is None
+    assert not np.isin(c.kind, (6, 7)).any()
+
+
+@pytest.mark.parametrize("backend", ["cpp", "torch"])
+@pytest.mark.parametrize("name", sorted(RAN_BEFORE))
+def test_defaults_run_as_before(name, backend):
+    if backend == "cpp" and load_kernel() is None:
+        pytest.skip("no C++ kernel")
+    kw, seed, digest = RAN_BEFORE[name]
+    cfg = ReservoirConfig(**kw)
+    net = Reservoir.build(cfg, seed, batch=2)
+    sv = torch.tensor([[3.0, -1.0, 2.0, 0.5], [1.0, 2.0, 0.0, 4.0]])
+    _, _, rec = net.run(net.initial_state(), sv, torch.ones(2, cfg.n_control), 120, record="full",
+                        backend=backend)
+    assert _sha(rec.v_mV.numpy(), rec.spikes.numpy(), rec.counts.numpy()) == digest
+
+
+@pytest.fixture(scope="module")
+def code_network():
+    cfg = ReservoirConfig(**CODE)
+    return cfg, build_connectivity(cfg, 0)
+
+
+def test_code_network_inter_in_degree(code_network):
+    """SPEC §3b: p = 0.3 exp(-(D / 6.15)^2) gives about 780 inter-population synapses per
+    excitatory neuron; measured against the formula's expectation sum_j p_ij n_exc."""
+    cfg, c = code_network
+    P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
+    pos = positions(P)
+    d2 = ((pos[:, None] - pos[None]) ** 2).sum(-1)
+    p = 0.3 * np.exp(-d2 / 6.15**2)
+    np.fill_diagonal(p, 0.0)
+    expect = p.sum(1) * ne  # per post population
+    m = c.kind == 2
+    indeg = np.bincount(c.post[m], minlength=P * npp).reshape(P, npp)
+    assert np.all(indeg[:, ne:] == 0)
+    measured = indeg[:, :ne].mean(1)
+    assert np.all(np.abs(measured / expect - 1) < 0.1), (measured / expect).min()
+    assert abs(measured.mean() / expect.mean() - 1) < 0.01
+    assert 700 < expect.mean() < 860  # "about 780"
+
+
+def test_code_network_per_pair_delays_and_exc_to_exc(code_network):
+    cfg, c = code_network
+    P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
+    m = c.kind == 2
+    dpair = c.inter_delay_pair_steps
+    assert dpair.shape == (P, P) and dpair.min() >= 1 and dpair.max() <= 10
+    assert len(np.unique(dpair)) == 10  # every step of [1, 10] ms occurs
+    # one delay per (post pop, pre pop) pair, the matrix's
+    np.testing.assert_array_equal(c.delay_steps[m], dpair[c.post[m] // npp, c.pre[m] // npp])
+    key = (c.post[m] // npp) * P + c.pre[m] // npp
+    lo = np.full(P * P, 99)
+    hi = np.zeros(P * P, dtype=np.int64)
+    np.minimum.at(lo, key, c.delay_steps[m])
+    np.maximum.at(hi, key, c.delay_steps[m])
+    assert np.all(lo[np.unique(key)] == hi[np.unique(key)])
+    # the uniform draw is rounded to the grid: the inner steps twice as frequent as the ends
+    freq = np.bincount(dpair.ravel(), minlength=11)[1:] / P**2
+    assert abs(freq[0] - 1 / 18) < 0.01 and abs(freq[4] - 1 / 9) < 0.01
+    # intra E -> E: p 0.59, +100 pA, one step, a neuron onto itself included
+    e = c.kind == 6
+    assert np.all(c.pre[e] // npp == c.post[e] // npp)
+    assert np.all(c.pre[e] % npp < ne) and np.all(c.post[e] % npp < ne)
+    assert np.all(c.weight_pA[e] == 100.0) and np.all(c.delay_steps[e] == 1)
+    trials = P * ne * ne
+    assert abs(e.sum() - 0.59 * trials) < 5 * math.sqrt(trials * 0.59 * 0.41)
+    self_syn = (c.pre[e] == c.post[e]).sum()
+    assert abs(self_syn - 0.59 * P * ne) < 5 * math.sqrt(P * ne * 0.59 * 0.41)
+    assert len(np.unique(c.pre[e] * (P * npp) + c.post[e])) == e.sum()  # no multapses
+    # E->I / I->E at p 0.03 / 0.01
+    for k, p in ((0, 0.03), (1, 0.01)):
+        n = (c.kind == k).sum()
+        assert abs(n - p * P * ne * cfg.n_inh) < 5 * math.sqrt(P * ne * cfg.n_inh * p)
+
+
+def test_noise_input_populations():
+    cfg = ReservoirConfig(**{**SMALL, "n_noise_inputs": 2, "n_control": 1, "noise_on": "excitatory_and_sensors"})
+    lay = layout(cfg)
+    P, npp, ne, n_in = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc, cfg.neurons_per_input
+    assert lay.noise_input_start == lay.control_start + n_in
+    assert lay.monitor_start == lay.noise_input_start + 2 * n_in and lay.n == lay.monitor_start + P
+    c = build_connectivity(cfg, 4)
+    assert c.w_noise_in.shape == (P, 2)
+    m = c.kind == 7
+    s = (c.pre[m] - lay.noise_input_start) // n_in
+    assert np.all((c.pre[m] >= lay.noise_input_start) & (c.pre[m] < lay.monitor_start))
+    assert np.all(c.post[m] < lay.n_reservoir) and np.all(c.post[m] % npp < ne)
+    np.testing.assert_array_equal(c.weight_pA[m], 1000.0 * c.w_noise_in[c.post[m] // npp, s])
+    assert np.all(c.delay_steps[m] == 1)
+    trials = n_in * P * ne
+    for q in range(2):
+        assert abs((s == q).sum() - 0.1 * trials) < 5 * math.sqrt(trials * 0.09)
+    # the noise-input neurons receive nothing; the monitors do not see them
+    inside = (c.post >= lay.noise_input_start) & (c.post < lay.monitor_start)
+    assert not inside.any()
+    net = Reservoir.build(cfg, 4)
+    z = slice(lay.noise_input_start, lay.monitor_start)
+    assert torch.all(net.noise_sd[z] == cfg.noise_sd_pA)  # noisy (both noise_on settings)
+    assert net.n_groups == 2 * P + 4 + 1 + 2 and net.n_types == 3 + 4 + 1 + 2
+    dc = net.dc_table(torch.full((1, 4), 5.0), torch.full((1, 1), 5.0))[:, net.ntype.long()]
+    assert torch.all(dc[0, z] == 0) and torch.all(dc[0, lay.sensor_start: lay.noise_input_start] == 200.0)
+    # no sensor input: the noise inputs fire all the same, their counts in the last columns
+    _, _, rec = net.run(net.initial_state(), torch.zeros(1, 4), torch.zeros(1, 1), 300, record="full")
+    cnt = rec.counts[0].sum(0)
+    assert torch.all(cnt[2 * P + 5:] > 0.5 * n_in * 0.3)  # > 0.5 Hz per neuron
+    assert int(cnt[2 * P + 5:].sum()) == int(rec.spikes[0, :, z].sum())
+    all_cfg = ReservoirConfig(**{**SMALL, "n_noise_inputs": 1})
+    assert torch.all(Reservoir.build(all_cfg, 0).noise_sd[layout(all_cfg).noise_input_start:-P] > 0)

@@ -8,28 +8,36 @@ Usage (what the closed loop does every 20 ms)::
 
 Neurons of one network, in this order: the reservoir populations (population ``i`` holds
 ``n_exc`` excitatory then ``n_inh`` inhibitory neurons), the sensor populations, the control
-populations (``neurons_per_input`` excitatory neurons each), then one monitor neuron per
-reservoir population. Population ``i`` sits at ``x = i mod 3, y = (i div 3) mod 3, z = i div 9``.
+populations, the noise-input populations (``neurons_per_input`` excitatory neurons each),
+then one monitor neuron per reservoir population. Population ``i`` sits at ``x = i mod 3, y = (i div 3) mod 3, z = i div 9``.
 
 Connectivity (every synapse drawn as an independent Bernoulli trial, as PyNN's
 ``FixedProbabilityConnector``):
 
 * intra-population E->I (p 0.1, +1 nA) and I->E (p 0.1, -1 nA), delay ``intra_delay_ms``;
-* inter-population E->E, population j -> i != j, p = 0.3 exp(-D^2); every synapse of the pair
-  has the weight ``w_res[i, j]`` nA, where ``w_res`` is a P x P standard-normal matrix
+* intra-population E->E (``p_exc_to_exc``, default 0: none; ``w_exc_to_exc_pA``), a neuron
+  onto itself included (PyNN's default), delay ``intra_delay_ms``;
+* inter-population E->E, population j -> i != j, p = ``p_inter_max`` exp(-(D / L)^2) (0.3 and
+  L = ``inter_length_scale`` = 1 by default, D the Euclidean grid distance; the script's L is
+  6.15, SPEC §3b); every synapse of the pair has the weight ``w_res[i, j]`` nA, where ``w_res`` is a P x P standard-normal matrix
   (diagonal zeroed unless ``self_connections``) rescaled so that *its* spectral radius is
   ``spectral_radius``: the radius is that of the population weight matrix, not of the
   neuron-level weights (which also carry connection probabilities and neuron counts). A
-  negative weight is an inhibitory current (NEST routes synapses by the sign of the weight);
-* sensor / control population s -> every reservoir excitatory neuron, p 0.1, weight
-  ``w_in[i, s]`` ~ N(0, 1) nA shared by the pair, delay ``input_delay_ms``;
+  negative weight is an inhibitory current (NEST routes synapses by the sign of the weight).
+  Delay ``inter_delay_ms``: fixed, uniform per synapse, or (``inter_delay_per_pair``) uniform
+  per population pair, one P x P matrix ``inter_delay_pair_steps``;
+* sensor / control / noise-input population s -> every reservoir excitatory neuron, p 0.1,
+  weight ``w_in[i, s]`` (``w_control``, ``w_noise_in``) ~ N(0, 1) nA shared by the pair, delay
+  ``input_delay_ms``;
 * every excitatory neuron of population i -> monitor i, weight 1 nA, delay ``intra_delay_ms``.
 
 Inputs: sensor value ``x`` is a DC of ``sensor_dc_pA_per_unit * x`` into its population,
 control value likewise; DC and noise take the i_0 path of ``iaf_psc_exp`` (NEST's
 dc_generator / noise_generator): the current of step t acts on V from step t+1. The values
 given to ``run`` are delivered from the first step of the window on. Noise: every noisy
-neuron gets an independent N(0, noise_sd_pA) current redrawn every ``noise_dt_ms``.
+neuron gets an independent N(0, noise_sd_pA) current redrawn every ``noise_dt_ms``; noisy are
+all but the monitors (``noise_on='all'``) or the reservoir's excitatory and all input neurons
+(``'excitatory_and_sensors'``); the noise-input populations get noise and no DC.
 
 Spike delivery: the weights of the spikes arriving in a step are added one by one (synapse
 order) onto the decayed synaptic current; NEST first sums them in its ring buffer. The two
@@ -79,9 +87,19 @@ class ReservoirConfig:
     """Every number of the reservoir (paper Tables 2-4, SPEC §3). Units in the names.
 
     ``inter_delay_ms`` is the paper's fixed 100 ms or, as a tuple ``(lo, hi)``, the code
-    template's per-synapse uniform delay (rounded to the grid, as NEST does). ``None`` for
-    ``intra_delay_ms`` / ``input_delay_ms`` means one resolution step, NEST's and PyNN's
-    minimum delay (PyNN's default delay when none is given).
+    template's per-synapse uniform delay (rounded to the grid, as NEST does); with
+    ``inter_delay_per_pair`` one such delay per (post, pre) population pair, shared by all
+    synapses of the pair (the authors' script, SPEC §3b; with a fixed delay the flag changes
+    nothing). ``None`` for ``intra_delay_ms`` / ``input_delay_ms`` means one resolution step,
+    NEST's and PyNN's minimum delay (PyNN's default delay when none is given).
+
+    ``inter_length_scale`` L (grid units): inter-population p = p_inter_max exp(-(D / L)^2).
+    ``p_exc_to_exc`` / ``w_exc_to_exc_pA``: intra-population E->E (off by default; the script:
+    0.59, +0.1 nA), self-synapses included (PyNN ``FixedProbabilityConnector``'s default
+    ``allow_self_connections=True``; SPEC says nothing else). ``n_noise_inputs``: input
+    populations of the sensor kind that get noise only (no DC) and feed the reservoir like the
+    sensors (the script's "high-level input"). The defaults draw the networks of before these
+    fields, bit for bit.
     """
 
     n_populations: int = 300
@@ -96,6 +114,11 @@ class ReservoirConfig:
     w_inh_to_exc_pA: float = -1000.0
     inter_weight_pA_per_unit: float = 1000.0
     inter_delay_ms: float | tuple[float, float] = 100.0
+    inter_delay_per_pair: bool = False
+    inter_length_scale: float = 1.0
+    p_exc_to_exc: float = 0.0
+    w_exc_to_exc_pA: float = 100.0
+    n_noise_inputs: int = 0
     intra_delay_ms: float | None = None
     input_delay_ms: float | None = None
     noise_sd_pA: float = 2000.0
@@ -122,11 +145,17 @@ class ReservoirConfig:
         for f in ("n_populations", "neurons_per_population", "neurons_per_input"):
             v = getattr(self, f)
             need(isinstance(v, int | np.integer) and v >= 1, f, v, "an integer >= 1")
-        for f in ("n_sensors", "n_control"):
+        for f in ("n_sensors", "n_control", "n_noise_inputs"):
             v = getattr(self, f)
-            need(isinstance(v, int | np.integer) and v >= 0, f, v, "an integer >= 0")
-        need(self.n_sensors + self.n_control <= 250, "n_control", self.n_control,
-             "n_sensors + n_control <= 250")
+            need(isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0, f, v,
+                 "an integer >= 0")
+        need(self.n_sensors + self.n_control + self.n_noise_inputs <= 250, "n_control", self.n_control,
+             "n_sensors + n_control + n_noise_inputs <= 250")
+        ls = self.inter_length_scale
+        need(isinstance(ls, int | float | np.floating) and math.isfinite(ls) and ls > 0,
+             "inter_length_scale", ls, "(0, inf), finite")
+        need(isinstance(self.inter_delay_per_pair, bool | np.bool_), "inter_delay_per_pair",
+             self.inter_delay_per_pair, "True or False")
         f = self.inhibitory_fraction
         need(0.0 <= f < 1.0, "inhibitory_fraction", f, "[0, 1)")
         need(self.n_exc >= 1, "inhibitory_fraction", f, "leaving >= 1 excitatory neuron per population")
@@ -137,10 +166,10 @@ class ReservoirConfig:
              self.spectral_radius, "[0, inf)")
         need(math.isfinite(self.noise_sd_pA) and self.noise_sd_pA >= 0, "noise_sd_pA",
              self.noise_sd_pA, "[0, inf)")
-        for f in ("p_inter_max", "p_exc_to_inh", "p_inh_to_exc", "p_input"):
+        for f in ("p_inter_max", "p_exc_to_inh", "p_inh_to_exc", "p_exc_to_exc", "p_input"):
             v = getattr(self, f)
             need(0.0 <= v <= 1.0, f, v, "[0, 1]")
-        for f in ("w_exc_to_inh_pA", "w_inh_to_exc_pA", "inter_weight_pA_per_unit",
+        for f in ("w_exc_to_inh_pA", "w_inh_to_exc_pA", "w_exc_to_exc_pA", "inter_weight_pA_per_unit",
                   "input_weight_pA_per_unit", "sensor_dc_pA_per_unit", "control_dc_pA_per_unit",
                   "monitor_weight_pA"):
             v = getattr(self, f)
@@ -151,7 +180,8 @@ class ReservoirConfig:
         d = self.inter_delay_ms
         if isinstance(d, tuple | list):
             need(len(d) == 2 and d[0] <= d[1], "inter_delay_ms", d, "a number or (lo, hi) with lo <= hi")
-            need(d[0] >= self.h_ms - 1e-12, "inter_delay_ms", d, f"bounds >= h_ms = {self.h_ms}")
+            need(d[0] >= self.h_ms - 1e-12, "inter_delay_ms", d,
+                 f"bounds >= h_ms = {self.h_ms} (one step{', per pair' if self.inter_delay_per_pair else ''})")
             need(math.isfinite(d[1]), "inter_delay_ms", d, "finite bounds")
         else:
             self._steps("inter_delay_ms", d)
@@ -192,6 +222,7 @@ class Layout(NamedTuple):
     n_reservoir: int
     sensor_start: int
     control_start: int
+    noise_input_start: int  # the noise-only input populations (``n_noise_inputs``)
     monitor_start: int
     n: int
 
@@ -200,8 +231,9 @@ def layout(cfg: ReservoirConfig) -> Layout:
     n_res = cfg.n_populations * cfg.neurons_per_population
     s0 = n_res
     c0 = s0 + cfg.n_sensors * cfg.neurons_per_input
-    m0 = c0 + cfg.n_control * cfg.neurons_per_input
-    return Layout(n_res, s0, c0, m0, m0 + cfg.n_populations)
+    z0 = c0 + cfg.n_control * cfg.neurons_per_input
+    m0 = z0 + cfg.n_noise_inputs * cfg.neurons_per_input
+    return Layout(n_res, s0, c0, z0, m0, m0 + cfg.n_populations)
 
 
 def positions(n_populations: int) -> np.ndarray:
@@ -232,16 +264,25 @@ class Connectivity:
     post: np.ndarray
     weight_pA: np.ndarray
     delay_steps: np.ndarray
-    kind: np.ndarray  # 0 E->I, 1 I->E, 2 inter E->E, 3 sensor, 4 control, 5 monitor
+    kind: np.ndarray  # 0 E->I, 1 I->E, 2 inter E->E, 3 sensor, 4 control, 5 monitor, 6 intra E->E, 7 noise input
     w_res: np.ndarray  # [P, P] population weights (nA), post x pre
     w_in: np.ndarray  # [P, n_sensors] (nA)
     w_control: np.ndarray  # [P, n_control] (nA)
+    w_noise_in: np.ndarray  # [P, n_noise_inputs] (nA)
+    inter_delay_pair_steps: np.ndarray | None  # [P, P] post x pre (inter_delay_per_pair), else None
 
-    KINDS = ("exc_to_inh", "inh_to_exc", "inter", "sensor", "control", "monitor")
+    KINDS = ("exc_to_inh", "inh_to_exc", "inter", "sensor", "control", "monitor", "exc_to_exc",
+             "noise_input")
 
 
 def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
-    """Draw one network from ``seed`` (same seed, same network)."""
+    """Draw one network from ``seed`` (same seed, same network).
+
+    Draw order: w_res, w_in, w_control, E->I, I->E, inter (by squared distance), sensors,
+    controls, per-synapse inter delays; then, only when enabled (so the networks of the
+    defaults are those of before these options), the per-pair delay matrix (instead of the
+    per-synapse delays), intra E->E, w_noise_in and the noise-input synapses.
+    """
     rng = np.random.default_rng([int(seed), 0x5EED])
     P, npp, ne, ni = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc, cfg.n_inh
     lay = layout(cfg)
@@ -275,10 +316,11 @@ def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
     # inter-population E -> E, grouped by squared distance (same p)
     pos = positions(P)
     d2 = np.rint(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1)).astype(np.int64)
+    ls2 = float(cfg.inter_length_scale) ** 2
     for dd in np.unique(d2):
         if dd == 0 and not cfg.self_connections:
             continue
-        p = cfg.p_inter_max * math.exp(-float(dd))
+        p = cfg.p_inter_max * math.exp(-float(dd) / ls2)  # D^2 / 1.0 == D^2 exactly: the default
         if p <= 0:
             continue
         post_pop, pre_pop = np.nonzero(d2 == dd)
@@ -308,12 +350,34 @@ def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
     weight, delay, kind = np.concatenate(ws), np.concatenate(ds), np.concatenate(kinds)
     inter = kind == 2
     d = cfg.inter_delay_ms
-    if isinstance(d, tuple | list):
+    pair_delay = None
+    if isinstance(d, tuple | list) and cfg.inter_delay_per_pair:
+        ms = rng.uniform(float(d[0]), float(d[1]), (P, P))  # post x pre
+        pair_delay = np.maximum(1, np.rint(ms / h)).astype(np.int64)
+        delay[inter] = pair_delay[post[inter] // npp, pre[inter] // npp]
+    elif isinstance(d, tuple | list):
         ms = rng.uniform(float(d[0]), float(d[1]), int(inter.sum()))
         delay[inter] = np.maximum(1, np.rint(ms / h)).astype(np.int64)
     else:
         delay[inter] = round(float(d) / h)
-    return Connectivity(pre, post, weight, delay, kind, w, w_in, w_ctrl)
+    pres, posts, ws, ds, kinds = [pre], [post], [weight], [delay], [kind]
+    # the options of SPEC §3b, drawn after all of the above (and only when enabled)
+    if cfg.p_exc_to_exc > 0:  # intra E -> E, self-synapses included (PyNN's default)
+        k = bernoulli_positions(rng, P * ne * ne, cfg.p_exc_to_exc)
+        pop, a, b = k // (ne * ne), (k // ne) % ne, k % ne
+        add(pop * npp + a, pop * npp + b, cfg.w_exc_to_exc_pA, d_intra, 6)
+    w_noise = np.zeros((P, 0))
+    if cfg.n_noise_inputs > 0:  # noise-only input populations, wired like the sensors
+        w_noise = rng.standard_normal((P, cfg.n_noise_inputs))
+        for s in range(cfg.n_noise_inputs):
+            k = bernoulli_positions(rng, n_in * P * ne, cfg.p_input)
+            a, pop, e = k // (P * ne), (k // ne) % P, k % ne
+            add(lay.noise_input_start + s * n_in + a, pop * npp + e,
+                cfg.input_weight_pA_per_unit * w_noise[pop, s], d_input, 7)
+    if len(pres) > 1:
+        pre, post = np.concatenate(pres), np.concatenate(posts)
+        weight, delay, kind = np.concatenate(ws), np.concatenate(ds), np.concatenate(kinds)
+    return Connectivity(pre, post, weight, delay, kind, w, w_in, w_ctrl, w_noise, pair_delay)
 
 
 class ReservoirState(NamedTuple):
@@ -328,7 +392,7 @@ class ReservoirState(NamedTuple):
 class RunRecord(NamedTuple):
     """Optional traces of one ``run``: counts always, V and spikes when ``record='full'``."""
 
-    counts: torch.Tensor  # int32 [B, steps, 2P + S + C]: E of pop i, I of pop i, sensor s, control c
+    counts: torch.Tensor  # int32 [B, steps, 2P + S + C + Z]: E of pop i, I of pop i, sensor s, control c, noise input z
     v_mV: torch.Tensor | None  # [B, steps, n] absolute V after each step
     spikes: torch.Tensor | None  # uint8 [B, steps, n]
 
@@ -447,10 +511,11 @@ class Reservoir:
         n = lay.n
         dtype = cfg.torch_dtype
         h = cfg.h_ms
-        # neuron types: 0 reservoir E, 1 reservoir I, 2.. sensor s, then control c, last monitor;
-        # the kernel reads per-type constants, the torch path the same values per neuron
-        S, C = cfg.n_sensors, cfg.n_control
-        self.n_types = nty = 3 + S + C
+        # neuron types: 0 reservoir E, 1 reservoir I, 2.. sensor s, then control c, then noise
+        # input z, last monitor; the kernel reads per-type constants, the torch path the same
+        # values per neuron
+        S, C, Z = cfg.n_sensors, cfg.n_control, cfg.n_noise_inputs
+        self.n_types = nty = 3 + S + C + Z
         ntype = np.full(n, nty - 1, dtype=np.uint8)
         r = np.arange(lay.n_reservoir)
         ntype[r] = np.where(r % cfg.neurons_per_population < cfg.n_exc, 0, 1)
@@ -478,7 +543,7 @@ class Reservoir:
         grp[lay.sensor_start: lay.control_start] = 2 * P + np.arange(lay.control_start - lay.sensor_start) // cfg.neurons_per_input
         grp[lay.control_start: lay.monitor_start] = 2 * P + S + np.arange(lay.monitor_start - lay.control_start) // cfg.neurons_per_input
         self.group = torch.as_tensor(grp)
-        self.n_groups = 2 * P + S + C
+        self.n_groups = 2 * P + S + C + Z
         self.noise_period = round(cfg.noise_dt_ms / h)
         self.keys = torch.tensor([noise.stream_key(s, 1) for s in self.seeds], dtype=torch.int64)
         # synapses of all B networks, sorted by (target part, delay class, global pre, draw order)
