@@ -181,3 +181,84 @@ def test_noise_statistics_match_nest():
         cb = np.concatenate([np.asarray(x) for x in c2[kind]])
         z_cv = (ca.mean() - cb.mean()) / math.sqrt(ca.var(ddof=1) / ca.size + cb.var(ddof=1) / cb.size)
         assert abs(z_cv) < 4.0, (kind, ca.mean(), cb.mean(), z_cv)
+
+
+# the reservoir of the authors' script (SPEC §3b) at 27 populations
+CODE_SMALL = dict(n_populations=27, inter_length_scale=6.15, spectral_radius=4.13, p_exc_to_exc=0.59,
+                  w_exc_to_exc_pA=100.0, p_exc_to_inh=0.03, p_inh_to_exc=0.01, inter_delay_ms=(1.0, 10.0),
+                  inter_delay_per_pair=True, noise_on="excitatory_and_sensors", n_noise_inputs=1)
+
+
+def _code_small(**kw):
+    import dataclasses
+
+    from tigrillo_lib.snn.reservoir import MONITOR
+
+    return ReservoirConfig(**CODE_SMALL, monitor=dataclasses.replace(MONITOR, tau_m_ms=80.0), **kw)
+
+
+def test_code_network_equals_nest():
+    """E->E with self-synapses, per-pair delays, length scale 6.15, a noise-input population
+    (silent without noise: no DC), monitors with tau_m 80 ms; noise off: the same spike steps
+    and V within 1e-9 mV."""
+    cfg = _code_small(noise_sd_pA=0.0)
+    net = Reservoir.build(cfg, 3)
+    c = net.connectivity[0]
+    assert (c.kind == 6).sum() > 10000 and (c.kind == 7).sum() > 1000 and (c.pre[c.kind == 6] == c.post[c.kind == 6]).any()
+    sv = np.array([12.0, 9.0, 15.0, 10.0])
+    sim_ms = 250.0
+    v, spk = _ours(net, sv, sim_ms)
+    ref = simulate_nest(net, 0, sv, sim_ms=sim_ms, record_v=True)
+    tt, ii = np.nonzero(spk)
+    mine = sorted(zip(ii.tolist(), np.round((tt + 1) * cfg.h_ms, 6).tolist(), strict=True))
+    theirs = sorted(zip(ref.spike_senders.tolist(), np.round(ref.spike_times_ms, 6).tolist(), strict=True))
+    res = ii < net.layout.n_reservoir
+    assert res.sum() > 1000 and len(np.unique(ii[res] // 40)) >= 20
+    lay = net.layout
+    assert not ((ii >= lay.noise_input_start) & (ii < lay.monitor_start)).any()  # no DC into them
+    assert mine == theirs
+    rec = ~np.isnan(ref.v_mV).all(1)
+    assert rec.sum() >= len(rec) - 1
+    np.testing.assert_allclose(v[rec], ref.v_mV[rec], rtol=0, atol=1e-9)
+
+
+def test_code_network_noise_statistics_match_nest():
+    """With noise (on the excitatory, sensor and noise-input neurons): rates per population
+    (reservoir E and I, the input populations) within sampling error of NEST's, as in
+    test_noise_statistics_match_nest."""
+    cfg = _code_small()
+    net = Reservoir.build(cfg, 8)
+    h = cfg.h_ms
+    sv = np.array([1.0, 2.0, 0.5, 1.5])
+    sim_ms, t0 = 2000.0, 500.0
+    st = net.initial_state()
+    st, _ = net.run(st, np.zeros((1, 4)), None, 1)
+    _, _, rec = net.run(st, sv[None], None, int(sim_ms / h) - 1, record="full")
+    tt, ii = np.nonzero(rec.spikes[0].numpy())
+    ours_t = (tt + 2) * h
+    ref = simulate_nest(net, 0, sv, sim_ms=sim_ms, noise=True, seed=5)
+    P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
+    r1, _, n1 = _rates_cvs(ii, ours_t, P, npp, ne, t0, sim_ms)
+    r2, _, n2 = _rates_cvs(ref.spike_senders, ref.spike_times_ms, P, npp, ne, t0, sim_ms)
+    assert r1[0].mean() > 5.0 and r2[0].mean() > 5.0
+    for kind, sl in ((0, slice(0, ne)), (1, slice(ne, npp))):
+        k = sl.stop - sl.start
+        se = np.sqrt(n1[:, sl].var(1, ddof=1) / k + n2[:, sl].var(1, ddof=1) / k) + 1e-9
+        z = (r1[kind] - r2[kind]) / se
+        assert np.all(np.abs(z) < 4.5), (kind, z)
+        a, b = n1[:, sl].ravel(), n2[:, sl].ravel()
+        z_all = (a.mean() - b.mean()) / math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+        assert abs(z_all) < 4.0, (kind, z_all)
+    # the input populations (4 sensors, 1 noise input): mean rate per population
+    lay = net.layout
+    n_in = cfg.neurons_per_input
+    for q in range(5):
+        lo = lay.sensor_start + q * n_in
+        rates = []
+        for sen, tim in ((ii, ours_t), (ref.spike_senders, ref.spike_times_ms)):
+            sel = (sen >= lo) & (sen < lo + n_in) & (tim >= t0) & (tim < sim_ms)
+            rates.append(np.bincount(sen[sel] - lo, minlength=n_in) / (sim_ms - t0) * 1000.0)
+        a, b = rates
+        assert a.mean() > 1.0 and b.mean() > 1.0  # the noise input fires from noise alone
+        z = (a.mean() - b.mean()) / math.sqrt(a.var(ddof=1) / n_in + b.var(ddof=1) / n_in + 1e-12)
+        assert abs(z) < 4.5, (q, a.mean(), b.mean(), z)

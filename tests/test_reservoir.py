@@ -149,9 +149,15 @@ def test_cpp_equals_torch(kernel, kw):
     for x, y in zip(a[0].neurons, b[0].neurons, strict=True):
         assert torch.equal(x, y)
     assert torch.equal(a[0].raster, b[0].raster) and torch.equal(a[0].noise_pA, b[0].noise_pA)
-    # the kernel's plain synapse layout (used above 65536 neurons or distinct weights) too
-    assert net._n_neg >= 0  # the compact one ran above
-    net._n_neg = -1
+    # the kernel's other synapse layouts (compact: used when the runs are not possible; plain:
+    # above 65536 neurons or distinct weights) too
+    assert net.delivery == "runs" and net._runs.numel() > 0  # the run layout ran above
+    for delivery in ("compact", "plain"):
+        net.delivery = delivery
+        c = net.run(net.initial_state(), sv, cv, steps, record="full", backend="cpp")
+        assert torch.equal(c[2].v_mV, b[2].v_mV) and torch.equal(c[0].raster, b[0].raster), delivery
+    assert net._n_neg >= 0
+    net.delivery, net._n_neg = "compact", -1  # no compact table: the plain layout
     c = net.run(net.initial_state(), sv, cv, steps, record="full", backend="cpp")
     assert torch.equal(c[2].v_mV, b[2].v_mV) and torch.equal(c[0].raster, b[0].raster)
 
@@ -564,3 +570,55 @@ def test_noise_input_populations():
     assert int(cnt[2 * P + 5:].sum()) == int(rec.spikes[0, :, z].sum())
     all_cfg = ReservoirConfig(**{**SMALL, "n_noise_inputs": 1})
     assert torch.all(Reservoir.build(all_cfg, 0).noise_sd[layout(all_cfg).noise_input_start:-P] > 0)
+
+
+def test_run_layout_decodes_to_the_synapses():
+    """Every record's runs, decoded (mask bits -> targets, weight table), give its synapses in
+    an order that keeps each target's weights in synapse order; edge runs are the ones whose
+    window leaves their part."""
+    from tigrillo_lib.snn.reservoir import RUN_SPAN
+
+    cfg = ReservoirConfig(**{**SMALL, **CODE, "n_populations": 18})
+    net = Reservoir.build(cfg, 1, n_parts=3)
+    assert net.delivery == "runs"
+    runs = net._runs.numpy().view(np.uint64)
+    mask = (runs & np.uint64(0xFFFFFFFF)).astype(np.int64)
+    base = ((runs >> np.uint64(32)) & np.uint64(0x1FFF)).astype(np.int64) * 8
+    wi = ((runs >> np.uint64(45)) & np.uint64(0x3FFFF)).astype(np.int64)
+    edge = (runs >> np.uint64(63)).astype(bool)
+    table = net._rtab.numpy()
+    n, lo = net.layout.n, net.part_lo.numpy()
+    ptr, slot = net.ptr.numpy(), net._slot.numpy()
+    w = net.w.numpy()
+    rp = net._rptr.numpy()
+    n_parts, K, G1 = rp.shape
+    for p in range(n_parts):
+        for k in range(K):
+            for g in range(G1 - 1):
+                syn = [(int(slot[q] % n), float(w[q])) for q in range(ptr[p, k, g], ptr[p, k, g + 1])]
+                got = []
+                for r in range(rp[p, k, g], rp[p, k, g + 1]):
+                    qs = [q for q in range(RUN_SPAN) if mask[r] >> q & 1]
+                    got += [(int(base[r] + q), float(table[wi[r]])) for q in qs]
+                    assert edge[r] == (base[r] + RUN_SPAN > lo[p + 1])
+                    assert lo[p] <= base[r] and base[r] + max(qs) < lo[p + 1]
+                assert sorted(got) == sorted(syn)
+                for t in {x[0] for x in syn}:  # per target: the synapse order
+                    assert [x for x in got if x[0] == t] == [x for x in syn if x[0] == t]
+    assert edge.any() and not edge.all()
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_code_like_network_in_parts_equals_torch(kernel, dtype):
+    cfg = ReservoirConfig(**{**CODE, "n_populations": 27, "dtype": dtype})
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        net = Reservoir.build(cfg, 5, n_parts=3)
+        sv = torch.full((1, 4), 2.0)
+        a = net.run(net.initial_state(), sv, None, 60, record="full", backend="cpp")
+        b = net.run(net.initial_state(), sv, None, 60, record="full", backend="torch")
+    finally:
+        torch.set_num_threads(threads)
+    assert a[2].spikes.sum() > 500
+    assert torch.equal(a[2].v_mV, b[2].v_mV) and torch.equal(a[2].spikes, b[2].spikes)

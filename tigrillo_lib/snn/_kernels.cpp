@@ -1,5 +1,6 @@
 // Fused window of the spiking reservoir: iaf_psc_exp (NEST order), event-driven delivery
-// from a bit-packed spike history (4-byte compact synapses, see CompactSyn), counter-based
+// from a bit-packed spike history (runs of one weight onto a 32-neuron mask, see RunSyn; or
+// 4-byte compact / 12-byte plain synapses, see CompactSyn, PlainSyn), counter-based
 // ziggurat noise (8 hashes at once with AVX-512, see draw16). Mirrors
 // tigrillo_lib/snn/reservoir.py::_run_torch operation by operation (same bits) on every
 // instruction set it is built for.
@@ -104,13 +105,13 @@ __attribute__((noinline)) double gauss_rest(int64_t hz, uint64_t key2, uint64_t 
       torch::Tensor wtab, int64_t n_neg, torch::Tensor delays, torch::Tensor dc_tab,            \
       torch::Tensor keys, torch::Tensor kn, torch::Tensor wn, torch::Tensor fn, double zig_r,   \
       int64_t t0, int64_t n_steps, int64_t period, torch::Tensor counts, torch::Tensor v_rec,   \
-      torch::Tensor s_rec, int64_t n_threads
+      torch::Tensor s_rec, int64_t n_threads, torch::Tensor runs, torch::Tensor rptr, int64_t mode
 
 #define KERNEL_PASS                                                                           \
   v, iex, iin, i0, refr, raster, noise_cur, ntype, tp22, tp21ex, tp21in, tp20, tp11ex, tp11in, \
       tie, ttheta, tvreset, trefsteps, tsd, group, part_lo, ptr, tgt, w, syn, wtab, n_neg,      \
       delays, dc_tab, keys, kn, wn, fn, zig_r, t0, n_steps, period, counts, v_rec, s_rec,       \
-      n_threads
+      n_threads, runs, rptr, mode
 
 // A run of consecutive neurons [a0, a1) that share constants: `ty` is the type of its first
 // neuron (every neuron of the run has the same values in the tables the run was merged on).
@@ -143,6 +144,11 @@ struct Ctx {
   const uint32_t* SYN;
   const T* WTAB;
   int64_t NNEG;
+  // run layout (MODE 2): record (part, delay class, pre) holds runs RPTR[r] .. RPTR[r + 1] of
+  // RUNS, each mask | (base / 8) << 32 | weight index << 45 | edge << 63 (see RunSyn)
+  const uint64_t* RUNS;
+  const int64_t* RPTR;
+  int64_t MODE;  // 0 plain, 1 compact, 2 runs
   const int64_t* DL;
   const int64_t* KEYS;
   int32_t* CNT;
@@ -377,14 +383,76 @@ struct CompactSyn {
   }
 };
 
+// Run layout: one word per run of synapses of one weight onto targets base + q for the set
+// bits q of a 32-bit mask, base a multiple of one vector (reservoir.py::_run_layout). With
+// AVX-512 a run is 4 (float64) or 2 (float32) vector adds of the one weight masked to its
+// targets, whatever their count: no branch on the count, whose mispredictions cost more than
+// the adds at ~5 targets a run. The vectors are loaded and stored whole (the other lanes
+// unchanged): a masked store does not forward to a later load of the same neurons, which
+// then waits for it to reach the cache, and the runs of the neurons of one presynaptic
+// population hit the same vectors one after the other. A run marked `edge` (bit 63) reaches
+// beyond its part, whose neighbours belong to another thread: masked loads and stores. The
+// channel is the weight's sign. Lane-wise the same IEEE additions as one at a time.
+template <typename T>
+struct RunSyn {
+  const uint64_t* __restrict__ RUNS;
+  const T* __restrict__ WTAB;
+  void prefetch(int64_t q) const {
+    __builtin_prefetch(RUNS + q);
+    __builtin_prefetch(RUNS + q + 8);
+  }
+  void add(int64_t q, T* const* cur) const {
+    const uint64_t r = RUNS[q];
+    const T w = WTAB[(r >> 45) & 0x3FFFFu];
+    T* __restrict__ c = cur[w < T(0)] + ((r >> 29) & (0x1FFFu << 3));
+    uint32_t m = (uint32_t)r;
+#ifdef TIGRILLO_AVX512
+    const bool edge = (int64_t)r < 0;
+    if constexpr (std::is_same_v<T, double>) {
+      const __m512d wv = _mm512_set1_pd(w);
+      if (__builtin_expect(!edge, 1)) {
+        // whole vectors: a later run onto these neurons gets them by store forwarding
+        for (int j = 0; j < 4; ++j) {
+          const __m512d x = _mm512_loadu_pd(c + 8 * j);
+          _mm512_storeu_pd(c + 8 * j, _mm512_mask_add_pd(x, (__mmask8)(m >> (8 * j)), x, wv));
+        }
+      } else {
+        for (int j = 0; j < 4; ++j) {
+          const __mmask8 k = (__mmask8)(m >> (8 * j));
+          const __m512d x = _mm512_maskz_loadu_pd(k, c + 8 * j);
+          _mm512_mask_storeu_pd(c + 8 * j, k, _mm512_add_pd(x, wv));
+        }
+      }
+    } else {
+      const __m512 wv = _mm512_set1_ps(w);
+      if (__builtin_expect(!edge, 1)) {
+        for (int j = 0; j < 2; ++j) {
+          const __m512 x = _mm512_loadu_ps(c + 16 * j);
+          _mm512_storeu_ps(c + 16 * j, _mm512_mask_add_ps(x, (__mmask16)(m >> (16 * j)), x, wv));
+        }
+      } else {
+        for (int j = 0; j < 2; ++j) {
+          const __mmask16 k = (__mmask16)(m >> (16 * j));
+          const __m512 x = _mm512_maskz_loadu_ps(k, c + 16 * j);
+          _mm512_mask_storeu_ps(c + 16 * j, k, _mm512_add_ps(x, wv));
+        }
+      }
+    }
+#else
+    while (m) {
+      c[__builtin_ctz(m)] += w;
+      m &= m - 1;
+    }
+#endif
+  }
+};
 // Add the synapses of the spiking presynaptic neurons pre[0..ns) (entries pk[j]..pk[j+1] of
 // the synapse arrays) onto the currents. The runs sit anywhere in the synapse arrays: fetch
 // the next ones' first lines early.
-template <typename T, typename Syn>
+template <typename T, typename Syn, int64_t AHEAD = 4>
 inline void deliver(const int64_t* __restrict__ pk, const int64_t* __restrict__ pre, int64_t ns,
                     const Syn& syn, T* IEX, T* IIN) {
   T* const cur[2] = {IEX, IIN};
-  constexpr int64_t AHEAD = 4;
   for (int64_t a = 0; a < std::min(ns, 2 * AHEAD); ++a) __builtin_prefetch(pk + pre[a]);
   for (int64_t a = 0; a < ns; ++a) {
     if (a + 2 * AHEAD < ns) __builtin_prefetch(pk + pre[a + 2 * AHEAD]);
@@ -442,7 +510,9 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
         bits &= bits - 1;
       }
     }
-    if (c.NNEG >= 0)
+    if (c.MODE == 2)
+      deliver<T>(c.RPTR + (p * c.K + k) * c.G1 + off, pre, ns, RunSyn<T>{c.RUNS, c.WTAB}, IEX, IIN);
+    else if (c.MODE == 1)
       deliver<T>(pk, pre, ns, CompactSyn<T>{c.SYN, c.WTAB, (uint32_t)c.NNEG}, IEX, IIN);
     else
       deliver<T>(pk, pre, ns, PlainSyn<T>{c.TGT, c.WT, n}, IEX, IIN);
@@ -582,8 +652,13 @@ void run_impl(KERNEL_ARGS, torch::Tensor seg) {
   c.TGT = tgt.data_ptr<int32_t>();
   c.WT = w.data_ptr<T>();
   c.NNEG = n_neg;
-  c.SYN = n_neg >= 0 ? reinterpret_cast<const uint32_t*>(syn.data_ptr<int32_t>()) : nullptr;
-  c.WTAB = n_neg >= 0 ? wtab.data_ptr<T>() : nullptr;
+  c.SYN = n_neg >= 0 && syn.numel() > 0 ? reinterpret_cast<const uint32_t*>(syn.data_ptr<int32_t>()) : nullptr;
+  c.WTAB = n_neg >= 0 || mode == 2 ? wtab.data_ptr<T>() : nullptr;  // runs: their own table
+  c.MODE = mode;
+  TORCH_CHECK(mode >= 0 && mode <= 2, "run_window: mode 0 (plain), 1 (compact) or 2 (runs)");
+  TORCH_CHECK(mode != 1 || n_neg >= 0, "run_window: the compact layout needs n_neg >= 0");
+  c.RUNS = mode == 2 ? reinterpret_cast<const uint64_t*>(runs.data_ptr<int64_t>()) : nullptr;
+  c.RPTR = mode == 2 ? rptr.data_ptr<int64_t>() : nullptr;
   c.DL = delays.data_ptr<int64_t>();
   c.KEYS = keys.data_ptr<int64_t>();
   c.CNT = counts.data_ptr<int32_t>();

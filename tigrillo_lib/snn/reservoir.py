@@ -41,7 +41,13 @@ all but the monitors (``noise_on='all'``) or the reservoir's excitatory and all 
 
 Spike delivery: the weights of the spikes arriving in a step are added one by one (synapse
 order) onto the decayed synaptic current; NEST first sums them in its ring buffer. The two
-differ by rounding only (< 1e-12 pA; tests against NEST hold V to 1e-9 mV).
+differ by rounding only (< 1e-12 pA; tests against NEST hold V to 1e-9 mV). The C++ kernel
+reads the synapses as runs (``_run_layout``): all synapses of a (pre neuron, post population)
+pair share one weight (and, with per-pair delays, one delay), so a run is one 8-byte word,
+a 32-neuron target mask, its base and a weight index, added as masked vector adds; each
+target still gets its weights in synapse order, so the bits are those of one synapse at a
+time (and of the torch path). ``Reservoir.delivery`` selects that layout or the older
+per-synapse ones ('compact', 'plain'), for tests; all give the same bits.
 
 Reproducibility: the network of batch element b is built from ``seeds[b]`` (numpy Generator);
 its noise is a pure function of (seeds[b], time step, neuron) (``noise.py``). So a batch
@@ -483,6 +489,89 @@ def _compact_synapses(post: np.ndarray, w: np.ndarray, n: int):
     return torch.from_numpy(packed.copy()), torch.from_numpy(table.copy()), n_neg
 
 
+RUN_SPAN = 32  # targets of one run lie in [base, base + RUN_SPAN)
+RUN_WEIGHTS = 1 << 18  # the run layout's weight index has 18 bits
+
+
+def _huge_page_copy(x: np.ndarray) -> torch.Tensor:
+    """``x`` copied into memory that asks for transparent huge pages (``MADV_HUGEPAGE``) where
+    that exists: the kernel reads the run array at random places (tens of MB at the code's
+    density), and with 4 KB pages nearly every read is a TLB miss as well. Same values."""
+    import mmap
+
+    if x.nbytes < 1 << 21 or not hasattr(mmap, "MADV_HUGEPAGE"):
+        return torch.from_numpy(np.ascontiguousarray(x).copy())
+    align = 1 << 21
+    buf = mmap.mmap(-1, x.nbytes + align)
+    try:
+        buf.madvise(mmap.MADV_HUGEPAGE)
+    except OSError:
+        pass
+    raw = np.frombuffer(buf, dtype=np.uint8)
+    skip = (-raw.ctypes.data) % align
+    out = raw[skip: skip + x.nbytes].view(x.dtype).reshape(x.shape)
+    out[...] = x
+    return torch.from_numpy(out)  # keeps buf alive through numpy's base chain
+
+
+def _run_layout(key: np.ndarray, post: np.ndarray, wi: np.ndarray, table: np.ndarray, n_keys: int,
+                hi: np.ndarray, chunk: int):
+    """The kernel's run layout: the synapses of one record (target part, delay class, pre
+    neuron), in their delivery order, cut into runs of one weight onto increasing targets
+    within a window ``[base, base + RUN_SPAN)``, ``base`` a multiple of ``chunk`` (the neurons
+    of one 64-byte vector: 8 in float64, 16 in float32). A run is one int64,
+    ``mask | (base / 8) << 32 | weight index << 45 | edge << 63`` (bit q of the 32-bit mask:
+    target base + q; 13 bits of base / 8 and 18 of weight index: up to 65536 neurons and
+    ``RUN_WEIGHTS`` distinct weights, else the kernel uses another layout). The weight table
+    is reordered by first use in the runs, so that the weights of one record (those of its
+    pre population onto the post populations of one delay class) lie side by side: a record
+    reads a few lines of it, not one line of a 0.5 MB table per run. A negative weight goes
+    to the inhibitory current (its sign, as in the other layouts). All synapses of a (pre neuron, post population) pair share one weight, so a run
+    is typically a whole post population's share: 8 bytes for ~5 synapses at the code's
+    density, and the kernel adds it as RUN_SPAN / chunk vector adds of one weight, masked to
+    the targets, with no branch on the count. The vectors are loaded and stored whole (the
+    untargeted lanes unchanged), so that the next run onto the same neurons gets them by store
+    forwarding; ``edge`` marks the runs whose window reaches beyond their part (``hi``, the
+    end of the synapse's target part; parts are other threads' neurons), which the kernel adds
+    with masked stores instead.
+
+    A run is a maximal stretch of consecutive synapses, so every target sees its weights in
+    the order of the synapse arrays (targets within a run are distinct): the same additions
+    in the same order as one synapse at a time, the same bits. ``key``: the record of each
+    (sorted) synapse; returns ``(runs, ptr)``, ``ptr[r] .. ptr[r + 1]`` the runs of record r.
+    ``wi``: index of each synapse's weight in ``table``. Returns ``(runs, ptr, run_table)``.
+    """
+    m = len(key)
+    if m == 0:
+        return torch.zeros(0, dtype=torch.int64), torch.zeros(n_keys + 1, dtype=torch.int64), torch.from_numpy(table)
+    post = post.astype(np.int64)
+    start = np.ones(m, dtype=bool)
+    start[1:] = (key[1:] != key[:-1]) | (wi[1:] != wi[:-1]) | (post[1:] <= post[:-1])
+    while True:  # cut runs whose span exceeds the window, at the first target beyond it
+        first = np.flatnonzero(start)
+        rid = np.cumsum(start) - 1
+        base = post[first] - post[first] % chunk
+        over = post - base[rid] >= RUN_SPAN
+        if not over.any():
+            break
+        q = np.flatnonzero(over)
+        _, k = np.unique(rid[q], return_index=True)
+        start[q[k]] = True
+    bits = np.left_shift(np.uint64(1), (post - base[rid]).astype(np.uint64))
+    mask = np.bitwise_or.reduceat(bits, first)
+    edge = (base + RUN_SPAN > hi[first]).astype(np.uint64)
+    used, first_use = np.unique(wi[first], return_index=True)
+    by_use = used[np.argsort(first_use)]
+    rank = np.zeros(len(table), dtype=np.int64)
+    rank[by_use] = np.arange(len(by_use))
+    runs = (mask | ((base // 8).astype(np.uint64) << np.uint64(32))
+            | (rank[wi[first]].astype(np.uint64) << np.uint64(45)) | (edge << np.uint64(63)))
+    cnt = np.bincount(key[first], minlength=n_keys)
+    ptr = np.zeros(n_keys + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(cnt)
+    return _huge_page_copy(runs.view(np.int64)), torch.from_numpy(ptr), torch.from_numpy(table[by_use].copy())
+
+
 def _unpack(rows: torch.Tensor, n: int) -> torch.Tensor:
     """int64 [B, W] bit rows -> bool [B, n]."""
     bits = (rows[..., None] >> torch.arange(64, dtype=torch.int64)) & 1
@@ -574,6 +663,24 @@ class Reservoir:
         self.w = torch.as_tensor(wt, dtype=dtype)
         self._slot = torch.as_tensor(post + (pre_g // n) * n + (wt < 0) * G, dtype=torch.int64)
         self._syn, self._wtab, self._n_neg = _compact_synapses(post, self.w.numpy(), n)
+        # the run layout's weight table: the compact one's, or its own (more than 2^16 weights)
+        self._runs = torch.zeros(0, dtype=torch.int64)
+        if self._n_neg >= 0:
+            wi, self._rtab = self._syn.numpy().view(np.uint32) >> 16, self._wtab
+        elif n <= 1 << 16:
+            table, wi = np.unique(self.w.numpy(), return_inverse=True)
+            self._rtab = torch.from_numpy(table.copy())
+        if n <= 1 << 16 and len(self._rtab) <= RUN_WEIGHTS:
+            self._runs, self._rptr, self._rtab = _run_layout(key, post, wi, self._rtab.numpy(), n_parts * K * G,
+                                                             lo[part + 1], 64 // self.w.element_size())
+            rows = np.arange(n_parts * K)[:, None] * G + np.arange(G + 1)[None, :]
+            self._rptr = self._rptr[torch.from_numpy(rows.reshape(-1))].view(n_parts, K, G + 1)
+        else:
+            self._rptr = torch.zeros(n_parts, K, G + 1, dtype=torch.int64)
+            self._rtab = torch.zeros(0, dtype=self.w.dtype)
+        #: the kernel's synapse layout: 'runs' (run_layout), 'compact' (_compact_synapses) or
+        #: 'plain' (tgt, w); the first one possible by default, the others for tests
+        self.delivery = "runs" if self._runs.numel() else "compact" if self._n_neg >= 0 else "plain"
         kn, wn, fn = noise.ziggurat_tables()
         self._zig = (torch.from_numpy(kn), torch.from_numpy(wn), torch.from_numpy(fn))
 
@@ -699,13 +806,21 @@ class Reservoir:
         s_rec = torch.empty(B, n_steps, n, dtype=torch.uint8) if full else torch.empty(0, dtype=torch.uint8)
         kn, wn, fn = self._zig
         tp = self.type_props
+        if self.delivery not in ("runs", "compact", "plain"):
+            raise ValueError(f"delivery must be 'runs', 'compact' or 'plain', got {self.delivery!r}")
+        mode = {"plain": 0, "compact": 1, "runs": 2}[self.delivery]
+        if mode == 2 and not self._runs.numel():
+            mode = 1
+        if mode == 1 and self._n_neg < 0:
+            mode = 0
+        wtab, n_neg = (self._rtab, -1) if mode == 2 else (self._wtab, self._n_neg)
         ext.run_window(nr.v, nr.i_ex, nr.i_in, nr.i_0, nr.refractory, raster, noise_cur, self.ntype,
                        tp.p22, tp.p21ex, tp.p21in, tp.p20, tp.p11ex, tp.p11in, tp.i_e, tp.theta,
                        tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
-                       self.tgt, self.w, self._syn, self._wtab, self._n_neg, self.delays,
+                       self.tgt, self.w, self._syn, wtab, n_neg, self.delays,
                        dc.contiguous(), self.keys, kn, wn, fn, noise.ZIG_R, int(state.t_step),
                        n_steps, self.noise_period, counts, v_rec, s_rec, threads,
-                       self.segments)
+                       self._runs, self._rptr, mode, self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts[:, 0] if n_parts == 1 else counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
