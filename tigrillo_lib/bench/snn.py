@@ -4,7 +4,7 @@
 
 Every scenario runs in its own subprocess (so peak RSS is its own), on the same network spec
 and the same connectivity (NEST and Brian2 are built from our synapse lists), with the paper's
-noise (N(0, 2 nA) redrawn every ms on all neurons), monitors, and the sensor DC held (value
+noise (N(0, 2 nA) redrawn every ms on all neurons; ``code``: its config's), monitors, and the sensor DC held (value
 1.0 on every sensor). Our numbers are the C++ kernel stepping the closed loop's way (20 ms
 windows through ``Reservoir.run(..., inplace=True)``); one network is split into ``--parts``
 (default: one per thread; a batch gives whole networks to threads). Timed: the simulation only
@@ -14,7 +14,9 @@ machine is shared); ``load`` the 1-min load average seen at the start.
 Brian2 lives in ``/work/venv-brian2`` (it needs numpy < 2.4); set ``TIGRILLO_BRIAN2_PYTHON``
 to another interpreter; it is 'skipped' when absent. Targets (one network, 2 threads, s per
 simulated second): paper scale <= 0.05; 8 networks batched <= 0.02 per network;
-600 x 100 <= 0.3; paper scale at h = 0.1 ms <= 0.5.
+600 x 100 <= 0.3; paper scale at h = 0.1 ms <= 0.5; ``code`` (the authors' script's network,
+``CODE_RESERVOIR``, SPEC §3b: 7.8 M synapses, ~36 Hz, noise on excitatory and input neurons
+only) <= 0.25 and >= 20 times faster than NEST on the same network and threads.
 """
 
 from __future__ import annotations
@@ -130,12 +132,11 @@ def _worker_nest(sc, seconds, threads, repeats):
     best = float("inf")
     c_best = float("inf")
     for _ in range(repeats):
-        c0 = time.process_time()
         r = simulate_nest(net, 0, [1.0] * cfg.n_sensors, sim_ms=seconds * 1000.0, noise=True, threads=threads)
         best = min(best, r.wall_s)
-        c_best = min(c_best, time.process_time() - c0)
+        c_best = min(c_best, r.cpu_s)
     rate = len(r.spike_times_ms) / (seconds * net.layout.monitor_start)
-    return dict(wall=best / seconds, cpu_incl_build=c_best / seconds, rss_mb=_rss_mb(), base_mb=base, rate_hz=rate)
+    return dict(wall=best / seconds, cpu=c_best / seconds, rss_mb=_rss_mb(), base_mb=base, rate_hz=rate)
 
 
 BRIAN2_SCRIPT = r'''
@@ -288,7 +289,7 @@ def main(argv: list[str]) -> None:
           f"{os.cpu_count()} cores", flush=True)
     for name in names:
         sc = SCENARIOS[name]
-        secs = a.seconds or (1.0 if (a.quick or name in ("big", "fine")) else 2.0)
+        secs = a.seconds or (1.0 if (a.quick or name in ("big", "fine", "code")) else 2.0)
         head = (f"[{name}] {sc['P']} pops x {sc['npp']}, h={sc['h']} ms, batch {sc['B']}, {secs:g} s simulated, "
                 f"target <= {sc['target']} s/s{' per network' if sc['B'] > 1 else ''}; load {os.getloadavg()[0]:.2f}")
         print(head, flush=True)
@@ -304,7 +305,14 @@ def main(argv: list[str]) -> None:
         if sc["B"] > 1:
             continue  # NEST/Brian2: one network (the per-network figure is the paper row)
         if not a.skip_nest:
-            print(f"  NEST 3.10 ({a.threads} threads): {_fmt(_spawn('nest', name, secs, a.threads, 1))}", flush=True)
+            rn = _spawn("nest", name, secs, a.threads, 1)
+            print(f"  NEST 3.10 ({a.threads} threads): {_fmt(rn)}", flush=True)
+            if "error" not in r and "error" not in rn:
+                ratio = rn["wall"] / r["wall"]
+                want = sc.get("nest_ratio")
+                met = "" if want is None else f" (target >= {want:g}x: {'MET' if ratio >= want else 'NOT MET'})"
+                print(f"  ours / NEST: {ratio:.1f}x faster (wall), {rn['cpu'] / r['cpu']:.1f}x less cpu{met}",
+                      flush=True)
         if not a.skip_brian2:
             b = _dispatch("brian2", name, secs, 1, 1, "float64")
             tag = f"Brian2 {b.get('version', '')} (cython, 1 thread)" if b and "version" in b else "Brian2"

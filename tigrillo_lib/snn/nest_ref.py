@@ -2,8 +2,10 @@
 
 ``simulate_nest(net, b, sensor_values, t_on_ms, sim_ms)`` builds network ``b`` of ``net``
 (every synapse with its weight and delay, our neuron parameters), switches the sensor/control
-DC on at ``t_on_ms`` with step_current_generators (delay h), optionally feeds the config's
-noise through noise_generators, simulates ``sim_ms`` and returns spikes (NEST times) and,
+DC on at ``t_on_ms`` with step_current_generators (delay h; neuron types without DC, such
+as the noise-input populations, get none), optionally feeds the config's noise through
+noise_generators (to ``net.noisy_index``: the neurons ``noise_on`` names, which always
+include the sensor, control and noise-input populations, never the monitors), simulates ``sim_ms`` and returns spikes (NEST times) and,
 if asked, V of every neuron at every step. Matching run on our side: ``run`` one window of
 ``t_on_ms / h`` steps with zero input, then the rest with the sensor values (module doc of
 ``lif`` gives the timing mapping).
@@ -22,6 +24,7 @@ class NestRun(NamedTuple):
     spike_times_ms: np.ndarray
     v_mV: np.ndarray | None  # [steps, n] V after each step (time (t+1) h)
     wall_s: float  # wall time of nest.Simulate
+    cpu_s: float = float("nan")  # process CPU time of nest.Simulate (all its threads)
 
 
 def _params(p, idx):
@@ -77,9 +80,9 @@ def simulate_nest(net, b: int = 0, sensor_values=None, control_values=None, *, t
     if record_v:
         mm = nest.Create("multimeter", params={"record_from": ["V_m"], "interval": h})
         nest.Connect(mm, allp)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     nest.Simulate(sim_ms)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ev = sr.get("events")
     first = int(ids[0])
     senders = np.asarray(ev["senders"], dtype=np.int64) - first
@@ -91,4 +94,4 @@ def simulate_nest(net, b: int = 0, sensor_values=None, control_values=None, *, t
         v = np.full((steps, lay.n), np.nan)
         ti = np.rint(np.asarray(e["times"]) / h).astype(np.int64) - 1
         v[ti, np.asarray(e["senders"], dtype=np.int64) - first] = e["V_m"]
-    return NestRun(senders, times, v, wall)
+    return NestRun(senders, times, v, wall, cpu)
