@@ -149,10 +149,10 @@ def test_cpp_equals_torch(kernel, kw):
     for x, y in zip(a[0].neurons, b[0].neurons, strict=True):
         assert torch.equal(x, y)
     assert torch.equal(a[0].raster, b[0].raster) and torch.equal(a[0].noise_pA, b[0].noise_pA)
-    # the kernel's other synapse layouts (compact: used when the runs are not possible; plain:
-    # above 65536 neurons or distinct weights) too
-    assert net.delivery == "runs" and net._runs.numel() > 0  # the run layout ran above
-    for delivery in ("compact", "plain"):
+    # every synapse layout of the kernel (runs: dense networks; compact: sparse ones; plain:
+    # above 65536 neurons or distinct weights) gives the same bits
+    assert net._runs.numel() > 0 and net.delivery in ("runs", "compact")
+    for delivery in ("runs", "compact", "plain"):
         net.delivery = delivery
         c = net.run(net.initial_state(), sv, cv, steps, record="full", backend="cpp")
         assert torch.equal(c[2].v_mV, b[2].v_mV) and torch.equal(c[0].raster, b[0].raster), delivery
@@ -580,7 +580,7 @@ def test_run_layout_decodes_to_the_synapses():
 
     cfg = ReservoirConfig(**{**SMALL, **CODE, "n_populations": 18})
     net = Reservoir.build(cfg, 1, n_parts=3)
-    assert net.delivery == "runs"
+    assert net.delivery == "runs"  # dense: > 4 synapses a run
     runs = net._runs.numpy().view(np.uint64)
     mask = (runs & np.uint64(0xFFFFFFFF)).astype(np.int64)
     base = ((runs >> np.uint64(32)) & np.uint64(0x1FFF)).astype(np.int64) * 8
@@ -615,6 +615,7 @@ def test_code_like_network_in_parts_equals_torch(kernel, dtype):
     try:
         torch.set_num_threads(2)
         net = Reservoir.build(cfg, 5, n_parts=3)
+        assert net.delivery == "runs"
         sv = torch.full((1, 4), 2.0)
         a = net.run(net.initial_state(), sv, None, 60, record="full", backend="cpp")
         b = net.run(net.initial_state(), sv, None, 60, record="full", backend="torch")

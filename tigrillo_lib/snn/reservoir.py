@@ -491,6 +491,7 @@ def _compact_synapses(post: np.ndarray, w: np.ndarray, n: int):
 
 RUN_SPAN = 32  # targets of one run lie in [base, base + RUN_SPAN)
 RUN_WEIGHTS = 1 << 18  # the run layout's weight index has 18 bits
+RUNS_MIN_SYNAPSES = 4.0  # mean synapses per run from which the kernel uses the runs by default
 
 
 def _huge_page_copy(x: np.ndarray) -> torch.Tensor:
@@ -678,9 +679,13 @@ class Reservoir:
         else:
             self._rptr = torch.zeros(n_parts, K, G + 1, dtype=torch.int64)
             self._rtab = torch.zeros(0, dtype=self.w.dtype)
-        #: the kernel's synapse layout: 'runs' (run_layout), 'compact' (_compact_synapses) or
-        #: 'plain' (tgt, w); the first one possible by default, the others for tests
-        self.delivery = "runs" if self._runs.numel() else "compact" if self._n_neg >= 0 else "plain"
+        #: the kernel's synapse layout: 'runs' (_run_layout), 'compact' (_compact_synapses) or
+        #: 'plain' (tgt, w), all the same bits. Default: runs when they hold RUNS_MIN_SYNAPSES
+        #: synapses or more on average (the code's network: 5.2; twice as fast as compact
+        #: there), else compact (the paper's: 2.4, where both are as fast), else plain
+        dense = self._runs.numel() > 0 and len(self.w) >= RUNS_MIN_SYNAPSES * self._runs.numel()
+        self.delivery = ("runs" if self._runs.numel() and (dense or self._n_neg < 0)
+                         else "compact" if self._n_neg >= 0 else "plain")
         kn, wn, fn = noise.ziggurat_tables()
         self._zig = (torch.from_numpy(kn), torch.from_numpy(wn), torch.from_numpy(fn))
 
