@@ -4,7 +4,7 @@
 
 Every scenario runs in its own subprocess (so peak RSS is its own), on the same network spec
 and the same connectivity (NEST and Brian2 are built from our synapse lists), with the paper's
-noise (N(0, 2 nA) redrawn every ms on all neurons), monitors, and the sensor DC held (value
+noise (N(0, 2 nA) redrawn every ms on all neurons; ``code``: its config's), monitors, and the sensor DC held (value
 1.0 on every sensor). Our numbers are the C++ kernel stepping the closed loop's way (20 ms
 windows through ``Reservoir.run(..., inplace=True)``); one network is split into ``--parts``
 (default: one per thread; a batch gives whole networks to threads). Timed: the simulation only
@@ -14,12 +14,15 @@ machine is shared); ``load`` the 1-min load average seen at the start.
 Brian2 lives in ``/work/venv-brian2`` (it needs numpy < 2.4); set ``TIGRILLO_BRIAN2_PYTHON``
 to another interpreter; it is 'skipped' when absent. Targets (one network, 2 threads, s per
 simulated second): paper scale <= 0.05; 8 networks batched <= 0.02 per network;
-600 x 100 <= 0.3; paper scale at h = 0.1 ms <= 0.5.
+600 x 100 <= 0.3; paper scale at h = 0.1 ms <= 0.5; ``code`` (the authors' script's network,
+``CODE_RESERVOIR``, SPEC §3b: 7.8 M synapses, ~36 Hz, noise on excitatory and input neurons
+only) <= 0.25 and >= 20 times faster than NEST on the same network and threads.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -28,7 +31,34 @@ import tempfile
 import time
 from pathlib import Path
 
+from tigrillo_lib.snn.reservoir import MONITOR
+
+#: The reservoir of the authors' brain script (SPEC §3b), as ReservoirConfig field values: the
+#: ``code`` scenario's network (about 7.8 M synapses, about 36 Hz).
+CODE_RESERVOIR = dict(
+    n_populations=300,
+    neurons_per_population=40,
+    inhibitory_fraction=0.2,
+    inter_length_scale=6.15,
+    p_inter_max=0.3,
+    spectral_radius=4.13,
+    p_exc_to_exc=0.59,
+    w_exc_to_exc_pA=100.0,
+    p_exc_to_inh=0.03,
+    p_inh_to_exc=0.01,
+    w_exc_to_inh_pA=1000.0,
+    w_inh_to_exc_pA=-1000.0,
+    inter_delay_ms=(1.0, 10.0),
+    inter_delay_per_pair=True,
+    monitor=dataclasses.replace(MONITOR, tau_m_ms=80.0),
+    noise_on="excitatory_and_sensors",
+    n_noise_inputs=1,
+    noise_sd_pA=2000.0,
+    noise_dt_ms=1.0,
+)
+
 SCENARIOS = {
+    "code": dict(P=300, npp=40, h=1.0, B=1, target=0.25, nest_ratio=20.0, cfg=CODE_RESERVOIR),
     "paper": dict(P=300, npp=40, h=1.0, B=1, target=0.05),
     "batch8": dict(P=300, npp=40, h=1.0, B=8, target=0.02),
     "big": dict(P=600, npp=100, h=1.0, B=1, target=0.3),
@@ -46,6 +76,8 @@ def _rss_mb() -> float:
 def _config(sc):
     from tigrillo_lib.snn import ReservoirConfig
 
+    if "cfg" in sc:
+        return ReservoirConfig(**sc["cfg"])
     return ReservoirConfig(n_populations=sc["P"], neurons_per_population=sc["npp"], h_ms=sc["h"])
 
 
@@ -100,12 +132,11 @@ def _worker_nest(sc, seconds, threads, repeats):
     best = float("inf")
     c_best = float("inf")
     for _ in range(repeats):
-        c0 = time.process_time()
         r = simulate_nest(net, 0, [1.0] * cfg.n_sensors, sim_ms=seconds * 1000.0, noise=True, threads=threads)
         best = min(best, r.wall_s)
-        c_best = min(c_best, time.process_time() - c0)
+        c_best = min(c_best, r.cpu_s)
     rate = len(r.spike_times_ms) / (seconds * net.layout.monitor_start)
-    return dict(wall=best / seconds, cpu_incl_build=c_best / seconds, rss_mb=_rss_mb(), base_mb=base, rate_hz=rate)
+    return dict(wall=best / seconds, cpu=c_best / seconds, rss_mb=_rss_mb(), base_mb=base, rate_hz=rate)
 
 
 BRIAN2_SCRIPT = r'''
@@ -258,7 +289,7 @@ def main(argv: list[str]) -> None:
           f"{os.cpu_count()} cores", flush=True)
     for name in names:
         sc = SCENARIOS[name]
-        secs = a.seconds or (1.0 if (a.quick or name in ("big", "fine")) else 2.0)
+        secs = a.seconds or (1.0 if (a.quick or name in ("big", "fine", "code")) else 2.0)
         head = (f"[{name}] {sc['P']} pops x {sc['npp']}, h={sc['h']} ms, batch {sc['B']}, {secs:g} s simulated, "
                 f"target <= {sc['target']} s/s{' per network' if sc['B'] > 1 else ''}; load {os.getloadavg()[0]:.2f}")
         print(head, flush=True)
@@ -274,7 +305,14 @@ def main(argv: list[str]) -> None:
         if sc["B"] > 1:
             continue  # NEST/Brian2: one network (the per-network figure is the paper row)
         if not a.skip_nest:
-            print(f"  NEST 3.10 ({a.threads} threads): {_fmt(_spawn('nest', name, secs, a.threads, 1))}", flush=True)
+            rn = _spawn("nest", name, secs, a.threads, 1)
+            print(f"  NEST 3.10 ({a.threads} threads): {_fmt(rn)}", flush=True)
+            if "error" not in r and "error" not in rn:
+                ratio = rn["wall"] / r["wall"]
+                want = sc.get("nest_ratio")
+                met = "" if want is None else f" (target >= {want:g}x: {'MET' if ratio >= want else 'NOT MET'})"
+                print(f"  ours / NEST: {ratio:.1f}x faster (wall), {rn['cpu'] / r['cpu']:.1f}x less cpu{met}",
+                      flush=True)
         if not a.skip_brian2:
             b = _dispatch("brian2", name, secs, 1, 1, "float64")
             tag = f"Brian2 {b.get('version', '')} (cython, 1 thread)" if b and "version" in b else "Brian2"

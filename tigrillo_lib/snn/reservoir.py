@@ -8,32 +8,46 @@ Usage (what the closed loop does every 20 ms)::
 
 Neurons of one network, in this order: the reservoir populations (population ``i`` holds
 ``n_exc`` excitatory then ``n_inh`` inhibitory neurons), the sensor populations, the control
-populations (``neurons_per_input`` excitatory neurons each), then one monitor neuron per
-reservoir population. Population ``i`` sits at ``x = i mod 3, y = (i div 3) mod 3, z = i div 9``.
+populations, the noise-input populations (``neurons_per_input`` excitatory neurons each),
+then one monitor neuron per reservoir population. Population ``i`` sits at ``x = i mod 3, y = (i div 3) mod 3, z = i div 9``.
 
 Connectivity (every synapse drawn as an independent Bernoulli trial, as PyNN's
 ``FixedProbabilityConnector``):
 
 * intra-population E->I (p 0.1, +1 nA) and I->E (p 0.1, -1 nA), delay ``intra_delay_ms``;
-* inter-population E->E, population j -> i != j, p = 0.3 exp(-D^2); every synapse of the pair
-  has the weight ``w_res[i, j]`` nA, where ``w_res`` is a P x P standard-normal matrix
+* intra-population E->E (``p_exc_to_exc``, default 0: none; ``w_exc_to_exc_pA``), a neuron
+  onto itself included (PyNN's default), delay ``intra_delay_ms``;
+* inter-population E->E, population j -> i != j, p = ``p_inter_max`` exp(-(D / L)^2) (0.3 and
+  L = ``inter_length_scale`` = 1 by default, D the Euclidean grid distance; the script's L is
+  6.15, SPEC §3b); every synapse of the pair has the weight ``w_res[i, j]`` nA, where ``w_res`` is a P x P standard-normal matrix
   (diagonal zeroed unless ``self_connections``) rescaled so that *its* spectral radius is
   ``spectral_radius``: the radius is that of the population weight matrix, not of the
   neuron-level weights (which also carry connection probabilities and neuron counts). A
-  negative weight is an inhibitory current (NEST routes synapses by the sign of the weight);
-* sensor / control population s -> every reservoir excitatory neuron, p 0.1, weight
-  ``w_in[i, s]`` ~ N(0, 1) nA shared by the pair, delay ``input_delay_ms``;
+  negative weight is an inhibitory current (NEST routes synapses by the sign of the weight).
+  Delay ``inter_delay_ms``: fixed, uniform per synapse, or (``inter_delay_per_pair``) uniform
+  per population pair, one P x P matrix ``inter_delay_pair_steps``;
+* sensor / control / noise-input population s -> every reservoir excitatory neuron, p 0.1,
+  weight ``w_in[i, s]`` (``w_control``, ``w_noise_in``) ~ N(0, 1) nA shared by the pair, delay
+  ``input_delay_ms``;
 * every excitatory neuron of population i -> monitor i, weight 1 nA, delay ``intra_delay_ms``.
 
 Inputs: sensor value ``x`` is a DC of ``sensor_dc_pA_per_unit * x`` into its population,
 control value likewise; DC and noise take the i_0 path of ``iaf_psc_exp`` (NEST's
 dc_generator / noise_generator): the current of step t acts on V from step t+1. The values
 given to ``run`` are delivered from the first step of the window on. Noise: every noisy
-neuron gets an independent N(0, noise_sd_pA) current redrawn every ``noise_dt_ms``.
+neuron gets an independent N(0, noise_sd_pA) current redrawn every ``noise_dt_ms``; noisy are
+all but the monitors (``noise_on='all'``) or the reservoir's excitatory and all input neurons
+(``'excitatory_and_sensors'``); the noise-input populations get noise and no DC.
 
 Spike delivery: the weights of the spikes arriving in a step are added one by one (synapse
 order) onto the decayed synaptic current; NEST first sums them in its ring buffer. The two
-differ by rounding only (< 1e-12 pA; tests against NEST hold V to 1e-9 mV).
+differ by rounding only (< 1e-12 pA; tests against NEST hold V to 1e-9 mV). The C++ kernel
+reads the synapses as runs (``_run_layout``): all synapses of a (pre neuron, post population)
+pair share one weight (and, with per-pair delays, one delay), so a run is one 8-byte word,
+a 32-neuron target mask, its base and a weight index, added as masked vector adds; each
+target still gets its weights in synapse order, so the bits are those of one synapse at a
+time (and of the torch path). ``Reservoir.delivery`` selects that layout or the older
+per-synapse ones ('compact', 'plain'), for tests; all give the same bits.
 
 Reproducibility: the network of batch element b is built from ``seeds[b]`` (numpy Generator);
 its noise is a pure function of (seeds[b], time step, neuron) (``noise.py``). So a batch
@@ -79,9 +93,19 @@ class ReservoirConfig:
     """Every number of the reservoir (paper Tables 2-4, SPEC §3). Units in the names.
 
     ``inter_delay_ms`` is the paper's fixed 100 ms or, as a tuple ``(lo, hi)``, the code
-    template's per-synapse uniform delay (rounded to the grid, as NEST does). ``None`` for
-    ``intra_delay_ms`` / ``input_delay_ms`` means one resolution step, NEST's and PyNN's
-    minimum delay (PyNN's default delay when none is given).
+    template's per-synapse uniform delay (rounded to the grid, as NEST does); with
+    ``inter_delay_per_pair`` one such delay per (post, pre) population pair, shared by all
+    synapses of the pair (the authors' script, SPEC §3b; with a fixed delay the flag changes
+    nothing). ``None`` for ``intra_delay_ms`` / ``input_delay_ms`` means one resolution step,
+    NEST's and PyNN's minimum delay (PyNN's default delay when none is given).
+
+    ``inter_length_scale`` L (grid units): inter-population p = p_inter_max exp(-(D / L)^2).
+    ``p_exc_to_exc`` / ``w_exc_to_exc_pA``: intra-population E->E (off by default; the script:
+    0.59, +0.1 nA), self-synapses included (PyNN ``FixedProbabilityConnector``'s default
+    ``allow_self_connections=True``; SPEC says nothing else). ``n_noise_inputs``: input
+    populations of the sensor kind that get noise only (no DC) and feed the reservoir like the
+    sensors (the script's "high-level input"). The defaults draw the networks of before these
+    fields, bit for bit.
     """
 
     n_populations: int = 300
@@ -96,6 +120,11 @@ class ReservoirConfig:
     w_inh_to_exc_pA: float = -1000.0
     inter_weight_pA_per_unit: float = 1000.0
     inter_delay_ms: float | tuple[float, float] = 100.0
+    inter_delay_per_pair: bool = False
+    inter_length_scale: float = 1.0
+    p_exc_to_exc: float = 0.0
+    w_exc_to_exc_pA: float = 100.0
+    n_noise_inputs: int = 0
     intra_delay_ms: float | None = None
     input_delay_ms: float | None = None
     noise_sd_pA: float = 2000.0
@@ -122,11 +151,17 @@ class ReservoirConfig:
         for f in ("n_populations", "neurons_per_population", "neurons_per_input"):
             v = getattr(self, f)
             need(isinstance(v, int | np.integer) and v >= 1, f, v, "an integer >= 1")
-        for f in ("n_sensors", "n_control"):
+        for f in ("n_sensors", "n_control", "n_noise_inputs"):
             v = getattr(self, f)
-            need(isinstance(v, int | np.integer) and v >= 0, f, v, "an integer >= 0")
-        need(self.n_sensors + self.n_control <= 250, "n_control", self.n_control,
-             "n_sensors + n_control <= 250")
+            need(isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0, f, v,
+                 "an integer >= 0")
+        need(self.n_sensors + self.n_control + self.n_noise_inputs <= 250, "n_control", self.n_control,
+             "n_sensors + n_control + n_noise_inputs <= 250")
+        ls = self.inter_length_scale
+        need(isinstance(ls, int | float | np.floating) and math.isfinite(ls) and ls > 0,
+             "inter_length_scale", ls, "(0, inf), finite")
+        need(isinstance(self.inter_delay_per_pair, bool | np.bool_), "inter_delay_per_pair",
+             self.inter_delay_per_pair, "True or False")
         f = self.inhibitory_fraction
         need(0.0 <= f < 1.0, "inhibitory_fraction", f, "[0, 1)")
         need(self.n_exc >= 1, "inhibitory_fraction", f, "leaving >= 1 excitatory neuron per population")
@@ -137,10 +172,10 @@ class ReservoirConfig:
              self.spectral_radius, "[0, inf)")
         need(math.isfinite(self.noise_sd_pA) and self.noise_sd_pA >= 0, "noise_sd_pA",
              self.noise_sd_pA, "[0, inf)")
-        for f in ("p_inter_max", "p_exc_to_inh", "p_inh_to_exc", "p_input"):
+        for f in ("p_inter_max", "p_exc_to_inh", "p_inh_to_exc", "p_exc_to_exc", "p_input"):
             v = getattr(self, f)
             need(0.0 <= v <= 1.0, f, v, "[0, 1]")
-        for f in ("w_exc_to_inh_pA", "w_inh_to_exc_pA", "inter_weight_pA_per_unit",
+        for f in ("w_exc_to_inh_pA", "w_inh_to_exc_pA", "w_exc_to_exc_pA", "inter_weight_pA_per_unit",
                   "input_weight_pA_per_unit", "sensor_dc_pA_per_unit", "control_dc_pA_per_unit",
                   "monitor_weight_pA"):
             v = getattr(self, f)
@@ -151,7 +186,8 @@ class ReservoirConfig:
         d = self.inter_delay_ms
         if isinstance(d, tuple | list):
             need(len(d) == 2 and d[0] <= d[1], "inter_delay_ms", d, "a number or (lo, hi) with lo <= hi")
-            need(d[0] >= self.h_ms - 1e-12, "inter_delay_ms", d, f"bounds >= h_ms = {self.h_ms}")
+            need(d[0] >= self.h_ms - 1e-12, "inter_delay_ms", d,
+                 f"bounds >= h_ms = {self.h_ms} (one step{', per pair' if self.inter_delay_per_pair else ''})")
             need(math.isfinite(d[1]), "inter_delay_ms", d, "finite bounds")
         else:
             self._steps("inter_delay_ms", d)
@@ -192,6 +228,7 @@ class Layout(NamedTuple):
     n_reservoir: int
     sensor_start: int
     control_start: int
+    noise_input_start: int  # the noise-only input populations (``n_noise_inputs``)
     monitor_start: int
     n: int
 
@@ -200,8 +237,9 @@ def layout(cfg: ReservoirConfig) -> Layout:
     n_res = cfg.n_populations * cfg.neurons_per_population
     s0 = n_res
     c0 = s0 + cfg.n_sensors * cfg.neurons_per_input
-    m0 = c0 + cfg.n_control * cfg.neurons_per_input
-    return Layout(n_res, s0, c0, m0, m0 + cfg.n_populations)
+    z0 = c0 + cfg.n_control * cfg.neurons_per_input
+    m0 = z0 + cfg.n_noise_inputs * cfg.neurons_per_input
+    return Layout(n_res, s0, c0, z0, m0, m0 + cfg.n_populations)
 
 
 def positions(n_populations: int) -> np.ndarray:
@@ -232,16 +270,25 @@ class Connectivity:
     post: np.ndarray
     weight_pA: np.ndarray
     delay_steps: np.ndarray
-    kind: np.ndarray  # 0 E->I, 1 I->E, 2 inter E->E, 3 sensor, 4 control, 5 monitor
+    kind: np.ndarray  # 0 E->I, 1 I->E, 2 inter E->E, 3 sensor, 4 control, 5 monitor, 6 intra E->E, 7 noise input
     w_res: np.ndarray  # [P, P] population weights (nA), post x pre
     w_in: np.ndarray  # [P, n_sensors] (nA)
     w_control: np.ndarray  # [P, n_control] (nA)
+    w_noise_in: np.ndarray  # [P, n_noise_inputs] (nA)
+    inter_delay_pair_steps: np.ndarray | None  # [P, P] post x pre (inter_delay_per_pair), else None
 
-    KINDS = ("exc_to_inh", "inh_to_exc", "inter", "sensor", "control", "monitor")
+    KINDS = ("exc_to_inh", "inh_to_exc", "inter", "sensor", "control", "monitor", "exc_to_exc",
+             "noise_input")
 
 
 def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
-    """Draw one network from ``seed`` (same seed, same network)."""
+    """Draw one network from ``seed`` (same seed, same network).
+
+    Draw order: w_res, w_in, w_control, E->I, I->E, inter (by squared distance), sensors,
+    controls, per-synapse inter delays; then, only when enabled (so the networks of the
+    defaults are those of before these options), the per-pair delay matrix (instead of the
+    per-synapse delays), intra E->E, w_noise_in and the noise-input synapses.
+    """
     rng = np.random.default_rng([int(seed), 0x5EED])
     P, npp, ne, ni = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc, cfg.n_inh
     lay = layout(cfg)
@@ -275,10 +322,11 @@ def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
     # inter-population E -> E, grouped by squared distance (same p)
     pos = positions(P)
     d2 = np.rint(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1)).astype(np.int64)
+    ls2 = float(cfg.inter_length_scale) ** 2
     for dd in np.unique(d2):
         if dd == 0 and not cfg.self_connections:
             continue
-        p = cfg.p_inter_max * math.exp(-float(dd))
+        p = cfg.p_inter_max * math.exp(-float(dd) / ls2)  # D^2 / 1.0 == D^2 exactly: the default
         if p <= 0:
             continue
         post_pop, pre_pop = np.nonzero(d2 == dd)
@@ -308,12 +356,34 @@ def build_connectivity(cfg: ReservoirConfig, seed: int) -> Connectivity:
     weight, delay, kind = np.concatenate(ws), np.concatenate(ds), np.concatenate(kinds)
     inter = kind == 2
     d = cfg.inter_delay_ms
-    if isinstance(d, tuple | list):
+    pair_delay = None
+    if isinstance(d, tuple | list) and cfg.inter_delay_per_pair:
+        ms = rng.uniform(float(d[0]), float(d[1]), (P, P))  # post x pre
+        pair_delay = np.maximum(1, np.rint(ms / h)).astype(np.int64)
+        delay[inter] = pair_delay[post[inter] // npp, pre[inter] // npp]
+    elif isinstance(d, tuple | list):
         ms = rng.uniform(float(d[0]), float(d[1]), int(inter.sum()))
         delay[inter] = np.maximum(1, np.rint(ms / h)).astype(np.int64)
     else:
         delay[inter] = round(float(d) / h)
-    return Connectivity(pre, post, weight, delay, kind, w, w_in, w_ctrl)
+    pres, posts, ws, ds, kinds = [pre], [post], [weight], [delay], [kind]
+    # the options of SPEC §3b, drawn after all of the above (and only when enabled)
+    if cfg.p_exc_to_exc > 0:  # intra E -> E, self-synapses included (PyNN's default)
+        k = bernoulli_positions(rng, P * ne * ne, cfg.p_exc_to_exc)
+        pop, a, b = k // (ne * ne), (k // ne) % ne, k % ne
+        add(pop * npp + a, pop * npp + b, cfg.w_exc_to_exc_pA, d_intra, 6)
+    w_noise = np.zeros((P, 0))
+    if cfg.n_noise_inputs > 0:  # noise-only input populations, wired like the sensors
+        w_noise = rng.standard_normal((P, cfg.n_noise_inputs))
+        for s in range(cfg.n_noise_inputs):
+            k = bernoulli_positions(rng, n_in * P * ne, cfg.p_input)
+            a, pop, e = k // (P * ne), (k // ne) % P, k % ne
+            add(lay.noise_input_start + s * n_in + a, pop * npp + e,
+                cfg.input_weight_pA_per_unit * w_noise[pop, s], d_input, 7)
+    if len(pres) > 1:
+        pre, post = np.concatenate(pres), np.concatenate(posts)
+        weight, delay, kind = np.concatenate(ws), np.concatenate(ds), np.concatenate(kinds)
+    return Connectivity(pre, post, weight, delay, kind, w, w_in, w_ctrl, w_noise, pair_delay)
 
 
 class ReservoirState(NamedTuple):
@@ -328,7 +398,7 @@ class ReservoirState(NamedTuple):
 class RunRecord(NamedTuple):
     """Optional traces of one ``run``: counts always, V and spikes when ``record='full'``."""
 
-    counts: torch.Tensor  # int32 [B, steps, 2P + S + C]: E of pop i, I of pop i, sensor s, control c
+    counts: torch.Tensor  # int32 [B, steps, 2P + S + C + Z]: E of pop i, I of pop i, sensor s, control c, noise input z
     v_mV: torch.Tensor | None  # [B, steps, n] absolute V after each step
     spikes: torch.Tensor | None  # uint8 [B, steps, n]
 
@@ -419,6 +489,90 @@ def _compact_synapses(post: np.ndarray, w: np.ndarray, n: int):
     return torch.from_numpy(packed.copy()), torch.from_numpy(table.copy()), n_neg
 
 
+RUN_SPAN = 32  # targets of one run lie in [base, base + RUN_SPAN)
+RUN_WEIGHTS = 1 << 18  # the run layout's weight index has 18 bits
+RUNS_MIN_SYNAPSES = 4.0  # mean synapses per run from which the kernel uses the runs by default
+
+
+def _huge_page_copy(x: np.ndarray) -> torch.Tensor:
+    """``x`` copied into memory that asks for transparent huge pages (``MADV_HUGEPAGE``) where
+    that exists: the kernel reads the run array at random places (tens of MB at the code's
+    density), and with 4 KB pages nearly every read is a TLB miss as well. Same values."""
+    import mmap
+
+    if x.nbytes < 1 << 21 or not hasattr(mmap, "MADV_HUGEPAGE"):
+        return torch.from_numpy(np.ascontiguousarray(x).copy())
+    align = 1 << 21
+    buf = mmap.mmap(-1, x.nbytes + align)
+    try:
+        buf.madvise(mmap.MADV_HUGEPAGE)
+    except OSError:
+        pass
+    raw = np.frombuffer(buf, dtype=np.uint8)
+    skip = (-raw.ctypes.data) % align
+    out = raw[skip: skip + x.nbytes].view(x.dtype).reshape(x.shape)
+    out[...] = x
+    return torch.from_numpy(out)  # keeps buf alive through numpy's base chain
+
+
+def _run_layout(key: np.ndarray, post: np.ndarray, wi: np.ndarray, table: np.ndarray, n_keys: int,
+                hi: np.ndarray, chunk: int):
+    """The kernel's run layout: the synapses of one record (target part, delay class, pre
+    neuron), in their delivery order, cut into runs of one weight onto increasing targets
+    within a window ``[base, base + RUN_SPAN)``, ``base`` a multiple of ``chunk`` (the neurons
+    of one 64-byte vector: 8 in float64, 16 in float32). A run is one int64,
+    ``mask | (base / 8) << 32 | weight index << 45 | edge << 63`` (bit q of the 32-bit mask:
+    target base + q; 13 bits of base / 8 and 18 of weight index: up to 65536 neurons and
+    ``RUN_WEIGHTS`` distinct weights, else the kernel uses another layout). The weight table
+    is reordered by first use in the runs, so that the weights of one record (those of its
+    pre population onto the post populations of one delay class) lie side by side: a record
+    reads a few lines of it, not one line of a 0.5 MB table per run. A negative weight goes
+    to the inhibitory current (its sign, as in the other layouts). All synapses of a (pre neuron, post population) pair share one weight, so a run
+    is typically a whole post population's share: 8 bytes for ~5 synapses at the code's
+    density, and the kernel adds it as RUN_SPAN / chunk vector adds of one weight, masked to
+    the targets, with no branch on the count. The vectors are loaded and stored whole (the
+    untargeted lanes unchanged), so that the next run onto the same neurons gets them by store
+    forwarding; ``edge`` marks the runs whose window reaches beyond their part (``hi``, the
+    end of the synapse's target part; parts are other threads' neurons), which the kernel adds
+    with masked stores instead.
+
+    A run is a maximal stretch of consecutive synapses, so every target sees its weights in
+    the order of the synapse arrays (targets within a run are distinct): the same additions
+    in the same order as one synapse at a time, the same bits. ``key``: the record of each
+    (sorted) synapse; returns ``(runs, ptr)``, ``ptr[r] .. ptr[r + 1]`` the runs of record r.
+    ``wi``: index of each synapse's weight in ``table``. Returns ``(runs, ptr, run_table)``.
+    """
+    m = len(key)
+    if m == 0:
+        return torch.zeros(0, dtype=torch.int64), torch.zeros(n_keys + 1, dtype=torch.int64), torch.from_numpy(table)
+    post = post.astype(np.int64)
+    start = np.ones(m, dtype=bool)
+    start[1:] = (key[1:] != key[:-1]) | (wi[1:] != wi[:-1]) | (post[1:] <= post[:-1])
+    while True:  # cut runs whose span exceeds the window, at the first target beyond it
+        first = np.flatnonzero(start)
+        rid = np.cumsum(start) - 1
+        base = post[first] - post[first] % chunk
+        over = post - base[rid] >= RUN_SPAN
+        if not over.any():
+            break
+        q = np.flatnonzero(over)
+        _, k = np.unique(rid[q], return_index=True)
+        start[q[k]] = True
+    bits = np.left_shift(np.uint64(1), (post - base[rid]).astype(np.uint64))
+    mask = np.bitwise_or.reduceat(bits, first)
+    edge = (base + RUN_SPAN > hi[first]).astype(np.uint64)
+    used, first_use = np.unique(wi[first], return_index=True)
+    by_use = used[np.argsort(first_use)]
+    rank = np.zeros(len(table), dtype=np.int64)
+    rank[by_use] = np.arange(len(by_use))
+    runs = (mask | ((base // 8).astype(np.uint64) << np.uint64(32))
+            | (rank[wi[first]].astype(np.uint64) << np.uint64(45)) | (edge << np.uint64(63)))
+    cnt = np.bincount(key[first], minlength=n_keys)
+    ptr = np.zeros(n_keys + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(cnt)
+    return _huge_page_copy(runs.view(np.int64)), torch.from_numpy(ptr), torch.from_numpy(table[by_use].copy())
+
+
 def _unpack(rows: torch.Tensor, n: int) -> torch.Tensor:
     """int64 [B, W] bit rows -> bool [B, n]."""
     bits = (rows[..., None] >> torch.arange(64, dtype=torch.int64)) & 1
@@ -447,10 +601,11 @@ class Reservoir:
         n = lay.n
         dtype = cfg.torch_dtype
         h = cfg.h_ms
-        # neuron types: 0 reservoir E, 1 reservoir I, 2.. sensor s, then control c, last monitor;
-        # the kernel reads per-type constants, the torch path the same values per neuron
-        S, C = cfg.n_sensors, cfg.n_control
-        self.n_types = nty = 3 + S + C
+        # neuron types: 0 reservoir E, 1 reservoir I, 2.. sensor s, then control c, then noise
+        # input z, last monitor; the kernel reads per-type constants, the torch path the same
+        # values per neuron
+        S, C, Z = cfg.n_sensors, cfg.n_control, cfg.n_noise_inputs
+        self.n_types = nty = 3 + S + C + Z
         ntype = np.full(n, nty - 1, dtype=np.uint8)
         r = np.arange(lay.n_reservoir)
         ntype[r] = np.where(r % cfg.neurons_per_population < cfg.n_exc, 0, 1)
@@ -478,7 +633,7 @@ class Reservoir:
         grp[lay.sensor_start: lay.control_start] = 2 * P + np.arange(lay.control_start - lay.sensor_start) // cfg.neurons_per_input
         grp[lay.control_start: lay.monitor_start] = 2 * P + S + np.arange(lay.monitor_start - lay.control_start) // cfg.neurons_per_input
         self.group = torch.as_tensor(grp)
-        self.n_groups = 2 * P + S + C
+        self.n_groups = 2 * P + S + C + Z
         self.noise_period = round(cfg.noise_dt_ms / h)
         self.keys = torch.tensor([noise.stream_key(s, 1) for s in self.seeds], dtype=torch.int64)
         # synapses of all B networks, sorted by (target part, delay class, global pre, draw order)
@@ -509,6 +664,28 @@ class Reservoir:
         self.w = torch.as_tensor(wt, dtype=dtype)
         self._slot = torch.as_tensor(post + (pre_g // n) * n + (wt < 0) * G, dtype=torch.int64)
         self._syn, self._wtab, self._n_neg = _compact_synapses(post, self.w.numpy(), n)
+        # the run layout's weight table: the compact one's, or its own (more than 2^16 weights)
+        self._runs = torch.zeros(0, dtype=torch.int64)
+        if self._n_neg >= 0:
+            wi, self._rtab = self._syn.numpy().view(np.uint32) >> 16, self._wtab
+        elif n <= 1 << 16:
+            table, wi = np.unique(self.w.numpy(), return_inverse=True)
+            self._rtab = torch.from_numpy(table.copy())
+        if n <= 1 << 16 and len(self._rtab) <= RUN_WEIGHTS:
+            self._runs, self._rptr, self._rtab = _run_layout(key, post, wi, self._rtab.numpy(), n_parts * K * G,
+                                                             lo[part + 1], 64 // self.w.element_size())
+            rows = np.arange(n_parts * K)[:, None] * G + np.arange(G + 1)[None, :]
+            self._rptr = self._rptr[torch.from_numpy(rows.reshape(-1))].view(n_parts, K, G + 1)
+        else:
+            self._rptr = torch.zeros(n_parts, K, G + 1, dtype=torch.int64)
+            self._rtab = torch.zeros(0, dtype=self.w.dtype)
+        #: the kernel's synapse layout: 'runs' (_run_layout), 'compact' (_compact_synapses) or
+        #: 'plain' (tgt, w), all the same bits. Default: runs when they hold RUNS_MIN_SYNAPSES
+        #: synapses or more on average (the code's network: 5.2; twice as fast as compact
+        #: there), else compact (the paper's: 2.4, where both are as fast), else plain
+        dense = self._runs.numel() > 0 and len(self.w) >= RUNS_MIN_SYNAPSES * self._runs.numel()
+        self.delivery = ("runs" if self._runs.numel() and (dense or self._n_neg < 0)
+                         else "compact" if self._n_neg >= 0 else "plain")
         kn, wn, fn = noise.ziggurat_tables()
         self._zig = (torch.from_numpy(kn), torch.from_numpy(wn), torch.from_numpy(fn))
 
@@ -634,13 +811,21 @@ class Reservoir:
         s_rec = torch.empty(B, n_steps, n, dtype=torch.uint8) if full else torch.empty(0, dtype=torch.uint8)
         kn, wn, fn = self._zig
         tp = self.type_props
+        if self.delivery not in ("runs", "compact", "plain"):
+            raise ValueError(f"delivery must be 'runs', 'compact' or 'plain', got {self.delivery!r}")
+        mode = {"plain": 0, "compact": 1, "runs": 2}[self.delivery]
+        if mode == 2 and not self._runs.numel():
+            mode = 1
+        if mode == 1 and self._n_neg < 0:
+            mode = 0
+        wtab, n_neg = (self._rtab, -1) if mode == 2 else (self._wtab, self._n_neg)
         ext.run_window(nr.v, nr.i_ex, nr.i_in, nr.i_0, nr.refractory, raster, noise_cur, self.ntype,
                        tp.p22, tp.p21ex, tp.p21in, tp.p20, tp.p11ex, tp.p11in, tp.i_e, tp.theta,
                        tp.v_reset, tp.ref_steps, self.type_sd, self.group, self.part_lo, self.ptr,
-                       self.tgt, self.w, self._syn, self._wtab, self._n_neg, self.delays,
+                       self.tgt, self.w, self._syn, wtab, n_neg, self.delays,
                        dc.contiguous(), self.keys, kn, wn, fn, noise.ZIG_R, int(state.t_step),
                        n_steps, self.noise_period, counts, v_rec, s_rec, threads,
-                       self.segments)
+                       self._runs, self._rptr, mode, self.segments)
         new = ReservoirState(nr, raster, noise_cur, int(state.t_step) + n_steps)
         return new, counts[:, 0] if n_parts == 1 else counts.sum(1, dtype=torch.int32), v_rec, s_rec
 
