@@ -400,6 +400,7 @@ struct RunSyn {
   void prefetch(int64_t q) const {
     __builtin_prefetch(RUNS + q);
     __builtin_prefetch(RUNS + q + 8);
+    __builtin_prefetch(RUNS + q + 16);
   }
   void add(int64_t q, T* const* cur) const {
     const uint64_t r = RUNS[q];
@@ -510,8 +511,9 @@ __attribute__((noinline)) void unit_step(const Ctx<T>& c, int64_t b, int64_t p, 
         bits &= bits - 1;
       }
     }
-    if (c.MODE == 2)
-      deliver<T>(c.RPTR + (p * c.K + k) * c.G1 + off, pre, ns, RunSyn<T>{c.RUNS, c.WTAB}, IEX, IIN);
+    if (c.MODE == 2)  // records of ~16 runs: 3 lines, 12 records ahead (measured best of 2-24)
+      deliver<T, RunSyn<T>, 12>(c.RPTR + (p * c.K + k) * c.G1 + off, pre, ns, RunSyn<T>{c.RUNS, c.WTAB}, IEX,
+                                IIN);
     else if (c.MODE == 1)
       deliver<T>(pk, pre, ns, CompactSyn<T>{c.SYN, c.WTAB, (uint32_t)c.NNEG}, IEX, IIN);
     else
