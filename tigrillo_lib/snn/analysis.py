@@ -23,7 +23,8 @@ VERSION = family("snn_analysis", 1, snn.VERSION)
 
 
 def connection_probability_by_distance(conn: Connectivity, cfg: ReservoirConfig) -> dict:
-    """Empirical inter-population E->E probability per squared grid distance vs 0.3 exp(-D^2)."""
+    """Empirical inter-population E->E probability per squared grid distance vs
+    p_inter_max exp(-(D / inter_length_scale)^2) (0.3 exp(-D^2) by default)."""
     P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
     pos = positions(P)
     d2 = np.rint(((pos[:, None] - pos[None]) ** 2).sum(-1)).astype(int)
@@ -39,7 +40,7 @@ def connection_probability_by_distance(conn: Connectivity, cfg: ReservoirConfig)
         out["d2"].append(dd)
         out["distance"].append(float(np.sqrt(dd)))
         out["p_empirical"].append(k / trials)
-        out["p_expected"].append(cfg.p_inter_max * float(np.exp(-dd)))
+        out["p_expected"].append(cfg.p_inter_max * float(np.exp(-dd / cfg.inter_length_scale**2)))
         out["n_synapses"].append(k)
         out["n_trials"].append(trials)
     return {k: np.asarray(v) for k, v in out.items()}
