@@ -728,3 +728,16 @@ def test_replay_tests_measure_each_seed_under_each_test(result, tmp_path, gait_d
         replay.replay_tests(result, [tests[0], tests[0]])
     with pytest.raises(ValueError, match="kind"):
         replay.ReplayTest("bad", ({"kind": "kick", "start_s": 1.0},))
+
+
+def test_a_preset_records_itself_as_plain_json():
+    import json
+
+    for name in experiments.PRESETS:
+        d = experiments.PRESETS[name].as_dict()
+        assert set(d) == {"reservoir", "rls", "sensors", "loop"}
+        json.dumps(d, allow_nan=False)  # infinities (the monitors' threshold) as strings
+    code = experiments.PRESETS["code"].as_dict()
+    assert code["reservoir"]["monitor"]["tau_m_ms"] == 80.0
+    assert code["reservoir"]["monitor"]["v_th_mV"] == "inf"
+    assert code["rls"] == {"alpha": 10.0}

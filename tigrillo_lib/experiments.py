@@ -135,6 +135,15 @@ class Preset:
         self.loop_config(ReservoirConfig(n_populations=1, neurons_per_population=2,
                                          neurons_per_input=1))
 
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        """The overrides as plain JSON values, part -> field -> value (a results file's record
+        of the preset; parameter sets as dicts, infinities as "inf" strings, as
+        ``LoopConfig.as_dict``)."""
+        from tigrillo_lib.infra.cache import to_jsonable
+
+        return {part: loop._json_safe(to_jsonable(dict(getattr(self, part))))
+                for part in ("reservoir", "rls", "sensors", "loop")}
+
     def loop_config(self, reservoir: ReservoirConfig, **loop_fields) -> LoopConfig:
         """The loop of this preset around ``reservoir``; ``loop_fields`` (``LoopConfig``'s own
         fields, say ``monitor_filter_hz``) override the preset's."""

@@ -15,14 +15,13 @@ Brian2 lives in ``/work/venv-brian2`` (it needs numpy < 2.4); set ``TIGRILLO_BRI
 to another interpreter; it is 'skipped' when absent. Targets (one network, 2 threads, s per
 simulated second): paper scale <= 0.05; 8 networks batched <= 0.02 per network;
 600 x 100 <= 0.3; paper scale at h = 0.1 ms <= 0.5; ``code`` (the authors' script's network,
-``CODE_RESERVOIR``, SPEC §3b: 7.8 M synapses, ~36 Hz, noise on excitatory and input neurons
+the ``code`` preset's reservoir, SPEC §3b: 7.8 M synapses, ~36 Hz, noise on excitatory and input neurons
 only) <= 0.25 and >= 20 times faster than NEST on the same network and threads.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import subprocess
@@ -31,34 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from tigrillo_lib.snn.reservoir import MONITOR
-
-#: The reservoir of the authors' brain script (SPEC §3b), as ReservoirConfig field values: the
-#: ``code`` scenario's network (about 7.8 M synapses, about 36 Hz).
-CODE_RESERVOIR = dict(
-    n_populations=300,
-    neurons_per_population=40,
-    inhibitory_fraction=0.2,
-    inter_length_scale=6.15,
-    p_inter_max=0.3,
-    spectral_radius=4.13,
-    p_exc_to_exc=0.59,
-    w_exc_to_exc_pA=100.0,
-    p_exc_to_inh=0.03,
-    p_inh_to_exc=0.01,
-    w_exc_to_inh_pA=1000.0,
-    w_inh_to_exc_pA=-1000.0,
-    inter_delay_ms=(1.0, 10.0),
-    inter_delay_per_pair=True,
-    monitor=dataclasses.replace(MONITOR, tau_m_ms=80.0),
-    noise_on="excitatory_and_sensors",
-    n_noise_inputs=1,
-    noise_sd_pA=2000.0,
-    noise_dt_ms=1.0,
-)
-
 SCENARIOS = {
-    "code": dict(P=300, npp=40, h=1.0, B=1, target=0.25, nest_ratio=20.0, cfg=CODE_RESERVOIR),
+    "code": dict(P=300, npp=40, h=1.0, B=1, target=0.25, nest_ratio=20.0, preset="code"),
     "paper": dict(P=300, npp=40, h=1.0, B=1, target=0.05),
     "batch8": dict(P=300, npp=40, h=1.0, B=8, target=0.02),
     "big": dict(P=600, npp=100, h=1.0, B=1, target=0.3),
@@ -76,8 +49,11 @@ def _rss_mb() -> float:
 def _config(sc):
     from tigrillo_lib.snn import ReservoirConfig
 
-    if "cfg" in sc:
-        return ReservoirConfig(**sc["cfg"])
+    if "preset" in sc:  # the preset's reservoir (experiments.PRESETS), at the scenario's size
+        from tigrillo_lib import experiments
+
+        return experiments.reservoir_preset(sc["preset"], n_populations=sc["P"],
+                                            neurons_per_population=sc["npp"], h_ms=sc["h"])
     return ReservoirConfig(n_populations=sc["P"], neurons_per_population=sc["npp"], h_ms=sc["h"])
 
 

@@ -301,3 +301,17 @@ def effective_coupling(cfg: ReservoirConfig, seed: int, *, delta_pA: float = 100
                 "mean_gain_hz_per_pA": float(gain.mean()), "mean_rate_hz": float(rates[1].mean())}
 
     return cache.cached("snn_effective_coupling", key, compute, version=VERSION)
+
+
+def expected_inter_in_degree(cfg: ReservoirConfig) -> float:
+    """The expected number of inter-population E->E synapses onto an excitatory neuron,
+    averaged over the reservoir's populations: ``n_exc * sum_j p_max exp(-(D_ij / L)^2)`` over
+    the other populations j (and i itself with ``self_connections``), ``L`` the config's
+    ``inter_length_scale``. What a drawn network's mean in-degree (:func:`degrees`) is to be
+    near."""
+    pos = positions(cfg.n_populations)
+    d2 = ((pos[:, None] - pos[None]) ** 2).sum(-1)
+    p = cfg.p_inter_max * np.exp(-d2 / cfg.inter_length_scale ** 2)
+    if not cfg.self_connections:
+        np.fill_diagonal(p, 0.0)
+    return float(p.sum(1).mean() * cfg.n_exc)
