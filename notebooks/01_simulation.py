@@ -325,6 +325,15 @@ sine_metrics = {
        for i, leg in enumerate(T.LEGS)},
 }
 metrics["sine_actuation"] = sine_metrics
+# the paper's claim of this section, as the claims table of SUMMARY.md and the README show it
+metrics["verdict"] = [{
+    "claim": "§2.1 a stick-and-box model with the robot's weight distribution",
+    "paper_setup": f"total mass {metrics['mass_kg']['paper_model']:g} kg "
+                   f"(SPEC {torso_spec + 4 * (0.352 + 0.452):g} kg); stands, hind share of "
+                   f"weight {metrics['standing']['default']['hind share of weight']:.2f}",
+    "best_setup": "the same model",
+    "deviation": "MuJoCo instead of Gazebo/ODE: our MJCF from the authors' SDF numbers",
+    "figure": "figures/01_model_views.png"}]
 metrics["smoke"] = bool(smoke)
 io.write_json(RES / "01_simulation.json", metrics)
 pd.DataFrame({leg: sine_metrics[f"knee_{leg}"] for leg in T.LEGS}).T

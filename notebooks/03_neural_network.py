@@ -70,6 +70,7 @@ import dataclasses
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import torch
 
 from tigrillo_lib import plots
@@ -263,6 +264,77 @@ metrics["noise"] = {
     "active_populations_no_noise": int((mq.std(0) > 0.1).sum()),
 }
 print(metrics["noise"])
+
+# %% [markdown]
+# ## Three reservoirs: the paper's tables, the authors' script, and the tuned deviation
+#
+# The reservoir above is the preset `paper` (the paper's tables, SPEC §3). The authors' brain
+# script overrides several of those numbers before it builds its network (SPEC §3b): an
+# inter-population length scale of 6.15 grid units (p = 0.3 exp(−(D/6.15)²), some 780
+# inter-population synapses per excitatory neuron instead of about 25), spectral radius 4.13,
+# E→E inside each population (p 0.59, +0.1 nA), E→I / I→E at p 0.03 / 0.01, one 1–10 ms delay
+# per population pair, monitors with τ_m = 80 ms, noise on excitatory and sensor neurons only,
+# and a fifth, noise-only input population. That is the preset `code`. The preset `tuned` is
+# our stated deviation from `paper` (noise 0.2 nA, sensor DC ×10, inter-population synapses
+# ×10), chosen before the authors' network was read.
+#
+# For each: the drawn in-degree from other populations against the formula's expectation
+# (Σ_j p_ij · n_exc over the other populations j, averaged over the neurons), and the state it
+# carries when driven as the closed loop drives it: the sensor values of the walk's target
+# played open loop on the body (`experiments.open_loop_drive`), one 20 ms window a step
+# (`analysis.state_quality`): the held-out R² of a ridge read of the taught targets from the
+# monitors (trained on the first 60 % of the steps), the same read from the sensor values
+# alone (a state no better than its input is no reservoir), how well each sensor population's
+# rate follows its sensor value (R² per window), and a linear-response estimate of the
+# population-rate coupling (`analysis.effective_coupling`: its spectral radius; well below 1,
+# little recurrence and so little memory).
+
+# %%
+from tigrillo_lib import experiments
+
+PRESETS = ("paper", "code", "tuned")
+DRIVE_S = 8.0 if smoke else 40.0
+drive = experiments.open_loop_drive("walking", duration_s=DRIVE_S)
+preset_rows = []
+for name in PRESETS:
+    pcfg = experiments.reservoir_preset(name, n_populations=CFG.n_populations)
+    pconn = Reservoir.build(pcfg, seed).connectivity[0]
+    pdeg = analysis.degrees(pconn, pcfg)
+    sq = analysis.state_quality(pcfg, seed, drive["sensor_values"], drive["targets"],
+                                warmup_steps=25 if smoke else 50)
+    ec = analysis.effective_coupling(pcfg, seed, duration_ms=500.0 if smoke else 2000.0)
+    preset_rows.append({
+        "preset": name, "n_synapses": int(len(pconn.pre)),
+        "inter_in_degree_exc": float(pdeg["in_inter"][pdeg["exc"]].mean()),
+        "inter_in_degree_expected": analysis.expected_inter_in_degree(pcfg),
+        "exc_rate_hz": sq["exc_rate_hz"], "sensor_rate_hz": sq["sensor_rate_hz"],
+        "sensor_rate_r2_mean": float(np.nanmean(sq["sensor_rate_r2"])),
+        "monitor_r2_held_out": sq["monitor"]["test_r2_mean"],
+        "monitor_r2_train": sq["monitor"]["train_r2_mean"],
+        "sensors_only_r2_held_out": sq["sensors"]["test_r2_mean"],
+        "coupling_radius": ec["radius"]})
+presets_table = pd.DataFrame(preset_rows)
+metrics["presets"] = io.records(presets_table)
+presets_table
+
+# %%
+fig, axs = plt.subplots(1, 3, figsize=(13, 3.6))
+xs = np.arange(len(PRESETS))
+axs[0].bar(xs - 0.2, presets_table["monitor_r2_held_out"], 0.4, label="from the monitors")
+axs[0].bar(xs + 0.2, presets_table["sensors_only_r2_held_out"], 0.4, label="from the sensor values")
+axs[0].set(xticks=xs, xticklabels=PRESETS, ylabel="held-out R² of the targets",
+           title="the state read for the targets")
+axs[0].axhline(0, color="k", lw=0.6)
+axs[0].legend(fontsize=8)
+axs[1].bar(xs, presets_table["sensor_rate_r2_mean"])
+axs[1].set(xticks=xs, xticklabels=PRESETS, ylabel="R² (mean of 4 populations)",
+           title="sensor population rate on its value")
+axs[2].bar(xs, presets_table["coupling_radius"])
+axs[2].axhline(1, color="k", ls="--", lw=0.8)
+axs[2].set(xticks=xs, xticklabels=PRESETS, ylabel="spectral radius",
+           title="effective rate coupling (linear response)")
+fig.tight_layout()
+plots.savefig(fig, FIG / "03_presets.png")
 
 # %%
 io.write_json(RES / "03_neural_network.json", metrics)

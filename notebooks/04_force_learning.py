@@ -56,7 +56,7 @@ smoke = False
 seed = 0
 gait = "walking"
 n_populations = 300
-reservoir_presets = ["paper", "tuned"]  # experiments.RESERVOIR_PRESETS, each run and compared
+reservoir_presets = ["paper", "code", "tuned"]  # experiments.PRESETS, each run and compared
 open_loop_s = 40.0
 ramp_s = 40.0
 test_s = 30.0
@@ -75,7 +75,6 @@ import torch
 
 from tigrillo_lib import experiments, plots
 from tigrillo_lib.infra import io, paths
-from tigrillo_lib.loop import LoopConfig
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
@@ -86,7 +85,8 @@ runs = {}
 for preset in reservoir_presets:
     exp = experiments.GaitExperiment(
         gait=gait,
-        loop=LoopConfig(reservoir=experiments.reservoir_preset(preset, n_populations=n_populations)),
+        loop=experiments.preset_loop(
+            preset, experiments.reservoir_preset(preset, n_populations=n_populations)),
         open_loop_s=open_loop_s, ramp_s=ramp_s, test_s=test_s,
         disturbances=(), sensors_cut_test=False,
     )
@@ -174,7 +174,7 @@ for preset, r in runs.items():
     t = r.learning["time_s"].to_numpy()
     err = leg_error(r.learning)
     summary["runs"][preset] = {
-        "reservoir": experiments.RESERVOIR_PRESETS[preset], "alpha": r.experiment.loop.rls.alpha,
+        "preset": experiments.PRESETS[preset].as_dict(), "alpha": r.experiment.loop.rls.alpha,
         "status": r.status,
         "rms_error_deg": {"open_loop": phase_rms(r, "open_loop"), "mixing": phase_rms(r, "mixing"),
                           "last_5_s_of_learning": float(np.sqrt(np.mean(err[t > t[-1] - 5] ** 2)))},

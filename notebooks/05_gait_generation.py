@@ -88,10 +88,13 @@ seed = 0
 n_seeds = 5
 gaits_to_run = ["walking", "bounding"]
 n_populations = 300
-conditions = ["spec", "tuned", "tuned+lp3", "tuned+lp4"]  # experiments.condition_loop
+conditions = ["paper", "code", "tuned", "tuned+lp3", "tuned+lp4"]  # experiments.condition_loop
 open_loop_s = 40.0
 ramp_s = 40.0
 long_ramp_s = {"tuned+lp4": 120.0}  # conditions run with a longer mixing ramp (a deviation)
+# conditions also learned for the authors' script's durations (experiments.CODE_LEARNING_S
+# open loop, the same mixing: 7413 loop steps each)
+code_learning = ["paper", "code", "tuned"]
 held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
 held_out_seeds = [10, 11, 12, 13, 14]
 test_s = 30.0
@@ -113,14 +116,17 @@ from tigrillo_lib.infra import io, paths
 
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+code_learning_s = experiments.CODE_LEARNING_S
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
     long_ramp_s = {c: 2 * ramp_s for c in long_ramp_s}
     held_out_seeds = held_out_seeds[:1]
+    code_learning_s = 2 * ramp_s
 seeds = [seed + i for i in range(n_seeds)]
-unknown = sorted(set(long_ramp_s) - set(conditions))
-if unknown:
-    raise ValueError(f"long_ramp_s names {unknown}; allowed: conditions run here, {conditions}")
+for name, given in (("long_ramp_s", long_ramp_s), ("code_learning", code_learning)):
+    unknown = sorted(set(given) - set(conditions))
+    if unknown:
+        raise ValueError(f"{name} names {unknown}; allowed: conditions run here, {conditions}")
 if held_out_condition is not None and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
                      f"{conditions}")
@@ -131,24 +137,31 @@ def ramp_of(cond):
     return long_ramp_s.get(cond, ramp_s)
 
 
-def label(cond):
-    """The condition's name in tables: with its ramp when that is not the paper's."""
+def label(cond, learning=None):
+    """The condition's name in tables: with its ramp when that is not the paper's, or with
+    ``l<s>`` when it learns for ``learning`` seconds open loop and as long mixing."""
+    if learning is not None:
+        return f"{cond} l{learning:.0f}"
     return cond if ramp_of(cond) == ramp_s else f"{cond} r{ramp_of(cond):g}"
 
 
-def experiment(cond, g, **kw):
+def experiment(cond, g, learning=None, **kw):
+    """Notebook 05's experiment: the paper's durations (or the condition's longer ramp), or
+    ``learning`` seconds open loop and as long mixing."""
+    ol, ramp = (open_loop_s, ramp_of(cond)) if learning is None else (learning, learning)
     return experiments.notebook_experiment(g, cond, n_populations=n_populations,
-                                           open_loop_s=open_loop_s, ramp_s=ramp_of(cond),
-                                           test_s=test_s, **kw)
+                                           open_loop_s=ol, ramp_s=ramp, test_s=test_s, **kw)
 
 
+# (condition, learning): learning None for the paper's 40 s + 40 s (or the condition's ramp)
+RUNS = [(c, None) for c in conditions] + [(c, code_learning_s) for c in code_learning]
 results = {}  # "<condition label>_<gait>" -> GaitResult
-for cond in conditions:
+for cond, learning in RUNS:
     for g in gaits_to_run:
-        key = f"{label(cond)}_{g}"
+        key = f"{label(cond, learning)}_{g}"
         results[key] = r = experiments.cached_train_and_test(
-            experiment(cond, g, disturbances=DISTURBANCES), seeds)
-        r.metrics["reservoir"] = label(cond)
+            experiment(cond, g, learning, disturbances=DISTURBANCES), seeds)
+        r.metrics["reservoir"] = label(cond, learning)
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -356,10 +369,12 @@ held_out_keys = ([] if held_out_condition is None
 
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
-    "conditions": {label(c): {
+    "conditions": {label(c, learning): {
         "reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(c)[0]],
-        "monitor_filter_hz": experiments.parse_condition(c)[1], "ramp_s": ramp_of(c)}
-        for c in conditions},
+        "monitor_filter_hz": experiments.parse_condition(c)[1],
+        "open_loop_s": open_loop_s if learning is None else learning,
+        "ramp_s": ramp_of(c) if learning is None else learning}
+        for c, learning in RUNS},
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
                     "transient": experiments.TRANSIENT_S},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
@@ -374,5 +389,64 @@ out = {
            for col, _, _ in experiments.PASS_READINGS}},
     "wall_s": {k: r.timing for k, r in results.items()},
 }
+
+
+def count(frame, col):
+    """``col``'s passes over the seeds of ``frame`` (``k/n``)."""
+    return f"{int(frame[col].sum())}/{len(frame)}" if len(frame) else "0/0"
+
+
+def best_label(g):
+    """The condition of gait ``g`` passing the most seeds as stated, then windowed with the
+    path (the first of a tie in the order run)."""
+    f = free[free["gait"] == g]
+    scores = {lab: (int(grp["passes"].sum()), int(grp["passes_windowed_path"].sum()))
+              for lab, grp in f.groupby("reservoir", sort=False)}
+    return max(scores, key=lambda lab: scores[lab]) if scores else None
+
+
+def disturbed(g, lab):
+    m = metrics_all[(metrics_all["gait"] == g) & (metrics_all["reservoir"] == lab)]
+    return ", ".join(f"{t} {count(m[m['test'] == t], 'recovered_upright')}"
+                     for t in ("push", "flip") if (m["test"] == t).any())
+
+
+verdict = []
+for g in gaits_to_run:
+    paper_f = free[(free["gait"] == g) & (free["reservoir"] == label("paper"))]
+    best = best_label(g)
+    best_f = free[(free["gait"] == g) & (free["reservoir"] == best)]
+    verdict.append({
+        "claim": f"§3.1 the learned {g} runs free (frequency, phases, NRMSE, distance)",
+        "paper_setup": f"as stated {count(paper_f, 'passes')}, upright "
+                       f"{int((paper_f['upright_min'] >= experiments.UPRIGHT_MIN).sum())}"
+                       f"/{len(paper_f)}",
+        "best_setup": f"{best}: as stated {count(best_f, 'passes')}, windowed with the path "
+                      f"{count(best_f, 'passes_windowed_path')}",
+        "deviation": f"preset and loop of {best}" + (
+            "" if best is None or "+lp" not in best else " (the monitors low-passed)"),
+        "figure": "figures/05_free_run_metrics.png"})
+    verdict.append({
+        "claim": f"§3.1 the learned {g} recovers from a push and a flip",
+        "paper_setup": disturbed(g, label("paper")) or "not run",
+        "best_setup": f"{best}: {disturbed(g, best)}",
+        "deviation": "as above", "figure": "figures/05_disturbances.png"})
+cut_rows = metrics_all[metrics_all["test"] == "sensors_cut"]
+cut_ok = experiments.with_passes(cut_rows) if len(cut_rows) else cut_rows
+verdict.append({
+    "claim": "§3.1 with the sensors cut the gait is lost",
+    "paper_setup": "no gait passes any reading" if not len(cut_ok) or not any(
+        cut_ok[c].any() for c, _, _ in experiments.PASS_READINGS) else
+        f"{int(cut_ok['passes_windowed_path'].sum())} of {len(cut_ok)} runs pass windowed",
+    "best_setup": f"readouts diverged in {int(cut_rows['diverged_after_s'].notna().sum())} of "
+                  f"{len(cut_rows)} runs", "deviation": "—",
+    "figure": "figures/05_free_run_metrics.png"})
+out["verdict"] = verdict
 io.write_json(RES / "05_gait_generation.json", out)
-summary
+# the tidy table: one row per condition ("<condition label>_<gait>", the keys of `results`),
+# seed and test (pandas: io.read_tidy)
+tidy = metrics_all.assign(condition=metrics_all["reservoir"] + "_" + metrics_all["gait"])
+io.write_tidy(RES / "05_gait_generation.csv",
+              tidy[["condition", "seed", "test", *[c for c in tidy if c not in
+                                                    ("condition", "seed", "test")]]])
+pd.DataFrame(verdict)
