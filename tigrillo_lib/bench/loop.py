@@ -2,7 +2,9 @@
 
 Prints the wall time, how much faster than real time it ran, and the split between network,
 physics and learning (RLS, sensor path, bookkeeping). Target (issue 5): 80 s of learning in at
-most 8 s of wall time on 2 cores (10x faster than real time).
+most 8 s of wall time on 2 cores (10x faster than real time). With ``--preset code`` (the
+authors' network and loop, SPEC §3b; issue #42): their 148.26 s + 148.26 s of learning
+(``--seconds 296.52``) in at most 100 s (2.97x faster than real time).
 
 With the network on its worker thread (the default; ``--sequential`` turns it off) the split's
 "network" is the time the main thread waited for it; the worker's own time is printed beside
@@ -11,7 +13,7 @@ wall time depends on the load, the larger of the two thread CPU times is what th
 on two free cores.
 
 ``python -m tigrillo_lib.bench loop [--seconds 80] [--batch 1] [--populations 300] [--threads 2]
-[--sequential]``
+[--sequential] [--preset paper|code|tuned]``
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ import time
 import numpy as np
 import torch
 
-from .. import cpg, force, gaits, loop
-from ..snn.reservoir import ReservoirConfig
+from .. import cpg, experiments, force, gaits, loop
+
+#: How much faster than real time each preset's learning is to run (the issues' targets).
+SPEED_TARGETS = {"paper": 10.0, "code": 296.52 / 100.0}
 
 
 def _targets(n: int) -> np.ndarray:
@@ -46,10 +50,12 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--threads", type=int, default=2, help="torch threads (the kernel's team)")
     ap.add_argument("--sequential", action="store_true",
                     help="network and bodies one after the other (no worker thread)")
+    ap.add_argument("--preset", default="paper", choices=sorted(experiments.PRESETS),
+                    help="the loop and reservoir of this preset (experiments.PRESETS)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
-    cfg = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=args.populations,
-                                                    neurons_per_population=args.neurons))
+    cfg = experiments.preset_loop(args.preset, experiments.reservoir_preset(
+        args.preset, n_populations=args.populations, neurons_per_population=args.neurons))
     t0 = time.perf_counter()
     cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)), overlap=not args.sequential)
     build = time.perf_counter() - t0
@@ -81,12 +87,16 @@ def main(argv: list[str]) -> None:
         main_cpu -= worker_cpu[0]
     tm = tr.timing
     load = os.getloadavg()[0]
-    print(f"closed-loop training: {args.populations} x {args.neurons}, batch {args.batch}, "
+    print(f"closed-loop training, preset {args.preset}: {args.populations} x {args.neurons}, "
+          f"batch {args.batch}, "
           f"{args.threads} threads, {'sequential' if args.sequential else 'network on a worker thread'}, "
           f"{args.seconds:g} s of learning ({tm.steps} loop steps); "
           f"status {tr.status}; build {build:.1f} s; load average {load:.1f}")
-    print(f"  wall {wall:.2f} s, CPU {cpu:.2f} s -> {args.seconds / wall:.1f}x faster than real "
-          f"time (target >= 10x: {'met' if args.seconds / wall >= 10 else 'NOT met'})")
+    target = SPEED_TARGETS.get(args.preset)
+    verdict = ("" if target is None else
+               f" (target >= {target:.3g}x: {'met' if args.seconds / wall >= target else 'NOT met'})")
+    print(f"  wall {wall:.2f} s, CPU {cpu:.2f} s -> {args.seconds / wall:.2f}x faster than real "
+          f"time{verdict}")
     n = max(tm.steps, 1)
     for name, v in (("network (waited for)" if not args.sequential else "network", tm.network_s),
                     ("physics", tm.physics_s), ("learning+sensors+record", tm.learning_s),
