@@ -336,5 +336,23 @@ axs[2].set(xticks=xs, xticklabels=PRESETS, ylabel="spectral radius",
 fig.tight_layout()
 plots.savefig(fig, FIG / "03_presets.png")
 
+# %% [markdown]
+# Measured (seed 0, the walk's 40 s drive): the `code` network has the in-degree of SPEC §3b
+# (777 synapses from other populations per excitatory neuron against 778 from the formula;
+# 7.8 M synapses in all), fires at 46 Hz driven, and its population coupling is some 30 times
+# the paper's (radius 0.93 against 0.03; SPEC §3b's estimate: about 0.8). **Yet it carries no
+# more of the targets than the paper's network**: a ridge read of the monitors scores a
+# held-out R² of 0.15 (0.12 with `paper`, both fitting the training steps at 0.8-0.9: the
+# state varies, but not with the gait), below a read of the four sensor values themselves
+# (0.87); its sensor populations follow their sensor value as loosely as the paper's (rate
+# R² 0.29 and 0.30), since the 2 nA noise and the 40 pA per unit sensor DC are the same. With
+# `tuned` (a tenth of the noise, ten times the sensor DC) the sensor populations follow their
+# input (R² 0.91) and the monitors carry the targets better than the sensors do (0.95). So the
+# authors' stronger coupling does not stand in for what `tuned` changes: the sensor drive is
+# lost in the noise before any coupling can use it. (The estimate of `tuned`'s coupling is
+# made at the operating point without the inter-population synapses, where its low noise
+# leaves the network nearly silent, so it understates that network's coupling.) Notebooks 04
+# and 05 learn with all three.
+
 # %%
 io.write_json(RES / "03_neural_network.json", metrics)

@@ -40,16 +40,24 @@
 #   on the sensors read at t_k: one loop step of latency each way, as on the NRP.
 
 # %% [markdown]
-# **Two reservoirs.** Every run is made twice (`experiments.RESERVOIR_PRESETS`):
-# `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
-# unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
-# 0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured with
-# the SPEC's numbers, the membrane noise (free SD ≈ 39 mV against a 15 mV threshold gap)
-# swamps the sensor signal, the effective coupling between populations has spectral radius
-# ≈ 0.04 (no recurrence, no memory), and the monitor state predicts the targets with held-out
-# R² ≈ 0, so FORCE cannot learn from it. The paper's "SD 2" has no unit and it gives no
+# **Three presets.** Every run is made three times (`experiments.PRESETS`, notebook 03):
+# `paper`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
+# unit, inter-population synapses of w_res nA); `code`, the network and loop of the authors'
+# brain script (SPEC §3b; its reservoir some 30 times more strongly coupled, alpha 10, teacher
+# SD 2°, the command after the RLS update); and `tuned`, a stated deviation (noise SD 0.2 nA,
+# sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured in notebook
+# 03, the monitors of `paper` and `code` predict the targets with a held-out R² of 0.12 and
+# 0.15 (the sensor values alone: 0.87): the 2 nA noise swamps the 40 pA per unit sensor
+# drive in both. With `tuned` the R² is 0.95. The paper's "SD 2" has no unit and it gives no
 # inter-population weight; the tuned values are the ones at which its own claims (sensor
 # populations that "closely reflect the sensor stream", a reservoir with memory) hold.
+#
+# Measured here (walking, seed 0, 40 s + 40 s): `code` fits its teacher best while the
+# motors follow the teacher (RMS error 12° open loop, `paper` 45°, `tuned` 26°; alpha 10 and
+# a state of many varying dimensions fit the training steps, as notebook 03's training R² of
+# 0.9 does), but run free its readout is 16 % off the target's frequency and the robot falls,
+# as with `paper` (20 % off, falls); with `tuned` the frequency comes within 1.5 % and the
+# robot stays up (notebook 05 gives every criterion over 5 seeds and both gaits).
 
 # %% tags=["parameters"]
 smoke = False

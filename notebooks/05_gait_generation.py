@@ -54,23 +54,28 @@
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
 # %% [markdown]
-# **Four conditions** (`experiments.condition_loop`). Two reservoirs
-# (`experiments.RESERVOIR_PRESETS`):
-# `spec`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor DC 0.04 nA per
-# unit, inter-population synapses of w_res nA), and `tuned`, a stated deviation (noise SD
-# 0.2 nA, sensor DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured with
-# the SPEC's numbers, the membrane noise (free SD ≈ 39 mV against a 15 mV threshold gap)
-# swamps the sensor signal, the effective coupling between populations has spectral radius
-# ≈ 0.04 (no recurrence, no memory), and the monitor state predicts the targets with held-out
-# R² ≈ 0, so FORCE cannot learn from it. The paper's "SD 2" has no unit and it gives no
-# inter-population weight; the tuned values are the ones at which its own claims (sensor
-# populations that "closely reflect the sensor stream", a reservoir with memory) hold.
-# The third condition, `tuned+lp3`, is the tuned reservoir with the monitor state low-passed
+# **Five conditions** (`experiments.condition_loop`). Three presets (`experiments.PRESETS`,
+# notebook 03): `paper`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor
+# DC 0.04 nA per unit, inter-population synapses of w_res nA); `code`, the network and loop
+# of the authors' brain script (SPEC §3b: inter-population length scale 6.15, spectral
+# radius 4.13, E→E inside populations, per-pair delays of 1-10 ms, monitors τ_m 80 ms, a
+# noise-only input population, teacher SD 2°, impulses U(−0.5, 4.5), the command after the
+# RLS update, alpha 10); and `tuned`, a stated deviation from `paper` (noise SD 0.2 nA, sensor
+# DC 0.4 nA per unit, inter-population synapses of 10·w_res nA). Measured in notebook 03 on
+# the walk's drive: a ridge read of the monitors predicts the targets with a held-out R² of
+# 0.12 (`paper`) and 0.15 (`code`, whose coupling is 30 times the paper's), below the 0.87 of
+# the four sensor values alone, and 0.95 with `tuned`: with the paper's noise and sensor DC
+# the sensor drive is lost in the noise, whatever the coupling. The paper's "SD 2" has no unit
+# and it gives no inter-population weight; the tuned values are the ones at which its own
+# claims (sensor populations that "closely reflect the sensor stream", a reservoir with
+# memory) hold. `paper`, `code` and `tuned` also learn for the script's durations, 148.26 s
+# open loop + 148.26 s mixing (`code_learning`, labelled `l148`).
+# The fourth condition, `tuned+lp3`, is the tuned reservoir with the monitor state low-passed
 # before the readout (`LoopConfig.monitor_filter_hz` = 3 Hz, a 3rd-order causal Butterworth, in
 # learning and testing alike). The readout then learns from a smoother state. This is not in the
 # paper: it is the most effective change found (it was measured against 2 and 5 Hz for walking).
 #
-# The fourth, `tuned+lp4 r120`, changes two more numbers, both stated deviations: the monitor
+# The fifth, `tuned+lp4 r120`, changes two more numbers, both stated deviations: the monitor
 # low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's 40 s (`long_ramp_s`;
 # the open-loop phase stays 40 s). It was chosen on walking free runs outside this notebook,
 # on these same seeds 0-4, among ramps of 40-200 s and cut-offs of 3-8 Hz (not a full grid;
