@@ -148,13 +148,10 @@ def _rates_cvs(senders, times, n_pops, npp, ne, t0, t1):
     return rates, cvs, pr
 
 
-def test_noise_statistics_match_nest():
-    """Rates and CVs of a noise-driven 27-population network, ours vs NEST (different noise
-    realisations of the same spec and connectivity). Statistic: per population and type, the
-    mean rate over 1.5 s (after 0.5 s) of its neurons; the difference must lie within 4.5
-    standard errors (from the neuron-to-neuron spread in both runs) for every population,
-    and the network means (rate and CV) within 4 standard errors."""
-    cfg = ReservoirConfig(n_populations=27)
+def _noisy_runs(cfg):
+    """Network seed 8 of ``cfg`` with noise, 2 s with the sensors held at (1, 2, 0.5, 1.5)
+    from the second step, ours and NEST's (noise seed 5): the net, our spikes (neuron, time
+    in NEST's convention), NEST's run, the span and the start of the measured part (ms)."""
     net = Reservoir.build(cfg, 8)
     h = cfg.h_ms
     sv = np.array([1.0, 2.0, 0.5, 1.5])
@@ -165,6 +162,17 @@ def test_noise_statistics_match_nest():
     tt, ii = np.nonzero(rec.spikes[0].numpy())
     ours_t = (tt + 2) * h  # the first window had one step
     ref = simulate_nest(net, 0, sv, sim_ms=sim_ms, noise=True, seed=5)
+    return net, ii, ours_t, ref, sim_ms, t0
+
+
+def test_noise_statistics_match_nest():
+    """Rates and CVs of a noise-driven 27-population network, ours vs NEST (different noise
+    realisations of the same spec and connectivity). Statistic: per population and type, the
+    mean rate over 1.5 s (after 0.5 s) of its neurons; the difference must lie within 4.5
+    standard errors (from the neuron-to-neuron spread in both runs) for every population,
+    and the network means (rate and CV) within 4 standard errors."""
+    cfg = ReservoirConfig(n_populations=27)
+    net, ii, ours_t, ref, sim_ms, t0 = _noisy_runs(cfg)
     P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
     r1, c1, n1 = _rates_cvs(ii, ours_t, P, npp, ne, t0, sim_ms)
     r2, c2, n2 = _rates_cvs(ref.spike_senders, ref.spike_times_ms, P, npp, ne, t0, sim_ms)
@@ -183,18 +191,11 @@ def test_noise_statistics_match_nest():
         assert abs(z_cv) < 4.0, (kind, ca.mean(), cb.mean(), z_cv)
 
 
-# the reservoir of the authors' script (SPEC §3b) at 27 populations
-CODE_SMALL = dict(n_populations=27, inter_length_scale=6.15, spectral_radius=4.13, p_exc_to_exc=0.59,
-                  w_exc_to_exc_pA=100.0, p_exc_to_inh=0.03, p_inh_to_exc=0.01, inter_delay_ms=(1.0, 10.0),
-                  inter_delay_per_pair=True, noise_on="excitatory_and_sensors", n_noise_inputs=1)
-
-
 def _code_small(**kw):
-    import dataclasses
+    """The reservoir of the authors' script (SPEC §3b, the ``code`` preset) at 27 populations."""
+    from tigrillo_lib import experiments
 
-    from tigrillo_lib.snn.reservoir import MONITOR
-
-    return ReservoirConfig(**CODE_SMALL, monitor=dataclasses.replace(MONITOR, tau_m_ms=80.0), **kw)
+    return experiments.reservoir_preset("code", n_populations=27, **kw)
 
 
 def test_code_network_equals_nest():
@@ -227,16 +228,7 @@ def test_code_network_noise_statistics_match_nest():
     (reservoir E and I, the input populations) within sampling error of NEST's, as in
     test_noise_statistics_match_nest."""
     cfg = _code_small()
-    net = Reservoir.build(cfg, 8)
-    h = cfg.h_ms
-    sv = np.array([1.0, 2.0, 0.5, 1.5])
-    sim_ms, t0 = 2000.0, 500.0
-    st = net.initial_state()
-    st, _ = net.run(st, np.zeros((1, 4)), None, 1)
-    _, _, rec = net.run(st, sv[None], None, int(sim_ms / h) - 1, record="full")
-    tt, ii = np.nonzero(rec.spikes[0].numpy())
-    ours_t = (tt + 2) * h
-    ref = simulate_nest(net, 0, sv, sim_ms=sim_ms, noise=True, seed=5)
+    net, ii, ours_t, ref, sim_ms, t0 = _noisy_runs(cfg)
     P, npp, ne = cfg.n_populations, cfg.neurons_per_population, cfg.n_exc
     r1, _, n1 = _rates_cvs(ii, ours_t, P, npp, ne, t0, sim_ms)
     r2, _, n2 = _rates_cvs(ref.spike_senders, ref.spike_times_ms, P, npp, ne, t0, sim_ms)
