@@ -136,6 +136,7 @@ if held_out_condition is not None and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
                      f"{conditions}")
 DISTURBANCES = experiments.NOTEBOOK_DISTURBANCES  # a push and a flip, each at 3 s
+NOUN = {"walking": "walk", "bounding": "bound"}  # a gait as the text and the clips name it
 
 
 def ramp_of(cond):
@@ -352,6 +353,41 @@ if held_out_condition is not None:
 held_out[[c for c in cols if c in held_out]]
 
 # %% [markdown]
+# ## Clips: a learned walk and bound replayed, pushed and flipped
+#
+# Seed 0's controller of `clip_condition` for each gait, saved (`experiments.save_controller`)
+# and replayed from home (`experiments.run_controller`: 4 s of the target, then the readout
+# alone), pushed sideways at 1 s of the free run (20 N for 0.2 s) and flipped onto its back at
+# 3 s (for 3 s), rendered offscreen (`tigrillo_lib.video.controller_clip`) to a GIF in
+# `figures/`. A replay that stops early (a diverged readout) writes no clip and says why.
+
+# %%
+import tempfile
+
+from tigrillo_lib import video
+from tigrillo_lib.loop import Flip, Push
+
+clip_condition = "tuned+lp3" if "tuned+lp3" in conditions else conditions[-1]
+clip_size = dict(fps=5, width=96, height=72) if smoke else dict(fps=10, width=320, height=240)
+flip = Flip(1.5, 1.0) if smoke else Flip(3.0)
+clips = {}
+with tempfile.TemporaryDirectory() as tmp:
+    for g in gaits_to_run:
+        r = results[f"{label(clip_condition)}_{g}"]
+        name = NOUN.get(g, g)
+        try:
+            ctrl, _ = experiments.save_controller(f"{tmp}/{g}", r)
+            out, _ = video.controller_clip(ctrl, FIG / f"video_{name}_closed_loop.gif",
+                                           3.0 if smoke else 9.0, [Push(1.0), flip],
+                                           seed=seeds[0], **clip_size)
+            clips[g] = {"condition": label(clip_condition), "seed": seeds[0],
+                        "clip": io.shown(out)}
+        except (RuntimeError, ValueError) as e:  # learning or the replay stopped: no clip
+            clips[g] = {"condition": label(clip_condition), "seed": seeds[0], "clip": None,
+                        "reason": str(e)}
+clips
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -375,7 +411,7 @@ held_out_keys = ([] if held_out_condition is None
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
     "conditions": {label(c, learning): {
-        "reservoir_preset": experiments.RESERVOIR_PRESETS[experiments.parse_condition(c)[0]],
+        "preset": experiments.PRESETS[experiments.parse_condition(c)[0]].as_dict(),
         "monitor_filter_hz": experiments.parse_condition(c)[1],
         "open_loop_s": open_loop_s if learning is None else learning,
         "ramp_s": ramp_of(c) if learning is None else learning}
@@ -393,6 +429,7 @@ out = {
         **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(held_out, col, held_out_keys)
            for col, _, _ in experiments.PASS_READINGS}},
     "wall_s": {k: r.timing for k, r in results.items()},
+    "clips": clips,
 }
 
 
@@ -422,17 +459,18 @@ for g in gaits_to_run:
     best = best_label(g)
     best_f = free[(free["gait"] == g) & (free["reservoir"] == best)]
     verdict.append({
-        "claim": f"§3.1 the learned {g} runs free (frequency, phases, NRMSE, distance)",
+        "claim": f"§3.1 the learned {NOUN.get(g, g)} runs free (frequency, phases, NRMSE, "
+                 "distance)",
         "paper_setup": f"as stated {count(paper_f, 'passes')}, upright "
                        f"{int((paper_f['upright_min'] >= experiments.UPRIGHT_MIN).sum())}"
                        f"/{len(paper_f)}",
         "best_setup": f"{best}: as stated {count(best_f, 'passes')}, windowed with the path "
                       f"{count(best_f, 'passes_windowed_path')}",
-        "deviation": f"preset and loop of {best}" + (
-            "" if best is None or "+lp" not in best else " (the monitors low-passed)"),
+        "deviation": "—" if best in (None, label("paper")) else f"preset and loop of {best}" + (
+            " (the monitors low-passed)" if "+lp" in best else ""),
         "figure": "figures/05_free_run_metrics.png"})
     verdict.append({
-        "claim": f"§3.1 the learned {g} recovers from a push and a flip",
+        "claim": f"§3.1 the learned {NOUN.get(g, g)} recovers from a push and a flip",
         "paper_setup": disturbed(g, label("paper")) or "not run",
         "best_setup": f"{best}: {disturbed(g, best)}",
         "deviation": "as above", "figure": "figures/05_disturbances.png"})
