@@ -144,7 +144,7 @@ for a in alphas:
                          **BASE, "alpha": float(a), "seed": s} for s in seeds]
 VARIANTS = {"baseline": {}, "delays 1-10 ms": {"inter_delay": "1-10ms"},
             "noise exc + sensors": {"noise_on": "excitatory_and_sensors"},
-            "SPEC literal reservoir": {"reservoir": "spec"}}
+            "SPEC literal reservoir": {"reservoir": "paper"}}
 for v in VARIANTS.values():
     groups["variants"] += [{"n_populations": variant_size[0],
                             "neurons_per_population": variant_size[1], **BASE, **v, "seed": s}
