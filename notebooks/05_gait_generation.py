@@ -274,6 +274,18 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # committed results are for the walk written before, until it is rerun).
 
 # %% [markdown]
+# **The authors' network** (`code`, 40 s + 40 s, seeds 0-4; SPEC §3b, issue #42) learns
+# neither gait. Its readouts fit the teacher while it drives, but run free the robot falls in
+# every seed (walking: upright at least once below 60° in 5 of 5, the readout 4-33 % off the
+# target's frequency and 8-24° off its phases, windowed NRMSE 0.87-1.00; bounding: on its back
+# in 5 of 5, 2-44 % off in frequency, windowed NRMSE 0.83-1.02). No seed passes any reading;
+# it comes back upright from none of the pushes (either gait) and from 1 and 2 of the five
+# flips; with the sensors cut the bound's readouts diverge within 0.5 s. At the paper's noise
+# and sensor DC the script's 30-fold stronger coupling does not give the reservoir a state to
+# learn from (notebook 03: held-out R² 0.15), so `tuned`'s noise and sensor DC are still
+# needed. The rows at the script's 148 s + 148 s (`l148`) are measured when the notebook runs.
+
+# %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
 #
 # The readout's front-left signal and the torso's uprightness around each disturbance, seed 0,
