@@ -411,6 +411,25 @@ def condition_loop(name: str | Condition, gait: str | None = None, target_lowpas
 HIP_MAP_SPAN_S = (20.0, 40.0)
 
 
+#: The network of a loop that only plays a target open loop (F = 0: the network does not act
+#: on the body, so a small one keeps the run short).
+PLAY_RESERVOIR = ReservoirConfig(n_populations=8, neurons_per_population=10, neurons_per_input=8)
+
+
+def _play_open_loop(gait: str, play: LoopConfig, duration_s: float,
+                    target_lowpass_hz: float | None) -> tuple[np.ndarray, Trace]:
+    """The gait's target (the CPG, or band-limited at ``target_lowpass_hz``) played open loop
+    from home for ``duration_s`` on one body of ``play`` (F = 0, no learning): the sensor
+    values of home ``[1, 4]`` (what drives step 0's network window) and the run's trace."""
+    g = gaits.load_gait(gait_file(gait))
+    n = steps(duration_s)
+    targets = gait_targets(g, n, lowpass_hz=target_lowpass_hz)  # [n + 1, 4]
+    ol = ClosedLoop(play, [0])
+    state = ol.reset()
+    _, tr = ol.run(state, targets, np.zeros(n), np.zeros(n, dtype=bool), progress=False)
+    return state.sensor_values.numpy()[:1], tr
+
+
 def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
                    target_lowpass_hz: float | None = None,
                    span_s: tuple[float, float] = HIP_MAP_SPAN_S) -> dict[str, Any]:
@@ -433,20 +452,13 @@ def hip_sensor_map(gait: str, loop: LoopConfig | None = None,
                          "end at least 2 s after start")
     if target_lowpass_hz is not None:
         _check_cutoff(target_lowpass_hz, "target_lowpass_hz")
-    # the network does not act on the body here (F = 0): a small one keeps the run short, the
-    # sensors' own settings do not matter, and the body variant does
-    play = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_population=10,
-                                                neurons_per_input=8),
-                      body_variant=dict(loop.body_variant))
+    # the sensors' own settings do not matter here, and the body variant does
+    play = LoopConfig(reservoir=PLAY_RESERVOIR, body_variant=dict(loop.body_variant))
     cfg = {"gait_file": gait_fingerprint(gait), "loop": play.as_dict(),
            "target_lowpass_hz": target_lowpass_hz, "span_s": [t0, t1]}
 
     def measure() -> dict[str, Any]:
-        g = gaits.load_gait(gait_file(gait))
-        n = steps(t1)
-        targets = gait_targets(g, n, lowpass_hz=target_lowpass_hz)  # [n + 1, 4]
-        ol = ClosedLoop(play, [0])
-        _, tr = ol.run(ol.reset(), targets, np.zeros(n), np.zeros(n, dtype=bool), progress=False)
+        _, tr = _play_open_loop(gait, play, t1, target_lowpass_hz)
         f = tr.frame[tr.frame["time_s"] >= t0]
         knee, hip = (f[[f"{j}_{leg}" for leg in LEG_COLS]].to_numpy() for j in ("knee", "hip"))
         out = {"knee_mean_deg": knee.mean(0), "knee_sd_deg": knee.std(0),
@@ -465,7 +477,7 @@ def open_loop_drive(gait: str, loop: LoopConfig | None = None, duration_s: float
                     target_lowpass_hz: float | None = None) -> dict[str, np.ndarray]:
     """What the reservoir is fed and taught while the gait's target is played open loop
     (F = 0, no learning, no teacher noise) from home on the body and sensor path of ``loop``
-    (default: the SPEC loop), for :func:`tigrillo_lib.snn.analysis.state_quality`.
+    (default: the ``paper`` loop), for :func:`tigrillo_lib.snn.analysis.state_quality`.
 
     Returns ``sensor_values [T, 4]``, the sensor values that drive loop step k's network
     window (the loop sets them at the end of step k - 1; step 0's are those of home), and
@@ -478,19 +490,12 @@ def open_loop_drive(gait: str, loop: LoopConfig | None = None, duration_s: float
         raise ValueError(f"duration_s = {duration_s!r}; allowed: a number >= 2 s")
     if target_lowpass_hz is not None:
         _check_cutoff(target_lowpass_hz, "target_lowpass_hz")
-    play = dataclasses.replace(loop, reservoir=ReservoirConfig(
-        n_populations=8, neurons_per_population=10, neurons_per_input=8))
+    play = dataclasses.replace(loop, reservoir=PLAY_RESERVOIR)
     cfg = {"gait_file": gait_fingerprint(gait), "loop": play.as_dict(),
            "duration_s": float(duration_s), "target_lowpass_hz": target_lowpass_hz}
 
     def play_it() -> dict[str, np.ndarray]:
-        g = gaits.load_gait(gait_file(gait))
-        n = steps(duration_s)
-        targets = gait_targets(g, n, lowpass_hz=target_lowpass_hz)  # [n + 1, 4]
-        ol = ClosedLoop(play, [0])
-        state = ol.reset()
-        home = state.sensor_values.numpy()[:1]  # [1, 4]: what drives step 0's window
-        _, tr = ol.run(state, targets, np.zeros(n), np.zeros(n, dtype=bool), progress=False)
+        home, tr = _play_open_loop(gait, play, duration_s, target_lowpass_hz)
         f = tr.frame
         # row k: the sensor values set at t_{k+1} (they drive step k + 1's window) and the
         # target step k's readout is taught
