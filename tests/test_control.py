@@ -357,12 +357,6 @@ def test_control_loops_carry_the_presets_loop_settings():
         == "custom"
 
 
-_CODE_FIELDS = {"inter_length_scale", "p_exc_to_exc", "w_exc_to_exc_pA", "inter_delay_per_pair",
-                "n_noise_inputs"}
-
-
-@pytest.mark.skipif(not _CODE_FIELDS <= set(ReservoirConfig.__dataclass_fields__),
-                    reason="ReservoirConfig lacks the code network's fields (issue #42)")
 def test_the_code_control_loop_is_the_authors_loop_with_a_control_input():
     from tigrillo_lib import experiments
 

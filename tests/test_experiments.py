@@ -267,13 +267,6 @@ def test_a_condition_is_a_frozen_object_its_name_the_shorthand():
 
 # -- presets: named for where their numbers come from --------------------------------------------
 
-#: The reservoir fields of the authors' network (issue #42), added to ``ReservoirConfig``
-#: separately; the tests that build the ``code`` preset's reservoir wait for them.
-CODE_FIELDS = {"inter_length_scale", "p_exc_to_exc", "w_exc_to_exc_pA", "inter_delay_per_pair",
-               "n_noise_inputs"}
-HAS_CODE_FIELDS = CODE_FIELDS <= {f.name for f in dataclasses.fields(ReservoirConfig)}
-needs_code_fields = pytest.mark.skipif(
-    not HAS_CODE_FIELDS, reason="ReservoirConfig lacks the code network's fields (issue #42)")
 TINY = {"n_populations": 9, "neurons_per_population": 10, "neurons_per_input": 8}
 
 
@@ -345,22 +338,17 @@ def test_the_code_preset_is_every_row_of_spec_3b(gait_dir):
     assert exp.schedule.teacher_noise_var_deg2 == 4.0
 
 
-@pytest.mark.skipif(HAS_CODE_FIELDS, reason="ReservoirConfig has the code network's fields")
-def test_the_code_preset_waits_for_its_reservoir_fields():
-    """Until ReservoirConfig has the code network's fields, the module imports and every
-    other preset works; building the code reservoir names the missing fields."""
-    for build in (lambda: experiments.reservoir_preset("code"),
-                  lambda: experiments.condition_loop("code+lp3"),
-                  lambda: experiments.preset_loop("code")):
-        with pytest.raises(ValueError, match=r"reservoir preset 'code' sets \['inter_delay_per_pair', "
-                                             r"'inter_length_scale', 'n_noise_inputs', "
-                                             r"'p_exc_to_exc', 'w_exc_to_exc_pA'\], which are "
-                                             "not ReservoirConfig fields here"):
+def test_a_reservoir_field_the_config_lacks_is_named():
+    """A field ``ReservoirConfig`` does not have, set by a preset or an override, is named
+    in the error rather than passed on."""
+    for build in (lambda: experiments.reservoir_preset("paper", no_such_field=1.0),
+                  lambda: experiments.condition_loop("code+lp3", no_such_field=1.0)):
+        with pytest.raises(ValueError, match=r"reservoir overrides \['no_such_field'\], which "
+                                             "are not ReservoirConfig fields here"):
             build()
     assert experiments.parse_condition("code+lp3") == experiments.Condition("code", 3.0)
 
 
-@needs_code_fields
 def test_the_code_preset_builds_the_authors_loop():
     """``condition_loop("code+...")``, ``reservoir_preset("code")``, ``Condition`` and
     ``parse_condition`` give the whole code loop, with the condition's settings on top; a
