@@ -165,6 +165,19 @@ def _noisy_runs(cfg):
     return net, ii, ours_t, ref, sim_ms, t0
 
 
+def _assert_rates_agree(r1, n1, r2, n2, ne, npp):
+    """Per population and type (E, I), ours against NEST's mean rate within 4.5 standard
+    errors (from the neuron-to-neuron spread in both runs), the network mean within 4."""
+    for kind, sl in ((0, slice(0, ne)), (1, slice(ne, npp))):
+        k = sl.stop - sl.start
+        se = np.sqrt(n1[:, sl].var(1, ddof=1) / k + n2[:, sl].var(1, ddof=1) / k) + 1e-9
+        z = (r1[kind] - r2[kind]) / se
+        assert np.all(np.abs(z) < 4.5), (kind, z)
+        a, b = n1[:, sl].ravel(), n2[:, sl].ravel()
+        z_all = (a.mean() - b.mean()) / math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+        assert abs(z_all) < 4.0, (kind, z_all)
+
+
 def test_noise_statistics_match_nest():
     """Rates and CVs of a noise-driven 27-population network, ours vs NEST (different noise
     realisations of the same spec and connectivity). Statistic: per population and type, the
@@ -177,14 +190,8 @@ def test_noise_statistics_match_nest():
     r1, c1, n1 = _rates_cvs(ii, ours_t, P, npp, ne, t0, sim_ms)
     r2, c2, n2 = _rates_cvs(ref.spike_senders, ref.spike_times_ms, P, npp, ne, t0, sim_ms)
     assert r1.mean() > 5.0 and r2.mean() > 5.0  # the noise drives the network
-    for kind, sl in ((0, slice(0, ne)), (1, slice(ne, npp))):
-        k = sl.stop - sl.start
-        se = np.sqrt(n1[:, sl].var(1, ddof=1) / k + n2[:, sl].var(1, ddof=1) / k) + 1e-9
-        z = (r1[kind] - r2[kind]) / se
-        assert np.all(np.abs(z) < 4.5), (kind, z)
-        a, b = n1[:, sl].ravel(), n2[:, sl].ravel()
-        z_all = (a.mean() - b.mean()) / math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
-        assert abs(z_all) < 4.0, (kind, z_all)
+    _assert_rates_agree(r1, n1, r2, n2, ne, npp)
+    for kind in (0, 1):
         ca = np.concatenate([np.asarray(x) for x in c1[kind]])
         cb = np.concatenate([np.asarray(x) for x in c2[kind]])
         z_cv = (ca.mean() - cb.mean()) / math.sqrt(ca.var(ddof=1) / ca.size + cb.var(ddof=1) / cb.size)
@@ -233,14 +240,7 @@ def test_code_network_noise_statistics_match_nest():
     r1, _, n1 = _rates_cvs(ii, ours_t, P, npp, ne, t0, sim_ms)
     r2, _, n2 = _rates_cvs(ref.spike_senders, ref.spike_times_ms, P, npp, ne, t0, sim_ms)
     assert r1[0].mean() > 5.0 and r2[0].mean() > 5.0
-    for kind, sl in ((0, slice(0, ne)), (1, slice(ne, npp))):
-        k = sl.stop - sl.start
-        se = np.sqrt(n1[:, sl].var(1, ddof=1) / k + n2[:, sl].var(1, ddof=1) / k) + 1e-9
-        z = (r1[kind] - r2[kind]) / se
-        assert np.all(np.abs(z) < 4.5), (kind, z)
-        a, b = n1[:, sl].ravel(), n2[:, sl].ravel()
-        z_all = (a.mean() - b.mean()) / math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
-        assert abs(z_all) < 4.0, (kind, z_all)
+    _assert_rates_agree(r1, n1, r2, n2, ne, npp)
     # the input populations (4 sensors, 1 noise input): mean rate per population
     lay = net.layout
     n_in = cfg.neurons_per_input
