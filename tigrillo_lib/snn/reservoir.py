@@ -539,8 +539,9 @@ def _run_layout(key: np.ndarray, post: np.ndarray, wi: np.ndarray, table: np.nda
     A run is a maximal stretch of consecutive synapses, so every target sees its weights in
     the order of the synapse arrays (targets within a run are distinct): the same additions
     in the same order as one synapse at a time, the same bits. ``key``: the record of each
-    (sorted) synapse; returns ``(runs, ptr)``, ``ptr[r] .. ptr[r + 1]`` the runs of record r.
-    ``wi``: index of each synapse's weight in ``table``. Returns ``(runs, ptr, run_table)``.
+    (sorted) synapse; ``wi``: index of each synapse's weight in ``table``. Returns
+    ``(runs, ptr, run_table)``: ``ptr[r] .. ptr[r + 1]`` the runs of record r, ``run_table``
+    the weights in the order the runs index them.
     """
     m = len(key)
     if m == 0:
