@@ -429,6 +429,26 @@ def test_an_error_in_the_network_window_propagates_and_the_loop_recovers():
     assert cl.run(cl.reset(), TARGETS[:11], np.zeros(10), np.ones(10, bool))[1].status == "ok"
     with pytest.raises(ValueError, match="overlap"):
         loop.ClosedLoop(CFG, [3], overlap=1)
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=rf"n_parts = {bad!r}; allowed: an integer >= 1"):
+            loop.ClosedLoop(CFG, [3], n_parts=bad)
+
+
+def test_the_thread_layout_is_chosen_by_the_batch_and_never_changes_a_result(loop1):
+    """One network: split across the threads, in turn with the bodies; a batch: whole networks,
+    on the worker thread. The single network split or not, the same bits."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        auto = loop.ClosedLoop(CFG, [3])
+        assert (auto.n_parts, auto.overlap) == (2, False)
+        batch = loop.ClosedLoop(CFG, [3, 4])
+        assert (batch.n_parts, batch.overlap) == (1, True)
+        forced = loop.ClosedLoop(CFG, [3], n_parts=1, overlap=True)
+        a, b = _run(auto, 40, F=0.5)[1].frame, _run(forced, 40, F=0.5)[1].frame
+    finally:
+        torch.set_num_threads(threads)
+    assert a.equals(b)  # (a batch equals its seeds alone: test_same_seed_same_trace_and_batch_equals_singles)
 
 
 def test_recorded_body_columns_are_the_body_accessors(loop1):

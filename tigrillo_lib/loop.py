@@ -386,21 +386,35 @@ class ClosedLoop:
     the command and the bodies of step k+1 never read what it writes. The order of every
     computation within each side is unchanged, so the results are bit for bit those of the
     sequential order (``overlap=False``; ``tests/test_loop.py`` compares them).
+
+    ``n_parts``: how many parts each network's neurons are split into across the kernel's
+    threads (``Reservoir.build``; it never changes a result). The defaults (``None``) choose
+    by the batch, as measured with ``python -m tigrillo_lib.bench loop`` on 2 cores: one
+    network (B = 1) is split across ``torch.get_num_threads()`` threads and runs with the
+    bodies in turn (``overlap`` off: a split network wants both cores, and a third busy
+    thread would stall its per-step barrier; the code's network learned 1.6x faster so, the
+    paper's 1.6x); a batch takes whole networks per thread (1 part) with ``overlap`` on.
     """
 
     def __init__(self, config: LoopConfig = LoopConfig(), seeds: Sequence[int] = (0,), *,
-                 overlap: bool = True):
+                 overlap: bool | None = None, n_parts: int | None = None):
         if not isinstance(config, LoopConfig):
             raise ValueError(f"config must be a LoopConfig, got {type(config).__name__}")
-        if not isinstance(overlap, bool):
-            raise ValueError(f"overlap = {overlap!r}; allowed: True or False")
-        self.config = config
-        self.overlap = overlap
-        self._pool: concurrent.futures.ThreadPoolExecutor | None = None
-        self._pool_pid = -1
+        if overlap is not None and not isinstance(overlap, bool):
+            raise ValueError(f"overlap = {overlap!r}; allowed: True, False or None (by the batch)")
+        if n_parts is not None and not (isinstance(n_parts, int) and not isinstance(n_parts, bool)
+                                        and n_parts >= 1):
+            raise ValueError(f"n_parts = {n_parts!r}; allowed: an integer >= 1 or None (by the batch)")
         self.seeds = _derived_seeds(seeds)
         self.batch = B = len(self.seeds)
-        self.net = Reservoir.build(config.reservoir, self.seeds)
+        if n_parts is None:
+            n_parts = max(1, torch.get_num_threads()) if B == 1 else 1
+        self.n_parts = n_parts
+        self.config = config
+        self.overlap = (n_parts == 1) if overlap is None else overlap
+        self._pool: concurrent.futures.ThreadPoolExecutor | None = None
+        self._pool_pid = -1
+        self.net = Reservoir.build(config.reservoir, self.seeds, n_parts=n_parts)
         self.sensor_path = SensorPath(config.sensors)
         self.monitor_filter = (None if config.monitor_filter_hz is None else
                                LowPass(config.monitor_filter_order, config.monitor_filter_hz,

@@ -1,7 +1,7 @@
 """Wall time of the gait-transition training (600 populations x 100 neurons, 200 s of learning).
 
 ``python -m tigrillo_lib.bench control [--sim-s 4] [--full] [--populations 600] [--neurons 100]
-[--batch 1] [--repeats 2] [--threads 2] [--n-parts 1] [--preset paper]``.
+[--batch 1] [--repeats 2] [--threads 2] [--n-parts N] [--preset paper]``.
 
 By default it times a *shorter* run of ``--sim-s`` seconds of learning (open loop, RLS on,
 the control input switching gait every 2 s, exactly the training's per-step work) and
@@ -29,18 +29,13 @@ LEARNING_S = 200.0
 TARGET_S = 300.0
 
 
-def _build(populations: int, neurons: int, batch: int, n_parts: int, preset: str = "paper"):
+def _build(populations: int, neurons: int, batch: int, n_parts: int | None, preset: str = "paper"):
     from tigrillo_lib.control import control_loop
     from tigrillo_lib.loop import ClosedLoop
-    from tigrillo_lib.snn.reservoir import Reservoir
 
     cfg = control_loop(preset, populations, neurons)
     t0 = time.perf_counter()
-    loop = ClosedLoop(cfg, list(range(batch)))
-    if n_parts != 1:
-        # ClosedLoop has no n_parts pass-through: swap in a network split across threads
-        # (same connectivity, same results; only the kernel's work split differs)
-        loop.net = Reservoir.build(cfg.reservoir, loop.seeds, n_parts=n_parts)
+    loop = ClosedLoop(cfg, list(range(batch)), n_parts=n_parts)  # overlap: ClosedLoop's choice
     return loop, time.perf_counter() - t0
 
 
@@ -68,8 +63,9 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--batch", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--n-parts", type=int, default=1,
-                        help="split each network across this many threads (library default 1)")
+    parser.add_argument("--n-parts", type=int, default=None,
+                        help="split each network across this many threads (default: "
+                             "ClosedLoop's choice by the batch)")
     parser.add_argument("--preset", default="paper", help="preset (paper, code, tuned)")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -78,7 +74,7 @@ def main(argv: list[str]) -> None:
     loop, build_s = _build(args.populations, args.neurons, args.batch, args.n_parts, args.preset)
     n_neur = args.populations * args.neurons
     print(f"reservoir {args.preset} {args.populations} x {args.neurons} = {n_neur} neurons, batch "
-          f"{args.batch}, n_parts {args.n_parts}: built in {build_s:.1f} s")
+          f"{args.batch}, n_parts {loop.n_parts}: built in {build_s:.1f} s")
     sim_s = LEARNING_S if args.full else args.sim_s
     n = int(round(sim_s / 0.02))
     tg, ctrl = _inputs(n, args.batch)

@@ -6,14 +6,17 @@ most 8 s of wall time on 2 cores (10x faster than real time). With ``--preset co
 authors' network and loop, SPEC §3b; issue #42): their 148.26 s + 148.26 s of learning
 (``--seconds 296.52``) in at most 100 s (2.97x faster than real time).
 
-With the network on its worker thread (the default; ``--sequential`` turns it off) the split's
-"network" is the time the main thread waited for it; the worker's own time is printed beside
-it. The CPU time of each thread (``time.thread_time``) is printed too: on a shared machine the
+``ClosedLoop`` chooses how to use the threads by the batch (its ``n_parts`` and ``overlap``
+defaults): one network split across the threads, in turn with the bodies; a batch whole
+networks per thread, on a worker thread while the main thread steps the bodies.
+``--parts N`` and ``--overlap on|off`` override the choice. With the network on its worker
+thread the split's "network" is the time the main thread waited for it; the worker's own time
+is printed beside it. The CPU time of each thread (``time.thread_time``) is printed too: on a shared machine the
 wall time depends on the load, the larger of the two thread CPU times is what the run costs
 on two free cores.
 
 ``python -m tigrillo_lib.bench loop [--seconds 80] [--batch 1] [--populations 300] [--threads 2]
-[--sequential] [--preset paper|code|tuned]``
+[--parts N] [--overlap on|off] [--preset paper|code|tuned]``
 """
 
 from __future__ import annotations
@@ -48,8 +51,12 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--populations", type=int, default=300)
     ap.add_argument("--neurons", type=int, default=40)
     ap.add_argument("--threads", type=int, default=2, help="torch threads (the kernel's team)")
-    ap.add_argument("--sequential", action="store_true",
-                    help="network and bodies one after the other (no worker thread)")
+    ap.add_argument("--parts", type=int, default=None,
+                    help="parts each network is split into across the threads (default: by the "
+                         "batch, ClosedLoop's choice)")
+    ap.add_argument("--overlap", choices=("on", "off"), default=None,
+                    help="the network on a worker thread beside the bodies, or in turn with them "
+                         "(default: by the batch, ClosedLoop's choice)")
     ap.add_argument("--preset", default="paper", choices=sorted(experiments.PRESETS),
                     help="the loop and reservoir of this preset (experiments.PRESETS)")
     args = ap.parse_args(argv)
@@ -57,8 +64,12 @@ def main(argv: list[str]) -> None:
     cfg = experiments.preset_loop(args.preset, experiments.reservoir_preset(
         args.preset, n_populations=args.populations, neurons_per_population=args.neurons))
     t0 = time.perf_counter()
-    cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)), overlap=not args.sequential)
+    if args.parts is not None and args.parts < 1:
+        ap.error(f"--parts must be >= 1, got {args.parts}")
+    cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)), n_parts=args.parts,
+                         overlap=None if args.overlap is None else args.overlap == "on")
     build = time.perf_counter() - t0
+    sequential = not cl.overlap
     worker_cpu = [0.0]
     window = cl._net_window
 
@@ -83,13 +94,14 @@ def main(argv: list[str]) -> None:
     _, tr = cl.run(st, tg, F, learn, phase_names=phase)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     main_cpu = time.thread_time() - main0
-    if args.sequential:
+    if sequential:
         main_cpu -= worker_cpu[0]
     tm = tr.timing
     load = os.getloadavg()[0]
     print(f"closed-loop training, preset {args.preset}: {args.populations} x {args.neurons}, "
           f"batch {args.batch}, "
-          f"{args.threads} threads, {'sequential' if args.sequential else 'network on a worker thread'}, "
+          f"{args.threads} threads, {cl.n_parts} part(s) per network, "
+          f"{'network and bodies in turn' if sequential else 'network on a worker thread'}, "
           f"{args.seconds:g} s of learning ({tm.steps} loop steps); "
           f"status {tr.status}; build {build:.1f} s; load average {load:.1f}")
     target = SPEED_TARGETS.get(args.preset)
@@ -98,7 +110,7 @@ def main(argv: list[str]) -> None:
     print(f"  wall {wall:.2f} s, CPU {cpu:.2f} s -> {args.seconds / wall:.2f}x faster than real "
           f"time{verdict}")
     n = max(tm.steps, 1)
-    for name, v in (("network (waited for)" if not args.sequential else "network", tm.network_s),
+    for name, v in (("network (waited for)" if not sequential else "network", tm.network_s),
                     ("physics", tm.physics_s), ("learning+sensors+record", tm.learning_s),
                     ("other", tm.other_s)):
         print(f"  {name:<24} {v:7.2f} s  {100 * v / wall:5.1f} %  {1e3 * v / n:.3f} ms/step")
