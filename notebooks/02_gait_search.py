@@ -27,7 +27,7 @@
 # for bounding; the frequency stays at 1.44 Hz; the fitness is the distance travelled.
 # This notebook illustrates the CPG, runs the searches on our MuJoCo Tigrillo over several
 # seeds (for walking also a search judged under hip-command noise), chooses the walk by how
-# well the closed loop learns it, and writes the found gaits to `data/gaits/walking.json` and
+# well the closed loop learns it, and (with `full`) writes the found gaits to `data/gaits/walking.json` and
 # `bounding.json`, the targets of every learning notebook. Every walking candidate is kept in
 # `data/results/gait_candidates/` (a path to one of them is a valid
 # `GaitExperiment(gait=...)`).
@@ -92,12 +92,17 @@
 
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
+# True (`nox -s reproduce -- --full`, about 67 min): the searches that wrote data/gaits, on
+# 3 seeds, and the walk chosen on 20 closed-loop seeds, written to gaits_dir. False (about
+# 15 min): one search of each kind per gait and a 5-seed check; the gaits found are written
+# beside the results (data/results/02_default/), so notebooks 03-08 keep the full run's gaits
+full = False
 seed = 0
 figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 gaits_dir = "data/gaits"       # where the found gaits are written (smoke: results_dir/gaits)
 generations = 20               # per search
-n_search_seeds = 3
+n_search_seeds = None          # None: 3 with full, else 1
 paper_fitness_generations = 10
 n_starts = 8                   # perturbed starts for the robustness replay
 noise_sigmas_deg = [0.0, 2.0, 4.0, 6.0, 8.0, 12.0]  # hip-command noise levels (section 4)
@@ -105,9 +110,9 @@ noise_draws = 16               # noise draws per gait and level
 noise_seed = 1                 # their seed (the noise-aware searches use seed 0)
 walk_noise_sigma_deg = 4.0     # the noise-aware walking searches (section 2)
 walk_noise_draws = 4           # draws per individual
-walk_noise_generations = 40
+walk_noise_generations = None  # None: 40 with full, else 20
 check_condition = "tuned+lp3"  # the closed-loop check that chooses the walk (section 3)
-check_seeds = list(range(100, 120))  # seeds 04-08 do not use (09 and 10 check on 100-104)
+check_seeds = None             # None: 100-119 with full, else 100-104 (seeds 04-08 do not use)
 check_batch = 5                # learned this many at a time
 
 # %%
@@ -132,7 +137,16 @@ from tigrillo_lib.studies import command_noise
 
 FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)
-GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
+GAITS_OUT = paths.resolve(gaits_dir) if full and not smoke else RES / (
+    "gaits" if smoke else "02_default/gaits")
+# the gaits shown as clips: those notebooks 03-08 learn (a smoke run's own)
+CLIP_GAITS = RES / "gaits" if smoke else paths.resolve(gaits_dir)
+if n_search_seeds is None:
+    n_search_seeds = 3 if full else 1
+if walk_noise_generations is None:
+    walk_noise_generations = 40 if full else 20
+if check_seeds is None:
+    check_seeds = list(range(100, 120 if full else 105))
 
 if smoke:
     generations, paper_fitness_generations, n_search_seeds, n_starts = 2, 1, 3, 2
@@ -330,7 +344,8 @@ candidates
 # for pass counts). The table also gives what the first five seeds alone would have chosen.
 
 # %%
-CAND_DIR = RES / "gait_candidates"
+# a default run's candidates beside its gaits: the full run's files stay those the studies read
+CAND_DIR = RES / "gait_candidates" if full or smoke else RES / "02_default/gait_candidates"
 
 
 def candidate_gait(g, kind, s, name):
@@ -457,8 +472,8 @@ axes[0].legend(fontsize=8)
 _ = plots.savefig(fig, FIG / "02_gait_search_walk_check.png")
 
 # %% [markdown]
-# In the committed run no candidate passes as stated (one-lag NRMSE, distance along x) in any
-# of the 120 free runs. Read with the windowed NRMSE and the planar distance, the noise-aware
+# In the full run (commit e671306, which wrote data/gaits' walk and bound) no candidate passes
+# as stated (one-lag NRMSE, distance along x) in any of the 120 free runs. Read with the windowed NRMSE and the planar distance, the noise-aware
 # seed 3 walk passes in 5 of the 20 seeds, plain seed 3 in 2, the others in none: noise-aware
 # seed 3 is written. It meets 66 of 100 criteria: frequency in 19 seeds, phase in 19, planar
 # distance in 11, windowed NRMSE in 9, upright in 8 (it falls in 12 of 20 free runs).
@@ -582,7 +597,7 @@ _ = plots.savefig(fig, FIG / "02_gait_search_distance.png")
 CLIP = ({"seconds": 1.0, "fps": 5, "width": 64, "height": 48} if smoke else
         {"seconds": 6.0, "fps": 12, "width": 320, "height": 240})
 for g, short in zip(GAIT_NAMES, ("walk", "bound"), strict=True):
-    clip_path = video.gait_clip(GAITS_OUT / f"{g}.json", FIG / f"video_{short}_open_loop.gif",
+    clip_path = video.gait_clip(CLIP_GAITS / f"{g}.json", FIG / f"video_{short}_open_loop.gif",
                                 **CLIP)
     print(f"{g}: {io.shown(clip_path)} ({clip_path.stat().st_size / 1e3:.0f} kB)")
 
@@ -657,7 +672,7 @@ print("largest noise level with no fall in any draw (deg):", tolerance)
 # hip-command error than the bounds do, and closed loop they fall while their readouts keep
 # the target's frequency and phase relations. The noise-aware searches give walks that stay
 # upright closed loop more often. But this open-loop test ranks the walks only roughly: in
-# the committed run noise-aware seed 1 falls in a quarter of the draws at 4°, yet stays
+# the full run noise-aware seed 1 falls in a quarter of the draws at 4°, yet stays
 # upright closed loop in 15 of 20 check seeds, while noise-aware seed 2, which falls in none
 # of them at 4°, stays upright in 8 of 20, and the written walk (seed 3), which falls in half,
 # in 8 too. Hence the closed-loop check.
@@ -694,5 +709,19 @@ metrics_out = {
     "cpg_lock_error_deg_after_3s": float(lock_err),
     "notebook_wall_s": time.perf_counter() - t_start,
 }
+# the paper's claim of this section, as SUMMARY.md's claims table shows it
+metrics_out["verdict"] = [{
+    "claim": "§2.2 CMA-ES over the CPG's parameters finds a walk and a bound that suit the body",
+    "paper_setup": f"fitness the distance from the origin: {paper_backwards:.0%} of the last "
+                   f"generation moved backwards (best dx {paper_search.best_evaluation['dx_m']:+.2f} m)",
+    "best_setup": "; ".join(
+        f"{g}: {summary[g]['speed_x_m_per_s']:.2f} m/s forward, "
+        f"{'fell' if summary[g]['fell'] else 'upright'} from home, fell from "
+        f"{summary[g]['starts_fell']}/{summary[g]['n_starts']} perturbed starts"
+        for g in GAIT_NAMES if g in summary),
+    "deviation": "fitness the forward (+x) displacement; the walk chosen by a closed-loop check"
+                 + ("" if full or smoke else " (this run's own search: the gaits notebooks 03-08 "
+                    "learn are the full run's)"),
+    "figure": "figures/02_gait_search_fitness.png"}]
 io.write_json(RES / "02_gait_search.json", metrics_out)
 print(f"notebook wall time {metrics_out['notebook_wall_s']:.0f} s")

@@ -355,4 +355,20 @@ plots.savefig(fig, FIG / "03_presets.png")
 # and 05 learn with all three.
 
 # %%
+def state_reading(name):
+    r = presets_table.set_index("preset").loc[name]
+    return (f"{name}: held-out R² of the targets from the monitors {r['monitor_r2_held_out']:.2f} "
+            f"(from the sensor values {r['sensors_only_r2_held_out']:.2f}); sensor-population "
+            f"rate R² {r['sensor_rate_r2_mean']:.2f}")
+
+
+# the paper's claims of this section, as SUMMARY.md's claims table shows them
+metrics["verdict"] = [{
+    "claim": "§2.3 sensor populations closely reflect the sensor stream; the reservoir holds "
+             "a state of it",
+    "paper_setup": state_reading("paper") + " | " + state_reading("code"),
+    "best_setup": state_reading("tuned"),
+    "deviation": "tuned: noise SD 0.2 nA (paper 2), sensor DC 0.4 nA per unit (paper 40 pA), "
+                 "inter-population synapses x10",
+    "figure": "figures/03_presets.png"}] if {"paper", "code", "tuned"} <= set(PRESETS) else []
 io.write_json(RES / "03_neural_network.json", metrics)

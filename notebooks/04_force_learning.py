@@ -193,5 +193,27 @@ for preset, r in runs.items():
                                               "upright_min")},
         "wall_s": r.timing,
     }
+
+
+def learned(preset):
+    v = summary["runs"].get(preset)
+    if v is None:
+        return f"{preset}: not run"
+    fr, e = v["free_run"], v["rms_error_deg"]
+    free = ("no free run" if fr.get("freq_err_rel") is None else
+            f"free run {100 * fr['freq_err_rel']:.0f} % off in frequency, NRMSE {fr['nrmse']:.2f}, "
+            f"{'upright' if (fr.get('upright_min') or 0) >= experiments.UPRIGHT_MIN else 'falls'}")
+    return (f"{preset}: RMS error open loop {e['open_loop']:.0f}°, last 5 s of learning "
+            f"{e['last_5_s_of_learning']:.0f}°; {free}")
+
+
+# the paper's claim of this section, as SUMMARY.md's claims table shows it (seed 0 alone;
+# notebook 05 gives the pass counts over 5 seeds)
+summary["verdict"] = [{
+    "claim": "§2.4 FORCE (RLS) learns the gait's motor signals through the body",
+    "paper_setup": " | ".join(learned(p) for p in ("paper", "code") if p in runs),
+    "best_setup": learned("tuned"),
+    "deviation": "the tuned preset (notebook 03)",
+    "figure": "figures/04_learning_error_weights.png"}]
 io.write_json(RES / "04_force_learning.json", summary)
 pd.DataFrame({p: {**v["rms_error_deg"], **v["free_run"]} for p, v in summary["runs"].items()})

@@ -54,7 +54,10 @@
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
 # %% [markdown]
-# **Five conditions** (`experiments.condition_loop`). Three presets (`experiments.PRESETS`,
+# **Five conditions** (`experiments.condition_loop`); a default run learns three of them, the
+# paper's (`paper`) against the two best (`tuned+lp3`, `tuned+lp4 r120`), and `full` all five
+# and the script's durations (the code network costs about six times the paper's per
+# simulated second, and the `l148` rows 3.7 times the learning). Three presets (`experiments.PRESETS`,
 # notebook 03): `paper`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor
 # DC 0.04 nA per unit, inter-population synapses of w_res nA); `code`, the network and loop
 # of the authors' brain script (SPEC §3b: inter-population length scale 6.15, spectral
@@ -93,13 +96,19 @@ seed = 0
 n_seeds = 5
 gaits_to_run = ["walking", "bounding"]
 n_populations = 300
-conditions = ["paper", "code", "tuned", "tuned+lp3", "tuned+lp4"]  # experiments.condition_loop
+# True (`nox -s reproduce -- --full`): every condition and the script's durations (several
+# hours; the code network is the slow one); False: the paper's setup against the best ones
+full = False
+# experiments.condition_loop; None: ["paper", "tuned+lp3", "tuned+lp4"], with full also
+# "code" and "tuned"
+conditions = None
 open_loop_s = 40.0
 ramp_s = 40.0
 long_ramp_s = {"tuned+lp4": 120.0}  # conditions run with a longer mixing ramp (a deviation)
 # conditions also learned for the authors' script's durations (experiments.CODE_LEARNING_S
-# open loop, the same mixing: 7413 loop steps each)
-code_learning = ["paper", "code", "tuned"]
+# open loop, the same mixing: 7413 loop steps each); None: with full ["paper", "code",
+# "tuned"], else none
+code_learning = None
 held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
 held_out_seeds = [10, 11, 12, 13, 14]
 test_s = 30.0
@@ -122,6 +131,11 @@ from tigrillo_lib.infra import io, paths
 torch.set_num_threads(2)
 FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
 code_learning_s = experiments.CODE_LEARNING_S
+if conditions is None:
+    conditions = (["paper", "code", "tuned", "tuned+lp3", "tuned+lp4"] if full
+                  else ["paper", "tuned+lp3", "tuned+lp4"])
+if code_learning is None:
+    code_learning = ["paper", "code", "tuned"] if full else []
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
     long_ramp_s = {c: 2 * ramp_s for c in long_ramp_s}
@@ -274,7 +288,8 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # committed results are for the walk written before, until it is rerun).
 
 # %% [markdown]
-# **The authors' network** (`code`, 40 s + 40 s, seeds 0-4; SPEC §3b, issue #42) learns
+# **The authors' network** (`code`, 40 s + 40 s, seeds 0-4; SPEC §3b, issue #42; run with
+# `full`, `nox -s reproduce -- --full`, the numbers here from that run's rows) learns
 # neither gait. Its readouts fit the teacher while it drives, but run free the robot falls in
 # every seed (walking: upright at least once below 60° in 5 of 5, the readout 4-33 % off the
 # target's frequency and 8-24° off its phases, windowed NRMSE 0.87-1.00; bounding: on its back
@@ -283,7 +298,8 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # flips; with the sensors cut the bound's readouts diverge within 0.5 s. At the paper's noise
 # and sensor DC the script's 30-fold stronger coupling does not give the reservoir a state to
 # learn from (notebook 03: held-out R² 0.15), so `tuned`'s noise and sensor DC are still
-# needed. The rows at the script's 148 s + 148 s (`l148`) are measured when the notebook runs.
+# needed. The rows at the script's 148 s + 148 s (`l148`, also `full` only) are not measured
+# yet.
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s

@@ -24,7 +24,9 @@
 #
 # What `control.speed_control` does, and the choices (none of them is in the paper):
 #
-# - **Eight runs** (`conditions`: reservoir condition, gait, frequency range). The paper says
+# - **Eight runs with `full`** (`conditions`: reservoir condition, gait, frequency range; a
+#   default run does three: the paper's reservoir and `tuned+lp3` walking, `tuned+lp3`
+#   bounding, each over the full span; the text below describes all eight). The paper says
 #   "the same gait" without naming it. Walking is run over the full span with both
 #   reservoirs and with the tuned one with the monitor low-pass of notebook 05 (`tuned+lp3`:
 #   the monitor state low-passed at 3 Hz before the readout,
@@ -85,10 +87,10 @@ seed = 0
 n_seeds = 3
 # (reservoir condition "<preset>[+lp<Hz>]" as experiments.parse_condition, gait, frequency
 # range "full" | "viable"), each run
-conditions = [["paper", "walking", "full"], ["tuned", "walking", "full"],
-              ["tuned+lp3", "walking", "full"], ["tuned+lp3", "walking", "viable"],
-              ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
-              ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]]
+# None: the paper's reservoir against the best (tuned+lp3) on each gait's full range; with
+# full (`nox -s reproduce -- --full`) all eight runs
+conditions = None
+full = False
 frequency_factors = [0.7, 0.85, 1.0, 1.15, 1.3]  # range "full": x 1.44 Hz at control 0..4
 viability_factors = [0.7, 1.3, 0.05]  # range "viable": searched over [lo, hi] in steps
 n_viability_starts = 8
@@ -123,6 +125,13 @@ FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)
 paths.GAITS = paths.resolve(gaits_dir)
 test_levels = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+if conditions is None:
+    conditions = ([["paper", "walking", "full"], ["tuned", "walking", "full"],
+                   ["tuned+lp3", "walking", "full"], ["tuned+lp3", "walking", "viable"],
+                   ["tuned", "bounding", "full"], ["tuned+lp3", "bounding", "full"],
+                   ["tuned", "bounding", "viable"], ["tuned+lp3", "bounding", "viable"]] if full
+                  else [["paper", "walking", "full"], ["tuned+lp3", "walking", "full"],
+                        ["tuned+lp3", "bounding", "full"]])
 if smoke:
     n_seeds, n_populations, neurons_per_population = 1, 18, 10
     block_s, open_loop_s, ramp_s, test_level_s, settle_s = 1.0, 5.0, 5.0, 4.0, 1.0
@@ -367,4 +376,41 @@ out = {
     "seeds_meeting": counts,
     "timing": {p: r.timing for p, r in runs.items()}, "notebook_wall_s": wall_s,
 }
+
+
+def seeds_meeting(name, key):
+    """``k/n``: the seeds of run ``name`` meeting criterion ``key`` (0/0: not run)."""
+    c = counts.get(name, {})
+    return f"{c.get(key, 0)}/{len(seeds) if name in counts else 0}"
+
+
+def best_run(gait):
+    """The non-paper run of ``gait`` whose seeds meet the most criteria (works, then frequency
+    monotonic, then within tolerance); None if there is none."""
+    names = [n for n in runs if runs[n].experiment.gait == gait and cond_of[n] != "paper"]
+    keys = ("works", "freq_monotonic", "trained_within_tol", "unseen_within_tol")
+    return max(names, key=lambda n: tuple(counts[n].get(k, 0) for k in keys), default=None)
+
+
+def reading(name):
+    return (f"{name}: works {seeds_meeting(name, 'works')}, frequency monotonic "
+            f"{seeds_meeting(name, 'freq_monotonic')}, trained levels within 5 % "
+            f"{seeds_meeting(name, 'trained_within_tol')}, upright {seeds_meeting(name, 'upright')}")
+
+
+# the paper's claim of this section, as SUMMARY.md's claims table shows it: per gait, the
+# paper's reservoir (walking only; the paper names no gait) against the best other run
+verdict = []
+for g in sorted({r.experiment.gait for r in runs.values()}, reverse=True):
+    paper_runs = [n for n in runs if runs[n].experiment.gait == g and cond_of[n] == "paper"]
+    best = best_run(g)
+    verdict.append({
+        "claim": f"§3.2 the control input sets the {g} frequency after learning",
+        "paper_setup": reading(paper_runs[0]) if paper_runs else "not run",
+        "best_setup": reading(best) if best else "not run",
+        "deviation": "—" if best is None else f"preset and loop of {cond_of[best]}" + (
+            " (the monitors low-passed)" if "+lp" in cond_of[best] else "")
+        + ("" if range_of.get(best) == "full" else f", range {range_of.get(best)}"),
+        "figure": "figures/06_speed_control_curves.png"})
+out["verdict"] = verdict
 io.write_json(RES / "06_speed_control.json", out)

@@ -28,6 +28,9 @@
 #   one control-input population wired like a sensor population, its DC per unit the
 #   preset's sensor DC (`control.control_reservoir`: wired and noised like a sensor
 #   population, a control unit must carry a sensor unit's current to be as visible).
+# - **Runs.** A default run learns the paper's reservoir and the best (`tuned+lp3`) on 2 seeds
+#   (about 10 min); `full` also `tuned` without the low-pass, and 3 seeds (the committed text
+#   below reads a full run's numbers where it says 3 seeds).
 # - **Two reservoirs** (`experiments.RESERVOIR_PRESETS`, as in notebooks 04-06), both run:
 #   `spec`, SPEC §3 literally (noise SD 2 nA, sensor and control DC 40 pA per unit,
 #   inter-population synapses of w_res nA), whose monitors carry no information about the
@@ -62,8 +65,11 @@
 # %% tags=["parameters"]
 smoke = False          # small, fast run (CI)
 seed = 0
-n_seeds = 3
-conditions = ["tuned", "paper", "tuned+lp3"]  # experiments.parse_condition: "<preset>[+lp<Hz>]"
+# True (`nox -s reproduce -- --full`): 3 seeds and the tuned reservoir without the low-pass
+# too; False: 2 seeds, the paper's reservoir against the best (tuned+lp3)
+full = False
+n_seeds = None  # None: 3 with full, else 2
+conditions = None  # experiments.parse_condition: "<preset>[+lp<Hz>]"; None: as `full` says
 n_populations = 600
 neurons_per_population = 100
 block_s = 20.0
@@ -92,6 +98,10 @@ torch.set_num_threads(2)
 FIG = paths.resolve(figures_dir)
 RES = paths.resolve(results_dir)
 paths.GAITS = paths.resolve(gaits_dir)
+if n_seeds is None:
+    n_seeds = 3 if full else 2
+if conditions is None:
+    conditions = ["tuned", "paper", "tuned+lp3"] if full else ["paper", "tuned+lp3"]
 if smoke:
     n_seeds, n_populations, neurons_per_population = 1, 18, 10
     block_s, open_loop_s, ramp_s, test_segment_s = 2.0, 4.0, 4.0, 5.0
@@ -216,7 +226,7 @@ over
 per_seed
 
 # %% [markdown]
-# ### What the committed run shows
+# ### What a full run showed (3 seeds, every condition; `full`, commit 05d5c0c)
 #
 # The gaits' FL-FR, measured on their CPGs: walking 192.8°, bounding 0°. Both run at 1.44 Hz.
 #
@@ -286,4 +296,25 @@ out = {
     "counts": counts, "timing": {p: r.timing for p, r in runs.items()},
     "notebook_wall_s": wall_s,
 }
+
+
+def reading(preset):
+    c = counts.get(preset)
+    if c is None:
+        return f"{preset}: no test run ({runs[preset].status})" if preset in runs else "not run"
+    return (f"{preset}: both switches done and upright in {c['seeds_working']}/{c['seeds']} "
+            f"seeds; switches done {c['switched']}/{c['switches']}, upright after "
+            f"{c['upright']}/{c['switches']}")
+
+
+others = [p for p in runs if p != "paper"]
+best = max(others, key=lambda p: (counts.get(p, {}).get("seeds_working", -1),
+                                  counts.get(p, {}).get("switched", -1)), default=None)
+# the paper's claim of this section, as SUMMARY.md's claims table shows it
+out["verdict"] = [{
+    "claim": "§3.3 the control input switches the learned gait walk → bound → walk",
+    "paper_setup": reading("paper"), "best_setup": reading(best) if best else "not run",
+    "deviation": "—" if best is None else f"preset and loop of {best}" + (
+        " (the monitors low-passed)" if "+lp" in best else ""),
+    "figure": f"figures/07_gait_transition_test_{(best or 'paper').replace('+', '-')}.png"}]
 io.write_json(RES / "07_gait_transition.json", out)

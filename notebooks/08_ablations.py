@@ -468,5 +468,38 @@ out = {
               "cached": run_info.get("cached", 0), "load_average": list(os.getloadavg())},
     "per_point": io.records(per_point),
 }
+
+
+def best_of(summary, by):
+    """The row of ``summary`` with the most seeds passing, then the lowest NRMSE."""
+    if not len(summary) or "n_ok" not in summary:
+        return None
+    s = summary.assign(_pass=summary["success_rate"] * summary["n_ok"])
+    return s.sort_values(["_pass", "nrmse_mean"], ascending=[False, True]).iloc[0]
+
+
+def passing(row):
+    return "not run" if row is None else (
+        f"free run as stated {int(round(row['success_rate'] * row['n_ok']))}/{int(row['n_ok'])}, "
+        f"NRMSE {row['nrmse_mean']:.2f}")
+
+
+paper_size = size_sum[(size_sum["n_populations"] == 300) & (size_sum["neurons_per_population"] == 40)] \
+    if len(size_sum) else size_sum
+b_size, b_alpha = best_of(size_sum, []), best_of(alpha_sum, [])
+# beyond the paper (it reports one configuration): the claims table's rows of this notebook
+out["verdict"] = [{
+    "claim": "(beyond) learning quality against the reservoir's size (the paper: 300 x 40)",
+    "paper_setup": "300 x 40: " + passing(paper_size.iloc[0] if len(paper_size) else None),
+    "best_setup": "not run" if b_size is None else
+    f"{int(b_size['n_populations'])} x {int(b_size['neurons_per_population'])}: {passing(b_size)}",
+    "deviation": f"the ablations' base reservoir ({base.reservoir}), alpha {base.alpha:g}",
+    "figure": "figures/08_quality_vs_size.png"}, {
+    "claim": "(beyond) learning quality against RLS alpha (the paper: 50; the code: 10)",
+    "paper_setup": "alpha 50: " + passing(next((r for _, r in alpha_sum.iterrows()
+                                                 if r["alpha"] == 50.0), None)),
+    "best_setup": "not run" if b_alpha is None else f"alpha {b_alpha['alpha']:g}: {passing(b_alpha)}",
+    "deviation": f"{alpha_size[0]} x {alpha_size[1]}, the ablations' base reservoir ({base.reservoir})",
+    "figure": "figures/08_quality_vs_alpha.png"}]
 io.write_json(RES / "08_ablations.json", out)
 print({k: out[k] for k in ("points", "cost_fits", "full_grid_estimate", "sweep")})
