@@ -65,15 +65,16 @@ def register_kernel(session: nox.Session) -> None:
 def tests(session: nox.Session) -> None:
     """Unit and integration tests (not the NEST or Brian2 comparisons); with the notebook
     tools, for the test that runs a notebook in a kernel."""
-    install(session, "test", "notebooks")
+    install(session, "test", "notebooks", "nir")
     build_kernel(session)
     session.run("pytest", "-m", "not nest and not brian2", *session.posargs, env=THREAD_ENV)
 
 
 @nox.session(python=PYTHON)
 def nest(session: nox.Session) -> None:
-    """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI)."""
-    install(session, "test", "nest")
+    """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI), and the
+    PyNN 0.13 export of a controller on it."""
+    install(session, "test", "nest", "pynn")
     build_kernel(session)
     session.run("pytest", "-m", "nest", *session.posargs, env=THREAD_ENV)
 
