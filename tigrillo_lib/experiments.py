@@ -1076,10 +1076,15 @@ def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
                               result.seeds, extra=extra)
 
 
+#: The brains :func:`run_controller` replays a controller with.
+BRAINS = ("torch", "nest")
+
+
 def run_controller(readout_path: str | Path, duration_s: float, seed: int | None = None,
                    disturbances: Sequence[Disturbance | dict] = (), *, sensors_cut: bool = False,
                    warmup_s: float = 4.0, progress: bool = False,
-                   on_step: Callable[[ClosedLoop, int, str], None] | None = None) -> Trace:
+                   on_step: Callable[[ClosedLoop, int, str], None] | None = None,
+                   brain: str = "torch", nest_threads: int = 1) -> Trace:
     """Replay a trained controller closed loop from a saved readout; returns the trace.
 
     The reservoir is rebuilt from the saved loop config and ``seed`` (default: the first seed
@@ -1090,6 +1095,12 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     taught a band-limited target (``GaitExperiment.target_lowpass_hz``) is warmed up on and
     compared with that target. ``on_step`` is :meth:`ClosedLoop.run`'s, through warm-up and
     free run (its step count goes on from the warm-up's).
+
+    ``brain``: ``"torch"`` (our kernel) or ``"nest"``: the reservoir stepped in NEST 3.10
+    (:class:`tigrillo_lib.snn.nest_brain.NestBrain`, built through the PyNN export; needs the
+    ``pynn`` extra), on ``nest_threads`` threads, its noise from NEST's generator seeded with
+    ``seed``; the loop then runs without overlap. Noise off, the two give the same trace to
+    rounding; ``trace.timing.network_s`` is the brain's wall time either way.
     """
     import json
 
@@ -1099,6 +1110,10 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
         number = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
         if not (number and v >= least):
             raise ValueError(f"{name} = {v!r}; allowed: a finite number of seconds >= {least:g}")
+    if brain not in BRAINS:
+        raise ValueError(f"brain = {brain!r}; allowed: " + ", ".join(map(repr, BRAINS)))
+    if not (isinstance(nest_threads, int) and not isinstance(nest_threads, bool) and nest_threads >= 1):
+        raise ValueError(f"nest_threads = {nest_threads!r}; allowed: an integer >= 1")
     readout = force.load_readout(readout_path)
     meta = readout.meta.get("extra", {})
     for key in ("loop_config", "gait_file"):
@@ -1119,24 +1134,35 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     dist = [d if isinstance(d, Disturbance) else disturbance_from_dict(d) for d in disturbances]
     n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
     check_within_run(dist, n_run)  # times count from the start of the free run
-    loop = ClosedLoop(cfg, [seed])
+    if brain == "nest":
+        from .snn.nest_brain import NestBrain
+
+        loop = ClosedLoop(cfg, [seed], overlap=False, n_parts=1)
+        loop.net = NestBrain(loop.net, threads=nest_threads, rng_seed=seed)
+    else:
+        loop = ClosedLoop(cfg, [seed])
     with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
         gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))
     lowpass = meta.get("target_lowpass_hz")  # absent from readouts saved before it existed
     if lowpass is not None:
         _check_cutoff(lowpass, f"readout {readout_path}: target_lowpass_hz")
     targets = gait_targets(gait, n_w + n_run, lowpass_hz=lowpass)
-    state = loop.reset(w=w)
-    if n_w:
-        state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
-                               phase_names=["warmup"] * n_w, progress=progress,
-                               on_step=on_step)
-        if warm.status != "ok":
-            return warm
-    F, L = free_run_arrays(duration_s)
-    _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
-                        progress=progress, on_step=on_step)
-    trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed})
+    try:
+        state = loop.reset(w=w)
+        if n_w:
+            state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
+                                   phase_names=["warmup"] * n_w, progress=progress,
+                                   on_step=on_step)
+            if warm.status != "ok":
+                return warm
+        F, L = free_run_arrays(duration_s)
+        _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
+                            progress=progress, on_step=on_step)
+    finally:
+        if brain == "nest":
+            loop.net.close()
+    trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed,
+                                                  "brain": brain})
     return trace
 
 
