@@ -92,3 +92,19 @@ def test_bad_brains(controller):
         experiments.run_controller(controller, 1.0, brain="nest", nest_threads=0)
     with pytest.raises(ValueError, match=r"net.batch = 2; allowed: 1"):
         NestBrain(Reservoir.build(SMALL.reservoir, 0, batch=2))
+
+
+def test_compare_brains_side_by_side(controller):
+    df = experiments.compare_brains(controller, 7.0, warmup_s=0.4)
+    assert df["brain"].tolist() == ["torch", "nest"] and (df["status"] == "ok").all()
+    phases = [c for c in df.columns if c.startswith("phase_") and c.endswith("_deg")]
+    assert len(phases) == 3 and df["freq_readout_hz"].notna().all()
+    nest_row = df.iloc[1]
+    print(df[["brain", "freq_readout_hz", *phases, "upright_min", "network_ms_per_sim_s",
+              "replay_s_per_sim_s", "diff_freq_rel", "diff_phase_deg"]].to_string())
+    # noise off: the same gait (the traces agree to rounding)
+    assert nest_row["diff_freq_rel"] == 0.0 and nest_row["diff_phase_deg"] < 1e-6
+    assert bool(nest_row["freq_ok"]) and bool(nest_row["phase_ok"])
+    assert (df["network_ms_per_sim_s"] > 0).all()
+    with pytest.raises(ValueError, match=r"duration_s = 3.0; allowed: >= 7 s"):
+        experiments.compare_brains(controller, 3.0)

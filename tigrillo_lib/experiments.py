@@ -1166,6 +1166,65 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     return trace
 
 
+#: The issue-45 criteria of a NEST replay against the torch replay of one controller.
+BRAIN_FREQ_TOL_REL = 0.05
+BRAIN_PHASE_TOL_DEG = 15.0
+
+
+def compare_brains(readout_path: str | Path, duration_s: float = 30.0,
+                   seeds: Sequence[int] | None = None, *, warmup_s: float = 4.0,
+                   nest_threads: int = 1, progress: bool = False) -> pd.DataFrame:
+    """Replay a saved controller with both brains (:data:`BRAINS`), seed by seed, side by side.
+
+    One row per (seed, brain): the status, the readout's frequency and phase relations and the
+    torso's lowest uprightness over the free run (:func:`free_run_metrics`, after its first
+    :data:`TRANSIENT_S`), the network's wall time per simulated second (the brain alone:
+    ``Trace.timing.network_s`` over the free run) and the whole replay's. The NEST rows add
+    the comparison with the torch row of their seed: ``diff_freq_rel`` (relative
+    frequency difference), ``diff_phase_deg`` (largest circular difference of the three
+    phase relations), ``freq_ok`` / ``phase_ok`` (within :data:`BRAIN_FREQ_TOL_REL` and
+    :data:`BRAIN_PHASE_TOL_DEG`) and ``upright`` (never more than 60 degrees from upright:
+    :data:`UPRIGHT_MIN`). ``seeds``: default every seed the controller was trained with.
+    """
+    import time
+
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s)
+            and duration_s >= TRANSIENT_S + 5.0):
+        raise ValueError(f"duration_s = {duration_s!r}; allowed: >= {TRANSIENT_S + 5.0:g} s (the "
+                         "transient and five seconds of gait to measure)")
+    trained = [int(x) for x in force.load_readout(readout_path).meta["seeds"]]
+    seeds = trained if seeds is None else [int(x) for x in seeds]
+    rows = []
+    for seed in seeds:
+        for brain in BRAINS:
+            tic = time.perf_counter()
+            tr = run_controller(readout_path, duration_s, seed=seed, warmup_s=warmup_s,
+                                progress=progress, brain=brain, nest_threads=nest_threads)
+            wall = time.perf_counter() - tic
+            m = free_run_metrics(tr, 0)
+            sim_s = max(tr.timing.steps, 1) * LOOP_DT_S
+            rows.append({"seed": seed, "brain": brain, "status": tr.status,
+                         "freq_readout_hz": m["freq_readout_hz"],
+                         **{k: v for k, v in m.items() if k.startswith("phase_") and k != "phase_err_deg"},
+                         "upright_min": m["upright_min"],
+                         "upright": bool(m["upright_min"] >= UPRIGHT_MIN),
+                         "network_ms_per_sim_s": tr.timing.network_s / sim_s * 1e3,
+                         "replay_s_per_sim_s": wall / (duration_s + warmup_s)})
+    df = pd.DataFrame(rows)
+    phases = [c for c in df.columns if c.startswith("phase_") and c.endswith("_deg")]
+    for seed in seeds:
+        ref = df[(df["seed"] == seed) & (df["brain"] == "torch")].iloc[0]
+        sel = (df["seed"] == seed) & (df["brain"] == "nest")
+        f = df.loc[sel, "freq_readout_hz"]
+        df.loc[sel, "diff_freq_rel"] = (f - ref["freq_readout_hz"]).abs() / ref["freq_readout_hz"]
+        df.loc[sel, "diff_phase_deg"] = max(
+            float(metrics.circular_distance_deg(df.loc[sel, c].iloc[0], ref[c])) for c in phases)
+    nest_rows = df["brain"] == "nest"
+    df.loc[nest_rows, "freq_ok"] = df.loc[nest_rows, "diff_freq_rel"] <= BRAIN_FREQ_TOL_REL
+    df.loc[nest_rows, "phase_ok"] = df.loc[nest_rows, "diff_phase_deg"] <= BRAIN_PHASE_TOL_DEG
+    return df
+
+
 __all__ = [
     "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "cached_metrics",
     "passes", "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
@@ -1173,5 +1232,5 @@ __all__ = [
     "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
     "Preset", "PRESETS", "RESERVOIR_PRESETS", "PRESET_ALIASES", "preset_name", "reservoir_preset",
     "preset_loop", "Condition", "parse_condition", "condition_loop", "CODE_LEARNING_STEPS",
-    "CODE_LEARNING_S",
+    "CODE_LEARNING_S", "BRAINS", "compare_brains",
 ]
