@@ -38,13 +38,14 @@ def _controller(tmp_path, preset, seed=3, n_out=4):
     return cfg, w[0].numpy()
 
 
-def _ours(net, values):
-    """Our kernel: one step of zero input, then each row of ``values`` for 20 steps."""
+def _ours(net, values, steps):
+    """Our kernel: one step of zero input, then each row of ``values`` for 20 steps (the
+    last for what remains of ``steps``)."""
     st = net.initial_state()
     st, _, r = net.run(st, np.zeros((1, 4)), None, 1, record="full")
     vs, ss = [r.v_mV], [r.spikes]
-    for row in values:
-        st, _, r = net.run(st, row[None], None, WINDOW, record="full")
+    for k, row in enumerate(values):
+        st, _, r = net.run(st, row[None], None, min(WINDOW, steps - 1 - WINDOW * k), record="full")
         vs.append(r.v_mV)
         ss.append(r.spikes)
     return torch.cat(vs, 1)[0].numpy(), torch.cat(ss, 1)[0].numpy()
@@ -58,7 +59,8 @@ def test_export_on_nest_equals_our_kernel(tmp_path, preset):
     assert path.name == "export.npz"
     loaded = pe.load_exported(path)  # the builder sees only the file
     h = cfg.reservoir.h_ms
-    n_win = int(SIM_MS / h - 1) // WINDOW
+    n_steps = int(round(SIM_MS / h))
+    n_win = -(-(n_steps - 1) // WINDOW)
     rng = np.random.default_rng(11)
     values = rng.uniform(4.0, 16.0, (n_win, 4))  # 160-640 pA, a new value every 20 ms
     pn = pe.build_pynn(loaded, input_steps=1 + WINDOW * np.arange(n_win), sensor_values=values,
@@ -67,9 +69,9 @@ def test_export_on_nest_equals_our_kernel(tmp_path, preset):
     got = pe.read_pynn(pn)
 
     net = Reservoir.build(cfg.reservoir, 3)
-    v, spk = _ours(net, values)
+    v, spk = _ours(net, values, n_steps)
     steps = v.shape[0]
-    assert steps == 1 + WINDOW * n_win and steps >= SIM_MS / h - WINDOW
+    assert steps == n_steps == 2000 and got.v_mV.shape[0] == steps
     lay = net.layout
     tt, ii = np.nonzero(spk)
     mine = sorted(zip(ii.tolist(), np.round((tt + 1) * h, 6).tolist(), strict=True))
