@@ -94,3 +94,22 @@ def test_graphs_that_are_not_ours_are_refused(tmp_path):
         ne.to_nir(ex._replace(params=p))
     with pytest.raises(FileNotFoundError):
         ne.read_nir(tmp_path / "none.nir")
+
+
+@pytest.mark.parametrize("module,call,message", [
+    ("nir", lambda: ne.import_nir(), r"NIR is not installed .*pip install \.\[nir\]"),
+    ("nest", lambda: pe.import_pynn_nest(), r"NEST is not installed .*pip install \.\[pynn\]"),
+])
+def test_a_missing_package_names_the_extra(monkeypatch, module, call, message):
+    import builtins
+
+    real = builtins.__import__
+
+    def without(name, *a, **k):
+        if name == module or name.startswith(module + "."):
+            raise ImportError(f"No module named {module!r}")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", without)
+    with pytest.raises(ImportError, match=message):
+        call()
