@@ -1178,13 +1178,15 @@ def compare_brains(readout_path: str | Path, duration_s: float = 30.0,
 
     One row per (seed, brain): the status, the readout's frequency and phase relations and the
     torso's lowest uprightness over the free run (:func:`free_run_metrics`, after its first
-    :data:`TRANSIENT_S`), the network's wall time per simulated second (the brain alone:
+    :data:`TRANSIENT_S`) and ``upright`` (never more than 60 degrees from upright:
+    :data:`UPRIGHT_MIN`), the network's wall time per simulated second (the brain alone:
     ``Trace.timing.network_s`` over the free run) and the whole replay's. The NEST rows add
     the comparison with the torch row of their seed: ``diff_freq_rel`` (relative
     frequency difference), ``diff_phase_deg`` (largest circular difference of the three
     phase relations), ``freq_ok`` / ``phase_ok`` (within :data:`BRAIN_FREQ_TOL_REL` and
-    :data:`BRAIN_PHASE_TOL_DEG`) and ``upright`` (never more than 60 degrees from upright:
-    :data:`UPRIGHT_MIN`). ``seeds``: default every seed the controller was trained with.
+    :data:`BRAIN_PHASE_TOL_DEG`). ``seeds``: default every seed the controller was trained
+    with. With noise the two brains draw different noise (NEST's generator, our counter-based
+    streams), so their replays are two realisations of one controller.
     """
     import time
 
