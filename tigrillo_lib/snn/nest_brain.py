@@ -21,7 +21,10 @@ NEST's ``iaf_psc_exp::update``): one step of the window with the previous DC (wh
 ``i_0`` still holds), ``I_e`` set to the new DC, the remaining 19 steps. Between
 ``nest.Prepare()`` and ``nest.Cleanup()`` a ``nest.Run`` costs little (no per-call set-up),
 so the two calls per window are cheap; noise off, the monitors equal ours to rounding (the
-tests: 1e-9). With noise, NEST's ``noise_generator`` (``NoisyCurrentSource``): the same
+tests: 1e-9). Measured on 2 shared cores, 30 populations of 40 (``tuned``), one window:
+``Run`` of 1 step 0.1-0.2 ms, setting ``I_e`` of the 128 sensor neurons 1.6-1.8 ms (NEST's
+per-node ``set``, ~14 us a node), ``Run`` of 19 steps 1.7 ms (3.0 with noise), reading 30
+monitors 0.4 ms: 0.2-0.5 s of wall time per simulated second, where our kernel takes 1-3 ms. With noise, NEST's ``noise_generator`` (``NoisyCurrentSource``): the same
 statistics, other numbers.
 
 The network state lives in the NEST kernel, not in the returned ``ReservoirState`` (a token
@@ -146,7 +149,10 @@ class NestBrain:
             nest.Run(h)  # the first step: the previous DC, as our i_0
             for c, item in enumerate(self._inputs):
                 if item is not None and new_dc[c] != self._dc[c]:
-                    item[0].set(I_e=(item[1] + new_dc[c]).tolist())
+                    base = item[1]
+                    # one value for the whole channel where its neurons share I_e (~20 % faster)
+                    item[0].set(I_e=float(base[0] + new_dc[c]) if (base == base[0]).all()
+                                else (base + new_dc[c]).tolist())
             self._dc = new_dc.copy()
             if n_steps > 1:
                 nest.Run((n_steps - 1) * h)
