@@ -175,3 +175,45 @@ def test_missing_pynn_names_the_extra(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_pynn)
     with pytest.raises(ImportError, match=r"PyNN is not installed .*pip install \.\[pynn\]"):
         pe.import_pynn_nest()
+
+
+def test_the_standalone_builder_runs_without_this_package(tmp_path):
+    """``pynn_standalone.py`` copied alone into a folder, run by an isolated interpreter
+    (``-I``: no PYTHONPATH, no working directory on the path), builds the exported file in
+    PyNN and gives our kernel's spikes; ``tigrillo_lib`` is never imported there."""
+    import shutil
+    import subprocess
+    import sys
+
+    from tigrillo_lib.snn import pynn_standalone
+
+    cfg, _ = _controller(tmp_path, "paper")
+    pe.save_exported(tmp_path / "export.npz", pe.export_controller(tmp_path / "ctrl"))
+    lone = tmp_path / "lone"
+    lone.mkdir()
+    shutil.copy(pynn_standalone.__file__, lone / "pynn_standalone.py")
+    sv = [12.0, 9.0, 15.0, 10.0]
+    script = (
+        "import sys; sys.path.insert(0, sys.argv[1])\n"
+        "import numpy as np, pynn_standalone as ps\n"
+        "ex = ps.load_exported(sys.argv[2])\n"
+        f"pn = ps.build_pynn(ex, input_steps=[1], sensor_values=[{sv}])\n"
+        "pn.sim.run(300.0)\n"
+        "r = ps.read_pynn(pn)\n"
+        "assert not [m for m in sys.modules if m.startswith('tigrillo_lib')]\n"
+        "np.savez(sys.argv[3], s=r.spike_senders, t=r.spike_times_ms)\n")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-I", "-c", script, str(lone), str(tmp_path / "export.npz"),
+                          str(tmp_path / "spikes.npz")], capture_output=True, text=True, env=env,
+                         cwd=lone, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = np.load(tmp_path / "spikes.npz")
+    net = Reservoir.build(cfg.reservoir, 3)
+    st = net.initial_state()
+    st, _, r1 = net.run(st, np.zeros((1, 4)), None, 1, record="full")
+    _, _, r2 = net.run(st, np.asarray(sv)[None], None, 299, record="full")
+    tt, ii = np.nonzero(torch.cat([r1.spikes, r2.spikes], 1)[0].numpy())
+    sel = got["t"] <= 300.0
+    assert len(tt) > 300
+    assert sorted(zip(ii.tolist(), ((tt + 1) * 1.0).tolist(), strict=True)) == sorted(
+        zip(got["s"][sel].tolist(), got["t"][sel].tolist(), strict=True))
