@@ -27,33 +27,36 @@ SIM_MS = 2000.0
 WINDOW = 20
 
 
-def _controller(tmp_path, preset, seed=3, n_out=4):
+def _controller(tmp_path, preset, seed=3, n_out=4, **overrides):
     """A controller file as ``experiments.save_controller`` writes it (the readout and its
     loop config), with random readout weights, noise off."""
     res = experiments.reservoir_preset(preset, n_populations=27, neurons_per_population=10,
-                                       neurons_per_input=16, noise_sd_pA=0.0)
+                                       neurons_per_input=16, noise_sd_pA=0.0, **overrides)
     cfg = loop.LoopConfig(reservoir=res)
     w = torch.from_numpy(np.random.default_rng(seed).normal(0.0, 0.3, (1, 27, n_out)))
     force.save_readout(tmp_path / "ctrl", w, cfg.rls, [seed], extra={"loop_config": cfg.as_dict()})
     return cfg, w[0].numpy()
 
 
-def _ours(net, values, steps):
-    """Our kernel: one step of zero input, then each row of ``values`` for 20 steps (the
-    last for what remains of ``steps``)."""
+def _ours(net, values, steps, control=None):
+    """Our kernel: one step of zero input, then each row of ``values`` (and ``control``) for
+    20 steps (the last for what remains of ``steps``)."""
     st = net.initial_state()
-    st, _, r = net.run(st, np.zeros((1, 4)), None, 1, record="full")
+    C = net.config.n_control
+    st, _, r = net.run(st, np.zeros((1, 4)), np.zeros((1, C)) if C else None, 1, record="full")
     vs, ss = [r.v_mV], [r.spikes]
     for k, row in enumerate(values):
-        st, _, r = net.run(st, row[None], None, min(WINDOW, steps - 1 - WINDOW * k), record="full")
+        st, _, r = net.run(st, row[None], None if control is None else control[k][None],
+                           min(WINDOW, steps - 1 - WINDOW * k), record="full")
         vs.append(r.v_mV)
         ss.append(r.spikes)
     return torch.cat(vs, 1)[0].numpy(), torch.cat(ss, 1)[0].numpy()
 
 
-@pytest.mark.parametrize("preset", ["paper", "code"])
+@pytest.mark.parametrize("preset", ["paper", "code", "paper+control"])
 def test_export_on_nest_equals_our_kernel(tmp_path, preset):
-    cfg, w = _controller(tmp_path, preset)
+    control = preset.endswith("+control")
+    cfg, w = _controller(tmp_path, preset.split("+")[0], **({"n_control": 2} if control else {}))
     ex = pe.export_controller(tmp_path / "ctrl")
     path = pe.save_exported(tmp_path / "export", ex)
     assert path.name == "export.npz"
@@ -63,13 +66,14 @@ def test_export_on_nest_equals_our_kernel(tmp_path, preset):
     n_win = -(-(n_steps - 1) // WINDOW)
     rng = np.random.default_rng(11)
     values = rng.uniform(4.0, 16.0, (n_win, 4))  # 160-640 pA, a new value every 20 ms
+    ctrl = rng.uniform(0.0, 20.0, (n_win, 2)) if control else None
     pn = pe.build_pynn(loaded, input_steps=1 + WINDOW * np.arange(n_win), sensor_values=values,
-                       record_v=True)
+                       control_values=ctrl, record_v=True)
     pn.sim.run(SIM_MS)
     got = pe.read_pynn(pn)
 
     net = Reservoir.build(cfg.reservoir, 3)
-    v, spk = _ours(net, values, n_steps)
+    v, spk = _ours(net, values, n_steps, ctrl)
     steps = v.shape[0]
     assert steps == n_steps == 2000 and got.v_mV.shape[0] == steps
     lay = net.layout
@@ -81,6 +85,8 @@ def test_export_on_nest_equals_our_kernel(tmp_path, preset):
     res = ii < lay.n_reservoir
     assert res.sum() > 2000 and len(np.unique(ii[res] // cfg.reservoir.neurons_per_population)) >= 12
     assert (ii >= lay.sensor_start).sum() > 500  # the sensor populations follow the inputs
+    if control:
+        assert ((ii >= lay.control_start) & (ii < lay.noise_input_start)).sum() > 200
     assert mine == theirs
     dv = np.abs(v - got.v_mV[:steps, : lay.n])
     assert np.isfinite(dv).all()
