@@ -108,3 +108,27 @@ def test_compare_brains_side_by_side(controller):
     assert (df["network_ms_per_sim_s"] > 0).all()
     with pytest.raises(ValueError, match=r"duration_s = 3.0; allowed: >= 7 s"):
         experiments.compare_brains(controller, 3.0)
+
+
+def test_nest_brain_noise_matches_ours_in_statistics():
+    """With noise (``tuned``: 200 pA on every neuron), NEST's noise generator against our
+    counter-based noise, 2 s with the sensors held: per population the monitors' mean V over
+    the last 1.5 s agree closely across populations, and so do the network mean and the
+    fluctuation over time (different realisations of one noise; NEST's seeded, so fixed)."""
+    cfg = experiments.reservoir_preset("tuned", n_populations=27, neurons_per_population=10,
+                                       neurons_per_input=16)
+    net, brain = Reservoir.build(cfg, 1), NestBrain(Reservoir.build(cfg, 1))
+    sa, sb = net.initial_state(), brain.initial_state()
+    sv = np.array([[0.5, 1.0, 0.2, 0.8]])
+    xa, xb = [], []
+    for _ in range(100):
+        sa, a = net.run(sa, sv, None, 20)
+        sb, b = brain.run(sb, sv, None, 20)
+        xa.append(a[0].numpy())
+        xb.append(b[0].numpy())
+    brain.close()
+    xa, xb = np.array(xa)[25:], np.array(xb)[25:]
+    assert not np.allclose(xa, xb)  # two realisations
+    assert abs(xb.mean() - xa.mean()) < 0.05 * abs(xa.mean())
+    assert 0.85 < xb.std(0).mean() / xa.std(0).mean() < 1.15
+    assert np.corrcoef(xa.mean(0), xb.mean(0))[0, 1] > 0.95
