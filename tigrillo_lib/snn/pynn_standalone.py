@@ -10,10 +10,15 @@ installed::
     pn.sim.run(2000.0)
     run = ps.read_pynn(pn)                       # spikes and V in the export's neuron order
 
-The network, the file's contents and the timing of the inputs are described in
-:mod:`tigrillo_lib.snn.pynn_export` (and, for a reader with the file only, in its header:
-``units``, ``groups``, ``inputs``, ``noise``, ``readout``, ``timing``). ``tigrillo_lib``
-re-exports everything here from ``tigrillo_lib.snn.pynn_export``.
+In short (the whole story in :mod:`tigrillo_lib.snn.pynn_export`; a reader with the file
+only finds it in the header: ``units``, ``groups``, ``inputs``, ``noise``, ``readout``,
+``timing``): every neuron is NEST's ``iaf_psc_exp`` (PyNN ``IF_curr_exp`` with
+``spike_precision="on_grid"``), every synapse a row ``pre, post, weight_pA, delay_ms`` (a
+negative weight inhibitory: PyNN wants it negative, in nA), the inputs a DC of
+``dc_pA_per_unit * value`` on each input channel's neurons from a step ``t >= 1`` of ours
+(PyNN time ``(t + 1) h``), the noise a ``NoisyCurrentSource`` on the ``noisy`` neurons, and
+the readout neurons' V the trained readout. :mod:`tigrillo_lib.snn.pynn_export` re-exports
+everything here.
 """
 
 from __future__ import annotations
@@ -74,7 +79,8 @@ _ARRAYS = ("pre", "post", "weight_pA", "delay_ms", "kind", "noisy", "input_chann
 
 
 def save_exported(path: str | Path, ex: Exported) -> Path:
-    """Write ``ex`` as one ``.npz`` (module doc); returns the path (``.npz`` added)."""
+    """Write ``ex`` as one ``.npz``: its arrays, ``param_<NEST name>`` per neuron and the
+    JSON header as ``header_json``; returns the path (``.npz`` added)."""
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
