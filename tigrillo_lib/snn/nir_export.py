@@ -31,7 +31,7 @@ What NIR cannot express of this network, and what the export does about each:
    channel). The export groups synapses by delay, one ``Delay`` + ``Linear`` pair per
    class: exact, but NIR's matrices are dense, so the graph holds ``n_post x n_neurons``
    numbers per class and group. ``to_nir`` refuses more than ``max_dense`` entries (the
-   paper's full network, 12 000 neurons and 2 delays, needs ~3e8: 2.3 GB).
+   paper's full network, 12 128 neurons and 2 delays, needs ~3e8: 2.4 GB in float64).
 3. **The noise** (``NoisyCurrentSource``, N(0, sd) redrawn every ``noise_dt_ms`` on the
    noisy neurons): NIR has no noise node. Kept as metadata of ``neurons`` (``noise_sd_pA``,
    ``noise_dt_ms``, the ``noisy`` mask); not simulated by a NIR backend.
