@@ -147,7 +147,7 @@ def site(session: nox.Session) -> None:
 @nox.session(python=PYTHON)
 def bench(session: nox.Session) -> None:
     """Speed benchmarks, printed: ``nox -s bench -- body snn`` (no name: all)."""
-    install(session, "nest")
+    install(session, "nest", "pynn")
     build_kernel(session)
     env = dict(THREAD_ENV)
     brian2_python = os.path.join(session.virtualenv.location, "..", "brian2", "bin", "python")
