@@ -24,7 +24,8 @@ so the two calls per window are cheap; noise off, the monitors equal ours to rou
 tests: 1e-9). Measured on 2 shared cores, 30 populations of 40 (``tuned``), one window:
 ``Run`` of 1 step 0.1-0.2 ms, setting ``I_e`` of the 128 sensor neurons 1.6-1.8 ms (NEST's
 per-node ``set``, ~14 us a node), ``Run`` of 19 steps 1.7 ms (3.0 with noise), reading 30
-monitors 0.4 ms: 0.2-0.5 s of wall time per simulated second, where our kernel takes 1-3 ms. With noise, NEST's ``noise_generator`` (``NoisyCurrentSource``): the same
+monitors 0.4 ms. In the closed loop (``python -m tigrillo_lib.bench brains``, with noise):
+0.3-0.5 s of wall time per simulated second, where our kernel takes 0.4-1.3 ms. With noise, NEST's ``noise_generator`` (``NoisyCurrentSource``): the same
 statistics, other numbers.
 
 The network state lives in the NEST kernel, not in the returned ``ReservoirState`` (a token
