@@ -1,5 +1,8 @@
 """Spiking population reservoir: NEST's ``iaf_psc_exp`` in torch (``lif``), the reservoir
-of Vandesompele et al. 2019 (``reservoir``), counter-based noise (``noise``)."""
+of Vandesompele et al. 2019 (``reservoir``), counter-based noise (``noise``). Beside them,
+imported on demand (they need PyNN, NEST or NIR): a controller as a PyNN network and a file
+(``pynn_export``, ``pynn_standalone``), NEST as the closed loop's brain (``nest_brain``), and
+as a NIR graph (``nir_export``, experimental)."""
 
 from tigrillo_lib.infra.cache import family
 
