@@ -92,7 +92,7 @@ def smoke(session: nox.Session) -> None:
     scratch folder; fails on any cell. Then their executed copies rendered to the scratch
     site (``smoke-out/site/index.html``), and 5 of the smoke run's cache entries recomputed
     from empty caches (``--verify 5``). ``nox -s smoke -- 03 studies/01`` runs a subset."""
-    install(session, "notebooks")
+    install(session, "notebooks", "pynn")
     build_kernel(session)
     register_kernel(session)
     out = os.path.join(session.create_tmp(), "smoke-out")
@@ -107,8 +107,9 @@ def smoke(session: nox.Session) -> None:
 
 
 def run_notebooks(session: nox.Session, which: str) -> None:
-    """``python -m tigrillo_lib.infra.reproduce --set which`` with the session's arguments."""
-    install(session, "notebooks")
+    """``python -m tigrillo_lib.infra.reproduce --set which`` with the session's arguments
+    (with PyNN and NEST: notebook 05 replays controllers with NEST as the brain)."""
+    install(session, "notebooks", "pynn")
     build_kernel(session)
     register_kernel(session)
     session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--set", which, "--kernel",

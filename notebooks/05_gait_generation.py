@@ -111,6 +111,9 @@ long_ramp_s = {"tuned+lp4": 120.0}  # conditions run with a longer mixing ramp (
 code_learning = None
 held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
 held_out_seeds = [10, 11, 12, 13, 14]
+# the best condition's controllers of these seeds replayed with NEST as the brain beside ours
+# (issue #45; None: every seed of `seeds`, [] none)
+brain_seeds = None
 test_s = 30.0
 figures_dir = "figures"
 results_dir = "data/results"
@@ -416,6 +419,58 @@ with tempfile.TemporaryDirectory() as tmp:
 clips
 
 # %% [markdown]
+# ## The same controllers on NEST (issue #45)
+#
+# The best protocol's controllers of each gait (seeds `brain_seeds`), saved
+# (`experiments.save_controller`) and replayed from home as in the clips, 30 s free, once
+# with our kernel as the brain and once with the reservoir stepped in NEST 3.10
+# (`experiments.compare_brains`: `run_controller(..., brain="nest")`, the network built
+# through the PyNN export, `tigrillo_lib.snn.pynn_export`; every 20 ms the sensor DC set, 20
+# steps simulated, the monitors read). With noise the two brains draw different noise
+# (NEST's `noise_generator`, our counter-based streams): two realisations of one
+# controller. Issue #45's criteria for the NEST replay against ours: frequency within 5 %,
+# phase relations within 15°, upright. Noise off the two are the same to rounding (the nest
+# session's tests: the same spikes, V within 1e-9 mV). Needs NEST and PyNN (`pip install
+# .[pynn]`); without them the section says so.
+
+# %%
+def best_label(g):
+    """The condition of gait ``g`` passing the most seeds as stated, then windowed with the
+    path (the first of a tie in the order run)."""
+    f = free[free["gait"] == g]
+    scores = {lab: (int(grp["passes"].sum()), int(grp["passes_windowed_path"].sum()))
+              for lab, grp in f.groupby("reservoir", sort=False)}
+    return max(scores, key=lambda lab: scores[lab]) if scores else None
+
+
+brain_seeds = seeds if brain_seeds is None else brain_seeds
+brain_rows = []
+try:
+    from tigrillo_lib.snn.pynn_export import import_pynn_nest
+
+    import_pynn_nest()
+    have_nest = True
+except ImportError as e:
+    have_nest = False
+    print(f"NEST brain comparison skipped: {e}")
+if have_nest and brain_seeds:
+    with tempfile.TemporaryDirectory() as tmp:
+        for g in gaits_to_run:
+            lab = best_label(g)
+            r = results[f"{lab}_{g}"]
+            if r.status.get("learning") != "ok":
+                print(f"{g}: {lab} did not finish learning; no controller to replay")
+                continue
+            ctrl, _ = experiments.save_controller(f"{tmp}/{g}", r)
+            df = experiments.compare_brains(ctrl, test_s, [s for s in brain_seeds if s in seeds])
+            brain_rows.append(df.assign(gait=g, condition=lab))
+brains = pd.concat(brain_rows, ignore_index=True) if brain_rows else pd.DataFrame()
+BRAIN_COLS = ["gait", "condition", "seed", "brain", "status", "freq_readout_hz", "upright_min",
+              "diff_freq_rel", "diff_phase_deg", "freq_ok", "phase_ok", "upright",
+              "network_ms_per_sim_s", "replay_s_per_sim_s"]
+brains[[c for c in BRAIN_COLS if c in brains]] if len(brains) else brains
+
+# %% [markdown]
 # ## Summary over seeds (mean, SD, count passing)
 
 # %%
@@ -458,21 +513,16 @@ out = {
            for col, _, _ in experiments.PASS_READINGS}},
     "wall_s": {k: r.timing for k, r in results.items()},
     "clips": clips,
+    "nest_brain": {"seeds": list(brain_seeds), "replay_s": test_s,
+                   "freq_tol_rel": experiments.BRAIN_FREQ_TOL_REL,
+                   "phase_tol_deg": experiments.BRAIN_PHASE_TOL_DEG,
+                   "rows": brains.replace({np.nan: None}).to_dict(orient="records")},
 }
 
 
 def count(frame, col):
     """``col``'s passes over the seeds of ``frame`` (``k/n``)."""
     return f"{int(frame[col].sum())}/{len(frame)}" if len(frame) else "0/0"
-
-
-def best_label(g):
-    """The condition of gait ``g`` passing the most seeds as stated, then windowed with the
-    path (the first of a tie in the order run)."""
-    f = free[free["gait"] == g]
-    scores = {lab: (int(grp["passes"].sum()), int(grp["passes_windowed_path"].sum()))
-              for lab, grp in f.groupby("reservoir", sort=False)}
-    return max(scores, key=lambda lab: scores[lab]) if scores else None
 
 
 def disturbed(g, lab):
@@ -512,6 +562,16 @@ verdict.append({
     "best_setup": f"readouts diverged in {int(cut_rows['diverged_after_s'].notna().sum())} of "
                   f"{len(cut_rows)} runs", "deviation": "—",
     "figure": "figures/05_free_run_metrics.png"})
+nest_rows = brains[brains["brain"] == "nest"] if len(brains) else brains
+for g in (nest_rows["gait"].unique() if len(nest_rows) else []):
+    n = nest_rows[nest_rows["gait"] == g]
+    ok = n["freq_ok"].astype(bool) & n["phase_ok"].astype(bool) & n["upright"].astype(bool)
+    verdict.append({
+        "claim": f"(the paper's simulator) the learned {NOUN.get(g, g)} replayed with NEST as the brain",
+        "paper_setup": "—",
+        "best_setup": f"{n['condition'].iloc[0]}: NEST within 5 % and 15° of our replay, upright, "
+                      f"in {int(ok.sum())}/{len(n)} seeds",
+        "deviation": "—", "figure": "—"})
 out["verdict"] = verdict
 io.write_json(RES / "05_gait_generation.json", out)
 # the tidy table: one row per condition ("<condition label>_<gait>", the keys of `results`),

@@ -171,6 +171,8 @@ def _figure_cell(value: Any, results: Path) -> str:
     from the summary in ``results``; said where it is no such path or the file is missing."""
     if not isinstance(value, str) or not value.strip():
         return "(no `figure`)"
+    if value.strip() == "—":  # a claim with no figure, said so
+        return "—"
     rel = Path(value.strip())
     if rel.parts and rel.parts[0] == "figures":
         rel = Path(*rel.parts[1:])
