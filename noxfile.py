@@ -65,15 +65,16 @@ def register_kernel(session: nox.Session) -> None:
 def tests(session: nox.Session) -> None:
     """Unit and integration tests (not the NEST or Brian2 comparisons); with the notebook
     tools, for the test that runs a notebook in a kernel."""
-    install(session, "test", "notebooks")
+    install(session, "test", "notebooks", "nir")
     build_kernel(session)
     session.run("pytest", "-m", "not nest and not brian2", *session.posargs, env=THREAD_ENV)
 
 
 @nox.session(python=PYTHON)
 def nest(session: nox.Session) -> None:
-    """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI)."""
-    install(session, "test", "nest")
+    """The torch neuron and reservoir against NEST 3.10 (nest-simulator from PyPI), and the
+    PyNN 0.13 export of a controller on it."""
+    install(session, "test", "nest", "pynn")
     build_kernel(session)
     session.run("pytest", "-m", "nest", *session.posargs, env=THREAD_ENV)
 
@@ -91,7 +92,7 @@ def smoke(session: nox.Session) -> None:
     scratch folder; fails on any cell. Then their executed copies rendered to the scratch
     site (``smoke-out/site/index.html``), and 5 of the smoke run's cache entries recomputed
     from empty caches (``--verify 5``). ``nox -s smoke -- 03 studies/01`` runs a subset."""
-    install(session, "notebooks")
+    install(session, "notebooks", "pynn")
     build_kernel(session)
     register_kernel(session)
     out = os.path.join(session.create_tmp(), "smoke-out")
@@ -106,8 +107,9 @@ def smoke(session: nox.Session) -> None:
 
 
 def run_notebooks(session: nox.Session, which: str) -> None:
-    """``python -m tigrillo_lib.infra.reproduce --set which`` with the session's arguments."""
-    install(session, "notebooks")
+    """``python -m tigrillo_lib.infra.reproduce --set which`` with the session's arguments
+    (with PyNN and NEST: notebook 05 replays controllers with NEST as the brain)."""
+    install(session, "notebooks", "pynn")
     build_kernel(session)
     register_kernel(session)
     session.run("python", "-m", "tigrillo_lib.infra.reproduce", "--set", which, "--kernel",
@@ -146,7 +148,7 @@ def site(session: nox.Session) -> None:
 @nox.session(python=PYTHON)
 def bench(session: nox.Session) -> None:
     """Speed benchmarks, printed: ``nox -s bench -- body snn`` (no name: all)."""
-    install(session, "nest")
+    install(session, "nest", "pynn")
     build_kernel(session)
     env = dict(THREAD_ENV)
     brian2_python = os.path.join(session.virtualenv.location, "..", "brian2", "bin", "python")

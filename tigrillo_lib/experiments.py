@@ -1076,10 +1076,15 @@ def save_controller(path: str | Path, result: GaitResult) -> tuple[Path, Path]:
                               result.seeds, extra=extra)
 
 
+#: The brains :func:`run_controller` replays a controller with.
+BRAINS = ("torch", "nest")
+
+
 def run_controller(readout_path: str | Path, duration_s: float, seed: int | None = None,
                    disturbances: Sequence[Disturbance | dict] = (), *, sensors_cut: bool = False,
                    warmup_s: float = 4.0, progress: bool = False,
-                   on_step: Callable[[ClosedLoop, int, str], None] | None = None) -> Trace:
+                   on_step: Callable[[ClosedLoop, int, str], None] | None = None,
+                   brain: str = "torch", nest_threads: int = 1) -> Trace:
     """Replay a trained controller closed loop from a saved readout; returns the trace.
 
     The reservoir is rebuilt from the saved loop config and ``seed`` (default: the first seed
@@ -1090,6 +1095,12 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     taught a band-limited target (``GaitExperiment.target_lowpass_hz``) is warmed up on and
     compared with that target. ``on_step`` is :meth:`ClosedLoop.run`'s, through warm-up and
     free run (its step count goes on from the warm-up's).
+
+    ``brain``: ``"torch"`` (our kernel) or ``"nest"``: the reservoir stepped in NEST 3.10
+    (:class:`tigrillo_lib.snn.nest_brain.NestBrain`, built through the PyNN export; needs the
+    ``pynn`` extra), on ``nest_threads`` threads, its noise from NEST's generator seeded with
+    ``seed``; the loop then runs without overlap. Noise off, the two give the same trace to
+    rounding; ``trace.timing.network_s`` is the brain's wall time either way.
     """
     import json
 
@@ -1099,6 +1110,10 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
         number = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
         if not (number and v >= least):
             raise ValueError(f"{name} = {v!r}; allowed: a finite number of seconds >= {least:g}")
+    if brain not in BRAINS:
+        raise ValueError(f"brain = {brain!r}; allowed: " + ", ".join(map(repr, BRAINS)))
+    if not (isinstance(nest_threads, int) and not isinstance(nest_threads, bool) and nest_threads >= 1):
+        raise ValueError(f"nest_threads = {nest_threads!r}; allowed: an integer >= 1")
     readout = force.load_readout(readout_path)
     meta = readout.meta.get("extra", {})
     for key in ("loop_config", "gait_file"):
@@ -1119,25 +1134,97 @@ def run_controller(readout_path: str | Path, duration_s: float, seed: int | None
     dist = [d if isinstance(d, Disturbance) else disturbance_from_dict(d) for d in disturbances]
     n_w, n_run = steps(warmup_s), free_run_arrays(duration_s)[0].size
     check_within_run(dist, n_run)  # times count from the start of the free run
-    loop = ClosedLoop(cfg, [seed])
+    if brain == "nest":
+        from .snn.nest_brain import NestBrain
+
+        loop = ClosedLoop(cfg, [seed], overlap=False, n_parts=1)
+        loop.net = NestBrain(loop.net, threads=nest_threads, rng_seed=seed)
+    else:
+        loop = ClosedLoop(cfg, [seed])
     with tempfile.TemporaryDirectory() as tmp:  # validated by the one gait-file reader
         gait = gaits.load_gait(write_json(Path(tmp) / "gait.json", meta["gait_file"]))
     lowpass = meta.get("target_lowpass_hz")  # absent from readouts saved before it existed
     if lowpass is not None:
         _check_cutoff(lowpass, f"readout {readout_path}: target_lowpass_hz")
     targets = gait_targets(gait, n_w + n_run, lowpass_hz=lowpass)
-    state = loop.reset(w=w)
-    if n_w:
-        state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
-                               phase_names=["warmup"] * n_w, progress=progress,
-                               on_step=on_step)
-        if warm.status != "ok":
-            return warm
-    F, L = free_run_arrays(duration_s)
-    _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
-                        progress=progress, on_step=on_step)
-    trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed})
+    try:
+        state = loop.reset(w=w)
+        if n_w:
+            state, warm = loop.run(state, targets[: n_w + 1], np.zeros(n_w), np.zeros(n_w, dtype=bool),
+                                   phase_names=["warmup"] * n_w, progress=progress,
+                                   on_step=on_step)
+            if warm.status != "ok":
+                return warm
+        F, L = free_run_arrays(duration_s)
+        _, trace = loop.run(state, targets[n_w:], F, L, disturbances=dist, sensors_cut=sensors_cut,
+                            progress=progress, on_step=on_step)
+    finally:
+        if brain == "nest":
+            loop.net.close()
+    trace.frame.attrs["controller"] = json.dumps({"readout": str(readout_path), "seed": seed,
+                                                  "brain": brain})
     return trace
+
+
+#: The issue-45 criteria of a NEST replay against the torch replay of one controller.
+BRAIN_FREQ_TOL_REL = 0.05
+BRAIN_PHASE_TOL_DEG = 15.0
+
+
+def compare_brains(readout_path: str | Path, duration_s: float = 30.0,
+                   seeds: Sequence[int] | None = None, *, warmup_s: float = 4.0,
+                   nest_threads: int = 1, progress: bool = False) -> pd.DataFrame:
+    """Replay a saved controller with both brains (:data:`BRAINS`), seed by seed, side by side.
+
+    One row per (seed, brain): the status, the readout's frequency and phase relations and the
+    torso's lowest uprightness over the free run (:func:`free_run_metrics`, after its first
+    :data:`TRANSIENT_S`) and ``upright`` (never more than 60 degrees from upright:
+    :data:`UPRIGHT_MIN`), the network's wall time per simulated second (the brain alone:
+    ``Trace.timing.network_s`` over the free run) and the whole replay's. The NEST rows add
+    the comparison with the torch row of their seed: ``diff_freq_rel`` (relative
+    frequency difference), ``diff_phase_deg`` (largest circular difference of the three
+    phase relations), ``freq_ok`` / ``phase_ok`` (within :data:`BRAIN_FREQ_TOL_REL` and
+    :data:`BRAIN_PHASE_TOL_DEG`). ``seeds``: default every seed the controller was trained
+    with. With noise the two brains draw different noise (NEST's generator, our counter-based
+    streams), so their replays are two realisations of one controller.
+    """
+    import time
+
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s)
+            and duration_s >= TRANSIENT_S + 5.0):
+        raise ValueError(f"duration_s = {duration_s!r}; allowed: >= {TRANSIENT_S + 5.0:g} s (the "
+                         "transient and five seconds of gait to measure)")
+    trained = [int(x) for x in force.load_readout(readout_path).meta["seeds"]]
+    seeds = trained if seeds is None else [int(x) for x in seeds]
+    rows = []
+    for seed in seeds:
+        for brain in BRAINS:
+            tic = time.perf_counter()
+            tr = run_controller(readout_path, duration_s, seed=seed, warmup_s=warmup_s,
+                                progress=progress, brain=brain, nest_threads=nest_threads)
+            wall = time.perf_counter() - tic
+            m = free_run_metrics(tr, 0)
+            sim_s = max(tr.timing.steps, 1) * LOOP_DT_S
+            rows.append({"seed": seed, "brain": brain, "status": tr.status,
+                         "freq_readout_hz": m["freq_readout_hz"],
+                         **{k: v for k, v in m.items() if k.startswith("phase_") and k != "phase_err_deg"},
+                         "upright_min": m["upright_min"],
+                         "upright": bool(m["upright_min"] >= UPRIGHT_MIN),
+                         "network_ms_per_sim_s": tr.timing.network_s / sim_s * 1e3,
+                         "replay_s_per_sim_s": wall / (duration_s + warmup_s)})
+    df = pd.DataFrame(rows)
+    phases = [c for c in df.columns if c.startswith("phase_") and c.endswith("_deg")]
+    for seed in seeds:
+        ref = df[(df["seed"] == seed) & (df["brain"] == "torch")].iloc[0]
+        sel = (df["seed"] == seed) & (df["brain"] == "nest")
+        f = df.loc[sel, "freq_readout_hz"]
+        df.loc[sel, "diff_freq_rel"] = (f - ref["freq_readout_hz"]).abs() / ref["freq_readout_hz"]
+        df.loc[sel, "diff_phase_deg"] = max(
+            float(metrics.circular_distance_deg(df.loc[sel, c].iloc[0], ref[c])) for c in phases)
+    nest_rows = df["brain"] == "nest"
+    df.loc[nest_rows, "freq_ok"] = df.loc[nest_rows, "diff_freq_rel"] <= BRAIN_FREQ_TOL_REL
+    df.loc[nest_rows, "phase_ok"] = df.loc[nest_rows, "diff_phase_deg"] <= BRAIN_PHASE_TOL_DEG
+    return df
 
 
 __all__ = [
@@ -1147,5 +1234,5 @@ __all__ = [
     "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
     "Preset", "PRESETS", "RESERVOIR_PRESETS", "PRESET_ALIASES", "preset_name", "reservoir_preset",
     "preset_loop", "Condition", "parse_condition", "condition_loop", "CODE_LEARNING_STEPS",
-    "CODE_LEARNING_S",
+    "CODE_LEARNING_S", "BRAINS", "compare_brains",
 ]
