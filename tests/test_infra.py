@@ -419,6 +419,28 @@ def test_a_run_whose_kernel_recorded_no_reads_is_reported_and_left_unstamped(tmp
     assert not old.exists() and not list(old.parent.glob("*.tmp"))
 
 
+def test_a_notebook_edited_while_it_runs_is_stamped_with_the_text_that_ran(tmp_path, monkeypatch):
+    root = _notebooks(tmp_path, monkeypatch, {"01_a.py": PARAMS})
+    a = root / "01_a.py"
+    results = tmp_path / "results"
+    monkeypatch.setattr(reproduce.paths, "RESULTS", results)
+    monkeypatch.setattr(reproduce.paths, "FIGURES", tmp_path / "figures")
+    before = reproduce.stamp_of(a, {"smoke": False})
+
+    def edited_while_running(notebook, output, parameters, kernel, reads=None, families=None):
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text("{}")
+        reads.write_text(reproduce.READS_HEADER + "\n")
+        io.write_json(results / f"{notebook.stem}.json", {"smoke": False})
+        notebook.write_text(notebook.read_text() + "\n# %%\nprint('added while it ran')\n")
+
+    monkeypatch.setattr(reproduce, "execute", edited_while_running)
+    assert reproduce.main([]) == 0
+    saved = json.loads(reproduce.stamp_path(results, a).read_text())
+    assert saved["stamp"] == before != reproduce.stamp_of(a, {"smoke": False})
+    assert reproduce.run_state(a, results, {"smoke": False})[0] != "skip"  # the edit runs next
+
+
 def test_the_core_never_imports_the_studies():
     import ast
 

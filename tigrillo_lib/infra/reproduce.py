@@ -593,6 +593,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         what_run = "smoke" if args.smoke else _mode(mode.get("full", False))
         print(f"[reproduce] {name}: running ({what_run})", flush=True)
+        # the stamp of the text that runs: an edit while it runs leaves the results stale
+        stamp = None if args.smoke else stamp_of(nb, mode)
         t0 = time.perf_counter()
         reads = None if args.smoke else stamp_path(results, nb).with_suffix(".reads.tmp")
         families = None if args.smoke else stamp_path(results, nb).with_suffix(".families.tmp")
@@ -625,7 +627,7 @@ def main(argv: list[str] | None = None) -> int:
             finally:
                 reads.unlink(missing_ok=True)
                 families.unlink(missing_ok=True)
-            write_json(stamp_path(results, nb), {"stamp": stamp_of(nb, mode), "gaits_read": read,
+            write_json(stamp_path(results, nb), {"stamp": stamp, "gaits_read": read,
                                                  "families": used,
                                                  "full": mode.get("full", False),
                                                  "seconds": timings[name]})
