@@ -112,7 +112,8 @@ code_learning = None
 held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
 held_out_seeds = [10, 11, 12, 13, 14]
 # the best condition's controllers of these seeds replayed with NEST as the brain beside ours
-# (issue #45; None: every seed of `seeds`, [] none)
+# (issue #45; None: the first seed, with full every seed of `seeds`; [] none). NEST steps one
+# network at about 1.5-3 s per simulated second: the five seeds of both gaits take 10-17 min
 brain_seeds = None
 test_s = 30.0
 figures_dir = "figures"
@@ -421,7 +422,10 @@ clips
 # %% [markdown]
 # ## The same controllers on NEST (issue #45)
 #
-# The best protocol's controllers of each gait (seeds `brain_seeds`), saved
+# The best protocol's controllers of each gait (seeds `brain_seeds`: a default run seed 0, with
+# `full` all five; the five of both gaits, measured in commit d348ea6: the bound within 5 % and
+# 15° of our replay and upright in 5 of 5 seeds, the walk in 3 of 5, where our own replay of
+# seed 2 fell and ran 8 % fast while NEST's stayed up, and NEST's of seed 4 fell), saved
 # (`experiments.save_controller`) and replayed from home as in the clips, 30 s free, once
 # with our kernel as the brain and once with the reservoir stepped in NEST 3.10
 # (`experiments.compare_brains`: `run_controller(..., brain="nest")`, the network built
@@ -443,7 +447,8 @@ def best_label(g):
     return max(scores, key=lambda lab: scores[lab]) if scores else None
 
 
-brain_seeds = seeds if brain_seeds is None else brain_seeds
+if brain_seeds is None:
+    brain_seeds = seeds if full else seeds[:1]
 brain_rows = []
 try:
     from tigrillo_lib.snn.pynn_export import import_pynn_nest
@@ -462,7 +467,8 @@ if have_nest and brain_seeds:
                 print(f"{g}: {lab} did not finish learning; no controller to replay")
                 continue
             ctrl, _ = experiments.save_controller(f"{tmp}/{g}", r)
-            df = experiments.compare_brains(ctrl, test_s, [s for s in brain_seeds if s in seeds])
+            df = experiments.compare_brains(ctrl, test_s, [s for s in brain_seeds if s in seeds],
+                                            nest_threads=torch.get_num_threads())
             brain_rows.append(df.assign(gait=g, condition=lab))
 brains = pd.concat(brain_rows, ignore_index=True) if brain_rows else pd.DataFrame()
 BRAIN_COLS = ["gait", "condition", "seed", "brain", "status", "freq_readout_hz", "upright_min",
