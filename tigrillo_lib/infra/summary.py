@@ -348,7 +348,10 @@ def render(results: Path) -> str:
         lines.append(f"| [{name}](#{_anchor(name)}) | {which} | {mode} | {current} | {secs} |")
     lines += ["", "Wall time of the last runs: the `reproduce` set "
               f"{_minutes(reproduce.last_seconds(paper, results), len(paper))}; the studies "
-              f"(`nox -s studies`) {_minutes(reproduce.last_seconds(studies, results), len(studies))}.",
+              f"(`nox -s studies`) {_minutes(reproduce.last_seconds(studies, results), len(studies))}. "
+              "Each is its notebook's last run: a run that found its learning runs and searches "
+              "in the cache takes a fraction of the time from empty caches (the README gives "
+              "those).",
               ""]
 
     tidy = {}
