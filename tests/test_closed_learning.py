@@ -7,8 +7,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from shared_gaits import TEST_WALK
 
-from tigrillo_lib import cpg, experiments, loop
+from tigrillo_lib import experiments, loop
 from tigrillo_lib.force import MixingSchedule
 from tigrillo_lib.infra import paths
 from tigrillo_lib.snn.reservoir import ReservoirConfig
@@ -17,9 +18,7 @@ from tigrillo_lib.studies.closed_learning import ClosedLearningExperiment, Close
 
 SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
                                                   neurons_per_input=8))
-PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
-                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+PARAMS = TEST_WALK
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 
 

@@ -6,13 +6,11 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+from shared_gaits import TEST_WALK
 
-from tigrillo_lib import cpg
 from tigrillo_lib.studies import closed_learning, levers
 
-PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
-                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+PARAMS = TEST_WALK
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 KW = {"closed_learn_s": 4.0, "n_populations": 18, "open_loop_s": 2.0, "ramp_s": 2.0,
       "test_s": 14.0, "target_lowpass_hz": 2.0}

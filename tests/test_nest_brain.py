@@ -14,7 +14,9 @@ import pytest
 pytest.importorskip("nest")
 pytest.importorskip("pyNN")
 
-from tigrillo_lib import cpg, experiments, loop  # noqa: E402
+from shared_gaits import TEST_WALK  # noqa: E402
+
+from tigrillo_lib import experiments, loop  # noqa: E402
 from tigrillo_lib.snn import Reservoir  # noqa: E402
 from tigrillo_lib.snn.nest_brain import NestBrain  # noqa: E402
 
@@ -23,9 +25,7 @@ pytestmark = pytest.mark.nest
 SMALL = loop.LoopConfig(reservoir=experiments.reservoir_preset(
     "paper", n_populations=27, neurons_per_population=10, neurons_per_input=16, noise_sd_pA=0.0,
     sensor_dc_pA_per_unit=400.0))
-PARAMS = cpg.CPGParams(amplitude_front_deg=40.0, amplitude_hind_deg=40.0, duty_front=0.7,
-                       duty_hind=0.6, offset_front_deg=10.0, offset_hind_deg=0.0,
-                       po_fr_deg=175.0, po_hl_deg=265.0, po_hr_deg=95.0)
+PARAMS = TEST_WALK
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 
 
