@@ -550,8 +550,7 @@ for g in gaits_to_run:
                        f"/{len(paper_f)}",
         "best_setup": f"{best}: as stated {count(best_f, 'passes')}, windowed with the path "
                       f"{count(best_f, 'passes_windowed_path')}",
-        "deviation": "—" if best in (None, label("paper")) else f"preset and loop of {best}" + (
-            " (the monitors low-passed)" if "+lp" in best else ""),
+        "deviation": experiments.deviation(best),
         "figure": "figures/05_free_run_metrics.png"})
     verdict.append({
         "claim": f"§3.1 the learned {NOUN.get(g, g)} recovers from a push and a flip",
@@ -575,7 +574,9 @@ for g in (nest_rows["gait"].unique() if len(nest_rows) else []):
     verdict.append({
         "claim": f"(the paper's simulator) the learned {NOUN.get(g, g)} replayed with NEST as the brain",
         "paper_setup": "—",
-        "best_setup": f"{n['condition'].iloc[0]}: NEST within 5 % and 15° of our replay, upright, "
+        "best_setup": f"{n['condition'].iloc[0]}: NEST within "
+                      f"{100 * experiments.BRAIN_FREQ_TOL_REL:g} % and "
+                      f"{experiments.BRAIN_PHASE_TOL_DEG:g}° of our replay, upright, "
                       f"in {int(ok.sum())}/{len(n)} seeds",
         "deviation": "—", "figure": "—"})
 out["verdict"] = verdict

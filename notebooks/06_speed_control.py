@@ -408,9 +408,8 @@ for g in sorted({r.experiment.gait for r in runs.values()}, reverse=True):
         "claim": f"§3.2 the control input sets the {g} frequency after learning",
         "paper_setup": reading(paper_runs[0]) if paper_runs else "not run",
         "best_setup": reading(best) if best else "not run",
-        "deviation": "—" if best is None else f"preset and loop of {cond_of[best]}" + (
-            " (the monitors low-passed)" if "+lp" in cond_of[best] else "")
-        + ("" if range_of.get(best) == "full" else f", range {range_of.get(best)}"),
+        "deviation": "—" if best is None else experiments.deviation(cond_of[best])
+        + ("" if range_of[best] == "full" else f", range {range_of[best]}"),
         "figure": "figures/06_speed_control_curves.png"})
 out["verdict"] = verdict
 io.write_json(RES / "06_speed_control.json", out)

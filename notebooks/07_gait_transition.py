@@ -314,7 +314,6 @@ best = max(others, key=lambda p: (counts.get(p, {}).get("seeds_working", -1),
 out["verdict"] = [{
     "claim": "§3.3 the control input switches the learned gait walk → bound → walk",
     "paper_setup": reading("paper"), "best_setup": reading(best) if best else "not run",
-    "deviation": "—" if best is None else f"preset and loop of {best}" + (
-        " (the monitors low-passed)" if "+lp" in best else ""),
+    "deviation": experiments.deviation(best),
     "figure": f"figures/07_gait_transition_test_{(best or 'paper').replace('+', '-')}.png"}]
 io.write_json(RES / "07_gait_transition.json", out)

@@ -728,3 +728,10 @@ def test_a_preset_records_itself_as_plain_json():
     assert code["reservoir"]["monitor"]["tau_m_ms"] == 80.0
     assert code["reservoir"]["monitor"]["v_th_mV"] == "inf"
     assert code["rls"] == {"alpha": 10.0}
+
+
+def test_a_verdict_deviation_names_the_preset_and_the_low_pass():
+    assert experiments.deviation(None) == experiments.deviation("paper") == "—"
+    assert experiments.deviation("tuned") == "preset and loop of tuned"
+    assert (experiments.deviation("tuned+lp4 r120")
+            == "preset and loop of tuned+lp4 r120 (the monitors low-passed)")

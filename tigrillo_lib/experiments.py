@@ -381,6 +381,16 @@ def parse_condition(name: str | Condition) -> Condition:
     return Condition(preset_name(preset), **found)
 
 
+def deviation(condition: str | None) -> str:
+    """What a verdict row's ``deviation`` says of a condition label (``"tuned+lp3"``, notebook
+    05's ``"tuned+lp4 r120"``): ``"—"`` for none or the paper's, else the preset and loop it
+    changes, with the monitors' low-pass named."""
+    if condition is None or condition == "paper":
+        return "—"
+    return f"preset and loop of {condition}" + (" (the monitors low-passed)" if "+lp" in condition
+                                                else "")
+
+
 def condition_loop(name: str | Condition, gait: str | None = None, target_lowpass_hz: float | None = None,
                    **reservoir_overrides) -> LoopConfig:
     """The closed loop of a named condition (:func:`parse_condition`): the preset's loop
@@ -1233,6 +1243,6 @@ __all__ = [
     "band_limited", "Push", "Flip", "disturbance_to_dict", "NOTEBOOK_DISTURBANCES",
     "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
     "Preset", "PRESETS", "RESERVOIR_PRESETS", "PRESET_ALIASES", "preset_name", "reservoir_preset",
-    "preset_loop", "Condition", "parse_condition", "condition_loop", "CODE_LEARNING_STEPS",
+    "preset_loop", "Condition", "parse_condition", "condition_loop", "deviation", "CODE_LEARNING_STEPS",
     "CODE_LEARNING_S", "BRAINS", "compare_brains",
 ]

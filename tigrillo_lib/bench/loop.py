@@ -64,8 +64,6 @@ def main(argv: list[str]) -> None:
     cfg = experiments.preset_loop(args.preset, experiments.reservoir_preset(
         args.preset, n_populations=args.populations, neurons_per_population=args.neurons))
     t0 = time.perf_counter()
-    if args.parts is not None and args.parts < 1:
-        ap.error(f"--parts must be >= 1, got {args.parts}")
     cl = loop.ClosedLoop(cfg, seeds=list(range(args.batch)), n_parts=args.parts,
                          overlap=None if args.overlap is None else args.overlap == "on")
     build = time.perf_counter() - t0
