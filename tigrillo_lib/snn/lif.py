@@ -38,6 +38,13 @@ Number = float | int
 ArrayLike = Number | Sequence[float] | np.ndarray | torch.Tensor
 
 
+#: NEST's ``iaf_psc_exp`` parameter name of each :class:`LIFParams` field (the NEST reference
+#: and the PyNN export read the fields by these names).
+NEST_NAMES = {"E_L": "e_l_mV", "V_th": "v_th_mV", "V_reset": "v_reset_mV", "C_m": "c_m_pF",
+              "tau_m": "tau_m_ms", "t_ref": "t_ref_ms", "tau_syn_ex": "tau_syn_ex_ms",
+              "tau_syn_in": "tau_syn_in_ms", "I_e": "i_e_pA", "V_m": "v_init_mV"}
+
+
 @dataclasses.dataclass(frozen=True)
 class LIFParams:
     """``iaf_psc_exp`` parameters, NEST units. Fields may be scalars or per-neuron arrays.

@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import lif
+
 
 class NestRun(NamedTuple):
     spike_senders: np.ndarray  # neuron index (ours, 0-based)
@@ -30,12 +32,7 @@ class NestRun(NamedTuple):
 def _params(p, idx):
     a = p.arrays()
     k = 0 if a["c_m_pF"].shape[0] == 1 else idx
-    return dict(
-        E_L=float(a["e_l_mV"][k]), V_th=float(a["v_th_mV"][k]), V_reset=float(a["v_reset_mV"][k]),
-        C_m=float(a["c_m_pF"][k]), tau_m=float(a["tau_m_ms"][k]), t_ref=float(a["t_ref_ms"][k]),
-        tau_syn_ex=float(a["tau_syn_ex_ms"][k]), tau_syn_in=float(a["tau_syn_in_ms"][k]),
-        I_e=float(a["i_e_pA"][k]), V_m=float(a["v_init_mV"][k]),
-    )
+    return {nest_name: float(a[field][k]) for nest_name, field in lif.NEST_NAMES.items()}
 
 
 def simulate_nest(net, b: int = 0, sensor_values=None, control_values=None, *, t_on_ms: float | None = None,

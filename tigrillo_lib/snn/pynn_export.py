@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from . import lif
 from .pynn_standalone import (  # noqa: F401  (re-exported: the file and the builder)
     _ARRAYS,
     _PYNN_NAMES,
@@ -83,11 +84,6 @@ from .pynn_standalone import (  # noqa: F401  (re-exported: the file and the bui
     read_pynn,
     save_exported,
 )
-
-#: Our ``LIFParams`` field of each NEST parameter.
-_LIF_FIELDS = {"E_L": "e_l_mV", "V_th": "v_th_mV", "V_reset": "v_reset_mV", "C_m": "c_m_pF",
-               "tau_m": "tau_m_ms", "t_ref": "t_ref_ms", "tau_syn_ex": "tau_syn_ex_ms",
-               "tau_syn_in": "tau_syn_in_ms", "I_e": "i_e_pA", "V_m": "v_init_mV"}
 
 
 # ------------------------------------------------------------------------------ export
@@ -124,7 +120,7 @@ def export_reservoir(net, w_out=None, b: int = 0, *, readout_v_init: str = "read
     neuron_a = cfg.neuron.arrays()
     mon_a = cfg.monitor.arrays()
     params = {}
-    for nest_name, field in _LIF_FIELDS.items():
+    for nest_name, field in lif.NEST_NAMES.items():
         per_type = np.empty(nty)
         per_type[: nty - 1] = np.broadcast_to(neuron_a[field], (nty - 1,)) if neuron_a[field].size == 1 \
             else neuron_a[field][: nty - 1]
