@@ -49,10 +49,9 @@ results_dir = "data/results"
 # %%
 import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported
 
 import math
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import mujoco
@@ -61,10 +60,9 @@ import pandas as pd
 
 from tigrillo_lib import plots
 from tigrillo_lib.body import tigrillo as T
-from tigrillo_lib.infra import io
+from tigrillo_lib.infra import io, notebook
 
-FIG = Path(figures_dir)
-RES = Path(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 metrics: dict = {}
 DROP_S = 1.0 if smoke else 3.0
 SINE_S = 3.0 if smoke else 10.0
@@ -336,6 +334,20 @@ metrics["verdict"] = [{
     "figure": "figures/01_model_views.png"}]
 metrics["smoke"] = bool(smoke)
 io.write_json(RES / "01_simulation.json", metrics)
+# the tidy table: one row per model variant (the condition), seed and test (standing, each
+# leg's drop, the sine drive); the drop and standing tests are deterministic (seed 0), the sine
+# drive's seed perturbs its start; pandas: io.read_tidy("01_simulation")
+DROP_LEGS = [k for k in metrics["drop_test"] if "." in k]  # "variant.leg"
+io.write_tidy(RES / "01_simulation.csv", pd.DataFrame(
+    [{"condition": v, "seed": 0, "test": "standing", **r}
+     for v, r in metrics["standing"].items()]
+    + [{"condition": k.split(".")[0], "seed": 0, "test": f"drop {k.split('.')[1]}",
+        "drop_height_m": metrics["drop_test"]["drop_height_m"], **metrics["drop_test"][k]}
+       for k in DROP_LEGS]
+    + [{"condition": "default", "seed": seed, "test": "sine",
+        **{k: v for k, v in sine_metrics.items() if not k.startswith("knee_")},
+        **{f"knee_{leg}_{s}": m for leg in T.LEGS
+           for s, m in sine_metrics[f"knee_{leg}"].items()}}]))
 pd.DataFrame({leg: sine_metrics[f"knee_{leg}"] for leg in T.LEGS}).T
 
 # %% [markdown]

@@ -116,10 +116,6 @@ check_seeds = None             # None: 100-119 with full, else 100-104 (seeds 04
 check_batch = 5                # learned this many at a time
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import dataclasses
 import math
 import time
@@ -132,11 +128,10 @@ import pandas as pd
 from tigrillo_lib import cpg, experiments, gaits, metrics, plots, video
 from tigrillo_lib.body import model_from_variant
 from tigrillo_lib.cpg import CPGParams
-from tigrillo_lib.infra import cache, io, paths
+from tigrillo_lib.infra import cache, io, notebook, paths
 from tigrillo_lib.studies import command_noise
 
-FIG = paths.resolve(figures_dir)
-RES = paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 GAITS_OUT = paths.resolve(gaits_dir) if full and not smoke else RES / (
     "gaits" if smoke else "02_default/gaits")
 # the gaits shown as clips: those notebooks 03-08 learn (a smoke run's own)
@@ -724,4 +719,15 @@ metrics_out["verdict"] = [{
                     "learn are the full run's)"),
     "figure": "figures/02_gait_search_fitness.png"}]
 io.write_json(RES / "02_gait_search.json", metrics_out)
+# the tidy table: one row per condition, seed and test: each search (the condition: gait and
+# fitness; the seed: the search's) as searched and under command noise, and each walk's
+# closed-loop check (the condition: the walk and the learning; the seed: the check's);
+# pandas: io.read_tidy("02_gait_search")
+io.write_tidy(RES / "02_gait_search.csv", pd.concat([
+    candidates.assign(condition=candidates["gait"] + " " + candidates["search"], test="search"),
+    fragility.assign(condition=fragility["gait"] + " " + fragility["search"],
+                     test=[f"command noise {x:g} deg" for x in fragility["sigma_deg"]]),
+    check_runs.assign(condition="walking " + check_runs["search"] + " "
+                      + check_runs["search_seed"].astype(str) + ", learned " + check_condition)],
+    ignore_index=True))
 print(f"notebook wall time {metrics_out['notebook_wall_s']:.0f} s")

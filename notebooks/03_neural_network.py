@@ -61,24 +61,21 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
-from tigrillo_lib.infra import paths
+from tigrillo_lib.infra import notebook
 
-FIG = paths.resolve(figures_dir)
-RES = paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 
 import dataclasses
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 
 from tigrillo_lib import plots
 from tigrillo_lib.infra import io
 from tigrillo_lib.snn import Reservoir, ReservoirConfig, analysis, positions
 from tigrillo_lib.snn.reservoir import load_kernel
 
-torch.set_num_threads(2)
 CFG = ReservoirConfig(n_populations=27) if smoke else ReservoirConfig()
 RATE_MS = 300.0 if smoke else 1000.0
 EXAMPLE_MS = 600.0 if smoke else 2000.0
@@ -372,3 +369,7 @@ metrics["verdict"] = [{
                  "inter-population synapses x10",
     "figure": "figures/03_presets.png"}] if {"paper", "code", "tuned"} <= set(PRESETS) else []
 io.write_json(RES / "03_neural_network.json", metrics)
+# the tidy table: one row per preset (the condition), seed and test (its state quality and
+# structure); pandas: io.read_tidy("03_neural_network")
+io.write_tidy(RES / "03_neural_network.csv", presets_table.rename(columns={"preset": "condition"})
+              .assign(seed=seed, test="state_quality"))

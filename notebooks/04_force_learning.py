@@ -72,20 +72,14 @@ figures_dir = "figures"
 results_dir = "data/results"
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 
 from tigrillo_lib import experiments, plots
-from tigrillo_lib.infra import io, paths
+from tigrillo_lib.infra import io, notebook
 
-torch.set_num_threads(2)
-FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 if smoke:  # a small reservoir and short phases: the code path, not the science
     n_populations, open_loop_s, ramp_s, test_s = 30, 4.0, 4.0, 10.0
 
@@ -216,4 +210,12 @@ summary["verdict"] = [{
     "deviation": "the tuned preset (notebook 03)",
     "figure": "figures/04_learning_error_weights.png"}]
 io.write_json(RES / "04_force_learning.json", summary)
+# the tidy table: one row per preset (the condition), seed and test (learning: its RMS errors;
+# then each test of the learned controller); pandas: io.read_tidy("04_force_learning")
+io.write_tidy(RES / "04_force_learning.csv", pd.concat(
+    [pd.DataFrame([{"condition": p, "seed": seed, "test": "learning",
+                    **{f"rms_error_deg_{k}": e for k, e in v["rms_error_deg"].items()},
+                    "w_norm_end": v["w_norm_end"]} for p, v in summary["runs"].items()])]
+    + [runs[p].metrics.assign(condition=p) for p in runs if len(runs[p].metrics)],
+    ignore_index=True))
 pd.DataFrame({p: {**v["rms_error_deg"], **v["free_run"]} for p, v in summary["runs"].items()})

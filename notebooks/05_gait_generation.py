@@ -120,20 +120,15 @@ figures_dir = "figures"
 results_dir = "data/results"
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
 
 from tigrillo_lib import experiments, metrics, plots
-from tigrillo_lib.infra import io, paths
+from tigrillo_lib.infra import io, notebook
 
-torch.set_num_threads(2)
-FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 code_learning_s = experiments.CODE_LEARNING_S
 if conditions is None:
     conditions = (["paper", "code", "tuned", "tuned+lp3", "tuned+lp4"] if full

@@ -107,23 +107,16 @@ results_dir = "data/results"
 
 # %%
 import dataclasses
-import os
 import time
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 
 from tigrillo_lib import control, experiments, gaits, metrics, plots
-from tigrillo_lib.infra import cache, io, paths
+from tigrillo_lib.infra import cache, io, notebook
 
-torch.set_num_threads(2)
-FIG = paths.resolve(figures_dir)
-RES = paths.resolve(results_dir)
-paths.GAITS = paths.resolve(gaits_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir, gaits_dir)
 test_levels = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 if conditions is None:
     conditions = ([["paper", "walking", "full"], ["tuned", "walking", "full"],
@@ -413,3 +406,9 @@ for g in sorted({r.experiment.gait for r in runs.values()}, reverse=True):
         "figure": "figures/06_speed_control_curves.png"})
 out["verdict"] = verdict
 io.write_json(RES / "06_speed_control.json", out)
+# the tidy table: one row per run (the condition), seed and test (the speed-control criteria of
+# the seed); pandas: io.read_tidy("06_speed_control")
+if len(summ):
+    io.write_tidy(RES / "06_speed_control.csv", pd.concat(
+        [r.summary.assign(condition=name, test="speed_control") for name, r in runs.items()
+         if len(r.summary)], ignore_index=True))

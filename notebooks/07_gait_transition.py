@@ -81,23 +81,16 @@ figures_dir = "figures"        # relative to the repo root
 results_dir = "data/results"
 
 # %%
-import os
 import time
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 
 from tigrillo_lib import control, experiments, metrics, plots
-from tigrillo_lib.infra import io, paths
+from tigrillo_lib.infra import io, notebook
 
-torch.set_num_threads(2)
-FIG = paths.resolve(figures_dir)
-RES = paths.resolve(results_dir)
-paths.GAITS = paths.resolve(gaits_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir, gaits_dir)
 if n_seeds is None:
     n_seeds = 3 if full else 2
 if conditions is None:
@@ -317,3 +310,11 @@ out["verdict"] = [{
     "deviation": experiments.deviation(best),
     "figure": f"figures/07_gait_transition_test_{(best or 'paper').replace('+', '-')}.png"}]
 io.write_json(RES / "07_gait_transition.json", out)
+# the tidy table: one row per condition, seed and test (each switch, then the seed's verdict
+# over its switches); pandas: io.read_tidy("07_gait_transition")
+if len(sw):
+    io.write_tidy(RES / "07_gait_transition.csv", pd.concat([
+        sw.rename(columns={"reservoir": "condition"})
+        .assign(test="switch " + sw["switch"].astype(str) + ": " + sw["from"] + " to " + sw["to"]),
+        per_seed.rename(columns={"reservoir": "condition"}).assign(test="transition")],
+        ignore_index=True))

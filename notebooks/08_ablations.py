@@ -95,9 +95,6 @@ results_dir = "data/results"
 
 # %%
 import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import time
 
 import matplotlib.pyplot as plt
@@ -106,10 +103,9 @@ import pandas as pd
 
 from tigrillo_lib import ablations, experiments, plots
 from tigrillo_lib.ablations import AblationPoint
-from tigrillo_lib.infra import io, paths, sweeps
+from tigrillo_lib.infra import io, notebook, sweeps
 
-FIG = paths.resolve(figures_dir)
-RES = paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 if full:
     populations = [50, 100, 200, 300, 600]
     neurons_per_population = [10, 20, 40, 100]
@@ -502,4 +498,11 @@ out["verdict"] = [{
     "deviation": f"{alpha_size[0]} x {alpha_size[1]}, the ablations' base reservoir ({base.reservoir})",
     "figure": "figures/08_quality_vs_alpha.png"}]
 io.write_json(RES / "08_ablations.json", out)
+# the tidy table: one row per sweep point (the condition: its reservoir, size, alpha, delays
+# and noise), seed and test (the free run after learning); pandas: io.read_tidy("08_ablations")
+if len(per_point):
+    io.write_tidy(RES / "08_ablations.csv", per_point.assign(
+        condition=[f"{r.reservoir} {r.n_populations}x{r.neurons_per_population} alpha "
+                   f"{r.alpha:g} delay {r.inter_delay} noise {r.noise_on}"
+                   for r in per_point.itertuples()], test="free_run"))
 print({k: out[k] for k in ("points", "cost_fits", "full_grid_estimate", "sweep")})

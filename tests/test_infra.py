@@ -7,7 +7,7 @@ import json
 import pytest
 
 from tigrillo_lib import gaits
-from tigrillo_lib.infra import cache, io, reproduce, summary
+from tigrillo_lib.infra import cache, io, notebook, paths, reproduce, summary
 
 
 def test_write_json_is_atomic_and_leaves_no_temp(tmp_path):
@@ -752,3 +752,31 @@ def test_the_site_renders_each_executed_notebook_and_lists_it(tmp_path, capsys):
         site.render_site(tmp_path / "nope", out)
     with pytest.raises(ValueError, match=r"no executed notebook \(\*.ipynb\)"):
         site.render_site(other, out)
+
+
+def test_notebook_setup_resolves_folders_sets_gaits_and_threads(tmp_path, monkeypatch):
+    import torch
+
+    monkeypatch.setattr(paths, "GAITS", paths.GAITS)  # restored after the test
+    before = torch.get_num_threads()
+    try:
+        fig, res = notebook.setup("figures", tmp_path / "r", "data/gaits", threads=1)
+        assert (fig, res) == (paths.ROOT / "figures", tmp_path / "r")
+        assert paths.GAITS == paths.ROOT / "data/gaits" and torch.get_num_threads() == 1
+        other = tmp_path / "g"
+        notebook.setup(gaits_dir=other, threads=1)
+        assert paths.GAITS == other
+    finally:
+        torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"figures_dir": ""}, "figures_dir = ''; allowed: a non-empty path"),
+    ({"results_dir": 3}, "results_dir = 3; allowed: a non-empty path"),
+    ({"gaits_dir": ""}, "gaits_dir = ''; allowed: a non-empty path"),
+    ({"threads": 0}, "threads = 0; allowed: an int >= 1"),
+    ({"threads": True}, "threads = True; allowed: an int >= 1"),
+])
+def test_notebook_setup_bad_input_names_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+        notebook.setup(**kwargs)

@@ -15,4 +15,9 @@ Modules, each one idea:
   and the notebook runner. ``studies``: what serves only the studies; the core never imports it.
 """
 
+import os
+
+# MuJoCo renders offscreen on the CPU unless told otherwise; set before anything imports it
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 __version__ = "0.1.0"

@@ -537,6 +537,23 @@ def _batch_control(sched: ControlSchedule, B: int) -> np.ndarray:
     return np.ascontiguousarray(np.repeat(sched.array()[None], B, axis=0))
 
 
+def _learn(loop: ClosedLoop, exp, train: ControlSchedule, tg: np.ndarray, what: str,
+           progress: bool):
+    """The learning run of a control experiment (speed control, gait transition): ``exp``'s
+    mixing schedule over ``train``'s steps of the targets ``tg``, from the loop's reset, its
+    control input ``train``'s. Returns the state after it, its trace, the learning frame
+    tagged with each step's level, and the status and timing dicts the test adds to."""
+    F, learn, phase = schedule_arrays(exp.mixing)
+    n_learn = train.total_steps
+    assert len(F) == n_learn, (len(F), n_learn)
+    state = loop.reset()
+    state, tr_l = loop.run(state, tg[: n_learn + 1], F, learn,
+                           control=_batch_control(train, loop.batch), phase_names=phase,
+                           progress=f"{what}: learning" if progress else False)
+    learning = _tagged(tr_l.frame, train, exp.trained_range)
+    return state, tr_l, learning, {"learning": tr_l.status}, tr_l.timing.as_dict("learning")
+
+
 def speed_control(exp: SpeedControlExperiment, seeds: Sequence[int], *, progress: bool = True
                   ) -> SpeedControlResult:
     """Learn the control -> frequency map for every seed in one batch, then test it."""
@@ -547,15 +564,9 @@ def speed_control(exp: SpeedControlExperiment, seeds: Sequence[int], *, progress
     # one CPG integration over learning and test: phase-continuous at every level change
     blocks = _speed_blocks(exp, gait.params, train) + _speed_blocks(exp, gait.params, test)
     tg = piecewise_cpg_targets(blocks, config=gait.cpg_config).targets_deg
-    F, learn, phase = schedule_arrays(exp.mixing)
+    state, tr_l, learning, status, timing = _learn(loop, exp, train, tg, "speed control",
+                                                   progress)
     n_learn = train.total_steps
-    assert len(F) == n_learn
-    state = loop.reset()
-    state, tr_l = loop.run(state, tg[: n_learn + 1], F, learn, control=_batch_control(train, B),
-                           phase_names=phase, progress="speed control: learning" if progress else False)
-    status = {"learning": tr_l.status}
-    timing = tr_l.timing.as_dict("learning")
-    learning = _tagged(tr_l.frame, train, exp.trained_range)
     test_frame = pd.DataFrame()
     rows: list[dict] = []
     if tr_l.status == "ok":
@@ -880,18 +891,12 @@ def gait_transition(exp: GaitTransitionExperiment, seeds: Sequence[int], *, prog
         raise ValueError(f"gaits {exp.gaits} use different CPG configs {cfgs}; allowed: one")
     config = cfgs.pop()
     loop = ClosedLoop(exp.loop, seeds)
-    B = loop.batch
     train, test = exp.train_schedule(), exp.test_schedule()
     blocks = [(gs[name].params, d) for name, d in train.blocks + test.blocks]
     tg = piecewise_cpg_targets(blocks, config=config, crossfade_s=exp.crossfade_s).targets_deg
-    F, learn, phase = schedule_arrays(exp.mixing)
+    state, tr_l, learning, status, timing = _learn(loop, exp, train, tg, "gait transition",
+                                                   progress)
     n_learn = train.total_steps
-    state = loop.reset()
-    state, tr_l = loop.run(state, tg[: n_learn + 1], F, learn, control=_batch_control(train, B),
-                           phase_names=phase, progress="gait transition: learning" if progress else False)
-    status = {"learning": tr_l.status}
-    timing = tr_l.timing.as_dict("learning")
-    learning = _tagged(tr_l.frame, train, exp.trained_range)
     # the gaits' own FL-FR and frequency, measured on their targets (30 s, after 2 s)
     ref_fl_fr, ref_f = {}, {}
     for name, g in gs.items():
