@@ -61,10 +61,11 @@
 #    start's.
 # 6. **Which bound, chosen on check seeds 100-104**: the start and each found bound learned
 #    with the knees at x1.2, each controller replayed from home: the free run, the flip,
-#    notebook 05's push and the pushes at `push_points` points of the cycle from 7 s. The
-#    rule, set before this section first ran: the most free runs passing as stated, then the
-#    most seeds back after notebook 05's push, then the most points of the cycle with the gait
-#    back in at least 4 of 5, then the most flips back, then the knee read.
+#    notebook 05's push and the pushes at the protocol's 8 points (`LEARNING.push_points`)
+#    of the cycle from 7 s. The rule, set before this section first ran: the most free runs
+#    passing as stated, then the most seeds back after notebook 05's push, then the most
+#    points of the cycle with the gait back in at least 4 of 5, then the most flips back,
+#    then the knee read.
 # 7. **On the verdict seeds** 0-4, 10-14 and 200-219: each found bound that meets issue #5's
 #    three counted criteria on the check seeds (the free run, notebook 05's push and the flip,
 #    each in at least 4 of 5), and the rule's choice if it is a found bound; issue #5's
@@ -525,7 +526,7 @@ plots.savefig(fig, FIG / "12_open_map.png")
 #
 # Each bound learned with the knees at x1.2 on the check seeds, each controller replayed from
 # home (4 s of the target, then 30 s free): free, with the flip, with notebook 05's push, and
-# pushed at each of `push_points` points of the cycle from 7 s.
+# pushed at each of the protocol's 8 points (`LEARNING.push_points`) of the cycle from 7 s.
 
 # %%
 FREE_COLS = ["bound", "seed_set", "seed", "status", "passes", "freq_err_rel", "nrmse",
@@ -586,12 +587,13 @@ plots.savefig(fig, FIG / "12_check.png")
 # %% [markdown]
 # ## 7 · On the verdict seeds
 #
-# Learned on seeds 0-4, the held-out seeds 10-14 and seeds 200-219 (in batches of
-# `rate_batch`), each controller replayed from home as `studies/11_knee_bound` replays, with
-# notebook 05's push in every set: each found bound that meets issue #5's criteria on the
-# check seeds (the free run as stated, notebook 05's push and the flip, each back or passing
-# in at least 80 % of them), and the rule's choice if it is a found bound; if none, the rule's
-# choice. Beside them, the start at x1.2 from `studies/11_knee_bound`'s results and section 3.
+# Learned on seeds 0-4, the held-out seeds 10-14 and seeds 200-219 (in the protocol's batches
+# of 10 seeds, `LEARNING.batch`), each controller replayed from home as
+# `studies/11_knee_bound` replays, with notebook 05's push in every set: each found bound that
+# meets issue #5's criteria on the check seeds (the free run as stated, notebook 05's push and
+# the flip, each back or passing in at least 80 % of them), and the rule's choice if it is a
+# found bound; if none, the rule's choice. Beside them, the start at x1.2 from
+# `studies/11_knee_bound`'s results and section 3.
 
 # %%
 cv = check_verdict
