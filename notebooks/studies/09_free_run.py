@@ -116,10 +116,6 @@ figures_dir = "figures"
 results_dir = "data/results"
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import dataclasses
 import inspect
 import math
@@ -129,16 +125,14 @@ import time
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import cpg, experiments, gaits, metrics, plots
-from tigrillo_lib.infra import cache, io, paths, stats
+from tigrillo_lib.infra import cache, io, notebook, paths, stats
 from tigrillo_lib.loop import ClosedLoop
 from tigrillo_lib.studies import command_noise, replay, waveform
 
-torch.set_num_threads(2)
-FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 8.0, 12.0
     held_out_seeds, check_seeds = held_out_seeds[:1], check_seeds[:1]

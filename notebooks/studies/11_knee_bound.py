@@ -151,10 +151,6 @@ figures_dir = "figures"
 results_dir = "data/results"
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import dataclasses
 import json
 import time
@@ -163,11 +159,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import scipy.stats
-import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
-from tigrillo_lib.infra import checks, io, paths
+from tigrillo_lib.infra import checks, io, notebook, paths
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 from tigrillo_lib.studies import (
@@ -180,8 +175,7 @@ from tigrillo_lib.studies import (
     search_runs,
 )
 
-torch.set_num_threads(2)
-FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 # study 10's bound's learning (learning_runs.BOUND_LEARNING), its replays and pushes
 LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
 if smoke:

@@ -124,10 +124,6 @@ figures_dir = "figures"
 results_dir = "data/results"
 
 # %%
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 import dataclasses
 import json
 import time
@@ -136,11 +132,10 @@ import matplotlib.colors
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import torch
 from tqdm.auto import tqdm
 
 from tigrillo_lib import experiments, gaits, plots
-from tigrillo_lib.infra import checks, io, paths, stats
+from tigrillo_lib.infra import checks, io, notebook, paths, stats
 from tigrillo_lib.loop import LoopConfig
 from tigrillo_lib.snn.reservoir import ReservoirConfig
 from tigrillo_lib.studies import (
@@ -153,8 +148,7 @@ from tigrillo_lib.studies import (
     spread_push,
 )
 
-torch.set_num_threads(2)
-FIG, RES = paths.resolve(figures_dir), paths.resolve(results_dir)
+FIG, RES = notebook.setup(figures_dir, results_dir)
 # studies/11_knee_bound's learning of the bound (its sensor DC times dc_factor), its replays
 # and pushes
 LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
