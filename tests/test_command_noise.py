@@ -170,3 +170,15 @@ def test_refinement_searches_around_the_gait_reproducibly_and_resumes(tmp_path):
     assert best["fitness"][0] == pytest.approx(a.cma.best_fitness, abs=1e-12)
     written = gaits.gait_from_search(a, name="refined")
     assert written.search["x0"] == pytest.approx(list(x0))
+    # a candidate kept as the studies keep theirs: the same gait, its evaluation extended
+    g, path = gaits.save_candidate(a, "refined-seed1", tmp_path / "cands", search_kind="refine",
+                                   fall_penalty_m=5.0)
+    assert path == tmp_path / "cands" / "refined-seed1.json"
+    assert g.params == written.params and g.name == "refined-seed1"
+    assert g.evaluation == {**written.evaluation, "search_kind": "refine", "fall_penalty_m": 5.0}
+    assert gaits.load_gait(path).evaluation == g.evaluation
+    with pytest.raises(ValueError, match="name = 'a/b'; allowed: a non-empty file stem"):
+        gaits.save_candidate(a, "a/b", tmp_path)
+    many = gaits.save_candidates({"x": a, "y": a}, tmp_path / "many", search_kind="refine")
+    assert list(many) == ["x", "y"] and many["y"][1] == tmp_path / "many" / "y.json"
+    assert many["x"][0].evaluation == {**written.evaluation, "search_kind": "refine"}

@@ -14,7 +14,6 @@ from tigrillo_lib.studies import (
     flip_learning,
     learning_runs,
     levers,
-    push_learning,
     replay,
     replay_cache,
     replay_verdict,
@@ -46,7 +45,6 @@ def calls(monkeypatch):
 
     monkeypatch.setattr(closed_learning, "cached_train_and_test", recorder("closed"))
     monkeypatch.setattr(flip_learning, "cached_train_and_test", recorder("flip"))
-    monkeypatch.setattr(push_learning, "cached_train_and_test", recorder("push"))
     monkeypatch.setattr(replay_cache, "cached_replay_tests",
                         lambda r, tests, **kw: made.append(("replay", list(tests), kw)))
     return made
@@ -76,18 +74,6 @@ def test_flip_learning_goes_to_its_own_caches(gait_dir, calls):
         ("replay", free, {"store": "flip_learning_replay",
                           "warmup_s": 3.0}),
         ("replay", free, {"store": "closed_learning_replay",
-                          "warmup_s": 4.0})]
-
-
-def test_push_learning_goes_to_its_own_caches(gait_dir, calls):
-    # a push-learning experiment is a flip-learning one without flips: not sent to flips'
-    exp = push_learning.experiment("testgait", "tuned", learning_pushes_s=[1.0], **KW)
-    (r,) = learning_runs.learn(exp, [0, 1], 5)
-    assert calls[0][0] == "push"
-    free = [replay.ReplayTest("free_run")]
-    learning_runs.replays(r, free)
-    assert calls[1:] == [
-        ("replay", free, {"store": "push_learning_replay",
                           "warmup_s": 4.0})]
 
 

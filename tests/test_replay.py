@@ -1,5 +1,5 @@
 """Replays from home (replay): the plans refused unless the first is the free run, and the
-distance ratios as the replays (forward only) and notebook 12 (plain quotients) give them."""
+distance ratios as the replays (forward only) and study 09 (plain quotients) give them."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""replay_cache.cached_replay_tests: computed once per run and tests, keyed as notebooks 14
-and 15 key their replays, and an unfinished learning run gives an empty frame."""
+"""replay_cache.cached_replay_tests: computed once per run and tests, keyed as
+``studies/10_walk_disturbances`` keys its replays (sections 4-9), and an unfinished learning run gives an empty frame."""
 
 from __future__ import annotations
 

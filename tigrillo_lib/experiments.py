@@ -15,7 +15,7 @@ The protocol of :func:`train_and_test`, for B seeds at once (one learner each):
 4. The reference: the target CPG played open loop on the same body for ``test_s`` from the
    home pose (the distance the closed loop is compared with).
 
-With ``GaitExperiment.target_lowpass_hz`` (beyond the paper; notebook 10) the target taught,
+With ``GaitExperiment.target_lowpass_hz`` (beyond the paper; study 09, Part II) the target taught,
 tested against and played as the reference is the CPG through a causal low-pass
 (:func:`band_limited`); the free runs are then also measured against the CPG itself (the
 columns ending ``_vs_cpg``).
@@ -354,8 +354,8 @@ def parse_condition(name: str | Condition) -> Condition:
     - ``+lp<Hz>``: the monitor state low-passed at that cutoff before the readout
       (``LoopConfig.monitor_filter_hz``; notebook 05's deviation);
     - ``+s<Hz>``: the sensor path's low-pass at that cutoff (``SensorConfig.cutoff_hz``,
-      SPEC: 3 Hz; notebook 10 section 11);
-    - ``+hip``: the sensors read the hips (``SensorConfig.joint``; notebook 11).
+      SPEC: 3 Hz; study 09 section 11);
+    - ``+hip``: the sensors read the hips (``SensorConfig.joint``; FINDINGS §2, study 09 Part III).
 
     E.g. ``"tuned+lp3"``, ``"tuned+lp3+s2+hip"``, ``"code+lp3"``. A former preset name
     (``"spec"``) becomes its new one (``"paper"``) with a FutureWarning; the preset is
@@ -534,7 +534,7 @@ class GaitExperiment:
         {"kind": "flip", "start_s": 5.0, "duration_s": 3.0},
     )
     sensors_cut_test: bool = True
-    #: Beyond the paper (notebook 10): teach the gait's CPG targets low-passed at this
+    #: Beyond the paper (study 09, section 6): teach the gait's CPG targets low-passed at this
     #: cut-off (:func:`band_limited`) instead of the CPG itself; None: the CPG (the paper).
     target_lowpass_hz: float | None = None
 
@@ -613,7 +613,7 @@ def band_limited(targets: np.ndarray, cutoff_hz: float, order: int = TARGET_FILT
     ``scipy.signal.butter`` of ``order`` at ``cutoff_hz``, run with ``lfilter`` along time
     from rest at the first sample (the output starts there and follows without a jump). It
     is the CPG followed by a filter, so a robot could run it online. Beyond the paper
-    (notebook 10): the learned readout does not follow the CPG's harmonics above about
+    (study 09, section 4): the learned readout does not follow the CPG's harmonics above about
     3 Hz, and a target without them is one it can follow.
     """
     import scipy.signal
@@ -987,7 +987,7 @@ def cached_metrics(exp: GaitExperiment, seeds: Sequence[int], batch: int | None 
 # entry wherever it is made.
 
 
-#: The robustness tests of notebooks 05, 09 and 10, from the start of the free run: a push of
+#: The robustness tests of notebook 05 and study 09, from the start of the free run: a push of
 #: 20 N sideways on the torso for 0.2 s, and a flip onto the back for 3 s, each at 3 s.
 NOTEBOOK_DISTURBANCES: tuple[dict, ...] = (
     {"kind": "push", "start_s": 3.0, "duration_s": 0.2, "force_N": (0.0, 20.0, 0.0)},
@@ -1010,7 +1010,7 @@ def notebook_experiment(gait: str, condition: str | Condition, *, n_populations:
 
 def seed_sets(seeds: Sequence[int], held_out_seeds: Sequence[int]
               ) -> dict[str, tuple[list[int], dict[str, Any]]]:
-    """Notebooks 09 and 10's seed sets, ``{name: (seeds, GaitExperiment fields)}``:
+    """Study 09's seed sets, ``{name: (seeds, GaitExperiment fields)}``:
     ``"seeds <first>-<last>"`` with every test (the free run, :data:`NOTEBOOK_DISTURBANCES`,
     sensors cut), and ``"held-out"`` with the free run and the push."""
     seeds, held_out = [int(s) for s in seeds], [int(s) for s in held_out_seeds]

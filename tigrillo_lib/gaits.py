@@ -670,6 +670,26 @@ def save_gait(path: str | os.PathLike, gait: Gait) -> Path:
     return path
 
 
+def save_candidate(result: SearchResult, name: str, folder: str | os.PathLike,
+                   **evaluation: Any) -> tuple[Gait, Path]:
+    """The best gait of the search ``result`` (:func:`gait_from_search`) named ``name``, its
+    evaluation extended by ``evaluation`` (what kind of search it was, where it started),
+    written to ``folder/<name>.json`` (:func:`save_gait`); the gait and its path. How a
+    search's candidates are kept for the checks that choose among them."""
+    if not isinstance(name, str) or not name or "/" in name:
+        raise ValueError(f"name = {name!r}; allowed: a non-empty file stem without '/'")
+    g = gait_from_search(result, name=name)
+    g = dataclasses.replace(g, evaluation={**g.evaluation, **evaluation})
+    return g, save_gait(Path(folder) / f"{name}.json", g)
+
+
+def save_candidates(results: Mapping[str, SearchResult], folder: str | os.PathLike,
+                    **evaluation: Any) -> dict[str, tuple[Gait, Path]]:
+    """:func:`save_candidate` of each search of ``results`` (name -> search), the same
+    ``evaluation`` added to each; name -> (gait, path), in the order of ``results``."""
+    return {name: save_candidate(r, name, folder, **evaluation) for name, r in results.items()}
+
+
 def _exact_keys(where: str, got: Mapping[str, Any], required: set[str],
                 allowed: set[str] | None = None) -> None:
     allowed = required if allowed is None else allowed

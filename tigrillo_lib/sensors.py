@@ -13,7 +13,7 @@ SPEC §4 (the authors' code), every 20 ms loop step, for each of the four knees 
 5. the result is the DC value of the sensor population (the reservoir converts it to a current,
    0.04 nA per unit, in its own config).
 
-Beyond the paper (notebook 11), ``SensorConfig.joint = "hip"`` reads the four hips instead:
+Beyond the paper (study 09, section 13; FINDINGS §2), ``SensorConfig.joint = "hip"`` reads the four hips instead:
 each hip angle ``a`` first becomes a knee-equivalent angle ``hip_shift_deg + hip_gain * a``
 (per leg), then takes the path above unchanged. The map is fixed per gait so that, under the
 teacher, the knee-equivalent angle has the knee's mean and SD

@@ -302,15 +302,11 @@ def upright(table):
 
 
 CAND_DIR = RES / "gait_candidates"
-candidates = {}  # name -> (gait, path of its file)
-for s, r in refinements.items():
-    name = f"walking-refined-seed{s}"
-    g = gaits.gait_from_search(r, name=name)
-    g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "refine", "refined_from": io.shown(written_path),
-        "command_noise": dataclasses.asdict(NOISE), "starts_seed": refine_starts_seed,
-        "fall_penalty_m": refine_fall_penalty_m})
-    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+candidates = gaits.save_candidates(  # name -> (gait, path of its file)
+    {f"walking-refined-seed{s}": r for s, r in refinements.items()}, CAND_DIR,
+    search_kind="refine", refined_from=io.shown(written_path),
+    command_noise=dataclasses.asdict(NOISE), starts_seed=refine_starts_seed,
+    fall_penalty_m=refine_fall_penalty_m)
 
 check_rows = []
 for name, gait in [("written", "walking"), *[(n, str(p)) for n, (_, p) in candidates.items()]]:

@@ -296,14 +296,9 @@ plots.savefig(fig, FIG / "10_search.png")
 
 # %%
 CAND_DIR = RES / "gait_candidates"
-candidates = {}  # name -> (gait, path of its file)
-for s, r in searches.items():
-    name = f"walking-push-seed{s}"
-    g = gaits.gait_from_search(r, name=name)
-    g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "push", "searched_from": io.shown(refined_path),
-        "push_trials": dataclasses.asdict(TRIALS)})
-    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+candidates = gaits.save_candidates(  # name -> (gait, path of its file)
+    {f"walking-push-seed{s}": r for s, r in searches.items()}, CAND_DIR, search_kind="push",
+    searched_from=io.shown(refined_path), push_trials=dataclasses.asdict(TRIALS))
 walks = {"walking-refined": refined, **{n: g for n, (g, _) in candidates.items()}}
 PLAY = LoopConfig(reservoir=ReservoirConfig(n_populations=8, neurons_per_population=10,
                                             neurons_per_input=8))

@@ -319,11 +319,9 @@ plots.savefig(fig, FIG / "11_search.png")
 # %%
 candidates = {}  # name -> (gait, path of its file)
 for name, (r, tr, _) in searches.items():
-    g = gaits.gait_from_search(r, name=name)
-    g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "push", "searched_from": io.shown(start_path),
-        "push_trials": dataclasses.asdict(tr)})
-    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+    candidates[name] = gaits.save_candidate(
+        r, name, CAND_DIR, search_kind="push", searched_from=io.shown(start_path),
+        push_trials=dataclasses.asdict(tr))
 params = pd.DataFrame({start_gait: dataclasses.asdict(start.params),
                        **{n: dataclasses.asdict(g.params) for n, (g, _) in candidates.items()}}
                       ).drop(["gait"])

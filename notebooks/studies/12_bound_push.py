@@ -461,11 +461,9 @@ plots.savefig(fig, FIG / "12_search.png")
 # %%
 candidates = {start_path.stem: (START, start_path)}  # name -> (gait, its file)
 for name, (r, tr, _) in searches.items():
-    g = gaits.gait_from_search(r, name=name)
-    g = dataclasses.replace(g, evaluation={
-        **g.evaluation, "search_kind": "spread_push", "searched_from": io.shown(start_path),
-        "push_trials": dataclasses.asdict(tr)})
-    candidates[name] = (g, gaits.save_gait(CAND_DIR / f"{name}.json", g))
+    candidates[name] = gaits.save_candidate(
+        r, name, CAND_DIR, search_kind="spread_push", searched_from=io.shown(start_path),
+        push_trials=dataclasses.asdict(tr))
 params = pd.DataFrame({n: dataclasses.asdict(g.params) for n, (g, _) in candidates.items()}
                       ).drop(["gait"])
 params

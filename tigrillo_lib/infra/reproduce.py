@@ -182,7 +182,7 @@ def discover(which: str = "paper") -> list[Path]:
 
 def key(notebook: Path) -> str:
     """What names ``notebook``'s stamp and executed copy: its path under ``notebooks/``
-    without the suffix (``01_simulation``, ``studies/robust_walk``); its stem if it lies
+    without the suffix (``01_simulation``, ``studies/09_free_run``); its stem if it lies
     elsewhere."""
     notebook = Path(notebook)
     try:

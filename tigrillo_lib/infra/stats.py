@@ -1,4 +1,4 @@
-"""Pass rates over seeds (notebooks 10-12): how often a learning passes, and how sure that is.
+"""Pass rates over seeds (studies 09-12): how often a learning passes, and how sure that is.
 
 A count of passes in a few seeds is a draw from a pass rate. :func:`pass_rates` gives, per
 group of free runs and per reading of the pass, the rate with its Wilson 95 % interval and

@@ -4,8 +4,8 @@ The paper's schedule (SPEC §4, :class:`tigrillo_lib.force.MixingSchedule`) lear
 teacher still has a share of the motor command: F rises from 0 to 0.95 and learning stops
 where F jumps to 1. In that last step the teacher's 5 % goes, and with it what held the
 loop's timing to the target's. With the knees as sensors the free-running readout keeps the
-target's waveform but not its frequency: notebook 13's push walk runs 0.2-1 % slow in every
-seed, the bound up to 1.3 % off either way (notebook 12), and over a 30 s free run that
+target's waveform but not its frequency: study 10's push walk (section 3) runs 0.2-1 % slow
+in every seed, the bound up to 1.3 % off either way (study 09, Part III), and over a 30 s free run that
 drift alone takes the one-lag NRMSE above 0.35 in most seeds.
 
 :class:`ClosedLearningSchedule` adds, between the ramp and the test, ``closed_learn_s`` of
@@ -25,7 +25,7 @@ steps are labelled ``"mixing"`` (``loop.schedule_arrays`` names every learning s
 the open loop so); their F of 1 tells them apart. A saved controller's ``learning_s``
 (``experiments.save_controller``) counts the open loop and the ramp only.
 
-Used by ``notebooks/studies/14_closed_learning.py``.
+Used by ``notebooks/studies/10_walk_disturbances.py`` (sections 4-6).
 """
 
 from __future__ import annotations
@@ -88,8 +88,7 @@ class ClosedLearningExperiment(experiments.GaitExperiment):
 
     def learning_events(self) -> tuple[Disturbance, ...]:
         """The disturbances of the learning run, times from the start of learning: none here
-        (:mod:`~tigrillo_lib.studies.flip_learning` and
-        :mod:`~tigrillo_lib.studies.push_learning` add theirs)."""
+        (:mod:`~tigrillo_lib.studies.flip_learning` adds its own)."""
         return ()
 
 
@@ -117,7 +116,7 @@ def cached_train_and_test(exp: ClosedLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
     """:func:`train_and_test` of ``exp``, cached on (experiment, seeds, gait file) and the
     version of the module that defines the experiment's class, in that module's store
-    (``closed_learning``, ``flip_learning``, ``push_learning``): every kind of learning with
+    (``closed_learning``, ``flip_learning``): every kind of learning with
     the loop closed goes through here."""
     if not isinstance(exp, ClosedLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a ClosedLearningExperiment "

@@ -16,7 +16,7 @@ always get the same score, and every individual of a search is judged on the sam
 the scores; it drops into :func:`tigrillo_lib.gaits.search_gait` as its ``evaluator``.
 :func:`refine_gait` searches around a found gait for one with a margin: every draw also
 from its own perturbed start, for 30 s, and a fall costs more than any distance walked
-(see ``notebooks/studies/09_robust_walk.py``).
+(see ``notebooks/studies/09_free_run.py``, Part I).
 """
 
 from __future__ import annotations

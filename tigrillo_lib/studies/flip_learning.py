@@ -1,7 +1,7 @@
 """Learning through flips: the robot turned onto its back while it learns at F = 1 (beyond
 the paper).
 
-With the knees as sensors, the controllers of notebook 14 (learning on at F = 1 after the
+With the knees as sensors, the controllers of study 10, sections 4-6 (learning on at F = 1 after the
 paper's ramp, :mod:`tigrillo_lib.studies.closed_learning`) keep the push walk's timing and hold its
 push at every point of the cycle, but after the flip (3 s on its back, then set upright)
 their gait comes back within 5 cycles in only 3 of 5 seeds (1-2 of 5 on the check seeds):
@@ -24,7 +24,7 @@ hands the flips, as plain loop events at their times from the start of learning
 :func:`tigrillo_lib.experiments.train_and_test` as its learning run's disturbances.
 :func:`cached_train_and_test` caches it in its own store, ``flip_learning``.
 
-Used by ``notebooks/studies/15_flip_learning.py``.
+Used by ``notebooks/studies/10_walk_disturbances.py`` (sections 7-9).
 """
 
 from __future__ import annotations

@@ -1,10 +1,8 @@
 """Learning runs over a set of seeds, in cached batches, and their cached replays from home:
-how notebooks 14-19 make them.
+how studies 10-12 make them.
 
 ``learn(exp, seeds, batch)`` learns ``seeds`` ``batch`` at a time, each batch its own cache
-entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.studies.push_learning` for a
-:class:`~tigrillo_lib.studies.push_learning.PushLearningExperiment`, of
-:mod:`~tigrillo_lib.studies.flip_learning` for a
+entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.studies.flip_learning` for a
 :class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment`, of
 :mod:`~tigrillo_lib.studies.closed_learning` otherwise), so a long seed set
 goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
@@ -12,15 +10,15 @@ from home under ``tests`` (:func:`tigrillo_lib.studies.replay_cache.cached_repla
 store of its kind of learning, keyed on that module's version. Any notebook asking for the same
 experiment, seeds and tests reads the same entries.
 
-:class:`Protocol` holds what notebooks 14-20 share: notebook 13's learning (its condition,
+:class:`Protocol` holds what studies 10-12 share: study 10's learning (its condition,
 sizes and durations, the taught target's low-pass), the learning at F = 1 after the ramp,
 the batch size, the replays' warm-up and their pushes around the cycle; its methods build
 the experiments (:meth:`Protocol.experiment`, :meth:`Protocol.flip_experiment`), learn
 (:meth:`Protocol.learn`), replay (:meth:`Protocol.replays`, :meth:`Protocol.replayed`) and
 name the push replays (:meth:`Protocol.push_tests`) with those values, as each notebook's
 copies of them did. The presets are the values those notebooks share: :data:`WALK_LEARNING`
-(notebook 13's learning; notebooks 14 and 15), :data:`BOUND_LEARNING` (notebook 14's bound's,
-20 s at F = 1; notebooks 16-20) and their smoke sizes.
+(study 10's push walk's learning), :data:`BOUND_LEARNING` (study 10's bound's, 20 s at
+F = 1; studies 11 and 12) and their smoke sizes.
 """
 
 from __future__ import annotations
@@ -37,7 +35,6 @@ from tigrillo_lib.studies import (
     closed_learning,
     flip_learning,
     levers,
-    push_learning,
     replay,
     replay_cache,
     replay_verdict,
@@ -45,21 +42,17 @@ from tigrillo_lib.studies import (
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
-VERSION = family("learning_runs", 1, push_learning.VERSION, replay.VERSION)
+VERSION = family("learning_runs", 2, flip_learning.VERSION, replay.VERSION)
 
 
 def _kind(exp: experiments.GaitExperiment) -> str:
-    """The module ``exp``'s learning is cached on (a push-learning experiment is a
-    flip-learning one without flips, so it is asked first)."""
-    if isinstance(exp, push_learning.PushLearningExperiment):
-        return "push_learning"
+    """The module ``exp``'s learning is cached on."""
     if isinstance(exp, flip_learning.FlipLearningExperiment):
         return "flip_learning"
     return "closed_learning"
 
 
-_MODULES = {"push_learning": push_learning, "flip_learning": flip_learning,
-            "closed_learning": closed_learning}
+_MODULES = {"flip_learning": flip_learning, "closed_learning": closed_learning}
 
 
 def learn(exp: closed_learning.ClosedLearningExperiment, seeds: Sequence[int], batch: int,
@@ -79,9 +72,8 @@ def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], 
             warmup_s: float = 4.0) -> pd.DataFrame:
     """``result``'s controllers replayed from home under ``tests`` after ``warmup_s`` of the
     taught target (:func:`tigrillo_lib.studies.replay.replay_tests`), cached on the run and the
-    tests: in ``push_learning_replay`` for a push-learning run, ``flip_learning_replay``
-    for a flip-learning run, ``closed_learning_replay`` otherwise (notebooks 14-19's
-    entries)."""
+    tests: in ``flip_learning_replay`` for a flip-learning run, ``closed_learning_replay``
+    otherwise (studies 10-12's entries)."""
     module = _kind(result.experiment)
     return replay_cache.cached_replay_tests(result, tests, store=f"{module}_replay",
                                             warmup_s=warmup_s)
@@ -89,7 +81,7 @@ def replays(result: experiments.GaitResult, tests: Sequence[replay.ReplayTest], 
 
 @dataclass(frozen=True)
 class Protocol:
-    """The learning and the replays of notebooks 14-20 (module doc), one value a field, as
+    """The learning and the replays of studies 10-12 (module doc), one value a field, as
     the notebook's parameters give them (kept as given: an experiment built here is the
     notebook's own, the same cache entry).
 
@@ -202,22 +194,23 @@ class Protocol:
                                          after_s=self.push_after_s, warmup_s=self.warmup_s)
 
 
-#: Notebook 13's learning with the knees as sensors (notebook 10 section 11's filters, 300
+#: Study 10's learning with the knees as sensors (study 09 section 11's filters, 300
 #: populations, 40 s open loop, a 120 s ramp, the 30 s test, the CPG low-passed at 2 Hz
 #: taught), learned 10 seeds a batch; its replays after 4 s of the target
 #: (``experiments.run_controller``'s default), pushed at 8 points of the cycle from 7 s since
-#: home (notebook 13's). Notebooks 14 and 15 learn with it.
+#: home (study 10's). Study 10 learns with it (sections 4-9, built from its parameters:
+#: equal to this preset at its defaults).
 WALK_LEARNING = Protocol("tuned+lp3+s2", 300, 40.0, 120.0, 30.0, 2.0, batch=10, warmup_s=4.0,
                          push_points=8, push_after_s=7.0)
-#: :data:`WALK_LEARNING` with 20 s of learning at F = 1 after the ramp: notebook 14's bound's
-#: learning, which notebooks 16-20 use.
+#: :data:`WALK_LEARNING` with 20 s of learning at F = 1 after the ramp: study 10's bound's
+#: learning (sections 4-6), which studies 11 and 12 use.
 BOUND_LEARNING = replace(WALK_LEARNING, closed_learn_s=20.0)
-#: :data:`WALK_LEARNING` at the size notebooks 14-16 run with ``smoke`` (the code path, not the
+#: :data:`WALK_LEARNING` at the size study 10 runs with ``smoke`` (the code path, not the
 #: science): 30 populations, 4 s open loop, an 8 s ramp, a 10 s test, a seed a batch, pushes
 #: at 2 points.
 WALK_LEARNING_SMOKE = replace(WALK_LEARNING, n_populations=30, open_loop_s=4.0, ramp_s=8.0,
                               test_s=10.0, batch=1, push_points=2)
-#: :data:`BOUND_LEARNING` at the size notebooks 17-20 run with ``smoke``: 30 populations, 2 s
+#: :data:`BOUND_LEARNING` at the size studies 11 and 12 run with ``smoke``: 30 populations, 2 s
 #: open loop, a 4 s ramp, 1 s at F = 1, a 10 s test, pushes at 2 points.
 BOUND_LEARNING_SMOKE = replace(BOUND_LEARNING, n_populations=30, open_loop_s=2.0, ramp_s=4.0,
                                test_s=10.0, closed_learn_s=1.0, push_points=2)

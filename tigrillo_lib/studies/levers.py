@@ -1,4 +1,5 @@
-"""One change to a learning experiment, written as ``"<key>:<value>"`` (notebooks 17-18).
+"""One change to a learning experiment, written as ``"<key>:<value>"`` (study 11's sensor DC,
+``studies/11_knee_bound``, section 7; study 12).
 
 ``with_lever(exp, "dc:1.2")`` is ``exp`` with its sensor DC per unit 1.2 times as strong;
 the keys (:data:`KEYS`):

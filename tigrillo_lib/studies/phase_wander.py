@@ -2,8 +2,9 @@
 
 A controller running free has no clock: its phase against the target's (which keeps the
 gait's exact frequency) can only wander. Issue #5's one-lag NRMSE over a 30 s free run
-measures that wander (notebook 10, sections 5 and 10). This module replays a learning run's
-controllers for long and reads the loop cycle by cycle (notebook 17):
+measures that wander (study 09, sections 8 and 10). This module replays a learning run's
+controllers for long and reads the loop cycle by cycle (study 11, ``11_knee_bound``,
+sections 5-6):
 
 - :func:`cycle_phases`: per cycle of a trace, the phase against the target of the readout,
   the knees and the sensor values (:func:`tigrillo_lib.studies.waveform.phase_path`: one phase for

@@ -1,11 +1,13 @@
 """Gaits searched with a push in their fitness: a walk that takes the push anywhere in its cycle.
 
-Issue #5 asks that after a push the gait be back within 5 cycles; the push of notebooks 05-12
-is 20 N sideways on the torso for 0.2 s (:data:`tigrillo_lib.experiments.NOTEBOOK_DISTURBANCES`).
-Notebook 12 found that whether it topples a walk depends on where in the cycle it lands, and
-that the walks of notebooks 02 and 09, played open loop, fall over one span of their cycle
-whoever drives them. The paper's CMA-ES fitness is the distance walked, without pushes. This
-module (beyond the paper; ``notebooks/studies/13_push_walk.py``) searches gaits whose fitness holds
+Issue #5 asks that after a push the gait be back within 5 cycles; the push of notebook 05
+and study 09 is 20 N sideways on the torso for 0.2 s
+(:data:`tigrillo_lib.experiments.NOTEBOOK_DISTURBANCES`). Study 09 (``studies/09_free_run``,
+section 13: its replays from home) found that whether it topples a walk depends on where in
+the cycle it lands, and that the walks of notebook 02 and study 09 (its refined walk), played
+open loop, fall over one span of their cycle whoever drives them. The paper's CMA-ES fitness
+is the distance walked, without pushes. This module (beyond the paper;
+``notebooks/studies/10_walk_disturbances.py``, sections 1-2) searches gaits whose fitness holds
 the push at several points of the cycle.
 
 :class:`PushTrials` says how each individual is pushed: once per trial, at ``points`` points
@@ -27,14 +29,14 @@ x alone is not enough: searches with it found walks that hold the push and curve
 over 30 s), scoring the x part of a longer path. With ``PushTrials.straight_noise``
 (:class:`~tigrillo_lib.studies.command_noise.CommandNoise`) the unpushed rollout is played once per
 noise draw, the hip targets plus that draw, and the term is the mean over the draws: a walk
-whose path a controller's error of a few degrees turns off x loses (notebook 13 found walks
+whose path a controller's error of a few degrees turns off x loses (study 10's search runs found walks
 that go straight on their target and turn round under a readout 0.2 NRMSE off it). The draws
-are fixed by the noise's seed, the same for every individual and generation: notebook 13's
-sixth run found that a search can game a fixed pair of draws (its best walk went backwards
+are fixed by the noise's seed, the same for every individual and generation: the sixth
+push-aware search run found (FINDINGS §2, dead ends) that a search can game a fixed pair of draws (its best walk went backwards
 as taught and forwards under the two draws).
 
-A walk can hold the push and go straight and still not be learnable from the knees: notebook
-13's fifth run found one whose knee controllers stay 0.2 NRMSE off their target, where the
+A walk can hold the push and go straight and still not be learnable from the knees: the fifth
+push-aware search run found (FINDINGS §2, dead ends) one whose knee controllers stay 0.2 NRMSE off their target, where the
 hips' are 0.05 off. With ``PushTrials.knee_read_weight`` the unpushed rollout also scores how
 much of the taught hip targets its knees carry (:func:`knee_read_nrmse`: a ridge read of the
 knee angles' last 15 loop steps, through the sensor path's low-pass, fitted on the rollout's
@@ -51,7 +53,7 @@ The rollouts are body only (``mujoco.rollout``, the force put in through ``xfrc_
 The closed loop of :mod:`tigrillo_lib.loop` runs the body the same way but not bit for bit (its
 own stepping of the controls and the push), so a found gait is checked there:
 :func:`loop_push_sweep` plays a gait's taught target open loop in
-:class:`~tigrillo_lib.loop.ClosedLoop` (F = 0, as notebook 12's open-loop reference) pushed at
+:class:`~tigrillo_lib.loop.ClosedLoop` (F = 0, as study 09's open-loop reference) pushed at
 each of a number of points of its cycle.
 """
 
@@ -92,7 +94,7 @@ class PushTrials:
     force_N: tuple[float, float, float] = (0.0, 20.0, 0.0)
     duration_s: float = 0.2
     #: The pushes come in the first cycle of the target that starts at or after this time
-    #: since home (the replays of notebook 12 push 7 s from home: 4 s warm-up + 3 s).
+    #: since home (the replays of study 09 push 7 s from home: 4 s warm-up + 3 s).
     after_s: float = 7.0
     #: Pushes per individual and call, each in a rollout of its own.
     points: int = 6

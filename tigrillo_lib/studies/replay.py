@@ -9,9 +9,9 @@ measured against (:func:`~tigrillo_lib.experiments.recovery_metrics`, after the 
 disturbance). Distances are measured against the learning run's own open-loop references
 (the taught target played open loop from home), as the tests that go on from learning are
 (no ratio where the reference does not go forward).
-Notebook 12's section 2 measures its replays this way (:func:`replay_plans`, its experiments'
-disturbances, and :func:`with_distance_ratios` as plain quotients); notebooks 13-20 use
-:func:`replay_tests`.
+Study 09's section 13 (``studies/09_free_run``) measures its replays this way
+(:func:`replay_plans`, its experiments' disturbances, and :func:`with_distance_ratios` as plain
+quotients); studies 10-12 use :func:`replay_tests`.
 """
 
 from __future__ import annotations
@@ -77,8 +77,8 @@ def replay_plans(result: experiments.GaitResult,
     """The rows of :func:`replay_tests` without the distance ratios, one replay of each seed
     per plan ``(name, disturbances, sensors_cut)`` (the disturbances as objects,
     :func:`~tigrillo_lib.experiments.disturbance_from_dict`'s); the first plan is the free
-    run the others' recovery is measured against. Notebook 12 replays its experiments'
-    disturbances so, named by their kind (its section 2)."""
+    run the others' recovery is measured against. Study 09 replays its experiments'
+    disturbances so, named by their kind (its section 13)."""
     plans = list(plans)
     if not plans or plans[0][1] or plans[0][2]:
         raise ValueError(f"plans[0] = {plans[0] if plans else None!r}; allowed: the free run "
@@ -122,7 +122,7 @@ def with_distance_ratios(m: pd.DataFrame, *, forward_only: bool = True) -> pd.Da
     e.g. ``distance_ratio = distance_m / open_loop_distance_m``, and its ``*_vs_cpg`` against
     the CPG's open loop for a run taught a band-limited target (its ``open_loop_cpg_*``
     columns). With ``forward_only`` NaN where the reference does not go forward (:func:`_ratio`,
-    as :func:`replay_tests` gives them); without it the plain quotient (notebook 12's)."""
+    as :func:`replay_tests` gives them); without it the plain quotient (study 09's)."""
     if not isinstance(forward_only, bool):
         raise ValueError(f"forward_only = {forward_only!r}; allowed: True or False")
     ratio = _ratio if forward_only else (lambda distance, reference: distance / reference)

@@ -9,8 +9,7 @@ the replays again. A run whose learning did not finish has no controller to repl
 an empty frame (with the columns ``gait``, ``seed``, ``test``) and says so, where
 ``replay_tests`` would refuse it.
 
-Used by notebooks 14-16 (``14_closed_learning``, ``15_flip_learning``, ``16_knee_bound``),
-whose entries it keys as their own helpers keyed them before it.
+Used by studies 10 and 11 (``10_walk_disturbances``, ``11_knee_bound``), whose entries it keys as their own helpers keyed them before it.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Issue #5's criteria counted on replays, per group of seeds.
 
 The rows are :func:`tigrillo_lib.studies.replay.replay_tests`' (one per seed and test), with the
-tests named as notebooks 13-15 name them: ``"free_run"``, ``"flip"``, ``"sensors_cut"`` and
+tests named as ``studies/10_walk_disturbances`` names them: ``"free_run"``, ``"flip"``, ``"sensors_cut"`` and
 ``"push <phase>"`` (the push's point of the target's cycle, 0-1). :func:`criteria` counts,
 per group: the free runs passing as stated, the flips whose gait is back within 5 cycles,
 the free runs with the sensors cut passing (each as stated, :func:`~tigrillo_lib.experiments.passes`), and the points of the cycle at which the gait
@@ -12,8 +12,7 @@ A reading not recovered (NaN: no gait reference to measure against) counts as no
 :func:`overall_rates` gives the free runs' and the flips' rates over every seed set,
 :func:`free_run_spread` the spread of the free runs' readings per group.
 
-Used by notebooks 13-16 (``13_push_walk``, ``14_closed_learning``, ``15_flip_learning``,
-``16_knee_bound``).
+Used by studies 10 and 11 (``10_walk_disturbances``, ``11_knee_bound``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The push-aware searches as notebooks 13, 16 and 20 run them, cached, and the pushes that
-notebooks 13, 16, 19 and 20 give them.
+"""The push-aware searches as studies 10, 11 and 12 run them, cached, and the pushes those
+studies give them.
 
 :func:`push_trials` is a :class:`~tigrillo_lib.studies.push_search.PushTrials` (or a
 :class:`~tigrillo_lib.studies.spread_push.SpreadPushTrials`) pushed as a notebook's push
@@ -11,7 +11,7 @@ duration). :func:`cached_search` is one CMA-ES search from a gait file under suc
 search's settings, with those modules' versions: the entries the notebooks made.
 :func:`start_scores` scores the start as a search under given trials scores its individuals,
 :func:`cached_searches` runs several kinds of search over their seeds, and
-:func:`search_table` sets the start beside what they found (notebooks 16 and 20).
+:func:`search_table` sets the start beside what they found (studies 11 and 12).
 
 Nothing here computes a result of its own (so no result family): it names what the search
 modules compute.

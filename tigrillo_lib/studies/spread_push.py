@@ -1,8 +1,8 @@
 """A push-aware gait search whose pushes come in several cycles, not one.
 
 :mod:`tigrillo_lib.studies.push_search` pushes each individual at ``points`` points of one cycle (the
-first from ``PushTrials.after_s`` since home). Notebook 19 found what that misses: notebook
-16's second search found a bound whose taught target, played open loop, stands through the
+first from ``PushTrials.after_s`` since home). ``studies/12_bound_push`` (section 1) found what that
+misses: ``studies/11_knee_bound``'s second search (its section 1) found a bound whose taught target, played open loop, stands through the
 push at every point of the cycle its search pushed in (from 7.64 s since home) and falls
 after a push about the start of the cycle in 6 of 8 other cycles, and after notebook 05's
 push (7.00 s) itself. The body does not come back to the same state at the same phase of

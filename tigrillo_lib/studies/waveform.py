@@ -1,5 +1,5 @@
 """A gait's waveform, one cycle averaged, harmonic by harmonic: what a learned readout gets
-wrong about its target (notebook 10).
+wrong about its target (study 09, section 4).
 
 A free-running gait repeats, so a run of many cycles can be folded on its own period: the
 cycle average of each leg (:func:`cycle_average`) is its waveform without the cycle-to-cycle
