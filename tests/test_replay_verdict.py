@@ -113,3 +113,17 @@ def test_free_run_spread_per_group():
     assert s.loc["b"].tolist() == pytest.approx([0.02, 0.1, 0.05])
     with pytest.raises(ValueError, match="free lacks \\['nrmse'\\]"):
         replay_verdict.free_run_spread(free.drop(columns="nrmse"), "candidate")
+
+
+def test_tidy_names_each_section_and_group_and_refuses_duplicates():
+    f = frame().assign(flips=[[1.0, 2.0]] * len(frame()))  # a list column: left out
+    t = replay_verdict.tidy({"verdict": (f, ["seed_set"]), "check": (frame().head(2), [])})
+    assert list(t.columns[:3]) == ["condition", "seed", "test"] and "flips" not in t
+    assert t["condition"].unique().tolist() == ["verdict: a", "verdict: b", "check"]
+    assert len(t) == len(f) + 2 and t["seed_set"].iloc[0] == "a"
+    with pytest.raises(ValueError, match="rows share their condition, seed and test"):
+        replay_verdict.tidy({"twice": (pd.concat([frame(), frame()]), ["seed_set"])})
+    with pytest.raises(ValueError, match=r"replayed has no column\(s\) \['gait'\]"):
+        replay_verdict.tidy({"x": (frame(), ["gait"])})
+    with pytest.raises(ValueError, match="at least one section"):
+        replay_verdict.tidy({})

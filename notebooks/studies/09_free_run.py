@@ -130,7 +130,7 @@ from tqdm.auto import tqdm
 from tigrillo_lib import cpg, experiments, gaits, metrics, plots
 from tigrillo_lib.infra import cache, io, notebook, paths, stats
 from tigrillo_lib.loop import ClosedLoop
-from tigrillo_lib.studies import command_noise, replay, waveform
+from tigrillo_lib.studies import command_noise, replay, replay_verdict, waveform
 
 FIG, RES = notebook.setup(figures_dir, results_dir)
 if smoke:
@@ -2514,4 +2514,9 @@ summary
 io.write_json(RES / "09_free_run.json", {"robust_walk": robust_walk_out,
                                          "band_limited_target": band_limited_out,
                                          "replay_from_home": replay_out})
+# the tidy table: one row per condition, seed and test of Part I's learned walks and Part
+# III's replays from home (pandas: io.read_tidy("09_free_run"))
+io.write_tidy(RES / "09_free_run.csv", replay_verdict.tidy({
+    "Part I": (pd.DataFrame(robust_walk_out["per_seed"]), ["walk", "seed_set"]),
+    "Part III, replayed from home": (replayed, ["gait", "sensors", "seed_set"])}))
 print(f"total wall {time.perf_counter() - t_start:.0f} s")

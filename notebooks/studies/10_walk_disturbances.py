@@ -1180,6 +1180,12 @@ results["flip_learning"] = {
     "total_wall_s": time.perf_counter() - t_part,
 }
 io.write_json(RES / "10_walk_disturbances.json", results)
+# the tidy table: one row per condition, seed and test of the replays each part's verdict
+# counts (pandas: io.read_tidy("10_walk_disturbances"))
+io.write_tidy(RES / "10_walk_disturbances.csv", replay_verdict.tidy({
+    "the paper's learning": (pw_replayed, ["sensors", "seed_set"]),
+    "learning on at F = 1": (cl_replayed, ["gait", "seed_set"]),
+    "learning through flips": (fl_replayed, ["seed_set"])}))
 print(f"wrote {io.shown(RES / '10_walk_disturbances.json')} "
       f"({time.perf_counter() - t_start:.0f} s in all)")
 fl_verdict

@@ -1063,6 +1063,11 @@ sensor_dc = {
     "verdict": io.records(dc_verdict.reset_index()), "free_run_tests": free_run_tests,
     "total_wall_s": time.perf_counter() - t_dc,
 }
+# the tidy table: one row per condition, seed and test of the replays each verdict counts
+# (pandas: io.read_tidy("11_knee_bound"))
+io.write_tidy(RES / "11_knee_bound.csv", replay_verdict.tidy({
+    "check seeds": (check, ["candidate"]), "preset DC": (replayed, ["bound", "seed_set"]),
+    "sensor DC": (dc_replayed, ["dc_factor", "seed_set"])}))
 io.write_json(RES / "11_knee_bound.json", {"knee_bound": knee_bound, "bound_phase": bound_phase,
                                            "sensor_dc": sensor_dc})
 

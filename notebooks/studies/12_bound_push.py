@@ -824,4 +824,8 @@ out = {
     "total_wall_s": time.perf_counter() - t_start,
 }
 io.write_json(RES / "12_bound_push.json", out)
+# the tidy table: one row per condition, seed and test of the replays the choice and the
+# verdict count (pandas: io.read_tidy("12_bound_push"))
+io.write_tidy(RES / "12_bound_push.csv", replay_verdict.tidy({
+    "check seeds": (check, ["bound"]), "verdict seeds": (verdict_runs, BY)}))
 print(f"wrote {io.shown(RES / '12_bound_push.json')} in {out['total_wall_s']:.0f} s")

@@ -10,20 +10,21 @@ A reading not recovered (NaN: no gait reference to measure against) counts as no
 
 :func:`push_tests` builds the push replays so named (one per point of the cycle);
 :func:`overall_rates` gives the free runs' and the flips' rates over every seed set,
-:func:`free_run_spread` the spread of the free runs' readings per group.
+:func:`free_run_spread` the spread of the free runs' readings per group; :func:`tidy` a
+study's replays as one tidy table (:func:`tigrillo_lib.infra.io.write_tidy`).
 
 Used by studies 10 and 11 (``10_walk_disturbances``, ``11_knee_bound``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from tigrillo_lib import experiments
-from tigrillo_lib.infra import stats
+from tigrillo_lib.infra import io, stats
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.studies import push_search, replay
 from tigrillo_lib.studies.push_search import PushTrials
@@ -158,3 +159,23 @@ def free_run_spread(free: pd.DataFrame, by: str) -> pd.DataFrame:
 
 __all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria",
            "overall_rates", "free_run_spread"]
+
+
+def tidy(sections: Mapping[str, tuple[pd.DataFrame, Sequence[str]]]) -> pd.DataFrame:
+    """A study's replays as one tidy table (:func:`tigrillo_lib.infra.io.check_tidy`: one row
+    per condition, seed and test): for each ``label -> (replayed, by)`` the rows of
+    ``replayed`` (:func:`~tigrillo_lib.studies.replay.replay_tests`' rows), their condition
+    ``"<label>: <the values of by>"`` (the columns of ``by`` kept too), in the order given.
+    Columns holding lists or dicts are left out (a CSV cell holds one value)."""
+    frames = []
+    for label, (replayed, by) in sections.items():
+        if not isinstance(label, str) or not label:
+            raise ValueError(f"section label {label!r}; allowed: a non-empty str")
+        by = _check(replayed, by)
+        cond = replayed[by].astype(str).agg(" ".join, axis=1) if by else ""
+        frames.append(replayed.assign(condition=(f"{label}: " + cond) if by else label))
+    if not frames:
+        raise ValueError("sections = {}; allowed: at least one section of replays")
+    out = pd.concat(frames, ignore_index=True)
+    nested = [c for c in out if out[c].map(lambda v: isinstance(v, list | dict | tuple)).any()]
+    return io.check_tidy(out.drop(columns=nested), what="the replays' tidy table")
