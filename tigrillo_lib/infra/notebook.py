@@ -24,10 +24,10 @@ def setup(figures_dir: str | os.PathLike = "figures",
           gaits_dir: str | os.PathLike | None = None, *, threads: int = 2) -> tuple[Path, Path]:
     """The figures and results folders of a notebook's parameters, resolved (module doc);
     with ``gaits_dir``, ``paths.GAITS`` set to it; torch's threads set to ``threads``."""
-    for name, value in (("figures_dir", figures_dir), ("results_dir", results_dir),
-                        ("gaits_dir", gaits_dir)):
-        if value is None and name == "gaits_dir":
-            continue
+    given = {"figures_dir": figures_dir, "results_dir": results_dir}
+    if gaits_dir is not None:
+        given["gaits_dir"] = gaits_dir
+    for name, value in given.items():
         if not isinstance(value, str | os.PathLike) or not str(value):
             raise ValueError(f"{name} = {value!r}; allowed: a non-empty path (relative to the "
                              "repository's root, or absolute)")

@@ -157,10 +157,6 @@ def free_run_spread(free: pd.DataFrame, by: str) -> pd.DataFrame:
         nrmse_windowed_median=("nrmse_windowed", "median"))
 
 
-__all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria",
-           "overall_rates", "free_run_spread"]
-
-
 def tidy(sections: Mapping[str, tuple[pd.DataFrame, Sequence[str]]]) -> pd.DataFrame:
     """A study's replays as one tidy table (:func:`tigrillo_lib.infra.io.check_tidy`: one row
     per condition, seed and test): for each ``label -> (replayed, by)`` the rows of
@@ -172,10 +168,14 @@ def tidy(sections: Mapping[str, tuple[pd.DataFrame, Sequence[str]]]) -> pd.DataF
         if not isinstance(label, str) or not label:
             raise ValueError(f"section label {label!r}; allowed: a non-empty str")
         by = _check(replayed, by)
-        cond = replayed[by].astype(str).agg(" ".join, axis=1) if by else ""
-        frames.append(replayed.assign(condition=(f"{label}: " + cond) if by else label))
+        frames.append(replayed.assign(condition=(
+            f"{label}: " + replayed[by].astype(str).agg(" ".join, axis=1)) if by else label))
     if not frames:
         raise ValueError("sections = {}; allowed: at least one section of replays")
     out = pd.concat(frames, ignore_index=True)
     nested = [c for c in out if out[c].map(lambda v: isinstance(v, list | dict | tuple)).any()]
     return io.check_tidy(out.drop(columns=nested), what="the replays' tidy table")
+
+
+__all__ = ["PUSH_PREFIX", "push_tests", "push_rows", "around_the_cycle", "criteria",
+           "overall_rates", "free_run_spread", "tidy"]
