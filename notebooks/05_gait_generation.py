@@ -99,17 +99,30 @@ n_populations = 300
 # True (`nox -s reproduce -- --full`): every condition and the script's durations (several
 # hours; the code network is the slow one); False: the paper's setup against the best ones
 full = False
-# experiments.condition_loop; None: ["paper", "tuned+lp3", "tuned+lp4"], with full also
-# "code" and "tuned"
+# experiments.condition_loop's names, or "best" (the best protocol, below); None: ["paper",
+# "tuned+lp3", "best"], with full also "code", "tuned" and "tuned+lp4"
 conditions = None
 open_loop_s = 40.0
 ramp_s = 40.0
-long_ramp_s = {"tuned+lp4": 120.0}  # conditions run with a longer mixing ramp (a deviation)
+# conditions run with a longer mixing ramp (a deviation); None: "tuned+lp4" 120 s if it runs
+long_ramp_s = None
+# the best protocol the studies found (FINDINGS §2), the condition "best": per gait its own
+# gait file (the push-aware walk of study 10, the bound read from its knees of study 12),
+# taught its CPG low-passed at best_target_lowpass_hz, learned on best_condition's loop with
+# a best_ramp_s ramp and then best_closed_learn_s at F = 1 with RLS on (flipped onto its
+# back for 3 s at each of best_learning_flips_s into it), the sensor DC times best_sensor_dc
+best_gaits = {"walking": "walking-push", "bounding": "bounding-push"}
+best_condition = "tuned+lp3+s2"
+best_target_lowpass_hz = 2.0
+best_ramp_s = 120.0
+best_closed_learn_s = {"walking": 60.0, "bounding": 20.0}
+best_learning_flips_s = {"walking": [5.0, 20.0, 35.0], "bounding": []}
+best_sensor_dc = {"walking": 1.0, "bounding": 1.2}
 # conditions also learned for the authors' script's durations (experiments.CODE_LEARNING_S
 # open loop, the same mixing: 7413 loop steps each); None: with full ["paper", "code",
 # "tuned"], else none
 code_learning = None
-held_out_condition = "tuned+lp4"  # run again, free run only, on held_out_seeds
+held_out_condition = "best"  # run again, free run only, on held_out_seeds
 held_out_seeds = [10, 11, 12, 13, 14]
 # the best condition's controllers of these seeds replayed with NEST as the brain beside ours
 # (issue #45; None: the first seed, with full every seed of `seeds`; [] none). NEST steps one
@@ -125,14 +138,16 @@ import numpy as np
 import pandas as pd
 import torch
 
-from tigrillo_lib import experiments, metrics, plots
+from tigrillo_lib import closed_learning, experiments, flip_learning, metrics, plots
 from tigrillo_lib.infra import io, notebook
 
 FIG, RES = notebook.setup(figures_dir, results_dir)
 code_learning_s = experiments.CODE_LEARNING_S
 if conditions is None:
-    conditions = (["paper", "code", "tuned", "tuned+lp3", "tuned+lp4"] if full
-                  else ["paper", "tuned+lp3", "tuned+lp4"])
+    conditions = (["paper", "code", "tuned", "tuned+lp3", "tuned+lp4", "best"] if full
+                  else ["paper", "tuned+lp3", "best"])
+if long_ramp_s is None:
+    long_ramp_s = {"tuned+lp4": 120.0} if "tuned+lp4" in conditions else {}
 if code_learning is None:
     code_learning = ["paper", "code", "tuned"] if full else []
 if smoke:
@@ -140,11 +155,24 @@ if smoke:
     long_ramp_s = {c: 2 * ramp_s for c in long_ramp_s}
     held_out_seeds = held_out_seeds[:1]
     code_learning_s = 2 * ramp_s
+    best_ramp_s = 2 * ramp_s
+    best_closed_learn_s = {g: 8.0 if best_learning_flips_s.get(g) else 2.0
+                           for g in best_closed_learn_s}
+    best_learning_flips_s = {g: [1.0] if f else [] for g, f in best_learning_flips_s.items()}
 seeds = [seed + i for i in range(n_seeds)]
 for name, given in (("long_ramp_s", long_ramp_s), ("code_learning", code_learning)):
     unknown = sorted(set(given) - set(conditions))
     if unknown:
         raise ValueError(f"{name} names {unknown}; allowed: conditions run here, {conditions}")
+if "best" in code_learning or "best" in long_ramp_s:
+    raise ValueError("code_learning and long_ramp_s name 'best'; allowed: conditions of "
+                     "experiments.condition_loop (the best protocol has its own durations)")
+if "best" in conditions:
+    for name in ("best_gaits", "best_closed_learn_s", "best_learning_flips_s", "best_sensor_dc"):
+        missing = sorted(set(gaits_to_run) - set(globals()[name]))
+        if missing:
+            raise ValueError(f"{name} has no entry for {missing}; allowed: one per gait of "
+                             f"gaits_to_run, {gaits_to_run}")
 if held_out_condition is not None and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
                      f"{conditions}")
@@ -164,12 +192,37 @@ def label(cond, learning=None):
     return cond if ramp_of(cond) == ramp_s else f"{cond} r{ramp_of(cond):g}"
 
 
+def best_experiment(g, **kw):
+    """The best protocol's experiment of gait ``g`` (the parameters' ``best_*``): learning at
+    F = 1 after the ramp (`closed_learning`), through flips if it has any (`flip_learning`)."""
+    args = dict(closed_learn_s=best_closed_learn_s[g], n_populations=n_populations,
+                open_loop_s=open_loop_s, ramp_s=best_ramp_s, test_s=test_s,
+                target_lowpass_hz=best_target_lowpass_hz, **kw)
+    if best_learning_flips_s[g]:
+        exp = flip_learning.experiment(best_gaits[g], best_condition,
+                                       learning_flips_s=tuple(best_learning_flips_s[g]), **args)
+    else:
+        exp = closed_learning.experiment(best_gaits[g], best_condition, **args)
+    return experiments.with_sensor_dc(exp, best_sensor_dc[g])
+
+
 def experiment(cond, g, learning=None, **kw):
     """Notebook 05's experiment: the paper's durations (or the condition's longer ramp), or
-    ``learning`` seconds open loop and as long mixing."""
+    ``learning`` seconds open loop and as long mixing; for ``"best"`` the best protocol's."""
+    if cond == "best":
+        return best_experiment(g, **kw)
     ol, ramp = (open_loop_s, ramp_of(cond)) if learning is None else (learning, learning)
     return experiments.notebook_experiment(g, cond, n_populations=n_populations,
                                            open_loop_s=ol, ramp_s=ramp, test_s=test_s, **kw)
+
+
+def train(exp, run_seeds):
+    """The cached learning run and tests of ``exp`` on ``run_seeds``; its metrics' ``gait``
+    is the gait notebook 05 names (``walking``, ``bounding``), ``gait_file`` the file learned."""
+    learn = (closed_learning.cached_train_and_test
+             if isinstance(exp, closed_learning.ClosedLearningExperiment)
+             else experiments.cached_train_and_test)
+    return learn(exp, run_seeds)
 
 
 # (condition, learning): learning None for the paper's 40 s + 40 s (or the condition's ramp)
@@ -178,9 +231,9 @@ results = {}  # "<condition label>_<gait>" -> GaitResult
 for cond, learning in RUNS:
     for g in gaits_to_run:
         key = f"{label(cond, learning)}_{g}"
-        results[key] = r = experiments.cached_train_and_test(
-            experiment(cond, g, learning, disturbances=DISTURBANCES), seeds)
+        results[key] = r = train(experiment(cond, g, learning, disturbances=DISTURBANCES), seeds)
         r.metrics["reservoir"] = label(cond, learning)
+        r.metrics["gait_file"], r.metrics["gait"] = r.metrics["gait"], g
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -372,9 +425,10 @@ held_out = pd.DataFrame()
 if held_out_condition is not None:
     rows = []
     for g in gaits_to_run:
-        r = experiments.cached_train_and_test(
-            experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False), held_out_seeds)
-        rows.append(r.metrics.assign(reservoir=label(held_out_condition)))
+        r = train(experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False),
+                  held_out_seeds)
+        rows.append(r.metrics.assign(reservoir=label(held_out_condition), gait=g,
+                                     gait_file=r.metrics["gait"]))
         print(g, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
     held_out = experiments.with_passes(pd.concat(rows, ignore_index=True))
 held_out[[c for c in cols if c in held_out]]
@@ -442,6 +496,12 @@ def best_label(g):
     return max(scores, key=lambda lab: scores[lab]) if scores else None
 
 
+def shown_best(g):
+    """The condition the verdict and the NEST replays show as the best setup of gait ``g``:
+    the best protocol where it runs, else :func:`best_label`'s."""
+    return "best" if "best" in conditions else best_label(g)
+
+
 if brain_seeds is None:
     brain_seeds = seeds if full else seeds[:1]
 brain_rows = []
@@ -456,7 +516,7 @@ except ImportError as e:
 if have_nest and brain_seeds:
     with tempfile.TemporaryDirectory() as tmp:
         for g in gaits_to_run:
-            lab = best_label(g)
+            lab = shown_best(g)
             r = results[f"{lab}_{g}"]
             if r.status.get("learning") != "ok":
                 print(f"{g}: {lab} did not finish learning; no controller to replay")
@@ -492,14 +552,26 @@ held_out_keys = ([] if held_out_condition is None
                  else [f"{label(held_out_condition)}_{g}" for g in gaits_to_run])
 
 
+def described(c, learning):
+    """What the results file says of condition ``c`` learned for ``learning`` s (or not)."""
+    if c == "best":
+        cond = experiments.parse_condition(best_condition)
+        return {"preset": experiments.PRESETS[cond.preset].as_dict(),
+                "condition": best_condition, "monitor_filter_hz": cond.monitor_filter_hz,
+                "sensor_filter_hz": cond.sensor_filter_hz, "open_loop_s": open_loop_s,
+                "ramp_s": best_ramp_s, "target_lowpass_hz": best_target_lowpass_hz,
+                "per_gait": {g: {"gait": best_gaits[g], "closed_learn_s": best_closed_learn_s[g],
+                                 "learning_flips_s": best_learning_flips_s[g],
+                                 "sensor_dc_factor": best_sensor_dc[g]} for g in gaits_to_run}}
+    return {"preset": experiments.PRESETS[experiments.parse_condition(c)[0]].as_dict(),
+            "monitor_filter_hz": experiments.parse_condition(c)[1],
+            "open_loop_s": open_loop_s if learning is None else learning,
+            "ramp_s": ramp_of(c) if learning is None else learning}
+
+
 out = {
     "seeds": seeds, "n_populations": n_populations, "smoke": smoke,
-    "conditions": {label(c, learning): {
-        "preset": experiments.PRESETS[experiments.parse_condition(c)[0]].as_dict(),
-        "monitor_filter_hz": experiments.parse_condition(c)[1],
-        "open_loop_s": open_loop_s if learning is None else learning,
-        "ramp_s": ramp_of(c) if learning is None else learning}
-        for c, learning in RUNS},
+    "conditions": {label(c, learning): described(c, learning) for c, learning in RUNS},
     "durations_s": {"open_loop": open_loop_s, "ramp": ramp_s, "test": test_s,
                     "transient": experiments.TRANSIENT_S},
     "per_seed": metrics_all.replace({np.nan: None}).to_dict(orient="records"),
@@ -526,6 +598,19 @@ def count(frame, col):
     return f"{int(frame[col].sum())}/{len(frame)}" if len(frame) else "0/0"
 
 
+def deviation(g, lab):
+    """The verdict's deviation of condition label ``lab`` for gait ``g``."""
+    if lab != "best":
+        return experiments.deviation(lab)
+    flips = best_learning_flips_s[g]
+    return (f"beyond the paper: the gait {best_gaits[g]} (searched in the studies), "
+            f"{best_condition}'s loop (tuned preset; monitors and sensors low-passed), its "
+            f"target low-passed at {best_target_lowpass_hz:g} Hz, a {best_ramp_s:g} s ramp, "
+            f"then {best_closed_learn_s[g]:g} s of learning at F = 1"
+            + (f" with {len(flips)} flip{'s' if len(flips) > 1 else ''}" if flips else "")
+            + (f", the sensor DC x{best_sensor_dc[g]:g}" if best_sensor_dc[g] != 1 else ""))
+
+
 def disturbed(g, lab):
     m = metrics_all[(metrics_all["gait"] == g) & (metrics_all["reservoir"] == lab)]
     return ", ".join(f"{t} {count(m[m['test'] == t], 'recovered_upright')}"
@@ -535,7 +620,7 @@ def disturbed(g, lab):
 verdict = []
 for g in gaits_to_run:
     paper_f = free[(free["gait"] == g) & (free["reservoir"] == label("paper"))]
-    best = best_label(g)
+    best = shown_best(g)
     best_f = free[(free["gait"] == g) & (free["reservoir"] == best)]
     verdict.append({
         "claim": f"§3.1 the learned {NOUN.get(g, g)} runs free (frequency, phases, NRMSE, "
@@ -545,7 +630,7 @@ for g in gaits_to_run:
                        f"/{len(paper_f)}",
         "best_setup": f"{best}: as stated {count(best_f, 'passes')}, windowed with the path "
                       f"{count(best_f, 'passes_windowed_path')}",
-        "deviation": experiments.deviation(best),
+        "deviation": deviation(g, best),
         "figure": "figures/05_free_run_metrics.png"})
     verdict.append({
         "claim": f"§3.1 the learned {NOUN.get(g, g)} recovers from a push and a flip",

@@ -9,12 +9,11 @@ import numpy as np
 import pytest
 from shared_gaits import TEST_WALK
 
-from tigrillo_lib import experiments, loop
+from tigrillo_lib import closed_learning, experiments, loop
+from tigrillo_lib.closed_learning import ClosedLearningExperiment, ClosedLearningSchedule
 from tigrillo_lib.force import MixingSchedule
 from tigrillo_lib.infra import paths
 from tigrillo_lib.snn.reservoir import ReservoirConfig
-from tigrillo_lib.studies import closed_learning
-from tigrillo_lib.studies.closed_learning import ClosedLearningExperiment, ClosedLearningSchedule
 
 SMALL = loop.LoopConfig(reservoir=ReservoirConfig(n_populations=18, neurons_per_population=10,
                                                   neurons_per_input=8))

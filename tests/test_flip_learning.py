@@ -8,10 +8,9 @@ import pandas as pd
 import pytest
 from test_closed_learning import PARAMS, SMALL
 
-from tigrillo_lib import experiments, gaits, loop
+from tigrillo_lib import closed_learning, experiments, flip_learning, gaits, loop
+from tigrillo_lib.flip_learning import FlipLearningExperiment
 from tigrillo_lib.infra import paths
-from tigrillo_lib.studies import closed_learning, flip_learning
-from tigrillo_lib.studies.flip_learning import FlipLearningExperiment
 
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)
 

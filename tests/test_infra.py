@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 
 import pytest
 
@@ -108,8 +109,7 @@ def test_cached_rejects_bad_names_and_versions(tmp_path, monkeypatch):
 
 
 def test_version_of_names_the_module_of_an_objects_class():
-    from tigrillo_lib import experiments
-    from tigrillo_lib.studies import closed_learning
+    from tigrillo_lib import closed_learning, experiments
 
     kw = dict(n_populations=18, open_loop_s=1.0, ramp_s=1.0, test_s=20.0)
     exp = experiments.notebook_experiment("walking", "tuned", **kw)
@@ -119,6 +119,28 @@ def test_version_of_names_the_module_of_an_objects_class():
     assert {"closed_learning", "experiments", "loop"} <= set(closed_learning.VERSION)
     with pytest.raises(ValueError, match="its module has no VERSION"):
         cache.version_of(object())
+
+
+def test_an_entry_written_before_its_module_moved_loads_under_the_new_name(tmp_path, monkeypatch):
+    from tigrillo_lib import closed_learning, experiments
+
+    monkeypatch.setenv("TIGRILLO_CACHE", str(tmp_path))
+    exp = closed_learning.experiment("walking", "tuned", closed_learn_s=1.0, n_populations=18,
+                                     open_loop_s=1.0, ramp_s=1.0, test_s=20.0)
+    old = "tigrillo_lib.studies.closed_learning"  # where the class lived when it was written
+    assert cache.MOVED[old] == closed_learning.__name__
+    # protocol 0 names each class's module in plain text: write the entry as the old code did
+    blob = pickle.dumps(exp, protocol=0).replace(closed_learning.__name__.encode(), old.encode())
+    assert old.encode() in blob
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(blob)  # plain pickle cannot read it any more
+    path = cache.entry_path("closed_learning", {"x": 1}, closed_learning.VERSION)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(blob)
+    got = cache.cached("closed_learning", {"x": 1}, lambda: pytest.fail("recomputed"),
+                       version=closed_learning.VERSION)
+    assert type(got) is closed_learning.ClosedLearningExperiment and got == exp
+    assert isinstance(got, experiments.GaitExperiment)
 
 
 # A copy of the library, edited, in a fresh process: what its families and keys are there.

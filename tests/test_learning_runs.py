@@ -9,9 +9,8 @@ import dataclasses
 import pytest
 from shared_gaits import TEST_WALK
 
+from tigrillo_lib import closed_learning, flip_learning
 from tigrillo_lib.studies import (
-    closed_learning,
-    flip_learning,
     learning_runs,
     levers,
     replay,

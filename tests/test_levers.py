@@ -8,7 +8,8 @@ import dataclasses
 import pytest
 from shared_gaits import TEST_WALK
 
-from tigrillo_lib.studies import closed_learning, levers
+from tigrillo_lib import closed_learning
+from tigrillo_lib.studies import levers
 
 PARAMS = TEST_WALK
 TEST_GAITS = {"testgait": PARAMS}  # written by the gait_dir fixture (conftest)

@@ -40,12 +40,13 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import pandas as pd
 
 from tigrillo_lib import cpg, loop
+from tigrillo_lib.infra import checks
 from tigrillo_lib.infra.cache import cached, family
 from tigrillo_lib.infra.io import gait_fingerprint_json, write_json
 
@@ -1008,6 +1009,19 @@ def notebook_experiment(gait: str, condition: str | Condition, *, n_populations:
                           test_s=test_s, **kw)
 
 
+_E = TypeVar("_E", bound="GaitExperiment")
+
+
+def with_sensor_dc(exp: _E, factor: float) -> _E:
+    """``exp`` (a :class:`GaitExperiment`) with its sensor DC per unit
+    (``ReservoirConfig.sensor_dc_pA_per_unit``) ``factor`` times as strong (> 0): study 11's
+    x1.2 read of the knees (FINDINGS §2), notebook 05's best protocol for the bound."""
+    factor = checks.number("sensor_dc_factor", factor, 0.0, strict=True)
+    res = exp.loop.reservoir
+    return dataclasses.replace(exp, loop=dataclasses.replace(exp.loop, reservoir=dataclasses.replace(
+        res, sensor_dc_pA_per_unit=res.sensor_dc_pA_per_unit * factor)))
+
+
 def seed_sets(seeds: Sequence[int], held_out_seeds: Sequence[int]
               ) -> dict[str, tuple[list[int], dict[str, Any]]]:
     """Study 09's seed sets, ``{name: (seeds, GaitExperiment fields)}``:
@@ -1241,7 +1255,7 @@ __all__ = [
     "GaitExperiment", "GaitResult", "train_and_test", "cached_train_and_test", "cached_metrics",
     "passes", "free_run_metrics", "recovery_metrics", "save_controller", "run_controller", "gait_targets",
     "band_limited", "Push", "Flip", "disturbance_to_dict", "NOTEBOOK_DISTURBANCES",
-    "notebook_experiment", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
+    "notebook_experiment", "with_sensor_dc", "seed_sets", "criterion_counts", "with_passes", "criteria_met",
     "Preset", "PRESETS", "RESERVOIR_PRESETS", "PRESET_ALIASES", "preset_name", "reservoir_preset",
     "preset_loop", "Condition", "parse_condition", "condition_loop", "deviation", "CODE_LEARNING_STEPS",
     "CODE_LEARNING_S", "BRAINS", "compare_brains",

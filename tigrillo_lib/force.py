@@ -500,7 +500,7 @@ class MixingSchedule:
     jumps from just below f_max to 1 at ``t_r``. The paper's schedule stops learning there
     (``closed_learn_s = 0``, the default: its third phase is empty); beyond the paper,
     ``closed_learn_s > 0`` goes on learning for that long with the loop closed (F = 1; FORCE as
-    Sussillo & Abbott 2009 wrote it, :mod:`tigrillo_lib.studies.closed_learning`).
+    Sussillo & Abbott 2009 wrote it, :mod:`tigrillo_lib.closed_learning`).
     A time within ``boundary_tol_s`` (1 ns) below a boundary counts as on it, so that the loop
     time ``k * dt_s`` and the integer step version (``at_step``) agree. The closed-loop phase
     is ``test_s`` long (``total_s`` ends it); later times stay closed loop. Negative times raise.

@@ -120,6 +120,7 @@ search_sigma0 = 0.1          # from a bound near the goal: half the second searc
 heavy_search_seeds = [1]     # a second search, its falls heavier: one per CMA-ES seed
 heavy_fall_penalty_m = 200.0  # m off per fall in it
 heavy_sigma0 = 0.2           # its initial step (normalised)
+gaits_dir = "data/gaits"     # section 7 writes the bound notebook 05's best protocol learns
 figures_dir = "figures"
 results_dir = "data/results"
 
@@ -149,6 +150,8 @@ from tigrillo_lib.studies import (
 )
 
 FIG, RES = notebook.setup(figures_dir, results_dir)
+# the bound notebook 05 learns is written to gaits_dir; a smoke run writes it beside its results
+GAITS_OUT = RES / "gaits" if smoke else paths.resolve(gaits_dir)
 # studies/11_knee_bound's learning of the bound (its sensor DC times dc_factor), its replays
 # and pushes
 LEARNING = learning_runs.BOUND_LEARNING_SMOKE if smoke else learning_runs.BOUND_LEARNING
@@ -626,6 +629,18 @@ rates = pd.concat([
         reading="back within 5 cycles of notebook 05's push")], ignore_index=True)
 verdict = replay_verdict.criteria(verdict_runs, by=BY)
 verdict["push_at_3s_back"] = literal.groupby(BY)["back"].sum().astype("Int64")
+# the first found bound that met the criteria on the check seeds, written as `bounding-push`:
+# the bound of notebook 05's best protocol (FINDINGS §2)
+push_bound = next((b for b in VERDICT_BOUNDS if b in meets), None)
+if push_bound is not None:
+    found = candidates[push_bound][0]
+    push_bound_path = gaits.save_gait(GAITS_OUT / "bounding-push.json", dataclasses.replace(
+        found, name="bounding-push", evaluation={
+            **found.evaluation, "chosen_from": list(candidates), "candidate": push_bound,
+            "check_seeds": check_seeds,
+            "check": {k: (None if pd.isna(v) else float(v))
+                      for k, v in cv.loc[push_bound].items()}}))
+    print(f"wrote {io.shown(push_bound_path)} ({push_bound})")
 knee_bound_path = RES / "11_knee_bound.json"
 start_verdict = None
 if knee_bound_path.exists():  # the start at x1.2 (studies/11_knee_bound's, section 3's push)

@@ -13,7 +13,8 @@ constant beside the function that computes it and the versions of what that func
                             lambda: train_and_test(exp, seeds), version=VERSION)
 
 Never on source bytes: a docstring or comment edit, or moving a function to another module,
-keeps every key. **Bump the constant in the commit that changes what the function computes**
+keeps every key (and a module moved whole stays readable in the entries written before:
+:data:`MOVED`). **Bump the constant in the commit that changes what the function computes**
 (its numbers, not its text); every result family that lists it among its dependencies moves
 with it. A forgotten bump is what ``nox -s reproduce -- --verify N`` (:func:`verify`) is for:
 each entry keeps a *recipe* beside it (the computation, pickled with cloudpickle, plus its
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import json
 import math
 import os
@@ -56,6 +58,24 @@ T = TypeVar("T")
 _REGISTRY: dict[str, dict[str, int]] = {}
 FAMILIES_ENV = "TIGRILLO_FAMILIES"
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+#: Modules moved since entries were written, old dotted name -> new: an entry pickled with a
+#: class of the old module loads with the new one's (:func:`load`). The keys do not move
+#: (module doc); add a row in the commit that moves a module whose objects entries hold.
+MOVED = {"tigrillo_lib.studies.closed_learning": "tigrillo_lib.closed_learning",
+         "tigrillo_lib.studies.flip_learning": "tigrillo_lib.flip_learning"}
+
+
+class _Unpickler(pickle.Unpickler):
+    """:mod:`pickle`'s, with each module of :data:`MOVED` looked up under its new name."""
+
+    def find_class(self, module: str, name: str) -> Any:
+        return super().find_class(MOVED.get(module, module), name)
+
+
+def load(fh) -> Any:
+    """The object pickled in the open binary file ``fh`` (an entry or a recipe), read with the
+    moved modules' new names (:data:`MOVED`)."""
+    return _Unpickler(fh).load()
 
 
 def _plain_word(what: str, name: Any) -> str:
@@ -214,7 +234,7 @@ def cached(name: str, config: Any, compute: Callable[[], T], *, version: Mapping
     force = force_requested() if force is None else force
     if path.exists() and not force:
         with open(path, "rb") as fh:
-            return pickle.load(fh)
+            return load(fh)
     t0 = time.perf_counter()
     result = compute()
     seconds = time.perf_counter() - t0
@@ -348,7 +368,7 @@ def entries(root: Path | None = None) -> list[Path]:
 def _recipe_seconds(entry: Path) -> float:
     try:
         with open(_recipe_path(entry), "rb") as fh:
-            return float(pickle.load(fh).get("seconds", math.inf))
+            return float(load(fh).get("seconds", math.inf))
     except (OSError, pickle.UnpicklingError, EOFError):
         return math.inf
 
@@ -370,12 +390,12 @@ def verify_entry(entry: Path) -> list[str]:
     """Recompute ``entry`` from its recipe in this process and list its differences from the
     stored result (:func:`differences`); run it where caches are empty (:func:`verify`)."""
     with open(_recipe_path(entry), "rb") as fh:
-        meta = pickle.load(fh)
+        meta = load(fh)
     if meta.get("compute") is None:
         raise RuntimeError(f"{entry}: no recipe ({meta.get('unpicklable')})")
-    compute = pickle.loads(meta["compute"])
+    compute = load(io.BytesIO(meta["compute"]))
     with open(entry, "rb") as fh:
-        stored = pickle.load(fh)
+        stored = load(fh)
     return differences(stored, compute(), where=f"{meta['name']}")
 
 

@@ -2,9 +2,9 @@
 how studies 10-12 make them.
 
 ``learn(exp, seeds, batch)`` learns ``seeds`` ``batch`` at a time, each batch its own cache
-entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.studies.flip_learning` for a
-:class:`~tigrillo_lib.studies.flip_learning.FlipLearningExperiment`, of
-:mod:`~tigrillo_lib.studies.closed_learning` otherwise), so a long seed set
+entry (the ``cached_train_and_test`` of :mod:`~tigrillo_lib.flip_learning` for a
+:class:`~tigrillo_lib.flip_learning.FlipLearningExperiment`, of
+:mod:`~tigrillo_lib.closed_learning` otherwise), so a long seed set
 goes on from the batches it had finished. ``replays(result, tests)`` replays one such run
 from home under ``tests`` (:func:`tigrillo_lib.studies.replay_cache.cached_replay_tests`), in the
 store of its kind of learning, keyed on that module's version. Any notebook asking for the same
@@ -28,12 +28,10 @@ from dataclasses import dataclass, replace
 
 import pandas as pd
 
-from tigrillo_lib import experiments
+from tigrillo_lib import closed_learning, experiments, flip_learning
 from tigrillo_lib.infra import checks
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.studies import (
-    closed_learning,
-    flip_learning,
     levers,
     replay,
     replay_cache,
@@ -88,7 +86,7 @@ class Protocol:
     ``condition``, ``n_populations``, ``open_loop_s``, ``ramp_s``, ``test_s`` and
     ``target_lowpass_hz`` are :func:`tigrillo_lib.experiments.notebook_experiment`'s;
     ``closed_learn_s`` the seconds of learning at F = 1 after the ramp
-    (:func:`tigrillo_lib.studies.closed_learning.experiment`); ``batch`` the seeds learned per
+    (:func:`tigrillo_lib.closed_learning.experiment`); ``batch`` the seeds learned per
     cache entry (:func:`learn`); ``warmup_s`` the taught target's seconds before a replay's
     free run (:func:`replays`); ``push_points`` and ``push_after_s`` the push replays: one per
     point ``k / push_points`` of the target's cycle, in its first cycle from ``push_after_s``
@@ -148,7 +146,7 @@ class Protocol:
                    condition: str | None = None, lever: str | None = None
                    ) -> closed_learning.ClosedLearningExperiment:
         """The protocol's learning of ``gait`` (a gait name or file,
-        :func:`~tigrillo_lib.studies.closed_learning.experiment`; no disturbances while it
+        :func:`~tigrillo_lib.closed_learning.experiment`; no disturbances while it
         learns, no sensors-cut test), with ``closed_learn_s`` or ``condition`` other than the
         protocol's if given, and the one change ``lever``
         (:func:`tigrillo_lib.studies.levers.with_lever`) if given."""
@@ -162,7 +160,7 @@ class Protocol:
                         flip_duration_s: float) -> flip_learning.FlipLearningExperiment:
         """The protocol's learning of ``gait`` with ``closed_learn_s`` at F = 1, flipped for
         ``flip_duration_s`` at each of ``flips_s`` (seconds into it;
-        :func:`tigrillo_lib.studies.flip_learning.experiment`)."""
+        :func:`tigrillo_lib.flip_learning.experiment`)."""
         return flip_learning.experiment(
             gait, self.condition, closed_learn_s=closed_learn_s, learning_flips_s=flips_s,
             learning_flip_duration_s=flip_duration_s, **self._learning())

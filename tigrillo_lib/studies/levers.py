@@ -62,9 +62,7 @@ def with_lever(exp: E, lever: str) -> E:
     elif key == "teacher":
         loop = dataclasses.replace(loop, teacher_noise_var_deg2=value)
     elif key == "dc":
-        res = loop.reservoir
-        loop = dataclasses.replace(loop, reservoir=dataclasses.replace(
-            res, sensor_dc_pA_per_unit=res.sensor_dc_pA_per_unit * value))
+        return experiments.with_sensor_dc(exp, value)
     else:
         loop = dataclasses.replace(loop, rls=dataclasses.replace(loop.rls, alpha=value))
     return dataclasses.replace(exp, loop=loop)

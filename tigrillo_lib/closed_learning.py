@@ -25,7 +25,8 @@ steps are labelled ``"mixing"`` (``loop.schedule_arrays`` names every learning s
 the open loop so); their F of 1 tells them apart. A saved controller's ``learning_s``
 (``experiments.save_controller``) counts the open loop and the ramp only.
 
-Used by ``notebooks/studies/10_walk_disturbances.py`` (sections 4-6).
+Used by ``notebooks/05_gait_generation.py`` (the best protocol: 20 s of it for the bound)
+and ``notebooks/studies/10_walk_disturbances.py`` (sections 4-6), where it was found.
 """
 
 from __future__ import annotations
@@ -88,7 +89,7 @@ class ClosedLearningExperiment(experiments.GaitExperiment):
 
     def learning_events(self) -> tuple[Disturbance, ...]:
         """The disturbances of the learning run, times from the start of learning: none here
-        (:mod:`~tigrillo_lib.studies.flip_learning` adds its own)."""
+        (:mod:`~tigrillo_lib.flip_learning` adds its own)."""
         return ()
 
 

@@ -2,7 +2,7 @@
 the paper).
 
 With the knees as sensors, the controllers of study 10, sections 4-6 (learning on at F = 1 after the
-paper's ramp, :mod:`tigrillo_lib.studies.closed_learning`) keep the push walk's timing and hold its
+paper's ramp, :mod:`tigrillo_lib.closed_learning`) keep the push walk's timing and hold its
 push at every point of the cycle, but after the flip (3 s on its back, then set upright)
 their gait comes back within 5 cycles in only 3 of 5 seeds (1-2 of 5 on the check seeds):
 the robot stands, but the loop settles in another rhythm or takes 6-29 cycles. On its back
@@ -15,16 +15,17 @@ either way).
 ``learning_flips_s`` (each for ``learning_flip_duration_s``), with RLS on throughout: the
 readout is taught the target on its back and in the cycles after it is set upright, as the
 teacher holds the gait's timing. Nothing else changes: the same body, reservoir, sensors,
-schedule and tests, and with no flips the run is :mod:`tigrillo_lib.studies.closed_learning`'s bit
+schedule and tests, and with no flips the run is :mod:`tigrillo_lib.closed_learning`'s bit
 for bit.
 
-:func:`train_and_test` is :func:`tigrillo_lib.studies.closed_learning.train_and_test`: it
+:func:`train_and_test` is :func:`tigrillo_lib.closed_learning.train_and_test`: it
 hands the flips, as plain loop events at their times from the start of learning
 (:meth:`FlipLearningExperiment.learning_events`), to
 :func:`tigrillo_lib.experiments.train_and_test` as its learning run's disturbances.
 :func:`cached_train_and_test` caches it in its own store, ``flip_learning``.
 
-Used by ``notebooks/studies/10_walk_disturbances.py`` (sections 7-9).
+Used by ``notebooks/05_gait_generation.py`` (the best protocol's walk: three 3 s flips in 60
+s) and ``notebooks/studies/10_walk_disturbances.py`` (sections 7-9), where it was found.
 """
 
 from __future__ import annotations
@@ -33,11 +34,10 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tigrillo_lib import experiments
+from tigrillo_lib import closed_learning, experiments
 from tigrillo_lib.infra.cache import family
 from tigrillo_lib.infra.checks import is_number
 from tigrillo_lib.loop import Flip
-from tigrillo_lib.studies import closed_learning
 
 #: This module's result family (:func:`tigrillo_lib.infra.cache.family`): bump the number
 #: in the commit that changes what the module computes.
@@ -45,7 +45,7 @@ VERSION = family("flip_learning", 1, closed_learning.VERSION)
 
 @dataclass(frozen=True)
 class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
-    """A :class:`~tigrillo_lib.studies.closed_learning.ClosedLearningExperiment` flipped onto its
+    """A :class:`~tigrillo_lib.closed_learning.ClosedLearningExperiment` flipped onto its
     back at ``learning_flips_s`` (seconds from the start of the F = 1 learning phase, each
     flip for ``learning_flip_duration_s``, learning on) while it learns with the loop closed.
     Each flip lies within that phase, in time order, one ending before the next begins."""
@@ -103,7 +103,7 @@ class FlipLearningExperiment(closed_learning.ClosedLearningExperiment):
 def experiment(gait: str, condition: str, *, closed_learn_s: float,
                learning_flips_s: Sequence[float] = (), learning_flip_duration_s: float = 3.0,
                **kw) -> FlipLearningExperiment:
-    """:func:`tigrillo_lib.studies.closed_learning.experiment` flipped at ``learning_flips_s``
+    """:func:`tigrillo_lib.closed_learning.experiment` flipped at ``learning_flips_s``
     (seconds into its ``closed_learn_s`` of learning at F = 1)."""
     exp = closed_learning.experiment(gait, condition, closed_learn_s=closed_learn_s, **kw)
     return FlipLearningExperiment(**{f.name: getattr(exp, f.name)
@@ -124,7 +124,7 @@ def train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int], *,
 def cached_train_and_test(exp: FlipLearningExperiment, seeds: Sequence[int],
                           progress: bool = True) -> experiments.GaitResult:
     """:func:`train_and_test`, cached in the store ``flip_learning`` on (experiment, seeds,
-    gait file, :data:`VERSION`) (:func:`~tigrillo_lib.studies.closed_learning.cached_train_and_test`)."""
+    gait file, :data:`VERSION`) (:func:`~tigrillo_lib.closed_learning.cached_train_and_test`)."""
     if not isinstance(exp, FlipLearningExperiment):
         raise ValueError(f"exp is a {type(exp).__name__}; allowed: a FlipLearningExperiment")
     return closed_learning.cached_train_and_test(exp, seeds, progress=progress)
