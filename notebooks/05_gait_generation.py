@@ -54,10 +54,11 @@
 # the readout are back to its own undisturbed free run, within 5 cycles.
 
 # %% [markdown]
-# **Five conditions** (`experiments.condition_loop`); a default run learns three of them, the
-# paper's (`paper`) against the two best (`tuned+lp3`, `tuned+lp4 r120`), and `full` all five
-# and the script's durations (the code network costs about six times the paper's per
-# simulated second, and the `l148` rows 3.7 times the learning). Three presets (`experiments.PRESETS`,
+# **Six conditions**: five loops (`experiments.condition_loop`) and the best protocol the
+# studies found (`best`). A default run learns three of them: the paper's (`paper`) against
+# the tuned loop with its monitors low-passed (`tuned+lp3`) and `best`; `full` all six and the
+# script's durations (the code network costs about six times the paper's per simulated
+# second, and the `l148` rows 3.7 times the learning). Three presets (`experiments.PRESETS`,
 # notebook 03): `paper`, SPEC §3's numbers literally (noise SD 2 nA redrawn every ms, sensor
 # DC 0.04 nA per unit, inter-population synapses of w_res nA); `code`, the network and loop
 # of the authors' brain script (SPEC §3b: inter-population length scale 6.15, spectral
@@ -78,17 +79,31 @@
 # learning and testing alike). The readout then learns from a smoother state. This is not in the
 # paper: it is the most effective change found (it was measured against 2 and 5 Hz for walking).
 #
-# The fifth, `tuned+lp4 r120`, changes two more numbers, both stated deviations: the monitor
-# low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's 40 s (`long_ramp_s`;
-# the open-loop phase stays 40 s). It was chosen on walking free runs outside this notebook,
+# The fifth, `tuned+lp4 r120` (run with `full`), changes two more numbers, both stated
+# deviations: the monitor low-pass at 4 Hz, and a mixing ramp of 120 s instead of the paper's
+# 40 s (`long_ramp_s`; the open-loop phase stays 40 s). It was chosen on walking free runs outside this notebook,
 # on these same seeds 0-4, among ramps of 40-200 s and cut-offs of 3-8 Hz (not a full grid;
 # RLS alpha 10 and 250, no teacher noise and 600 populations did no better), for the walk
 # written before (the noise-aware search's seed 1); it was not chosen again for the present
 # walk. For that walk, with 3 Hz the readout lost the harmonics above 3 Hz (the target had
 # 5 % of its power there, the learned readout 0.8-1.9 %), which alone can cost up to about
 # 0.2 of NRMSE (√0.04); at 5 and 8 Hz, and with ramps of 80 and 200 s, the robot fell in
-# some seeds. Since it was chosen on these seeds, the section "Held-out seeds" runs it again on
-# seeds the choice never saw.
+# some seeds. It was chosen on these seeds; until commit 5b18e3e it was a default condition
+# and the held-out seeds' (its numbers below are from then).
+#
+# The sixth, **`best`, is the best protocol the studies found** (`notebooks/studies/`,
+# FINDINGS §2), every change a stated deviation, chosen there on check seeds 100-104, so that
+# seeds 0-4 here and the held-out seeds 10-14 are seeds no choice saw. Per gait its own target:
+# the walk searched to hold a push at any point of its cycle and to be read from its knees
+# (`walking-push`, study 10), the bound searched likewise with its pushes spread over 8 cycles
+# (`bounding-push`, study 12). Both are learned on `tuned+lp3+s2` (the tuned preset, monitors
+# low-passed at 3 Hz, the sensor path at 2 Hz), taught their CPG low-passed at 2 Hz
+# (`GaitExperiment.target_lowpass_hz`, study 09), over 40 s open loop and a 120 s ramp, then
+# with RLS on at F = 1 (`closed_learning`, study 10): 60 s for the walk, flipped onto its back
+# for 3 s at 5, 20 and 35 s into it (`flip_learning`), 20 s for the bound, whose sensor DC is
+# 1.2 times the preset's (study 11). The studies judged it on controllers replayed from home
+# (`experiments.run_controller`); here it goes through this notebook's tests as every other
+# condition does, continuing from learning.
 
 # %% tags=["parameters"]
 smoke = False
@@ -123,7 +138,9 @@ best_sensor_dc = {"walking": 1.0, "bounding": 1.2}
 # "tuned"], else none
 code_learning = None
 held_out_condition = "best"  # run again, free run only, on held_out_seeds
-held_out_seeds = [10, 11, 12, 13, 14]
+# None: 10-14 with full, else none (a default run's seeds 0-4 are already unseen by the best
+# protocol's choice, made on seeds 100-104); a smoke run learns one
+held_out_seeds = None
 # the best condition's controllers of these seeds replayed with NEST as the brain beside ours
 # (issue #45; None: the first seed, with full every seed of `seeds`; [] none). NEST steps one
 # network at about 1.5-3 s per simulated second: the five seeds of both gaits take 10-17 min
@@ -150,6 +167,8 @@ if long_ramp_s is None:
     long_ramp_s = {"tuned+lp4": 120.0} if "tuned+lp4" in conditions else {}
 if code_learning is None:
     code_learning = ["paper", "code", "tuned"] if full else []
+if held_out_seeds is None:
+    held_out_seeds = [10, 11, 12, 13, 14] if full or smoke else []
 if smoke:
     n_seeds, n_populations, open_loop_s, ramp_s, test_s = 2, 30, 4.0, 4.0, 12.0
     long_ramp_s = {c: 2 * ramp_s for c in long_ramp_s}
@@ -302,7 +321,8 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # 60° in every push test (in 4 of 5 it is upright again at the end); flipped and set back, it
 # is back in its gait within half a cycle and ends upright in 5 of 5.
 #
-# With `tuned+lp4 r120` the walk keeps its frequency (within 1.2 %) and phases (within 3.2°)
+# Measured at commit 60e972d, when it was a default condition (now `full` only): with
+# `tuned+lp4 r120` the walk keeps its frequency (within 1.2 %) and phases (within 3.2°)
 # and stays upright in 5 of 5 seeds, with a windowed NRMSE of 0.22-0.26, a planar displacement
 # of 65-81 % and a path of 80-87 % of the CPG's, each in 5 of 5. So it passes in 5 of 5 seeds
 # on the windowed NRMSE with the displacement or the path. As stated it passes in none: its
@@ -323,7 +343,7 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # displacement or the path, and in 3 of 5 with the distance along x (two seeds turned; along
 # their first cycle's heading one is displaced 80 % of the CPG's, the other 10 %). After every
 # push it is back in its gait at once and upright, after every flip within 1.25 cycles. With
-# `tuned+lp4 r120` it passes in 4 of 5 seeds on each windowed reading, along x too (the fifth
+# `tuned+lp4 r120` (at commit 60e972d) it passes in 4 of 5 seeds on each windowed reading, along x too (the fifth
 # has a windowed NRMSE of 0.354 and turned away from x), and after every push and flip it is
 # back within 1.5 cycles and upright. On the held-out seeds it stays upright in 5 of 5 and
 # passes in 4 of 5 on the windowed NRMSE with the path, 2 of 5 with the displacement (46-73 %)
@@ -335,9 +355,27 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # target CPG played open loop from the state where each free run starts went nearly straight
 # (displacement 92-98 % of its path), while each seed's readout averaged over its cycles,
 # played open loop from home, turned by 136-210° in 28 s in 4 of 5 seeds (the target: 34°).
-# Notebook 10 splits a learned walk's waveform error into the part that is the same on the left
-# and right legs and the part that differs, and teaches a band-limited target instead (its
-# committed results are for the walk written before, until it is rerun).
+# Study 09 (Part II) splits a learned walk's waveform error into the part that is the same on
+# the left and right legs and the part that differs, and teaches a band-limited target instead,
+# as the best protocol does.
+#
+# **The best protocol** (`best`: the studies' walk and bound, each taught its CPG low-passed at
+# 2 Hz, learning on at F = 1 after the ramp, the walk through three flips, the bound at x1.2
+# sensor DC; chosen on seeds 100-104, so seeds 0-4 are unseen by it). *The bound* passes every
+# free-run criterion as stated in 5 of 5 seeds: frequency within 0.4 %, phases within 1.5°,
+# one-lag NRMSE 0.15-0.34 (windowed 0.09-0.11), along x 83-90 % of its CPG's distance, upright
+# (held-out seeds, with `full`: 4 of 5). After the push and after the flip its gait is back
+# within a quarter cycle and it is upright, in 5 of 5. *The walk* keeps its frequency (within 0.8 %) and
+# phases (within 0.6°), upright, with a windowed NRMSE of 0.15-0.17 and 78-85 % of its CPG's
+# distance along x (path 77-85 %): every windowed reading passes in 5 of 5, but as stated in
+# 1 of 5 (one-lag NRMSE 0.24-0.56: the slow phase drift the windowed reading forgives; held-out
+# seeds 2 of 5). Flipped and set back, its gait is back
+# within 1.75 cycles and it is upright in 5 of 5; pushed, the gait is back in 4 of 5 (within 2
+# cycles), the robot upright throughout in 3 of 5 (seed 0 falls, seed 4 tilts past 60° and
+# stands again). So with the best protocol the bound meets issue #5's criteria in this
+# notebook's own tests; the walk misses the one-lag NRMSE and, in one seed, the push. The
+# studies' verdict on these controllers replayed from home (FINDINGS §2: 25 of 30 as stated
+# for the walk) is a different test from this one, which goes on from the end of learning.
 
 # %% [markdown]
 # **The authors' network** (`code`, 40 s + 40 s, seeds 0-4; SPEC §3b, issue #42; run with
@@ -416,13 +454,16 @@ cut[[c for c in ["reservoir", "gait", "seed", "status", "diverged_after_s", "fre
 # %% [markdown]
 # ## Held-out seeds
 #
-# `held_out_condition` was picked on seeds 0-4 (above). Here it learns again, free run only
-# (no disturbances, no sensors cut), with reservoir, readout, sensor and teacher noise seeds
-# `held_out_seeds`, which took no part in that choice.
+# `held_out_condition` (`best`) learns again, free run only (no disturbances, no sensors cut),
+# with reservoir, readout, sensor and teacher noise seeds `held_out_seeds` (10-14 with `full`;
+# a default run none, for its time budget), which took no part in any choice of it (nor did
+# seeds 0-4: it was chosen on seeds 100-104). Measured at commit 5b18e3e, when it was in the
+# default run: the bound passes as stated in 4 of 5 (one-lag NRMSE 0.13-0.37), the walk in 2
+# of 5 (0.28-0.44), every windowed reading in 5 of 5 for both.
 
 # %%
 held_out = pd.DataFrame()
-if held_out_condition is not None:
+if held_out_condition is not None and held_out_seeds:
     rows = []
     for g in gaits_to_run:
         r = train(experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False),
@@ -548,7 +589,7 @@ def pass_counts(table, col, keys):
     return {k: int(got.get(tuple(k.split("_", 1)), 0)) for k in keys}
 
 
-held_out_keys = ([] if held_out_condition is None
+held_out_keys = ([] if held_out_condition is None or not held_out_seeds
                  else [f"{label(held_out_condition)}_{g}" for g in gaits_to_run])
 
 
@@ -579,7 +620,8 @@ out = {
     **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(free, col, groups)
        for col, _, _ in experiments.PASS_READINGS},
     "held_out": {
-        "condition": None if held_out_condition is None else label(held_out_condition),
+        "condition": (None if held_out_condition is None or not held_out_seeds
+                      else label(held_out_condition)),
         "seeds": held_out_seeds,
         "per_seed": held_out.replace({np.nan: None}).to_dict(orient="records"),
         **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(held_out, col, held_out_keys)

@@ -114,6 +114,23 @@ def test_the_notebooks_protocol(gait_dir):
     assert (exp.ramp_s, exp.sensors_cut_test, exp.disturbances) == (8.0, False, kw["disturbances"])
 
 
+def test_with_sensor_dc_scales_only_the_sensor_dc_and_keeps_the_class(gait_dir):
+    from tigrillo_lib import closed_learning
+
+    exp = closed_learning.experiment("testgait", "tuned+lp3+s2", closed_learn_s=2.0,
+                                     n_populations=30, open_loop_s=4.0, ramp_s=8.0, test_s=12.0)
+    got = experiments.with_sensor_dc(exp, 1.2)
+    assert type(got) is closed_learning.ClosedLearningExperiment
+    dc = exp.loop.reservoir.sensor_dc_pA_per_unit
+    assert got.loop.reservoir.sensor_dc_pA_per_unit == pytest.approx(1.2 * dc)
+    same = dataclasses.replace(got.loop.reservoir, sensor_dc_pA_per_unit=dc)
+    assert same == exp.loop.reservoir and got.loop.sensors == exp.loop.sensors
+    assert experiments.with_sensor_dc(exp, 1.0) == exp  # x1 is the same experiment, same key
+    for bad in (0, -1.0, float("nan"), "1.2"):
+        with pytest.raises(ValueError, match="sensor_dc_factor"):
+            experiments.with_sensor_dc(exp, bad)
+
+
 def test_flip_shows_in_the_trace(result):
     f = result.tests["flip"].query("learner == 0")
     on = f[f["disturbance"] == "flip"]
