@@ -118,7 +118,7 @@ def test_with_sensor_dc_scales_only_the_sensor_dc_and_keeps_the_class(gait_dir):
     from tigrillo_lib import closed_learning
 
     exp = closed_learning.experiment("testgait", "tuned+lp3+s2", closed_learn_s=2.0,
-                                     n_populations=30, open_loop_s=4.0, ramp_s=8.0, test_s=12.0)
+                                     n_populations=30, open_loop_s=4.0, ramp_s=8.0, test_s=30.0)
     got = experiments.with_sensor_dc(exp, 1.2)
     assert type(got) is closed_learning.ClosedLearningExperiment
     dc = exp.loop.reservoir.sensor_dc_pA_per_unit
