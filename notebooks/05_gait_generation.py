@@ -235,13 +235,17 @@ def experiment(cond, g, learning=None, **kw):
                                            open_loop_s=ol, ramp_s=ramp, test_s=test_s, **kw)
 
 
-def train(exp, run_seeds):
-    """The cached learning run and tests of ``exp`` on ``run_seeds``; its metrics' ``gait``
-    is the gait notebook 05 names (``walking``, ``bounding``), ``gait_file`` the file learned."""
+def train(exp, g, lab, run_seeds):
+    """The cached learning run and tests of ``exp`` on ``run_seeds``; its metrics'
+    ``reservoir`` is the condition label ``lab``, ``gait`` is ``g``, the gait notebook 05 names
+    (``walking``, ``bounding``), and ``gait_file`` the file learned."""
     learn = (closed_learning.cached_train_and_test
              if isinstance(exp, closed_learning.ClosedLearningExperiment)
              else experiments.cached_train_and_test)
-    return learn(exp, run_seeds)
+    r = learn(exp, run_seeds)
+    r.metrics["reservoir"] = lab
+    r.metrics["gait_file"], r.metrics["gait"] = r.metrics["gait"], g
+    return r
 
 
 # (condition, learning): learning None for the paper's 40 s + 40 s (or the condition's ramp)
@@ -250,9 +254,8 @@ results = {}  # "<condition label>_<gait>" -> GaitResult
 for cond, learning in RUNS:
     for g in gaits_to_run:
         key = f"{label(cond, learning)}_{g}"
-        results[key] = r = train(experiment(cond, g, learning, disturbances=DISTURBANCES), seeds)
-        r.metrics["reservoir"] = label(cond, learning)
-        r.metrics["gait_file"], r.metrics["gait"] = r.metrics["gait"], g
+        results[key] = r = train(experiment(cond, g, learning, disturbances=DISTURBANCES), g,
+                                 label(cond, learning), seeds)
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -466,10 +469,9 @@ held_out = pd.DataFrame()
 if held_out_condition is not None and held_out_seeds:
     rows = []
     for g in gaits_to_run:
-        r = train(experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False),
-                  held_out_seeds)
-        rows.append(r.metrics.assign(reservoir=label(held_out_condition), gait=g,
-                                     gait_file=r.metrics["gait"]))
+        r = train(experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False), g,
+                  label(held_out_condition), held_out_seeds)
+        rows.append(r.metrics)
         print(g, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
     held_out = experiments.with_passes(pd.concat(rows, ignore_index=True))
 held_out[[c for c in cols if c in held_out]]
