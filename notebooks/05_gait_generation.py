@@ -192,9 +192,9 @@ if "best" in conditions:
         if missing:
             raise ValueError(f"{name} has no entry for {missing}; allowed: one per gait of "
                              f"gaits_to_run, {gaits_to_run}")
-if held_out_condition is not None and held_out_condition not in conditions:
+if held_out_seeds and held_out_condition is not None and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
-                     f"{conditions}")
+                     f"{conditions} (or no held_out_seeds)")
 DISTURBANCES = experiments.NOTEBOOK_DISTURBANCES  # a push and a flip, each at 3 s
 NOUN = {"walking": "walk", "bounding": "bound"}  # a gait as the text and the clips name it
 
