@@ -381,18 +381,30 @@ plots.savefig(fig, FIG / "05_free_run_metrics.png")
 # for the walk) is a different test from this one, which goes on from the end of learning.
 
 # %% [markdown]
-# **The authors' network** (`code`, 40 s + 40 s, seeds 0-4; SPEC §3b, issue #42; run with
-# `full`, `nox -s reproduce -- --full`, the numbers here from that run's rows) learns
-# neither gait. Its readouts fit the teacher while it drives, but run free the robot falls in
-# every seed (walking: upright at least once below 60° in 5 of 5, the readout 4-33 % off the
-# target's frequency and 8-24° off its phases, windowed NRMSE 0.87-1.00; bounding: on its back
-# in 5 of 5, 2-44 % off in frequency, windowed NRMSE 0.83-1.02). No seed passes any reading;
-# it comes back upright from none of the pushes (either gait) and from 1 and 2 of the five
-# flips; with the sensors cut the bound's readouts diverge within 0.5 s. At the paper's noise
-# and sensor DC the script's 30-fold stronger coupling does not give the reservoir a state to
-# learn from (notebook 03: held-out R² 0.15), so `tuned`'s noise and sensor DC are still
-# needed. The rows at the script's 148 s + 148 s (`l148`, also `full` only) are not measured
-# yet.
+# **The authors' network** (`code`; SPEC §3b, issue #42) learns neither gait, at the paper's
+# 40 s + 40 s or at the script's 148 s + 148 s. Run with `full` (`nox -s reproduce -- --full`);
+# the numbers here are from this notebook run with `conditions: [paper, code, tuned]` and
+# `code_learning: [paper, code, tuned]` on seeds 0-4 (`data/results/05_presets/`, whose README
+# gives the command). At 40 s + 40 s its readouts fit the teacher while it drives, but run free
+# the robot falls in every seed (walking: upright at least once below 60° in 5 of 5, the
+# readout 4-33 % off the target's frequency and 8-24° off its phases, windowed NRMSE
+# 0.87-1.00; bounding: on its back in 5 of 5, 2-44 % off in frequency, windowed NRMSE
+# 0.83-1.02); it comes back upright from none of the pushes and from 1 and 2 of the five
+# flips. At 148 s + 148 s it stays upright more often, but it does not learn the gait: the walk
+# is upright in 4 of 5 seeds, 0.1-13 % off in frequency and 6-33° off in phase, windowed NRMSE
+# 0.75-0.86, and it goes -8 % to 7 % of its CPG's distance along x (a path of 26-32 %); the
+# bound is upright in 3 of 5, 0.7-16 % off, windowed NRMSE 0.80-0.89, along x -20 % to 23 %
+# (path 28-31 %). Pushed, the walk is back in its gait and upright in 4 of 5, the bound
+# upright in none (its gait back in 2); flipped, each is back and upright in 4 of 5. With the sensors cut the bound's readouts diverge within
+# 0.5 s in every seed, at either length. No seed passes any reading at either length. The
+# paper's preset behaves the same way (at 148 s + 148 s upright in 4 of 5 walks and 3 of 5
+# bounds, windowed NRMSE 0.79-0.98, none passing), and `tuned` learns no better in 148 s
+# than in 40 s (1 walk of 5 passes windowed with the path at 40 s, none at 148 s). So the
+# script's 30-fold coupling and longer learning do not give the reservoir a state to learn
+# from at the paper's noise and sensor DC (notebook 03: held-out R² 0.15): `tuned`'s noise
+# and sensor DC are still needed. Whether `tuned`'s tenfold coupling is too, given the
+# script's stronger one, is not measured (the `code` network with `tuned`'s noise and DC
+# would say).
 
 # %% [markdown]
 # ## Robustness: pushed, and flipped onto its back for 3 s
