@@ -192,7 +192,9 @@ if "best" in conditions:
         if missing:
             raise ValueError(f"{name} has no entry for {missing}; allowed: one per gait of "
                              f"gaits_to_run, {gaits_to_run}")
-if held_out_seeds and held_out_condition is not None and held_out_condition not in conditions:
+# whether the held-out section runs: a condition to run and seeds to run it on
+run_held_out = held_out_condition is not None and bool(held_out_seeds)
+if run_held_out and held_out_condition not in conditions:
     raise ValueError(f"held_out_condition = {held_out_condition!r}; allowed: None or one of "
                      f"{conditions} (or no held_out_seeds)")
 DISTURBANCES = experiments.NOTEBOOK_DISTURBANCES  # a push and a flip, each at 3 s
@@ -253,9 +255,10 @@ RUNS = [(c, None) for c in conditions] + [(c, code_learning_s) for c in code_lea
 results = {}  # "<condition label>_<gait>" -> GaitResult
 for cond, learning in RUNS:
     for g in gaits_to_run:
-        key = f"{label(cond, learning)}_{g}"
+        lab = label(cond, learning)
+        key = f"{lab}_{g}"
         results[key] = r = train(experiment(cond, g, learning, disturbances=DISTURBANCES), g,
-                                 label(cond, learning), seeds)
+                                 lab, seeds)
         print(key, r.status, f"learning wall {r.timing['learning_wall_s']:.0f} s")
 metrics_all = pd.concat([r.metrics for r in results.values()], ignore_index=True)
 
@@ -478,7 +481,7 @@ cut[[c for c in ["reservoir", "gait", "seed", "status", "diverged_after_s", "fre
 
 # %%
 held_out = pd.DataFrame()
-if held_out_condition is not None and held_out_seeds:
+if run_held_out:
     rows = []
     for g in gaits_to_run:
         r = train(experiment(held_out_condition, g, disturbances=(), sensors_cut_test=False), g,
@@ -603,7 +606,7 @@ def pass_counts(table, col, keys):
     return {k: int(got.get(tuple(k.split("_", 1)), 0)) for k in keys}
 
 
-held_out_keys = ([] if held_out_condition is None or not held_out_seeds
+held_out_keys = ([] if not run_held_out
                  else [f"{label(held_out_condition)}_{g}" for g in gaits_to_run])
 
 
@@ -634,7 +637,7 @@ out = {
     **{f"free_run_{col.replace('passes', 'pass')}": pass_counts(free, col, groups)
        for col, _, _ in experiments.PASS_READINGS},
     "held_out": {
-        "condition": (None if held_out_condition is None or not held_out_seeds
+        "condition": (None if not run_held_out
                       else label(held_out_condition)),
         "seeds": held_out_seeds,
         "per_seed": held_out.replace({np.nan: None}).to_dict(orient="records"),
